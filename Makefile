@@ -1,0 +1,64 @@
+# kpwork: every stage is a notebook executed with papermill; see README.md.
+# make reproduce  - all stages in PROFILE (default), then reports/index.html
+# make test       - unit tests + every notebook in the smoke profile
+PROFILE ?= default
+PYTHON3 ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.kpwork-installed
+
+# default writes reports/, other profiles reports/<profile>/ so they never mix
+ifeq ($(PROFILE),default)
+REPORTS := reports
+else
+REPORTS := reports/$(PROFILE)
+endif
+export KPWORK_REPORTS := $(abspath $(REPORTS))
+
+SRC := $(shell find src/kpwork -name '*.py' -o -name '*.yaml' -o -name '*.urdf' 2>/dev/null)
+RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
+METRICS = $(REPORTS)/metrics/$(1).json
+STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
+
+.PHONY: all reproduce test unit smoke lab index clean venv calibration
+
+all: reproduce
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON3) -m venv $(VENV)
+	$(PY) -m pip install --quiet -e '.[dev]'
+	@touch $@
+
+venv: $(STAMP)
+
+# ---- stages (one target each; an unchanged stage is skipped) ----
+$(call METRICS,01_camera_calibration): $(call STAGE_DEPS,01_camera_calibration)
+	$(call RUN,01_camera_calibration)
+
+calibration: $(call METRICS,01_camera_calibration)
+
+STAGES := calibration
+
+reproduce: $(STAGES)
+	$(MAKE) index PROFILE=$(PROFILE)
+
+index: $(STAMP)
+	$(PY) -m kpwork.report
+
+smoke:
+	$(MAKE) reproduce PROFILE=smoke
+
+# ---- tests ----
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+unit: $(STAMP)
+	$(PY) -m pytest -q -m "not notebook"
+
+lab: $(STAMP)
+	$(VENV)/bin/jupyter lab notebooks/
+
+clean:
+	rm -rf reports/*.ipynb reports/*.html reports/figures reports/metrics reports/smoke reports/paper
+	rm -rf data/calibration data/models
+	find data/synthetic -mindepth 1 -maxdepth 1 ! -name README.md -exec rm -rf {} +

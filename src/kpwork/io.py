@@ -1,0 +1,90 @@
+"""Atomic file writes and the workbook's path roots.
+
+Every output of a stage goes through these helpers so that a crash never leaves a
+half-written file that a later stage would accept: content is written to a temporary file in
+the destination folder and renamed into place (``os.replace`` is atomic on POSIX).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+
+def repo_root() -> Path:
+    """The workbook's root folder (holds ``pyproject.toml``).
+
+    ``KPWORK_ROOT`` overrides it; otherwise the checkout that holds this package (editable
+    install), else the nearest parent of the current directory with a ``pyproject.toml``.
+    Relative paths in params are resolved against it, so a notebook opened in JupyterLab from
+    ``notebooks/`` reads the same files as one executed by ``make`` from the root.
+    """
+    env = os.environ.get("KPWORK_ROOT")
+    if env:
+        return Path(env).resolve()
+    here = Path(__file__).resolve().parents[2]
+    if (here / "pyproject.toml").exists() and (here / "src" / "kpwork").exists():
+        return here
+    for p in [Path.cwd(), *Path.cwd().parents]:
+        if (p / "pyproject.toml").exists():
+            return p
+    return Path.cwd()
+
+
+def resolve(path: str | os.PathLike) -> Path:
+    """Absolute path; a relative one is taken relative to :func:`repo_root`."""
+    p = Path(path)
+    return p if p.is_absolute() else repo_root() / p
+
+
+def reports_dir() -> Path:
+    """Where executed notebooks, figures and metrics go (``KPWORK_REPORTS`` or ``reports``)."""
+    return resolve(os.environ.get("KPWORK_REPORTS", "reports"))
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path = resolve(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
+    """Build a folder under a temporary name; on success it replaces ``path`` whole.
+
+    On an exception the temporary folder is removed and ``path`` is left as it was.
+    """
+    path = resolve(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if path.exists():
+        old = path.with_name(f".{path.name}.old")
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(path, old)
+    os.replace(tmp, path)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

@@ -1,0 +1,168 @@
+"""Load and validate a notebook's parameters before any work is done.
+
+The schema of every stage is data: ``assets/params_schema.yaml`` lists, per notebook stem,
+each key with its type (``int``, ``float``, ``bool``, ``str``, ``path``, ``int_list``,
+``float_list``; lists are comma-separated strings so that the parameters cell holds scalars
+only), an optional range (``min``/``max``) or set of ``choices``, and a one-line ``doc``.
+
+An unknown key, a missing key, a wrong type or an out-of-range value raises
+:class:`ParamsError` whose message names the key, the value and the source file.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import yaml
+
+from .io import resolve
+
+_SCHEMA_FILE = Path(__file__).parent / "assets" / "params_schema.yaml"
+PROFILES = ("smoke", "default", "paper")
+
+
+class ParamsError(ValueError):
+    """A parameter file or parameters cell does not match its stage's schema."""
+
+
+class Params:
+    """Validated, read-only parameters with attribute access (``P.n_views``)."""
+
+    def __init__(self, stem: str, values: dict[str, Any], source: str) -> None:
+        object.__setattr__(self, "_stem", stem)
+        object.__setattr__(self, "_values", MappingProxyType(dict(values)))
+        object.__setattr__(self, "_source", source)
+
+    def __getattr__(self, key: str) -> Any:
+        try:
+            return self._values[key]
+        except KeyError:
+            raise AttributeError(f"{self._stem} has no parameter {key!r}") from None
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        raise AttributeError("Params are read-only; change the YAML or the parameters cell")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values as written in the YAML (lists stay comma-separated strings)."""
+        return dict(self._values)
+
+    @property
+    def source(self) -> str:
+        return self._source
+
+    def __repr__(self) -> str:
+        return f"Params({self._stem!r}, source={self._source!r}, {dict(self._values)})"
+
+
+@functools.lru_cache(maxsize=1)
+def schemas() -> dict[str, dict[str, dict]]:
+    """All stage schemas: ``{stem: {key: spec}}``."""
+    with open(_SCHEMA_FILE) as f:
+        return yaml.safe_load(f)
+
+
+def keys(stem: str) -> list[str]:
+    """The parameter names of a stage, in schema order."""
+    return list(_schema(stem))
+
+
+def _schema(stem: str) -> dict[str, dict]:
+    s = schemas()
+    if stem not in s:
+        raise ParamsError(f"no parameter schema for stage {stem!r}; known: {sorted(s)}")
+    return s[stem]
+
+
+def params_path(stem: str, profile: str) -> Path:
+    if profile not in PROFILES:
+        raise ParamsError(f"unknown profile {profile!r}; choose one of {PROFILES}")
+    return resolve(Path("params") / profile / f"{stem}.yaml")
+
+
+def load(stem: str, path: str | Path | None = None, profile: str = "default") -> Params:
+    """Read and validate ``params/<profile>/<stem>.yaml`` (or ``path``)."""
+    path = resolve(path) if path is not None else params_path(stem, profile)
+    try:
+        with open(path) as f:
+            values = yaml.safe_load(f)
+    except OSError as e:
+        raise ParamsError(f"cannot read parameter file {path}: {e}") from e
+    except yaml.YAMLError as e:
+        raise ParamsError(f"{path}: not valid YAML: {e}") from e
+    if not isinstance(values, dict):
+        raise ParamsError(f"{path}: expected a mapping of key: value, got {type(values).__name__}")
+    return validate(stem, values, source=str(path))
+
+
+def validate(stem: str, values: dict[str, Any], source: str = "parameters cell") -> Params:
+    """Check ``values`` against the stage schema; return :class:`Params` or raise."""
+    schema = _schema(stem)
+    unknown = [k for k in values if k not in schema]
+    if unknown:
+        k = unknown[0]
+        raise ParamsError(f"{source}: unknown key {k!r} (value {values[k]!r}) for stage {stem}; "
+                          f"known keys: {', '.join(schema)}")
+    missing = [k for k in schema if k not in values]
+    if missing:
+        raise ParamsError(f"{source}: missing key(s) {missing} for stage {stem}")
+    for k, spec in schema.items():
+        _check(k, values[k], spec, source)
+    return Params(stem, {k: values[k] for k in schema}, source)
+
+
+def _check(key: str, value: Any, spec: dict, source: str) -> None:
+    t = spec["type"]
+
+    def fail(why: str) -> None:
+        raise ParamsError(f"{source}: key {key!r} has value {value!r}: {why}")
+
+    if t == "bool":
+        if not isinstance(value, bool):
+            fail("expected true or false")
+        return
+    if t == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail("expected an integer")
+        if "choices" in spec and value not in spec["choices"]:
+            fail(f"expected one of {spec['choices']}")
+        nums = [value]
+    elif t == "float":
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            fail("expected a number")
+        nums = [float(value)]
+    elif t in ("str", "path"):
+        if not isinstance(value, str) or (t == "path" and not value.strip()):
+            fail("expected a string" if t == "str" else "expected a non-empty path")
+        if "choices" in spec and value not in spec["choices"]:
+            fail(f"expected one of {spec['choices']}")
+        return
+    elif t in ("int_list", "float_list"):
+        if not isinstance(value, str):
+            fail("expected a comma-separated string such as \"1, 2, 3\"")
+        try:
+            nums = parse_list(value, int if t == "int_list" else float)
+        except ValueError:
+            fail(f"expected comma-separated {'integers' if t == 'int_list' else 'numbers'}")
+        if not nums:
+            fail("expected at least one value")
+    else:  # a schema bug, not a user error
+        raise RuntimeError(f"schema type {t!r} of {key!r} is not supported")
+    lo, hi = spec.get("min"), spec.get("max")
+    for x in nums:
+        if lo is not None and x < lo or hi is not None and x > hi:
+            fail(f"out of range [{lo if lo is not None else '-inf'}, "
+                 f"{hi if hi is not None else 'inf'}]")
+
+
+def parse_list(text: str, kind: type = float) -> list:
+    """``"1, 2.5, 4"`` -> ``[1.0, 2.5, 4.0]`` (``kind`` int rejects non-integers)."""
+    out = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        out.append(int(part) if kind is int else float(part))
+    return out

@@ -1,0 +1,221 @@
+"""Figures, tables and the metrics contract; the index of every stage beside the papers.
+
+A notebook opens a :class:`Stage` in its setup cell and closes it with :meth:`Stage.finish`,
+which writes ``reports/metrics/<stem>.json``:
+``{"stage", "profile", "git_commit", "params", "elapsed_s", "metrics": {name: number}}``.
+:func:`build_index` collects those files into ``reports/index.html`` with each metric beside
+its paper anchor and target from ``assets/anchors.yaml``.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .io import atomic_write_bytes, atomic_write_text, reports_dir, repo_root
+from .params import Params
+
+_ANCHORS = Path(__file__).parent / "assets" / "anchors.yaml"
+
+
+def git_commit() -> str:
+    """The checkout's commit (``+dirty`` when tracked files differ), or ``unknown``."""
+    try:
+        root = repo_root()
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                             text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, timeout=10).stdout
+        return (sha + ("+dirty" if dirty.strip() else "")) if sha else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def profile() -> str:
+    """The profile the runner set (``KPWORK_PROFILE``), else ``interactive``."""
+    return os.environ.get("KPWORK_PROFILE", "interactive")
+
+
+class Stage:
+    """Bookkeeping of one notebook run: timing, figures, metrics file."""
+
+    def __init__(self, stem: str, params: Params) -> None:
+        self.stem = stem
+        self.params = params
+        self.t0 = time.perf_counter()
+        self.commit = git_commit()
+        self.figures: list[Path] = []
+
+    def describe(self) -> str:
+        """One paragraph of provenance for the setup cell's output."""
+        import cv2
+        import pybullet  # noqa: F401  (version printed by pybullet on import)
+        import scipy
+
+        return (f"stage {self.stem} | profile {profile()} | commit {self.commit} | "
+                f"python {platform.python_version()} | numpy {np.__version__} | "
+                f"scipy {scipy.__version__} | opencv {cv2.__version__} | params from "
+                f"{self.params.source}")
+
+    def figure(self, fig, name: str) -> Path:
+        """Save a matplotlib figure as ``reports/figures/<stem>_<name>.png``."""
+        import io
+
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+        path = atomic_write_bytes(reports_dir() / "figures" / f"{self.stem}_{name}.png",
+                                  buf.getvalue())
+        self.figures.append(path)
+        return path
+
+    def finish(self, metrics: dict[str, float]) -> dict:
+        """Write the metrics file atomically and return its content."""
+        clean = {}
+        for k, v in metrics.items():
+            v = float(v)
+            clean[k] = v if math.isfinite(v) else None
+        doc = {
+            "stage": self.stem,
+            "profile": profile(),
+            "git_commit": self.commit,
+            "params": self.params.as_dict(),
+            "elapsed_s": round(time.perf_counter() - self.t0, 3),
+            "metrics": clean,
+        }
+        doc["metrics"]["elapsed_s"] = doc["elapsed_s"]
+        atomic_write_text(reports_dir() / "metrics" / f"{self.stem}.json",
+                          json.dumps(doc, indent=2))
+        return doc
+
+
+def anchors() -> dict:
+    with open(_ANCHORS) as f:
+        return yaml.safe_load(f) or {}
+
+
+def check_target(value: float | None, target: str | None) -> bool | None:
+    """Whether ``value`` meets a target such as ``"<= 0.002"`` or ``">= 0.95"``."""
+    if value is None or not target:
+        return None
+    op, _, num = target.strip().partition(" ")
+    x = float(num)
+    return {"<=": value <= x, ">=": value >= x, "<": value < x, ">": value > x,
+            "==": value == x}.get(op)
+
+
+def comparison_table(doc: dict):
+    """DataFrame of one stage's metrics beside their anchors (for the notebook's last cell)."""
+    import pandas as pd
+
+    a = anchors().get(doc["stage"], {})
+    rows = []
+    for k, v in doc["metrics"].items():
+        spec = a.get(k, {})
+        rows.append({"metric": k, "value": v, "target": spec.get("target"),
+                     "meets": check_target(v, spec.get("target")),
+                     "paper": spec.get("paper"), "source": spec.get("source")})
+    return pd.DataFrame(rows)
+
+
+def build_index(out: Path | None = None) -> Path:
+    """Write ``reports/index.html``: every metric of every stage beside its paper anchor."""
+    rdir = reports_dir()
+    out = out or rdir / "index.html"
+    docs = []
+    for p in sorted((rdir / "metrics").glob("*.json")):
+        try:
+            docs.append(json.loads(p.read_text()))
+        except json.JSONDecodeError:
+            continue
+    a = anchors()
+    rows = []
+    for d in docs:
+        stage_anchors = a.get(d["stage"], {})
+        link = f'<a href="{html.escape(d["stage"])}.html">{html.escape(d["stage"])}</a>'
+        for k, v in d["metrics"].items():
+            spec = stage_anchors.get(k, {})
+            ok = check_target(v, spec.get("target"))
+            cls = {True: "ok", False: "bad", None: ""}[ok]
+            val = "n/a" if v is None else f"{v:.6g}"
+            rows.append(
+                f"<tr><td>{link}</td><td>{html.escape(k)}</td><td class='{cls}'>{val}</td>"
+                f"<td>{html.escape(str(spec.get('target', '')))}</td>"
+                f"<td>{html.escape(str(spec.get('paper', '')))}</td>"
+                f"<td>{html.escape(str(spec.get('source', '')))}</td>"
+                f"<td>{html.escape(d.get('profile', ''))}</td></tr>")
+    body = "\n".join(rows) or "<tr><td colspan=7>no metrics yet: run make reproduce</td></tr>"
+    page = f"""<!doctype html><html><head><meta charset="utf-8"><title>kpwork results</title>
+<style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}}
+td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left}} .ok{{background:#d8f5d0}}
+.bad{{background:#f8d0d0}}</style></head><body>
+<h1>kpwork: every metric beside the papers</h1>
+<p>Each row is measured by the stage's notebook (link: its rendered report). Green: meets the
+issue's target; red: does not. Paper anchors and sources: src/kpwork/assets/anchors.yaml.</p>
+<table><tr><th>stage</th><th>metric</th><th>value</th><th>target</th><th>paper</th>
+<th>source</th><th>profile</th></tr>
+{body}
+</table></body></html>
+"""
+    atomic_write_text(out, page)
+    return out
+
+
+if __name__ == "__main__":
+    print(build_index())
+
+
+# ---------------------------------------------------------------------- figure helpers
+def image_grid(images: list[np.ndarray], titles: list[str] | None = None,
+               points: list[np.ndarray | None] | None = None, cols: int = 4,
+               width_in: float = 14.0):
+    """Matplotlib figure of images in a grid, optionally with (N, 2) pixel points on each."""
+    import matplotlib.pyplot as plt
+
+    n = len(images)
+    cols = max(1, min(cols, n))
+    rows = int(math.ceil(n / cols))
+    h, w = images[0].shape[:2]
+    fig, axes = plt.subplots(rows, cols, figsize=(width_in, width_in / cols * h / w * rows),
+                             squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for i, img in enumerate(images):
+        ax = axes.ravel()[i]
+        ax.imshow(img, cmap="gray" if img.ndim == 2 else None)
+        if points is not None and points[i] is not None and len(points[i]):
+            ax.plot(points[i][:, 0], points[i][:, 1], "r+", ms=4, mew=0.8)
+        if titles:
+            ax.set_title(titles[i], fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def line_plot(df, x: str, ys: list[str], xlabel: str, ylabel: str, title: str = "",
+              logy: bool = False, ax=None):
+    """Mean (line) and spread (min-max band) of columns ``ys`` of ``df`` grouped by ``x``."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5.5, 3.6))
+    g = df.groupby(x)
+    for y in ys:
+        m = g[y].mean()
+        ax.plot(m.index, m.values, "o-", label=y)
+        ax.fill_between(m.index, g[y].min().values, g[y].max().values, alpha=0.2)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if logy:
+        ax.set_yscale("log")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax

@@ -1,0 +1,23 @@
+import numpy as np
+import pytest
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def camera():
+    from kpwork.camera import Camera
+
+    K = np.array([[459.3, 0.0, 319.4], [0.0, 459.2, 240.3], [0.0, 0.0, 1.0]])
+    return Camera(K=K, dist=[-0.06, 0.08, 0.0008, -0.0005, 0.01], width=640, height=480)
+
+
+def random_transform(rng, t_scale=1.0):
+    from kpwork import geometry as geo
+
+    w = rng.normal(size=3)
+    w *= rng.uniform(0, np.pi) / np.linalg.norm(w)
+    return geo.make_transform(geo.exp_so3(w), rng.normal(size=3) * t_scale)
