@@ -2,8 +2,8 @@ import cv2
 import numpy as np
 import pybullet as pb
 import pytest
-from conftest import random_transform
 
+from conftest import random_transform
 from kpwork import geometry as geo
 from kpwork.camera import Camera
 from kpwork.render import Scene
@@ -26,8 +26,9 @@ def test_project_agrees_with_opencv(camera, rng):
 def test_undistort_agrees_with_opencv_and_round_trips(camera, rng):
     uv = rng.uniform([0, 0], [639, 479], size=(300, 2))
     ideal = camera.undistort(uv)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
     ref = cv2.undistortPoints(uv.reshape(-1, 1, 2), camera.K, camera.dist, P=camera.K,
-                              criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14))
+                              criteria=crit)
     assert np.allclose(ideal, ref.reshape(-1, 2), atol=1e-4)
     assert np.allclose(camera.distort(ideal), uv, atol=1e-8)
 

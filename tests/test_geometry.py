@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
-from conftest import random_transform
 from scipy.spatial.transform import Rotation
 
+from conftest import random_transform
 from kpwork import geometry as geo
 
 

@@ -577,9 +577,9 @@ def triangulation_metrics(df) -> dict[str, float]:
     imax = int(df.noise_px.idxmax())
     out = {}
     for m in ("cv2", "colmap"):
-        out[f"triang_err_mm_{m}_at_{df.noise_px[i1]:g}px".replace(".", "p")] = df[f"mean_mm_{m}"][i1]
-        out[f"triang_err_mm_{m}_at_{df.noise_px[imax]:g}px".replace(".", "p")] = \
-            df[f"mean_mm_{m}"][imax]
+        for i in (i1, imax):
+            key = f"triang_err_mm_{m}_at_{df.noise_px[i]:g}px".replace(".", "p")
+            out[key] = df[f"mean_mm_{m}"][i]
     return out
 
 

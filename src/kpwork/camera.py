@@ -136,7 +136,7 @@ class Camera:
         return self._normalized_to_pixels(xn)
 
     def unproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
-        """Distorted pixels (..., 2) with camera-frame depth Z (...) in m -> world points (..., 3)."""
+        """Distorted pixels (..., 2) and camera-frame depth Z (...) in m -> world points (...,3)."""
         xn = _undistort_normalized(self._pixels_to_normalized(uv), self.dist, 20, 1e-12)
         depth = np.asarray(depth, dtype=float)
         P_cam = np.concatenate([xn * depth[..., None], depth[..., None]], axis=-1)

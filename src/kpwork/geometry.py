@@ -181,7 +181,9 @@ def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
-    """``T_world_cam`` of an OpenCV camera (x right, y down, z forward) at ``eye`` facing ``target``.
+    """``T_world_cam`` of an OpenCV camera (x right, y down, z ahead) at ``eye`` facing ``target``.
+
+    World and camera frames both right-handed; image up is as close to ``up`` as possible.
 
     Raises ``ValueError`` when ``eye == target`` or the viewing direction is parallel to ``up``.
     """

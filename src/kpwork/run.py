@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 from . import params as params_mod
-from .io import atomic_write_text, reports_dir, repo_root
+from .io import atomic_write_text, repo_root, reports_dir
 
 
 def run_stage(stem: str, profile: str = "default", params_file: str | Path | None = None) -> Path:

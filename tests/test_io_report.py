@@ -1,0 +1,44 @@
+import json
+
+import pytest
+
+from kpwork import io, params, report
+
+
+def test_atomic_dir_replaces_whole_or_leaves_old(tmp_path):
+    target = tmp_path / "out"
+    with io.atomic_dir(target) as d:
+        (d / "a.txt").write_text("1")
+    assert (target / "a.txt").read_text() == "1"
+    with pytest.raises(RuntimeError):
+        with io.atomic_dir(target) as d:
+            (d / "b.txt").write_text("half")
+            raise RuntimeError("crash")
+    assert sorted(p.name for p in target.iterdir()) == ["a.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary left behind
+
+
+def test_metrics_contract_and_index(tmp_path, monkeypatch):
+    monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path))
+    monkeypatch.setenv("KPWORK_PROFILE", "smoke")
+    P = params.load("01_camera_calibration", profile="smoke")
+    st = report.Stage("01_camera_calibration", P)
+    doc = st.finish({"fx_rel_err": 0.001, "rms_reproj_px": 0.5, "nan_metric": float("nan")})
+    on_disk = json.loads((tmp_path / "metrics" / "01_camera_calibration.json").read_text())
+    assert on_disk == doc
+    assert set(doc) == {"stage", "profile", "git_commit", "params", "elapsed_s", "metrics"}
+    assert doc["profile"] == "smoke" and doc["params"]["seed"] == P.seed
+    assert doc["metrics"]["nan_metric"] is None
+    page = report.build_index().read_text()
+    assert "fx_rel_err" in page and "seed 002 eq. 4.7" in page
+    assert "class='ok'>0.001<" in page and "class='bad'>0.5<" in page
+    df = report.comparison_table(doc)
+    assert df.set_index("metric").loc["rms_reproj_px", "meets"] is False or \
+        not df.set_index("metric").loc["rms_reproj_px", "meets"]
+
+
+@pytest.mark.parametrize("value, target, ok", [
+    (0.001, "<= 0.002", True), (0.003, "<= 0.002", False), (0.99, ">= 0.95", True),
+    (None, "<= 1", None), (1.0, None, None)])
+def test_check_target(value, target, ok):
+    assert report.check_target(value, target) is ok

@@ -1,0 +1,108 @@
+import ast
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from kpwork import params
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+
+
+def _parameters_cell_names(nb_path: Path) -> list[str]:
+    nb = json.loads(nb_path.read_text())
+    cells = [c for c in nb["cells"] if "parameters" in c.get("metadata", {}).get("tags", [])]
+    assert len(cells) == 1, f"{nb_path.name} needs exactly one cell tagged 'parameters'"
+    tree = ast.parse("".join(cells[0]["source"]))
+    names = []
+    for node in tree.body:
+        assert isinstance(node, ast.Assign), f"{nb_path.name}: parameters cell: assignments only"
+        names += [t.id for t in node.targets]
+        v = node.value.operand if isinstance(node.value, ast.UnaryOp) else node.value
+        assert isinstance(v, ast.Constant), f"{nb_path.name}: parameters must be scalars"
+    return names
+
+
+def test_there_are_notebooks():
+    assert NOTEBOOKS
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("profile", params.PROFILES)
+def test_yaml_keys_match_parameters_cell_and_schema(nb, profile):
+    names = _parameters_cell_names(nb)
+    values = yaml.safe_load(params.params_path(nb.stem, profile).read_text())
+    assert list(values) == names == params.keys(nb.stem)
+    params.load(nb.stem, profile=profile)  # every shipped YAML validates
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebooks_committed_without_outputs(nb):
+    for c in json.loads(nb.read_text())["cells"]:
+        if c["cell_type"] == "code":
+            assert not c.get("outputs") and not c.get("execution_count")
+            assert "def " not in "".join(c["source"]), "no functions in notebooks"
+
+
+STEM = "01_camera_calibration"
+
+
+def _good():
+    return yaml.safe_load(params.params_path(STEM, "smoke").read_text())
+
+
+@pytest.mark.parametrize("change, pattern", [
+    ({"n_veiws": 5}, r"unknown key 'n_veiws' \(value 5\)"),
+    ({"n_views": "ten"}, r"key 'n_views' has value 'ten': expected an integer"),
+    ({"n_views": 2.5}, r"'n_views' has value 2.5: expected an integer"),
+    ({"fix_k3": 1}, r"'fix_k3' has value 1: expected true or false"),
+    ({"n_views": True}, r"'n_views' has value True: expected an integer"),
+    ({"n_views": 1}, r"'n_views' has value 1: out of range \[3, 500\]"),
+    ({"k1": 3.0}, r"'k1' has value 3.0: out of range"),
+    ({"supersample": 2}, r"'supersample' has value 2: expected one of \[1, 3, 5\]"),
+    ({"views_ladder": "6, x"}, r"'views_ladder' has value '6, x': expected comma-separated"),
+    ({"views_ladder": "2, 6"}, r"'views_ladder' has value '2, 6': out of range"),
+])
+def test_bad_values_name_key_value_and_file(tmp_path, change, pattern):
+    values = _good()
+    values.update(change)
+    f = tmp_path / "p.yaml"
+    f.write_text(yaml.safe_dump(values))
+    with pytest.raises(params.ParamsError, match=pattern) as e:
+        params.load(STEM, f)
+    assert str(f) in str(e.value)
+
+
+def test_missing_key_and_bad_yaml(tmp_path):
+    values = _good()
+    del values["seed"]
+    f = tmp_path / "p.yaml"
+    f.write_text(yaml.safe_dump(values))
+    with pytest.raises(params.ParamsError, match=r"missing key\(s\) \['seed'\]"):
+        params.load(STEM, f)
+    f.write_text("seed: [")
+    with pytest.raises(params.ParamsError, match="not valid YAML"):
+        params.load(STEM, f)
+    with pytest.raises(params.ParamsError, match="unknown profile"):
+        params.load(STEM, profile="fast")
+
+
+def test_params_are_read_only_and_lists_parse():
+    P = params.load(STEM, profile="smoke")
+    with pytest.raises(AttributeError):
+        P.seed = 3
+    assert params.parse_list("0, 0.5,1") == [0.0, 0.5, 1.0]
+    assert params.parse_list("6, 10", int) == [6, 10]
+    with pytest.raises(ValueError):
+        params.parse_list("1.5", int)
+
+
+def test_cross_key_checks():
+    from kpwork.calibration import check_stage_params
+
+    values = _good()
+    values["view_distance_min_m"] = 0.9
+    with pytest.raises(params.ParamsError, match="view_distance_min_m = 0.9 must be below"):
+        check_stage_params(params.validate(STEM, values))
