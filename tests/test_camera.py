@@ -105,3 +105,14 @@ def test_rendered_sphere_lands_where_project_says(camera, rng, distorted, size):
             errs.append(np.hypot(xs.mean() - uv[0], ys.mean() - uv[1]))
     assert max(errs) < 0.5, errs
     assert np.mean(errs) < 0.2, errs
+
+
+def test_render_rejects_even_supersample_and_is_deterministic(camera):
+    cam = camera.copy(T_cam_world=geo.inverse(geo.look_at([0, -0.8, 0.3], [0, 0, 0.3])))
+    with Scene() as scene:
+        scene.add_box([0.05, 0.05, 0.05], geo.make_transform(np.eye(3), [0, 0, 0.3]))
+        with pytest.raises(ValueError, match="odd integer"):
+            scene.render(cam, supersample=2)
+        a, b = scene.render(cam, supersample=3), scene.render(cam, supersample=3)
+    assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.seg, b.seg)
+    assert (a.seg >= 0).any() and np.isclose(a.depth[a.seg >= 0].min(), 0.75, atol=0.01)
