@@ -19,7 +19,6 @@ import cv2
 import numpy as np
 import pybullet as pb
 
-from . import geometry as geo
 from .camera import Camera, depth_from_pybullet_buffer
 
 
@@ -260,7 +259,3 @@ def _pose_to_pybullet(T_world_obj: np.ndarray) -> tuple[list[float], list[float]
     q = Rotation.from_matrix(T[:3, :3]).as_quat()  # (x, y, z, w), pybullet's order
     return T[:3, 3].tolist(), q.tolist()
 
-
-def look_at_camera(camera: Camera, eye, target, up=(0.0, 0.0, 1.0)) -> Camera:
-    """A copy of ``camera`` placed at ``eye`` looking at ``target`` (world frame, m)."""
-    return camera.copy(T_cam_world=geo.inverse(geo.look_at(eye, target, up)))
