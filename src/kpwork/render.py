@@ -94,10 +94,10 @@ class Scene:
         object frame; texture pixel row 0 lies along ``y = 0`` and column 0 along ``x = 0``, so
         seen from the ``-z`` side (OpenCV board convention) the image appears unmirrored.
 
-        ``grid = (nx, ny)`` splits the quad into nx x ny cells. The TinyRenderer interpolates
-        texture coordinates affinely in screen space (no perspective correction), so a tilted
-        quad shows its texture warped by up to a pixel in its interior; points on the grid's
-        vertices are exact. Boards put a vertex on every square corner.
+        ``grid = (nx, ny)`` splits the quad into nx x ny cells. Boards put a vertex on every
+        square corner, so their corners are placed by projected vertices whatever the
+        renderer's texture interpolation does between them (a precaution: on ChArUco renders
+        the measured corner error was the same with one cell and with a cell per square).
         """
         texture_rgb = np.ascontiguousarray(texture_rgb)
         if texture_rgb.ndim != 3 or texture_rgb.shape[2] != 3 or texture_rgb.dtype != np.uint8:
