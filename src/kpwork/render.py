@@ -246,8 +246,8 @@ def _distortion_maps(key: tuple, s: int):  # cached per intrinsics, pose-free
                 (s * (v - lo_y + 0.5) - 0.5).astype(np.float32))
 
     u_lo, v_lo = undist(1)
-    # depth and segmentation take the nearest pinhole sample; round here rather than trust
-    # cv2.remap's INTER_NEAREST rounding, which left a half-pixel bias in mask centroids
+    # depth and segmentation take the nearest pinhole sample; the maps are rounded here so
+    # that the nearest-sample rule is ours (np.round), not an implementation detail of remap
     near = tuple(np.round(m).astype(np.float32) for m in to_pin(u_lo, v_lo))
     return pin, to_pin(u_hi, v_hi), near
 
