@@ -105,11 +105,8 @@ stereo_err"""))
 cells.append(code("""est0 = mono.camera
 est1 = mono1.camera.copy(T_cam_world=stereo.T_cam1_cam0)
 df_tri = cal.triangulation_study(true, cam1_true, est0, est1, P.triang_n_points, (P.triang_depth_min_m, P.triang_depth_max_m), params.parse_list(P.triang_noise_ladder_px), rng)
-fig, ax = plt.subplots(figsize=(6, 4))
-ax.plot(df_tri.noise_px, df_tri.mean_mm_cv2, "o-", label="cv2.triangulatePoints (mean)")
-ax.plot(df_tri.noise_px, df_tri.mean_mm_colmap, "s--", label="pycolmap.triangulate_point (mean)")
-ax.set_xlabel("pixel noise (px)"); ax.set_ylabel("3D error (mm)"); ax.grid(alpha=0.3); ax.legend()
-stage.figure(fig, "triangulation")
+ax = report.line_plot(df_tri, "noise_px", ["mean_mm_cv2", "mean_mm_colmap"], "pixel noise (px)", "mean 3D error (mm)", "cv2.triangulatePoints vs pycolmap.triangulate_point")
+stage.figure(ax.figure, "triangulation")
 df_tri"""))
 cells.append(md("""## c. Camera-to-robot-base extrinsics (`T_cam_base`, the seeds' `g_cw`)
 

@@ -12,7 +12,10 @@ columns, y along its rows (down the printed image), z into the board; the printe
 
 from __future__ import annotations
 
+import functools
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -20,6 +23,8 @@ from tqdm.auto import tqdm
 
 from . import geometry as geo
 from .camera import Camera
+from .io import atomic_write_text
+from .pose import triangulate_colmap, triangulate_cv2
 from .render import Light, Scene
 
 
@@ -105,9 +110,8 @@ class CharucoBoard:
         return (self.squares_x, self.squares_y)
 
     def cv_board(self) -> cv2.aruco.CharucoBoard:
-        d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
-        return cv2.aruco.CharucoBoard((self.squares_x, self.squares_y), self.square_m,
-                                      self.marker_m, d)
+        """The OpenCV board (built once per board definition)."""
+        return _cv_charuco(self)
 
     def object_points(self) -> np.ndarray:
         """Chessboard corners (N, 3) in the board frame, indexed by ChArUco id."""
@@ -123,11 +127,23 @@ class CharucoBoard:
         """Sub-pixel corners ``(uv (N, 2), ids (N,))``; ``None`` when fewer than 6 are found."""
         # The detector's own corner estimate is used as it is: an extra cv2.cornerSubPix with
         # a window that reaches the markers' black borders biased corners by 0.1-0.2 px here.
-        corners, ids, _, _ = cv2.aruco.CharucoDetector(self.cv_board()).detectBoard(gray)
+        corners, ids, _, _ = _charuco_detector(self).detectBoard(gray)
         if ids is None or len(ids) < 6:
             return None
         uv = corners.reshape(-1, 2)
         return uv.reshape(-1, 2).astype(np.float64), ids.ravel().astype(int)
+
+
+@functools.lru_cache(maxsize=8)
+def _cv_charuco(board: CharucoBoard) -> cv2.aruco.CharucoBoard:
+    d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, board.dictionary))
+    return cv2.aruco.CharucoBoard((board.squares_x, board.squares_y), board.square_m,
+                                  board.marker_m, d)
+
+
+@functools.lru_cache(maxsize=8)
+def _charuco_detector(board: CharucoBoard) -> cv2.aruco.CharucoDetector:
+    return cv2.aruco.CharucoDetector(_cv_charuco(board))
 
 
 Board = Checkerboard | CharucoBoard
@@ -168,13 +184,13 @@ def sample_board_poses(board: Board, cameras: Camera | list[Camera], n: int,
     outline = np.array([[0, 0, 0], [w, 0, 0], [w, h, 0], [0, h, 0]], float)
     centre = np.array([w / 2, h / 2, 0.0])
     T_world_cam0 = cams[0].T_world_cam
+    W0, H0 = cams[0].width, cams[0].height
     poses: list[np.ndarray] = []
     for _ in range(max_tries):
         if len(poses) == n:
             break
-        W0, H0 = cams[0].width, cams[0].height
         uv = rng.uniform([0.1 * W0, 0.1 * H0], [0.9 * W0, 0.9 * H0])
-        ray = cams[0].copy(T_cam_world=np.eye(4)).rays(uv[None])[0]
+        ray = cams[0].rays(uv[None])[0]  # camera-frame ray: the camera's pose does not enter
         d = rng.uniform(*distance_m)
         axis = rng.normal(size=2)
         axis = np.array([*axis / np.linalg.norm(axis), 0.0])
@@ -301,6 +317,9 @@ def calibrate_mono(board: Board, det: Detections, image_size: tuple[int, int],
                                ** 2, axis=1)))
         for T, o, u in zip(Ts, obj, img, strict=True)])
     return MonoResult(cam, float(rms), per_view, Ts, list(det.names), list(det.skipped))
+
+
+INTRINSIC_ERRORS = ("fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err")
 
 
 def intrinsics_errors(est: Camera, true: Camera) -> dict[str, float]:
@@ -430,7 +449,7 @@ def stereo_rig(cam0: Camera, baseline_m: float, toe_in_deg: float,
 
 def _f_err(est: Camera, true: Camera) -> dict[str, float]:
     e = intrinsics_errors(est, true)
-    return {k: e[k] for k in ("fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err")}
+    return {k: e[k] for k in INTRINSIC_ERRORS}
 
 
 def views_study(board: Board, det: Detections, true: Camera, ladder: list[int], repeats: int,
@@ -480,8 +499,6 @@ def triangulation_study(true0: Camera, true1: Camera, est0: Camera, est1: Camera
     level: mean / median / p95 error in mm per method.
     """
     import pandas as pd
-
-    from .pose import triangulate_colmap, triangulate_cv2
 
     uv = rng.uniform([0, 0], [true0.width - 1, true0.height - 1], size=(n_points, 2))
     depth = rng.uniform(*depth_m, size=n_points)
@@ -542,8 +559,7 @@ def intrinsics_table(results: dict[str, MonoResult], true: Camera):
 
 
 def mono_metrics(res: MonoResult, true: Camera, suffix: str = "") -> dict[str, float]:
-    e = intrinsics_errors(res.camera, true)
-    out = {f"{k}{suffix}": e[k] for k in ("fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err")}
+    out = {f"{k}{suffix}": v for k, v in _f_err(res.camera, true).items()}
     out[f"rms_reproj_px{suffix}"] = res.rms_px
     out[f"lens_max_disp_px{suffix}"] = max_distortion_displacement_px(res.camera, true)
     out[f"n_views_used{suffix}"] = len(res.used)
@@ -585,17 +601,10 @@ def triangulation_metrics(df) -> dict[str, float]:
 
 def save_stereo(path, cam0: Camera, cam1: Camera) -> None:
     """Write a stereo pair (both cameras, camera 0 at the origin) as one JSON, atomically."""
-    import json
-
-    from .io import atomic_write_text
-
     atomic_write_text(path, json.dumps({"cam0": cam0.to_dict(), "cam1": cam1.to_dict()},
                                        indent=2))
 
 
 def load_stereo(path) -> tuple[Camera, Camera]:
-    import json
-    from pathlib import Path
-
     d = json.loads(Path(path).read_text())
     return Camera.from_dict(d["cam0"]), Camera.from_dict(d["cam1"])

@@ -135,16 +135,20 @@ class Camera:
                                    tol_px / max(self.fx, self.fy))
         return self._normalized_to_pixels(xn)
 
+    def normalize(self, uv: np.ndarray) -> np.ndarray:
+        """Distorted pixels (..., 2) -> undistorted normalized coordinates (X/Z, Y/Z), (..., 2)."""
+        return _undistort_normalized(self._pixels_to_normalized(uv), self.dist, 20, 1e-12)
+
     def unproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """Distorted pixels (..., 2) and camera-frame depth Z (...) in m -> world points (...,3)."""
-        xn = _undistort_normalized(self._pixels_to_normalized(uv), self.dist, 20, 1e-12)
+        xn = self.normalize(uv)
         depth = np.asarray(depth, dtype=float)
         P_cam = np.concatenate([xn * depth[..., None], depth[..., None]], axis=-1)
         return geo.transform_points(self.T_world_cam, P_cam)
 
     def rays(self, uv: np.ndarray) -> np.ndarray:
         """Unit bearing vectors (..., 3) in the camera frame for distorted pixels (..., 2)."""
-        xn = _undistort_normalized(self._pixels_to_normalized(uv), self.dist, 20, 1e-12)
+        xn = self.normalize(uv)
         r = np.concatenate([xn, np.ones_like(xn[..., :1])], axis=-1)
         return r / np.linalg.norm(r, axis=-1, keepdims=True)
 

@@ -13,11 +13,6 @@ import pycolmap
 from .camera import Camera
 
 
-def _normalized(camera: Camera, uv: np.ndarray) -> np.ndarray:
-    r = camera.rays(np.asarray(uv, dtype=float))
-    return r[..., :2] / r[..., 2:3]
-
-
 def triangulate_cv2(cam0: Camera, cam1: Camera, uv0: np.ndarray, uv1: np.ndarray) -> np.ndarray:
     """Linear (DLT) triangulation with ``cv2.triangulatePoints``.
 
@@ -30,8 +25,8 @@ def triangulate_cv2(cam0: Camera, cam1: Camera, uv0: np.ndarray, uv1: np.ndarray
     -------
     (N, 3) points in the world frame.
     """
-    x0 = _normalized(cam0, uv0).T.astype(np.float64)  # (2, N)
-    x1 = _normalized(cam1, uv1).T.astype(np.float64)
+    x0 = cam0.normalize(uv0).T  # (2, N)
+    x1 = cam1.normalize(uv1).T
     X = cv2.triangulatePoints(cam0.T_cam_world[:3], cam1.T_cam_world[:3], x0, x1)  # (4, N)
     return (X[:3] / X[3]).T
 
@@ -42,8 +37,8 @@ def triangulate_colmap(cam0: Camera, cam1: Camera, uv0: np.ndarray,
 
     A point pycolmap cannot triangulate (e.g. behind a camera) comes back NaN.
     """
-    x0 = _normalized(cam0, uv0)
-    x1 = _normalized(cam1, uv1)
+    x0 = cam0.normalize(uv0)
+    x1 = cam1.normalize(uv1)
     P0, P1 = cam0.T_cam_world[:3], cam1.T_cam_world[:3]
     out = np.full((len(x0), 3), np.nan)
     for i, (a, b) in enumerate(zip(x0, x1, strict=True)):

@@ -58,7 +58,6 @@ class Stage:
     def describe(self) -> str:
         """One paragraph of provenance for the setup cell's output."""
         import cv2
-        import pybullet  # noqa: F401  (version printed by pybullet on import)
         import scipy
 
         return (f"stage {self.stem} | profile {profile()} | commit {self.commit} | "
