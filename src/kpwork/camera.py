@@ -224,6 +224,19 @@ class Camera:
         K[1, 2] = s * (K[1, 2] + 0.5) - 0.5
         return self.copy(K=K, width=round(self.width * s), height=round(self.height * s))
 
+    def crop(self, x0: int, y0: int, width: int, height: int) -> Camera:
+        """The camera of the window ``[x0, x0 + width) x [y0, y0 + height)`` of this image.
+
+        Pixel (u, v) of the crop is pixel (u + x0, v + y0) here; the distortion is the same
+        function of normalized coordinates, so the crop sees exactly what this camera sees.
+        """
+        if width < 1 or height < 1:
+            raise ValueError(f"crop size must be positive, got {width}x{height}")
+        K = self.K.copy()
+        K[0, 2] -= x0
+        K[1, 2] -= y0
+        return self.copy(K=K, width=int(width), height=int(height))
+
     # ------------------------------------------------------------------ I/O
     def to_dict(self) -> dict:
         return {

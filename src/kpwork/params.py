@@ -2,7 +2,7 @@
 
 The schema of every stage is data: ``assets/params_schema.yaml`` lists, per notebook stem,
 each key with its type (``int``, ``float``, ``bool``, ``str``, ``path``, ``int_list``,
-``float_list``; lists are comma-separated strings so that the parameters cell holds scalars
+``float_list``, ``str_list``; lists are comma-separated strings so that the parameters cell holds scalars
 only), an optional range (``min``/``max``) or set of ``choices``, and a one-line ``doc``.
 
 An unknown key, a missing key, a wrong type or an out-of-range value raises
@@ -139,6 +139,18 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
         if "choices" in spec and value not in spec["choices"]:
             fail(f"expected one of {spec['choices']}")
         return
+    elif t == "str_list":
+        if not isinstance(value, str):
+            fail("expected a comma-separated string such as \"a, b\"")
+        items = parse_list(value, str)
+        if not items:
+            fail("expected at least one value")
+        bad = [x for x in items if "choices" in spec and x not in spec["choices"]]
+        if bad:
+            fail(f"{bad[0]!r} is not one of {spec['choices']}")
+        if len(set(items)) != len(items):
+            fail("a value is repeated")
+        return
     elif t in ("int_list", "float_list"):
         if not isinstance(value, str):
             fail("expected a comma-separated string such as \"1, 2, 3\"")
@@ -158,11 +170,11 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
 
 
 def parse_list(text: str, kind: type = float) -> list:
-    """``"1, 2.5, 4"`` -> ``[1.0, 2.5, 4.0]`` (``kind`` int rejects non-integers)."""
+    """``"1, 2.5, 4"`` -> ``[1.0, 2.5, 4.0]`` (``kind`` int rejects non-integers, str keeps words)."""
     out = []
     for part in text.split(","):
         part = part.strip()
         if not part:
             continue
-        out.append(int(part) if kind is int else float(part))
+        out.append(part if kind is str else int(part) if kind is int else float(part))
     return out

@@ -203,6 +203,40 @@ class Scene:
                         borderMode=cv2.BORDER_CONSTANT, borderValue=-1).astype(np.int32)
         return Frame(rgb=rgb, depth=depth, seg=seg)
 
+    def render_window(self, camera: Camera, window: tuple[int, int, int, int],
+                      supersample: int = 3, near: float = 0.02, far: float = 10.0,
+                      light: Light | None = None) -> np.ndarray:
+        """RGB of the window ``(x0, y0, w, h)`` of :meth:`render`'s image, (h, w, 3) uint8.
+
+        The same samples as the full render (the full image's remap tables, sliced), but
+        pybullet rasterises only the part of the pinhole canvas the window needs: a cheap way
+        to supersample a small region, e.g. around a marker.
+        """
+        s = int(supersample)
+        if s < 1 or s % 2 == 0:
+            raise ValueError(f"supersample must be an odd integer >= 1, got {supersample}")
+        x0, y0, w, h = (int(v) for v in window)
+        if w < 1 or h < 1 or x0 < 0 or y0 < 0 or x0 + w > camera.width or y0 + h > camera.height:
+            raise ValueError(f"window {window} is not inside the {camera.width}x{camera.height} "
+                             "image")
+        if camera.has_distortion:
+            pin, maps_hi, _ = _distortion_maps(_camera_key(camera), s)
+            mx = maps_hi[0][y0 * s:(y0 + h) * s, x0 * s:(x0 + w) * s]
+            my = maps_hi[1][y0 * s:(y0 + h) * s, x0 * s:(x0 + w) * s]
+        else:
+            pin = camera.scaled(s)
+            mx, my = np.meshgrid(np.arange(x0 * s, (x0 + w) * s, dtype=np.float32),
+                                 np.arange(y0 * s, (y0 + h) * s, dtype=np.float32))
+        bx0, by0 = max(int(np.floor(mx.min())) - 2, 0), max(int(np.floor(my.min())) - 2, 0)
+        bx1 = min(int(np.ceil(mx.max())) + 2, pin.width - 1)
+        by1 = min(int(np.ceil(my.max())) + 2, pin.height - 1)
+        sub = pin.crop(bx0, by0, bx1 - bx0 + 1, by1 - by0 + 1).copy(
+            T_cam_world=camera.T_cam_world)
+        frame = self.render_pinhole(sub, near, far, light)
+        rgb_hi = cv2.remap(frame.rgb, mx - bx0, my - by0, interpolation=cv2.INTER_LINEAR,
+                           borderMode=cv2.BORDER_CONSTANT, borderValue=self.background_rgb)
+        return rgb_hi if s == 1 else cv2.resize(rgb_hi, (w, h), interpolation=cv2.INTER_AREA)
+
 
 def _camera_key(camera: Camera) -> tuple:
     return (tuple(camera.K.ravel()), tuple(camera.dist), camera.width, camera.height)
@@ -259,3 +293,73 @@ def _pose_to_pybullet(T_world_obj: np.ndarray) -> tuple[list[float], list[float]
     q = Rotation.from_matrix(T[:3, :3]).as_quat()  # (x, y, z, w), pybullet's order
     return T[:3, 3].tolist(), q.tolist()
 
+
+
+# ---------------------------------------------------------------------- robots with markers
+_HIDDEN = np.eye(4)
+_HIDDEN[:3, 3] = (0.0, 0.0, -1000.0)  # where a marker goes when the clean image is rendered
+
+
+class PairRenderer:
+    """Renders a robot with its ArUco markers and, for the same configuration, without them.
+
+    One pybullet client holds the robot and one textured quad per marker. For the clean image
+    the quads are moved far out of view; nothing else changes between the two renders, so the
+    clean image is the exact ground truth of what the markers hide.
+    """
+
+    def __init__(self, spec, background_rgb=(96, 104, 112), cell_px: int = 16) -> None:
+        from . import markers as mk
+        from .robots import PybulletRobot
+
+        self.scene = Scene(background_rgb)
+        self.spec = spec
+        self.robot = PybulletRobot(spec, self.scene.client)
+        self.marker_bodies: list[int] = []
+        self._T_centre_quad = []
+        for m in spec.markers:
+            tex = mk.texture(m.aruco_id, spec.aruco_dict, m.border_cells, cell_px)
+            side = mk.quad_side(m.side_m, spec.aruco_dict, m.border_cells)
+            cells = tex.shape[0] // cell_px
+            body = self.scene.add_textured_quad(tex, (side, side), _HIDDEN, grid=(cells, cells))
+            T = np.eye(4)
+            T[:2, 3] = -side / 2  # the quad's origin is its corner; the marker frame its centre
+            self.marker_bodies.append(body)
+            self._T_centre_quad.append(T)
+
+    def __enter__(self) -> PairRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.scene.close()
+
+    def pose(self, q: np.ndarray, markers: bool = True) -> np.ndarray:
+        """Pose the robot and (or, with ``markers=False``, hide) its markers.
+
+        Returns the (M, 4, 4) world poses of the marker centres.
+        """
+        self.robot.set_q(q)
+        T_wm = self.robot.T_world_markers()
+        self.show_markers(T_wm if markers else None)
+        return T_wm
+
+    def show_markers(self, T_world_markers: np.ndarray | None) -> None:
+        """Put the marker quads at these centre poses, or out of view for ``None``."""
+        for k, body in enumerate(self.marker_bodies):
+            T = _HIDDEN if T_world_markers is None else T_world_markers[k] @ self._T_centre_quad[k]
+            self.scene.set_pose(body, T)
+
+    def render(self, camera: Camera, light: Light | None = None, supersample: int = 1,
+               background_rgb: tuple[int, int, int] | None = None) -> Frame:
+        """Render the scene as it is posed now (see :meth:`pose`)."""
+        if background_rgb is not None:
+            self.scene.background_rgb = tuple(int(c) for c in background_rgb)
+        return self.scene.render(camera, supersample=supersample, light=light)
+
+    def render_window(self, camera: Camera, window, supersample: int = 3,
+                      light: Light | None = None) -> np.ndarray:
+        """RGB of a window of the image as posed now; see :meth:`Scene.render_window`."""
+        return self.scene.render_window(camera, window, supersample, light=light)
