@@ -4,7 +4,7 @@ Placement is data; this script only derives the numbers from a few readable choi
 marker, the link it is glued to and a point (world x, z) on that link in a reference
 configuration seen from the camera side (-y). A ray along +y finds the link's surface there
 (pybullet rayTest on the collision shape); the marker is put `standoff` in front of it, facing
--y, its top edge along +x. Run: .venv/bin/python tools/place_markers.py
+-y, its top edge along +x turned by IN_PLANE_TURN_RAD. Run: .venv/bin/python tools/place_markers.py
 """
 from pathlib import Path
 
@@ -17,6 +17,11 @@ from kpwork import geometry as geo
 from kpwork.robots import ASSETS, PybulletRobot, load_spec
 
 STANDOFF_M = 0.004
+# markers are glued turned by this angle about their normal: a marker whose edges stay parallel
+# to the image axes (on a link that only translates or yaws) has aliased edges whose error does
+# not average out along the edge; measured on the excavator's body marker: 0.29 px mean centre
+# error upright, against 0.09 px on the boom's marker that the boom's motion turns
+IN_PLANE_TURN_RAD = 0.35
 CHOICES = {
     "panda": dict(q_ref=[0.3, -1.8, 2.0], side_m=0.08, ids=[0, 1, 2, 3], markers=[
         ("base_kp", "panda_link1", (0.0, 0.20)),
@@ -24,7 +29,7 @@ CHOICES = {
         ("forearm_kp", "panda_link5", (0.44, 0.52)),
         ("ee_kp", "panda_hand", (0.622, 0.36)),
     ]),
-    "excavator": dict(q_ref=[0.0, 0.0, 0.7, 1.3], side_m=0.035, ids=[10, 11, 12, 13], markers=[
+    "excavator": dict(q_ref=[0.0, 0.0, 0.7, 1.3], side_m=0.04, ids=[10, 11, 12, 13], markers=[
         ("body_kp", "body_link", None),
         ("boom_kp", "arm_link", None),
         ("stick_kp", "wrist_link", None),
@@ -32,7 +37,7 @@ CHOICES = {
     ]),
 }
 # excavator points in link frames (x along the link, z up in the link's plane), on the -y face
-EXCAVATOR_LINK_POINTS = {"body_link": (-0.06, 0.04), "arm_link": (0.17, 0.0),
+EXCAVATOR_LINK_POINTS = {"body_link": (0.0, 0.04), "arm_link": (0.17, 0.0),
                          "wrist_link": (0.09, 0.0), "bucket_link": (0.045, 0.025)}
 
 
@@ -56,7 +61,8 @@ def place(name: str, c: dict) -> dict:
             y = hit[3][1] - STANDOFF_M
             T_wm = np.eye(4)
             # marker x along world +x, marker y along world -z (image rows go down), z = +y
-            T_wm[:3, :3] = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=float)
+            T_wm[:3, :3] = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=float) \
+                @ Rotation.from_rotvec([0, 0, IN_PLANE_TURN_RAD]).as_matrix()
             T_wm[:3, 3] = [xz[0], y, xz[1]]
             T_lm = geo.inverse(T_wl) @ T_wm
             rpy = Rotation.from_matrix(T_lm[:3, :3]).as_euler("xyz")

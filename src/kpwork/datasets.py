@@ -71,7 +71,7 @@ class GenConfig:
     background_rgb: tuple = (96, 104, 112)
     min_side_px: float = 15.0
     max_normal_deg: float = 60.0
-    min_visible_frac: float = 0.95
+    min_visible_frac: float = 0.999
     margin_px: float = 12.0
     trajectory_waypoints: int = 6
 
@@ -366,15 +366,18 @@ class _Worker:
         refined = {}
         s = cfg.label_supersample
         if s > 1 and det:
-            boxes = {i: _window(c, cam.width, cam.height, 0.5 * _side(c) + 4) for i, c in det.items()}
-            for win, ids in merge_windows(boxes, spec.render_overhead_px):
-                x0, y0, w, h = win
-                t_r = time.perf_counter()
-                crop = self.pr.render_window(cam, win, s, light)
-                t_render += time.perf_counter() - t_r
-                crop = _add_noise(crop, None if noise is None else noise[y0:y0 + h, x0:x0 + w])
-                d2 = mk.detect(crop, spec.aruco_dict)
-                refined.update({i: d2[i] + [x0, y0] for i in ids if i in d2})
+            for pad_scale in (0.5, 1.0):  # a marker the first window misses gets a wider one
+                todo = {i: c for i, c in det.items() if i not in refined}
+                boxes = {i: _window(c, cam.width, cam.height, pad_scale * _side(c) + 4)
+                         for i, c in todo.items()}
+                for win, ids in merge_windows(boxes, spec.render_overhead_px):
+                    x0, y0, w, h = win
+                    t_r = time.perf_counter()
+                    crop = self.pr.render_window(cam, win, s, light)
+                    t_render += time.perf_counter() - t_r
+                    crop = _add_noise(crop, None if noise is None else noise[y0:y0 + h, x0:x0 + w])
+                    d2 = mk.detect(crop, spec.aruco_dict)
+                    refined.update({i: d2[i] + [x0, y0] for i in ids if i in d2})
         corners_det = {i: refined.get(i, c) for i, c in det.items()}
 
         self.pr.show_markers(None)

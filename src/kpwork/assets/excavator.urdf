@@ -20,7 +20,7 @@ workbook renders and solves kinematics, it does not simulate the arm's dynamics.
   <material name="cab"><color rgba="0.30 0.55 0.80 1"/></material>
   <material name="boom"><color rgba="0.90 0.55 0.05 1"/></material>
   <material name="stick"><color rgba="0.80 0.25 0.15 1"/></material>
-  <material name="bucket"><color rgba="0.55 0.58 0.62 1"/></material>
+  <material name="bucket"><color rgba="0.30 0.32 0.36 1"/></material>
 
   <link name="base_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>

@@ -19,7 +19,7 @@ panda:
     - -0.133
     rpy:
     - -1.570796
-    - 0.0
+    - 0.35
     - 0.0
   - name: shoulder_kp
     link: panda_link3
@@ -31,7 +31,7 @@ panda:
     - -0.0689
     rpy:
     - -1.570796
-    - -0.3
+    - 0.05
     - -0.0
   - name: forearm_kp
     link: panda_link5
@@ -43,7 +43,7 @@ panda:
     - -0.10714
     rpy:
     - 1.570796
-    - -1.041593
+    - -1.391593
     - 3.141593
   - name: ee_kp
     link: panda_hand
@@ -55,7 +55,7 @@ panda:
     - 0.01257
     rpy:
     - 1.570796
-    - 0.1
+    - -0.25
     - 0.000398
 excavator:
   dictionary: DICT_4X4_50
@@ -68,48 +68,48 @@ excavator:
   - name: body_kp
     link: body_link
     id: 10
-    side_m: 0.035
+    side_m: 0.04
     xyz:
-    - -0.06
+    - 0.0
     - -0.104
     - 0.04
     rpy:
     - -1.570796
-    - 0.0
+    - 0.35
     - 0.0
   - name: boom_kp
     link: arm_link
     id: 11
-    side_m: 0.035
+    side_m: 0.04
     xyz:
     - 0.17
     - -0.024
     - -0.0
     rpy:
     - -1.570796
-    - 0.447
+    - 0.797
     - 0.0
   - name: stick_kp
     link: wrist_link
     id: 12
-    side_m: 0.035
+    side_m: 0.04
     xyz:
     - 0.09
     - -0.0215
     - 0.0
     rpy:
     - -1.570796
-    - -1.453
+    - -1.103
     - 0.0
   - name: bucket_kp
     link: bucket_link
     id: 13
-    side_m: 0.035
+    side_m: 0.04
     xyz:
     - 0.045
     - -0.039
     - 0.025
     rpy:
     - -1.570796
-    - -1.353
+    - -1.003
     - 0.0

@@ -19,7 +19,9 @@ excavator:
   urdf: excavator.urdf
   active_joints: [joint_1, joint_2, joint_3, joint_4]
   held: {}
-  sample_range: [[-0.5, 0.5], [-0.17, 0.40], [0.24, 1.24], [0.30, 2.47]]
-  base_xyz: [-0.25, -0.68, 0.22]
-  base_rpy: [0.0, 0.0, 0.0]
+  sample_range: [[-0.4, 0.4], [-0.17, 0.40], [0.24, 1.24], [0.30, 2.47]]
+  # turned 0.45 rad towards the camera: swing then moves keypoints across the image, not only
+  # along the line of sight, so all four joints are observed
+  base_xyz: [-0.22, -0.62, 0.22]
+  base_rpy: [0.0, 0.0, -0.45]
   render_overhead_px: 4500
