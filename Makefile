@@ -20,7 +20,7 @@ RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration
+.PHONY: all reproduce test unit smoke lab index clean venv calibration solvepnp
 
 all: reproduce
 
@@ -37,7 +37,13 @@ $(call METRICS,01_camera_calibration): $(call STAGE_DEPS,01_camera_calibration)
 
 calibration: $(call METRICS,01_camera_calibration)
 
-STAGES := calibration
+# 06 renders its own scene: it reads no file of 01-05
+$(call METRICS,06_solvepnp_failure): $(call STAGE_DEPS,06_solvepnp_failure)
+	$(call RUN,06_solvepnp_failure)
+
+solvepnp: $(call METRICS,06_solvepnp_failure)
+
+STAGES := calibration solvepnp
 
 reproduce: $(STAGES)
 	$(MAKE) index PROFILE=$(PROFILE)

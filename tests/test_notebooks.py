@@ -16,6 +16,12 @@ REQUIRED = {
         "fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err", "rms_reproj_px",
         "stereo_baseline_err_mm", "stereo_rot_err_deg", "extrinsic_trans_err_mm",
         "extrinsic_rot_err_deg", "elapsed_s"],
+    "06_solvepnp_failure": [
+        *(f"repro_lateral_err_cm_paper_setup_{loc}" for loc in
+          ("dock", "amcl", "left_close", "left_far", "right_close", "right_far", "mean")),
+        "repro_flip_rate_iterative", "recommended_flip_rate", "recommended_lateral_rmse_over_crlb",
+        "recommended_lateral_rmse_cm_1px_0p5m", "recommended_lateral_rmse_cm_1px_1p5m",
+        "elapsed_s"],
 }
 
 

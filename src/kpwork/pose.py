@@ -46,3 +46,6 @@ def triangulate_colmap(cam0: Camera, cam1: Camera, uv0: np.ndarray,
         if X is not None:
             out[i] = np.asarray(X).ravel()
     return out
+
+# PnP lives in pnp.py; re-exported here, where DESIGN.md places it
+from kpwork.pnp import PnPError, PnPResult, crlb, solve_colmap, solve_pnp, solve_pnp_all, solve_pnp_recommended  # noqa: E402,F401,E501,I001

@@ -16,3 +16,19 @@
   extrinsic_trans_err_mm: {target: "<= 2.0", paper: "g_cw by checkerboard + Vicon, error not reported", source: "seed 002 §4.1.2 eq. 4.11"}
   extrinsic_rot_err_deg: {target: "<= 0.1", paper: "not reported", source: "seed 002 §4.1.2"}
   elapsed_s: {target: "<= 180", paper: "", source: "issue: default profile on a 2-core CPU"}
+
+06_solvepnp_failure:
+  repro_lateral_err_cm_paper_setup_dock: {paper: "10-50 cm lateral error (all locations)", source: "seed 004 §4 Fig. 2, abstract"}
+  repro_lateral_err_cm_paper_setup_amcl: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
+  repro_lateral_err_cm_paper_setup_left_close: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
+  repro_lateral_err_cm_paper_setup_left_far: {paper: "10-50 cm; estimates close to those at amcl", source: "seed 004 §4 Fig. 2"}
+  repro_lateral_err_cm_paper_setup_right_close: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
+  repro_lateral_err_cm_paper_setup_right_far: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
+  repro_lateral_err_cm_paper_setup_mean: {paper: "10-50 cm, systematic", source: "seed 004 abstract, §5"}
+  repro_flip_rate_iterative: {paper: "'almost all' ITERATIVE estimates point-reflected", source: "seed 004 §4 Fig. 2"}
+  recommended_flip_rate: {target: "<= 0", paper: "not reported (no working estimator)", source: "issue 7: >= 1000 trials at 1-4 px"}
+  recommended_lateral_rmse_over_crlb: {target: "<= 1.2", paper: "not reported", source: "issue 7: 1 px noise at the six locations"}
+  recommended_lateral_rmse_cm_1px_0p5m: {paper: "not reported (robot never docked)", source: "issue 7"}
+  recommended_lateral_rmse_cm_1px_1p5m: {paper: "not reported", source: "issue 7"}
+  recommended_mc_trials: {target: ">= 1000", paper: "", source: "issue 7"}
+  elapsed_s: {paper: "", source: "issue 7: default profile, a few minutes on a 2-core CPU"}

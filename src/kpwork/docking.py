@@ -1,0 +1,441 @@
+"""Seed 004's docking scene: the logo board, a C920-like camera on a mobile base, the six
+test locations, rendering, box corners from segmentation, and pose-error bookkeeping.
+
+Frames (``T_a_b`` maps b into a):
+
+* world ``W``: on the floor directly below the board centre; x to the right along the board
+  (as a robot facing it sees it), y into the board, z up.
+* board ``B`` (seed 004's ``K_logo``): origin at the board's upper-left corner, x right, y down,
+  z into the board; the logos lie in z = 0 (a raised logo at z = -raise), the board face at
+  z = +1 mm behind them. This is OpenCV's object convention, so ``solvePnP``'s ``tvec`` is the
+  board origin in camera coordinates.
+* base: x forward, y left, z up (REP 103), its origin on the floor under the camera, so the
+  docking pose (lateral x, range, yaw) of base and camera coincide. The husky body is drawn
+  behind that point.
+* camera: OpenCV (x right, y down, z ahead) at ``cam_height_m``, looking along base x.
+
+Docking pose: ``lateral`` = world x of the base, ``range`` = its distance in front of the board
+plane (-y), ``yaw`` = heading, 0 facing the board squarely, positive turning left.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import pandas as pd
+import pybullet as pb
+from tqdm.auto import tqdm
+
+from . import geometry as geo
+from . import pnp
+from .camera import Camera
+from .render import Frame, Scene
+
+LOCATIONS = ("dock", "amcl", "left_close", "left_far", "right_close", "right_far")
+_R_W_B = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # columns: board x, y, z in W
+_R_BASE_CAM = np.array([[0.0, 0, 1], [-1.0, 0, 0], [0, -1.0, 0]])  # columns: cam x, y, z
+_HUSKY_BEHIND_M = 0.52  # husky base_link spans x in [-0.505, 0.505]: its front stays behind
+
+
+@dataclass(frozen=True)
+class Target:
+    """The board with three logos (seed 004 Fig. 1); sizes in m.
+
+    ``logo_xy_m`` (3, 2): upper-left corner of each logo in the board frame, in the order the
+    PnP correspondences use (upper-left logo, upper-right logo, lower logo).
+    ``raised`` : index of the logo raised ``raise_m`` off the board towards the camera (seed
+    004 raised the upper-right one), or -1 for the coplanar target.
+    """
+
+    board_w_m: float = 0.20
+    board_h_m: float = 0.15
+    logo_w_m: float = 0.09
+    logo_h_m: float = 0.03
+    logo_xy_m: tuple = ((0.005, 0.02), (0.105, 0.02), (0.055, 0.10))
+    raised: int = 1
+    raise_m: float = 0.02
+    board_top_m: float = 0.47
+
+    def scaled(self, s: float) -> Target:
+        """The same layout ``s`` times larger (board, logos and the raise)."""
+        return Target(self.board_w_m * s, self.board_h_m * s, self.logo_w_m * s,
+                      self.logo_h_m * s, tuple((x * s, y * s) for x, y in self.logo_xy_m),
+                      self.raised, self.raise_m * s, self.board_top_m)
+
+    def coplanar(self) -> Target:
+        return Target(self.board_w_m, self.board_h_m, self.logo_w_m, self.logo_h_m,
+                      self.logo_xy_m, -1, 0.0, self.board_top_m)
+
+    def logo_corners(self) -> np.ndarray:
+        """(3, 4, 3) logo corners in the board frame: upper-left, upper-right, lower-right,
+        lower-left of each logo."""
+        out = np.zeros((3, 4, 3))
+        w, h = self.logo_w_m, self.logo_h_m
+        for i, (x, y) in enumerate(self.logo_xy_m):
+            z = -self.raise_m if i == self.raised else 0.0
+            out[i] = [[x, y, z], [x + w, y, z], [x + w, y + h, z], [x, y + h, z]]
+        return out
+
+    def object_points(self, kind: str) -> np.ndarray:
+        """Object points (N, 3): ``"box"`` the upper-left and lower-right corner of each logo
+        (seed 004's six), ``"corners"`` all four corners of each logo (twelve)."""
+        c = self.logo_corners()
+        if kind == "box":
+            return c[:, [0, 2]].reshape(-1, 3)
+        if kind == "corners":
+            return c.reshape(-1, 3)
+        raise ValueError(f"unknown point kind {kind!r}; choose 'box' or 'corners'")
+
+    @property
+    def centre_B(self) -> np.ndarray:
+        return np.array([self.board_w_m / 2, self.board_h_m / 2, 0.0])
+
+    def T_world_board(self) -> np.ndarray:
+        return geo.make_transform(_R_W_B, [-self.board_w_m / 2, 0.0, self.board_top_m])
+
+
+# ---------------------------------------------------------------------- robot and camera
+def c920(fx_px, fy_px, cx_px, cy_px, dist=(0, 0, 0, 0, 0), width=960, height=720) -> Camera:
+    """A Logitech C920-like camera at 960 x 720 (pixel-centre convention)."""
+    K = np.array([[fx_px, 0.0, cx_px], [0.0, fy_px, cy_px], [0.0, 0.0, 1.0]])
+    return Camera(K=K, dist=np.asarray(dist, dtype=float), width=width, height=height,
+                  name="c920")
+
+
+def T_base_cam(height_m: float, pitch_up_deg: float = 0.0) -> np.ndarray:
+    """Camera on the base: ``height_m`` above the floor, looking forward, tilted up."""
+    a = np.radians(pitch_up_deg)
+    Rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    return geo.make_transform(_R_BASE_CAM @ Rx, [0.0, 0.0, height_m])
+
+
+def T_world_base(lateral_m: float, range_m: float, yaw_rad: float) -> np.ndarray:
+    """Base pose from the docking pose (see the module docstring)."""
+    th = yaw_rad + np.pi / 2
+    R = np.array([[np.cos(th), -np.sin(th), 0], [np.sin(th), np.cos(th), 0], [0, 0, 1.0]])
+    return geo.make_transform(R, [lateral_m, -range_m, 0.0])
+
+
+def docking_pose(T_world_base_: np.ndarray) -> np.ndarray:
+    """(lateral_m, range_m, yaw_rad) of a base pose; inverse of :func:`T_world_base`."""
+    T = np.asarray(T_world_base_)
+    yaw = np.arctan2(T[1, 0], T[0, 0]) - np.pi / 2
+    return np.array([T[0, 3], -T[1, 3], (yaw + np.pi) % (2 * np.pi) - np.pi])
+
+
+def facing_yaw(lateral_m: float, range_m: float) -> float:
+    """Yaw that points the base (and camera) at the board centre."""
+    return float(np.arctan2(range_m, -lateral_m) - np.pi / 2)
+
+
+def docking_from_estimate(T_cam_board: np.ndarray, target: Target,
+                          T_base_cam_: np.ndarray) -> np.ndarray:
+    """Docking pose (3,) implied by an estimated ``T_cam_board`` and the known mount."""
+    T_wb = target.T_world_board() @ geo.inverse(T_cam_board) @ geo.inverse(T_base_cam_)
+    return docking_pose(T_wb)
+
+
+@dataclass(frozen=True)
+class Location:
+    name: str
+    lateral_m: float
+    range_m: float
+    yaw_rad: float
+
+
+def locations(lateral_m, range_m, yaw_offset_deg) -> list[Location]:
+    """The six test locations; each yaw faces the board centre plus its offset."""
+    if not len(lateral_m) == len(range_m) == len(yaw_offset_deg) == len(LOCATIONS):
+        raise ValueError(f"need {len(LOCATIONS)} lateral, range and yaw values ({LOCATIONS}), "
+                         f"got {len(lateral_m)}, {len(range_m)}, {len(yaw_offset_deg)}")
+    return [Location(n, float(x), float(r), facing_yaw(x, r) + np.radians(dy))
+            for n, x, r, dy in zip(LOCATIONS, lateral_m, range_m, yaw_offset_deg, strict=True)]
+
+
+def T_cam_board_at(loc_pose: np.ndarray, target: Target, T_base_cam_: np.ndarray) -> np.ndarray:
+    """True ``T_cam_board`` for a base pose ``T_world_base`` (4, 4)."""
+    return geo.inverse(loc_pose @ T_base_cam_) @ target.T_world_board()
+
+
+# ---------------------------------------------------------------------- rendering
+def _logo_texture(seed_text: str = "KP") -> np.ndarray:
+    tex = np.full((90, 270, 3), (30, 60, 160), np.uint8)
+    cv2.putText(tex, seed_text, (60, 72), cv2.FONT_HERSHEY_DUPLEX, 2.6, (255, 255, 255), 5)
+    cv2.circle(tex, (225, 45), 28, (240, 190, 40), -1)
+    return tex
+
+
+class DockScene:
+    """pybullet scene with the board, the logos and a husky; renders through the C920.
+
+    Use as a context manager. ``logo_ids`` are the logos' body ids in segmentation order.
+    """
+
+    def __init__(self, target: Target, husky: bool = True) -> None:
+        self.target = target
+        self.scene = Scene(background_rgb=(200, 205, 210))
+        T_wb = target.T_world_board()
+        # board face 1 mm behind the logo plane, so coplanar logos never z-fight with it
+        half = [target.board_w_m / 2, target.board_h_m / 2, 0.002]
+        T_board_box = geo.make_transform(np.eye(3), [half[0], half[1], 0.001 + half[2]])
+        self.board_id = self.scene.add_box(half, T_wb @ T_board_box, rgba=(0.93, 0.93, 0.9, 1))
+        post = [0.01, 0.01, (target.board_top_m - target.board_h_m) / 2]
+        self.scene.add_box(post, geo.make_transform(np.eye(3), [0, 0.01, post[2]]),
+                           rgba=(0.3, 0.3, 0.3, 1))
+        tex = _logo_texture()
+        self.logo_ids = []
+        for c in target.logo_corners():
+            T_b_logo = geo.make_transform(np.eye(3), c[0])
+            self.logo_ids.append(self.scene.add_textured_quad(
+                tex, (target.logo_w_m, target.logo_h_m), T_wb @ T_b_logo))
+        self.husky_id = None
+        if husky:
+            import pybullet_data
+
+            self.husky_id = pb.loadURDF(
+                os.path.join(pybullet_data.getDataPath(), "husky/husky.urdf"),
+                useFixedBase=True, physicsClientId=self.scene.client)
+
+    def __enter__(self) -> DockScene:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.scene.close()
+
+    def place_base(self, T_world_base_: np.ndarray) -> None:
+        if self.husky_id is not None:
+            T = T_world_base_ @ geo.make_transform(np.eye(3), [-_HUSKY_BEHIND_M, 0, 0])
+            self.scene.set_pose(self.husky_id, T)
+
+    def render(self, camera: Camera, T_world_cam: np.ndarray, supersample: int = 1) -> Frame:
+        return self.scene.render(camera.copy(T_cam_world=geo.inverse(T_world_cam)),
+                                 supersample=supersample, far=6.0)
+
+
+def boxes_from_segmentation(seg: np.ndarray, logo_ids: list[int]) -> np.ndarray:
+    """Axis-aligned box of each logo's mask: (n_logos, 2, 2) upper-left and lower-right
+    corners in pixels, on the mask's outer pixel edges (a pixel's centre is its coordinate,
+    so its edges are half a pixel away). A logo with no pixel gives NaN."""
+    out = np.full((len(logo_ids), 2, 2), np.nan)
+    for i, b in enumerate(logo_ids):
+        v, u = np.nonzero(seg == b)
+        if len(u):
+            out[i] = [[u.min() - 0.5, v.min() - 0.5], [u.max() + 0.5, v.max() + 0.5]]
+    return out
+
+
+def projected_boxes(camera: Camera, T_cam_board: np.ndarray, target: Target,
+                    samples_per_edge: int = 64) -> np.ndarray:
+    """Boxes (n_logos, 2, 2) of the logos' projected outlines, without rendering.
+
+    The outline is sampled densely because distortion bends straight edges; this is the box a
+    perfect detector would draw, and what the Monte-Carlo runs use instead of renders.
+    """
+    c = target.logo_corners()  # (3, 4, 3)
+    s = np.linspace(0, 1, samples_per_edge, endpoint=False)[:, None]
+    out = np.zeros((len(c), 2, 2))
+    for i, q in enumerate(c):
+        edge = np.concatenate([q[k] + s * (q[(k + 1) % 4] - q[k]) for k in range(4)])
+        uv = camera.project_cam(geo.transform_points(T_cam_board, edge))
+        out[i] = [uv.min(axis=0), uv.max(axis=0)]
+    return out
+
+
+# ---------------------------------------------------------------------- image points
+def image_points(kind: str, camera: Camera, T_cam_board: np.ndarray, target: Target,
+                 boxes: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Object points (N, 3) and their image points (N, 2) for one view.
+
+    kind : ``"true_box_corners"`` the true projections of the upper-left and lower-right logo
+    corners (issue input a); ``"box"`` the upper-left and lower-right corners of each logo's
+    axis-aligned box (b; ``boxes`` from a render, else :func:`projected_boxes`); ``"corners"``
+    all four true corners of each logo (d). Noise (c) is added by the caller.
+    """
+    if kind == "box":
+        b = projected_boxes(camera, T_cam_board, target) if boxes is None else boxes
+        return target.object_points("box"), b.reshape(-1, 2)
+    pts = {"true_box_corners": "box", "corners": "corners"}.get(kind)
+    if pts is None:
+        raise ValueError(f"unknown image-point kind {kind!r}")
+    P = target.object_points(pts)
+    return P, camera.project_cam(geo.transform_points(T_cam_board, P))
+
+
+# ---------------------------------------------------------------------- trials and errors
+@dataclass
+class View:
+    """One view to estimate from: truth, object points and clean image points."""
+
+    location: str
+    T_cam_board: np.ndarray  # true
+    P_obj: np.ndarray  # (N, 3)
+    uv: np.ndarray  # (N, 2) before detector noise
+    docking_true: np.ndarray  # (3,) lateral, range, yaw
+
+
+def read_position(T_cam_board: np.ndarray, reading: str) -> np.ndarray:
+    """What a reader takes as the camera position in the board frame (x, y, range), m.
+
+    ``"tvec"``: seed 004's reading, OpenCV's ``tvec`` (the board origin in camera
+    coordinates) taken as the camera position, range = its z. ``"camera"``: ``-R^T t``, the
+    camera centre in the board frame, range = its distance in front of the board (-z).
+    """
+    if reading == "tvec":
+        return np.asarray(T_cam_board[:3, 3], dtype=float).copy()
+    if reading == "camera":
+        c = geo.inverse(T_cam_board)[:3, 3]
+        return np.array([c[0], c[1], -c[2]])
+    raise ValueError(f"unknown reading {reading!r}; choose 'tvec' or 'camera'")
+
+
+def estimate_views(views: list[View], methods: list[str], camera: Camera, target: Target,
+                   T_base_cam_: np.ndarray, noise_px: float, draws: int,
+                   rng: np.random.Generator, reading: str = "camera",
+                   permute: str = "none", progress: bool = False) -> pd.DataFrame:
+    """Solve every view ``draws`` times with fresh detector noise; one row per solve.
+
+    camera : the intrinsics the *solver* is given (may differ from the rendering camera).
+    permute : ``"none"``; ``"confidence"`` the logos' boxes in a random order per image (a
+    detector sorted by confidence); ``"swap_upper"`` the two upper logos exchanged.
+    Columns: location, method, draw, lateral/range/yaw errors (m, m, rad), flipped (centroid
+    behind the camera), in_front, failed, and the read position (x, y, range) with its truth.
+    """
+    rows = []
+    it = [(v, d) for v in views for d in range(draws)]
+    for v, d in tqdm(it, desc="PnP", disable=not progress, leave=False):
+        uv = v.uv + rng.normal(scale=noise_px, size=v.uv.shape) if noise_px > 0 else v.uv
+        P = v.P_obj
+        k = len(P) // 3  # points per logo
+        if permute == "confidence":
+            order = rng.permutation(3)
+            uv = uv.reshape(3, k, 2)[order].reshape(-1, 2)
+        elif permute == "swap_upper":
+            uv = uv.reshape(3, k, 2)[[1, 0, 2]].reshape(-1, 2)
+        elif permute != "none":
+            raise ValueError(f"unknown permute {permute!r}")
+        truth = read_position(v.T_cam_board, "camera")
+        for m in methods:
+            # seed 004's P3P: OpenCV's takes four points, so the first four of the six
+            Pm, um = (P[:4], uv[:4]) if m in ("p3p", "ap3p") else (P, uv)
+            row = dict(location=v.location, method=m, draw=d, failed=False)
+            try:
+                r = pnp.solve_pnp(Pm, um, camera, m, T_init=v.T_cam_board)
+            except pnp.PnPError:
+                row.update(failed=True, flipped=False, in_front=False, lateral_err_m=np.nan,
+                           range_err_m=np.nan, yaw_err_rad=np.nan)
+                rows.append(row)
+                continue
+            est = docking_from_estimate(r.T_cam_obj, target, T_base_cam_)
+            read = read_position(r.T_cam_obj, reading)
+            dyaw = (est[2] - v.docking_true[2] + np.pi) % (2 * np.pi) - np.pi
+            row.update(flipped=pnp.is_point_reflected(r.T_cam_obj, P), in_front=r.in_front,
+                       lateral_err_m=read[0] - truth[0], range_err_m=read[2] - truth[2],
+                       yaw_err_rad=dyaw, reproj_px=r.reproj_rms_px,
+                       x_m=read[0], y_m=read[1], range_m=read[2],
+                       x_true_m=truth[0], y_true_m=truth[1], range_true_m=truth[2])
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summarize(df: pd.DataFrame, by: list[str]) -> pd.DataFrame:
+    """Lateral / range / yaw error and flip rate per group, in cm and deg (report edge)."""
+    def agg(g: pd.DataFrame) -> pd.Series:
+        ok = ~g["failed"]
+        lat, rng_, yaw = (g.loc[ok, c] for c in ("lateral_err_m", "range_err_m", "yaw_err_rad"))
+        return pd.Series({
+            "lateral_rmse_cm": 100 * np.sqrt(np.mean(lat**2)) if ok.any() else np.nan,
+            "lateral_bias_cm": 100 * lat.mean() if ok.any() else np.nan,
+            "lateral_mae_cm": 100 * lat.abs().mean() if ok.any() else np.nan,
+            "range_rmse_cm": 100 * np.sqrt(np.mean(rng_**2)) if ok.any() else np.nan,
+            "yaw_rmse_deg": np.degrees(np.sqrt(np.mean(yaw**2))) if ok.any() else np.nan,
+            "flip_rate": g.loc[ok, "flipped"].mean() if ok.any() else np.nan,
+            "fail_rate": (~ok).mean(),
+            "n": len(g),
+        })
+
+    return df.groupby(by, sort=False)[list(df.columns)].apply(agg).reset_index()
+
+
+@dataclass
+class Shot:
+    """One rendered image at a location: true poses and the logos' boxes from segmentation."""
+
+    location: str
+    T_world_base: np.ndarray
+    T_cam_board: np.ndarray
+    boxes: np.ndarray  # (3, 2, 2) px
+    rgb: np.ndarray | None = None
+
+
+def render_shots(target: Target, camera: Camera, T_base_cam_: np.ndarray,
+                 locs: list[Location], n_images: int, jitter_m: float, jitter_deg: float,
+                 rng: np.random.Generator, keep_rgb: int = 1, husky: bool = True,
+                 progress: bool = True) -> list[Shot]:
+    """Render ``n_images`` per location with pybullet; boxes come from the segmentation masks.
+
+    Each image jitters the base by ``jitter_m`` / ``jitter_deg`` (standard deviations) about
+    the location, as a robot parked by hand is never twice in the same place; the truth of
+    every shot is its jittered pose. ``keep_rgb`` images per location keep their pixels.
+    """
+    shots = []
+    with DockScene(target, husky=husky) as sc:
+        it = [(loc, i) for loc in locs for i in range(n_images)]
+        for loc, i in tqdm(it, desc="render", disable=not progress, leave=False):
+            dx, dy = rng.normal(scale=jitter_m, size=2)
+            dyaw = np.radians(rng.normal(scale=jitter_deg))
+            T_wb = T_world_base(loc.lateral_m + dx, loc.range_m + dy, loc.yaw_rad + dyaw)
+            sc.place_base(T_wb)
+            fr = sc.render(camera, T_wb @ T_base_cam_)
+            boxes = boxes_from_segmentation(fr.seg, sc.logo_ids)
+            if np.isnan(boxes).any():
+                raise RuntimeError(f"{loc.name} image {i}: a logo is not in view; "
+                                   "move the location or widen the camera")
+            shots.append(Shot(loc.name, T_wb, T_cam_board_at(T_wb, target, T_base_cam_), boxes,
+                              fr.rgb if i < keep_rgb else None))
+    return shots
+
+
+def views_from_shots(shots: list[Shot], kind: str, camera: Camera, target: Target) -> list[View]:
+    """The views of rendered shots with image points of ``kind`` (see :func:`image_points`).
+
+    ``camera`` is the true (rendering) camera: it projects the true corners.
+    """
+    out = []
+    for s in shots:
+        P, uv = image_points(kind, camera, s.T_cam_board, target,
+                             boxes=s.boxes if kind == "box" else None)
+        out.append(View(s.location, s.T_cam_board, P, uv, docking_pose(s.T_world_base)))
+    return out
+
+
+def projected_views(target: Target, camera: Camera, T_base_cam_: np.ndarray,
+                    poses: list[tuple[str, np.ndarray]], kind: str) -> list[View]:
+    """Views without rendering: ``poses`` are (label, T_world_base); points projected."""
+    out = []
+    for label, T_wb in poses:
+        T_cb = T_cam_board_at(T_wb, target, T_base_cam_)
+        P, uv = image_points(kind, camera, T_cb, target)
+        out.append(View(label, T_cb, P, uv, docking_pose(T_wb)))
+    return out
+
+
+def random_base_poses(n: int, range_m: tuple[float, float], lateral_frac: float,
+                      yaw_jitter_deg: float, rng: np.random.Generator) -> list[np.ndarray]:
+    """``n`` base poses over the docking workspace: range uniform in ``range_m``, lateral
+    uniform within ``lateral_frac`` x range, yaw facing the board plus Gaussian jitter."""
+    out = []
+    for _ in range(n):
+        r = rng.uniform(*range_m)
+        x = rng.uniform(-lateral_frac, lateral_frac) * r
+        out.append(T_world_base(x, r, facing_yaw(x, r) + np.radians(rng.normal(scale=yaw_jitter_deg))))
+    return out
+
+
+def docking_crlb(camera: Camera, view: View, target: Target, T_base_cam_: np.ndarray,
+                 sigma_px: float) -> np.ndarray:
+    """Cramer-Rao bound (3,) on lateral (m), range (m), yaw (rad) for one view's points."""
+    return pnp.crlb(camera, view.T_cam_board, view.P_obj, sigma_px,
+                    lambda T: docking_from_estimate(T, target, T_base_cam_))
