@@ -145,11 +145,12 @@ two solutions): how often the lower-error solution is the wrong one."""))
 cells.append(code("""study.twin_table(S, ["box", "corners"])"""))
 cells.append(code("""t_ippe = study.ippe_branch_study(S, "corners", parse_list(P.noise_ladder_px), P.study_draws, rng)
 t_ippe.pivot_table(index="noise_px", columns="location", values="wrong_branch_rate", sort=False)[list(dk.LOCATIONS)]"""))
-cells.append(code("""print(f"Verdict: the point-reflected twin of a coplanar pose reprojects with "
-      f"{study.twin_table(S, ['corners']).iloc[0, 2:].max():.1e} px error (none), so ITERATIVE's flips are solutions "
-      f"behind the camera that a cheirality check rejects; the planar two-fold ambiguity picks the wrong branch in "
-      f"up to {t_ippe.wrong_branch_rate.max():.0%} of coplanar solves (worst at {t_ippe.loc[t_ippe.wrong_branch_rate.idxmax(), 'location']}, "
-      f"{t_ippe.loc[t_ippe.wrong_branch_rate.idxmax(), 'noise_px']:g} px).")"""))
+cells.append(code("""twins = study.twin_table(S, ["corners"])
+worst_ippe = t_ippe.loc[t_ippe.wrong_branch_rate.idxmax()]
+print(f"Verdict: the point-reflected twin of a coplanar pose reprojects with {twins.iloc[0, 2:].max():.1e} px error (as the truth), "
+      f"a raised logo's twin with {twins.iloc[1, 2:].min():.2g}-{twins.iloc[1, 2:].max():.2g} px, comparable with detector noise: "
+      f"ITERATIVE's flips are such twins behind the camera, which a cheirality check rejects. The planar two-fold ambiguity "
+      f"picks the wrong branch in up to {worst_ippe.wrong_branch_rate:.0%} of coplanar solves ({worst_ippe.location}, {worst_ippe.noise_px:g} px).")"""))
 cells.append(md("""### 3e. Pixel noise, target size and distance, against the Cramér–Rao bound
 
 The bound on the docking pose (lateral x, range, yaw) follows from the projection's Jacobian
@@ -166,24 +167,31 @@ stage.figure(fig, "conditioning")
 t_cond"""))
 cells.append(code("""t1 = t_cond[(t_cond.scale == 1.0)]
 worst = t1.loc[t1.lateral_rmse_cm.idxmax()]
-print(f"Verdict: at seed 004's target size, the worst frontal case here ({worst.distance_m:g} m, {worst.noise_px:g} px) "
-      f"gives {worst.lateral_rmse_cm:.1f} cm lateral RMSE (bound {worst.lateral_crlb_cm:.1f} cm): noise and conditioning "
-      "scatter the estimates but cannot shift every cluster by 10-50 cm; halving the target roughly doubles the error.")"""))
+near = t1[t1.distance_m == t1.distance_m.min()]
+halved = t_cond[(t_cond.scale == t_cond.scale.min()) & (t_cond.distance_m == worst.distance_m) & (t_cond.noise_px == worst.noise_px)]
+print(f"Verdict: at seed 004's target size the lateral bound grows from {near.lateral_crlb_cm.min():.2g} cm ({near.distance_m.iloc[0]:g} m, "
+      f"{near.noise_px.min():g} px) to {worst.lateral_crlb_cm:.2g} cm ({worst.distance_m:g} m, {worst.noise_px:g} px): the yaw "
+      f"uncertainty of a small target times the range. A target x{t_cond.scale.min():g} there: {halved.lateral_crlb_cm.iloc[0]:.2g} cm. "
+      "Zero-mean noise scatters the estimates; it shifts a whole cluster only where the detector's error repeats from image to image.")"""))
 cells.append(md("""### 3f. Intrinsics, distortion, autofocus and point ordering
 
-Seed 004 recalibrated and switched off autofocus. The rendered box corners with detector noise,
-solved with intrinsics a calibration might have handed over; then the boxes in a wrong order (a
-detector's boxes sorted by confidence, not by logo; the two upper logos exchanged)."""))
+Seed 004 recalibrated and switched off autofocus. The rendered box corners *without* noise (so
+only the systematic effect shows; noise adds the scatter of 3e on top), solved with intrinsics a
+calibration might have handed over; then the boxes in a wrong order (a detector's boxes sorted
+by confidence, not by logo; the two upper logos exchanged)."""))
 cells.append(code("""cams = study.solver_cameras(S, P)
 methods = ["epnp", "recommended"]
-t_intr = study.table({name: dk.estimate_views(box_views, methods, cam, S.raised, S.T_base_cam, P.detector_noise_px, P.draws_per_image, rng) for name, cam in cams.items()})
+t_intr = study.table({name: dk.estimate_views(box_views, methods, cam, S.raised, S.T_base_cam, 0.0, 1, rng) for name, cam in cams.items()})
 t_intr"""))
-cells.append(code("""t_order = study.table({f"boxes: {p}": dk.estimate_views(box_views, methods, S.camera, S.raised, S.T_base_cam, P.detector_noise_px, P.draws_per_image, rng, permute=p) for p in ["none", "confidence", "swap_upper"]})
+cells.append(code("""t_order = study.table({f"boxes: {p}": dk.estimate_views(box_views, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng, permute=p) for p in ["none", "confidence", "swap_upper"]})
 ref = t_intr[t_intr.case == "true intrinsics"].lateral_rmse_cm.max()
 worst_cam = t_intr.loc[t_intr.lateral_rmse_cm.idxmax()]
-print(f"Verdict: the intrinsics errors move lateral RMSE from {ref:.1f} cm to at most {worst_cam.lateral_rmse_cm:.1f} cm "
-      f"({worst_cam.case}); a wrong logo order gives {t_order[t_order.case != 'boxes: none'].lateral_rmse_cm.min():.0f}-"
-      f"{t_order.lateral_rmse_cm.max():.0f} cm with scattered clusters and flips, unlike seed 004's compact ones.")
+bad_order = t_order[t_order.case != "boxes: none"]
+print(f"Verdict: with the true intrinsics the box corners give {ref:.1f} cm lateral RMSE; the intrinsics errors give at most "
+      f"{worst_cam.lateral_rmse_cm:.1f} cm ({worst_cam.case}, {worst_cam.method}). A wrong logo order gives "
+      f"{bad_order.lateral_rmse_cm.min():.0f}-{bad_order.lateral_rmse_cm.max():.0f} cm, with range errors of "
+      f"{bad_order.range_rmse_cm.min():.0f}-{bad_order.range_rmse_cm.max():.0f} cm and yaw errors of {bad_order.yaw_rmse_deg.min():.0f}-"
+      f"{bad_order.yaw_rmse_deg.max():.0f} deg: it would have spoiled z as well, which seed 004 found right.")
 t_order"""))
 cells.append(md("""## 4. Verdict
 

@@ -20,7 +20,9 @@ plane (-y), ``yaw`` = heading, 0 facing the board squarely, positive turning lef
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 from dataclasses import dataclass
 
 import cv2
@@ -168,6 +170,20 @@ def _logo_texture(seed_text: str = "KP") -> np.ndarray:
     return tex
 
 
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level stdout (pybullet's URDF warnings bypass Python's sys.stdout)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 class DockScene:
     """pybullet scene with the board, the logos and a husky; renders through the C920.
 
@@ -195,9 +211,10 @@ class DockScene:
         if husky:
             import pybullet_data
 
-            self.husky_id = pb.loadURDF(
-                os.path.join(pybullet_data.getDataPath(), "husky/husky.urdf"),
-                useFixedBase=True, physicsClientId=self.scene.client)
+            with _quiet_stdout():  # the husky URDF lacks inertials; pybullet says so per link
+                self.husky_id = pb.loadURDF(
+                    os.path.join(pybullet_data.getDataPath(), "husky/husky.urdf"),
+                    useFixedBase=True, physicsClientId=self.scene.client)
 
     def __enter__(self) -> DockScene:
         return self
@@ -430,7 +447,8 @@ def random_base_poses(n: int, range_m: tuple[float, float], lateral_frac: float,
     for _ in range(n):
         r = rng.uniform(*range_m)
         x = rng.uniform(-lateral_frac, lateral_frac) * r
-        out.append(T_world_base(x, r, facing_yaw(x, r) + np.radians(rng.normal(scale=yaw_jitter_deg))))
+        yaw = facing_yaw(x, r) + np.radians(rng.normal(scale=yaw_jitter_deg))
+        out.append(T_world_base(x, r, yaw))
     return out
 
 

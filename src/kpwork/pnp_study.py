@@ -167,23 +167,24 @@ def twin_table(S: Setup, kinds: list[str]) -> pd.DataFrame:
 
 def ippe_branch_study(S: Setup, kind: str, noises_px: list[float], draws: int,
                       rng: np.random.Generator) -> pd.DataFrame:
-    """The planar two-fold ambiguity: how often IPPE's lower-error solution is the wrong one
-    (rotation more than 5 deg from the truth, while its twin is near), per location and noise."""
+    """The planar two-fold ambiguity on the coplanar target: how often IPPE's lower-error
+    solution is the wrong branch (its rotation farther from the truth than the other one's)."""
     from . import geometry as geo
 
     rows = []
     views = dk.projected_views(S.coplanar, S.camera, S.T_base_cam, S.location_poses(), kind)
     for sigma in noises_px:
         for v in views:
-            wrong = 0
-            ratio = []
+            wrong, ratio = 0, []
             for _ in range(draws):
                 uv = v.uv + rng.normal(scale=sigma, size=v.uv.shape)
                 sols = pnp.solve_pnp_all(v.P_obj, uv, S.camera, "ippe")
-                err = geo.rotation_angle_deg(sols[0].T_cam_obj[:3, :3], v.T_cam_board[:3, :3])
-                wrong += err > 5.0
-                if len(sols) > 1:
-                    ratio.append(sols[1].reproj_rms_px / max(sols[0].reproj_rms_px, 1e-12))
+                if len(sols) < 2:
+                    continue
+                err = [geo.rotation_angle_deg(s.T_cam_obj[:3, :3], v.T_cam_board[:3, :3])
+                       for s in sols[:2]]
+                wrong += err[1] < err[0]
+                ratio.append(sols[1].reproj_rms_px / max(sols[0].reproj_rms_px, 1e-12))
             rows.append(dict(noise_px=sigma, location=v.location, wrong_branch_rate=wrong / draws,
                              median_err_ratio_2nd_1st=float(np.median(ratio)) if ratio else np.nan))
     return pd.DataFrame(rows)
