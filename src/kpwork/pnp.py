@@ -183,8 +183,13 @@ def solve_pnp_all(P_obj, uv, camera: Camera, method: str,
         _, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, x, K, dist, flags=spec.flag, **kw)
     except cv2.error as e:
         raise PnPError(f"{method} on {len(P)} points: OpenCV refused: {e}") from e
+    # OpenCV's P3P returns NaN poses for some configurations (e.g. four points of one small
+    # rectangle) instead of failing: drop them, never hand on a silently wrong pose
     out = [_result(method, camera, geo.rvec_tvec_to_transform(r, t), P, x)
-           for r, t in zip(rvecs, tvecs, strict=True)]
+           for r, t in zip(rvecs, tvecs, strict=True)
+           if np.isfinite(r).all() and np.isfinite(t).all()]
+    if not out:
+        raise PnPError(f"{method}: OpenCV found no finite pose from {len(P)} points")
     return sorted(out, key=lambda r: r.reproj_rms_px)
 
 
@@ -223,7 +228,12 @@ def solve_colmap(P_obj, uv, camera: Camera, max_error_px: float = 12.0,
     opts = pycolmap.AbsolutePoseEstimationOptions()
     opts.ransac.max_error = float(max_error_px)
     opts.ransac.random_seed = int(seed)
-    ans = pycolmap.estimate_and_refine_absolute_pose(x + 0.5, P, colmap_camera(camera), opts)
+    ref = pycolmap.AbsolutePoseRefinementOptions()
+    # COLMAP refines under a robust (Cauchy) loss of scale 1 px and stops at a loose gradient
+    # tolerance; a large scale makes it least squares, the same cost as OpenCV's LM
+    ref.gradient_tolerance = 1e-12
+    ref.loss_function_scale = 1e4
+    ans = pycolmap.estimate_and_refine_absolute_pose(x + 0.5, P, colmap_camera(camera), opts, ref)
     if ans is None:
         raise PnPError(f"colmap: no pose from {len(P)} points")
     T = np.eye(4)
