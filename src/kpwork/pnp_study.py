@@ -80,15 +80,19 @@ def table(parts: dict[str, pd.DataFrame], by: list[str] | None = None) -> pd.Dat
 
 # ---------------------------------------------------------------------- seed 004 Fig. 2
 def repro_metrics(df: pd.DataFrame) -> dict[str, float]:
-    """``repro_lateral_err_cm_paper_setup_<location>``: mean absolute lateral error (cm) of
-    seed 004's reading over its three methods and every image at a location; their mean; and
-    ``repro_flip_rate_iterative``, the fraction of ITERATIVE poses point-reflected."""
+    """``repro_lateral_err_cm_paper_setup_<location>``: the median absolute lateral error (cm)
+    of seed 004's reading over the images at a location, averaged over its three methods (the
+    median, because a single divergent solve can be metres off and would stand for the whole
+    cluster); their mean; the worst single error; and ``repro_flip_rate_iterative``, the
+    fraction of ITERATIVE poses point-reflected."""
     out = {}
     for loc in dk.LOCATIONS:
         g = df[(df.location == loc) & ~df.failed]
-        per_method = g.groupby("method")["lateral_err_m"].apply(lambda s: s.abs().mean())
+        per_method = g.groupby("method")["lateral_err_m"].apply(lambda s: s.abs().median())
         out[f"repro_lateral_err_cm_paper_setup_{loc}"] = 100 * float(per_method.mean())
     out["repro_lateral_err_cm_paper_setup_mean"] = float(np.mean(list(out.values())))
+    out["repro_lateral_err_cm_paper_setup_worst"] = 100 * float(df.loc[~df.failed,
+                                                                     "lateral_err_m"].abs().max())
     it = df[(df.method == "iterative") & ~df.failed]
     out["repro_flip_rate_iterative"] = float(it["flipped"].mean())
     return out
