@@ -20,7 +20,7 @@ RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration solvepnp
+.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs solvepnp
 
 all: reproduce
 
@@ -37,13 +37,19 @@ $(call METRICS,01_camera_calibration): $(call STAGE_DEPS,01_camera_calibration)
 
 calibration: $(call METRICS,01_camera_calibration)
 
+# 02 renders through the camera that 01 calibrated
+$(call METRICS,02_synthetic_pairs): $(call STAGE_DEPS,02_synthetic_pairs) $(call METRICS,01_camera_calibration)
+	$(call RUN,02_synthetic_pairs)
+
+pairs: $(call METRICS,02_synthetic_pairs)
+
 # 06 renders its own scene: it reads no file of 01-05
 $(call METRICS,06_solvepnp_failure): $(call STAGE_DEPS,06_solvepnp_failure)
 	$(call RUN,06_solvepnp_failure)
 
 solvepnp: $(call METRICS,06_solvepnp_failure)
 
-STAGES := calibration solvepnp
+STAGES := calibration pairs solvepnp
 
 reproduce: $(STAGES)
 	$(MAKE) index PROFILE=$(PROFILE)

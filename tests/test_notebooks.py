@@ -1,5 +1,6 @@
 """Smoke execution of every notebook in the smoke profile, through the same runner as make."""
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,9 @@ REQUIRED = {
         "fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err", "rms_reproj_px",
         "stereo_baseline_err_mm", "stereo_rot_err_deg", "extrinsic_trans_err_mm",
         "extrinsic_rot_err_deg", "elapsed_s"],
+    "02_synthetic_pairs": [
+        "label_err_mean_px", "label_err_p99_px", "marker_detect_rate", "marker_detect_rate_all",
+        "pairs_per_s", "render_only_per_s", "corner_mean_offset_mean_px", "elapsed_s"],
     "06_solvepnp_failure": [
         *(f"repro_lateral_err_cm_paper_setup_{loc}" for loc in
           ("dock", "amcl", "left_close", "left_far", "right_close", "right_far", "mean")),
@@ -25,21 +29,50 @@ REQUIRED = {
 }
 
 
+# a later stage's inputs are an earlier stage's outputs: (stage, output key) per input key
+INPUTS = {
+    "02_synthetic_pairs": {"camera_dir": ("01_camera_calibration", "out_dir")},
+}
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory):
+    """Runs a stage in the smoke profile once per session (its upstream stages first), with
+    outputs in a temporary data folder; returns (params values, metrics doc)."""
+    root = tmp_path_factory.mktemp("smoke")
+    done: dict[str, tuple[dict, dict]] = {}
+
+    def run_one(stem: str):
+        if stem in done:
+            return done[stem]
+        values = yaml.safe_load(params.params_path(stem, "smoke").read_text())
+        for k, spec in params.schemas()[stem].items():
+            if spec["type"] == "path" and k.startswith("out"):
+                values[k] = str(root / "data" / stem / k)
+        for k, (up, up_key) in INPUTS.get(stem, {}).items():
+            values[k] = run_one(up)[0][up_key]
+        pfile = root / f"{stem}.yaml"
+        pfile.write_text(yaml.safe_dump(values))
+        os.environ["KPWORK_REPORTS"] = str(root / "reports")
+        out = run.run_stage(stem, "smoke", pfile)
+        assert out.exists() and (root / "reports" / f"{stem}.html").exists()
+        doc = json.loads((root / "reports" / "metrics" / f"{stem}.json").read_text())
+        done[stem] = (values, doc)
+        return done[stem]
+
+    old = os.environ.get("KPWORK_REPORTS")
+    yield run_one
+    if old is None:
+        os.environ.pop("KPWORK_REPORTS", None)
+    else:
+        os.environ["KPWORK_REPORTS"] = old
+
+
 @pytest.mark.notebook
 @pytest.mark.parametrize("stem", NOTEBOOKS)
-def test_notebook_runs_in_smoke_profile(stem, tmp_path, monkeypatch):
-    monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path / "reports"))
-    # outputs of the smoke run go to a temporary data folder, not the checkout's
-    values = yaml.safe_load(params.params_path(stem, "smoke").read_text())
-    for k, spec in params.schemas()[stem].items():
-        if spec["type"] == "path" and k.startswith("out"):
-            values[k] = str(tmp_path / "data" / k)
-    pfile = tmp_path / f"{stem}.yaml"
-    pfile.write_text(yaml.safe_dump(values))
-    out = run.run_stage(stem, "smoke", pfile)
-    assert out.exists() and (tmp_path / "reports" / f"{stem}.html").exists()
-    doc = json.loads((tmp_path / "reports" / "metrics" / f"{stem}.json").read_text())
-    assert doc["profile"] == "smoke" and doc["stage"] == stem
+def test_notebook_runs_in_smoke_profile(stem, smoke_run):
+    values, doc = smoke_run(stem)
+    assert doc["stage"] == stem and doc["profile"] == "smoke"
     missing = [k for k in REQUIRED.get(stem, []) if doc["metrics"].get(k) is None]
     assert not missing, f"metrics missing or not finite: {missing}"
     if stem == "01_camera_calibration":
@@ -51,6 +84,15 @@ def test_notebook_runs_in_smoke_profile(stem, tmp_path, monkeypatch):
         assert abs(cam.fx - values["fx_px"]) / values["fx_px"] < 0.01
         cam0, cam1 = load_stereo(Path(values["out_dir"]) / "stereo.json")
         assert abs(abs(cam1.T_cam_world[0, 3]) - values["stereo_baseline_m"]) < 0.01
+    if stem == "02_synthetic_pairs":
+        from kpwork import datasets
+
+        for robot in params.parse_list(values["robots"], str):
+            path = Path(values["out_root"]) / robot
+            man = datasets.load_manifest(path)
+            for split in datasets.SPLITS:
+                assert len(man["images"][split]) == values[f"{robot}_n_{split}"]
+            assert datasets.verify(path) == []
 
 
 @pytest.mark.notebook

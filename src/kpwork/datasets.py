@@ -3,6 +3,8 @@
 A dataset is one folder per robot, ``<out_root>/<robot>/``::
 
     manifest.json            params, params hash, cameras, robot, per-image truth, checksums
+    timing.json              how long the run that made it took (kept out of the manifest,
+                             which is identical for identical params)
     <split>/coco.json        COCO keypoints of the split (one robot instance per image)
     <split>/markers/000000.png   robot with ArUco markers       (RGB)
     <split>/clean/000000.png     same configuration, no markers (RGB)
@@ -37,6 +39,7 @@ from . import geometry as geo
 from . import markers as mk
 from .camera import Camera
 from .io import atomic_write_bytes, atomic_write_text
+from .params import parse_list
 from .robots import PybulletRobot, RobotSpec, marker_points_world
 
 SPLITS = ("train", "val", "test", "eval", "trajectory")
@@ -96,8 +99,9 @@ def _file_sha(path: Path) -> str:
 
 
 def dataset_identity(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal: Camera) -> dict:
-    """The dict whose hash identifies a dataset: config, robot files, markers, cameras."""
-    return {
+    """The dict whose hash identifies a dataset: config, robot files, markers, cameras
+    (in its JSON form, so that it compares equal to a manifest's copy)."""
+    return json.loads(json.dumps({
         "format": FORMAT_VERSION,
         "config": asdict(cfg),
         "robot": {"name": spec.name, "urdf_sha256": _file_sha(spec.urdf),
@@ -111,7 +115,7 @@ def dataset_identity(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal:
                               for m in spec.markers]},
         "camera_true": cam_true.to_dict(),
         "camera": cam_cal.to_dict(),
-    }
+    }))
 
 
 def identity_hash(identity: dict) -> str:
@@ -413,15 +417,17 @@ class _Worker:
             if m.aruco_id in corners_det:
                 c = corners_det[m.aruco_id]
                 uv = mk.centre(c, self.cal)
+                uv_1x = mk.centre(det[m.aruco_id], self.cal)
                 r.update(detected=True, refined=m.aruco_id in refined, uv=uv.tolist(),
                          corners_px=c.tolist(),
+                         err_1x_px=float(np.linalg.norm(uv_1x - uv_true[k])),
                          corner_mean_offset_px=float(np.linalg.norm(c.mean(0) - uv)),
                          err_px=float(np.linalg.norm(uv - uv_true[k])))
                 kp.append([[float(uv[0]), float(uv[1]), 1]])
                 b = cfg.bb_size_px / 2
                 boxes.append([float(uv[0] - b), float(uv[1] - b), float(uv[0] + b), float(uv[1] + b)])
             else:
-                r.update(detected=False, refined=False, uv=None, corners_px=None,
+                r.update(detected=False, refined=False, uv=None, corners_px=None, err_1x_px=None,
                          corner_mean_offset_px=None, err_px=None)
                 kp.append([[0.0, 0.0, 0]])  # not found: no fabricated position
                 boxes.append([0.0, 0.0, 0.0, 0.0])
@@ -498,8 +504,9 @@ def generate(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal: Camera,
         man = out_dir / "manifest.json"
         old = json.loads(man.read_text()) if man.exists() else None
         if old is not None and old.get("params_hash") == h:
-            return Generated(out_dir, True, sum(len(v) for v in old["images"].values()),
-                             old.get("timing", {}))
+            tfile = out_dir / "timing.json"
+            timing = json.loads(tfile.read_text()) if tfile.exists() else {}
+            return Generated(out_dir, True, sum(len(v) for v in old["images"].values()), timing)
         if not overwrite:
             raise DatasetError(
                 f"dataset folder {out_dir} exists with other params "
@@ -538,8 +545,8 @@ def generate(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal: Camera,
     bar.close()
     wall = time.perf_counter() - t0
     timing = {"wall_s": wall, "pairs": len(todo), "workers": max(1, workers),
-              "render_s_sum": float(sum(r["t_render_s"] for r in recs)),
-              "pipeline_s_sum": float(sum(r["t_total_s"] for r in recs))}
+              "render_s_sum": float(sum(r.get("t_render_s", 0.0) for r in recs)),
+              "pipeline_s_sum": float(sum(r.get("t_total_s", 0.0) for r in recs))}
     _finalize(partial, out_dir, spec, cfg, ident, h, qs, timing)
     return Generated(out_dir, False, sum(len(q) for q in qs.values()), timing)
 
@@ -560,6 +567,9 @@ def _finalize(partial: Path, out_dir: Path, spec, cfg, ident, h, qs, timing) -> 
     for s, Q in qs.items():
         recs = [json.loads((partial / "records" / s / f"{i:06d}.json").read_text())
                 for i in range(len(Q))]
+        for r in recs:  # timings vary run to run; they go to timing.json, not the manifest
+            r.pop("t_render_s", None)
+            r.pop("t_total_s", None)
         images[s] = recs
         coco = coco_dict(spec, recs, ident["camera_true"]["width"], ident["camera_true"]["height"])
         data = json.dumps(coco).encode()
@@ -570,8 +580,9 @@ def _finalize(partial: Path, out_dir: Path, spec, cfg, ident, h, qs, timing) -> 
     T_cam_base_true = np.asarray(ident["camera_true"]["T_cam_world"]) @ spec.T_world_base
     manifest = {"format": FORMAT_VERSION, "params_hash": h, "identity": ident,
                 "keypoint_names": spec.keypoint_names, "T_cam_base": T_cam_base.tolist(),
-                "T_cam_base_true": T_cam_base_true.tolist(), "timing": timing, "images": images}
+                "T_cam_base_true": T_cam_base_true.tolist(), "images": images}
     atomic_write_text(partial / "manifest.json", json.dumps(manifest))
+    atomic_write_text(partial / "timing.json", json.dumps(timing))
     shutil.rmtree(partial / "records")
     (partial / "identity.json").unlink()
     if out_dir.exists():
@@ -606,6 +617,55 @@ def coco_dict(spec: RobotSpec, recs: list[dict], width: int, height: int) -> dic
 
 
 # ---------------------------------------------------------------------- reading
+def config_from_params(P, robot: str) -> GenConfig:
+    """The :class:`GenConfig` of ``robot`` from notebook 02's params."""
+    return GenConfig(
+        robot=robot,
+        splits={s: int(getattr(P, f"{robot}_n_{s}")) for s in SPLITS},
+        seed=P.seed, label_supersample=P.label_supersample, mask_scale=P.mask_scale,
+        bb_size_px=P.bb_size_px, image_noise_std=P.image_noise_std,
+        randomize_light=P.randomize_light, randomize_background=P.randomize_background,
+        background_rgb=tuple(int(v) for v in parse_list(P.background_rgb, int)),
+        min_side_px=P.min_side_px, max_normal_deg=P.max_normal_deg,
+        trajectory_waypoints=P.trajectory_waypoints)
+
+
+def generation_metrics(gens: dict[str, Generated], mans: dict[str, dict]) -> dict[str, float]:
+    """Notebook 02's metrics over every generated dataset, and per robot."""
+    import pandas as pd
+
+    out = {}
+    tabs = {r: marker_table(m) for r, m in mans.items()}
+    for key, df in [("", pd.concat(tabs.values()))] + [(f"_{r}", t) for r, t in tabs.items()]:
+        if df.empty:
+            continue
+        det = df[df.detected]
+        el = df[df.eligible]
+        out[f"label_err_mean_px{key}"] = float(det.err_px.mean())
+        out[f"label_err_median_px{key}"] = float(det.err_px.median())
+        out[f"label_err_p99_px{key}"] = float(np.percentile(det.err_px, 99))
+        out[f"label_err_max_px{key}"] = float(det.err_px.max())
+        out[f"label_err_mean_px_1x{key}"] = float(det.err_1x_px.mean())
+        out[f"label_err_p99_px_1x{key}"] = float(np.percentile(det.err_1x_px, 99))
+        out[f"corner_mean_offset_mean_px{key}"] = float(det.corner_mean_offset_px.mean())
+        out[f"corner_mean_offset_max_px{key}"] = float(det.corner_mean_offset_px.max())
+        out[f"marker_detect_rate{key}"] = float(el.detected.mean())
+        out[f"marker_detect_rate_all{key}"] = float(df.detected.mean())
+        out[f"markers_eligible_frac{key}"] = float(df.eligible.mean())
+        out[f"label_refined_frac{key}"] = float(det.refined.mean())
+    timed = {r: g.timing for r, g in gens.items() if g.timing.get("pairs")}
+    for key, ts in [("", list(timed.values()))] + [(f"_{r}", [t]) for r, t in timed.items()]:
+        if not ts:
+            continue
+        pairs = sum(t["pairs"] for t in ts)
+        out[f"pairs_per_s{key}"] = pairs / sum(t["wall_s"] for t in ts)
+        out[f"render_only_per_s{key}"] = pairs / sum(t["render_s_sum"] / t["workers"] for t in ts)
+    for r, m in mans.items():
+        for s, recs in m["images"].items():
+            out[f"n_pairs_{r}_{s}"] = len(recs)
+    return out
+
+
 def load_manifest(path: str | Path) -> dict:
     """The manifest of a dataset folder (a clear error if there is none)."""
     p = Path(path) / "manifest.json"
@@ -628,6 +688,14 @@ def verify(path: str | Path) -> list[str]:
     return sorted(set(bad))
 
 
+def marker_tables(mans: dict[str, dict]):
+    """:func:`marker_table` of several datasets, with a ``robot`` column."""
+    import pandas as pd
+
+    return pd.concat([marker_table(m).assign(robot=r) for r, m in mans.items()],
+                     ignore_index=True)
+
+
 def marker_table(man: dict, splits=None):
     """One row per (image, marker) with truth, detection and label error (pandas DataFrame)."""
     import pandas as pd
@@ -641,6 +709,7 @@ def marker_table(man: dict, splits=None):
                 rows.append({"split": s, "image": r["id"], "marker": m["name"],
                              "detected": m["detected"], "eligible": m["eligible"],
                              "refined": m["refined"], "err_px": m["err_px"],
+                             "err_1x_px": m["err_1x_px"],
                              "corner_mean_offset_px": m["corner_mean_offset_px"],
                              "side_px": m["side_px"], "normal_deg": m["normal_deg"],
                              "visible_frac": m["visible_frac"],

@@ -1,0 +1,27 @@
+seed: 0
+camera_dir: data/calibration/default
+out_root: data/synthetic/default
+robots: "panda, excavator"
+workers: 2
+overwrite: false
+panda_n_train: 2000
+panda_n_val: 200
+panda_n_test: 200
+panda_n_eval: 20
+panda_n_trajectory: 150
+excavator_n_train: 1000
+excavator_n_val: 100
+excavator_n_test: 100
+excavator_n_eval: 20
+excavator_n_trajectory: 150
+trajectory_waypoints: 6
+label_supersample: 3
+mask_scale: 1.5
+bb_size_px: 40.0
+image_noise_std: 0.0
+randomize_light: true
+randomize_background: false
+background_rgb: "96, 104, 112"
+min_side_px: 15.0
+max_normal_deg: 60.0
+n_show: 6
