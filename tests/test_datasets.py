@@ -44,7 +44,8 @@ def test_dataset_is_complete_and_intact(small):
     rec = man["images"]["train"][0]
     label = json.loads((small.path / "train" / "labels" / "000000.json").read_text())
     assert set(label) == {"id", "image_rgb", "bboxes", "keypoints"}
-    assert len(label["keypoints"]) == 4 and all(len(k) == 1 and len(k[0]) == 3 for k in label["keypoints"])
+    assert len(label["keypoints"]) == 4
+    assert all(len(k) == 1 and len(k[0]) == 3 for k in label["keypoints"])
     for (kp,), box, m in zip(label["keypoints"], label["bboxes"], rec["markers"], strict=True):
         if kp[2]:
             assert box == pytest.approx([kp[0] - 20, kp[1] - 20, kp[0] + 20, kp[1] + 20])
@@ -139,8 +140,8 @@ def test_render_window_matches_the_full_render(cams):
     from kpwork import geometry as geo
 
     with Scene() as scene:
-        T = geo.make_transform(np.diag([1.0, 0, 0, ]) + np.array([[0, 0, 0], [0, 0, 1], [0, -1, 0]]),
-                               [-0.1, 0.0, 0.6])
+        R = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # facing the camera (-y)
+        T = geo.make_transform(R, [-0.1, 0.0, 0.6])
         scene.add_textured_quad(texture(3, cell_px=8), (0.2, 0.2), T, grid=(8, 8))
         full = scene.render(cam, supersample=3).rgb
         win = (140, 80, 50, 40)

@@ -10,7 +10,8 @@ from kpwork.robots import marker_corners_local
 
 def _marker_pose(rng):
     R = geo.exp_so3(rng.normal(size=3) * 0.5) @ np.diag([1.0, -1.0, -1.0])  # facing the camera
-    return geo.make_transform(R, [rng.uniform(-0.2, 0.2), rng.uniform(-0.15, 0.15), rng.uniform(0.5, 1.2)])
+    t = [rng.uniform(-0.2, 0.2), rng.uniform(-0.15, 0.15), rng.uniform(0.5, 1.2)]
+    return geo.make_transform(R, t)
 
 
 def test_diagonal_intersection_is_the_projected_centre_under_perspective(rng):

@@ -158,8 +158,8 @@ class ConfigChecker:
             return False
         uv = self.cam.project(P)
         m = self.margin
-        if np.any(uv[:, 0] < m) or np.any(uv[:, 1] < m) or np.any(uv[:, 0] > self.cam.width - 1 - m) \
-                or np.any(uv[:, 1] > self.cam.height - 1 - m):
+        W, H = self.cam.width, self.cam.height
+        if np.any(uv < m) or np.any(uv[:, 0] > W - 1 - m) or np.any(uv[:, 1] > H - 1 - m):
             return False
         body, c = self.robot.body, self.client
         for a, b in self.pairs:
@@ -425,7 +425,8 @@ class _Worker:
                          err_px=float(np.linalg.norm(uv - uv_true[k])))
                 kp.append([[float(uv[0]), float(uv[1]), 1]])
                 b = cfg.bb_size_px / 2
-                boxes.append([float(uv[0] - b), float(uv[1] - b), float(uv[0] + b), float(uv[1] + b)])
+                boxes.append([float(uv[0] - b), float(uv[1] - b),
+                              float(uv[0] + b), float(uv[1] + b)])
             else:
                 r.update(detected=False, refined=False, uv=None, corners_px=None, err_1x_px=None,
                          corner_mean_offset_px=None, err_px=None)
@@ -610,7 +611,8 @@ def coco_dict(spec: RobotSpec, recs: list[dict], width: int, height: int) -> dic
         for m in r["markers"]:
             kps += [m["uv"][0], m["uv"][1], 2] if m["detected"] else [0, 0, 0]
         anns.append({"id": r["id"] + 1, "image_id": r["id"], "category_id": 1, "iscrowd": 0,
-                     "keypoints": kps, "num_keypoints": int(sum(m["detected"] for m in r["markers"])),
+                     "keypoints": kps,
+                     "num_keypoints": int(sum(m["detected"] for m in r["markers"])),
                      "bbox": r["robot_bbox_xywh"], "area": float(r["robot_area_px"])})
     return {"info": {"description": f"kpwork synthetic {spec.name}"}, "images": images,
             "annotations": anns, "categories": [cat]}

@@ -21,7 +21,7 @@ class MarkerError(ValueError):
     """Bad input to a marker function (unknown dictionary, degenerate corners, bad image)."""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def dictionary(name: str = "DICT_4X4_50"):
     if not hasattr(cv2.aruco, name):
         raise MarkerError(f"unknown ArUco dictionary {name!r}")

@@ -86,7 +86,7 @@ def _pose(xyz, rpy) -> np.ndarray:
     return T
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _yaml(name: str) -> dict:
     return yaml.safe_load((ASSETS / name).read_text())
 
