@@ -20,7 +20,7 @@ RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs solvepnp
+.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint solvepnp
 
 all: reproduce
 
@@ -43,13 +43,18 @@ $(call METRICS,02_synthetic_pairs): $(call STAGE_DEPS,02_synthetic_pairs) $(call
 
 pairs: $(call METRICS,02_synthetic_pairs)
 
+$(call METRICS,03_inpainting): $(call STAGE_DEPS,03_inpainting) $(call METRICS,02_synthetic_pairs)
+	$(call RUN,03_inpainting)
+
+inpaint: $(call METRICS,03_inpainting)
+
 # 06 renders its own scene: it reads no file of 01-05
 $(call METRICS,06_solvepnp_failure): $(call STAGE_DEPS,06_solvepnp_failure)
 	$(call RUN,06_solvepnp_failure)
 
 solvepnp: $(call METRICS,06_solvepnp_failure)
 
-STAGES := calibration pairs solvepnp
+STAGES := calibration pairs inpaint solvepnp
 
 reproduce: $(STAGES)
 	$(MAKE) index PROFILE=$(PROFILE)
@@ -72,5 +77,5 @@ lab: $(STAMP)
 
 clean:
 	rm -rf reports/*.ipynb reports/*.html reports/figures reports/metrics reports/smoke reports/paper
-	rm -rf data/calibration data/models
+	rm -rf data/calibration data/models data/inpainted
 	find data/synthetic -mindepth 1 -maxdepth 1 ! -name README.md -exec rm -rf {} +

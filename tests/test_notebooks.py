@@ -20,6 +20,11 @@ REQUIRED = {
     "02_synthetic_pairs": [
         "label_err_mean_px", "label_err_p99_px", "marker_detect_rate", "marker_detect_rate_all",
         "pairs_per_s", "render_only_per_s", "corner_mean_offset_mean_px", "elapsed_s"],
+    "03_inpainting": [
+        *(f"{m}_{k}" for k in ("telea", "ns", "learned")
+          for m in ("psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring",
+                    "inpaint_images_per_s")),
+        "train_s", "elapsed_s"],
     "06_solvepnp_failure": [
         *(f"repro_lateral_err_cm_paper_setup_{loc}" for loc in
           ("dock", "amcl", "left_close", "left_far", "right_close", "right_far", "mean")),
@@ -32,6 +37,7 @@ REQUIRED = {
 # a later stage's inputs are an earlier stage's outputs: (stage, output key) per input key
 INPUTS = {
     "02_synthetic_pairs": {"camera_dir": ("01_camera_calibration", "out_dir")},
+    "03_inpainting": {"dataset_root": ("02_synthetic_pairs", "out_root")},
 }
 
 
@@ -46,8 +52,8 @@ def smoke_run(tmp_path_factory):
         if stem in done:
             return done[stem]
         values = yaml.safe_load(params.params_path(stem, "smoke").read_text())
-        for k, spec in params.schemas()[stem].items():
-            if spec["type"] == "path" and k.startswith("out"):
+        for k, spec in params.schemas()[stem].items():  # every other path into the tmp folder
+            if spec["type"] == "path" and k not in INPUTS.get(stem, {}):
                 values[k] = str(root / "data" / stem / k)
         for k, (up, up_key) in INPUTS.get(stem, {}).items():
             values[k] = run_one(up)[0][up_key]

@@ -106,3 +106,12 @@ def test_cross_key_checks():
     values["view_distance_min_m"] = 0.9
     with pytest.raises(params.ParamsError, match="view_distance_min_m = 0.9 must be below"):
         check_stage_params(params.validate(STEM, values))
+
+
+def test_schema_bounds_are_numbers():
+    # YAML reads 1e-6 as a string: every min/max must have parsed as a number
+    for stem, schema in params.schemas().items():
+        for key, spec in schema.items():
+            for b in ("min", "max"):
+                if b in spec:
+                    assert isinstance(spec[b], int | float), (stem, key, b, spec[b])

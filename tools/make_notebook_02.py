@@ -123,15 +123,22 @@ cells.append(md("""## Workspace coverage
 Where the keypoints of the training set fall in the image, the spread-out evaluation
 configurations, and the continuous trajectory."""))
 cells.append(code("""stage.figure(pr.coverage_figure(mans, cam_true.width, cam_true.height), "coverage")"""))
+cells.append(md("""## Speed
+
+Measured on a fresh benchmark dataset of `bench_pairs` pairs per robot, generated into a
+temporary folder and deleted, so the figure does not depend on whether the datasets above were
+reused. `pairs_per_s` includes everything: worker start-up, both renders, detection, the
+supersampled label windows, labels and writing; `render_only_per_s` is the same run's pybullet
+time alone (summed over pairs, divided by the number of workers)."""))
+cells.append(code("""timings = {r: ds.benchmark(specs[r], ds.config_from_params(P, r), cam_true, cam_cal, P.bench_pairs, P.workers)
+           for r in robots}
+pd.DataFrame(timings).T"""))
 cells.append(md("""## Integrity and metrics
 
-Every file's checksum is in the manifest; `verify` re-reads them all. The speed figures come
-from the run that generated the data: `pairs_per_s` includes both renders, detection, the
-supersampled label windows, labels and writing; `render_only_per_s` is the same run's pybullet
-time alone (per worker, summed over workers)."""))
+Every file's checksum is in the manifest; `verify` re-reads them all."""))
 cells.append(code("""bad = {r: ds.verify(gens[r].path) for r in robots}
 assert not any(bad.values()), f"files differ from their manifest: {bad}"
-metrics = ds.generation_metrics(gens, mans)
+metrics = ds.generation_metrics(timings, mans)
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
 

@@ -25,3 +25,4 @@ background_rgb: "96, 104, 112"
 min_side_px: 15.0
 max_normal_deg: 60.0
 n_show: 6
+bench_pairs: 240

@@ -632,8 +632,25 @@ def config_from_params(P, robot: str) -> GenConfig:
         trajectory_waypoints=P.trajectory_waypoints)
 
 
-def generation_metrics(gens: dict[str, Generated], mans: dict[str, dict]) -> dict[str, float]:
-    """Notebook 02's metrics over every generated dataset, and per robot."""
+def benchmark(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal: Camera,
+              n_pairs: int, workers: int) -> dict:
+    """Timing of a fresh ``n_pairs`` dataset like ``cfg``'s, generated into a temporary folder
+    and deleted: the speed figures never depend on whether the real datasets were reused."""
+    import dataclasses
+    import tempfile
+
+    bcfg = dataclasses.replace(cfg, splits={"train": int(n_pairs)}, seed=cfg.seed + 1000)
+    with tempfile.TemporaryDirectory(prefix="kpwork-bench-") as tmp:
+        g = generate(spec, bcfg, cam_true, cam_cal, Path(tmp) / spec.name, workers=workers,
+                     progress=False)
+    return g.timing
+
+
+def generation_metrics(timings: dict[str, dict], mans: dict[str, dict]) -> dict[str, float]:
+    """Notebook 02's metrics over every generated dataset, and per robot.
+
+    timings : per robot, the ``timing`` dict of a generation run (e.g. :func:`benchmark`).
+    """
     import pandas as pd
 
     out = {}
@@ -655,7 +672,7 @@ def generation_metrics(gens: dict[str, Generated], mans: dict[str, dict]) -> dic
         out[f"marker_detect_rate_all{key}"] = float(df.detected.mean())
         out[f"markers_eligible_frac{key}"] = float(df.eligible.mean())
         out[f"label_refined_frac{key}"] = float(det.refined.mean())
-    timed = {r: g.timing for r, g in gens.items() if g.timing.get("pairs")}
+    timed = {r: t for r, t in timings.items() if t.get("pairs")}
     for key, ts in [("", list(timed.values()))] + [(f"_{r}", [t]) for r, t in timed.items()]:
         if not ts:
             continue

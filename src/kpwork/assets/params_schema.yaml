@@ -138,3 +138,29 @@
   min_side_px: {type: float, min: 1.0, doc: "markers at least this big count towards marker_detect_rate"}
   max_normal_deg: {type: float, min: 0.0, max: 90.0, doc: "... and whose normal is within this angle of the camera axis"}
   n_show: {type: int, min: 1, max: 64, doc: "pairs shown in the grid"}
+  bench_pairs: {type: int, min: 1, max: 10000, doc: "pairs per robot of the timed benchmark (a throw-away dataset)"}
+
+03_inpainting:
+  seed: {type: int, min: 0, doc: "seed of patches, masks, initialisation and batches"}
+  dataset_root: {type: path, doc: "stage-02 output: <dataset_root>/<robot>/"}
+  robots: {type: str_list, choices: [panda, excavator], doc: "datasets to inpaint"}
+  out_root: {type: path, doc: "inpainted datasets go to <out_root>/<robot>/<method>/"}
+  model_path: {type: path, doc: "checkpoint of the learned inpainter"}
+  methods: {type: str_list, choices: [telea, ns, learned], doc: "inpainting methods to run and compare"}
+  net_width: {type: int, min: 4, max: 128, doc: "channels at full resolution (x2, x4 deeper)"}
+  net_blocks: {type: int, min: 1, max: 18, doc: "FFC residual blocks at 1/4 resolution"}
+  crop_px: {type: int, min: 32, max: 512, doc: "training crop side; inference crops are at least this"}
+  train_steps: {type: int, min: 1, doc: "optimiser steps (fewer if the time budget runs out)"}
+  batch: {type: int, min: 1, max: 512, doc: "crops per step"}
+  lr: {type: float, min: 0.000001, max: 1.0, doc: "peak learning rate (one-cycle schedule)"}
+  grad_weight: {type: float, min: 0.0, max: 10.0, doc: "weight of the image-gradient L1 term"}
+  time_budget_s: {type: float, min: 1.0, doc: "training stops when its wall clock passes this"}
+  random_patches_per_image: {type: int, min: 0, max: 20, doc: "training patches at random robot pixels, besides one per marker"}
+  max_train_images: {type: int, min: 1, doc: "clean training images read per robot"}
+  telea_radius_px: {type: float, min: 1.0, max: 30.0, doc: "neighbourhood radius of cv2.inpaint"}
+  ring_px: {type: int, min: 1, max: 32, doc: "width of the ring outside the mask where seams are scored"}
+  eval_split: {type: str, choices: [train, val, test, eval, trajectory], doc: "split the methods are scored on"}
+  workers: {type: int, min: 1, max: 64, doc: "processes that inpaint the datasets"}
+  overwrite: {type: bool, doc: "replace inpainted datasets made from other inputs (e.g. a retrained model)"}
+  bench_images: {type: int, min: 1, doc: "640x480 images timed for inpaint_images_per_s"}
+  n_show: {type: int, min: 1, max: 32, doc: "images in the comparison grid"}

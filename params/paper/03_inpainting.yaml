@@ -1,0 +1,23 @@
+seed: 0
+dataset_root: data/synthetic/paper
+robots: "panda, excavator"
+out_root: data/inpainted/paper
+model_path: data/models/paper/inpainter.pt
+methods: "telea, ns, learned"
+net_width: 32
+net_blocks: 6
+crop_px: 96
+train_steps: 20000
+batch: 16
+lr: 0.002
+grad_weight: 0.5
+time_budget_s: 7200.0
+random_patches_per_image: 2
+max_train_images: 7000
+telea_radius_px: 3.0
+ring_px: 4
+eval_split: test
+workers: 2
+overwrite: true
+bench_images: 40
+n_show: 4

@@ -1,0 +1,23 @@
+seed: 0
+dataset_root: data/synthetic/smoke
+robots: "panda, excavator"
+out_root: data/inpainted/smoke
+model_path: data/models/smoke/inpainter.pt
+methods: "telea, ns, learned"
+net_width: 16
+net_blocks: 4
+crop_px: 64
+train_steps: 8
+batch: 4
+lr: 0.002
+grad_weight: 0.5
+time_budget_s: 60.0
+random_patches_per_image: 2
+max_train_images: 6
+telea_radius_px: 3.0
+ring_px: 4
+eval_split: test
+workers: 1
+overwrite: true
+bench_images: 2
+n_show: 2

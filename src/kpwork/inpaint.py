@@ -1,0 +1,441 @@
+"""Inpainting the markers away: OpenCV baselines and a small learned inpainter (LaMa-like).
+
+One interface for every method: ``inpaint(image, mask, method, model)`` returns an image of the
+same size where only the masked pixels may change.
+
+The learned inpainter follows LaMa's idea (fast Fourier convolutions give every layer an
+image-wide receptive field) at a size a 2-core CPU trains in minutes: it works on crops around
+each masked region and pastes the result back, so its cost scales with the masks, not the
+image. No pretrained weights exist here, so it is trained from scratch on the workbook's own
+marker-free renders, which is what seed 000 did to adapt big-lama to its robot.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from .io import atomic_write_bytes
+
+METHODS = ("telea", "ns", "learned")
+
+
+class InpaintError(ValueError):
+    """Bad input to an inpainter (sizes differ, mask too large, unknown method)."""
+
+
+def check_inputs(image: np.ndarray, mask: np.ndarray, max_mask_frac: float = 0.5):
+    """Validate an (H, W, 3) uint8 image and an (H, W) mask; returns the mask as bool.
+
+    Raises InpaintError when the sizes differ, the dtypes are wrong, or the mask covers more
+    than ``max_mask_frac`` of the image (there would be too little left to inpaint from).
+    """
+    image, mask = np.asarray(image), np.asarray(mask)
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise InpaintError(f"image must be (H, W, 3) uint8, got {image.shape} {image.dtype}")
+    if mask.shape != image.shape[:2]:
+        raise InpaintError(f"mask {mask.shape} and image {image.shape[:2]} differ in size")
+    m = mask > 0
+    frac = float(m.mean())
+    if frac > max_mask_frac:
+        raise InpaintError(f"mask covers {frac:.0%} of the image (more than {max_mask_frac:.0%}); "
+                           "there is too little image left to inpaint from")
+    return m
+
+
+def inpaint(image: np.ndarray, mask: np.ndarray, method: str = "telea", model=None,
+            radius_px: float = 3.0) -> np.ndarray:
+    """Fill the masked pixels of ``image``.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 RGB.
+    mask : (H, W), nonzero = fill.
+    method : "telea" or "ns" (``cv2.inpaint``), or "learned" (needs ``model``, a
+        :class:`LearnedInpainter`).
+    radius_px : neighbourhood of the OpenCV methods.
+
+    Returns
+    -------
+    (H, W, 3) uint8; outside the mask identical to ``image``. An empty mask returns a copy.
+    """
+    m = check_inputs(image, mask)
+    if not m.any():
+        return image.copy()
+    if method in ("telea", "ns"):
+        flag = cv2.INPAINT_TELEA if method == "telea" else cv2.INPAINT_NS
+        out = cv2.inpaint(image, m.astype(np.uint8) * 255, radius_px, flag)
+    elif method == "learned":
+        if model is None:
+            raise InpaintError("method 'learned' needs a trained model (LearnedInpainter)")
+        out = model.inpaint(image, m)
+    else:
+        raise InpaintError(f"unknown inpainting method {method!r}; one of {METHODS}")
+    out = out.copy()
+    out[~m] = image[~m]
+    return out
+
+
+# ---------------------------------------------------------------------- quality metrics
+def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
+                   ring_px: int = 4) -> dict[str, float]:
+    """PSNR (dB), SSIM and mean L1 (grey levels) of ``pred`` against ``gt`` inside the mask and
+    in a ring of ``ring_px`` just outside it (where seams show).
+
+    SSIM is scikit-image's (Gaussian window, sigma 1.5), averaged over the region's pixels.
+    """
+    from skimage.metrics import structural_similarity
+
+    m = np.asarray(mask) > 0
+    k = np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8)
+    ring = (cv2.dilate(m.astype(np.uint8), k) > 0) & ~m
+    _, ssim_map = structural_similarity(gt, pred, channel_axis=2, data_range=255,
+                                        gaussian_weights=True, sigma=1.5,
+                                        use_sample_covariance=False, full=True)
+    ssim_map = ssim_map.mean(axis=2)
+    d = pred.astype(np.float64) - gt.astype(np.float64)
+    out = {}
+    for name, region in (("mask", m), ("ring", ring)):
+        if not region.any():
+            out.update({f"psnr_{name}_db": float("nan"), f"ssim_{name}": float("nan"),
+                        f"l1_{name}": float("nan")})
+            continue
+        mse = float((d[region] ** 2).mean())
+        out[f"psnr_{name}_db"] = 10 * math.log10(255.0 ** 2 / max(mse, 1e-10))
+        out[f"ssim_{name}"] = float(ssim_map[region].mean())
+        out[f"l1_{name}"] = float(np.abs(d[region]).mean())
+    return out
+
+
+# ---------------------------------------------------------------------- the network
+class FourierUnit(nn.Module):
+    """Pointwise convolution in the frequency domain: every output pixel sees the whole crop."""
+
+    def __init__(self, c: int) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(2 * c, 2 * c, 1, bias=False)
+        self.bn = nn.BatchNorm2d(2 * c)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        B, C, H, W = x.shape
+        f = torch.fft.rfft2(x, norm="ortho")  # (B, C, H, W//2+1) complex
+        f = torch.cat([f.real, f.imag], dim=1)  # (B, 2C, H, W//2+1)
+        f = F.gelu(self.bn(self.conv(f)))
+        re, im = f.chunk(2, dim=1)
+        return torch.fft.irfft2(torch.complex(re, im), s=(H, W), norm="ortho")  # (B, C, H, W)
+
+
+class FFC(nn.Module):
+    """Fast Fourier convolution (Chi et al. 2020, as in LaMa): a local branch (3x3 convs) and a
+    global branch (spectral transform), exchanging information both ways."""
+
+    def __init__(self, c: int) -> None:
+        super().__init__()
+        self.cl = c // 2
+        self.cg = c - self.cl
+        self.ll = nn.Conv2d(self.cl, self.cl, 3, padding=1, padding_mode="reflect", bias=False)
+        self.gl = nn.Conv2d(self.cg, self.cl, 3, padding=1, padding_mode="reflect", bias=False)
+        self.lg = nn.Conv2d(self.cl, self.cg, 3, padding=1, padding_mode="reflect", bias=False)
+        self.pre = nn.Sequential(nn.Conv2d(self.cg, self.cg // 2, 1, bias=False),
+                                 nn.BatchNorm2d(self.cg // 2), nn.GELU())
+        self.fu = FourierUnit(self.cg // 2)
+        self.post = nn.Conv2d(self.cg // 2, self.cg, 1, bias=False)
+        self.bn_l, self.bn_g = nn.BatchNorm2d(self.cl), nn.BatchNorm2d(self.cg)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        xl, xg = x[:, :self.cl], x[:, self.cl:]
+        p = self.pre(xg)
+        yl = self.ll(xl) + self.gl(xg)
+        yg = self.lg(xl) + self.post(p + self.fu(p))
+        return F.gelu(torch.cat([self.bn_l(yl), self.bn_g(yg)], dim=1))
+
+
+class FFCResBlock(nn.Module):
+    def __init__(self, c: int) -> None:
+        super().__init__()
+        self.a, self.b = FFC(c), FFC(c)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.b(self.a(x))
+
+
+@dataclass(frozen=True)
+class NetConfig:
+    width: int = 24  # channels at full resolution; x2 and x4 below
+    blocks: int = 4  # FFC residual blocks at 1/4 resolution
+    crop_px: int = 96  # training crop; inference crops are at least this
+
+
+class InpaintNet(nn.Module):
+    """Masked image (B, 4, H, W) in, RGB (B, 3, H, W) in [0, 1] out; H, W multiples of 4.
+
+    Encoder to 1/4 resolution, FFC residual blocks there, decoder with skip connections.
+    """
+
+    def __init__(self, cfg: NetConfig = NetConfig()) -> None:
+        super().__init__()
+        c = cfg.width
+
+        def conv(i, o, k=3, s=1):
+            return nn.Sequential(nn.Conv2d(i, o, k, s, k // 2, padding_mode="reflect"),
+                                 nn.BatchNorm2d(o), nn.GELU())
+
+        self.e0 = conv(4, c, 5)  # (B, c, H, W)
+        self.e1 = conv(c, 2 * c, 3, 2)  # (B, 2c, H/2, W/2)
+        self.e2 = conv(2 * c, 4 * c, 3, 2)  # (B, 4c, H/4, W/4)
+        self.body = nn.Sequential(*[FFCResBlock(4 * c) for _ in range(cfg.blocks)])
+        self.d1 = conv(4 * c + 2 * c, 2 * c)  # after x2 upsampling, with skip e1
+        self.d0 = conv(2 * c + c, c)  # after x2 upsampling, with skip e0
+        self.out = nn.Conv2d(c, 3, 3, padding=1, padding_mode="reflect")
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        e0 = self.e0(x)
+        e1 = self.e1(e0)
+        z = self.body(self.e2(e1))
+        z = self.d1(torch.cat([F.interpolate(z, scale_factor=2, mode="bilinear"), e1], 1))
+        z = self.d0(torch.cat([F.interpolate(z, scale_factor=2, mode="bilinear"), e0], 1))
+        return torch.sigmoid(self.out(z))
+
+
+def _device(device: str = "auto") -> torch.device:
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+def _to_input(img: np.ndarray, m: np.ndarray) -> torch.Tensor:
+    """(N, h, w, 3) uint8 and (N, h, w) bool -> (N, 4, h, w) float: masked RGB - 0.5, mask."""
+    x = torch.from_numpy(img).float().div_(255.0).permute(0, 3, 1, 2)  # (N, 3, h, w)
+    mm = torch.from_numpy(m.astype(np.float32))[:, None]  # (N, 1, h, w)
+    return torch.cat([(x - 0.5) * (1 - mm), mm], dim=1)
+
+
+def crop_windows(mask: np.ndarray, min_crop_px: int, context_px: int = 24):
+    """Square windows (x0, y0, size) covering every connected mask region with context.
+
+    Regions whose windows overlap are merged; a window at the border is shifted inside the
+    image (never padded), and its size is a multiple of 4 for the network.
+    """
+    H, W = mask.shape
+    n, _, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    boxes = [list(stats[i, :4]) for i in range(1, n)]  # x, y, w, h
+    boxes = [[x, y, x + w, y + h] for x, y, w, h in boxes]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                ga = [a[0] - context_px, a[1] - context_px, a[2] + context_px, a[3] + context_px]
+                if ga[0] < b[2] and b[0] < ga[2] and ga[1] < b[3] and b[1] < ga[3]:
+                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
+                    del boxes[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    wins = []
+    for x0, y0, x1, y1 in boxes:
+        size = max(min_crop_px, x1 - x0 + 2 * context_px, y1 - y0 + 2 * context_px)
+        size = min(int(math.ceil(size / 4) * 4), (min(H, W) // 4) * 4)
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        wx = int(np.clip(round(cx - size / 2), 0, W - size))
+        wy = int(np.clip(round(cy - size / 2), 0, H - size))
+        wins.append((wx, wy, size))
+    return wins
+
+
+class LearnedInpainter:
+    """A trained :class:`InpaintNet` with the crop-and-paste inference around each mask."""
+
+    def __init__(self, net: InpaintNet, cfg: NetConfig, device: str = "auto",
+                 meta: dict | None = None) -> None:
+        self.device = _device(device)
+        self.net = net.to(self.device).eval()
+        self.cfg = cfg
+        self.meta = meta or {}
+
+    @torch.no_grad()
+    def inpaint(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8 with the masked pixels predicted (use :func:`inpaint` for checks)."""
+        m = np.asarray(mask) > 0
+        out = image.copy()
+        wins = crop_windows(m, self.cfg.crop_px)
+        by_size: dict[int, list] = {}
+        for w in wins:
+            by_size.setdefault(w[2], []).append(w)
+        for size, ws in by_size.items():  # one batch per crop size
+            imgs = np.stack([image[y:y + size, x:x + size] for x, y, _ in ws])
+            ms = np.stack([m[y:y + size, x:x + size] for x, y, _ in ws])
+            pred = self.net(_to_input(imgs, ms).to(self.device))  # (N, 3, s, s)
+            pred = (pred.permute(0, 2, 3, 1).cpu().numpy() * 255).round().clip(0, 255)
+            for (x, y, _), p, mm in zip(ws, pred.astype(np.uint8), ms, strict=True):
+                region = out[y:y + size, x:x + size]
+                region[mm] = p[mm]
+        return out
+
+    def save(self, path: str | Path) -> None:
+        import io
+
+        buf = io.BytesIO()
+        torch.save({"config": asdict(self.cfg), "state_dict": self.net.state_dict(),
+                    "meta": self.meta}, buf)
+        atomic_write_bytes(Path(path), buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path, device: str = "auto") -> LearnedInpainter:
+        path = Path(path)
+        if not path.exists():
+            raise InpaintError(f"no inpainting model at {path}")
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+        cfg = NetConfig(**ck["config"])
+        net = InpaintNet(cfg)
+        net.load_state_dict(ck["state_dict"])
+        return cls(net, cfg, device, ck.get("meta"))
+
+
+# ---------------------------------------------------------------------- training
+def random_mask(rng: np.random.Generator, size: int) -> np.ndarray:
+    """A training mask of ``size`` x ``size``: a marker-like quadrilateral (most often), or
+    LaMa-style thick strokes, or a box; (size, size) bool."""
+    m = np.zeros((size, size), np.uint8)
+    kind = rng.random()
+    c = size / 2 + rng.uniform(-size / 8, size / 8, 2)
+    if kind < 0.6:  # a marker seen in perspective, scaled like the real masks
+        s = rng.uniform(0.2, 0.75) * size / 2
+        a = rng.uniform(0, np.pi / 2)
+        sq = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        pts = c + s * (sq * rng.uniform(0.7, 1.0, (1, 2))) @ R.T + rng.normal(0, 0.06 * s, (4, 2))
+        cv2.fillPoly(m, [np.round(pts * 16).astype(np.int32)], 1, shift=4)
+    elif kind < 0.8:  # thick strokes
+        for _ in range(rng.integers(1, 4)):
+            p = c.copy()
+            for _ in range(rng.integers(2, 6)):
+                q = np.clip(p + rng.normal(0, size / 5, 2), 0, size - 1)
+                cv2.line(m, tuple(np.round(p).astype(int)), tuple(np.round(q).astype(int)), 1,
+                         int(rng.integers(4, 14)))
+                p = q
+    else:  # a box
+        w, h = rng.uniform(0.15, 0.6, 2) * size
+        x0, y0 = (c - [w / 2, h / 2]).astype(int)
+        m[max(y0, 0):y0 + int(h), max(x0, 0):x0 + int(w)] = 1
+    return m > 0
+
+
+def extract_patches(images: list[np.ndarray], centres: list[np.ndarray], size: int,
+                    rng: np.random.Generator, jitter_px: float = 12.0) -> np.ndarray:
+    """(N, size, size, 3) uint8 crops of ``images`` around the given (K, 2) pixel centres,
+    jittered, shifted inside the image where a centre is near the border."""
+    out = []
+    for img, cs in zip(images, centres, strict=True):
+        H, W = img.shape[:2]
+        for c in np.asarray(cs, float).reshape(-1, 2):
+            cx, cy = c + rng.uniform(-jitter_px, jitter_px, 2)
+            x0 = int(np.clip(round(cx - size / 2), 0, W - size))
+            y0 = int(np.clip(round(cy - size / 2), 0, H - size))
+            out.append(img[y0:y0 + size, x0:x0 + size])
+    return np.stack(out)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    steps: int = 3000
+    batch: int = 24
+    lr: float = 2e-3
+    grad_weight: float = 0.5
+    seed: int = 0
+    time_budget_s: float = 1e9  # stop early when the wall clock runs out
+    val_every: int = 250
+
+
+def _grad_l1(a: torch.Tensor, b: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+    dxa, dxb = a[..., :, 1:] - a[..., :, :-1], b[..., :, 1:] - b[..., :, :-1]
+    dya, dyb = a[..., 1:, :] - a[..., :-1, :], b[..., 1:, :] - b[..., :-1, :]
+    wx, wy = w[..., :, 1:] * w[..., :, :-1], w[..., 1:, :] * w[..., :-1, :]
+    return ((dxa - dxb).abs() * wx).sum() / wx.sum().clamp(min=1) / 3 + \
+        ((dya - dyb).abs() * wy).sum() / wy.sum().clamp(min=1) / 3
+
+
+def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = NetConfig(),
+          cfg: TrainConfig = TrainConfig(), device: str = "auto", progress: bool = True,
+          checkpoint: str | Path | None = None):
+    """Train an :class:`InpaintNet` on marker-free patches with random masks.
+
+    patches : (N, S, S, 3) uint8 with S >= crop; random crops, flips and masks are drawn per
+        step from ``cfg.seed``. Loss: L1 inside the mask plus ``grad_weight`` x L1 of image
+        gradients there (edges are what a smooth fill loses).
+    Returns (LearnedInpainter, history list of dicts).
+    """
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(os.cpu_count() or 1)
+    rng = np.random.default_rng(cfg.seed)
+    dev = _device(device)
+    net = InpaintNet(net_cfg).to(dev)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps,
+                                                pct_start=0.1)
+    S, c = patches.shape[1], net_cfg.crop_px
+    vrng = np.random.default_rng(cfg.seed + 1)
+    o = (val_patches.shape[1] - c) // 2  # fixed centre crops and masks: a comparable curve
+    vimg = np.ascontiguousarray(val_patches[:, o:o + c, o:o + c])
+    vmask = np.stack([random_mask(vrng, c) for _ in range(len(vimg))])
+    history = []
+    t0 = time.perf_counter()
+    bar = tqdm(range(cfg.steps), desc="inpainter", disable=not progress)
+    for step in bar:
+        idx = rng.integers(0, len(patches), cfg.batch)
+        ox, oy = rng.integers(0, S - c + 1, (2, cfg.batch))
+        img = np.stack([patches[i, y:y + c, x:x + c] for i, x, y in zip(idx, ox, oy, strict=True)])
+        flip = rng.random(cfg.batch) < 0.5
+        img[flip] = img[flip, :, ::-1]
+        m = np.stack([random_mask(rng, c) for _ in range(cfg.batch)])
+        x = _to_input(img, m).to(dev)
+        gt = torch.from_numpy(img).float().div(255).permute(0, 3, 1, 2).to(dev)
+        w = torch.from_numpy(m.astype(np.float32))[:, None].to(dev)
+        net.train()
+        pred = net(x)
+        l1 = ((pred - gt).abs() * w).sum() / (w.sum() * 3).clamp(min=1)
+        loss = l1 + cfg.grad_weight * _grad_l1(pred, gt, w)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        rec = {"step": step, "loss": float(loss), "l1_mask": float(l1) * 255,
+               "elapsed_s": time.perf_counter() - t0}
+        if (step + 1) % cfg.val_every == 0 or step == cfg.steps - 1:
+            rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev)
+            bar.set_postfix(val_l1=f"{rec['val_l1_mask']:.2f}")
+        history.append(rec)
+        if rec["elapsed_s"] > cfg.time_budget_s:
+            rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev)
+            break
+    bar.close()
+    meta = {"train": asdict(cfg), "steps_done": len(history),
+            "train_s": time.perf_counter() - t0, "n_patches": int(len(patches))}
+    model = LearnedInpainter(net, net_cfg, device, meta)
+    if checkpoint is not None:
+        model.save(checkpoint)
+    return model, history
+
+
+@torch.no_grad()
+def _val_l1(net, img, m, dev) -> float:
+    net.eval()
+    pred = net(_to_input(img, m).to(dev)).permute(0, 2, 3, 1).cpu().numpy() * 255
+    return float(np.abs(pred - img.astype(np.float32))[m].mean())
+
+
+def save_json(path: Path, doc: dict) -> None:
+    atomic_write_bytes(Path(path), json.dumps(doc, indent=1).encode())

@@ -1,0 +1,250 @@
+"""Notebook 03's glue: training patches from a paired dataset, inpainted datasets, scores.
+
+An inpainted dataset mirrors its source: ``<out>/<split>/images/000000.png`` (the marker image
+with the markers inpainted away), the source's ``labels/`` and ``coco.json`` copied, and a
+``manifest.json`` naming the source, the method, the model's checksum and every file's
+checksum. It is written to a hidden partial folder and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import json
+import multiprocessing as mp
+import shutil
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm.auto import tqdm
+
+from . import inpaint as ip
+from .datasets import DatasetError, load_manifest, read_rgb
+from .io import atomic_write_bytes, atomic_write_text
+
+
+def read_mask(path: Path) -> np.ndarray:
+    m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if m is None:
+        raise DatasetError(f"cannot read mask {path}")
+    return m
+
+
+def training_patches(path: str | Path, split: str, size: int, rng: np.random.Generator,
+                     random_per_image: int = 2, limit: int | None = None) -> np.ndarray:
+    """(N, size, size, 3) uint8 patches of a split's *clean* images: one around each labelled
+    marker (where the masks will be) and ``random_per_image`` around random robot pixels."""
+    path = Path(path)
+    man = load_manifest(path)
+    recs = man["images"][split][:limit]
+    imgs, centres = [], []
+    for r in recs:
+        n = f"{r['id']:06d}.png"
+        imgs.append(read_rgb(path / split / "clean" / n))
+        c = [m["uv"] for m in r["markers"] if m["detected"]]
+        seg = cv2.imread(str(path / split / "seg" / n), cv2.IMREAD_GRAYSCALE)
+        ys, xs = np.nonzero(seg == 1)
+        if len(xs):
+            pick = rng.integers(0, len(xs), random_per_image)
+            c += [[float(xs[i]), float(ys[i])] for i in pick]
+        centres.append(np.array(c, float).reshape(-1, 2))
+    return ip.extract_patches(imgs, centres, size, rng)
+
+
+def _file_sha(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+class _Job:
+    def __init__(self, src: str, method: str, model_path: str | None, radius_px: float,
+                 out: str) -> None:
+        import torch
+
+        torch.set_num_threads(1)
+        cv2.setNumThreads(1)
+        self.src, self.out = Path(src), Path(out)
+        self.method, self.radius = method, radius_px
+        self.model = ip.LearnedInpainter.load(model_path, "cpu") if method == "learned" else None
+
+    def run(self, split: str, idx: int) -> tuple[str, str, float]:
+        n = f"{idx:06d}.png"
+        img = read_rgb(self.src / split / "markers" / n)
+        mask = read_mask(self.src / split / "mask" / n)
+        t0 = time.perf_counter()
+        out = ip.inpaint(img, mask, self.method, self.model, self.radius)
+        dt = time.perf_counter() - t0
+        ok, buf = cv2.imencode(".png", cv2.cvtColor(out, cv2.COLOR_RGB2BGR),
+                               [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        rel = f"{split}/images/{n}"
+        atomic_write_bytes(self.out / rel, buf.tobytes())
+        return rel, hashlib.sha256(buf.tobytes()).hexdigest(), dt
+
+
+_JOB: _Job | None = None
+
+
+def _init(*args) -> None:
+    global _JOB
+    _JOB = _Job(*args)
+
+
+def _run(items: list) -> list:
+    return [_JOB.run(s, i) for s, i in items]
+
+
+def inpaint_dataset(src: str | Path, out: str | Path, method: str,
+                    model_path: str | Path | None = None, radius_px: float = 3.0,
+                    workers: int = 2, overwrite: bool = False, progress: bool = True,
+                    splits=None) -> dict:
+    """Write the inpainted copy of dataset ``src`` made with ``method``; returns its manifest.
+
+    An existing ``out`` made from the same source, method and model is reused; one made
+    otherwise is an error unless ``overwrite``.
+    """
+    src, out = Path(src), Path(out)
+    sman = load_manifest(src)
+    splits = list(splits or sman["images"])
+    ident = {"source": str(src), "source_hash": sman["params_hash"], "method": method,
+             "radius_px": radius_px, "splits": splits,
+             "model_sha256": _file_sha(Path(model_path)) if method == "learned" else None}
+    if out.exists():
+        old = json.loads((out / "manifest.json").read_text()) if (out / "manifest.json").exists() \
+            else {}
+        if old.get("identity") == ident:
+            return old
+        if not overwrite:
+            raise DatasetError(f"inpainted dataset {out} exists with other inputs "
+                               f"({old.get('identity')} there, {ident} asked); set overwrite")
+    part = out.parent / f".{out.name}.partial"
+    shutil.rmtree(part, ignore_errors=True)
+    items = [(s, r["id"]) for s in splits for r in sman["images"][s]]
+    args = (str(src), method, None if model_path is None else str(model_path), radius_px,
+            str(part))
+    results = []
+    t0 = time.perf_counter()
+    bar = tqdm(total=len(items), desc=f"{method} {src.name}", disable=not progress)
+    if workers <= 1:
+        job = _Job(*args)
+        for s, i in items:
+            results.append(job.run(s, i))
+            bar.update()
+    else:
+        chunks = [items[k:k + 16] for k in range(0, len(items), 16)]
+        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+                                    initializer=_init, initargs=args) as ex:
+            for res in ex.map(_run, chunks):
+                results.extend(res)
+                bar.update(len(res))
+    bar.close()
+    files = {rel: sha for rel, sha, _ in results}
+    for s in splits:
+        shutil.copytree(src / s / "labels", part / s / "labels")
+        shutil.copy2(src / s / "coco.json", part / s / "coco.json")
+        for f in [*sorted((part / s / "labels").iterdir()), part / s / "coco.json"]:
+            files[str(f.relative_to(part))] = _file_sha(f)
+    man = {"identity": ident, "keypoint_names": sman["keypoint_names"],
+           "wall_s": time.perf_counter() - t0,
+           "inpaint_s_sum": float(sum(dt for *_, dt in results)), "files": files}
+    atomic_write_text(part / "manifest.json", json.dumps(man))
+    if out.exists():
+        shutil.rmtree(out)
+    part.rename(out)
+    return man
+
+
+def score_split(src: str | Path, inpainted: dict[str, str | Path], split: str,
+                ring_px: int = 4, limit: int | None = None):
+    """Per-image quality of each method against the clean render (pandas DataFrame, one row
+    per image and method): PSNR / SSIM / L1 inside the mask and in the ring outside it."""
+    import pandas as pd
+
+    src = Path(src)
+    man = load_manifest(src)
+    rows = []
+    for r in man["images"][split][:limit]:
+        n = f"{r['id']:06d}.png"
+        gt = read_rgb(src / split / "clean" / n)
+        mask = read_mask(src / split / "mask" / n)
+        if not mask.any():
+            continue
+        for method, p in inpainted.items():
+            pred = read_rgb(Path(p) / split / "images" / n)
+            rows.append({"image": r["id"], "method": method,
+                         **ip.region_metrics(pred, gt, mask, ring_px)})
+    return pd.DataFrame(rows)
+
+
+def comparison_crops(src: str | Path, inpainted: dict[str, str | Path], split: str,
+                     ids: list[int], size: int = 96):
+    """For each image id, crops around its first labelled marker: marker image, mask, each
+    method, ground truth, and the |error| of the learned (or last) method x4; with titles."""
+    src = Path(src)
+    man = load_manifest(src)
+    by_id = {r["id"]: r for r in man["images"][split]}
+    imgs, titles = [], []
+    for i in ids:
+        r = by_id[i]
+        n = f"{i:06d}.png"
+        uv = next((m["uv"] for m in r["markers"] if m["detected"]), None)
+        if uv is None:
+            continue
+        mk = read_rgb(src / split / "markers" / n)
+        H, W = mk.shape[:2]
+        x0 = int(np.clip(round(uv[0] - size / 2), 0, W - size))
+        y0 = int(np.clip(round(uv[1] - size / 2), 0, H - size))
+
+        def crop(a):
+            return a[y0:y0 + size, x0:x0 + size]
+
+        gt = read_rgb(src / split / "clean" / n)
+        mask = read_mask(src / split / "mask" / n)
+        row = [crop(mk), crop(np.repeat(mask[..., None], 3, 2))]
+        t = [f"{i}: markers", "mask"]
+        last = None
+        for method, p in inpainted.items():
+            last = read_rgb(Path(p) / split / "images" / n)
+            row.append(crop(last))
+            t.append(method)
+        row.append(crop(gt))
+        t.append("clean (truth)")
+        err = np.clip(np.abs(last.astype(int) - gt.astype(int)).sum(-1) * 4, 0, 255)
+        row.append(crop(np.repeat(err[..., None], 3, 2).astype(np.uint8)))
+        t.append(f"|{list(inpainted)[-1]} - truth| x4")
+        imgs += row
+        titles += t
+    return imgs, titles
+
+
+def summarize(scores, robots_col: str = "robot") -> dict[str, float]:
+    """Notebook 03's quality metrics: per method, means over images (all robots pooled, and
+    per robot with a ``_<robot>`` suffix) of PSNR / SSIM / L1 in the mask and the ring."""
+    out = {}
+    cols = ["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]
+    for method, g in scores.groupby("method"):
+        for c in cols:
+            out[f"{c}_{method}"] = float(g[c].mean())
+        for robot, gr in g.groupby(robots_col):
+            for c in cols:
+                out[f"{c}_{method}_{robot}"] = float(gr[c].mean())
+    if "psnr_mask_db_learned" in out and "psnr_mask_db_telea" in out:
+        out["psnr_gain_learned_over_telea_db"] = out["psnr_mask_db_learned"] - \
+            out["psnr_mask_db_telea"]
+    return out
+
+
+def speed(src: str | Path, split: str, method: str, model=None, n: int = 20,
+          radius_px: float = 3.0) -> float:
+    """Images per second of ``inpaint`` on ``n`` of a split's 640x480 marker images (reading
+    and writing excluded), after one warm-up call."""
+    src = Path(src)
+    man = load_manifest(src)
+    recs = man["images"][split][:n]
+    data = [(read_rgb(src / split / "markers" / f"{r['id']:06d}.png"),
+             read_mask(src / split / "mask" / f"{r['id']:06d}.png")) for r in recs]
+    ip.inpaint(*data[0], method, model, radius_px)
+    t0 = time.perf_counter()
+    for img, m in data:
+        ip.inpaint(img, m, method, model, radius_px)
+    return len(data) / (time.perf_counter() - t0)

@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+import torch
+
+from kpwork import inpaint as ip
+
+
+@pytest.fixture
+def scene(rng):
+    """A synthetic image (two flat regions and an edge), a marker-like mask, the truth."""
+    img = np.zeros((120, 160, 3), np.uint8)
+    img[:, :80] = (200, 60, 40)
+    img[:, 80:] = (40, 90, 210)
+    truth = img.copy()
+    mask = np.zeros((120, 160), np.uint8)
+    mask[40:70, 65:95] = 255
+    img[mask > 0] = 0  # the "marker"
+    return img, mask, truth
+
+
+@pytest.mark.parametrize("method", ["telea", "ns"])
+def test_classical_methods_fill_only_the_mask(scene, method):
+    img, mask, truth = scene
+    out = ip.inpaint(img, mask, method)
+    np.testing.assert_array_equal(out[mask == 0], img[mask == 0])
+    m = ip.region_metrics(out, truth, mask)
+    assert m["psnr_mask_db"] > 15  # flat regions are easy for a smooth fill
+    assert m["l1_ring"] == 0.0  # outside the mask nothing changed
+
+
+def test_bad_inputs(scene):
+    img, mask, _ = scene
+    with pytest.raises(ip.InpaintError, match="differ in size"):
+        ip.inpaint(img, mask[:-1])
+    with pytest.raises(ip.InpaintError, match="covers"):
+        ip.inpaint(img, np.ones(mask.shape, np.uint8))
+    with pytest.raises(ip.InpaintError, match="uint8"):
+        ip.inpaint(img.astype(float), mask)
+    with pytest.raises(ip.InpaintError, match="unknown inpainting method"):
+        ip.inpaint(img, mask, "lama")
+    with pytest.raises(ip.InpaintError, match="needs a trained model"):
+        ip.inpaint(img, mask, "learned")
+    empty = np.zeros_like(mask)
+    out = ip.inpaint(img, empty, "telea")
+    assert out is not img and np.array_equal(out, img)
+
+
+def test_region_metrics_against_hand_computed_values():
+    gt = np.full((40, 40, 3), 100, np.uint8)
+    pred = gt.copy()
+    mask = np.zeros((40, 40), np.uint8)
+    mask[10:20, 10:20] = 1
+    pred[mask > 0] = 110  # error 10 everywhere in the mask
+    m = ip.region_metrics(pred, gt, mask, ring_px=2)
+    assert m["l1_mask"] == pytest.approx(10.0)
+    assert m["psnr_mask_db"] == pytest.approx(10 * np.log10(255 ** 2 / 100.0))
+    assert m["l1_ring"] == 0.0
+    same = ip.region_metrics(gt, gt, mask)
+    assert same["ssim_mask"] == pytest.approx(1.0)
+
+
+def test_crop_windows_cover_masks_at_the_border():
+    mask = np.zeros((100, 150), bool)
+    mask[0:12, 140:150] = True  # touches two borders
+    mask[60:70, 10:20] = True
+    wins = ip.crop_windows(mask, 32, context_px=8)
+    assert len(wins) == 2
+    covered = np.zeros_like(mask)
+    for x, y, s in wins:
+        assert 0 <= x and 0 <= y and x + s <= 150 and y + s <= 100 and s % 4 == 0 and s >= 32
+        covered[y:y + s, x:x + s] = True
+    assert covered[mask].all()
+
+
+def test_network_shapes_and_fourier_unit():
+    net = ip.InpaintNet(ip.NetConfig(width=8, blocks=1, crop_px=32)).eval()
+    y = net(torch.zeros(2, 4, 32, 48))
+    assert y.shape == (2, 3, 32, 48) and float(y.min()) >= 0 and float(y.max()) <= 1
+    fu = ip.FourierUnit(3)
+    assert fu(torch.randn(1, 3, 10, 14)).shape == (1, 3, 10, 14)
+
+
+def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
+    # patches of two flat colours split by a vertical edge at random columns
+    P = np.zeros((64, 40, 40, 3), np.uint8)
+    for p in P:
+        c = rng.integers(8, 32)
+        p[:, :c] = rng.integers(0, 255, 3)
+        p[:, c:] = rng.integers(0, 255, 3)
+    cfg = ip.TrainConfig(steps=200, batch=8, lr=3e-3, seed=1, val_every=199)
+    model, hist = ip.train(P[:48], P[48:], ip.NetConfig(width=8, blocks=1, crop_px=32), cfg,
+                           device="cpu", progress=False, checkpoint=tmp_path / "m.pt")
+    first = np.mean([h["l1_mask"] for h in hist[:5]])
+    last = np.mean([h["l1_mask"] for h in hist[-5:]])
+    assert last < 0.6 * first
+    loaded = ip.LearnedInpainter.load(tmp_path / "m.pt", "cpu")
+    img = np.zeros((60, 80, 3), np.uint8)
+    img[:, 40:] = 200
+    mask = np.zeros((60, 80), np.uint8)
+    mask[20:35, 30:50] = 1
+    np.testing.assert_array_equal(ip.inpaint(img, mask, "learned", model),
+                                  ip.inpaint(img, mask, "learned", loaded))
+    with pytest.raises(ip.InpaintError, match="no inpainting model"):
+        ip.LearnedInpainter.load(tmp_path / "missing.pt")
+
+
+def test_random_masks_are_varied_and_inside(rng):
+    ms = [ip.random_mask(rng, 64) for _ in range(50)]
+    fr = np.array([m.mean() for m in ms])
+    assert (fr > 0).all() and fr.max() < 0.9 and fr.std() > 0.02

@@ -1,0 +1,122 @@
+"""Writes notebooks/03_inpainting.ipynb (kept so the notebook's source is reviewable).
+
+Run: .venv/bin/python tools/make_notebook_03.py
+"""
+from pathlib import Path
+
+import nbformat as nbf
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+STEM = "03_inpainting"
+defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
+
+md = nbf.v4.new_markdown_cell
+code = nbf.v4.new_code_cell
+cells = []
+cells.append(md("""# 03 · Inpainting the markers away
+
+Seed 000 removes its ArUco markers with LaMa (big-lama fine-tuned on marker-free photographs of
+the robot, 80 epochs, batch 30) so that the keypoint detector never sees a marker, and could
+judge the result only by eye. Stage 02 rendered every marker image together with the clean
+image of the same configuration, so here inpainting quality is *measured*: inside the mask
+(PSNR, SSIM, L1 against the clean render) and in a ring just outside it, where seams show.
+
+Methods: OpenCV's `cv2.inpaint` (TELEA, Navier-Stokes) as baselines, and a small LaMa-like
+network (fast Fourier convolution residual blocks at 1/4 resolution, skip connections), trained
+here from scratch on the training split's clean images with random masks (marker-like
+quadrilaterals, thick strokes, boxes) and a masked L1 plus image-gradient loss. It works on
+crops around each mask and pastes the result back, so its cost follows the masks, not the
+image. No pretrained weights can be downloaded here; seed 000 fine-tuned, we train."""))
+params_src = "# Parameters (papermill overrides these from params/<profile>/03_inpainting.yaml)\n"
+for k, v in defaults.items():
+    params_src += f"{k} = {v!r}\n"
+c = code(params_src.rstrip())
+c.metadata["tags"] = ["parameters"]
+cells.append(c)
+cells.append(code("""import os
+import numpy as np
+import pandas as pd
+import torch
+from kpwork import inpaint as ip, inpaint_stage as st, params, report
+from kpwork.io import resolve
+
+STEM = "03_inpainting"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+stage = report.Stage(STEM, P)
+robots = params.parse_list(P.robots, str)
+methods = params.parse_list(P.methods, str)
+src = {r: resolve(P.dataset_root) / r for r in robots}
+rng = np.random.default_rng(P.seed)
+print(stage.describe())
+print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available() else "cpu", "threads:", torch.get_num_threads())"""))
+cells.append(md("""## Training data: clean patches and random masks
+
+Patches of the training split's *clean* images, one around each labelled marker (where the
+masks will be) and a few around random robot pixels, `crop_px` plus a margin for random
+shifts. The masks are drawn afresh at every step."""))
+cells.append(code("""net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px)
+size = P.crop_px + 16
+patches = np.concatenate([st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images) for r in robots])
+val_patches = np.concatenate([st.training_patches(src[r], "val", size, rng, 0, 64) for r in robots])
+show_masks = [ip.random_mask(rng, size) for _ in range(8)]
+shown = [np.where(m[..., None], 255, p).astype(np.uint8) for p, m in zip(patches[rng.integers(0, len(patches), 8)], show_masks)]
+print(f"{len(patches)} training patches, {len(val_patches)} validation patches of {size}x{size}")
+stage.figure(report.image_grid(shown, cols=8, width_in=14), "training_masks")"""))
+cells.append(md("""## Training
+
+One-cycle AdamW for `train_steps` steps (or until `time_budget_s`), on CPU unless CUDA is
+present. The validation curve is the mean L1 (grey levels) inside fixed masks on fixed
+validation patches."""))
+cells.append(code("""tcfg = ip.TrainConfig(steps=P.train_steps, batch=P.batch, lr=P.lr, grad_weight=P.grad_weight,
+                     seed=P.seed, time_budget_s=P.time_budget_s, val_every=max(1, P.train_steps // 12))
+model_path = resolve(P.model_path)
+model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path)
+hist = pd.DataFrame(history)
+print(f"{model.meta['steps_done']} steps in {model.meta['train_s']:.0f} s; checkpoint {model_path}")
+ax = report.line_plot(hist.assign(step=hist.step // 50 * 50), "step", ["l1_mask"], "step", "L1 in mask (grey levels)", "training loss (batch) and validation")
+val = hist.dropna(subset=["val_l1_mask"]) if "val_l1_mask" in hist else hist.iloc[:0]
+ax.plot(val.step, val.val_l1_mask, "ks-", label="validation")
+ax.legend(fontsize=8)
+stage.figure(ax.figure, "training")"""))
+cells.append(md("""## Inpaint every split with every method
+
+Each method writes a full inpainted copy of each dataset (images replaced, labels and COCO file
+copied, checksums in its manifest) for the training stage."""))
+cells.append(code("""out = {r: {m: resolve(P.out_root) / r / m for m in methods} for r in robots}
+for r in robots:
+    for m in methods:
+        st.inpaint_dataset(src[r], out[r][m], m, model_path if m == "learned" else None,
+                           P.telea_radius_px, P.workers, P.overwrite)
+print({r: [str(p) for p in out[r].values()] for r in robots})"""))
+cells.append(md("""## How close to the truth?
+
+Each method against the clean render on the `eval_split` images, inside the mask and in the
+`ring_px` ring outside it (outside the mask every method returns the input unchanged, so the
+ring measures only how the fill meets its surroundings in SSIM's window)."""))
+cells.append(code("""scores = pd.concat([st.score_split(src[r], out[r], P.eval_split, P.ring_px).assign(robot=r) for r in robots], ignore_index=True)
+scores.groupby(["robot", "method"])[["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]].mean().round(3)"""))
+cells.append(code("""for r in robots:
+    ids = [rec["id"] for rec in st.load_manifest(src[r])["images"][P.eval_split][:P.n_show]]
+    imgs, titles = st.comparison_crops(src[r], out[r], P.eval_split, ids)
+    stage.figure(report.image_grid(imgs, titles, cols=len(methods) + 4, width_in=14), f"comparison_{r}")"""))
+cells.append(md("""## Speed
+
+Images per second at 640×480 (reading and writing excluded) on `bench_images` marker images,
+in this process with every core available to torch."""))
+cells.append(code("""torch.set_num_threads(max(1, os.cpu_count()))
+ips = {m: st.speed(src[robots[0]], P.eval_split, m, model if m == "learned" else None, P.bench_images, P.telea_radius_px) for m in methods}
+pd.Series(ips, name="images_per_s").round(1)"""))
+cells.append(md("""## Metrics"""))
+cells.append(code("""metrics = st.summarize(scores)
+metrics.update({f"inpaint_images_per_s_{m}": v for m, v in ips.items()})
+metrics.update(train_s=model.meta["train_s"], train_steps_done=model.meta["steps_done"],
+               n_train_patches=len(patches), n_scored_images=len(scores) // len(methods))
+doc = stage.finish(metrics)
+report.comparison_table(doc)"""))
+
+nb = nbf.v4.new_notebook(cells=cells)
+nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+nb.metadata["language_info"] = {"name": "python"}
+nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
+print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
