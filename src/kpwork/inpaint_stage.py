@@ -194,23 +194,21 @@ def comparison_crops(src: str | Path, inpainted: dict[str, str | Path], split: s
         H, W = mk.shape[:2]
         x0 = int(np.clip(round(uv[0] - size / 2), 0, W - size))
         y0 = int(np.clip(round(uv[1] - size / 2), 0, H - size))
-
-        def crop(a):
-            return a[y0:y0 + size, x0:x0 + size]
+        win = (slice(y0, y0 + size), slice(x0, x0 + size))
 
         gt = read_rgb(src / split / "clean" / n)
         mask = read_mask(src / split / "mask" / n)
-        row = [crop(mk), crop(np.repeat(mask[..., None], 3, 2))]
+        row = [mk[win], np.repeat(mask[..., None], 3, 2)[win]]
         t = [f"{i}: markers", "mask"]
         last = None
         for method, p in inpainted.items():
             last = read_rgb(Path(p) / split / "images" / n)
-            row.append(crop(last))
+            row.append(last[win])
             t.append(method)
-        row.append(crop(gt))
+        row.append(gt[win])
         t.append("clean (truth)")
         err = np.clip(np.abs(last.astype(int) - gt.astype(int)).sum(-1) * 4, 0, 255)
-        row.append(crop(np.repeat(err[..., None], 3, 2).astype(np.uint8)))
+        row.append(np.repeat(err[..., None], 3, 2).astype(np.uint8)[win])
         t.append(f"|{list(inpainted)[-1]} - truth| x4")
         imgs += row
         titles += t

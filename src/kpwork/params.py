@@ -3,7 +3,8 @@
 The schema of every stage is data: ``assets/params_schema.yaml`` lists, per notebook stem,
 each key with its type (``int``, ``float``, ``bool``, ``str``, ``path``, ``int_list``,
 ``float_list``, ``str_list``; lists are comma-separated strings so that the parameters
-cell holds scalars only), an optional range (``min``/``max``) or set of ``choices``, and a one-line ``doc``.
+cell holds scalars only), an optional range (``min``/``max``) or set of ``choices``, and a
+one-line ``doc``.
 
 An unknown key, a missing key, a wrong type or an out-of-range value raises
 :class:`ParamsError` whose message names the key, the value and the source file.
