@@ -1,0 +1,452 @@
+"""Keypoint detector: a two-stage heatmap network in plain torch, sized for a CPU.
+
+Stage 1 (``CoarseNet``) sees the whole image at ``coarse_scale`` (1/4 by default) and puts
+one heatmap per keypoint at stride 2 of its input: it finds *where* each keypoint is, within a
+few pixels, and whether it is there (the heatmap's peak is the score). Stage 2 (``RefineNet``)
+sees a ``crop_px`` window of the full-resolution image around each coarse estimate and puts a
+full-resolution heatmap per keypoint; the coordinate is the soft-argmax of the heatmap of that
+keypoint's channel (integral regression, trained with an L1 loss on the coordinate), so the
+estimate is sub-pixel. Both stages are small fully convolutional nets (no pretrained weights
+exist here): the cost follows the number of keypoints, not the image size.
+
+Coordinates everywhere are pixels of the original image, (0, 0) the centre of the top-left
+pixel.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from .io import atomic_write_bytes
+
+
+class DetectorError(ValueError):
+    """Bad input to the detector (image size, missing checkpoint, empty training set)."""
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    n_keypoints: int = 4
+    image_hw: tuple = (480, 640)
+    coarse_scale: float = 0.25
+    coarse_width: int = 24
+    refine_width: int = 16
+    crop_px: int = 48
+    sigma_coarse: float = 1.0  # heatmap target sigma, in coarse output cells
+    sigma_refine: float = 1.5  # ... in pixels
+
+
+def _block(i: int, o: int, s: int = 1) -> nn.Sequential:
+    return nn.Sequential(nn.Conv2d(i, o, 3, s, 1, bias=False), nn.BatchNorm2d(o),
+                         nn.ReLU(inplace=True))
+
+
+class CoarseNet(nn.Module):
+    """(B, 3, h, w) -> (B, K, h/2, w/2) heatmap logits; h, w multiples of 16."""
+
+    def __init__(self, k: int, c: int = 24) -> None:
+        super().__init__()
+        self.s1 = nn.Sequential(_block(3, c, 2), _block(c, c))  # h/2
+        self.s2 = nn.Sequential(_block(c, 2 * c, 2), _block(2 * c, 2 * c))  # h/4
+        self.s3 = nn.Sequential(_block(2 * c, 4 * c, 2), _block(4 * c, 4 * c))  # h/8
+        self.s4 = nn.Sequential(_block(4 * c, 4 * c, 2), _block(4 * c, 4 * c),
+                                _block(4 * c, 4 * c))  # h/16: context for keypoint identity
+        self.l3, self.l2, self.l1 = (nn.Conv2d(4 * c, 2 * c, 1), nn.Conv2d(2 * c, 2 * c, 1),
+                                     nn.Conv2d(c, 2 * c, 1))
+        self.l4 = nn.Conv2d(4 * c, 2 * c, 1)
+        self.fuse = _block(2 * c, 2 * c)
+        self.head = nn.Conv2d(2 * c, k, 1)
+        nn.init.constant_(self.head.bias, -4.0)  # start near "no keypoint anywhere"
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        a = self.s1(x)
+        b = self.s2(a)
+        c = self.s3(b)
+        d = self.s4(c)
+        up = F.interpolate
+        z = self.l3(c) + up(self.l4(d), size=c.shape[-2:], mode="bilinear")
+        z = self.l2(b) + up(z, size=b.shape[-2:], mode="bilinear")
+        z = self.l1(a) + up(z, size=a.shape[-2:], mode="bilinear")  # (B, 2c, h/2, w/2)
+        return self.head(self.fuse(z))
+
+
+class RefineNet(nn.Module):
+    """(B, 3, S, S) crops -> (B, K, S, S) full-resolution heatmap logits; S multiple of 8."""
+
+    def __init__(self, k: int, c: int = 16) -> None:
+        super().__init__()
+        self.e0 = nn.Sequential(_block(3, c), _block(c, c))
+        self.e1 = nn.Sequential(_block(c, 2 * c, 2), _block(2 * c, 2 * c))
+        self.e2 = nn.Sequential(_block(2 * c, 4 * c, 2), _block(4 * c, 4 * c))
+        self.e3 = nn.Sequential(_block(4 * c, 4 * c, 2), _block(4 * c, 4 * c))
+        self.d2 = _block(8 * c, 2 * c)
+        self.d1 = _block(4 * c, c)
+        self.d0 = _block(2 * c, c)
+        self.head = nn.Conv2d(c, k, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        up = F.interpolate
+        a = self.e0(x)
+        b = self.e1(a)
+        c = self.e2(b)
+        d = self.e3(c)
+        z = self.d2(torch.cat([c, up(d, size=c.shape[-2:], mode="bilinear")], 1))
+        z = self.d1(torch.cat([b, up(z, size=b.shape[-2:], mode="bilinear")], 1))
+        z = self.d0(torch.cat([a, up(z, size=a.shape[-2:], mode="bilinear")], 1))
+        return self.head(z)
+
+
+# ---------------------------------------------------------------------- coordinates
+def coarse_cell_to_px(cfg: DetectorConfig, ij: np.ndarray) -> np.ndarray:
+    """Coarse output cell coordinates (..., 2) as (x, y) -> original pixels.
+
+    Output cell c covers input pixels 2c, 2c+1 (centre 2c + 0.5); an input pixel u' of the image
+    scaled by s has its centre at (u' + 0.5) / s - 0.5 in the original.
+    """
+    s = cfg.coarse_scale
+    return ((2 * ij + 0.5) + 0.5) / s - 0.5
+
+
+def px_to_coarse_cell(cfg: DetectorConfig, uv: np.ndarray) -> np.ndarray:
+    s = cfg.coarse_scale
+    return ((uv + 0.5) * s - 0.5 - 0.5) / 2
+
+
+def _to_tensor(imgs: np.ndarray) -> torch.Tensor:
+    """(B, H, W, 3) uint8 -> (B, 3, H, W) float, normalised."""
+    return torch.from_numpy(np.ascontiguousarray(imgs)).permute(0, 3, 1, 2).float() \
+        .div_(127.5).sub_(1.0)
+
+
+def soft_argmax(logits: torch.Tensor) -> torch.Tensor:
+    """(B, K, H, W) logits -> (B, K, 2) expected (x, y) in cells under softmax(logits)."""
+    B, K, H, W = logits.shape
+    p = torch.softmax(logits.reshape(B, K, -1), dim=-1).reshape(B, K, H, W)
+    xs = torch.arange(W, dtype=p.dtype, device=p.device)
+    ys = torch.arange(H, dtype=p.dtype, device=p.device)
+    return torch.stack([(p.sum(2) * xs).sum(-1), (p.sum(3) * ys).sum(-1)], dim=-1)
+
+
+def local_peak(logits: np.ndarray, r: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Per channel of (K, H, W) logits: the argmax refined by the sigmoid-weighted centroid of
+    its (2r+1)^2 neighbourhood; returns ((K, 2) x, y in cells, (K,) peak probability)."""
+    K, H, W = logits.shape
+    out = np.zeros((K, 2))
+    score = np.zeros(K)
+    for k in range(K):
+        i = int(np.argmax(logits[k]))
+        y, x = divmod(i, W)
+        y0, y1, x0, x1 = max(y - r, 0), min(y + r + 1, H), max(x - r, 0), min(x + r + 1, W)
+        p = 1 / (1 + np.exp(-logits[k, y0:y1, x0:x1]))
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        out[k] = [(p * xx).sum() / p.sum(), (p * yy).sum() / p.sum()]
+        score[k] = 1 / (1 + np.exp(-logits[k, y, x]))
+    return out, score
+
+
+def _gaussians(shape_hw: tuple[int, int], centres: np.ndarray, vis: np.ndarray,
+               sigma: float) -> np.ndarray:
+    """(K, H, W) float32 Gaussian targets at (K, 2) cell centres; zero for invisible ones."""
+    H, W = shape_hw
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+    out = np.zeros((len(centres), H, W), np.float32)
+    for k, (c, v) in enumerate(zip(centres, vis, strict=True)):
+        if v:
+            out[k] = np.exp(-((xx - c[0]) ** 2 + (yy - c[1]) ** 2) / (2 * sigma ** 2))
+    return out
+
+
+def focal_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """CenterNet's penalty-reduced focal loss against Gaussian targets (peaks are 1)."""
+    p = torch.sigmoid(logits).clamp(1e-4, 1 - 1e-4)
+    pos = target > 0.99
+    n_pos = pos.sum().clamp(min=1)
+    lp = -(torch.log(p) * (1 - p) ** 2)[pos].sum()
+    ln = -(torch.log(1 - p) * p ** 2 * (1 - target) ** 4)[~pos].sum()
+    return (lp + ln) / n_pos
+
+
+# ---------------------------------------------------------------------- augmentation
+def augment(img: np.ndarray, uv: np.ndarray, rng: np.random.Generator, geometric: bool = True,
+            max_rot_deg: float = 4.0, max_scale: float = 0.06, max_shift_px: float = 6.0,
+            noise_std: float = 3.0):
+    """Photometric (brightness, contrast, per-channel gain, blur, noise) and small geometric
+    (rotation, scale, shift about the image centre) augmentation; returns (image, keypoints)
+    with the keypoints moved by the same affine map."""
+    H, W = img.shape[:2]
+    uv = np.asarray(uv, float).copy()
+    if geometric:
+        a = rng.uniform(-max_rot_deg, max_rot_deg)
+        s = 1 + rng.uniform(-max_scale, max_scale)
+        M = cv2.getRotationMatrix2D(((W - 1) / 2, (H - 1) / 2), a, s)
+        M[:, 2] += rng.uniform(-max_shift_px, max_shift_px, 2)
+        img = cv2.warpAffine(img, M, (W, H), flags=cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REPLICATE)
+        uv = uv @ M[:, :2].T + M[:, 2]
+    x = img.astype(np.float32)
+    x = x * rng.uniform(0.75, 1.25) * rng.uniform(0.9, 1.1, 3) + rng.uniform(-20, 20)
+    if rng.random() < 0.3:
+        x = cv2.GaussianBlur(x, (3, 3), rng.uniform(0.3, 1.0))
+    x += rng.normal(0, noise_std, x.shape).astype(np.float32)
+    return np.clip(x, 0, 255).astype(np.uint8), uv
+
+
+# ---------------------------------------------------------------------- the detector
+class Detector:
+    """The two trained stages; :meth:`predict` maps an RGB image to (K, 3) x, y, score."""
+
+    def __init__(self, cfg: DetectorConfig, coarse: CoarseNet, refine: RefineNet,
+                 meta: dict | None = None, device: str = "auto") -> None:
+        self.cfg = cfg
+        self.device = torch.device("cuda" if device == "auto" and torch.cuda.is_available()
+                                   else ("cpu" if device == "auto" else device))
+        self.coarse = coarse.to(self.device).eval()
+        self.refine = refine.to(self.device).eval()
+        self.meta = meta or {}
+
+    @classmethod
+    def new(cls, cfg: DetectorConfig) -> Detector:
+        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width),
+                   RefineNet(cfg.n_keypoints, cfg.refine_width))
+
+    def _check(self, img: np.ndarray) -> None:
+        if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+            raise DetectorError(f"image must be (H, W, 3) uint8, got {img.shape} {img.dtype}")
+        if tuple(img.shape[:2]) != tuple(self.cfg.image_hw):
+            raise DetectorError(f"image is {img.shape[1]}x{img.shape[0]}, the detector was "
+                                f"trained on {self.cfg.image_hw[1]}x{self.cfg.image_hw[0]}")
+
+    def downscale(self, img: np.ndarray) -> np.ndarray:
+        H, W = self.cfg.image_hw
+        s = self.cfg.coarse_scale
+        return cv2.resize(img, (int(round(W * s)), int(round(H * s))),
+                          interpolation=cv2.INTER_AREA)
+
+    def crop_origin(self, uv: np.ndarray) -> np.ndarray:
+        """(K, 2) integer top-left corners of the refine crops centred on ``uv``, inside the image."""
+        H, W = self.cfg.image_hw
+        S = self.cfg.crop_px
+        o = np.round(np.asarray(uv) - (S - 1) / 2).astype(int)
+        o[:, 0] = np.clip(o[:, 0], 0, W - S)
+        o[:, 1] = np.clip(o[:, 1], 0, H - S)
+        return o
+
+    @torch.no_grad()
+    def predict_batch(self, images) -> np.ndarray:
+        """(B, K, 3): x, y (original pixels) and score in [0, 1] for each keypoint."""
+        imgs = [np.asarray(i) for i in images]
+        for i in imgs:
+            self._check(i)
+        K, S = self.cfg.n_keypoints, self.cfg.crop_px
+        small = np.stack([self.downscale(i) for i in imgs])
+        logits = self.coarse(_to_tensor(small).to(self.device)).cpu().numpy()  # (B, K, h, w)
+        out = np.zeros((len(imgs), K, 3))
+        crops, origins = [], []
+        for b, img in enumerate(imgs):
+            cells, score = local_peak(logits[b])
+            uv0 = coarse_cell_to_px(self.cfg, cells)
+            o = self.crop_origin(uv0)
+            origins.append(o)
+            crops += [img[y:y + S, x:x + S] for x, y in o]
+            out[b, :, 2] = score
+        r = self.refine(_to_tensor(np.stack(crops)).to(self.device))  # (B*K, K, S, S)
+        k_idx = torch.arange(len(crops)) % K
+        own = r[torch.arange(len(crops)), k_idx][:, None]  # (B*K, 1, S, S)
+        xy = soft_argmax(own)[:, 0].cpu().numpy()  # (B*K, 2)
+        out[:, :, :2] = xy.reshape(len(imgs), K, 2) + np.concatenate(origins).reshape(-1, K, 2)
+        return out
+
+    def predict(self, image: np.ndarray) -> np.ndarray:
+        """(K, 3) x, y (original pixels), score for one (H, W, 3) uint8 RGB image."""
+        return self.predict_batch([image])[0]
+
+    def save(self, path: str | Path) -> None:
+        buf = io.BytesIO()
+        torch.save({"config": asdict(self.cfg), "coarse": self.coarse.state_dict(),
+                    "refine": self.refine.state_dict(), "meta": self.meta}, buf)
+        atomic_write_bytes(Path(path), buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path, device: str = "auto") -> Detector:
+        path = Path(path)
+        if not path.exists():
+            raise DetectorError(f"no detector checkpoint at {path}")
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+        c = dict(ck["config"])
+        c["image_hw"] = tuple(c["image_hw"])
+        cfg = DetectorConfig(**c)
+        d = cls.new(cfg)
+        d.coarse.load_state_dict(ck["coarse"])
+        d.refine.load_state_dict(ck["refine"])
+        return cls(cfg, d.coarse, d.refine, ck.get("meta"), device)
+
+
+# ---------------------------------------------------------------------- training
+@dataclass(frozen=True)
+class TrainConfig:
+    coarse_steps: int = 1500
+    refine_steps: int = 1500
+    batch_coarse: int = 16
+    batch_refine: int = 64
+    lr: float = 2e-3
+    coord_weight: float = 0.1
+    shift_px: float = 8.0  # refine crops are centred this far (uniform) from the truth
+    seed: int = 0
+    val_every: int = 250
+    time_budget_s: float = 1e9  # for both stages together; the steps split it
+
+
+def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.ndarray,
+          val_uv: np.ndarray, val_vis: np.ndarray, cfg: DetectorConfig = DetectorConfig(),
+          tcfg: TrainConfig = TrainConfig(), progress: bool = True,
+          checkpoint: str | Path | None = None, device: str = "auto"):
+    """Train both stages.
+
+    images : (N, H, W, 3) uint8 training images; uv : (N, K, 2) keypoints (original pixels);
+    vis : (N, K) bool, False where the label has no position. The val_* arrays likewise.
+    Returns (Detector, history: list of dicts with stage, step, loss, val_err_px...).
+    """
+    if len(images) == 0:
+        raise DetectorError("no training images")
+    torch.manual_seed(tcfg.seed)
+    torch.set_num_threads(os.cpu_count() or 1)
+    rng = np.random.default_rng(tcfg.seed)
+    det = Detector.new(cfg)
+    dev = det.device
+    history: list[dict] = []
+    t0 = time.perf_counter()
+    small = np.stack([det.downscale(i) for i in images])  # (N, h, w, 3)
+    small_val = np.stack([det.downscale(i) for i in val_images]) if len(val_images) else small[:0]
+    h, w = small.shape[1:3]
+    budget = tcfg.time_budget_s * tcfg.coarse_steps / (tcfg.coarse_steps + tcfg.refine_steps)
+
+    # stage 1: coarse heatmaps on the downscaled image
+    net = det.coarse.train()
+    opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, tcfg.lr, total_steps=tcfg.coarse_steps,
+                                                pct_start=0.1)
+    s = cfg.coarse_scale
+    for step in tqdm(range(tcfg.coarse_steps), desc="coarse", disable=not progress):
+        idx = rng.integers(0, len(small), tcfg.batch_coarse)
+        xs, ts = [], []
+        for i in idx:
+            img, kp = augment(small[i], (uv[i] + 0.5) * s - 0.5, rng, max_shift_px=6 * s * 4)
+            xs.append(img)
+            cells = ((kp + 0.5) - 0.5 * 2) / 2  # scaled pixels -> output cells
+            ts.append(_gaussians((h // 2, w // 2), cells, vis[i], cfg.sigma_coarse))
+        logits = net(_to_tensor(np.stack(xs)).to(dev))
+        loss = focal_loss(logits, torch.from_numpy(np.stack(ts)).to(dev))
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        rec = {"stage": "coarse", "step": step, "loss": float(loss),
+               "elapsed_s": time.perf_counter() - t0}
+        if (step + 1) % tcfg.val_every == 0 or step == tcfg.coarse_steps - 1:
+            rec["val_err_px"] = _val_coarse(det, small_val, val_uv, val_vis)
+            net.train()
+        history.append(rec)
+        if rec["elapsed_s"] > budget:
+            break
+    det.coarse.eval()
+
+    # stage 2: refinement on full-resolution crops around (shifted) true keypoints
+    net = det.refine.train()
+    opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, tcfg.lr, total_steps=tcfg.refine_steps,
+                                                pct_start=0.1)
+    S, K = cfg.crop_px, cfg.n_keypoints
+    pairs = np.argwhere(vis)  # (M, 2) image, keypoint
+    if len(pairs) == 0:
+        raise DetectorError("no visible keypoint in the training set")
+    pad = S  # crops are cut from a padded window so that augmentation has context
+    for step in tqdm(range(tcfg.refine_steps), desc="refine", disable=not progress):
+        sel = pairs[rng.integers(0, len(pairs), tcfg.batch_refine)]
+        xs, ts, kk, cs = [], [], [], []
+        for i, k in sel:
+            c = uv[i, k] + rng.uniform(-tcfg.shift_px, tcfg.shift_px, 2)
+            win, o = _padded_window(images[i], c, S + 2 * pad)
+            img, kp = augment(win, uv[i] - o, rng, max_shift_px=0.0)
+            x0 = pad + int(rng.integers(-2, 3))
+            y0 = pad + int(rng.integers(-2, 3))
+            crop = img[y0:y0 + S, x0:x0 + S]
+            local = kp - [x0, y0]
+            xs.append(crop)
+            inside = (local >= 0).all(1) & (local <= S - 1).all(1) & vis[i]
+            ts.append(_gaussians((S, S), local, inside, cfg.sigma_refine))
+            kk.append(k)
+            cs.append(local[k])
+        logits = net(_to_tensor(np.stack(xs)).to(dev))  # (B, K, S, S)
+        tgt = torch.from_numpy(np.stack(ts)).to(dev)
+        own = logits[torch.arange(len(kk)), torch.as_tensor(kk)][:, None]
+        xy = soft_argmax(own)[:, 0]
+        coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean()
+        loss = focal_loss(logits, tgt) + tcfg.coord_weight * coord
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        rec = {"stage": "refine", "step": step, "loss": float(loss),
+               "coord_err_px": float(coord), "elapsed_s": time.perf_counter() - t0}
+        if (step + 1) % tcfg.val_every == 0 or step == tcfg.refine_steps - 1:
+            det.refine.eval()
+            rec["val_err_px"] = _val_full(det, val_images, val_uv, val_vis)
+            net.train()
+        history.append(rec)
+        if rec["elapsed_s"] > tcfg.time_budget_s:
+            break
+    det.refine.eval()
+    det.meta = {"train": asdict(tcfg), "train_s": time.perf_counter() - t0,
+                "coarse_steps_done": sum(h["stage"] == "coarse" for h in history),
+                "refine_steps_done": sum(h["stage"] == "refine" for h in history),
+                "n_train": int(len(images))}
+    if checkpoint is not None:
+        det.save(checkpoint)
+    return det, history
+
+
+def _padded_window(img: np.ndarray, centre: np.ndarray, size: int):
+    """A (size, size) window of ``img`` centred on ``centre`` (replicated at the border) and
+    its top-left corner in image pixels."""
+    o = np.round(np.asarray(centre) - (size - 1) / 2).astype(int)
+    H, W = img.shape[:2]
+    x0, y0 = o
+    pad_l, pad_t = max(0, -x0), max(0, -y0)
+    pad_r, pad_b = max(0, x0 + size - W), max(0, y0 + size - H)
+    win = img[max(y0, 0):min(y0 + size, H), max(x0, 0):min(x0 + size, W)]
+    if pad_l or pad_t or pad_r or pad_b:
+        win = cv2.copyMakeBorder(win, pad_t, pad_b, pad_l, pad_r, cv2.BORDER_REPLICATE)
+    return win, o
+
+
+@torch.no_grad()
+def _val_coarse(det: Detector, small, uv, vis) -> float:
+    if len(small) == 0:
+        return float("nan")
+    det.coarse.eval()
+    logits = det.coarse(_to_tensor(small).to(det.device)).cpu().numpy()
+    errs = []
+    for b in range(len(small)):
+        cells, _ = local_peak(logits[b])
+        e = np.linalg.norm(coarse_cell_to_px(det.cfg, cells) - uv[b], axis=1)
+        errs += list(e[vis[b]])
+    return float(np.mean(errs))
+
+
+@torch.no_grad()
+def _val_full(det: Detector, images, uv, vis) -> float:
+    if len(images) == 0:
+        return float("nan")
+    pred = np.concatenate([det.predict_batch(images[i:i + 16]) for i in range(0, len(images), 16)])
+    return float(np.linalg.norm(pred[..., :2] - uv, axis=-1)[vis].mean())

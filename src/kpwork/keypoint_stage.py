@@ -1,0 +1,143 @@
+"""Notebook 04's glue: the training sets of each condition, evaluation against exact truth,
+and the figures. A *condition* names where the training images come from:
+
+* ``markers`` - the raw marker images of stage 02;
+* ``clean`` - the paired clean renders (an oracle no real experiment has);
+* ``telea``, ``ns``, ``learned`` - the marker images inpainted by stage 03.
+
+Training labels are always the seed-000 label files (detected marker centres), as a user would
+have them; evaluation is on the *clean* test images against the true projections of the 3D
+marker centres, for the keypoints whose marker was found (the others are not visible).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics as km
+from .datasets import DatasetError, load_manifest, read_rgb
+
+CONDITIONS = ("markers", "telea", "ns", "learned", "clean")
+
+
+def image_dir(dataset: Path, inpainted_root: Path, robot: str, condition: str, split: str) -> Path:
+    if condition in ("markers", "clean"):
+        return Path(dataset) / split / condition
+    if condition in ("telea", "ns", "learned"):
+        return Path(inpainted_root) / robot / condition / split / "images"
+    raise DatasetError(f"unknown training condition {condition!r}; one of {CONDITIONS}")
+
+
+def load_labelled(dataset: Path, images: Path, split: str, limit: int | None = None):
+    """Images of a split with their seed-000 labels: ((N, H, W, 3) uint8, (N, K, 2), (N, K) bool)."""
+    man = load_manifest(dataset)
+    recs = man["images"][split][:limit]
+    imgs, uv, vis = [], [], []
+    for r in recs:
+        n = f"{r['id']:06d}"
+        lab = json.loads((Path(dataset) / split / "labels" / f"{n}.json").read_text())
+        kp = np.array([k[0] for k in lab["keypoints"]], float)  # (K, 3)
+        imgs.append(read_rgb(Path(images) / f"{n}.png"))
+        uv.append(kp[:, :2])
+        vis.append(kp[:, 2] > 0)
+    if not imgs:
+        raise DatasetError(f"{dataset}: split {split!r} has no images")
+    return np.stack(imgs), np.stack(uv), np.stack(vis)
+
+
+def load_truth(dataset: Path, split: str, limit: int | None = None):
+    """Clean images of a split and the truth: (images, uv_true (N, K, 2), visible (N, K),
+    robot bounding box (N, 2) w, h, image ids, records)."""
+    man = load_manifest(dataset)
+    recs = man["images"][split][:limit]
+    imgs = np.stack([read_rgb(Path(dataset) / split / "clean" / f"{r['id']:06d}.png")
+                     for r in recs])
+    uv = np.array([[m["uv_true"] for m in r["markers"]] for r in recs], float)
+    vis = np.array([[m["detected"] for m in r["markers"]] for r in recs], bool)
+    wh = np.array([r["robot_bbox_xywh"][2:] for r in recs], float)
+    return imgs, uv, vis, wh, [r["id"] for r in recs], recs
+
+
+def truth_coco(dataset: Path, split: str, recs: list[dict]) -> dict:
+    """The split's COCO dict with the keypoints replaced by the true projections."""
+    coco = json.loads((Path(dataset) / split / "coco.json").read_text())
+    by_id = {r["id"]: r for r in recs}
+    coco["images"] = [i for i in coco["images"] if i["id"] in by_id]
+    coco["annotations"] = [a for a in coco["annotations"] if a["image_id"] in by_id]
+    for a in coco["annotations"]:
+        kps = []
+        for m in by_id[a["image_id"]]["markers"]:
+            kps += [m["uv_true"][0], m["uv_true"][1], 2] if m["detected"] else [0, 0, 0]
+        a["keypoints"] = kps
+    return coco
+
+
+def evaluate(pred: np.ndarray, uv: np.ndarray, vis: np.ndarray, wh: np.ndarray, coco: dict,
+             ids: list[int], sigmas) -> dict[str, float]:
+    """All detector metrics of one model on one split."""
+    err = km.pixel_errors(pred, uv, vis)
+    out = km.error_summary(err)
+    out["pck02"] = km.pck(err, wh, 0.2)
+    out["pdj005"] = km.pdj(err, wh, 0.05)
+    out.update(km.oks_ap(coco, pred, ids, sigmas))
+    out["score_visible_mean"] = float(pred[..., 2][vis].mean())
+    return out
+
+
+def draw_predictions(img: np.ndarray, pred: np.ndarray, true: np.ndarray, vis: np.ndarray):
+    """A copy of ``img`` with true keypoints (green circles) and predictions (red dots)."""
+    import cv2
+
+    out = img.copy()
+    for p, t, v in zip(pred, true, vis, strict=True):
+        if v:
+            cv2.circle(out, tuple(int(round(c)) for c in t), 6, (40, 220, 40), 1)
+        cv2.circle(out, tuple(int(round(c)) for c in p[:2]), 2, (230, 30, 30), -1)
+    return out
+
+
+def loss_figure(histories: dict[str, list[dict]]):
+    """Training loss and validation error per condition and stage."""
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
+    for c, h in histories.items():
+        df = pd.DataFrame(h)
+        for ax, stage in zip(axes[:2], ("coarse", "refine"), strict=True):
+            d = df[df.stage == stage]
+            ax.plot(d.step, d.loss.rolling(25, min_periods=1).mean(), label=c)
+            ax.set_title(f"{stage} training loss (rolling mean)", fontsize=9)
+            ax.set_yscale("log")
+        d = df[df.stage == "refine"].dropna(subset=["val_err_px"]) if "val_err_px" in df else df[:0]
+        axes[2].plot(d.step, d.val_err_px, "o-", label=c)
+    axes[2].set_title("validation error of the full detector (px)", fontsize=9)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        ax.set_xlabel("step")
+    fig.tight_layout()
+    return fig
+
+
+def track_figure(pred: np.ndarray, true: np.ndarray, names: list[str]):
+    """Keypoint coordinates along the continuous trajectory: detected (dots) and true (lines)."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 3.6))
+    t = np.arange(len(true))
+    for k, n in enumerate(names):
+        for ax, d in zip(axes, (0, 1), strict=True):
+            ax.plot(t, true[:, k, d], "-", color=f"C{k}", lw=1, label=f"{n} true")
+            ax.plot(t, pred[:, k, d], ".", color=f"C{k}", ms=3)
+    axes[0].set_ylabel("u (px)")
+    axes[1].set_ylabel("v (px)")
+    for ax in axes:
+        ax.set_xlabel("frame")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return fig
