@@ -20,7 +20,7 @@ RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration
+.PHONY: all reproduce test unit smoke lab index clean venv calibration pose
 
 all: reproduce
 
@@ -37,7 +37,14 @@ $(call METRICS,01_camera_calibration): $(call STAGE_DEPS,01_camera_calibration)
 
 calibration: $(call METRICS,01_camera_calibration)
 
-STAGES := calibration
+# pose recovery reads stage 01's cameras (data/calibration/<profile>/camera*.json), written
+# with its metrics file; the excavator dataset and detector are used when they exist
+$(call METRICS,05_pose_recovery): $(call STAGE_DEPS,05_pose_recovery) $(call METRICS,01_camera_calibration)
+	$(call RUN,05_pose_recovery)
+
+pose: $(call METRICS,05_pose_recovery)
+
+STAGES := calibration pose
 
 reproduce: $(STAGES)
 	$(MAKE) index PROFILE=$(PROFILE)

@@ -1,4 +1,6 @@
-"""Pose from image points. First version: two-view triangulation (OpenCV and pycolmap).
+"""Pose from image points: two-view triangulation (OpenCV and pycolmap), and joint angles from
+2D keypoints by least squares over product-of-exponentials kinematics (seed 002 §4.3) with its
+alternatives and the Cramér–Rao bound.
 
 Both triangulators receive *undistorted normalized* coordinates, so neither library's pixel
 convention enters (pycolmap puts pixel (0, 0)'s centre at (0.5, 0.5), OpenCV at (0, 0)).
@@ -6,10 +8,14 @@ convention enters (pycolmap puts pixel (0, 0)'s centre at (0.5, 0.5), OpenCV at 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 import pycolmap
+from scipy.optimize import least_squares
 
+from . import kinematics as kin
 from .camera import Camera
 
 
@@ -46,3 +52,304 @@ def triangulate_colmap(cam0: Camera, cam1: Camera, uv0: np.ndarray,
         if X is not None:
             out[i] = np.asarray(X).ravel()
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Joint angles from 2D keypoints (seed 002 §4.3): LM over POE forward kinematics
+# ---------------------------------------------------------------------------------------------
+
+class PoseError(ValueError):
+    """Keypoints that cannot determine the joint angles (too few, non-finite, behind camera)."""
+
+
+@dataclass
+class JointSolution:
+    """Result of a joint-angle solve.
+
+    Attributes
+    ----------
+    theta : (n,) joint angles, rad.
+    residuals_px : (K, 2) observed minus model pixels at ``theta``; NaN for keypoints not used.
+    cov : (n, n) covariance of ``theta`` in rad^2, ``sigma_px^2 (J^T J)^-1`` at the solution
+        (the Cramér–Rao bound when the noise is Gaussian with that sigma); inf where
+        under-determined.
+    underdetermined : the visible keypoints leave a joint direction unobserved (the Jacobian's
+        condition number exceeds ``max_cond``); ``theta`` is then one of many fits.
+    success : the solver reported convergence.
+    n_iter : solver iterations (function evaluations for scipy).
+    rms_px : RMS of the used residuals.
+    """
+
+    theta: np.ndarray
+    residuals_px: np.ndarray
+    cov: np.ndarray
+    underdetermined: bool
+    success: bool
+    n_iter: int
+    rms_px: float
+
+
+def _check_keypoints(uv, visible, chain, init):
+    uv = np.asarray(uv, dtype=float)
+    K, n = chain.n_keypoints, chain.dof
+    if uv.shape != (K, 2):
+        raise PoseError(f"uv must be ({K}, 2) pixels for keypoints {list(chain.names)}, "
+                        f"got shape {uv.shape}")
+    vis = np.ones(K, bool) if visible is None else np.asarray(visible, dtype=bool).ravel()
+    if vis.shape != (K,):
+        raise PoseError(f"visible must be ({K},) bools, got shape {np.shape(visible)}")
+    bad = [chain.names[k] for k in np.flatnonzero(vis & ~np.all(np.isfinite(uv), axis=1))]
+    if bad:
+        raise PoseError(f"visible keypoints {bad} have non-finite pixels {uv[vis][:, 0]}")
+    moved = chain.moves[vis].any(axis=0)  # (n,)
+    if 2 * vis.sum() < n or not moved.all():
+        unseen = [chain.joint_names[j] for j in np.flatnonzero(~moved)]
+        raise PoseError(f"under-determined: {int(vis.sum())} visible keypoints "
+                        f"({[chain.names[k] for k in np.flatnonzero(vis)]}) for {n} joints"
+                        + (f"; no visible keypoint moves joint(s) {unseen}" if unseen else ""))
+    th0 = np.asarray(init, dtype=float).ravel()
+    if th0.shape != (n,) or not np.all(np.isfinite(th0)):
+        raise PoseError(f"init must be {n} finite angles (rad), got {init!r}")
+    return uv, vis, th0
+
+
+def _check_front(Z, vis, chain, where):
+    behind = vis & ~(Z > 0)
+    if behind.any():
+        names = [chain.names[k] for k in np.flatnonzero(behind)]
+        raise PoseError(f"keypoint(s) {names} behind the camera at the {where} "
+                        f"(depth Z = {Z[behind]} m): the projection is undefined there")
+
+
+def _bounds(chain, bounds):
+    if bounds is None:
+        return None
+    if isinstance(bounds, str):
+        if bounds != "limits":
+            raise ValueError(f"bounds must be None, 'limits' or (lower, upper), got {bounds!r}")
+        return chain.lower.copy(), chain.upper.copy()
+    lo, hi = (np.asarray(b, dtype=float).ravel() for b in bounds)
+    return lo, hi
+
+
+def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None):
+    chain = model.chain
+    uv_m, Z, J = model(theta) if ev is None else ev
+    _check_front(Z, vis, chain, "solution")
+    res = np.full_like(uv, np.nan)
+    res[vis] = uv[vis] - uv_m[vis]
+    Jv = J[vis].reshape(-1, chain.dof)
+    A = Jv.T @ Jv  # (n, n) Gauss-Newton normal matrix, px^2/rad^2
+    eig = np.linalg.eigvalsh(A)  # ascending; cond(J) = sqrt(cond(A))
+    under = bool(eig[0] <= 0 or eig[-1] / eig[0] > max_cond ** 2)
+    cov = np.full((chain.dof, chain.dof), np.inf) if under else sigma_px ** 2 * np.linalg.inv(A)
+    rms = float(np.sqrt(np.mean(res[vis] ** 2)))
+    return JointSolution(theta=theta, residuals_px=res, cov=cov, underdetermined=under,
+                         success=bool(success), n_iter=int(n_iter), rms_px=rms)
+
+
+def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
+                 bounds=None, loss: str = "linear", f_scale_px: float = 1.0,
+                 sigma_px: float = 1.0, solver: str = "scipy", xtol: float = 1e-10,
+                 max_nfev: int = 350, max_cond: float = 1e8,
+                 model: kin.ProjectionModel | None = None) -> JointSolution:
+    """Joint angles from 2D keypoints by minimising the reprojection error (seed 002 §4.3.3.1).
+
+    Parameters
+    ----------
+    uv : (K, 2) observed keypoints, distorted pixels (OpenCV convention), in chain order.
+    visible : (K,) bools, or None for all; invisible rows of ``uv`` are ignored (may be NaN).
+    camera : intrinsics and distortion (its ``T_cam_world`` is not used).
+    T_cam_base : (4, 4) robot base frame -> camera frame.
+    chain : :class:`kpwork.kinematics.PoeChain`.
+    init : (n,) starting angles, rad (the previous frame's solution when tracking).
+    bounds : None (unbounded: Levenberg–Marquardt), ``"limits"`` (the URDF joint limits) or
+        ``(lower, upper)`` (n,) rad: bounded problems use scipy's ``trf``.
+    loss : scipy robust loss (``"linear"``, ``"huber"``, ``"soft_l1"``, ``"cauchy"``, ...) with
+        scale ``f_scale_px``; anything but linear uses ``trf``.
+    sigma_px : pixel noise standard deviation assumed by the returned covariance.
+    solver : ``"scipy"`` (``least_squares``, the reference) or ``"numpy"`` (the LM of
+        :func:`_lm_numpy`; unbounded, linear loss: the real-time tracking path).
+    xtol, max_nfev : stopping rules (seed 002 used xtol 1e-10, maxfev 350).
+    max_cond : a Jacobian condition number above this flags the result under-determined.
+    model : optional prebuilt :class:`~kpwork.kinematics.ProjectionModel` of this camera,
+        ``T_cam_base`` and chain (a tracking loop builds it once); rebuilt if it does not match.
+
+    Returns
+    -------
+    :class:`JointSolution`.
+
+    Raises
+    ------
+    PoseError
+        Fewer visible keypoints than needed (``2 K_visible < n``, or a joint that moves no
+        visible keypoint); a visible keypoint with non-finite pixels; a visible keypoint
+        behind the camera at ``init`` or at the solution.
+    """
+    uv, vis, th0 = _check_keypoints(uv, visible, chain, init)
+    if model is None or not (model.chain is chain and model.camera is camera
+                             and np.array_equal(model.T_cam_base, T_cam_base)):
+        model = kin.ProjectionModel(camera, T_cam_base, chain)
+    ev0 = model(th0)
+    _check_front(ev0[1], vis, chain, "initial angles")
+    b = _bounds(chain, bounds)
+    if solver == "numpy":
+        if b is not None or loss != "linear":
+            raise ValueError("solver='numpy' is unbounded least squares; use solver='scipy' "
+                             f"for bounds={bounds!r} or loss={loss!r}")
+        th, ok, it, ev = _lm_numpy(model, uv, vis, th0, xtol, max_nfev, ev0=ev0)
+        return _finish(model, uv, vis, th, sigma_px, max_cond, ok, it, ev)
+    if solver != "scipy":
+        raise ValueError(f"solver must be 'scipy' or 'numpy', got {solver!r}")
+
+    def fun(th):
+        uv_m, _, _ = model(th)
+        return (uv_m[vis] - uv[vis]).ravel()
+
+    def jac(th):
+        return model(th)[2][vis].reshape(-1, chain.dof)
+
+    kw = dict(jac=jac, xtol=xtol, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev, x_scale=1.0)
+    if b is None and loss == "linear":
+        r = least_squares(fun, th0, method="lm", **kw)
+    else:
+        th0c = th0 if b is None else np.clip(th0, b[0] + 1e-9, b[1] - 1e-9)
+        r = least_squares(fun, th0c, method="trf", bounds=b or (-np.inf, np.inf), loss=loss,
+                          f_scale=f_scale_px, **kw)
+    th = r.x
+    if not np.all(np.isfinite(th)):
+        raise PoseError(f"solver diverged (theta = {th}); keypoints {uv[vis].tolist()}")
+    return _finish(model, uv, vis, th, sigma_px, max_cond, r.success, r.nfev)
+
+
+def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None):
+    """Levenberg–Marquardt in numpy for the warm-started tracking path.
+
+    Written by hand because scipy's ``least_squares`` costs about a millisecond per call in
+    Python overhead alone (argument checks, wrappers, its trust-region bookkeeping) on a
+    4-joint, 8-residual problem, the whole real-time budget; here one iteration is one
+    :class:`~kpwork.kinematics.ProjectionModel` call and an (n, n) solve. Marquardt's diagonal
+    damping; stops when the step is below ``xtol`` relative to ``|theta|`` or the cost falls
+    by less than ``ftol`` relative. Tested against the scipy reference
+    (tests/test_pose_joint.py). Returns ``theta, converged, iterations, (uv, Z, J)`` at theta.
+    """
+    n = model.chain.dof
+    target = uv[vis]
+    lam = 1e-3
+    ev = model(th) if ev0 is None else ev0
+    r, J = (ev[0][vis] - target).ravel(), ev[2][vis].reshape(-1, n)
+    cost = r @ r
+    for it in range(1, max_iter + 1):
+        A, g = J.T @ J, J.T @ r
+        step = np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), -g)
+        if np.sqrt(step @ step) <= xtol * (np.sqrt(th @ th) + xtol):
+            return th, True, it, ev
+        th_new = th + step
+        ev_new = model(th_new)
+        r_new = (ev_new[0][vis] - target).ravel()
+        cost_new = r_new @ r_new if np.all(ev_new[1][vis] > 0) else np.inf
+        if cost_new < cost:
+            done = cost - cost_new <= ftol * cost
+            th, ev, r, cost = th_new, ev_new, r_new, cost_new
+            J = ev[2][vis].reshape(-1, n)
+            lam = max(lam * 0.1, 1e-12)
+            if done:
+                return th, True, it, ev
+        else:
+            lam *= 10.0
+            if lam > 1e12:
+                return th, False, it, ev
+    return th, False, max_iter, ev
+
+
+def joint_angles_3d(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
+                    xtol: float = 1e-10, max_nfev: int = 350) -> JointSolution:
+    """The 3D distance method (seed 002 §4.3.2): fit the keypoints to their back-projected rays.
+
+    Each keypoint's unknown depth ``Z_k`` places it at ``Z_k * ray_k`` (eq. 4.15); the joint
+    angles and depths are chosen to minimise the 3D distances between those points and the
+    forward-kinematics keypoints. The depths are eliminated in closed form (the nearest point
+    of each ray), so the residual of keypoint k is the part of ``P_cam_k(theta)`` perpendicular
+    to its ray, in metres. (The thesis's link-length equations 4.16-4.17 assume keypoints at
+    joint centres a fixed distance apart; ours are markers whose mutual distances change with
+    the joints, so the depths are solved jointly with the angles instead.) Distances in space
+    weight far keypoints more per pixel than the reprojection error does, so this estimator is
+    not the maximum-likelihood one under pixel noise.
+
+    Parameters and result as :func:`joint_angles` (``cov`` is still the pixel-space
+    ``(J^T J)^-1`` at the solution, ``residuals_px`` the reprojection residuals).
+    """
+    uv, vis, th0 = _check_keypoints(uv, visible, chain, init)
+    model = kin.ProjectionModel(camera, T_cam_base, chain)
+    _, Z0, _ = model(th0)
+    _check_front(Z0, vis, chain, "initial angles")
+    rays = camera.rays(uv[vis])  # (V, 3) unit, camera frame
+    Pperp = np.eye(3)[None] - rays[:, :, None] * rays[:, None, :]  # (V, 3, 3)
+    R, t = T_cam_base[:3, :3], T_cam_base[:3, 3]
+
+    def fun(th):
+        Pc = model.keypoints(th)[0][vis] @ R.T + t
+        return np.einsum("vij,vj->vi", Pperp, Pc).ravel()
+
+    def jac(th):
+        _, JP = model.keypoints(th)
+        return np.einsum("vij,jk,vkn->vin", Pperp, R, JP[vis]).reshape(-1, chain.dof)
+
+    r = least_squares(fun, th0, jac=jac, method="lm", xtol=xtol, ftol=1e-15, gtol=1e-15,
+                      max_nfev=max_nfev)
+    return _finish(model, uv, vis, r.x, 1.0, 1e8, r.success, r.nfev)
+
+
+def joint_angles_oks(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
+                     k_px: float = 5.0, xtol: float = 1e-10,
+                     max_nfev: int = 350) -> JointSolution:
+    """OKS-weighted pixel matching (seed 002 §4.3.3.2): maximise the summed keypoint similarity.
+
+    Minimises ``sum_k 1 - exp(-d_k^2 / (2 k_px^2))`` with ``d_k`` keypoint k's pixel distance,
+    i.e. ``least_squares`` on ``d_k / k_px`` with a redescending (Welsch) loss. ``k_px`` is the
+    free scale the thesis found it had to retune with the robot's pose: far below the noise
+    level the loss ignores most keypoints, far above it the method is plain least squares.
+    """
+    if not k_px > 0:
+        raise ValueError(f"k_px must be > 0, got {k_px}")
+    uv, vis, th0 = _check_keypoints(uv, visible, chain, init)
+    model = kin.ProjectionModel(camera, T_cam_base, chain)
+    _, Z0, _ = model(th0)
+    _check_front(Z0, vis, chain, "initial angles")
+    eps2 = 1e-12  # keeps d_k differentiable at exactly zero residual
+
+    def fun(th):
+        e = model(th)[0][vis] - uv[vis]
+        return np.sqrt((e ** 2).sum(axis=1) + eps2) / k_px
+
+    def jac(th):
+        uv_m, _, J = model(th)
+        e = uv_m[vis] - uv[vis]
+        d = np.sqrt((e ** 2).sum(axis=1) + eps2)
+        return np.einsum("vi,vin->vn", e, J[vis]) / (d[:, None] * k_px)
+
+    def welsch(z):
+        w = np.exp(-z / 2)
+        return np.stack([1 - w, 0.5 * w, -0.25 * w])
+
+    r = least_squares(fun, th0, jac=jac, method="trf", loss=welsch, xtol=xtol, ftol=1e-15,
+                      gtol=1e-15, max_nfev=max_nfev)
+    return _finish(model, uv, vis, r.x, 1.0, 1e8, r.success, r.nfev)
+
+
+def joint_crlb(camera: Camera, T_cam_base: np.ndarray, chain, theta, sigma_px: float,
+               visible=None) -> np.ndarray:
+    """Cramér–Rao bound (n, n) in rad^2 of any unbiased joint-angle estimate.
+
+    For keypoints observed with independent Gaussian pixel noise of standard deviation
+    ``sigma_px`` per coordinate, the Fisher information is ``J^T J / sigma_px^2`` with ``J``
+    the (2 K_visible, n) reprojection Jacobian at the true ``theta``; the bound is its
+    inverse. Returns inf everywhere when ``J`` is rank-deficient (a joint is unobservable).
+    """
+    vis = np.ones(chain.n_keypoints, bool) if visible is None else np.asarray(visible, bool)
+    _, Z, J = kin.ProjectionModel(camera, T_cam_base, chain)(theta)
+    _check_front(Z, vis, chain, "true angles")
+    Jv = J[vis].reshape(-1, chain.dof)
+    if np.linalg.matrix_rank(Jv) < chain.dof:
+        return np.full((chain.dof, chain.dof), np.inf)
+    return sigma_px ** 2 * np.linalg.inv(Jv.T @ Jv)

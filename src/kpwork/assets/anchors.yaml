@@ -16,3 +16,27 @@
   extrinsic_trans_err_mm: {target: "<= 2.0", paper: "g_cw by checkerboard + Vicon, error not reported", source: "seed 002 §4.1.2 eq. 4.11"}
   extrinsic_rot_err_deg: {target: "<= 0.1", paper: "not reported", source: "seed 002 §4.1.2"}
   elapsed_s: {target: "<= 180", paper: "", source: "issue: default profile on a 2-core CPU"}
+
+05_pose_recovery:
+  fk_max_err_m: {target: "<= 1e-6", paper: "POE from the URDF, not checked", source: "seed 002 eqs. 4.12-4.23"}
+  jacobian_max_rel_err: {target: "<= 1e-5", paper: "Eigen NumericalDiff (finite differences)", source: "seed 002 §4.4"}
+  excavator_mae_deg_noise1px: {paper: "3.28 deg (detected keypoints, real excavator)", source: "seed 002 Table 4.6"}
+  excavator_mae_over_crlb_noise1px: {target: "<= 1.2", paper: "not reported", source: "issue 6"}
+  panda_mae_over_crlb_noise1px: {target: "<= 1.2", paper: "not reported", source: "issue 6 (same bar, planar Panda)"}
+  panda_mae_deg_noise1px: {paper: "Baxter 3.23-6.52 deg per joint (DREAM keypoints)", source: "seed 002 Table 4.1"}
+  excavator_mae_deg_detector: {target: "<= 2.0", paper: "VECTOR 3.28; CRAVES 4.18; RoboPose 5.4 deg", source: "seed 002 Table 4.6"}
+  excavator_mae_deg_dist3d: {paper: "3D distance method: 'inconsistent results with low accuracy'", source: "seed 002 §4.3.2"}
+  excavator_mae_deg_oks: {paper: "OKS: dropped, k_i too sensitive", source: "seed 002 §4.3.3.2, §4.4"}
+  excavator_traj1_mae_deg_unfiltered: {paper: "2.270 / 0.836 / 2.405 / 5.192 deg per joint", source: "seed 002 Table 4.2"}
+  excavator_traj1_mae_deg_filtered: {paper: "2.410 / 0.974 / 2.719 / 5.347 deg", source: "seed 002 Table 4.2"}
+  excavator_traj2_mae_deg_unfiltered: {paper: "3.020 / 1.437 / 2.411 / 4.316 deg", source: "seed 002 Table 4.3"}
+  excavator_traj2_mae_deg_filtered: {paper: "3.126 / 1.843 / 2.880 / 4.887 deg", source: "seed 002 Table 4.3"}
+  excavator_traj3_mae_deg_unfiltered: {paper: "4.832 / 1.072 / 3.276 / 5.188 deg", source: "seed 002 Table 4.4"}
+  excavator_traj3_mae_deg_filtered: {paper: "5.051 / 1.235 / 3.823 / 5.896 deg", source: "seed 002 Table 4.4"}
+  excavator_traj4_mae_deg_unfiltered: {paper: "4.552 / 1.346 / 2.353 / 4.899 deg", source: "seed 002 Table 4.5"}
+  excavator_traj4_mae_deg_filtered: {paper: "4.861 / 1.656 / 2.897 / 5.724 deg", source: "seed 002 Table 4.5"}
+  filter_delay_s: {paper: "a 'slight time shift' (not measured)", source: "seed 002 §5.2 Fig. 5.5"}
+  butterworth_coeff_max_abs_err: {target: "<= 5e-5", paper: "b 0.1174 0.2347 0.1174; a 1 -0.8252 0.2946", source: "seed 002 eq. 5.2"}
+  solve_ms_median: {target: "<= 1.0", paper: "about 1330 ms per frame (detection and solve)", source: "seed 002 §5.4"}
+  solve_ms_p99: {paper: "not reported", source: "issue 6"}
+  solve_ms_median_scipy: {paper: "Eigen LM (maxfev 350, xtol 1e-10)", source: "seed 002 §4.4"}

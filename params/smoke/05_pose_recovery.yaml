@@ -1,0 +1,32 @@
+# Notebook 05, smoke profile. Keys and ranges: src/kpwork/assets/params_schema.yaml
+seed: 0
+calibration_dir: data/calibration/smoke
+fk_configs: 5
+jacobian_configs: 3
+n_configs: 6
+margin_px: 10.0
+noise_ladder_px: "0, 1, 3"
+compare_noise_px: 1.0
+init_perturb_deg: 5.0
+oks_k_px: 5.0
+huber_px: 2.0
+cold_fail_deg: 10.0
+occlusion_configs: 4
+# robots.yaml's pose; section b shows the Cramér–Rao bound for other yaws
+excavator_base_yaw_rad: -0.45
+placement_yaws_rad: "0.0, -0.45"
+placement_configs: 4
+traj_frames: 40
+# seed 002: 5 Hz estimates, 2nd-order Butterworth at 0.7 Hz (eq. 5.2)
+traj_fs_hz: 5.0
+traj_segment_s: 3.0
+traj_hold_s: 1.0
+traj_noise_px: 1.0
+filter_order: 2
+filter_cutoff_hz: 0.7
+dataset_dir: data/synthetic/excavator_smoke
+dataset_split: test
+detector_path: data/models/smoke/detector.pt
+detector_image_kind: clean
+detector_min_score: 0.5
+max_images: 5

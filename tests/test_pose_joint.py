@@ -1,0 +1,141 @@
+"""Joint angles from keypoints: recover synthetic truth, bad input, the CRLB, the alternatives."""
+import numpy as np
+import pytest
+
+from kpwork import geometry as geo
+from kpwork import kinematics as kin
+from kpwork import pose, robots
+from kpwork.camera import Camera
+
+
+def _setup(name):
+    spec = robots.load_spec(name)
+    chain = kin.chain_from_spec(spec)
+    T_base_cam = geo.look_at([0.0, -1.3, 0.5], [0.0, 0.0, 0.45])
+    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
+                 dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0], T_cam_world=geo.inverse(T_base_cam))
+    T = cam.T_cam_world @ spec.T_world_base
+    return spec, chain, cam, T, kin.ProjectionModel(cam, T, chain)
+
+
+@pytest.fixture(scope="module", params=["excavator", "panda"])
+def setup(request):
+    return _setup(request.param)
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(solver="numpy"), dict(bounds="limits"),
+                                dict(loss="huber", f_scale_px=2.0)])
+def test_exact_keypoints_give_exact_angles(setup, kw):
+    spec, chain, cam, T, model = setup
+    rng = np.random.default_rng(0)
+    for th in spec.sample_q(rng, 8):
+        uv = model(th)[0]
+        init = th + np.radians(8.0) * rng.normal(size=chain.dof)
+        s = pose.joint_angles(uv, None, cam, T, chain, init, **kw)
+        np.testing.assert_allclose(s.theta, th, atol=1e-8)
+        assert s.success and s.rms_px < 1e-6 and not s.underdetermined
+
+
+@pytest.mark.parametrize("fn", [pose.joint_angles_3d, pose.joint_angles_oks])
+def test_alternatives_recover_exact_truth_from_a_near_start(setup, fn):
+    spec, chain, cam, T, model = setup
+    rng = np.random.default_rng(1)
+    for th in spec.sample_q(rng, 5):
+        s = fn(model(th)[0], None, cam, T, chain, th + np.radians(1.0) * rng.normal(size=chain.dof))
+        np.testing.assert_allclose(s.theta, th, atol=1e-6)
+
+
+def test_noisy_errors_are_bounded_by_the_crlb_and_cov_is_the_crlb(setup):
+    spec, chain, cam, T, model = setup
+    rng = np.random.default_rng(2)
+    errs, sds = [], []
+    for th in spec.sample_q(rng, 80):
+        uv = model(th)[0] + rng.normal(0, 1.0, (chain.n_keypoints, 2))
+        s = pose.joint_angles(uv, None, cam, T, chain, th, sigma_px=1.0)
+        crlb = pose.joint_crlb(cam, T, chain, th, 1.0)
+        errs.append(np.abs(s.theta - th))
+        sds.append(np.sqrt(np.diag(crlb)))
+        # covariance at the solution ~ the bound at the truth (solution is close)
+        np.testing.assert_allclose(np.sqrt(np.diag(s.cov)), sds[-1], rtol=0.2)
+    ratio = np.mean(errs) / (np.sqrt(2 / np.pi) * np.mean(sds))
+    assert 0.7 < ratio < 1.3  # near-efficient, and not suspiciously better than the bound
+
+
+def test_numpy_lm_agrees_with_scipy_reference_under_noise(setup):
+    spec, chain, cam, T, model = setup
+    rng = np.random.default_rng(3)
+    for th in spec.sample_q(rng, 10):
+        uv = model(th)[0] + rng.normal(0, 2.0, (chain.n_keypoints, 2))
+        init = th + np.radians(5.0) * rng.normal(size=chain.dof)
+        a = pose.joint_angles(uv, None, cam, T, chain, init)
+        b = pose.joint_angles(uv, None, cam, T, chain, init, solver="numpy")
+        np.testing.assert_allclose(b.theta, a.theta, atol=1e-7)
+        np.testing.assert_allclose(b.residuals_px, a.residuals_px, atol=1e-5)
+
+
+def test_bounds_keep_the_solution_inside_the_joint_limits():
+    spec, chain, cam, T, model = _setup("excavator")
+    th = chain.lower + 0.02  # near the lower limits
+    uv = model(th)[0] + np.random.default_rng(4).normal(0, 3.0, (4, 2))
+    s = pose.joint_angles(uv, None, cam, T, chain, th + 0.01, bounds="limits")
+    assert np.all(s.theta >= chain.lower - 1e-12) and np.all(s.theta <= chain.upper + 1e-12)
+
+
+def test_hidden_keypoint_that_leaves_a_joint_unseen_is_an_error_naming_it():
+    spec, chain, cam, T, model = _setup("excavator")
+    th = spec.sample_range.mean(axis=1)
+    uv = model(th)[0]
+    vis = np.array([True, True, True, False])
+    uv[~vis] = np.nan  # invisible rows may be NaN
+    with pytest.raises(pose.PoseError, match="under-determined.*joint_4"):
+        pose.joint_angles(uv, vis, cam, T, chain, th)
+    with pytest.raises(pose.PoseError, match="under-determined"):
+        pose.joint_angles(model(th)[0], np.array([False, False, False, True]), cam, T, chain, th)
+    # hiding the first keypoint keeps every joint seen: solved, and exact
+    vis = np.array([False, True, True, True])
+    s = pose.joint_angles(model(th)[0], vis, cam, T, chain, th + 0.05)
+    np.testing.assert_allclose(s.theta, th, atol=1e-8)
+    assert np.isnan(s.residuals_px[0]).all()
+
+
+def test_rank_deficient_geometry_is_flagged_underdetermined():
+    spec, chain, cam, T, model = _setup("panda")
+    # Panda: ee_kp alone moves with all three planar joints; two visible keypoints can give
+    # 4 equations for 3 joints yet leave a direction unseen when both lie on one joint axis.
+    th = spec.sample_range.mean(axis=1)
+    vis = np.array([True, False, False, True])  # base_kp does not move: 2 equations, 3 joints
+    with pytest.raises(pose.PoseError):
+        pose.joint_angles(model(th)[0], np.array([False, False, False, True]), cam, T, chain, th)
+    s = pose.joint_angles(model(th)[0], vis, cam, T, chain, th)
+    assert s.underdetermined and np.all(np.isinf(s.cov))
+
+
+def test_keypoint_behind_the_camera_is_an_error():
+    spec, chain, cam, T, model = _setup("excavator")
+    th = spec.sample_range.mean(axis=1)
+    uv = model(th)[0]
+    T_flip = geo.make_transform(geo.exp_so3(np.array([0.0, np.pi, 0.0])), [0, 0, 0]) @ T
+    with pytest.raises(pose.PoseError, match="behind the camera"):
+        pose.joint_angles(uv, None, cam, T_flip, chain, th)
+    with pytest.raises(pose.PoseError, match="behind the camera"):
+        pose.joint_crlb(cam, T_flip, chain, th, 1.0)
+
+
+@pytest.mark.parametrize("uv_shape, init, pattern", [
+    ((3, 2), None, r"uv must be \(4, 2\)"),
+    ((4, 2), [0.0, 0.0], "init must be 4 finite angles"),
+])
+def test_bad_shapes_are_named(uv_shape, init, pattern):
+    spec, chain, cam, T, model = _setup("excavator")
+    init = spec.sample_range.mean(axis=1) if init is None else init
+    with pytest.raises(pose.PoseError, match=pattern):
+        pose.joint_angles(np.zeros(uv_shape), None, cam, T, chain, init)
+
+
+def test_visible_keypoint_with_nan_pixels_is_an_error():
+    spec, chain, cam, T, model = _setup("excavator")
+    th = spec.sample_range.mean(axis=1)
+    uv = model(th)[0]
+    uv[2] = np.nan
+    with pytest.raises(pose.PoseError, match="stick_kp"):
+        pose.joint_angles(uv, None, cam, T, chain, th)
