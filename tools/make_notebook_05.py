@@ -92,12 +92,17 @@ cells.append(code("""yaws = params.parse_list(P.placement_yaws_rad)
 df_place = rc.placement_study("excavator", yaws, cam_true, cam_true.T_cam_world, P.placement_configs, rng, 1.0, P.margin_px)
 ax = report.line_plot(df_place, "yaw_deg", [c for c in df_place.columns if c.startswith("crlb_deg_j")], "excavator base yaw (deg)", "CRLB std at 1 px (deg)", "Cramér–Rao bound per joint against the base yaw")
 stage.figure(ax.figure, "placement_crlb")
+best_mean, best_worst = df_place.loc[df_place.crlb_deg_mean.idxmin()], df_place.loc[df_place.crlb_deg_max.idxmin()]
+print(f"lowest mean bound at yaw {best_mean.yaw_deg:.1f} deg ({best_mean.crlb_deg_mean:.3f} deg); "
+      f"lowest worst case at yaw {best_worst.yaw_deg:.1f} deg ({best_worst.crlb_deg_max:.3f} deg); "
+      f"used here: {np.degrees(P.excavator_base_yaw_rad):.1f} deg")
 df_place"""))
-cells.append(md("""The bucket joint (j4) dominates everywhere: its marker sits only a few centimetres from
-the bucket's axis, so a pixel of noise is a large angle; swing (j1) gains from turning the
-base, while the in-plane joints lose a little as their plane tilts away. The default keeps
-`robots.yaml`'s −0.45 rad (the datasets of stage 02 use it); the closing note of the issue
-records which yaw the table above favours."""))
+cells.append(md("""What to look for: the bucket joint (j4) has the largest bound at every yaw, because its
+marker sits only a few centimetres from the bucket's axis, so one pixel is a large angle;
+swing (j1) is seen better the more the base turns, the in-plane joints (j3 most) worse once
+their plane tilts far from the image plane. The printed line names the yaw with the lowest
+mean bound and the one with the lowest worst case; the default keeps `robots.yaml`'s
+−0.45 rad, the pose the stage-02 datasets are rendered with, a compromise between the two."""))
 cells.append(md("""## c. Accuracy against pixel noise, against the CRLB
 
 In-view configurations drawn from each robot's sampling range; true keypoints plus Gaussian
@@ -134,12 +139,14 @@ for k, s in specs.items():
                                 P.init_perturb_deg, P.oks_k_px, P.huber_px)
 cmp_tables = {k: rc.mae_table(df, chains[k].dof) for k, df in compare.items()}
 pd.concat(cmp_tables, names=["robot"]).round(3)"""))
-cells.append(md("""What the reader sees: without noise every least-squares variant recovers the truth to
-machine precision; with noise the reprojection error (LM, numpy, trf, Huber) sits at the
-bound. The 3D distance method weights keypoints by depth instead of by pixel and so is not
-the maximum-likelihood estimate under pixel noise; OKS's redescending loss ignores residuals
-well beyond `k`, so from a start a few degrees off it can stall even without noise — the
-"highly sensitive free parameter" that made the thesis drop it."""))
+cells.append(md("""What to look for: without noise every least-squares variant recovers the truth to machine
+precision; with noise the reprojection error (LM, numpy, trf, Huber) sits near the efficient
+MAE. The 3D distance method weights keypoints by depth instead of by pixel, so it is not the
+maximum-likelihood estimate under pixel noise, but our arms span little depth and the
+difference is small here; the thesis's trouble with it came from solving link-length
+equations for the depths, which this form avoids. OKS's redescending loss ignores residuals
+well beyond `k`, so from a start a few degrees off it can stall even without noise (compare
+its 0 px row) — the "highly sensitive free parameter" that made the thesis drop it."""))
 cells.append(md("""## e. Where it breaks
 
 **Hidden keypoints.** Each keypoint hidden in turn. A joint that moves no visible keypoint
