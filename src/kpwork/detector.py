@@ -351,7 +351,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         loss.backward()
         opt.step()
         sched.step()
-        rec = {"stage": "coarse", "step": step, "loss": float(loss),
+        rec = {"stage": "coarse", "step": step, "loss": loss.item(),
                "elapsed_s": time.perf_counter() - t0}
         if (step + 1) % tcfg.val_every == 0 or step == tcfg.coarse_steps - 1:
             rec["val_err_px"] = _val_coarse(det, small_val, val_uv, val_vis)
@@ -397,8 +397,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         loss.backward()
         opt.step()
         sched.step()
-        rec = {"stage": "refine", "step": step, "loss": float(loss),
-               "coord_err_px": float(coord), "elapsed_s": time.perf_counter() - t0}
+        rec = {"stage": "refine", "step": step, "loss": loss.item(),
+               "coord_err_px": coord.item(), "elapsed_s": time.perf_counter() - t0}
         if (step + 1) % tcfg.val_every == 0 or step == tcfg.refine_steps - 1:
             det.refine.eval()
             rec["val_err_px"] = _val_full(det, val_images, val_uv, val_vis)

@@ -412,7 +412,7 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
         loss.backward()
         opt.step()
         sched.step()
-        rec = {"step": step, "loss": float(loss), "l1_mask": float(l1) * 255,
+        rec = {"step": step, "loss": loss.item(), "l1_mask": l1.item() * 255,
                "elapsed_s": time.perf_counter() - t0}
         if (step + 1) % cfg.val_every == 0 or step == cfg.steps - 1:
             rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev)
