@@ -257,13 +257,31 @@ def _distortion_maps(key: tuple, s: int):  # cached per intrinsics, pose-free
     def centres(n: int, f: int) -> np.ndarray:
         return (np.arange(n * f) + 0.5) / f - 0.5  # output pixel coords of hi-res centres
 
-    def undist(f: int) -> tuple[np.ndarray, np.ndarray]:
-        u, v = np.meshgrid(centres(W, f), centres(H, f))
+    def exact(us: np.ndarray, vs: np.ndarray) -> np.ndarray:
+        u, v = np.meshgrid(us, vs)
         uv = cam.undistort(np.stack([u, v], axis=-1))
         if np.isnan(uv).any():
             raise ValueError(f"distortion {cam.dist} is not invertible over the image; "
                              "cannot render it")
-        return uv[..., 0], uv[..., 1]
+        return uv
+
+    def undist(f: int) -> tuple[np.ndarray, np.ndarray]:
+        if f == 1:
+            uv = exact(centres(W, 1), centres(H, 1))
+            return uv[..., 0], uv[..., 1]
+        # the undistortion field is smooth: solve it exactly on the pixel grid (plus a border)
+        # and evaluate a bicubic spline of it at the f x f sub-pixel samples, instead of
+        # solving every sample (5 s at 3x 640x480); the difference is measured in
+        # tests/test_render_maps.py
+        from scipy.interpolate import RectBivariateSpline
+
+        b = 3
+        xs, ys = np.arange(-b, W + b, dtype=float), np.arange(-b, H + b, dtype=float)
+        uv = exact(xs, ys)
+        cu, cv = centres(W, f), centres(H, f)
+        su = RectBivariateSpline(ys, xs, uv[..., 0] - xs[None, :])(cv, cu)  # small offsets
+        sv = RectBivariateSpline(ys, xs, uv[..., 1] - ys[:, None])(cv, cu)
+        return su + cu[None, :], sv + cv[:, None]
 
     u_hi, v_hi = undist(s)
     # pinhole canvas (in output pixel units) that covers every undistorted sample, plus a margin
