@@ -20,7 +20,7 @@ RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint pose solvepnp
+.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint keypoints pose solvepnp
 
 all: reproduce
 
@@ -48,6 +48,11 @@ $(call METRICS,03_inpainting): $(call STAGE_DEPS,03_inpainting) $(call METRICS,0
 
 inpaint: $(call METRICS,03_inpainting)
 
+$(call METRICS,04_train_keypoints): $(call STAGE_DEPS,04_train_keypoints) $(call METRICS,03_inpainting)
+	$(call RUN,04_train_keypoints)
+
+keypoints: $(call METRICS,04_train_keypoints)
+
 # 06 renders its own scene: it reads no file of 01-05
 $(call METRICS,06_solvepnp_failure): $(call STAGE_DEPS,06_solvepnp_failure)
 	$(call RUN,06_solvepnp_failure)
@@ -55,13 +60,13 @@ $(call METRICS,06_solvepnp_failure): $(call STAGE_DEPS,06_solvepnp_failure)
 solvepnp: $(call METRICS,06_solvepnp_failure)
 
 # pose recovery reads stage 01's cameras (data/calibration/<profile>/camera*.json), written
-# with its metrics file; the excavator dataset and detector are used when they exist
-$(call METRICS,05_pose_recovery): $(call STAGE_DEPS,05_pose_recovery) $(call METRICS,01_camera_calibration)
+# with its metrics file; the excavator dataset (02) and detector (04) are used when they exist
+$(call METRICS,05_pose_recovery): $(call STAGE_DEPS,05_pose_recovery) $(call METRICS,01_camera_calibration) $(call METRICS,04_train_keypoints)
 	$(call RUN,05_pose_recovery)
 
 pose: $(call METRICS,05_pose_recovery)
 
-STAGES := calibration pairs inpaint pose solvepnp
+STAGES := calibration pairs inpaint keypoints pose solvepnp
 
 reproduce: $(STAGES)
 	$(MAKE) index PROFILE=$(PROFILE)

@@ -25,6 +25,11 @@ REQUIRED = {
           for m in ("psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring",
                     "inpaint_images_per_s")),
         "train_s", "elapsed_s"],
+    "04_train_keypoints": [
+        *(f"{m}_{c}" for c in ("markers", "telea", "learned", "clean")
+          for m in ("err_mean_px", "within5", "within10", "oks_ap", "pck02", "pdj005")),
+        "err_mean_px_learned_excavator", "infer_ms_per_frame", "train_s_per_condition",
+        "elapsed_s"],
     "06_solvepnp_failure": [
         *(f"repro_lateral_err_cm_paper_setup_{loc}" for loc in
           ("dock", "amcl", "left_close", "left_far", "right_close", "right_far", "mean")),
@@ -45,6 +50,8 @@ REQUIRED = {
 INPUTS = {
     "02_synthetic_pairs": {"camera_dir": ("01_camera_calibration", "out_dir")},
     "03_inpainting": {"dataset_root": ("02_synthetic_pairs", "out_root")},
+    "04_train_keypoints": {"dataset_root": ("02_synthetic_pairs", "out_root"),
+                           "inpainted_root": ("03_inpainting", "out_root")},
     "05_pose_recovery": {"calibration_dir": ("01_camera_calibration", "out_dir")},
 }
 

@@ -24,9 +24,9 @@ traj_hold_s: 1.0
 traj_noise_px: 1.0
 filter_order: 2
 filter_cutoff_hz: 0.7
-dataset_dir: data/synthetic/excavator_default
+dataset_dir: data/synthetic/default/excavator
 dataset_split: test
-detector_path: data/models/default/detector.pt
+detector_path: data/models/default/detector_excavator_learned.pt
 detector_image_kind: clean
 detector_min_score: 0.5
 max_images: 200

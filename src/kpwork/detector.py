@@ -62,11 +62,11 @@ class CoarseNet(nn.Module):
         self.s3 = nn.Sequential(_block(2 * c, 4 * c, 2), _block(4 * c, 4 * c))  # h/8
         self.s4 = nn.Sequential(_block(4 * c, 4 * c, 2), _block(4 * c, 4 * c),
                                 _block(4 * c, 4 * c))  # h/16: context for keypoint identity
-        self.l3, self.l2, self.l1 = (nn.Conv2d(4 * c, 2 * c, 1), nn.Conv2d(2 * c, 2 * c, 1),
-                                     nn.Conv2d(c, 2 * c, 1))
-        self.l4 = nn.Conv2d(4 * c, 2 * c, 1)
-        self.fuse = _block(2 * c, 2 * c)
-        self.head = nn.Conv2d(2 * c, k, 1)
+        # feature-pyramid laterals to c channels, fused at h/2
+        self.l4, self.l3 = nn.Conv2d(4 * c, c, 1), nn.Conv2d(4 * c, c, 1)
+        self.l2, self.l1 = nn.Conv2d(2 * c, c, 1), nn.Conv2d(c, c, 1)
+        self.fuse = _block(c, c)
+        self.head = nn.Conv2d(c, k, 1)
         nn.init.constant_(self.head.bias, -4.0)  # start near "no keypoint anywhere"
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -77,7 +77,7 @@ class CoarseNet(nn.Module):
         up = F.interpolate
         z = self.l3(c) + up(self.l4(d), size=c.shape[-2:], mode="bilinear")
         z = self.l2(b) + up(z, size=b.shape[-2:], mode="bilinear")
-        z = self.l1(a) + up(z, size=a.shape[-2:], mode="bilinear")  # (B, 2c, h/2, w/2)
+        z = self.l1(a) + up(z, size=a.shape[-2:], mode="bilinear")  # (B, c, h/2, w/2)
         return self.head(self.fuse(z))
 
 
@@ -335,7 +335,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     net = det.coarse.train()
     opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, tcfg.lr, total_steps=tcfg.coarse_steps,
-                                                pct_start=0.1)
+        pct_start=min(0.3, max(0.1, 3 / tcfg.coarse_steps)))
     s = cfg.coarse_scale
     for step in tqdm(range(tcfg.coarse_steps), desc="coarse", disable=not progress):
         idx = rng.integers(0, len(small), tcfg.batch_coarse)
@@ -365,7 +365,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     net = det.refine.train()
     opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, tcfg.lr, total_steps=tcfg.refine_steps,
-                                                pct_start=0.1)
+        pct_start=min(0.3, max(0.1, 3 / tcfg.refine_steps)))
     S, K = cfg.crop_px, cfg.n_keypoints
     pairs = np.argwhere(vis)  # (M, 2) image, keypoint
     if len(pairs) == 0:

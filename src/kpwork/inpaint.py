@@ -385,7 +385,7 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     net = InpaintNet(net_cfg).to(dev)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps,
-                                                pct_start=0.1)
+        pct_start=min(0.3, max(0.1, 3 / cfg.steps)))
     S, c = patches.shape[1], net_cfg.crop_px
     vrng = np.random.default_rng(cfg.seed + 1)
     o = (val_patches.shape[1] - c) // 2  # fixed centre crops and masks: a comparable curve

@@ -194,3 +194,27 @@
   detector_image_kind: {type: str, choices: [clean, markers, inpainted], doc: "which images the detector reads"}
   detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "keypoints scored below are invisible"}
   max_images: {type: int, min: 1, max: 100000, doc: "at most this many dataset images"}
+
+04_train_keypoints:
+  seed: {type: int, min: 0, doc: "seed of initialisation, batches and augmentation"}
+  dataset_root: {type: path, doc: "stage-02 output: <dataset_root>/<robot>/"}
+  inpainted_root: {type: path, doc: "stage-03 output: <inpainted_root>/<robot>/<method>/"}
+  model_dir: {type: path, doc: "checkpoints detector_<robot>_<condition>.pt go here"}
+  conditions: {type: str_list, choices: [markers, telea, ns, learned, clean], doc: "Panda training conditions (same network and budget each)"}
+  excavator_conditions: {type: str_list, choices: [markers, telea, ns, learned, clean], doc: "excavator training conditions"}
+  max_train_images: {type: int, min: 1, doc: "training images read per condition"}
+  max_val_images: {type: int, min: 1, doc: "validation images scored during training"}
+  coarse_scale: {type: float, min: 0.1, max: 1.0, doc: "input scale of the coarse stage"}
+  coarse_width: {type: int, min: 4, max: 128, doc: "channels of the coarse net's first stage"}
+  refine_width: {type: int, min: 4, max: 128, doc: "channels of the refinement net's first stage"}
+  crop_px: {type: int, min: 16, max: 256, doc: "side of the full-resolution refinement crops (multiple of 8)"}
+  coarse_steps: {type: int, min: 1, doc: "optimiser steps of the coarse stage"}
+  refine_steps: {type: int, min: 1, doc: "optimiser steps of the refinement stage"}
+  batch_coarse: {type: int, min: 1, max: 512, doc: "images per coarse step"}
+  batch_refine: {type: int, min: 1, max: 2048, doc: "crops per refinement step"}
+  lr: {type: float, min: 0.000001, max: 1.0, doc: "peak learning rate (one-cycle)"}
+  coord_weight: {type: float, min: 0.0, max: 100.0, doc: "weight of the soft-argmax coordinate L1 (px)"}
+  time_budget_s: {type: float, min: 1.0, doc: "training of one condition stops when its clock passes this"}
+  oks_sigmas: {type: float_list, min: 0.0001, max: 1.0, doc: "per-keypoint COCO OKS sigmas (seed 002 edited them for its keypoints)"}
+  infer_frames: {type: int, min: 1, doc: "frames timed for infer_ms_per_frame (batch 1, 640x480)"}
+  n_show: {type: int, min: 1, max: 40, doc: "images in the prediction grids"}

@@ -1,0 +1,22 @@
+seed: 0
+dataset_root: data/synthetic/paper
+inpainted_root: data/inpainted/paper
+model_dir: data/models/paper
+conditions: "markers, telea, learned, clean"
+excavator_conditions: "markers, telea, learned, clean"
+max_train_images: 5000
+max_val_images: 60
+coarse_scale: 0.25
+coarse_width: 32
+refine_width: 24
+crop_px: 48
+coarse_steps: 6000
+refine_steps: 6000
+batch_coarse: 16
+batch_refine: 48
+lr: 0.003
+coord_weight: 0.1
+time_budget_s: 7200.0
+oks_sigmas: "0.025, 0.025, 0.025, 0.025"
+infer_frames: 200
+n_show: 8

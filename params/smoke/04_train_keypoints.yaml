@@ -1,0 +1,22 @@
+seed: 0
+dataset_root: data/synthetic/smoke
+inpainted_root: data/inpainted/smoke
+model_dir: data/models/smoke
+conditions: "markers, telea, learned, clean"
+excavator_conditions: "learned"
+max_train_images: 6
+max_val_images: 2
+coarse_scale: 0.25
+coarse_width: 24
+refine_width: 16
+crop_px: 48
+coarse_steps: 4
+refine_steps: 4
+batch_coarse: 2
+batch_refine: 4
+lr: 0.003
+coord_weight: 0.1
+time_budget_s: 60.0
+oks_sigmas: "0.025, 0.025, 0.025, 0.025"
+infer_frames: 3
+n_show: 2

@@ -1,0 +1,62 @@
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from kpwork import detector as dt
+
+
+def test_coarse_cell_and_pixel_coordinates_round_trip(rng):
+    cfg = dt.DetectorConfig()
+    uv = rng.uniform(0, 600, (10, 2))
+    np.testing.assert_allclose(dt.coarse_cell_to_px(cfg, dt.px_to_coarse_cell(cfg, uv)), uv)
+    # the centre of coarse cell 0 is the centre of the first 8x8 block of original pixels
+    np.testing.assert_allclose(dt.coarse_cell_to_px(cfg, np.zeros(2)), [3.5, 3.5])
+
+
+def test_soft_argmax_and_local_peak_find_a_subpixel_gaussian():
+    H, W = 30, 40
+    yy, xx = np.mgrid[0:H, 0:W]
+    c = np.array([17.3, 11.6])
+    g = np.exp(-((xx - c[0]) ** 2 + (yy - c[1]) ** 2) / (2 * 1.5 ** 2))
+    logits = np.log(g + 1e-12)  # softmax(log g) = g / sum(g)
+    xy = dt.soft_argmax(torch.tensor(logits)[None, None]).numpy()[0, 0]
+    np.testing.assert_allclose(xy, c, atol=1e-3)
+    peak, score = dt.local_peak(np.stack([10 * g - 5]), r=3)
+    np.testing.assert_allclose(peak[0], c, atol=0.15)
+    assert 0 < score[0] < 1
+
+
+def test_augmentation_moves_keypoints_with_the_image(rng):
+    img = np.zeros((120, 160, 3), np.uint8)
+    uv = np.array([[50.0, 40.0], [110.0, 90.0]])
+    for u, v in uv:
+        cv2.circle(img, (int(u), int(v)), 3, (255, 255, 255), -1)
+    out, uv2 = dt.augment(img, uv, rng, max_rot_deg=8, max_scale=0.1, max_shift_px=6,
+                          noise_std=0.0)
+    g = out.astype(float).sum(-1)
+    for u, v in uv2:
+        y0, x0 = int(round(v)) - 6, int(round(u)) - 6
+        w = g[y0:y0 + 13, x0:x0 + 13]
+        yy, xx = np.mgrid[y0:y0 + 13, x0:x0 + 13]
+        np.testing.assert_allclose([(w * xx).sum() / w.sum(), (w * yy).sum() / w.sum()],
+                                   [u, v], atol=0.5)
+
+
+def test_predict_shapes_checkpoint_round_trip_and_bad_images(tmp_path, rng):
+    cfg = dt.DetectorConfig(n_keypoints=3, image_hw=(96, 128), coarse_width=8, refine_width=8,
+                            crop_px=32)
+    det = dt.Detector.new(cfg)
+    img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
+    p = det.predict(img)
+    assert p.shape == (3, 3) and (p[:, 2] >= 0).all() and (p[:, 2] <= 1).all()
+    assert (p[:, 0] >= 0).all() and (p[:, 0] <= 127).all()
+    det.save(tmp_path / "d.pt")
+    np.testing.assert_allclose(dt.Detector.load(tmp_path / "d.pt").predict(img), p)
+    assert det.predict_batch([img, img]).shape == (2, 3, 3)
+    with pytest.raises(dt.DetectorError, match="trained on 128x96"):
+        det.predict(np.zeros((480, 640, 3), np.uint8))
+    with pytest.raises(dt.DetectorError, match="uint8"):
+        det.predict(img.astype(float))
+    with pytest.raises(dt.DetectorError, match="no detector checkpoint"):
+        dt.Detector.load(tmp_path / "none.pt")

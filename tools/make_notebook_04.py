@@ -1,0 +1,161 @@
+"""Writes notebooks/04_train_keypoints.ipynb (kept so the notebook's source is reviewable).
+
+Run: .venv/bin/python tools/make_notebook_04.py
+"""
+from pathlib import Path
+
+import nbformat as nbf
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+STEM = "04_train_keypoints"
+defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
+
+md = nbf.v4.new_markdown_cell
+code = nbf.v4.new_code_cell
+cells = []
+cells.append(md("""# 04 · Keypoint detectors trained on inpainted images, tested on a robot without markers
+
+Seed 000's claim: a detector trained on images whose markers were inpainted away finds the same
+points on a robot that never wore markers: 2.19 px mean error, 98.75 % within 5 px, 100 %
+within 10 px on 20 Panda configurations (Keypoint R-CNN, ImageNet-pretrained ResNet-50).
+Seed 002 reports keypoint AP 0.987 on its excavator. Here the same network and the same
+budget are trained under each **condition** and tested on the same clean (never-marked) test
+renders against the *exact* projections of the 3D marker centres:
+
+* `markers`: the raw marker images (the detector may learn to find markers, not robot parts);
+* `telea`: OpenCV-inpainted; `learned`: inpainted by stage 03's network;
+* `clean`: the paired clean renders, an oracle no real experiment has.
+
+The detector (`kpwork.detector`) is a two-stage heatmap network sized for a CPU and trained
+from scratch: a coarse net on the image at 1/4 scale finds each keypoint within a few pixels and
+scores it; a refinement net on a full-resolution crop around each estimate gives a sub-pixel
+position by soft-argmax (integral regression). Every error is in pixels of the 640×480 image."""))
+params_src = "# Parameters (papermill overrides these from params/<profile>/04_train_keypoints.yaml)\n"
+for k, v in defaults.items():
+    params_src += f"{k} = {v!r}\n"
+c = code(params_src.rstrip())
+c.metadata["tags"] = ["parameters"]
+cells.append(c)
+cells.append(code("""import time
+import numpy as np
+import pandas as pd
+import torch
+from kpwork import detector as dt, keypoint_stage as ks, metrics as km, params, report
+from kpwork.io import resolve
+
+STEM = "04_train_keypoints"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+stage = report.Stage(STEM, P)
+conditions = {"panda": params.parse_list(P.conditions, str),
+              "excavator": params.parse_list(P.excavator_conditions, str)}
+sigmas = params.parse_list(P.oks_sigmas, float)
+data = {r: resolve(P.dataset_root) / r for r in conditions}
+model_dir = resolve(P.model_dir)
+print(stage.describe())
+print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available() else "cpu", "threads:", torch.get_num_threads())"""))
+cells.append(md("""## Train every condition
+
+Same network, steps and seed for each; labels are the seed-000 label files (detected marker
+centres) in every condition; only the training images differ. Validation error (full detector,
+against the validation labels) is tracked during the refinement stage."""))
+cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, batch_coarse=P.batch_coarse,
+                      batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
+                      val_every=max(1, P.refine_steps // 8), time_budget_s=P.time_budget_s)
+models, histories = {}, {}
+for robot, conds in conditions.items():
+    val = None
+    for cond in conds:
+        imgs, uv, vis = ks.load_labelled(data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"), "train", P.max_train_images)
+        if val is None:
+            val = ks.load_labelled(data[robot], data[robot] / "val" / "clean", "val", P.max_val_images)
+        cfg = dt.DetectorConfig(n_keypoints=uv.shape[1], image_hw=imgs.shape[1:3], coarse_scale=P.coarse_scale,
+                                coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px)
+        models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg,
+                                                              checkpoint=model_dir / f"detector_{robot}_{cond}.pt")
+        print(f"{robot}/{cond}: {len(imgs)} images, {models[robot, cond].meta['train_s']:.0f} s")
+        del imgs
+stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")"""))
+cells.append(md("""## The ablation: every condition on the same markerless test images
+
+Seed 000 reports 2.19 px, 98.75 % < 5 px and 100 % < 10 px (20 configurations, real robot);
+the keypoints scored here are those whose marker was detected in the paired marker image.
+PCK@0.2 uses the robot's bounding box (seed 002 §3.4.3), PDJ@0.05 its diagonal (seed 001), OKS AP
+the per-keypoint sigmas `oks_sigmas` with the robot's pixel area as scale."""))
+cells.append(code("""rows, preds = [], {}
+truth = {r: ks.load_truth(data[r], "test") for r in conditions}
+for (robot, cond), det in models.items():
+    imgs, uv, vis, wh, ids, recs = truth[robot]
+    pred = np.concatenate([det.predict_batch(imgs[i:i + 16]) for i in range(0, len(imgs), 16)])
+    preds[robot, cond] = pred
+    rows.append({"robot": robot, "condition": cond, **ks.evaluate(pred, uv, vis, wh, ks.truth_coco(data[robot], "test", recs), ids, sigmas)})
+table = pd.DataFrame(rows).set_index(["robot", "condition"])
+table[["err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "pck02", "pdj005", "oks_ap", "oks_ap50", "oks_ap75"]].round(4)"""))
+cells.append(md("""Per keypoint, for each Panda condition:"""))
+cells.append(code("""names = ks.load_manifest(data["panda"])["keypoint_names"]
+pd.concat({c: km.keypoint_table(km.pixel_errors(preds["panda", c], truth["panda"][1], truth["panda"][2]), names)
+           for c in conditions["panda"]}, names=["condition"]).round(3)"""))
+cells.append(md("""## Seed 000's 20 configurations (its Fig. 5)
+
+The evaluation split: 20 configurations spread over the planar workspace, clean images; green
+circles are the true keypoints, red dots the `learned` detector's predictions."""))
+cells.append(code("""best = "learned" if ("panda", "learned") in models else conditions["panda"][-1]
+e_imgs, e_uv, e_vis, e_wh, e_ids, e_recs = ks.load_truth(data["panda"], "eval")
+e_pred = models["panda", best].predict_batch(e_imgs)
+e_err = km.error_summary(km.pixel_errors(e_pred, e_uv, e_vis))
+shown = [ks.draw_predictions(e_imgs[i], e_pred[i], e_uv[i], e_vis[i]) for i in range(min(P.n_show, len(e_imgs)))]
+stage.figure(report.image_grid(shown, [f"eval {i}" for i in e_ids[:len(shown)]], cols=4), "eval20")
+pd.Series(e_err).round(3)"""))
+cells.append(md("""## Detection along a continuous motion (its Fig. 6)"""))
+cells.append(code("""t_imgs, t_uv, t_vis, *_ = ks.load_truth(data["panda"], "trajectory")
+t_pred = models["panda", best].predict_batch(t_imgs)
+stage.figure(ks.track_figure(t_pred, t_uv, names), "trajectory")
+t_err = km.error_summary(km.pixel_errors(t_pred, t_uv, t_vis))
+pd.Series(t_err).round(3)"""))
+cells.append(md("""## Failure cases
+
+The test images where each condition's worst keypoint error is largest."""))
+cells.append(code("""fails, titles = [], []
+for cond in conditions["panda"]:
+    err = km.pixel_errors(preds["panda", cond], truth["panda"][1], truth["panda"][2])
+    worst = np.argsort(-np.nan_to_num(np.nanmax(err, axis=1), nan=-1))[:2]
+    for i in worst:
+        fails.append(ks.draw_predictions(truth["panda"][0][i], preds["panda", cond][i], truth["panda"][1][i], truth["panda"][2][i]))
+        titles.append(f"{cond}: image {truth['panda'][4][i]}, worst {np.nanmax(err[i]):.1f} px")
+stage.figure(report.image_grid(fails, titles, cols=4), "failures")"""))
+cells.append(md("""## Inference speed
+
+Median over `infer_frames` frames at batch 1, 640×480 RGB in, (K, 3) out: downscaling, both
+networks, decoding, all on this CPU."""))
+cells.append(code("""det = models["panda", best]
+torch.set_num_threads(max(1, torch.get_num_threads()))
+imgs = truth["panda"][0]
+times = []
+for i in range(P.infer_frames):
+    t0 = time.perf_counter()
+    det.predict(imgs[i % len(imgs)])
+    times.append(1e3 * (time.perf_counter() - t0))
+infer_ms = float(np.median(times[1:] if len(times) > 1 else times))
+print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} ms")"""))
+cells.append(md("""## Metrics"""))
+cells.append(code("""metrics = {}
+for (robot, cond), r in table.iterrows():
+    suffix = cond if robot == "panda" else f"{cond}_{robot}"
+    metrics.update({f"{k}_{suffix}": float(v) for k, v in r.items()})
+for (robot, cond), det in models.items():
+    suffix = cond if robot == "panda" else f"{cond}_{robot}"
+    metrics[f"train_s_{suffix}"] = det.meta["train_s"]
+metrics["train_s_per_condition"] = float(max(d.meta["train_s"] for d in models.values()))
+metrics["infer_ms_per_frame"] = infer_ms
+metrics.update({f"eval20_{k}": v for k, v in e_err.items()})
+metrics.update({f"trajectory_{k}": v for k, v in t_err.items()})
+if "err_mean_px_clean" in metrics and "err_mean_px_learned" in metrics:
+    metrics["learned_over_clean_err_ratio"] = metrics["err_mean_px_learned"] / metrics["err_mean_px_clean"]
+doc = stage.finish(metrics)
+report.comparison_table(doc)"""))
+
+nb = nbf.v4.new_notebook(cells=cells)
+nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+nb.metadata["language_info"] = {"name": "python"}
+nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
+print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
