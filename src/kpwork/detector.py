@@ -234,7 +234,8 @@ class Detector:
                           interpolation=cv2.INTER_AREA)
 
     def crop_origin(self, uv: np.ndarray) -> np.ndarray:
-        """(K, 2) integer top-left corners of the refine crops centred on ``uv``, inside the image."""
+        """(K, 2) integer top-left corners of the refine crops centred on ``uv`` (inside the
+        image)."""
         H, W = self.cfg.image_hw
         S = self.cfg.crop_px
         o = np.round(np.asarray(uv) - (S - 1) / 2).astype(int)
@@ -366,7 +367,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, tcfg.lr, total_steps=tcfg.refine_steps,
         pct_start=min(0.3, max(0.1, 3 / tcfg.refine_steps)))
-    S, K = cfg.crop_px, cfg.n_keypoints
+    S = cfg.crop_px
     pairs = np.argwhere(vis)  # (M, 2) image, keypoint
     if len(pairs) == 0:
         raise DetectorError("no visible keypoint in the training set")

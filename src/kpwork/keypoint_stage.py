@@ -32,7 +32,9 @@ def image_dir(dataset: Path, inpainted_root: Path, robot: str, condition: str, s
 
 
 def load_labelled(dataset: Path, images: Path, split: str, limit: int | None = None):
-    """Images of a split with their seed-000 labels: ((N, H, W, 3) uint8, (N, K, 2), (N, K) bool)."""
+    """Images of a split with their seed-000 labels.
+
+    Returns ((N, H, W, 3) uint8, (N, K, 2) pixels, (N, K) bool visible)."""
     man = load_manifest(dataset)
     recs = man["images"][split][:limit]
     imgs, uv, vis = [], [], []

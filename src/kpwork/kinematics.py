@@ -142,7 +142,8 @@ def chain_from_spec(spec: RobotSpec) -> PoeChain:
 def _check_theta(chain: PoeChain, thetalist) -> np.ndarray:
     th = np.asarray(thetalist, dtype=float).ravel()
     if th.shape != (chain.dof,):
-        raise ValueError(f"thetalist must have {chain.dof} angles ({', '.join(chain.joint_names)}), "
+        raise ValueError(f"thetalist must have {chain.dof} angles "
+                         f"({', '.join(chain.joint_names)}), "
                          f"got shape {np.shape(thetalist)}")
     if not np.all(np.isfinite(th)):
         raise ValueError(f"thetalist has non-finite values: {th}")

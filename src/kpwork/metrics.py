@@ -88,7 +88,8 @@ def keypoint_table(err: np.ndarray, names: list[str]):
     for k, n in enumerate(names):
         e = err[:, k]
         e = e[np.isfinite(e)]
-        rows.append({"keypoint": n, "n": int(e.size), "mean_px": float(e.mean()) if e.size else np.nan,
+        rows.append({"keypoint": n, "n": int(e.size),
+                     "mean_px": float(e.mean()) if e.size else np.nan,
                      "median_px": float(np.median(e)) if e.size else np.nan,
                      "p95_px": float(np.percentile(e, 95)) if e.size else np.nan,
                      "within5": float((e < 5).mean()) if e.size else np.nan})

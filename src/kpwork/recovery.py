@@ -17,10 +17,9 @@ import pandas as pd
 import pybullet as pb
 from scipy.spatial.transform import Rotation
 
-from . import filters
+from . import filters, pose
 from . import geometry as geo
 from . import kinematics as kin
-from . import pose
 from .robots import PybulletRobot, RobotSpec
 
 METHODS = ("lm", "numpy", "trf_limits", "huber", "dist3d", "oks")
