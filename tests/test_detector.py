@@ -22,6 +22,10 @@ def test_soft_argmax_and_local_peak_find_a_subpixel_gaussian():
     logits = np.log(g + 1e-12)  # softmax(log g) = g / sum(g)
     xy = dt.soft_argmax(torch.tensor(logits)[None, None]).numpy()[0, 0]
     np.testing.assert_allclose(xy, c, atol=1e-3)
+    # the windowed version: a far-away background plateau must not pull the estimate
+    bg = np.where(np.hypot(xx - 35, yy - 25) < 4, np.log(0.2), logits)
+    xy = dt.local_soft_argmax(torch.tensor(bg)[None], r=4).numpy()[0]
+    np.testing.assert_allclose(xy, c, atol=2e-2)
     peak, score = dt.local_peak(np.stack([10 * g - 5]), r=3)
     np.testing.assert_allclose(peak[0], c, atol=0.15)
     assert 0 < score[0] < 1

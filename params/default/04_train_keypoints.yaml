@@ -15,7 +15,7 @@ refine_steps: 700
 batch_coarse: 16
 batch_refine: 48
 lr: 0.003
-coord_weight: 0.1
+coord_weight: 0.2
 time_budget_s: 600.0
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
 infer_frames: 200

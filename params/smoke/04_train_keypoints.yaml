@@ -15,7 +15,7 @@ refine_steps: 4
 batch_coarse: 2
 batch_refine: 4
 lr: 0.003
-coord_weight: 0.1
+coord_weight: 0.2
 time_budget_s: 60.0
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
 infer_frames: 3

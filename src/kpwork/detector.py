@@ -4,9 +4,9 @@ Stage 1 (``CoarseNet``) sees the whole image at ``coarse_scale`` (1/4 by default
 one heatmap per keypoint at stride 2 of its input: it finds *where* each keypoint is, within a
 few pixels, and whether it is there (the heatmap's peak is the score). Stage 2 (``RefineNet``)
 sees a ``crop_px`` window of the full-resolution image around each coarse estimate and puts a
-full-resolution heatmap per keypoint; the coordinate is the soft-argmax of the heatmap of that
-keypoint's channel (integral regression, trained with an L1 loss on the coordinate), so the
-estimate is sub-pixel. Both stages are small fully convolutional nets (no pretrained weights
+full-resolution heatmap per keypoint; the coordinate is the soft-argmax of that keypoint's
+heatmap in a window around its peak (integral regression, trained with an L1 loss on the
+coordinate), so the estimate is sub-pixel. Both stages are small fully convolutional nets (no pretrained weights
 exist here): the cost follows the number of keypoints, not the image size.
 
 Coordinates everywhere are pixels of the original image, (0, 0) the centre of the top-left
@@ -138,6 +138,26 @@ def soft_argmax(logits: torch.Tensor) -> torch.Tensor:
     return torch.stack([(p.sum(2) * xs).sum(-1), (p.sum(3) * ys).sum(-1)], dim=-1)
 
 
+def local_soft_argmax(logits: torch.Tensor, r: int = 3) -> torch.Tensor:
+    """(B, H, W) logits -> (B, 2) expected (x, y) under the softmax of the (2r+1)^2 window
+    around each map's argmax (clamped inside the map).
+
+    A softmax over a whole map lets the many background cells pull the estimate towards the
+    map's centre; in a window around the peak it is a sub-pixel centroid of the peak alone.
+    The window's position is not differentiable, its contents are.
+    """
+    B, H, W = logits.shape
+    idx = logits.reshape(B, -1).argmax(dim=1)
+    cy = (idx // W).clamp(r, H - 1 - r)
+    cx = (idx % W).clamp(r, W - 1 - r)
+    offs = torch.arange(-r, r + 1, device=logits.device)
+    ys, xs = cy[:, None] + offs, cx[:, None] + offs  # (B, 2r+1)
+    win = logits[torch.arange(B, device=logits.device)[:, None, None], ys[:, :, None],
+                 xs[:, None, :]]  # (B, 2r+1, 2r+1)
+    p = torch.softmax(win.reshape(B, -1), dim=1).reshape(win.shape)
+    return torch.stack([(p.sum(1) * xs).sum(1), (p.sum(2) * ys).sum(1)], dim=1)
+
+
 def local_peak(logits: np.ndarray, r: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Per channel of (K, H, W) logits: the argmax refined by the sigmoid-weighted centroid of
     its (2r+1)^2 neighbourhood; returns ((K, 2) x, y in cells, (K,) peak probability)."""
@@ -263,8 +283,8 @@ class Detector:
             out[b, :, 2] = score
         r = self.refine(_to_tensor(np.stack(crops)).to(self.device))  # (B*K, K, S, S)
         k_idx = torch.arange(len(crops)) % K
-        own = r[torch.arange(len(crops)), k_idx][:, None]  # (B*K, 1, S, S)
-        xy = soft_argmax(own)[:, 0].cpu().numpy()  # (B*K, 2)
+        own = r[torch.arange(len(crops)), k_idx]  # (B*K, S, S): keypoint k's map in crop k
+        xy = local_soft_argmax(own).cpu().numpy()  # (B*K, 2)
         out[:, :, :2] = xy.reshape(len(imgs), K, 2) + np.concatenate(origins).reshape(-1, K, 2)
         return out
 
@@ -301,7 +321,7 @@ class TrainConfig:
     batch_coarse: int = 16
     batch_refine: int = 64
     lr: float = 2e-3
-    coord_weight: float = 0.1
+    coord_weight: float = 0.2
     shift_px: float = 8.0  # refine crops are centred this far (uniform) from the truth
     seed: int = 0
     val_every: int = 250
@@ -390,8 +410,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
             cs.append(local[k])
         logits = net(_to_tensor(np.stack(xs)).to(dev))  # (B, K, S, S)
         tgt = torch.from_numpy(np.stack(ts)).to(dev)
-        own = logits[torch.arange(len(kk)), torch.as_tensor(kk)][:, None]
-        xy = soft_argmax(own)[:, 0]
+        own = logits[torch.arange(len(kk)), torch.as_tensor(kk)]  # (B, S, S)
+        xy = local_soft_argmax(own)
         coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean()
         loss = focal_loss(logits, tgt) + tcfg.coord_weight * coord
         opt.zero_grad(set_to_none=True)
