@@ -55,3 +55,36 @@
   solve_ms_median: {target: "<= 1.0", paper: "about 1330 ms per frame (detection and solve)", source: "seed 002 §5.4"}
   solve_ms_p99: {paper: "not reported", source: "issue 6"}
   solve_ms_median_scipy: {paper: "Eigen LM (maxfev 350, xtol 1e-10)", source: "seed 002 §4.4"}
+
+02_synthetic_pairs:
+  label_err_mean_px: {target: "<= 0.15", paper: "not measurable (no ground truth for real markers)", source: "seed 000 §III-A.2; issue 3"}
+  label_err_p99_px: {target: "<= 0.5", paper: "not reported", source: "issue 3"}
+  label_err_mean_px_1x: {paper: "", source: "the same markers re-detected on the 1x image only"}
+  corner_mean_offset_mean_px: {paper: "centre = ArUco centre (method not stated)", source: "seed 000 §III-A.3"}
+  marker_detect_rate: {target: ">= 0.99", paper: "not reported", source: "issue 3: side >= 15 px, normal within 60 deg"}
+  marker_detect_rate_all: {paper: "not reported", source: "issue 3"}
+  pairs_per_s: {target: ">= 10", paper: "not reported (real photographs)", source: "issue 3: 2-core CPU"}
+  render_only_per_s: {paper: "", source: "issue 3: pybullet alone, same run"}
+  n_pairs_panda_train: {target: ">= 2000", paper: "several thousand (image 004136.jpg)", source: "seed 000 §III-A.3"}
+  n_pairs_excavator_train: {target: ">= 1000", paper: "small hand-labelled set", source: "seed 002 §3.4"}
+
+03_inpainting:
+  psnr_mask_db_learned: {paper: "judged by eye (LaMa big-lama fine-tuned, 80 epochs, batch 30)", source: "seed 000 §III-A.1, Fig. 3"}
+  psnr_mask_db_telea: {paper: "not used", source: "seed 000 §III-A.1"}
+  psnr_gain_learned_over_telea_db: {target: ">= 3.0", paper: "", source: "issue 4"}
+  ssim_mask_learned: {paper: "not reported", source: "seed 000"}
+  train_s: {target: "<= 600", paper: "80 epochs on a GPU", source: "issue 4: default profile, 2-core CPU"}
+  inpaint_images_per_s_learned: {target: ">= 10", paper: "not reported", source: "issue 4: 640x480"}
+
+04_train_keypoints:
+  err_mean_px_learned: {target: "<= 1.5", paper: "2.19 px (Keypoint R-CNN, 20 configurations)", source: "seed 000 §IV-A"}
+  within5_learned: {target: ">= 0.99", paper: "0.9875", source: "seed 000 §IV-A"}
+  within10_learned: {target: ">= 1.0", paper: "1.0", source: "seed 000 §IV-A"}
+  oks_ap_learned: {target: ">= 0.95", paper: "0.987 keypoint AP (excavator)", source: "seed 002 Table 3.1"}
+  err_mean_px_learned_excavator: {paper: "not reported (AP 0.987)", source: "seed 002 §3.4"}
+  err_mean_px_markers: {paper: "not tested", source: "issue 5: trained on marker images"}
+  err_mean_px_clean: {paper: "not possible on real data", source: "issue 5: oracle"}
+  learned_over_clean_err_ratio: {target: "<= 1.2", paper: "", source: "issue 5"}
+  infer_ms_per_frame: {target: "<= 25", paper: "real time (GPU)", source: "issue 5: batch 1, 2-core CPU"}
+  train_s_per_condition: {target: "<= 900", paper: "30 epochs, batch 4, GPU", source: "issue 5: default profile"}
+  eval20_err_mean_px: {paper: "2.19 px", source: "seed 000 §IV-A (20 configurations)"}
