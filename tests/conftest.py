@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+import kpwork  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads)
+
 
 @pytest.fixture
 def rng():
