@@ -6,8 +6,8 @@ few pixels, and whether it is there (the heatmap's peak is the score). Stage 2 (
 sees a ``crop_px`` window of the full-resolution image around each coarse estimate and puts a
 full-resolution heatmap per keypoint; the coordinate is the soft-argmax of that keypoint's
 heatmap in a window around its peak (integral regression, trained with an L1 loss on the
-coordinate), so the estimate is sub-pixel. Both stages are small fully convolutional nets (no pretrained weights
-exist here): the cost follows the number of keypoints, not the image size.
+coordinate), so the estimate is sub-pixel. Both stages are small fully convolutional nets (no
+pretrained weights exist here): the cost follows the number of keypoints, not the image size.
 
 Coordinates everywhere are pixels of the original image, (0, 0) the centre of the top-left
 pixel.
