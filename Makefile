@@ -20,7 +20,7 @@ RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint solvepnp
+.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint pose solvepnp control
 
 all: reproduce
 
@@ -54,7 +54,20 @@ $(call METRICS,06_solvepnp_failure): $(call STAGE_DEPS,06_solvepnp_failure)
 
 solvepnp: $(call METRICS,06_solvepnp_failure)
 
-STAGES := calibration pairs inpaint solvepnp
+# pose recovery reads stage 01's cameras (data/calibration/<profile>/camera*.json), written
+# with its metrics file; the excavator dataset and detector are used when they exist
+$(call METRICS,05_pose_recovery): $(call STAGE_DEPS,05_pose_recovery) $(call METRICS,01_camera_calibration)
+	$(call RUN,05_pose_recovery)
+
+pose: $(call METRICS,05_pose_recovery)
+
+# 07 reads stage 01's cameras; the detectors of stage 04 are used when their checkpoints exist
+$(call METRICS,07_control_simulation): $(call STAGE_DEPS,07_control_simulation) $(call METRICS,01_camera_calibration)
+	$(call RUN,07_control_simulation)
+
+control: $(call METRICS,07_control_simulation)
+
+STAGES := calibration pairs inpaint pose solvepnp control
 
 reproduce: $(STAGES)
 	$(MAKE) index PROFILE=$(PROFILE)

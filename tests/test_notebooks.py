@@ -25,12 +25,26 @@ REQUIRED = {
           for m in ("psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring",
                     "inpaint_images_per_s")),
         "train_s", "elapsed_s"],
+    "05_pose_recovery": [
+        "fk_max_err_m", "jacobian_max_rel_err", "excavator_mae_deg_noise1px",
+        "excavator_mae_deg_noise1px_j1", "excavator_mae_deg_noise1px_j4",
+        "excavator_mae_over_crlb_noise1px", "panda_mae_deg_noise1px",
+        "panda_mae_over_crlb_noise1px", "excavator_traj4_mae_deg_unfiltered",
+        "excavator_traj4_mae_deg_filtered", "filter_delay_s", "solve_ms_median",
+        "solve_ms_p99", "butterworth_coeff_max_abs_err", "elapsed_s"],
     "06_solvepnp_failure": [
         *(f"repro_lateral_err_cm_paper_setup_{loc}" for loc in
           ("dock", "amcl", "left_close", "left_far", "right_close", "right_far", "mean")),
         "repro_flip_rate_iterative", "recommended_flip_rate", "recommended_lateral_rmse_over_crlb",
         "recommended_lateral_rmse_cm_1px_0p5m", "recommended_lateral_rmse_cm_1px_1p5m",
         "elapsed_s"],
+    "07_control_simulation": [
+        "vs_success_rate", "vs_overshoot_pct_mean", "vs_rise_s_mean", "vs_settling_s_mean",
+        "vs_success_rate_gt", "vs_overshoot_pct_mean_gt", "vs_rise_s_mean_gt",
+        "vs_settling_s_mean_gt", "vs_settling_s_std", "pid_success_rate",
+        "pid_success_rate_latency_aware", "pid_ee_err_cm_mean", "dock_success_rate_recommended",
+        "dock_pos_err_cm_mean", "dock_yaw_err_deg_mean", "dock_success_rate_paper_pipeline",
+        "loop_hz", "perception_vs_detector", "perception_pid_detector", "elapsed_s"],
 }
 
 
@@ -38,6 +52,8 @@ REQUIRED = {
 INPUTS = {
     "02_synthetic_pairs": {"camera_dir": ("01_camera_calibration", "out_dir")},
     "03_inpainting": {"dataset_root": ("02_synthetic_pairs", "out_root")},
+    "05_pose_recovery": {"calibration_dir": ("01_camera_calibration", "out_dir")},
+    "07_control_simulation": {"calibration_dir": ("01_camera_calibration", "out_dir")},
 }
 
 
@@ -81,6 +97,11 @@ def test_notebook_runs_in_smoke_profile(stem, smoke_run):
     assert doc["stage"] == stem and doc["profile"] == "smoke"
     missing = [k for k in REQUIRED.get(stem, []) if doc["metrics"].get(k) is None]
     assert not missing, f"metrics missing or not finite: {missing}"
+    if stem == "05_pose_recovery":
+        m = doc["metrics"]
+        assert m["fk_max_err_m"] <= 1e-6 and m["jacobian_max_rel_err"] <= 1e-5
+        assert m["butterworth_coeff_max_abs_err"] <= 5e-5
+        assert m["excavator_mae_deg_noise0px"] < 1e-6  # exact keypoints, exact angles
     if stem == "01_camera_calibration":
         from kpwork.calibration import load_stereo
         from kpwork.camera import Camera

@@ -32,3 +32,49 @@
   recommended_lateral_rmse_cm_1px_1p5m: {paper: "not reported", source: "issue 7"}
   recommended_mc_trials: {target: ">= 1000", paper: "", source: "issue 7"}
   elapsed_s: {paper: "", source: "issue 7: default profile, a few minutes on a 2-core CPU"}
+05_pose_recovery:
+  fk_max_err_m: {target: "<= 1e-6", paper: "POE from the URDF, not checked", source: "seed 002 eqs. 4.12-4.23"}
+  jacobian_max_rel_err: {target: "<= 1e-5", paper: "Eigen NumericalDiff (finite differences)", source: "seed 002 §4.4"}
+  excavator_mae_deg_noise1px: {paper: "3.28 deg (detected keypoints, real excavator)", source: "seed 002 Table 4.6"}
+  excavator_mae_over_crlb_noise1px: {target: "<= 1.2", paper: "not reported", source: "issue 6"}
+  panda_mae_over_crlb_noise1px: {target: "<= 1.2", paper: "not reported", source: "issue 6 (same bar, planar Panda)"}
+  panda_mae_deg_noise1px: {paper: "Baxter 3.23-6.52 deg per joint (DREAM keypoints)", source: "seed 002 Table 4.1"}
+  excavator_mae_deg_detector: {target: "<= 2.0", paper: "VECTOR 3.28; CRAVES 4.18; RoboPose 5.4 deg", source: "seed 002 Table 4.6"}
+  excavator_mae_deg_dist3d: {paper: "3D distance method: 'inconsistent results with low accuracy'", source: "seed 002 §4.3.2"}
+  excavator_mae_deg_oks: {paper: "OKS: dropped, k_i too sensitive", source: "seed 002 §4.3.3.2, §4.4"}
+  excavator_traj1_mae_deg_unfiltered: {paper: "2.270 / 0.836 / 2.405 / 5.192 deg per joint", source: "seed 002 Table 4.2"}
+  excavator_traj1_mae_deg_filtered: {paper: "2.410 / 0.974 / 2.719 / 5.347 deg", source: "seed 002 Table 4.2"}
+  excavator_traj2_mae_deg_unfiltered: {paper: "3.020 / 1.437 / 2.411 / 4.316 deg", source: "seed 002 Table 4.3"}
+  excavator_traj2_mae_deg_filtered: {paper: "3.126 / 1.843 / 2.880 / 4.887 deg", source: "seed 002 Table 4.3"}
+  excavator_traj3_mae_deg_unfiltered: {paper: "4.832 / 1.072 / 3.276 / 5.188 deg", source: "seed 002 Table 4.4"}
+  excavator_traj3_mae_deg_filtered: {paper: "5.051 / 1.235 / 3.823 / 5.896 deg", source: "seed 002 Table 4.4"}
+  excavator_traj4_mae_deg_unfiltered: {paper: "4.552 / 1.346 / 2.353 / 4.899 deg", source: "seed 002 Table 4.5"}
+  excavator_traj4_mae_deg_filtered: {paper: "4.861 / 1.656 / 2.897 / 5.724 deg", source: "seed 002 Table 4.5"}
+  filter_delay_s: {paper: "a 'slight time shift' (not measured)", source: "seed 002 §5.2 Fig. 5.5"}
+  butterworth_coeff_max_abs_err: {target: "<= 5e-5", paper: "b 0.1174 0.2347 0.1174; a 1 -0.8252 0.2946", source: "seed 002 eq. 5.2"}
+  solve_ms_median: {target: "<= 1.0", paper: "about 1330 ms per frame (detection and solve)", source: "seed 002 §5.4"}
+  solve_ms_p99: {paper: "not reported", source: "issue 6"}
+  solve_ms_median_scipy: {paper: "Eigen LM (maxfev 350, xtol 1e-10)", source: "seed 002 §4.4"}
+07_control_simulation:
+  vs_success_rate: {target: ">= 1.0", paper: "20 of 20 targets reached", source: "seed 000 §IV-B; issue 8"}
+  vs_overshoot_pct_mean: {target: "<= 5", paper: "3.43 ± 3.28 % (prior method 2.9 ± 2.73)", source: "seed 000 Table I"}
+  vs_rise_s_mean: {paper: "system 5.85 ± 2.9 s (prior 6.16 ± 2.10)", source: "seed 000 Table I"}
+  vs_settling_s_mean: {paper: "system 8.31 ± 2.9 s (prior 11.29 ± 2.42)", source: "seed 000 Table I"}
+  vs_ee_rise_s_mean: {paper: "end effector 5.435 ± 2.65 s", source: "seed 000 Table I"}
+  vs_ee_settling_s_mean: {paper: "end effector 7.72 ± 3.1 s", source: "seed 000 Table I"}
+  vs_settling_s_std: {paper: "system settling 9.12 ± 0.23 s over 5 runs", source: "seed 000 Table II"}
+  vs_rise_s_std: {paper: "system rise 6.82 ± 0.11 s over 5 runs", source: "seed 000 Table II"}
+  vs_overshoot_pct_std: {paper: "overshoot 1.096 ± 0.27 %", source: "seed 000 Table II"}
+  vs_success_rate_gt: {paper: "", source: "issue 8: true keypoints, so perception's cost is visible"}
+  pid_success_rate: {paper: "88.6 % (CRAVES 59.3 %)", source: "seed 002 Table 5.2, Table 5.3"}
+  pid_success_rate_latency_aware: {target: ">= 0.95", paper: "not reported", source: "issue 8"}
+  pid_ee_err_cm_mean: {target: "<= 1.78", paper: "1.78 cm (CRAVES 2.66 cm)", source: "seed 002 Table 5.2, Table 5.3"}
+  pid_ee_err_cm_mean_latency_aware: {target: "<= 1.78", paper: "not reported", source: "issue 8"}
+  pid_joint_err_deg_mean: {paper: "3.696 deg (|theta_gt - theta_r|, mean of 4 joints)", source: "seed 002 Table 5.1"}
+  pid_tail_swing_deg_mean: {paper: "steady oscillation of about ±4-5 deg in some runs", source: "seed 002 §5.5.1 Fig. 5.9"}
+  pid_time_s_mean: {paper: "6.5 s (CRAVES 21.2 s)", source: "seed 002 Table 5.2"}
+  dock_success_rate_recommended: {target: ">= 1.0", paper: "never docked", source: "seed 004 §5; issue 8"}
+  dock_pos_err_cm_mean: {target: "<= 1.0", paper: "not reported", source: "issue 8"}
+  dock_yaw_err_deg_mean: {target: "<= 1.0", paper: "not reported", source: "issue 8"}
+  dock_success_rate_paper_pipeline: {paper: "0 (never docked)", source: "seed 004 abstract, §5"}
+  loop_hz: {paper: "about 0.75 Hz (1.33 s per frame)", source: "seed 002 §5.5.1"}

@@ -1,0 +1,176 @@
+"""Writes notebooks/07_control_simulation.ipynb (kept so the notebook's source is reviewable).
+
+Run: .venv/bin/python tools/make_notebook_07.py
+"""
+from pathlib import Path
+
+import nbformat as nbf
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+STEM = "07_control_simulation"
+defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
+
+md = nbf.v4.new_markdown_cell
+code = nbf.v4.new_code_cell
+cells = []
+cells.append(md("""# 07 · Control simulation: markerless visual servoing, vision-based PID, docking
+
+Each study ends in a closed loop; here the loops are closed in simulation with rendered frames
+in and control out:
+
+* **Seed 000**: adaptive (model-free) image-based visual servoing of the planar Panda from its
+  four keypoints, 20 reference configurations, rise / settling / overshoot (Table I: rise
+  5.85 s, settling 8.31 s, overshoot 3.43 %, gains tuned for the lowest rise time with overshoot
+  ≤ 5 %) and a 5-run repeatability test (Table II).
+* **Seed 002**: joint-angle PID of the excavator from vision estimates, 1.33 s latency, PWM
+  ±200, motor deadband below 50 with Algorithm 2, 0.7 Hz Butterworth (eq. 5.2): success 88.6 %,
+  1.78 cm, 6.5 s (Table 5.2; CRAVES 59.3 %, 2.66 cm); oscillation of ±4–5° from the latency
+  (Fig. 5.9).
+* **Seed 004**: the robot never docked because its pose estimates were wrong (notebook 06 found
+  why); here it docks with the recommended estimator, and the paper's pipeline is run beside it.
+
+**Perception is pluggable.** Each loop's keypoints come from the trained detector when its
+checkpoint exists (issue 5), otherwise from the true keypoints projected through the camera
+plus Gaussian pixel noise. The setup cell prints which was used; the metrics carry
+`perception_*` keys (1 = detector, 0 = projected truth + noise) and the noise level."""))
+params_src = f"# Parameters (papermill overrides these from params/<profile>/{STEM}.yaml)\n"
+for k, v in defaults.items():
+    params_src += f"{k} = {v!r}\n"
+c = code(params_src.rstrip())
+c.metadata["tags"] = ["parameters"]
+cells.append(c)
+cells.append(code("""import numpy as np
+import pandas as pd
+import matplotlib.pyplot as plt
+from kpwork import control_sim as cs, control_study as study, params, report
+from kpwork.params import parse_list
+
+STEM = "07_control_simulation"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+S = study.setup(P)
+stage = report.Stage(STEM, P)
+rng = np.random.default_rng(P.seed)
+per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, rng)
+per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.detector_min_score, rng)
+per_gt = cs.Perception(None, 0.0, 0.0, rng)
+pd.set_option("display.precision", 3)
+print(stage.describe())
+print(f"perception, visual servoing: {per_vs.kind} ({per_vs.why})")
+print(f"perception, excavator PID:   {per_pid.kind} ({per_pid.why})")"""))
+cells.append(md("""## 1. Uncalibrated visual servoing of the planar Panda (seed 000)
+
+Features: the four keypoints (8 image coordinates) of the markerless Panda, three active joints.
+The controller knows neither the camera nor the robot model: the image Jacobian starts from
+one small exploratory motion per joint (`vs_explore_rad`) and is then updated online, by
+**Broyden's rank-one secant update** (the main runs, `vs_estimator`) or by **exponentially
+weighted recursive least squares** (the alternative, compared below). Each secant spans at
+least `vs_update_step_rad` of joint motion, so pixel noise does not dominate it. Law:
+`dq/dt = −λ J⁺ (s − s*)`, joints follow through a first-order velocity servo.
+
+The gain λ follows seed 000's rule: the lowest rise time with overshoot ≤ 5 %, tuned on
+separate targets with ground-truth features. Step response: the progress of the true features
+along the initial error, `y = e₀·(e₀ − e)/|e₀|²` (0 at the start, 1 at the goal, above 1 past
+it), from python-control's `step_info` (10–90 % rise, 2 % and 5 % settling)."""))
+cells.append(code("""tune_pairs = study.valid_pairs(S, "panda", P.vs_tune_targets, P.vs_offset_rad, P.margin_px, rng)
+gain, tune_rows = cs.tune_gain(S.models_true["panda"], tune_pairs, parse_list(P.vs_gain_ladder), S.vs_cfg, P.vs_max_overshoot_pct)
+S.vs_cfg.gain = gain
+print(f"tuned gain: {gain:g} 1/s")
+pd.DataFrame(tune_rows)"""))
+cells.append(code("""pairs = study.valid_pairs(S, "panda", P.vs_targets, P.vs_offset_rad, P.margin_px, rng)
+df_vs, runs_vs, vs_hz = study.vs_study(S, pairs, per_vs, S.vs_cfg, P.render_frames, per_vs.kind)
+df_gt, runs_gt, _ = study.vs_study(S, pairs, per_gt, S.vs_cfg, False, "ground truth")
+cfg_rls = cs.VSConfig(**{**S.vs_cfg.__dict__, "estimator": "rls"})
+df_rls, _, _ = study.vs_study(S, pairs, per_vs, cfg_rls, False, f"{per_vs.kind}, RLS")
+vs_table = study.vs_summary(pd.concat([df_vs, df_gt, df_rls]))
+vs_table"""))
+cells.append(code("""fig = study.plot_vs(runs_vs[0], f"target 1 ({per_vs.kind})")
+stage.figure(fig, "vs_target1")"""))
+cells.append(md("""Repeatability (seed 000 Table II): the same start and reference `vs_repeats` times, with
+fresh perception noise each run."""))
+cells.append(code("""df_rep, runs_rep, _ = study.vs_study(S, [pairs[0]] * P.vs_repeats, per_vs, S.vs_cfg, P.render_frames, "repeat")
+df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_px", "success"]].agg(["mean", "std"])"""))
+cells.append(md("""## 2. Excavator joint PID under 1.33 s latency (seed 002 ch. 5)
+
+Plant (our assumption where the thesis gives no number): each motor turns its joint at
+`motor_rate_per_pwm` rad/s per PWM above its friction deadband (`motor_deadband_pwm`), after
+saturation at 255, through `backlash_rad` of play. Every `1/pid_fs_hz` s a frame is taken,
+its keypoints go to `kpwork.pose.joint_angles` (warm-started, the *calibrated* camera of stage
+01), and the estimate reaches the controller `pid_latency_s` later, through the causal
+Butterworth of eq. 5.2. **paper**: `simple-pid` (kp 180, ki 0.5/0.8, kd 2, output ±200, its
+integral clamped to the output limits) with Algorithm 2 (|PWM| in [30, 50) → ±50, below 30 → 0,
+|error| ≤ 0.05 rad → 0). **smith**: the same PID on a Smith-predictor estimate (a motor model
+with a `model_rate_rel_err` gain error, delayed and filtered like the measurement), the
+deadband inverted continuously, a finer stop tolerance. Success: final end-effector error ≤
+`pid_success_ee_cm` and every joint still (moves < `pid_stationary_deg`) over the last
+`pid_hold_s`."""))
+cells.append(code("""pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, rng)
+df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, ["paper", "smith"], P.render_frames)
+pid_table = study.pid_summary(df_pid)
+pid_table"""))
+cells.append(code("""worst = int(df_pid[df_pid.variant == "paper"].tail_swing_deg.idxmax() % len(pid_pairs))
+fig = study.plot_pid(runs_pid, worst, 3, f"move {worst + 1}, bucket joint")
+stage.figure(fig, "pid_latency")
+df_pid"""))
+cells.append(md("""What to look for: with the paper's algorithm the loop acts on an estimate 1.33 s old (plus the
+filter's delay), so whatever moves the joint near the reference is seen too late; the Smith
+predictor acts on the model's present instead. The dead zone of Algorithm 2 (|PWM| < 30 → 0,
+i.e. |error| < 0.17 rad at kp = 180 PWM/rad) also stops joints short of the reference."""))
+cells.append(md("""## 3. Docking with the polar controller (seed 004's board)
+
+A differential-drive base with the C920 of notebook 06 docks to `dock_goal_range_m` in front
+of the board, centred and facing it. Controller (Siegwart & Nourbakhsh): `v = kρ ρ`,
+`ω = kα α + kβ β` with `kρ > 0`, `kβ < 0`, `kα − kρ > 0` (checked), switching to final
+alignment within `dock_rho_align_m`. Each rendered frame gives a pose: **recommended**: the
+twelve logo corners from the rendered masks (`cs.quad_corners`, a stand-in for a corner
+detector) plus `dock_noise_px`, `kpwork.pose.solve_pnp_recommended`; **paper**: the six
+box corners plus the same noise, ITERATIVE, `tvec` read as the position. Odometry (with wheel
+slip) bridges frames and the times the board is out of view."""))
+cells.append(code("""starts = cs.dock_starts(P.dock_starts, (P.dock_range_min_m, P.dock_range_max_m), P.dock_lateral_frac, P.dock_yaw_jitter_deg, rng)
+df_dock, runs_dock, dock_hz = study.dock_study(S, starts, ["recommended", "paper"], rng)
+fig = study.plot_dock(runs_dock, P.dock_goal_range_m)
+stage.figure(fig, "docking_paths")
+dock_table = study.dock_summary(df_dock)
+dock_table"""))
+cells.append(code("""df_dock"""))
+cells.append(md("""## Metrics
+
+Targets and paper anchors: `src/kpwork/assets/anchors.yaml`. `vs_*` come from the perception
+named by `perception_vs_detector`; `vs_*_gt` from ground-truth keypoints; `loop_hz` is the
+visual-servoing loop's frames per second (render + perception + Jacobian update + control) on
+this CPU."""))
+cells.append(code("""v, g = df_vs, df_gt
+pa, sm = df_pid[df_pid.variant == "paper"], df_pid[df_pid.variant == "smith"]
+rec, pap = df_dock[df_dock.pipeline == "recommended"], df_dock[df_dock.pipeline == "paper"]
+metrics = {
+    "vs_success_rate": v.success.mean(), "vs_overshoot_pct_mean": v.overshoot_pct.mean(),
+    "vs_rise_s_mean": v.rise_s.mean(), "vs_settling_s_mean": v.settling_s.mean(),
+    "vs_settling_5pct_s_mean": v.settling_5pct_s.mean(), "vs_ee_rise_s_mean": v.ee_rise_s.mean(),
+    "vs_ee_settling_s_mean": v.ee_settling_s.mean(), "vs_final_rms_px_mean": v.final_rms_px.mean(),
+    "vs_success_rate_gt": g.success.mean(), "vs_overshoot_pct_mean_gt": g.overshoot_pct.mean(),
+    "vs_rise_s_mean_gt": g.rise_s.mean(), "vs_settling_s_mean_gt": g.settling_s.mean(),
+    "vs_settling_5pct_s_mean_gt": g.settling_5pct_s.mean(),
+    "vs_success_rate_rls": df_rls.success.mean(), "vs_rise_s_mean_rls": df_rls.rise_s.mean(),
+    "vs_settling_s_mean_rls": df_rls.settling_s.mean(),
+    "vs_settling_s_std": df_rep.settling_s.std(), "vs_rise_s_std": df_rep.rise_s.std(),
+    "vs_overshoot_pct_std": df_rep.overshoot_pct.std(), "vs_gain": gain,
+    "pid_success_rate": pa.success.mean(), "pid_success_rate_latency_aware": sm.success.mean(),
+    "pid_ee_err_cm_mean": pa.ee_err_cm.mean(), "pid_ee_err_cm_mean_latency_aware": sm.ee_err_cm.mean(),
+    "pid_joint_err_deg_mean": pa.joint_err_deg_mean.mean(), "pid_joint_err_deg_mean_latency_aware": sm.joint_err_deg_mean.mean(),
+    "pid_tail_swing_deg_mean": pa.tail_swing_deg.mean(), "pid_tail_swing_deg_mean_latency_aware": sm.tail_swing_deg.mean(),
+    "pid_time_s_mean": pa.time_to_steady_s.mean(), "pid_time_s_mean_latency_aware": sm.time_to_steady_s.mean(),
+    "dock_success_rate_recommended": rec.success.mean(), "dock_pos_err_cm_mean": rec.pos_err_cm.mean(),
+    "dock_yaw_err_deg_mean": rec.yaw_err_deg.mean(), "dock_time_s_mean": rec.time_s.mean(),
+    "dock_success_rate_paper_pipeline": pap.success.mean(), "dock_pos_err_cm_median_paper_pipeline": pap.pos_err_cm.median(),
+    "loop_hz": vs_hz, "loop_hz_pid": pid_hz, "loop_hz_dock": dock_hz,
+    "perception_vs_detector": float(per_vs.kind == "detector"), "perception_vs_noise_px": 0.0 if per_vs.kind == "detector" else P.vs_noise_px,
+    "perception_pid_detector": float(per_pid.kind == "detector"), "perception_pid_noise_px": 0.0 if per_pid.kind == "detector" else P.pid_noise_px,
+    "perception_dock_noise_px": P.dock_noise_px,
+}
+doc = stage.finish(metrics)
+report.comparison_table(doc)"""))
+nb = nbf.v4.new_notebook(cells=cells)
+nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+nb.metadata["language_info"] = {"name": "python"}
+nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
+print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
