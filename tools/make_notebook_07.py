@@ -152,7 +152,7 @@ metrics = {
     "vs_settling_5pct_s_mean_gt": g.settling_5pct_s.mean(),
     "vs_success_rate_rls": df_rls.success.mean(), "vs_rise_s_mean_rls": df_rls.rise_s.mean(),
     "vs_settling_s_mean_rls": df_rls.settling_s.mean(),
-    "vs_settling_s_std": df_rep.settling_s.std(), "vs_rise_s_std": df_rep.rise_s.std(),
+    "vs_settling_s_std": df_rep.settling_s.std(), "vs_repeats_settled": df_rep.settling_s.notna().sum(), "vs_rise_s_std": df_rep.rise_s.std(),
     "vs_overshoot_pct_std": df_rep.overshoot_pct.std(), "vs_gain": gain,
     "pid_success_rate": pa.success.mean(), "pid_success_rate_latency_aware": sm.success.mean(),
     "pid_ee_err_cm_mean": pa.ee_err_cm.mean(), "pid_ee_err_cm_mean_latency_aware": sm.ee_err_cm.mean(),

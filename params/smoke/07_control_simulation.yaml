@@ -23,7 +23,7 @@ vs_gain_ladder: "0.8, 1.8"
 vs_max_overshoot_pct: 5.0
 vs_tune_targets: 1
 vs_success_px: 3.0
-vs_repeats: 2
+vs_repeats: 3
 # seed 002 ch. 5: kp 180, ki 0.5 (0.8 for theta_4), kd 2, PWM +-200, deadband < 50,
 # Algorithm 2, 1.33 s latency, 0.7 Hz Butterworth at 5 Hz (eq. 5.2)
 pid_targets: 2

@@ -1,0 +1,161 @@
+"""Controllers of notebook 07: properties that could fail."""
+import numpy as np
+import pytest
+
+from kpwork import control as ctl
+
+
+def test_broyden_update_satisfies_the_secant_condition():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        J = rng.normal(size=(8, 3))
+        dq, ds = rng.normal(size=3), rng.normal(size=8)
+        J1 = ctl.broyden_update(J, dq, ds)
+        np.testing.assert_allclose(J1 @ dq, ds, atol=1e-10)
+        # rank-one: directions orthogonal to dq are untouched
+        v = np.cross(dq, rng.normal(size=3))
+        np.testing.assert_allclose(J1 @ v, J @ v, atol=1e-10)
+    with pytest.raises(ValueError, match="dq is zero"):
+        ctl.broyden_update(J, np.zeros(3), ds)
+
+
+def test_rls_converges_to_a_known_linear_map():
+    rng = np.random.default_rng(1)
+    J_true = rng.normal(scale=100, size=(8, 3))
+    est = ctl.RLSJacobian(np.zeros((8, 3)), forgetting=0.98)
+    for _ in range(300):
+        dq = rng.normal(scale=0.05, size=3)
+        est.update(dq, J_true @ dq + rng.normal(scale=0.1, size=8))
+    assert np.abs(est.J - J_true).max() < 0.05 * np.abs(J_true).max()
+    with pytest.raises(ValueError, match="forgetting"):
+        ctl.RLSJacobian(np.zeros((2, 2)), forgetting=1.5)
+
+
+def test_exploratory_jacobian_recovers_a_linear_map():
+    J = np.arange(12.0).reshape(4, 3)
+    s0 = np.ones(4)
+    moved = [s0 + J[:, j] * 0.1 for j in range(3)]
+    np.testing.assert_allclose(ctl.exploratory_jacobian(s0, moved, 0.1), J)
+
+
+def test_deadband_saturation_backlash():
+    x = np.array([-300.0, -60.0, -49.9, 0.0, 49.9, 50.0, 60.0, 300.0])
+    np.testing.assert_allclose(ctl.deadband(x, 50.0), [-250, -10, 0, 0, 0, 0, 10, 250])
+    np.testing.assert_allclose(ctl.saturate(x, 200.0), [-200, -60, -49.9, 0, 49.9, 50, 60, 200])
+    b = ctl.Backlash(0.2, 0.0)
+    assert b(0.05)[()] == 0.0  # inside the play: the joint does not move
+    assert b(0.3)[()] == pytest.approx(0.2)  # pushed: lags by half the gap
+    assert b(0.2)[()] == pytest.approx(0.2)  # reversing: play first
+    assert b(0.0)[()] == pytest.approx(0.1)
+    m = ctl.MotorModel(0.01, 45.0, 255.0)
+    np.testing.assert_allclose(m.rate([40.0, 100.0, 400.0]), [0.0, 0.55, 2.1])
+
+
+def test_algorithm2_as_written_in_the_thesis():
+    pwm = np.array([10.0, 35.0, -40.0, 120.0, 35.0, -60.0])
+    err = np.array([0.1, 0.2, -0.2, 0.5, 0.01, -0.04])
+    np.testing.assert_allclose(ctl.algorithm2(pwm, err), [0, 50, -50, 120, 0, 0])
+    # line 22 taken literally also stops any joint with a negative error
+    np.testing.assert_allclose(ctl.algorithm2(pwm, err, literal_tolerance=True),
+                               [0, 50, 0, 120, 0, 0])
+
+
+def test_pid_integral_is_clamped():
+    pid = ctl.JointPID([1.0], [10.0], [0.0], limit=5.0)
+    for _ in range(100):
+        out = pid(np.array([10.0]), np.array([0.0]), 0.1)
+    assert out[0] == pytest.approx(5.0)
+    # anti-windup: once the error reverses the output leaves the limit at once
+    out = pid(np.array([0.0]), np.array([1.0]), 0.1)
+    assert out[0] < 5.0
+
+
+def _delayed_loop(smith: bool, delay_s=1.33, T=40.0):
+    """Integrating joint with a dead time and P control; returns the true angle."""
+    dt, kp = 0.2, 1.2  # rad/s per rad: unstable with this delay without compensation
+    n = int(round(delay_s / dt))
+    model = ctl.MotorModel(1.0, 0.0, 1e9)  # rate = u
+    sp = ctl.SmithPredictor(model, [0.0], n, [1.0], [1.0]) if smith else None
+    y, ref, hist, out = 0.0, 1.0, [0.0] * (n + 1), []
+    for _ in range(int(T / dt)):
+        meas = hist[-(n + 1)]
+        est = sp.predict(np.array([meas]))[0] if smith else meas
+        u = kp * (ref - est)
+        if smith:
+            sp.advance(np.array([u]), dt)
+        y += u * dt
+        hist.append(y)
+        out.append(y)
+    return np.array(out)
+
+
+def test_smith_predictor_removes_the_oscillation_of_a_delayed_loop():
+    plain, smith = _delayed_loop(False), _delayed_loop(True)
+    tail = slice(-50, None)
+    assert np.ptp(plain[tail]) > 0.5  # the delayed P loop oscillates (growing)
+    assert np.ptp(smith[tail]) < 1e-3 and abs(smith[-1] - 1.0) < 1e-3
+
+
+def test_polar_gains_condition_is_enforced():
+    for k in [(0.0, 2.0, -0.5), (1.0, 2.0, 0.1), (1.0, 0.8, -0.5)]:
+        with pytest.raises(ValueError, match="stability condition"):
+            ctl.PolarController(*k)
+    with pytest.raises(ValueError, match="k_alpha - k_rho"):
+        ctl.PolarController(1.0, 0.8, -0.5)
+
+
+@pytest.mark.parametrize("start", [(-0.8, 0.2, 0.1), (-0.6, -0.3, -0.2), (0.5, 0.2, 0.0),
+                                   (-1.0, 0.0, 0.0)])
+def test_polar_docking_converges_from_noise_free_poses(start):
+    c = ctl.PolarController(0.5, 1.5, -0.4, v_max=0.3, omega_max=1.0)
+    p = np.array(start, float)
+    for _ in range(1500):
+        p = ctl.unicycle_step(p, *c(p), 0.05)
+    assert np.hypot(p[0], p[1]) < 1e-3 and abs(p[2]) < np.radians(0.5)
+
+
+def test_unicycle_step_matches_fine_euler():
+    p0 = np.array([0.1, -0.2, 0.3])
+    p = p0.copy()
+    for _ in range(10000):
+        p = p + 1e-4 * np.array([0.4 * np.cos(p[2]), 0.4 * np.sin(p[2]), 0.7])
+    np.testing.assert_allclose(ctl.unicycle_step(p0, 0.4, 0.7, 1.0), p, atol=1e-4)
+
+
+def test_step_info_agrees_with_a_first_order_response():
+    tau = 0.8
+    t = np.linspace(0, 10, 20001)
+    m = ctl.step_metrics(t, 1 - np.exp(-t / tau))
+    assert m["rise_s"] == pytest.approx(tau * np.log(9), abs=1e-3)
+    assert m["settling_s"] == pytest.approx(-tau * np.log(0.02), abs=1e-3)
+    assert m["settling_5pct_s"] == pytest.approx(-tau * np.log(0.05), abs=1e-3)
+    assert m["overshoot_pct"] == pytest.approx(0.0, abs=1e-9)
+    # a response that never gets there has no figures
+    assert np.isnan(ctl.step_metrics(t, 0.5 * (1 - np.exp(-t)))["rise_s"])
+
+
+def test_quad_corners_of_a_rendered_logo_match_the_projected_corners():
+    from kpwork import control_sim as cs
+    from kpwork import docking as dk
+    from kpwork import geometry as geo
+
+    cam = dk.c920(935.0, 933.0, 482.0, 357.5)
+    tgt, Tbc = dk.Target(), dk.T_base_cam(0.45)
+    T_wb = dk.T_world_base(0.1, 0.8, dk.facing_yaw(0.1, 0.8))
+    with dk.DockScene(tgt, husky=False) as sc:
+        fr = sc.render(cam, T_wb @ Tbc)
+        est = np.concatenate([cs.quad_corners(fr.seg, b) for b in sc.logo_ids])
+    true = cam.project_cam(geo.transform_points(dk.T_cam_board_at(T_wb, tgt, Tbc),
+                                                tgt.object_points("corners")))
+    assert np.abs(est - true).mean() < 0.5 and np.abs(est - true).max() < 1.5
+
+
+def test_fallback_perception_says_what_it_is(tmp_path):
+    from kpwork import control_sim as cs
+
+    rng = np.random.default_rng(0)
+    p = cs.Perception(str(tmp_path / "missing.pt"), 2.0, 0.5, rng)
+    assert p.kind == "projected_noise" and "no detector checkpoint" in p.why
+    uv, vis = p(None, np.zeros((4, 2)))
+    assert vis.all() and 0.5 < uv.std() < 4.0
+    assert cs.Perception(None, 0.0, 0.5, rng).kind == "ground_truth"
