@@ -242,15 +242,20 @@ class SmithPredictor:
         self.model = model
         self.m = np.array(theta0, dtype=float)
         self.buf = deque([self.m.copy()] * (delay_steps + 1), maxlen=delay_steps + 1)
-        self.b, self.a = np.asarray(b, float), np.asarray(a, float)
-        zi = signal.lfilter_zi(self.b, self.a)
-        self.zi = zi[:, None] * self.m[None, :]  # (order, n)
+        self.b, self.a = np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))
+        self.zi = None
+        if max(len(self.a), len(self.b)) > 1:
+            self.zi = signal.lfilter_zi(self.b, self.a)[:, None] * self.m[None, :]  # (order, n)
 
     def predict(self, y_meas: np.ndarray) -> np.ndarray:
         """Current-angle estimate (n,) from the newest filtered measurement (n,)."""
         delayed = self.buf[0]
-        fm, self.zi = signal.lfilter(self.b, self.a, delayed[None, :], axis=0, zi=self.zi)
-        return np.asarray(y_meas, float) + self.m - fm[0]
+        if self.zi is None:  # no filter: gain b/a
+            fm = delayed * (self.b[0] / self.a[0])
+        else:
+            f, self.zi = signal.lfilter(self.b, self.a, delayed[None, :], axis=0, zi=self.zi)
+            fm = f[0]
+        return np.asarray(y_meas, float) + self.m - fm
 
     def advance(self, pwm: np.ndarray, dt: float) -> None:
         """Integrate the model over one controller period with the command sent."""

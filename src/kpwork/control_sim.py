@@ -543,8 +543,8 @@ def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockSc
 
     The controller runs at ``control_hz`` on the pose estimate: each vision frame replaces it,
     in between it is propagated by odometry (the commands sent; the simulated base follows
-    them with a relative slip of ``odom_noise_rel``, so odometry alone drifts). The run ends when the estimate is within ``stop_m`` / ``stop_rad`` of the
-    goal, or at the horizon.
+    them with a relative slip of ``odom_noise_rel``, so odometry alone drifts). The run ends
+    when the estimate is within ``stop_m`` / ``stop_rad`` of the goal, or at the horizon.
     """
     ctrl = ctl.PolarController(cfg.k_rho, cfg.k_alpha, cfg.k_beta, cfg.v_max_m_s,
                                cfg.omega_max_rad_s, cfg.rho_align_m)

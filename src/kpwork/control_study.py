@@ -14,8 +14,9 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from . import control_sim as cs
-from . import datasets, kinematics as kin, robots
+from . import datasets, robots
 from . import docking as dk
+from . import kinematics as kin
 from .camera import Camera
 from .io import resolve
 from .params import ParamsError, parse_list
