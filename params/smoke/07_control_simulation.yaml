@@ -10,7 +10,7 @@ margin_px: 20.0
 # lowest rise time with overshoot <= 5 %
 vs_targets: 2
 vs_offset_rad: 0.5
-vs_noise_px: 2.0
+vs_noise_px: 0.5  # smoke: the repeatability runs must settle for a finite std
 vs_rate_hz: 10.0
 vs_horizon_s: 6.0
 vs_dq_max_rad_s: 0.5
