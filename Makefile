@@ -20,7 +20,7 @@ RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml $(SRC) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint keypoints pose solvepnp
+.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint keypoints pose solvepnp control
 
 all: reproduce
 
@@ -66,7 +66,13 @@ $(call METRICS,05_pose_recovery): $(call STAGE_DEPS,05_pose_recovery) $(call MET
 
 pose: $(call METRICS,05_pose_recovery)
 
-STAGES := calibration pairs inpaint keypoints pose solvepnp
+# 07 reads stage 01's cameras; the detectors of stage 04 are used when their checkpoints exist
+$(call METRICS,07_control_simulation): $(call STAGE_DEPS,07_control_simulation) $(call METRICS,01_camera_calibration)
+	$(call RUN,07_control_simulation)
+
+control: $(call METRICS,07_control_simulation)
+
+STAGES := calibration pairs inpaint keypoints pose solvepnp control
 
 reproduce: $(STAGES)
 	$(MAKE) index PROFILE=$(PROFILE)

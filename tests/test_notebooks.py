@@ -43,6 +43,13 @@ REQUIRED = {
         "panda_mae_over_crlb_noise1px", "excavator_traj4_mae_deg_unfiltered",
         "excavator_traj4_mae_deg_filtered", "filter_delay_s", "solve_ms_median",
         "solve_ms_p99", "butterworth_coeff_max_abs_err", "elapsed_s"],
+    "07_control_simulation": [
+        "vs_success_rate", "vs_overshoot_pct_mean", "vs_rise_s_mean", "vs_settling_s_mean",
+        "vs_success_rate_gt", "vs_overshoot_pct_mean_gt", "vs_rise_s_mean_gt",
+        "vs_settling_s_mean_gt", "vs_settling_s_std", "pid_success_rate",
+        "pid_success_rate_latency_aware", "pid_ee_err_cm_mean", "dock_success_rate_recommended",
+        "dock_pos_err_cm_mean", "dock_yaw_err_deg_mean", "dock_success_rate_paper_pipeline",
+        "loop_hz", "perception_vs_detector", "perception_pid_detector", "elapsed_s"],
 }
 
 
@@ -53,6 +60,7 @@ INPUTS = {
     "04_train_keypoints": {"dataset_root": ("02_synthetic_pairs", "out_root"),
                            "inpainted_root": ("03_inpainting", "out_root")},
     "05_pose_recovery": {"calibration_dir": ("01_camera_calibration", "out_dir")},
+    "07_control_simulation": {"calibration_dir": ("01_camera_calibration", "out_dir")},
 }
 
 

@@ -88,3 +88,27 @@
   infer_ms_per_frame: {target: "<= 25", paper: "real time (GPU)", source: "issue 5: batch 1, 2-core CPU"}
   train_s_per_condition: {target: "<= 900", paper: "30 epochs, batch 4, GPU", source: "issue 5: default profile"}
   eval20_err_mean_px: {paper: "2.19 px", source: "seed 000 §IV-A (20 configurations)"}
+
+07_control_simulation:
+  vs_success_rate: {target: ">= 1.0", paper: "20 of 20 targets reached", source: "seed 000 §IV-B; issue 8"}
+  vs_overshoot_pct_mean: {target: "<= 5", paper: "3.43 ± 3.28 % (prior method 2.9 ± 2.73)", source: "seed 000 Table I"}
+  vs_rise_s_mean: {paper: "system 5.85 ± 2.9 s (prior 6.16 ± 2.10)", source: "seed 000 Table I"}
+  vs_settling_s_mean: {paper: "system 8.31 ± 2.9 s (prior 11.29 ± 2.42)", source: "seed 000 Table I"}
+  vs_ee_rise_s_mean: {paper: "end effector 5.435 ± 2.65 s", source: "seed 000 Table I"}
+  vs_ee_settling_s_mean: {paper: "end effector 7.72 ± 3.1 s", source: "seed 000 Table I"}
+  vs_settling_s_std: {paper: "system settling 9.12 ± 0.23 s over 5 runs", source: "seed 000 Table II"}
+  vs_rise_s_std: {paper: "system rise 6.82 ± 0.11 s over 5 runs", source: "seed 000 Table II"}
+  vs_overshoot_pct_std: {paper: "overshoot 1.096 ± 0.27 %", source: "seed 000 Table II"}
+  vs_success_rate_gt: {paper: "", source: "issue 8: true keypoints, so perception's cost is visible"}
+  pid_success_rate: {paper: "88.6 % (CRAVES 59.3 %)", source: "seed 002 Table 5.2, Table 5.3"}
+  pid_success_rate_latency_aware: {target: ">= 0.95", paper: "not reported", source: "issue 8"}
+  pid_ee_err_cm_mean: {target: "<= 1.78", paper: "1.78 cm (CRAVES 2.66 cm)", source: "seed 002 Table 5.2, Table 5.3"}
+  pid_ee_err_cm_mean_latency_aware: {target: "<= 1.78", paper: "not reported", source: "issue 8"}
+  pid_joint_err_deg_mean: {paper: "3.696 deg (|theta_gt - theta_r|, mean of 4 joints)", source: "seed 002 Table 5.1"}
+  pid_tail_swing_deg_mean: {paper: "steady oscillation of about ±4-5 deg in some runs", source: "seed 002 §5.5.1 Fig. 5.9"}
+  pid_time_s_mean: {paper: "6.5 s (CRAVES 21.2 s)", source: "seed 002 Table 5.2"}
+  dock_success_rate_recommended: {target: ">= 1.0", paper: "never docked", source: "seed 004 §5; issue 8"}
+  dock_pos_err_cm_mean: {target: "<= 1.0", paper: "not reported", source: "issue 8"}
+  dock_yaw_err_deg_mean: {target: "<= 1.0", paper: "not reported", source: "issue 8"}
+  dock_success_rate_paper_pipeline: {paper: "0 (never docked)", source: "seed 004 abstract, §5"}
+  loop_hz: {paper: "about 0.75 Hz (1.33 s per frame)", source: "seed 002 §5.5.1"}

@@ -1,0 +1,237 @@
+"""Notebook 07's studies: setup from params, the three experiments, their tables and plots.
+
+The loops are in :mod:`kpwork.control_sim`, the controllers in :mod:`kpwork.control`; this
+module only wires params to them and summarises (degrees and centimetres at this edge).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from . import control_sim as cs
+from . import datasets, robots
+from . import docking as dk
+from . import kinematics as kin
+from .camera import Camera
+from .io import resolve
+from .params import ParamsError, parse_list
+from .render import PairRenderer
+
+
+@dataclass
+class Setup:
+    cam_true: Camera  # renders and scores (stage 01's ground truth)
+    cam_cal: Camera  # what the excavator's joint_angles is given (stage 01's calibration)
+    specs: dict
+    models_true: dict  # robot -> ProjectionModel through the true camera
+    model_cal_excavator: kin.ProjectionModel
+    vs_cfg: cs.VSConfig
+    pid_cfg: cs.PIDConfig
+    dock_cfg: cs.DockConfig
+    dock_camera: Camera
+    dock_target: dk.Target
+    T_base_cam_dock: np.ndarray
+
+
+def setup(P) -> Setup:
+    """Cameras, robots, models and loop settings from notebook 07's params."""
+    kp, ki, kd = (parse_list(v) for v in (P.pid_kp, P.pid_ki, P.pid_kd))
+    if not len(kp) == len(ki) == len(kd) == 4:
+        raise ParamsError(f"pid_kp, pid_ki, pid_kd need 4 values each (one per excavator "
+                          f"joint), got {P.pid_kp!r}, {P.pid_ki!r}, {P.pid_kd!r}")
+    cal_dir = resolve(P.calibration_dir)
+    cam_true = Camera.load(cal_dir / "camera_true.json")
+    cam_cal = Camera.load(cal_dir / "camera.json")
+    specs = {r: robots.load_spec(r) for r in ("panda", "excavator")}
+    chains = {r: kin.chain_from_spec(s) for r, s in specs.items()}
+    models = {r: kin.ProjectionModel(cam_true, cs.T_cam_base(cam_true, s), chains[r])
+              for r, s in specs.items()}
+    m_cal = kin.ProjectionModel(cam_cal, cs.T_cam_base(cam_cal, specs["excavator"]),
+                                chains["excavator"])
+    vs = cs.VSConfig(gain=parse_list(P.vs_gain_ladder)[0], rate_hz=P.vs_rate_hz,
+                     horizon_s=P.vs_horizon_s, dq_max=P.vs_dq_max_rad_s,
+                     joint_tau_s=P.vs_joint_tau_s, explore_rad=P.vs_explore_rad,
+                     estimator=P.vs_estimator, forgetting=P.vs_forgetting,
+                     update_step_rad=P.vs_update_step_rad, success_px=P.vs_success_px)
+    pid = cs.PIDConfig(kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), pwm_limit=P.pid_pwm_limit,
+                       tol_rad=P.pid_tol_rad, latency_s=P.pid_latency_s, fs_hz=P.pid_fs_hz,
+                       filter_order=P.filter_order, filter_cutoff_hz=P.filter_cutoff_hz,
+                       motor_rate_per_pwm=P.motor_rate_per_pwm,
+                       motor_deadband_pwm=P.motor_deadband_pwm, backlash_rad=P.backlash_rad,
+                       horizon_s=P.pid_horizon_s, model_rate_rel_err=P.model_rate_rel_err,
+                       la_tol_rad=P.la_tol_rad, la_deadband_pwm=P.la_deadband_pwm,
+                       success_ee_cm=P.pid_success_ee_cm, stationary_deg=P.pid_stationary_deg,
+                       hold_s=P.pid_hold_s)
+    dock = cs.DockConfig(k_rho=P.k_rho, k_alpha=P.k_alpha, k_beta=P.k_beta,
+                         v_max_m_s=P.dock_v_max_m_s, omega_max_rad_s=P.dock_omega_max_rad_s,
+                         rho_align_m=P.dock_rho_align_m, control_hz=P.dock_control_hz,
+                         vision_hz=P.dock_vision_hz, horizon_s=P.dock_horizon_s,
+                         goal_range_m=P.dock_goal_range_m, noise_px=P.dock_noise_px,
+                         max_reproj_px=P.dock_max_reproj_px, odom_noise_rel=P.dock_odom_noise_rel,
+                         success_cm=P.dock_success_cm, success_deg=P.dock_success_deg)
+    cam_dock = dk.c920(P.c920_fx_px, P.c920_fy_px, P.c920_cx_px, P.c920_cy_px,
+                       (P.c920_k1, P.c920_k2, 0.0, 0.0, 0.0))
+    return Setup(cam_true, cam_cal, specs, models, m_cal, vs, pid, dock, cam_dock, dk.Target(),
+                 dk.T_base_cam(P.c920_height_m))
+
+
+# ----------------------------------------------------------------------------- visual servoing
+
+
+def vs_study(S: Setup, pairs, perception: cs.Perception, cfg: cs.VSConfig, render: bool,
+             label: str) -> tuple[pd.DataFrame, list[cs.VSRun], float]:
+    """Run every (q0, q_ref) pair; one row per run, the runs, and frames per second of the
+    loop (render + perceive + estimate + control), NaN when nothing was timed."""
+    runs, rows = [], []
+    ctx = PairRenderer(S.specs["panda"]) if render else None
+    try:
+        for i, (q0, qr) in enumerate(tqdm(pairs, desc=f"servo {label}", leave=False)):
+            r = cs.vs_run(S.models_true["panda"], q0, qr, cfg, perception, ctx, S.cam_true)
+            runs.append(r)
+            rows.append({"case": label, "target": i, **r.metrics})
+    finally:
+        if ctx is not None:
+            ctx.close()
+    loop_s = sum(r.loop_s for r in runs)
+    hz = sum(r.frames for r in runs) / loop_s if render and loop_s > 0 else float("nan")
+    return pd.DataFrame(rows), runs, hz
+
+
+def vs_summary(df: pd.DataFrame) -> pd.DataFrame:
+    cols = ["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "ee_rise_s",
+            "ee_settling_s", "final_rms_px"]
+    g = df.groupby("case", sort=False)
+    out = g[cols].agg(["mean", "std"])
+    out.columns = [f"{a}_{b}" for a, b in out.columns]
+    out["success_rate"] = g["success"].mean()
+    return out
+
+
+def plot_vs(run: cs.VSRun, title: str):
+    """Seed 000 Figs. 7-8: the keypoint trajectories in the image; error norm and each
+    feature's error against time."""
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4))
+    for k in range(run.s_true.shape[1]):
+        ax[0].plot(run.s_true[:, k, 0], run.s_true[:, k, 1], "-", lw=1.2)
+        ax[0].plot(*run.s_true[0, k], "ko", ms=4)
+        ax[0].plot(*run.s_ref[k], "r+", ms=10)
+    ax[0].invert_yaxis()
+    ax[0].set(xlabel="u (px)", ylabel="v (px)", title=f"{title}: keypoints (o start, + goal)")
+    ax[1].plot(run.t_s, run.err_norm_px)
+    ax[1].set(xlabel="t (s)", ylabel="|s - s*| (px)", title="feature error norm")
+    e = (run.s_true - run.s_ref).reshape(len(run.t_s), -1)
+    ax[2].plot(run.t_s, e, lw=0.8)
+    ax[2].set(xlabel="t (s)", ylabel="feature error (px)", title="individual feature errors")
+    fig.tight_layout()
+    return fig
+
+
+# ----------------------------------------------------------------------------- excavator
+
+
+def pid_study(S: Setup, pairs, perception: cs.Perception, variants: list[str], render: bool
+              ) -> tuple[pd.DataFrame, dict, float]:
+    """Every pair under every variant; rows, runs keyed (variant, i), loop frames per second."""
+    rows, runs = [], {}
+    ctx = PairRenderer(S.specs["excavator"]) if render else None
+    loop_s = frames = 0
+    try:
+        for v in variants:
+            for i, (q0, qr) in enumerate(tqdm(pairs, desc=f"PID {v}", leave=False)):
+                r = cs.pid_run(S.models_true["excavator"], S.model_cal_excavator, q0, qr,
+                               S.pid_cfg, v, perception, ctx, S.cam_true)
+                runs[(v, i)] = r
+                loop_s += r.loop_s
+                frames += r.frames
+                rows.append({"variant": v, "target": i, **r.metrics})
+    finally:
+        if ctx is not None:
+            ctx.close()
+    return pd.DataFrame(rows), runs, frames / loop_s if render and loop_s > 0 else float("nan")
+
+
+def pid_summary(df: pd.DataFrame) -> pd.DataFrame:
+    g = df.groupby("variant", sort=False)
+    out = g[["ee_err_cm", "joint_err_deg_mean", "tail_swing_deg", "time_to_steady_s"]].mean()
+    out["success_rate"] = g["success"].mean()
+    return out
+
+
+def plot_pid(runs: dict, i: int, joint: int, title: str):
+    """Seed 002 Fig. 5.9: one joint's true angle, the delayed filtered estimate the controller
+    saw, and the reference, for every variant."""
+    vs = sorted({v for v, _ in runs})
+    fig, axes = plt.subplots(1, len(vs), figsize=(6 * len(vs), 3.6), squeeze=False)
+    for ax, v in zip(axes[0], vs, strict=True):
+        r = runs[(v, i)]
+        ax.plot(r.t_s, np.degrees(r.theta[:, joint]), label="true")
+        ax.plot(r.t_meas_s, np.degrees(r.meas[:, joint]), ".", ms=3, label="estimate used")
+        ax.axhline(np.degrees(r.ref[joint]), color="k", ls="--", lw=0.8, label="reference")
+        ax.set(xlabel="t (s)", ylabel=f"theta_{joint + 1} (deg)", title=f"{title}: {v}")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+# ----------------------------------------------------------------------------- docking
+
+
+def dock_study(S: Setup, starts, pipelines: list[str], rng: np.random.Generator
+               ) -> tuple[pd.DataFrame, dict, float]:
+    rows, runs = [], {}
+    loop_s = frames = 0
+    with dk.DockScene(S.dock_target, husky=False) as scene:
+        for pl in pipelines:
+            for i, s in enumerate(tqdm(starts, desc=f"dock {pl}", leave=False)):
+                r = cs.dock_run(s, pl, S.dock_cfg, scene, S.dock_camera, S.dock_target,
+                                S.T_base_cam_dock, rng)
+                runs[(pl, i)] = r
+                loop_s += r.loop_s
+                frames += r.frames
+                rows.append({"pipeline": pl, "start": i, "lateral_m": s[0], "range_m": s[1],
+                             "yaw_deg": np.degrees(s[2]), **r.metrics})
+    return pd.DataFrame(rows), runs, frames / loop_s if loop_s > 0 else float("nan")
+
+
+def dock_summary(df: pd.DataFrame) -> pd.DataFrame:
+    g = df.groupby("pipeline", sort=False)
+    out = g[["pos_err_cm", "yaw_err_deg", "time_s", "vision_rate"]].mean()
+    out["pos_err_cm_median"] = g["pos_err_cm"].median()
+    out["success_rate"] = g["success"].mean()
+    return out
+
+
+def plot_dock(runs: dict, goal_range_m: float, clip_m: float = 2.5):
+    """Docking paths seen from above, one panel per pipeline (x lateral, y range)."""
+    pls = sorted({p for p, _ in runs})
+    fig, axes = plt.subplots(1, len(pls), figsize=(6 * len(pls), 5), squeeze=False)
+    for ax, pl in zip(axes[0], pls, strict=True):
+        for (p, _), r in runs.items():
+            if p != pl:
+                continue
+            tr = np.clip(r.truth[:, :2], -clip_m, clip_m)
+            ax.plot(tr[:, 0], tr[:, 1], "-", lw=1)
+            ax.plot(*tr[0], "ko", ms=3)
+        ax.plot([-0.1, 0.1], [0, 0], "k-", lw=4, label="board")
+        ax.plot(0, goal_range_m, "r+", ms=12, label="goal")
+        ax.set(xlabel="lateral (m)", ylabel="range (m)", title=f"docking paths: {pl}",
+               xlim=(-clip_m / 2, clip_m / 2), ylim=(-0.1, clip_m))
+        ax.set_aspect("equal")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def valid_pairs(S: Setup, robot: str, n: int, offset_rad: float, margin_px: float,
+                rng: np.random.Generator):
+    """``n`` (start, reference) configurations of ``robot`` in the true camera's view."""
+    chk = datasets.ConfigChecker(S.specs[robot], S.cam_true, margin_px)
+    try:
+        return cs.vs_targets(chk, S.specs[robot], n, offset_rad, rng)
+    finally:
+        chk.close()
