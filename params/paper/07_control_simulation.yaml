@@ -1,8 +1,8 @@
 # Notebook 07, paper profile. Keys and ranges: src/kpwork/assets/params_schema.yaml
 seed: 0
 calibration_dir: data/calibration/paper
-detector_panda_path: data/models/paper/detector_panda_clean.pt
-detector_excavator_path: data/models/paper/detector_excavator_clean.pt
+detector_panda_path: data/models/paper/detector_panda_learned.pt
+detector_excavator_path: data/models/paper/detector_excavator_learned.pt
 detector_min_score: 0.3
 render_frames: true
 margin_px: 20.0
