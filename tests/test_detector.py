@@ -64,3 +64,12 @@ def test_predict_shapes_checkpoint_round_trip_and_bad_images(tmp_path, rng):
         det.predict(img.astype(float))
     with pytest.raises(dt.DetectorError, match="no detector checkpoint"):
         dt.Detector.load(tmp_path / "none.pt")
+
+
+def test_heatmap_targets_have_one_positive_per_visible_keypoint():
+    t = dt._gaussians((20, 30), np.array([[4.4, 7.6], [10.5, 3.5], [1.0, 1.0]]),
+                      np.array([True, True, False]), 1.5)
+    assert [(t[k] == 1.0).sum() for k in range(3)] == [1, 1, 0]
+    assert t[0, 8, 4] == 1.0 and t[2].max() == 0.0
+    logits = torch.full((1, 3, 20, 30), -5.0)
+    assert float(dt.focal_loss(logits, torch.from_numpy(t)[None])) > 1.0  # positives count

@@ -94,6 +94,7 @@ class RefineNet(nn.Module):
         self.d1 = _block(4 * c, c)
         self.d0 = _block(2 * c, c)
         self.head = nn.Conv2d(c, k, 1)
+        nn.init.constant_(self.head.bias, -4.0)  # as the coarse head: start near "nowhere"
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         up = F.interpolate
@@ -177,13 +178,18 @@ def local_peak(logits: np.ndarray, r: int = 2) -> tuple[np.ndarray, np.ndarray]:
 
 def _gaussians(shape_hw: tuple[int, int], centres: np.ndarray, vis: np.ndarray,
                sigma: float) -> np.ndarray:
-    """(K, H, W) float32 Gaussian targets at (K, 2) cell centres; zero for invisible ones."""
+    """(K, H, W) float32 Gaussian targets at (K, 2) cell centres, exactly 1 at the nearest
+    cell (a sub-pixel centre puts no sample at 1, and the focal loss needs one positive); zero
+    for invisible ones."""
     H, W = shape_hw
     yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
     out = np.zeros((len(centres), H, W), np.float32)
     for k, (c, v) in enumerate(zip(centres, vis, strict=True)):
         if v:
             out[k] = np.exp(-((xx - c[0]) ** 2 + (yy - c[1]) ** 2) / (2 * sigma ** 2))
+            i, j = int(round(c[1])), int(round(c[0]))
+            if 0 <= i < H and 0 <= j < W:
+                out[k, i, j] = 1.0  # the positive of the focal loss: the nearest cell
     return out
 
 
