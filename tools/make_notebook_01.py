@@ -2,17 +2,9 @@
 
 Run: .venv/bin/python tools/make_notebook_01.py
 """
-from pathlib import Path
+from nbgen import code, md, params_cell, write  # noqa: F401
 
-import nbformat as nbf
-import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
 STEM = "01_camera_calibration"
-defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
-
-md = nbf.v4.new_markdown_cell
-code = nbf.v4.new_code_cell
 cells = []
 cells.append(md("""# 01 · Camera calibration
 
@@ -29,12 +21,7 @@ with exact ground truth, which the seeds could not have:
   the robot base frame give `T_cam_base` by PnP.
 
 The calibrated camera is saved to `camera.json` for the next stages."""))
-params_src = "# Parameters (papermill overrides these from params/<profile>/01_camera_calibration.yaml)\n"
-for k, v in defaults.items():
-    params_src += f"{k} = {v!r}\n"
-c = code(params_src.rstrip())
-c.metadata["tags"] = ["parameters"]
-cells.append(c)
+cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import matplotlib.pyplot as plt
 from kpwork import calibration as cal, geometry as geo, params, report
@@ -149,8 +136,4 @@ cells.append(code("""metrics = {
 }
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
-nb = nbf.v4.new_notebook(cells=cells)
-nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nb.metadata["language_info"] = {"name": "python"}
-nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
-print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
+write(STEM, cells)

@@ -2,17 +2,9 @@
 
 Run: .venv/bin/python tools/make_notebook_02.py
 """
-from pathlib import Path
+from nbgen import code, md, params_cell, write  # noqa: F401
 
-import nbformat as nbf
-import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
 STEM = "02_synthetic_pairs"
-defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
-
-md = nbf.v4.new_markdown_cell
-code = nbf.v4.new_code_cell
 cells = []
 cells.append(md("""# 02 · Synthetic paired images: the robot with markers and, for the same configuration, without
 
@@ -34,12 +26,7 @@ Labels come from detecting the markers with `cv2.aruco.ArucoDetector` (DICT_4X4_
 intersection of the diagonals of the detected corners (undistorted with the *calibrated*
 camera first, then distorted back). A marker that is not found gets visibility 0 and no
 position."""))
-params_src = "# Parameters (papermill overrides these from params/<profile>/02_synthetic_pairs.yaml)\n"
-for k, v in defaults.items():
-    params_src += f"{k} = {v!r}\n"
-c = code(params_src.rstrip())
-c.metadata["tags"] = ["parameters"]
-cells.append(c)
+cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
 from kpwork import datasets as ds, pairs_report as pr, params, report
@@ -142,8 +129,4 @@ metrics = ds.generation_metrics(timings, mans)
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
 
-nb = nbf.v4.new_notebook(cells=cells)
-nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nb.metadata["language_info"] = {"name": "python"}
-nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
-print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
+write(STEM, cells)

@@ -2,17 +2,9 @@
 
 Run: .venv/bin/python tools/make_notebook_03.py
 """
-from pathlib import Path
+from nbgen import code, md, params_cell, write  # noqa: F401
 
-import nbformat as nbf
-import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
 STEM = "03_inpainting"
-defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
-
-md = nbf.v4.new_markdown_cell
-code = nbf.v4.new_code_cell
 cells = []
 cells.append(md("""# 03 · Inpainting the markers away
 
@@ -28,12 +20,7 @@ here from scratch on the training split's clean images with random masks (marker
 quadrilaterals, thick strokes, boxes) and a masked L1 plus image-gradient loss. It works on
 crops around each mask and pastes the result back, so its cost follows the masks, not the
 image. No pretrained weights can be downloaded here; seed 000 fine-tuned, we train."""))
-params_src = "# Parameters (papermill overrides these from params/<profile>/03_inpainting.yaml)\n"
-for k, v in defaults.items():
-    params_src += f"{k} = {v!r}\n"
-c = code(params_src.rstrip())
-c.metadata["tags"] = ["parameters"]
-cells.append(c)
+cells.append(params_cell(STEM))
 cells.append(code("""import os
 import numpy as np
 import pandas as pd
@@ -115,8 +102,4 @@ metrics.update(train_s=model.meta["train_s"], train_steps_done=model.meta["steps
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
 
-nb = nbf.v4.new_notebook(cells=cells)
-nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nb.metadata["language_info"] = {"name": "python"}
-nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
-print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
+write(STEM, cells)

@@ -2,17 +2,9 @@
 
 Run: .venv/bin/python tools/make_notebook_04.py
 """
-from pathlib import Path
+from nbgen import code, md, params_cell, write  # noqa: F401
 
-import nbformat as nbf
-import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
 STEM = "04_train_keypoints"
-defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
-
-md = nbf.v4.new_markdown_cell
-code = nbf.v4.new_code_cell
 cells = []
 cells.append(md("""# 04 · Keypoint detectors trained on inpainted images, tested on a robot without markers
 
@@ -31,12 +23,7 @@ The detector (`kpwork.detector`) is a two-stage heatmap network sized for a CPU 
 from scratch: a coarse net on the image at 1/4 scale finds each keypoint within a few pixels and
 scores it; a refinement net on a full-resolution crop around each estimate gives a sub-pixel
 position by soft-argmax (integral regression). Every error is in pixels of the 640×480 image."""))
-params_src = "# Parameters (papermill overrides these from params/<profile>/04_train_keypoints.yaml)\n"
-for k, v in defaults.items():
-    params_src += f"{k} = {v!r}\n"
-c = code(params_src.rstrip())
-c.metadata["tags"] = ["parameters"]
-cells.append(c)
+cells.append(params_cell(STEM))
 cells.append(code("""import time
 import numpy as np
 import pandas as pd
@@ -154,8 +141,4 @@ if "err_mean_px_clean" in metrics and "err_mean_px_learned" in metrics:
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
 
-nb = nbf.v4.new_notebook(cells=cells)
-nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nb.metadata["language_info"] = {"name": "python"}
-nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
-print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
+write(STEM, cells)

@@ -2,17 +2,9 @@
 
 Run: .venv/bin/python tools/make_notebook_05.py
 """
-from pathlib import Path
+from nbgen import code, md, params_cell, write  # noqa: F401
 
-import nbformat as nbf
-import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
 STEM = "05_pose_recovery"
-defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
-
-md = nbf.v4.new_markdown_cell
-code = nbf.v4.new_code_cell
 cells = []
 cells.append(md("""# 05 · Pose recovery: joint angles from 2D keypoints
 
@@ -34,12 +26,7 @@ Here the truth is exact, so we can ask how good the solver is, not only how larg
 * **f.** keypoints found in rendered images (ArUco centres, the trained detector when it exists);
 * **g.** trajectories with one to four joints moving (Tables 4.2–4.5), filtered and not;
 * **h.** solve time per frame."""))
-params_src = "# Parameters (papermill overrides these from params/<profile>/05_pose_recovery.yaml)\n"
-for k, v in defaults.items():
-    params_src += f"{k} = {v!r}\n"
-c = code(params_src.rstrip())
-c.metadata["tags"] = ["parameters"]
-cells.append(c)
+cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
 import matplotlib.pyplot as plt
@@ -261,8 +248,4 @@ metrics["solve_ms_p99_scipy"] = float(np.percentile(r4.solve_ms_scipy, 99))
 metrics.update(image_metrics)
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
-nb = nbf.v4.new_notebook(cells=cells)
-nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nb.metadata["language_info"] = {"name": "python"}
-nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
-print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
+write(STEM, cells)

@@ -2,17 +2,9 @@
 
 Run: .venv/bin/python tools/make_notebook_06.py
 """
-from pathlib import Path
+from nbgen import code, md, params_cell, write  # noqa: F401
 
-import nbformat as nbf
-import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
 STEM = "06_solvepnp_failure"
-defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
-
-md = nbf.v4.new_markdown_cell
-code = nbf.v4.new_code_cell
 cells = []
 cells.append(md("""# 06 · Why solvePnP failed the docking study
 
@@ -26,12 +18,7 @@ not find the cause and the robot never docked.
 This notebook rebuilds the scene in pybullet (boxes from real segmentation masks), reproduces
 their Fig. 2, tests each candidate cause on its own, and ends with a verdict, a remedies table
 and the estimator `kpwork.pose.solve_pnp_recommended` that notebook 07's docking will use."""))
-params_src = f"# Parameters (papermill overrides these from params/<profile>/{STEM}.yaml)\n"
-for k, v in defaults.items():
-    params_src += f"{k} = {v!r}\n"
-c = code(params_src.rstrip())
-c.metadata["tags"] = ["parameters"]
-cells.append(c)
+cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
 import matplotlib.pyplot as plt
@@ -264,8 +251,4 @@ metrics = {
 }
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
-nb = nbf.v4.new_notebook(cells=cells)
-nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nb.metadata["language_info"] = {"name": "python"}
-nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
-print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
+write(STEM, cells)
