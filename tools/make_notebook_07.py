@@ -97,13 +97,48 @@ Plant (our assumption where the thesis gives no number): each motor turns its jo
 saturation at 255, through `backlash_rad` of play. Every `1/pid_fs_hz` s a frame is taken,
 its keypoints go to `kpwork.pose.joint_angles` (warm-started, the *calibrated* camera of stage
 01), and the estimate reaches the controller `pid_latency_s` later, through the causal
-Butterworth of eq. 5.2. **paper**: `simple-pid` (kp 180, ki 0.5/0.8, kd 2, output ±200, its
-integral clamped to the output limits) with Algorithm 2 (|PWM| in [30, 50) → ±50, below 30 → 0,
-|error| ≤ 0.05 rad → 0). **smith**: the same PID on a Smith-predictor estimate (a motor model
-with a `model_rate_rel_err` gain error, delayed and filtered like the measurement), the
-deadband inverted continuously, a finer stop tolerance. Success: final end-effector error ≤
-`pid_success_ee_cm` and every joint still (moves < `pid_stationary_deg`) over the last
-`pid_hold_s`."""))
+Butterworth of eq. 5.2.
+
+**Unit of the gains (`pid_gain_unit`).** The thesis gives kp 180, ki 0.5/0.8, kd 2 without a
+unit, and Algorithm 2's tolerance as "0.05 rad". We read the gains as **PWM per degree of
+error** (angles stay in rad inside; the gains are converted once, ×180/π). Evidence from the
+text: (i) per radian, Algorithm 2 zeroes |PWM| < 30, i.e. |error| < 30/180 rad = 9.5°, so
+line 22's 0.05 rad (2.9°) tolerance could never act and every joint would stall up to 9.5°
+short, while Table 5.1 reports a mean steady-state error of the *measured* angle of 1.8°
+(max 3.6°) — inside 0.05 rad, as the per-degree reading predicts (the joint runs until the
+measurement enters the tolerance); (ii) per degree the PID saturates beyond ~1.1° of error, a
+near bang-bang loop which, with 1.33 s of latency, overshoots and can fluctuate around the
+reference — the ±4–5° of Fig. 5.9 — whereas per radian it creeps and stops short, never
+oscillating. The default profile's earlier run with the per-radian reading gave 0 % success,
+5.2 cm and no oscillation.
+
+**Motor speed (`motor_rate_per_pwm`, an assumption).** The thesis gives no speed. Under the
+per-degree reading the paper's algorithm depends steeply on it (table below, same targets,
+fallback perception): a joint stops inside the tolerance only if speed × (latency + filter
+delay) stays below about twice the tolerance; faster, it overshoots and limit-cycles. No single
+speed reproduces all of the thesis's figures at once: ±4–5° oscillations need about
+0.0004–0.0005 rad/s/PWM (3.5–4.5 °/s at PWM 200), where *every* move oscillates, while 88.6 %
+success needs 0.0002 or less. We set `motor_rate_per_pwm = 0.0002` (1.8 °/s at PWM 200), the
+speed at which the paper's algorithm comes closest to its reported success rate, and report
+the others beside it. This is a calibration of an unknown plant constant against the paper's
+success rate, so `pid_success_rate` and `pid_ee_err_cm_mean` are not an independent
+reproduction; the latency-aware variant's results hold over the whole range (sweep below).
+
+**paper**: `simple-pid` (its integral clamped to the output limits) with Algorithm 2 (|PWM| in
+[30, 50) → ±50, below 30 → 0, |error| ≤ 0.05 rad → 0). **smith**: the same PID on a
+Smith-predictor estimate (a motor model with a `model_rate_rel_err` gain error, delayed and
+filtered like the measurement), the deadband inverted continuously, a finer stop tolerance
+`la_tol_rad`, and a **stop hysteresis**: a joint that reached `la_tol_rad` is held until the
+mean of its error over the last `la_resume_window_s` exceeds `la_resume_rad`. Without it the
+1 px keypoint noise (≈1–2° of filtered bucket-angle noise, more than `la_tol_rad`) restarted
+stopped joints and 85 % of the moves failed the stillness test.
+
+**Success** (the thesis: "all the joints reach a final angle in close proximity to reach the
+required end effector position and remain stationary thereafter"): final end-effector error
+≤ `pid_success_ee_cm` and every true joint angle moves less than `pid_stationary_deg` over the
+last `pid_hold_s`. `ee_err_cm` is the true end-effector error at the end of the horizon;
+`time_to_steady_s` the time after which every joint stays within `pid_stationary_deg` of its
+final angle."""))
 cells.append(code("""pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, rng)
 df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, ["paper", "smith"], P.render_frames)
 pid_table = study.pid_summary(df_pid)
@@ -114,8 +149,13 @@ stage.figure(fig, "pid_latency")
 df_pid"""))
 cells.append(md("""What to look for: with the paper's algorithm the loop acts on an estimate 1.33 s old (plus the
 filter's delay), so whatever moves the joint near the reference is seen too late; the Smith
-predictor acts on the model's present instead. The dead zone of Algorithm 2 (|PWM| < 30 → 0,
-i.e. |error| < 0.17 rad at kp = 180 PWM/rad) also stops joints short of the reference."""))
+predictor acts on the model's present instead. Sensitivity to the assumed motor speed (paper's
+algorithm and the Smith variant, the same targets, true keypoints + `pid_noise_px` noise,
+nothing rendered):"""))
+cells.append(code("""per_sweep = cs.Perception(None, P.pid_noise_px, 0.0, np.random.default_rng(P.seed + 1))
+rates = parse_list(P.pid_motor_rate_sweep)
+sweep = pd.concat([study.pid_rate_sweep(S, pid_pairs, per_sweep, rates, v).assign(variant=v) for v in ("paper", "smith")])
+sweep"""))
 cells.append(md("""## 3. Docking with the polar controller (seed 004's board)
 
 A differential-drive base with the C920 of notebook 06 docks to `dock_goal_range_m` in front

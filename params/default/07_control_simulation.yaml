@@ -22,6 +22,7 @@ vs_forgetting: 0.95
 vs_gain_ladder: "0.3, 0.5, 0.8, 1.2, 1.8, 2.5"
 vs_max_overshoot_pct: 5.0
 vs_tune_targets: 4
+vs_rest_frames: 10
 vs_success_px: 3.0
 vs_repeats: 5
 # seed 002 ch. 5: kp 180, ki 0.5 (0.8 for theta_4), kd 2, PWM +-200, deadband < 50,
@@ -35,16 +36,20 @@ pid_horizon_s: 30.0
 pid_kp: "180, 180, 180, 180"
 pid_ki: "0.5, 0.5, 0.5, 0.8"
 pid_kd: "2, 2, 2, 2"
+pid_gain_unit: deg  # kp 180 PWM per degree of error (seed 002 Table 5.1 and Algorithm 2; notebook 07)
 pid_pwm_limit: 200.0
 pid_tol_rad: 0.05
 filter_order: 2
 filter_cutoff_hz: 0.7
-motor_rate_per_pwm: 0.004
+motor_rate_per_pwm: 0.0002  # see notebook 07 section 2: chosen against seed 002's reported behaviour
 motor_deadband_pwm: 45.0
 backlash_rad: 0.01
 model_rate_rel_err: 0.1
 la_tol_rad: 0.02
 la_deadband_pwm: 45.0
+la_resume_rad: 0.05
+la_resume_window_s: 4.0
+pid_motor_rate_sweep: "0.0001, 0.0002, 0.0003, 0.0004, 0.0005"
 pid_success_ee_cm: 2.0
 pid_stationary_deg: 0.5
 pid_hold_s: 5.0

@@ -17,6 +17,7 @@ otherwise the true keypoints projected through the camera plus Gaussian pixel no
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import cv2
@@ -111,6 +112,10 @@ class VSConfig:
     update_step_rad: float = 0.05
     success_px: float = 3.0  # RMS true feature error at the end
     substeps: int = 5
+    # frames averaged (per keypoint, ignoring misses) whenever the robot rests: the reference
+    # image, the start and each exploratory motion. Pixel noise that changes from frame to
+    # frame shrinks by sqrt(rest_frames); a detector's error on a static frame does not.
+    rest_frames: int = 1
 
 
 @dataclass
@@ -159,13 +164,18 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
         timer.n += 1
         return np.where(vis[:, None], uv, np.nan)
 
-    s_star = measure(q_ref).ravel()  # the reference image's keypoints
-    s0 = measure(q0).ravel()
+    def at_rest(q):
+        frames = np.array([measure(q) for _ in range(max(1, cfg.rest_frames))])
+        with np.errstate(invalid="ignore"):
+            return np.nanmean(frames, axis=0) if np.isfinite(frames).any() else frames[0]
+
+    s_star = at_rest(q_ref).ravel()  # the reference image's keypoints
+    s0 = at_rest(q0).ravel()
     moved = []
     for j in range(len(q0)):  # small exploratory motions, one joint at a time
         dq = np.zeros_like(q0)
         dq[j] = cfg.explore_rad
-        moved.append(measure(q0 + dq).ravel())
+        moved.append(at_rest(q0 + dq).ravel())
     est = ctl.make_estimator(cfg.estimator, ctl.exploratory_jacobian(s0, moved, cfg.explore_rad),
                              cfg.forgetting, min_step_rad=0.0)
     n_steps = int(round(cfg.horizon_s * cfg.rate_hz)) + 1
@@ -253,9 +263,12 @@ def tune_gain(model, pairs, gains, cfg: VSConfig, max_overshoot_pct: float = 5.0
 class PIDConfig:
     """Excavator loop settings (seed 002 ch. 5 where it says; the plant is our assumption)."""
 
-    kp: tuple = (180.0, 180.0, 180.0, 180.0)  # PWM/rad
-    ki: tuple = (0.5, 0.5, 0.5, 0.8)
-    kd: tuple = (2.0, 2.0, 2.0, 2.0)
+    kp: tuple = (180.0, 180.0, 180.0, 180.0)  # PWM per gain_unit of error
+    ki: tuple = (0.5, 0.5, 0.5, 0.8)  # PWM per (gain_unit s)
+    kd: tuple = (2.0, 2.0, 2.0, 2.0)  # PWM per (gain_unit / s)
+    # the unit of the error the thesis's gains act on: "deg" (our reading of seed 002, see
+    # notebook 07) or "rad"; angles stay in rad inside, the gains are converted once
+    gain_unit: str = "deg"
     pwm_limit: float = 200.0
     tol_rad: float = 0.05  # Algorithm 2's epsilon_tol
     latency_s: float = 1.33
@@ -271,6 +284,11 @@ class PIDConfig:
     model_rate_rel_err: float = 0.1  # its motor model's gain error
     la_tol_rad: float = 0.005
     la_deadband_pwm: float = 45.0
+    # stop hysteresis of the latency-aware variant: a joint that reached la_tol_rad is held
+    # until the mean of its error over the last la_resume_window_s exceeds la_resume_rad
+    # (the single noisy estimate is not enough to restart it)
+    la_resume_rad: float = 0.05
+    la_resume_window_s: float = 2.0
     # outcome
     success_ee_cm: float = 2.0
     stationary_deg: float = 0.5
@@ -318,10 +336,16 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     lat_steps = int(round(cfg.latency_s * cfg.plant_hz))
     motor = ctl.MotorModel(cfg.motor_rate_per_pwm, cfg.motor_deadband_pwm, 255.0)
     back = ctl.Backlash(cfg.backlash_rad, q0)
-    pid = ctl.JointPID(cfg.kp, cfg.ki, cfg.kd, cfg.pwm_limit)
+    if cfg.gain_unit not in ("deg", "rad"):
+        raise ValueError(f"unknown PID gain unit {cfg.gain_unit!r}; choose 'deg' or 'rad'")
+    per_rad = np.degrees(1.0) if cfg.gain_unit == "deg" else 1.0  # error units per rad
+    pid = ctl.JointPID(np.multiply(cfg.kp, per_rad), np.multiply(cfg.ki, per_rad),
+                       np.multiply(cfg.kd, per_rad), cfg.pwm_limit)
     b, a = signal.butter(cfg.filter_order, cfg.filter_cutoff_hz, fs=cfg.fs_hz)
     zi = signal.lfilter_zi(b, a)[:, None] * q0[None, :]
     smith = None
+    held = np.zeros(n, dtype=bool)  # latency-aware variant: joints stopped at the reference
+    recent: deque = deque(maxlen=max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz))))
     if variant == "smith":
         believed = ctl.MotorModel(cfg.motor_rate_per_pwm * (1 + cfg.model_rate_rel_err),
                                   cfg.la_deadband_pwm, 255.0)
@@ -365,7 +389,11 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 y_hat = smith.predict(y)
                 u = pid(q_ref, y_hat, dt_c)
                 e = q_ref - y_hat
-                pwm = np.where(np.abs(e) <= cfg.la_tol_rad, 0.0, np.clip(
+                recent.append(e)
+                e_mean = np.mean(recent, axis=0)
+                held = np.where(held, np.abs(e_mean) <= cfg.la_resume_rad,
+                                np.abs(e) <= cfg.la_tol_rad)
+                pwm = np.where(held, 0.0, np.clip(
                     np.sign(u) * (cfg.la_deadband_pwm + np.abs(u)), -cfg.pwm_limit,
                     cfg.pwm_limit))
                 smith.advance(pwm, dt_c)

@@ -57,7 +57,8 @@ def setup(P) -> Setup:
                      horizon_s=P.vs_horizon_s, dq_max=P.vs_dq_max_rad_s,
                      joint_tau_s=P.vs_joint_tau_s, explore_rad=P.vs_explore_rad,
                      estimator=P.vs_estimator, forgetting=P.vs_forgetting,
-                     update_step_rad=P.vs_update_step_rad, success_px=P.vs_success_px)
+                     update_step_rad=P.vs_update_step_rad, success_px=P.vs_success_px,
+                     rest_frames=P.vs_rest_frames)
     pid = cs.PIDConfig(kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), pwm_limit=P.pid_pwm_limit,
                        tol_rad=P.pid_tol_rad, latency_s=P.pid_latency_s, fs_hz=P.pid_fs_hz,
                        filter_order=P.filter_order, filter_cutoff_hz=P.filter_cutoff_hz,
@@ -65,6 +66,8 @@ def setup(P) -> Setup:
                        motor_deadband_pwm=P.motor_deadband_pwm, backlash_rad=P.backlash_rad,
                        horizon_s=P.pid_horizon_s, model_rate_rel_err=P.model_rate_rel_err,
                        la_tol_rad=P.la_tol_rad, la_deadband_pwm=P.la_deadband_pwm,
+                       la_resume_rad=P.la_resume_rad,
+                       la_resume_window_s=P.la_resume_window_s, gain_unit=P.pid_gain_unit,
                        success_ee_cm=P.pid_success_ee_cm, stationary_deg=P.pid_stationary_deg,
                        hold_s=P.pid_hold_s)
     dock = cs.DockConfig(k_rho=P.k_rho, k_alpha=P.k_alpha, k_beta=P.k_beta,
@@ -235,3 +238,25 @@ def valid_pairs(S: Setup, robot: str, n: int, offset_rad: float, margin_px: floa
         return cs.vs_targets(chk, S.specs[robot], n, offset_rad, rng)
     finally:
         chk.close()
+
+
+def pid_rate_sweep(S: Setup, pairs, perception: cs.Perception, rates, variant: str = "paper"
+                   ) -> pd.DataFrame:
+    """Sensitivity of one variant to the (assumed) motor speed: success rate, end-effector
+    error, tail swing and time to steady state for each ``motor_rate_per_pwm`` in ``rates``.
+    No frames are rendered: ``perception`` must not need images."""
+    if perception.needs_image:
+        raise ValueError("pid_rate_sweep renders nothing: give it a perception without images")
+    rows = []
+    for rate in rates:
+        cfg = cs.PIDConfig(**{**S.pid_cfg.__dict__, "motor_rate_per_pwm": float(rate)})
+        ms = [cs.pid_run(S.models_true["excavator"], S.model_cal_excavator, q0, qr, cfg,
+                         variant, perception).metrics for q0, qr in pairs]
+        df = pd.DataFrame(ms)
+        rows.append({"motor_rate_per_pwm": float(rate),
+                     "speed_at_200_deg_s": float(np.degrees(
+                         rate * (200.0 - S.pid_cfg.motor_deadband_pwm))),
+                     "success_rate": df.success.mean(), "ee_err_cm": df.ee_err_cm.mean(),
+                     "tail_swing_deg": df.tail_swing_deg.mean(),
+                     "time_to_steady_s": df.time_to_steady_s.mean()})
+    return pd.DataFrame(rows)

@@ -241,6 +241,7 @@
   vs_gain_ladder: {type: float_list, min: 0.01, max: 20.0, doc: "gains tried by the tuning rule (lowest rise time, overshoot <= vs_max_overshoot_pct)"}
   vs_max_overshoot_pct: {type: float, min: 0.0, max: 100.0, doc: "seed 000's tuning bound (5 %)"}
   vs_tune_targets: {type: int, min: 1, max: 100, doc: "targets the gain is tuned on (ground-truth features, separate draws)"}
+  vs_rest_frames: {type: int, min: 1, max: 100, doc: "frames averaged while the robot rests (reference, start, explorations)"}
   vs_success_px: {type: float, min: 0.1, max: 50.0, doc: "success: RMS true feature error over the last second below this"}
   vs_repeats: {type: int, min: 2, max: 100, doc: "repeatability runs of one target (seed 000 Table II: 5)"}
   pid_targets: {type: int, min: 1, max: 1000, doc: "excavator point-to-point moves (seed 002: more than 20)"}
@@ -249,9 +250,10 @@
   pid_latency_s: {type: float, min: 0.0, max: 10.0, doc: "vision latency (seed 002: about 1.33 s)"}
   pid_fs_hz: {type: float, min: 0.5, max: 100.0, doc: "estimates and controller ticks per second (eq. 5.2 designed at 5 Hz)"}
   pid_horizon_s: {type: float, min: 2.0, max: 600.0, doc: "time per move"}
-  pid_kp: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM/rad per joint (seed 002: 180)"}
+  pid_kp: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM per pid_gain_unit of error, per joint (seed 002: 180)"}
   pid_ki: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM/(rad s) per joint (seed 002: 0.5, 0.5, 0.5, 0.8)"}
   pid_kd: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM s/rad per joint (seed 002: 2)"}
+  pid_gain_unit: {type: str, choices: [deg, rad], doc: "unit of the error seed 002's gains act on (deg: our reading of ch. 5, see notebook 07)"}
   pid_pwm_limit: {type: float, min: 1.0, max: 255.0, doc: "PID output limit (seed 002: 200)"}
   pid_tol_rad: {type: float, min: 0.0, max: 0.5, doc: "Algorithm 2's stop tolerance (0.05 rad)"}
   filter_order: {type: int, min: 1, max: 8, doc: "Butterworth order (eq. 5.2: 2)"}
@@ -262,6 +264,9 @@
   model_rate_rel_err: {type: float, min: -0.9, max: 2.0, doc: "Smith predictor: relative error of its motor gain"}
   la_tol_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant's stop tolerance"}
   la_deadband_pwm: {type: float, min: 0.0, max: 200.0, doc: "latency-aware variant: deadband it inverts (its belief)"}
+  la_resume_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant: a held joint restarts when its mean error over la_resume_window_s exceeds this"}
+  la_resume_window_s: {type: float, min: 0.0, max: 30.0, doc: "latency-aware variant: window of the restart test"}
+  pid_motor_rate_sweep: {type: float_list, min: 1.0e-5, max: 1.0, doc: "motor rates (rad/s per PWM) of the paper-algorithm sensitivity table"}
   pid_success_ee_cm: {type: float, min: 0.01, max: 100.0, doc: "success: final end-effector error at most this"}
   pid_stationary_deg: {type: float, min: 0.0, max: 90.0, doc: "success: every joint moves less than this over the last pid_hold_s"}
   pid_hold_s: {type: float, min: 0.1, max: 100.0, doc: "window of the stationarity test"}
