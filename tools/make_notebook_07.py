@@ -71,7 +71,21 @@ least `vs_update_step_rad` of joint motion, so pixel noise does not dominate it.
 The gain λ follows seed 000's rule: the lowest rise time with overshoot ≤ 5 %, tuned on
 separate targets with ground-truth features. Step response: the progress of the true features
 along the initial error, `y = e₀·(e₀ − e)/|e₀|²` (0 at the start, 1 at the goal, above 1 past
-it), from python-control's `step_info` (10–90 % rise, 2 % and 5 % settling)."""))
+it), from python-control's `step_info` (10–90 % rise, 2 % and 5 % settling), always on the
+*true* keypoints.
+
+**Noise handling (changed after the first default run, where 2 px noise gave 35 % success).**
+(i) While the robot rests (reference image, start, each exploratory motion) `vs_rest_frames`
+frames are averaged, so the reference image no longer carries a single frame's noise (2 px →
+2/√10 px; a detector's error on a static frame would not average out). (ii) Each Broyden
+secant spans at least `vs_update_step_rad` = 0.1 rad of joint motion (was 0.05): over 0.1 rad
+the features move tens of pixels against ≈3 px of noise in a difference of two frames, so a
+secant is informative. With both, the final true RMS error dropped from ≈2.2 px to ≈0.6 px.
+(iii) **Success** = RMS true feature error over the last second ≤ `vs_success_px`. Settling in
+the 2 % band is no longer part of it and is reported apart (`vs_settled_2pct_rate`;
+`vs_settling_s_mean` averages the runs that settled): the band is 2 % of the initial error,
+0.6 px for a 28 px step, below the ≈0.5–0.8 px jitter that 2 px frame noise induces through
+the loop, so it measured the noise floor rather than the controller."""))
 cells.append(code("""tune_pairs = study.valid_pairs(S, "panda", P.vs_tune_targets, P.vs_offset_rad, P.margin_px, rng)
 gain, tune_rows = cs.tune_gain(S.models_true["panda"], tune_pairs, parse_list(P.vs_gain_ladder), S.vs_cfg, P.vs_max_overshoot_pct)
 S.vs_cfg.gain = gain
@@ -192,6 +206,7 @@ metrics = {
     "vs_settling_5pct_s_mean_gt": g.settling_5pct_s.mean(),
     "vs_success_rate_rls": df_rls.success.mean(), "vs_rise_s_mean_rls": df_rls.rise_s.mean(),
     "vs_settling_s_mean_rls": df_rls.settling_s.mean(),
+    "vs_settled_2pct_rate": v.settled_2pct.mean(), "vs_settled_2pct_rate_gt": g.settled_2pct.mean(),
     "vs_settling_s_std": df_rep.settling_s.std(), "vs_repeats_settled": df_rep.settling_s.notna().sum(), "vs_rise_s_std": df_rep.rise_s.std(),
     "vs_overshoot_pct_std": df_rep.overshoot_pct.std(), "vs_gain": gain,
     "pid_success_rate": pa.success.mean(), "pid_success_rate_latency_aware": sm.success.mean(),

@@ -16,7 +16,7 @@ vs_horizon_s: 15.0
 vs_dq_max_rad_s: 0.5
 vs_joint_tau_s: 0.15
 vs_explore_rad: 0.08
-vs_update_step_rad: 0.05
+vs_update_step_rad: 0.1
 vs_estimator: broyden
 vs_forgetting: 0.95
 vs_gain_ladder: "0.3, 0.5, 0.8, 1.2, 1.8, 2.5"

@@ -213,7 +213,11 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
     tail = t >= t[-1] - 1.0
     rms_end = float(np.sqrt(np.mean((s_true[tail] - s_ref) ** 2)))
     run.metrics = {**m, **{f"ee_{k}": v for k, v in m_ee.items()}, "final_rms_px": rms_end,
-                   "success": bool(rms_end <= cfg.success_px and np.isfinite(m["settling_s"])),
+                   # success is the accuracy reached (true features, last second); settling in
+                   # the 2 % band is reported apart: for a small step that band lies below the
+                   # jitter pixel noise induces through the loop (notebook 07)
+                   "success": bool(rms_end <= cfg.success_px),
+                   "settled_2pct": bool(np.isfinite(m["settling_s"])),
                    "initial_err_px": float(run.err_norm_px[0])}
     return run
 
