@@ -159,3 +159,20 @@ def test_fallback_perception_says_what_it_is(tmp_path):
     uv, vis = p(None, np.zeros((4, 2)))
     assert vis.all() and 0.5 < uv.std() < 4.0
     assert cs.Perception(None, 0.0, 0.5, rng).kind == "ground_truth"
+
+
+def test_pid_run_rejects_an_unknown_gain_unit():
+    from kpwork import control_sim as cs
+
+    cfg = cs.PIDConfig(gain_unit="grad")
+    with pytest.raises(ValueError, match="gain unit"):
+        cs.pid_run(None, None, np.zeros(4), np.zeros(4), cfg, "paper", None)
+
+
+def test_per_degree_gains_are_the_per_radian_gains_times_180_over_pi():
+    # the same PID output for an error of 1 deg read per degree as for kp * 180/pi per rad
+    a = ctl.JointPID([180.0], [0.0], [0.0], 1e6)
+    b = ctl.JointPID([180.0 * np.degrees(1.0)], [0.0], [0.0], 1e6)
+    e = np.radians(1.0)
+    assert a(np.array([1.0]), np.array([0.0]), 0.2)[0] == pytest.approx(180.0)
+    assert b(np.array([e]), np.array([0.0]), 0.2)[0] == pytest.approx(180.0)
