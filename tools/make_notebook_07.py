@@ -2,17 +2,9 @@
 
 Run: .venv/bin/python tools/make_notebook_07.py
 """
-from pathlib import Path
+from nbgen import code, md, params_cell, write  # noqa: F401
 
-import nbformat as nbf
-import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
 STEM = "07_control_simulation"
-defaults = yaml.safe_load((ROOT / "params" / "default" / f"{STEM}.yaml").read_text())
-
-md = nbf.v4.new_markdown_cell
-code = nbf.v4.new_code_cell
 cells = []
 cells.append(md("""# 07 · Control simulation: markerless visual servoing, vision-based PID, docking
 
@@ -34,12 +26,7 @@ in and control out:
 checkpoint exists (issue 5), otherwise from the true keypoints projected through the camera
 plus Gaussian pixel noise. The setup cell prints which was used; the metrics carry
 `perception_*` keys (1 = detector, 0 = projected truth + noise) and the noise level."""))
-params_src = f"# Parameters (papermill overrides these from params/<profile>/{STEM}.yaml)\n"
-for k, v in defaults.items():
-    params_src += f"{k} = {v!r}\n"
-c = code(params_src.rstrip())
-c.metadata["tags"] = ["parameters"]
-cells.append(c)
+cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
 import matplotlib.pyplot as plt
@@ -224,8 +211,4 @@ metrics = {
 }
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))
-nb = nbf.v4.new_notebook(cells=cells)
-nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nb.metadata["language_info"] = {"name": "python"}
-nbf.write(nb, ROOT / "notebooks" / f"{STEM}.ipynb")
-print("wrote", ROOT / "notebooks" / f"{STEM}.ipynb")
+write(STEM, cells)
