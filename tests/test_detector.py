@@ -73,3 +73,15 @@ def test_heatmap_targets_have_one_positive_per_visible_keypoint():
     assert t[0, 8, 4] == 1.0 and t[2].max() == 0.0
     logits = torch.full((1, 3, 20, 30), -5.0)
     assert float(dt.focal_loss(logits, torch.from_numpy(t)[None])) > 1.0  # positives count
+
+
+def test_distractor_blobs_stay_away_from_the_keypoints(rng):
+    yy, xx = np.mgrid[0:200, 0:240]
+    img = (((xx // 8) + (yy // 8)) % 2 * 200).astype(np.uint8)[..., None].repeat(3, 2)
+    uv = np.array([[120.0, 100.0], [60.0, 50.0]])
+    out = dt.add_distractors(img, uv, np.array([True, True]), rng, 3, 10.0, 40.0)
+    changed = np.abs(out.astype(int) - img.astype(int)).sum(-1) > 0
+    assert changed.any()
+    d = np.min(np.hypot(xx[..., None] - uv[:, 0], yy[..., None] - uv[:, 1]), axis=-1)
+    assert not changed[d < 20].any()  # 40 px minus the largest blob half-diagonal
+    assert dt.add_distractors(img, uv, np.array([True, True]), rng, 0, 10.0, 40.0) is img

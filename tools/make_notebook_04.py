@@ -48,7 +48,8 @@ centres) in every condition; only the training images differ. Validation error (
 against the validation labels) is tracked during the refinement stage."""))
 cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, batch_coarse=P.batch_coarse,
                       batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
-                      val_every=max(1, P.refine_steps // 8), time_budget_s=P.time_budget_s)
+                      val_every=max(1, P.refine_steps // 8), time_budget_s=P.time_budget_s,
+                      distractors=P.distractors)
 models, histories = {}, {}
 for robot, conds in conditions.items():
     val = None

@@ -18,5 +18,6 @@ lr: 0.003
 coord_weight: 0.2
 time_budget_s: 600.0
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
+distractors: 0
 infer_frames: 200
 n_show: 8

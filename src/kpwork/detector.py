@@ -228,6 +228,37 @@ def augment(img: np.ndarray, uv: np.ndarray, rng: np.random.Generator, geometric
     return np.clip(x, 0, 255).astype(np.uint8), uv
 
 
+def add_distractors(img: np.ndarray, uv: np.ndarray, vis: np.ndarray, rng: np.random.Generator,
+                    n: int, side_px: float, min_dist_px: float) -> np.ndarray:
+    """Inpaint ``n`` marker-sized quadrilaterals away at random places near the keypoints but
+    at least ``min_dist_px`` from every keypoint (OpenCV TELEA).
+
+    A detector trained on inpainted images can learn that "an inpainted blob is a keypoint";
+    with blobs elsewhere too, only the robot's shape tells keypoints apart. Returns a copy.
+    """
+    pts = np.asarray(uv, float)[np.asarray(vis, bool)]
+    if n <= 0 or len(pts) == 0:
+        return img
+    H, W = img.shape[:2]
+    mask = np.zeros((H, W), np.uint8)
+    sq = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+    for _ in range(n):
+        for _ in range(20):
+            s = side_px * rng.uniform(0.8, 1.2) * 0.75  # half side of a 1.5x-scaled marker
+            c = pts[rng.integers(len(pts))] + rng.uniform(1.5, 4.0) * 2 * s * \
+                np.array([np.cos(a := rng.uniform(0, 2 * np.pi)), np.sin(a)])
+            if np.min(np.linalg.norm(pts - c, axis=1)) >= min_dist_px:
+                break
+        else:
+            continue
+        t = rng.uniform(0, np.pi / 2)
+        R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        cv2.fillPoly(mask, [np.round((c + s * sq @ R.T) * 16).astype(np.int32)], 255, shift=4)
+    if not mask.any():
+        return img
+    return cv2.inpaint(img, mask, 3, cv2.INPAINT_TELEA)
+
+
 # ---------------------------------------------------------------------- the detector
 class Detector:
     """The two trained stages; :meth:`predict` maps an RGB image to (K, 3) x, y, score."""
@@ -332,6 +363,8 @@ class TrainConfig:
     seed: int = 0
     val_every: int = 250
     time_budget_s: float = 1e9  # for both stages together; the steps split it
+    distractors: int = 0  # inpainted marker-sized blobs away from the keypoints, per sample
+    distractor_side_px: float = 30.0  # their side in original pixels
 
 
 def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.ndarray,
@@ -368,7 +401,10 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         idx = rng.integers(0, len(small), tcfg.batch_coarse)
         xs, ts = [], []
         for i in idx:
-            img, kp = augment(small[i], (uv[i] + 0.5) * s - 0.5, rng, max_shift_px=6 * s * 4)
+            kp_s = (uv[i] + 0.5) * s - 0.5
+            src = add_distractors(small[i], kp_s, vis[i], rng, tcfg.distractors,
+                                  tcfg.distractor_side_px * s, tcfg.distractor_side_px * s)
+            img, kp = augment(src, kp_s, rng, max_shift_px=6 * s * 4)
             xs.append(img)
             cells = ((kp + 0.5) - 0.5 * 2) / 2  # scaled pixels -> output cells
             ts.append(_gaussians((h // 2, w // 2), cells, vis[i], cfg.sigma_coarse))
@@ -404,6 +440,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         for i, k in sel:
             c = uv[i, k] + rng.uniform(-tcfg.shift_px, tcfg.shift_px, 2)
             win, o = _padded_window(images[i], c, S + 2 * pad)
+            win = add_distractors(win, uv[i] - o, vis[i], rng, tcfg.distractors,
+                                  tcfg.distractor_side_px, tcfg.distractor_side_px)
             img, kp = augment(win, uv[i] - o, rng, max_shift_px=0.0)
             x0 = pad + int(rng.integers(-2, 3))
             y0 = pad + int(rng.integers(-2, 3))

@@ -216,6 +216,7 @@
   coord_weight: {type: float, min: 0.0, max: 100.0, doc: "weight of the soft-argmax coordinate L1 (px)"}
   time_budget_s: {type: float, min: 1.0, doc: "training of one condition stops when its clock passes this"}
   oks_sigmas: {type: float_list, min: 0.0001, max: 1.0, doc: "per-keypoint COCO OKS sigmas (seed 002 edited them for its keypoints)"}
+  distractors: {type: int, min: 0, max: 20, doc: "inpainted marker-sized blobs added away from the keypoints per training sample (0: none)"}
   infer_frames: {type: int, min: 1, doc: "frames timed for infer_ms_per_frame (batch 1, 640x480)"}
   n_show: {type: int, min: 1, max: 40, doc: "images in the prediction grids"}
 
