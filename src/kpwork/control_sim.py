@@ -182,16 +182,18 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
     q, qd = q0.astype(float).copy(), np.zeros_like(q0, dtype=float)
     Q, S, M = [], [], []
     s_a, q_a = s0, q.copy()  # anchor of the next secant
+    stopped = False  # a safety stop: the estimate blew up (wild measurements); the run fails
     for k in range(n_steps):
         s = s0 if k == 0 else measure(q).ravel()
         t0 = time.perf_counter()
-        if np.linalg.norm(q - q_a) >= cfg.update_step_rad:
+        if not stopped and np.linalg.norm(q - q_a) >= cfg.update_step_rad:
             est.update(q - q_a, s - s_a)
             s_a, q_a = s, q.copy()
+        stopped = stopped or not np.all(np.isfinite(est.J)) or not np.all(np.isfinite(q))
         e = s - s_star
         ok = np.isfinite(e)
-        cmd = ctl.ibvs_velocity(est.J[ok], e[ok], cfg.gain, cfg.dq_max) if ok.sum() >= len(q) \
-            else np.zeros_like(q)
+        cmd = ctl.ibvs_velocity(est.J[ok], e[ok], cfg.gain, cfg.dq_max) \
+            if ok.sum() >= len(q) and not stopped else np.zeros_like(q)
         timer.s += time.perf_counter() - t0
         Q.append(q.copy())
         S.append(model(q)[0])
@@ -218,6 +220,7 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
                    # jitter pixel noise induces through the loop (notebook 07)
                    "success": bool(rms_end <= cfg.success_px),
                    "settled_2pct": bool(np.isfinite(m["settling_s"])),
+                   "safety_stop": stopped,
                    "initial_err_px": float(run.err_norm_px[0])}
     return run
 
