@@ -91,6 +91,7 @@ def vs_study(S: Setup, pairs, perception: cs.Perception, cfg: cs.VSConfig, rende
     """Run every (q0, q_ref) pair; one row per run, the runs, and frames per second of the
     loop (render + perceive + estimate + control), NaN when nothing was timed."""
     runs, rows = [], []
+    render = render or perception.needs_image  # a detector needs frames, whatever was asked
     ctx = PairRenderer(S.specs["panda"]) if render else None
     try:
         for i, (q0, qr) in enumerate(tqdm(pairs, desc=f"servo {label}", leave=False)):
@@ -141,6 +142,7 @@ def pid_study(S: Setup, pairs, perception: cs.Perception, variants: list[str], r
               ) -> tuple[pd.DataFrame, dict, float]:
     """Every pair under every variant; rows, runs keyed (variant, i), loop frames per second."""
     rows, runs = [], {}
+    render = render or perception.needs_image
     ctx = PairRenderer(S.specs["excavator"]) if render else None
     loop_s = frames = 0
     try:
