@@ -15,7 +15,6 @@ pixel.
 
 from __future__ import annotations
 
-import io
 import os
 import time
 from dataclasses import asdict, dataclass
@@ -28,7 +27,7 @@ from torch import nn
 from torch.nn import functional as F
 from tqdm.auto import tqdm
 
-from .io import atomic_write_bytes
+from . import nn as knn
 
 
 class DetectorError(ValueError):
@@ -266,8 +265,7 @@ class Detector:
     def __init__(self, cfg: DetectorConfig, coarse: CoarseNet, refine: RefineNet,
                  meta: dict | None = None, device: str = "auto") -> None:
         self.cfg = cfg
-        self.device = torch.device("cuda" if device == "auto" and torch.cuda.is_available()
-                                   else ("cpu" if device == "auto" else device))
+        self.device = knn.device(device)
         self.coarse = coarse.to(self.device).eval()
         self.refine = refine.to(self.device).eval()
         self.meta = meta or {}
@@ -330,17 +328,12 @@ class Detector:
         return self.predict_batch([image])[0]
 
     def save(self, path: str | Path) -> None:
-        buf = io.BytesIO()
-        torch.save({"config": asdict(self.cfg), "coarse": self.coarse.state_dict(),
-                    "refine": self.refine.state_dict(), "meta": self.meta}, buf)
-        atomic_write_bytes(Path(path), buf.getvalue())
+        knn.save_checkpoint(path, {"config": asdict(self.cfg), "coarse": self.coarse.state_dict(),
+                                   "refine": self.refine.state_dict(), "meta": self.meta})
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto") -> Detector:
-        path = Path(path)
-        if not path.exists():
-            raise DetectorError(f"no detector checkpoint at {path}")
-        ck = torch.load(path, map_location="cpu", weights_only=False)
+        ck = knn.load_checkpoint(path, DetectorError, "detector checkpoint")
         c = dict(ck["config"])
         c["image_hw"] = tuple(c["image_hw"])
         cfg = DetectorConfig(**c)
@@ -393,9 +386,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
 
     # stage 1: coarse heatmaps on the downscaled image
     net = det.coarse.train()
-    opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, tcfg.lr, total_steps=tcfg.coarse_steps,
-        pct_start=min(0.3, max(0.1, 3 / tcfg.coarse_steps)))
+    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.coarse_steps)
     s = cfg.coarse_scale
     for step in tqdm(range(tcfg.coarse_steps), desc="coarse", disable=not progress):
         idx = rng.integers(0, len(small), tcfg.batch_coarse)
@@ -426,9 +417,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
 
     # stage 2: refinement on full-resolution crops around (shifted) true keypoints
     net = det.refine.train()
-    opt = torch.optim.AdamW(net.parameters(), lr=tcfg.lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, tcfg.lr, total_steps=tcfg.refine_steps,
-        pct_start=min(0.3, max(0.1, 3 / tcfg.refine_steps)))
+    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.refine_steps)
     S = cfg.crop_px
     pairs = np.argwhere(vis)  # (M, 2) image, keypoint
     if len(pairs) == 0:

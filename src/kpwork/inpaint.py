@@ -12,7 +12,6 @@ marker-free renders, which is what seed 000 did to adapt big-lama to its robot.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -26,7 +25,7 @@ from torch import nn
 from torch.nn import functional as F
 from tqdm.auto import tqdm
 
-from .io import atomic_write_bytes
+from . import nn as knn
 
 METHODS = ("telea", "ns", "learned")
 
@@ -208,12 +207,6 @@ class InpaintNet(nn.Module):
         return torch.sigmoid(self.out(z))
 
 
-def _device(device: str = "auto") -> torch.device:
-    if device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
-
-
 def _to_input(img: np.ndarray, m: np.ndarray) -> torch.Tensor:
     """(N, h, w, 3) uint8 and (N, h, w) bool -> (N, 4, h, w) float: masked RGB - 0.5, mask."""
     x = torch.from_numpy(img).float().div_(255.0).permute(0, 3, 1, 2)  # (N, 3, h, w)
@@ -261,7 +254,7 @@ class LearnedInpainter:
 
     def __init__(self, net: InpaintNet, cfg: NetConfig, device: str = "auto",
                  meta: dict | None = None) -> None:
-        self.device = _device(device)
+        self.device = knn.device(device)
         self.net = net.to(self.device).eval()
         self.cfg = cfg
         self.meta = meta or {}
@@ -286,19 +279,12 @@ class LearnedInpainter:
         return out
 
     def save(self, path: str | Path) -> None:
-        import io
-
-        buf = io.BytesIO()
-        torch.save({"config": asdict(self.cfg), "state_dict": self.net.state_dict(),
-                    "meta": self.meta}, buf)
-        atomic_write_bytes(Path(path), buf.getvalue())
+        knn.save_checkpoint(path, {"config": asdict(self.cfg),
+                                   "state_dict": self.net.state_dict(), "meta": self.meta})
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto") -> LearnedInpainter:
-        path = Path(path)
-        if not path.exists():
-            raise InpaintError(f"no inpainting model at {path}")
-        ck = torch.load(path, map_location="cpu", weights_only=False)
+        ck = knn.load_checkpoint(path, InpaintError, "inpainting model")
         cfg = NetConfig(**ck["config"])
         net = InpaintNet(cfg)
         net.load_state_dict(ck["state_dict"])
@@ -381,11 +367,9 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(os.cpu_count() or 1)
     rng = np.random.default_rng(cfg.seed)
-    dev = _device(device)
+    dev = knn.device(device)
     net = InpaintNet(net_cfg).to(dev)
-    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.steps,
-        pct_start=min(0.3, max(0.1, 3 / cfg.steps)))
+    opt, sched = knn.optimiser(net.parameters(), cfg.lr, cfg.steps)
     S, c = patches.shape[1], net_cfg.crop_px
     vrng = np.random.default_rng(cfg.seed + 1)
     o = (val_patches.shape[1] - c) // 2  # fixed centre crops and masks: a comparable curve
@@ -435,7 +419,3 @@ def _val_l1(net, img, m, dev) -> float:
     net.eval()
     pred = net(_to_input(img, m).to(dev)).permute(0, 2, 3, 1).cpu().numpy() * 255
     return float(np.abs(pred - img.astype(np.float32))[m].mean())
-
-
-def save_json(path: Path, doc: dict) -> None:
-    atomic_write_bytes(Path(path), json.dumps(doc, indent=1).encode())
