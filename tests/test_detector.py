@@ -85,3 +85,56 @@ def test_distractor_blobs_stay_away_from_the_keypoints(rng):
     d = np.min(np.hypot(xx[..., None] - uv[:, 0], yy[..., None] - uv[:, 1]), axis=-1)
     assert not changed[d < 20].any()  # 40 px minus the largest blob half-diagonal
     assert dt.add_distractors(img, uv, np.array([True, True]), rng, 0, 10.0, 40.0) is img
+
+
+def test_hole_crop_hides_a_footprint_wherever_the_point_lies_within_rho(rng):
+    """The property hole mode rests on: two images that differ only inside a marker's
+    footprint give the refinement identical inputs, for any estimate within rho."""
+    cfg = dt.DetectorConfig(n_keypoints=1, image_hw=(160, 200), hole=True,
+                            hole_radius_px=(14.0,), crop_px=96, refine_scale=0.5,
+                            refine_head="regress")
+    det = dt.Detector.new(cfg)
+    clean = rng.integers(0, 255, (160, 200, 3)).astype(np.uint8)
+    marked = clean.copy()
+    uv = np.array([101.3, 77.8])
+    yy, xx = np.mgrid[0:160, 0:200]
+    marked[np.hypot(xx - uv[0], yy - uv[1]) <= 14.0] = 0  # the footprint, radius 14
+    rho = 6.0
+    for _ in range(20):
+        est = uv + rng.uniform(-rho, rho, 2) / np.sqrt(2)
+        a, oa = dt.hole_crop(clean, est, est[None], det.hole_radii(rho)[:1], 96, 0.5)
+        b, ob = dt.hole_crop(marked, est, est[None], det.hole_radii(rho)[:1], 96, 0.5)
+        assert a.shape == (4, 48, 48) and (oa == ob).all()
+        np.testing.assert_array_equal(a, b)
+        assert 0 < a[3].mean() < 0.5 and (a[:3][:, a[3] > 0] == 0).all()
+    # a hole smaller than the footprint lets the marker through
+    a, _ = dt.hole_crop(clean, uv, uv[None], np.array([8.0]), 96, 0.5)
+    b, _ = dt.hole_crop(marked, uv, uv[None], np.array([8.0]), 96, 0.5)
+    assert not np.array_equal(a, b)
+
+
+def test_hole_crop_cell_coordinates():
+    img = np.zeros((100, 120, 3), np.uint8)
+    img[40:42, 60:62] = 255  # a 2x2 block centred on pixel (60.5, 40.5)
+    x, o = dt.hole_crop(img, np.array([59.0, 45.0]), np.zeros((0, 2)), np.zeros(0), 32, 0.5)
+    i, j = np.unravel_index(np.argmax(x[0]), x[0].shape)
+    # cell (j, i) has its centre at o + (cell + 0.5) / scale - 0.5
+    np.testing.assert_allclose(o + (np.array([j, i]) + 0.5) / 0.5 - 0.5, [60.5, 40.5])
+    assert x[3].sum() == 0
+
+
+def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
+    img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
+    for head in ("regress", "heatmap"):
+        cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8,
+                                refine_width=8, crop_px=64, hole=True, hole_radius_px=(6.0, 7.0),
+                                hole_rho_px=(8.0, 2.0), refine_scale=0.5, refine_head=head)
+        det = dt.Detector.new(cfg)
+        p = det.predict(img)
+        assert p.shape == (2, 3) and np.isfinite(p).all()
+        det.save(tmp_path / f"{head}.pt")
+        np.testing.assert_allclose(dt.Detector.load(tmp_path / f"{head}.pt").predict(img), p)
+    with pytest.raises(dt.DetectorError, match="hole_radius_px"):
+        dt.Detector.new(dt.DetectorConfig(n_keypoints=2, hole=True, hole_radius_px=(6.0,)))
+    with pytest.raises(dt.DetectorError, match="refine_head"):
+        dt.Detector.new(dt.DetectorConfig(refine_head="regress"))

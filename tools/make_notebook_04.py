@@ -19,10 +19,21 @@ renders against the *exact* projections of the 3D marker centres:
 * `telea`: OpenCV-inpainted; `learned`: inpainted by stage 03's network;
 * `clean`: the paired clean renders, an oracle no real experiment has.
 
-The detector (`kpwork.detector`) is a two-stage heatmap network sized for a CPU and trained
-from scratch: a coarse net on the image at 1/4 scale finds each keypoint within a few pixels and
-scores it; a refinement net on a full-resolution crop around each estimate gives a sub-pixel
-position by soft-argmax (integral regression). Every error is in pixels of the 640×480 image."""))
+The detector (`kpwork.detector`) is a two-stage network sized for a CPU and trained from
+scratch: a coarse heatmap net on the image at 1/4 scale finds each keypoint within a few pixels
+and scores it; a refinement net on a crop around each estimate gives the sub-pixel position.
+Every error is in pixels of the 640×480 image.
+
+`refine_mode` chooses what the refinement may look at:
+
+* `plain`: the whole crop (heatmap and soft-argmax). Whatever marks the keypoint in the
+  training images (the marker, or the inpainter's fill, which sits exactly on it) is the
+  easiest cue, and on a robot without markers it is gone.
+* `hole`: a disc around every current estimate is blanked, wide enough to hide the marker's
+  inpainting mask wherever the true point lies within `rho` of the estimate; passes with a
+  shrinking `rho` (`hole_rho_px`) walk the estimate in. Outside the mask a marker image, an
+  inpainted one and a clean render are the same pixels, so the training and test pictures
+  are drawn from the same distribution: only the robot around the point can be learned."""))
 cells.append(params_cell(STEM))
 cells.append(code("""import time
 import numpy as np
@@ -57,8 +68,12 @@ for robot, conds in conditions.items():
         imgs, uv, vis = ks.load_labelled(data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"), "train", P.max_train_images)
         if val is None:
             val = ks.load_labelled(data[robot], data[robot] / "val" / "clean", "val", P.max_val_images)
+        hole = P.refine_mode == "hole"
         cfg = dt.DetectorConfig(n_keypoints=uv.shape[1], image_hw=imgs.shape[1:3], coarse_scale=P.coarse_scale,
-                                coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px)
+                                coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px,
+                                hole=hole, hole_radius_px=tuple(ks.footprint_radius(data[robot])) if hole else (),
+                                hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
+                                refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap")
         models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg,
                                                               checkpoint=model_dir / f"detector_{robot}_{cond}.pt")
         print(f"{robot}/{cond}: {len(imgs)} images, {models[robot, cond].meta['train_s']:.0f} s")
@@ -79,6 +94,20 @@ for (robot, cond), det in models.items():
     rows.append({"robot": robot, "condition": cond, **ks.evaluate(pred, uv, vis, wh, ks.truth_coco(data[robot], "test", recs), ids, sigmas)})
 table = pd.DataFrame(rows).set_index(["robot", "condition"])
 table[["err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "pck02", "pdj005", "oks_ap", "oks_ap50", "oks_ap75"]].round(4)"""))
+cells.append(md("""### Does the detector read the robot, or the marks on its training images?
+
+Each model on 100 of its own training images and on the paired clean renders of the same
+configurations, against the same labels. A gap means the model relies on something the clean
+robot does not show."""))
+cells.append(code("""gap_rows = []
+for (robot, cond), det in models.items():
+    own = ks.load_labelled(data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"), "train", 100)
+    cln = ks.load_labelled(data[robot], data[robot] / "train" / "clean", "train", 100)
+    e_own = km.error_summary(km.pixel_errors(det.predict_batch(own[0]), own[1], own[2]))["err_mean_px"]
+    e_cln = km.error_summary(km.pixel_errors(det.predict_batch(cln[0]), cln[1], cln[2]))["err_mean_px"]
+    gap_rows.append({"robot": robot, "condition": cond, "train_err_own_images_px": e_own, "train_err_clean_renders_px": e_cln})
+gaps = pd.DataFrame(gap_rows).set_index(["robot", "condition"])
+gaps.round(3)"""))
 cells.append(md("""Per keypoint, for each Panda condition:"""))
 cells.append(code("""names = ks.load_manifest(data["panda"])["keypoint_names"]
 pd.concat({c: km.keypoint_table(km.pixel_errors(preds["panda", c], truth["panda"][1], truth["panda"][2]), names)
@@ -133,6 +162,10 @@ for (robot, cond), r in table.iterrows():
 for (robot, cond), det in models.items():
     suffix = cond if robot == "panda" else f"{cond}_{robot}"
     metrics[f"train_s_{suffix}"] = det.meta["train_s"]
+for (robot, cond), r in gaps.iterrows():
+    suffix = cond if robot == "panda" else f"{cond}_{robot}"
+    metrics[f"train_err_own_px_{suffix}"] = float(r.train_err_own_images_px)
+    metrics[f"train_err_clean_px_{suffix}"] = float(r.train_err_clean_renders_px)
 metrics["train_s_per_condition"] = float(max(d.meta["train_s"] for d in models.values()))
 metrics["infer_ms_per_frame"] = infer_ms
 metrics.update({f"eval20_{k}": v for k, v in e_err.items()})

@@ -19,5 +19,9 @@ coord_weight: 0.2
 time_budget_s: 7200.0
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
 distractors: 0
+refine_mode: plain
+refine_head: regress
+refine_scale: 0.5
+hole_rho_px: "16, 6, 2"
 infer_frames: 200
 n_show: 8

@@ -43,7 +43,17 @@ class DetectorConfig:
     refine_width: int = 16
     crop_px: int = 48
     sigma_coarse: float = 1.0  # heatmap target sigma, in coarse output cells
-    sigma_refine: float = 1.5  # ... in pixels
+    sigma_refine: float = 1.5  # ... in refine cells (pixels at refine_scale 1)
+    # context refinement ("hole" mode): the refine net sees its crop with a disc blanked out
+    # around every keypoint estimate, large enough to hide the marker's footprint (the
+    # inpainting mask) wherever the true point lies within rho of the estimate. Outside the
+    # footprint a marker image, an inpainted one and a clean one are the same pixels, so the
+    # net can only learn the robot around the point, never the marker or its inpainted fill.
+    hole: bool = False
+    hole_radius_px: tuple = ()  # per keypoint: the largest footprint half-extent in training
+    hole_rho_px: tuple = (24.0, 8.0, 3.0)  # assumed estimate error per refinement pass
+    refine_scale: float = 1.0  # the refine crop is resized by this before the net
+    refine_head: str = "heatmap"  # hole mode: "heatmap" or "regress" (offset from the centre)
 
 
 def _block(i: int, o: int, s: int = 1) -> nn.Sequential:
@@ -81,11 +91,12 @@ class CoarseNet(nn.Module):
 
 
 class RefineNet(nn.Module):
-    """(B, 3, S, S) crops -> (B, K, S, S) full-resolution heatmap logits; S multiple of 8."""
+    """(B, C, S, S) crops -> (B, K, S, S) heatmap logits; S multiple of 8. C is 3 (RGB) or 4
+    (RGB with holes, and the hole mask)."""
 
-    def __init__(self, k: int, c: int = 16) -> None:
+    def __init__(self, k: int, c: int = 16, in_ch: int = 3) -> None:
         super().__init__()
-        self.e0 = nn.Sequential(_block(3, c), _block(c, c))
+        self.e0 = nn.Sequential(_block(in_ch, c), _block(c, c))
         self.e1 = nn.Sequential(_block(c, 2 * c, 2), _block(2 * c, 2 * c))
         self.e2 = nn.Sequential(_block(2 * c, 4 * c, 2), _block(4 * c, 4 * c))
         self.e3 = nn.Sequential(_block(4 * c, 4 * c, 2), _block(4 * c, 4 * c))
@@ -105,6 +116,29 @@ class RefineNet(nn.Module):
         z = self.d1(torch.cat([b, up(z, size=b.shape[-2:], mode="bilinear")], 1))
         z = self.d0(torch.cat([a, up(z, size=a.shape[-2:], mode="bilinear")], 1))
         return self.head(z)
+
+
+class ContextNet(nn.Module):
+    """(B, 4, S, S) hole crops -> (B, K, 2) offset (x, y) of each keypoint from the crop's
+    centre, in cells. A heatmap must put its peak inside the blank disc, far from any
+    feature; a regression from the flattened context map reads the geometry around the disc
+    as a whole. S a multiple of 32."""
+
+    def __init__(self, k: int, c: int = 16, size: int = 96) -> None:
+        super().__init__()
+        self.k = k
+        self.enc = nn.Sequential(_block(4, c), _block(c, c, 2), _block(c, 2 * c),
+                                 _block(2 * c, 2 * c, 2), _block(2 * c, 4 * c),
+                                 _block(4 * c, 4 * c, 2), _block(4 * c, 4 * c),
+                                 _block(4 * c, 4 * c, 2), _block(4 * c, 4 * c, 2))
+        n = 4 * c * (size // 32) ** 2
+        self.fc = nn.Sequential(nn.Flatten(), nn.Linear(n, 256), nn.ReLU(inplace=True),
+                                nn.Linear(256, 2 * k))
+        nn.init.zeros_(self.fc[-1].weight)
+        nn.init.zeros_(self.fc[-1].bias)  # start at "the estimate is right"
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.fc(self.enc(x)).reshape(len(x), self.k, 2)
 
 
 # ---------------------------------------------------------------------- coordinates
@@ -258,6 +292,33 @@ def add_distractors(img: np.ndarray, uv: np.ndarray, vis: np.ndarray, rng: np.ra
     return cv2.inpaint(img, mask, 3, cv2.INPAINT_TELEA)
 
 
+# ---------------------------------------------------------------------- context crops
+def hole_crop(img: np.ndarray, centre: np.ndarray, holes: np.ndarray, radii: np.ndarray,
+              crop_px: int, scale: float):
+    """The refine input of hole mode: a ``crop_px`` window of ``img`` centred on ``centre``
+    (replicated past the border), resized by ``scale``, with discs of ``radii`` (pixels) at
+    ``holes`` (J, 2) blanked. Returns ((4, s, s) float32: RGB in [-1, 1] and 0 in the holes,
+    then the hole mask), the window's top-left corner in image pixels).
+
+    Cell i of the result has its centre at original pixel o + (i + 0.5) / scale - 0.5. The
+    discs are drawn on the cell grid with the cell's own extent added to the radius, so that
+    no pixel of a covered footprint leaks into a cell through the resize.
+    """
+    win, o = _padded_window(img, centre, crop_px)
+    s = int(round(crop_px * scale))
+    if s != crop_px:
+        win = cv2.resize(win, (s, s), interpolation=cv2.INTER_AREA)
+    x = win.astype(np.float32).transpose(2, 0, 1) / 127.5 - 1.0
+    cells = (np.asarray(holes, float) - o + 0.5) * scale - 0.5  # (J, 2)
+    r = np.asarray(radii, float) * scale + 0.75  # + half a cell's diagonal
+    g = np.arange(s, dtype=np.float32)
+    d2 = (g[None, None, :] - cells[:, 0, None, None]) ** 2 + \
+         (g[None, :, None] - cells[:, 1, None, None]) ** 2  # (J, s, s)
+    m = (d2 <= (r ** 2)[:, None, None]).any(0) if len(cells) else np.zeros((s, s), bool)
+    x[:, m] = 0.0
+    return np.concatenate([x, m[None].astype(np.float32)]), o
+
+
 # ---------------------------------------------------------------------- the detector
 class Detector:
     """The two trained stages; :meth:`predict` maps an RGB image to (K, 3) x, y, score."""
@@ -272,8 +333,23 @@ class Detector:
 
     @classmethod
     def new(cls, cfg: DetectorConfig) -> Detector:
-        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width),
-                   RefineNet(cfg.n_keypoints, cfg.refine_width))
+        if cfg.hole and len(cfg.hole_radius_px) != cfg.n_keypoints:
+            raise DetectorError(f"hole mode needs one hole_radius_px per keypoint "
+                                f"({cfg.n_keypoints}), got {cfg.hole_radius_px}")
+        if cfg.hole and cfg.refine_head == "regress":
+            refine = ContextNet(cfg.n_keypoints, cfg.refine_width,
+                                int(round(cfg.crop_px * cfg.refine_scale)))
+        elif cfg.refine_head == "heatmap":
+            refine = RefineNet(cfg.n_keypoints, cfg.refine_width, 4 if cfg.hole else 3)
+        else:
+            raise DetectorError(f"refine_head {cfg.refine_head!r}: 'heatmap', or 'regress' "
+                                "with hole mode")
+        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width), refine)
+
+    def hole_radii(self, rho: float) -> np.ndarray:
+        """(K,) hole radius per keypoint for an estimate error up to ``rho`` pixels (the
+        footprint may also grow by the training augmentation's scale, 6 %)."""
+        return 1.08 * np.asarray(self.cfg.hole_radius_px, float) + rho + 1.0
 
     def _check(self, img: np.ndarray) -> None:
         if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
@@ -308,6 +384,11 @@ class Detector:
         small = np.stack([self.downscale(i) for i in imgs])
         logits = self.coarse(_to_tensor(small).to(self.device)).cpu().numpy()  # (B, K, h, w)
         out = np.zeros((len(imgs), K, 3))
+        if self.cfg.hole:
+            for b in range(len(imgs)):
+                cells, out[b, :, 2] = local_peak(logits[b])
+                out[b, :, :2] = coarse_cell_to_px(self.cfg, cells)
+            return self._refine_holes(imgs, out)
         crops, origins = [], []
         for b, img in enumerate(imgs):
             cells, score = local_peak(logits[b])
@@ -321,6 +402,33 @@ class Detector:
         own = r[torch.arange(len(crops)), k_idx]  # (B*K, S, S): keypoint k's map in crop k
         xy = local_soft_argmax(own).cpu().numpy()  # (B*K, 2)
         out[:, :, :2] = xy.reshape(len(imgs), K, 2) + np.concatenate(origins).reshape(-1, K, 2)
+        return out
+
+    @torch.no_grad()
+    def _refine_holes(self, imgs: list[np.ndarray], out: np.ndarray) -> np.ndarray:
+        """Hole-mode refinement passes over ``out`` (B, K, 3) coarse estimates, in place: each
+        pass crops around every estimate with every confident estimate blanked out."""
+        K, sc = self.cfg.n_keypoints, self.cfg.refine_scale
+        for rho in self.cfg.hole_rho_px:
+            radii = self.hole_radii(rho)
+            xs, origins = [], []
+            for b, img in enumerate(imgs):
+                keep = out[b, :, 2] >= 0.3
+                for k in range(K):
+                    sel = keep.copy()
+                    sel[k] = True
+                    x, o = hole_crop(img, out[b, k, :2], out[b, sel, :2], radii[sel],
+                                     self.cfg.crop_px, sc)
+                    xs.append(x)
+                    origins.append(o)
+            r = self.refine(torch.from_numpy(np.stack(xs)).to(self.device))
+            own = r[torch.arange(len(xs)), torch.arange(len(xs)) % K]
+            if self.cfg.refine_head == "regress":
+                xy = own.cpu().numpy() + (r.shape[-1] if r.ndim == 4 else xs[0].shape[-1]) / 2 - 0.5
+            else:
+                xy = local_soft_argmax(own).cpu().numpy()
+            uv = (xy + 0.5) / sc - 0.5 + np.array(origins)
+            out[:, :, :2] = uv.reshape(len(imgs), K, 2)
         return out
 
     def predict(self, image: np.ndarray) -> np.ndarray:
@@ -416,6 +524,95 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     det.coarse.eval()
 
     # stage 2: refinement on full-resolution crops around (shifted) true keypoints
+    if cfg.hole:
+        _train_refine_holes(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng,
+                            history, t0, progress)
+    else:
+        _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history,
+                      t0, progress)
+    det.refine.eval()
+    det.meta = {"train": asdict(tcfg), "train_s": time.perf_counter() - t0,
+                "coarse_steps_done": sum(h["stage"] == "coarse" for h in history),
+                "refine_steps_done": sum(h["stage"] == "refine" for h in history),
+                "n_train": int(len(images))}
+    if checkpoint is not None:
+        det.save(checkpoint)
+    return det, history
+
+
+def _refine_step(det, net, opt, sched, x, tgt, kk, cs, tcfg, scale: float = 1.0):
+    """One refinement step: focal loss on the heatmaps plus L1 on keypoint kk's soft-argmax
+    (cs: the true positions in cells); returns (loss, coordinate error in original px)."""
+    dev = det.device
+    logits = net(x.to(dev))  # (B, K, S, S), or (B, K, 2) for a regression head
+    own = logits[torch.arange(len(kk)), torch.as_tensor(kk)]  # (B, S, S)
+    if logits.ndim == 3:  # regression: offsets from the crop's centre cell
+        xy = own + (x.shape[-1] / 2 - 0.5)
+        coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean() / scale
+        loss = coord
+    else:
+        xy = local_soft_argmax(own)
+        coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean() / scale
+        loss = focal_loss(logits, tgt.to(dev)) + tcfg.coord_weight * coord
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    opt.step()
+    sched.step()
+    return loss.item(), coord.item()
+
+
+def _train_refine_holes(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history,
+                        t0, progress):
+    """Hole-mode refinement: each sample is a crop centred on an estimate drawn uniformly in
+    a disc of radius rho around the true point (rho log-uniform over the pass schedule's
+    range), every visible keypoint blanked by a disc of ``hole_radii(rho)`` around its own
+    such estimate - the same picture the detector makes at test time, whatever the images'
+    markers looked like."""
+    cfg = det.cfg
+    net = det.refine.train()
+    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.refine_steps)
+    S, sc = cfg.crop_px, cfg.refine_scale
+    rho_lo, rho_hi = min(cfg.hole_rho_px), max(cfg.hole_rho_px)
+    n_cells = int(round(S * sc))
+    pairs = np.argwhere(vis)
+    if len(pairs) == 0:
+        raise DetectorError("no visible keypoint in the training set")
+    pad = int(np.ceil(rho_hi)) + 4
+    for step in tqdm(range(tcfg.refine_steps), desc="refine", disable=not progress):
+        sel = pairs[rng.integers(0, len(pairs), tcfg.batch_refine)]
+        xs, ts, kk, cs = [], [], [], []
+        for i, k in sel:
+            rho = float(np.exp(rng.uniform(np.log(rho_lo), np.log(rho_hi))))
+            win, o = _padded_window(images[i], uv[i, k], S + 2 * pad)
+            img, kp = augment(win, uv[i] - o, rng, max_shift_px=0.0)
+            a = rng.uniform(0, 2 * np.pi, len(kp))
+            est = kp + (rho * np.sqrt(rng.uniform(0, 1, len(kp))))[:, None] * \
+                np.stack([np.cos(a), np.sin(a)], 1)
+            x, oc = hole_crop(img, est[k], est[vis[i]], det.hole_radii(rho)[vis[i]], S, sc)
+            local = (kp - oc + 0.5) * sc - 0.5  # cells
+            inside = (local >= 0).all(1) & (local <= n_cells - 1).all(1) & vis[i]
+            own = np.zeros(len(kp), bool)
+            own[k] = True
+            xs.append(x)
+            ts.append(_gaussians((n_cells, n_cells), local, inside & own, cfg.sigma_refine))
+            kk.append(k)
+            cs.append(local[k])
+        loss, coord = _refine_step(det, net, opt, sched, torch.from_numpy(np.stack(xs)),
+                                   torch.from_numpy(np.stack(ts)), kk, cs, tcfg, sc)
+        rec = {"stage": "refine", "step": step, "loss": loss, "coord_err_px": coord,
+               "elapsed_s": time.perf_counter() - t0}
+        if (step + 1) % tcfg.val_every == 0 or step == tcfg.refine_steps - 1:
+            det.refine.eval()
+            rec["val_err_px"] = _val_full(det, val_images, val_uv, val_vis)
+            net.train()
+        history.append(rec)
+        if rec["elapsed_s"] > tcfg.time_budget_s:
+            break
+
+
+def _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history, t0,
+                  progress):
+    cfg = det.cfg
     net = det.refine.train()
     opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.refine_steps)
     S = cfg.crop_px
@@ -441,18 +638,10 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
             ts.append(_gaussians((S, S), local, inside, cfg.sigma_refine))
             kk.append(k)
             cs.append(local[k])
-        logits = net(_to_tensor(np.stack(xs)).to(dev))  # (B, K, S, S)
-        tgt = torch.from_numpy(np.stack(ts)).to(dev)
-        own = logits[torch.arange(len(kk)), torch.as_tensor(kk)]  # (B, S, S)
-        xy = local_soft_argmax(own)
-        coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean()
-        loss = focal_loss(logits, tgt) + tcfg.coord_weight * coord
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-        rec = {"stage": "refine", "step": step, "loss": loss.item(),
-               "coord_err_px": coord.item(), "elapsed_s": time.perf_counter() - t0}
+        loss, coord = _refine_step(det, net, opt, sched, _to_tensor(np.stack(xs)),
+                                   torch.from_numpy(np.stack(ts)), kk, cs, tcfg)
+        rec = {"stage": "refine", "step": step, "loss": loss, "coord_err_px": coord,
+               "elapsed_s": time.perf_counter() - t0}
         if (step + 1) % tcfg.val_every == 0 or step == tcfg.refine_steps - 1:
             det.refine.eval()
             rec["val_err_px"] = _val_full(det, val_images, val_uv, val_vis)
@@ -460,14 +649,6 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         history.append(rec)
         if rec["elapsed_s"] > tcfg.time_budget_s:
             break
-    det.refine.eval()
-    det.meta = {"train": asdict(tcfg), "train_s": time.perf_counter() - t0,
-                "coarse_steps_done": sum(h["stage"] == "coarse" for h in history),
-                "refine_steps_done": sum(h["stage"] == "refine" for h in history),
-                "n_train": int(len(images))}
-    if checkpoint is not None:
-        det.save(checkpoint)
-    return det, history
 
 
 def _padded_window(img: np.ndarray, centre: np.ndarray, size: int):

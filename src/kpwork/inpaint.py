@@ -265,17 +265,24 @@ class LearnedInpainter:
         m = np.asarray(mask) > 0
         out = image.copy()
         wins = crop_windows(m, self.cfg.crop_px)
-        by_size: dict[int, list] = {}
-        for w in wins:
-            by_size.setdefault(w[2], []).append(w)
-        for size, ws in by_size.items():  # one batch per crop size
-            imgs = np.stack([image[y:y + size, x:x + size] for x, y, _ in ws])
-            ms = np.stack([m[y:y + size, x:x + size] for x, y, _ in ws])
-            pred = self.net(_to_input(imgs, ms).to(self.device))  # (N, 3, s, s)
-            pred = (pred.permute(0, 2, 3, 1).cpu().numpy() * 255).round().clip(0, 255)
-            for (x, y, _), p, mm in zip(ws, pred.astype(np.uint8), ms, strict=True):
-                region = out[y:y + size, x:x + size]
-                region[mm] = p[mm]
+        if not wins:
+            return out
+        # one batch per image: every window grown to the largest one about its centre (a
+        # batch per size cost twice the time in small convolutions on a CPU)
+        H, W = m.shape
+        size = max(w[2] for w in wins)
+        ws = [(int(np.clip(x + (s - size) // 2, 0, W - size)),
+               int(np.clip(y + (s - size) // 2, 0, H - size)), size) for x, y, s in wins]
+        imgs = np.stack([image[y:y + size, x:x + size] for x, y, _ in ws])
+        ms = np.stack([m[y:y + size, x:x + size] for x, y, _ in ws])
+        pred = self.net(_to_input(imgs, ms).to(self.device))  # (N, 3, s, s)
+        pred = (pred.permute(0, 2, 3, 1).cpu().numpy() * 255).round().clip(0, 255)
+        for (x, y, _), (x0, y0, s0), p, mm in zip(ws, wins, pred.astype(np.uint8), ms,
+                                                  strict=True):
+            own = np.zeros_like(mm)  # paste only inside the window's own (ungrown) extent
+            own[y0 - y:y0 - y + s0, x0 - x:x0 - x + s0] = True
+            region = out[y:y + size, x:x + size]
+            region[mm & own] = p[mm & own]
         return out
 
     def save(self, path: str | Path) -> None:

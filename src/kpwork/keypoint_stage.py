@@ -50,6 +50,24 @@ def load_labelled(dataset: Path, images: Path, split: str, limit: int | None = N
     return np.stack(imgs), np.stack(uv), np.stack(vis)
 
 
+def footprint_radius(dataset: Path, split: str = "train") -> np.ndarray:
+    """(K,) per keypoint, the largest distance from a label to the edge of its marker's
+    inpainting mask (the marker's detected corners scaled by the dataset's ``mask_scale``
+    about its centre) over the split: what a hole-mode detector must blank out."""
+    man = load_manifest(dataset)
+    scale = float(man["identity"]["config"]["mask_scale"])
+    K = len(man["keypoint_names"])
+    r = np.zeros(K)
+    for rec in man["images"][split]:
+        for k, m in enumerate(rec["markers"]):
+            if m["detected"]:
+                c = np.asarray(m["corners_px"], float)
+                r[k] = max(r[k], scale * np.linalg.norm(c - np.asarray(m["uv"]), axis=1).max())
+    if not (r > 0).all():
+        raise DatasetError(f"{dataset}: split {split!r} has a keypoint never detected: {r}")
+    return r
+
+
 def load_truth(dataset: Path, split: str, limit: int | None = None):
     """Clean images of a split and the truth: (images, uv_true (N, K, 2), visible (N, K),
     robot bounding box (N, 2) w, h, image ids, records)."""

@@ -207,7 +207,7 @@
   coarse_scale: {type: float, min: 0.1, max: 1.0, doc: "input scale of the coarse stage"}
   coarse_width: {type: int, min: 4, max: 128, doc: "channels of the coarse net's first stage"}
   refine_width: {type: int, min: 4, max: 128, doc: "channels of the refinement net's first stage"}
-  crop_px: {type: int, min: 16, max: 256, doc: "side of the full-resolution refinement crops (multiple of 8)"}
+  crop_px: {type: int, min: 16, max: 512, doc: "side of the full-resolution refinement crops (multiple of 8; in hole mode times refine_scale a multiple of 32)"}
   coarse_steps: {type: int, min: 1, doc: "optimiser steps of the coarse stage"}
   refine_steps: {type: int, min: 1, doc: "optimiser steps of the refinement stage"}
   batch_coarse: {type: int, min: 1, max: 512, doc: "images per coarse step"}
@@ -217,6 +217,10 @@
   time_budget_s: {type: float, min: 1.0, doc: "training of one condition stops when its clock passes this"}
   oks_sigmas: {type: float_list, min: 0.0001, max: 1.0, doc: "per-keypoint COCO OKS sigmas (seed 002 edited them for its keypoints)"}
   distractors: {type: int, min: 0, max: 20, doc: "inpainted marker-sized blobs added away from the keypoints per training sample (0: none)"}
+  refine_mode: {type: str, choices: [plain, hole], doc: "plain: the refinement sees the whole crop; hole: a disc hiding every marker's footprint is blanked around each estimate (train and test)"}
+  refine_head: {type: str, choices: [heatmap, regress], doc: "hole mode: heatmap soft-argmax, or regression of the offset from the crop centre"}
+  refine_scale: {type: float, min: 0.1, max: 1.0, doc: "hole mode: the refinement crop is resized by this"}
+  hole_rho_px: {type: float_list, min: 0.5, max: 64.0, doc: "hole mode: estimate error assumed by each refinement pass (training draws it log-uniformly in their range)"}
   infer_frames: {type: int, min: 1, doc: "frames timed for infer_ms_per_frame (batch 1, 640x480)"}
   n_show: {type: int, min: 1, max: 40, doc: "images in the prediction grids"}
 
