@@ -134,6 +134,17 @@ def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
         assert p.shape == (2, 3) and np.isfinite(p).all()
         det.save(tmp_path / f"{head}.pt")
         np.testing.assert_allclose(dt.Detector.load(tmp_path / f"{head}.pt").predict(img), p)
+    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
+                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
+                            refine_scale=0.5, refine_head="regress", wide_crop_px=128,
+                            wide_scale=0.25, wide_rho_px=(16.0, 8.0))
+    det = dt.Detector.new(cfg)
+    assert [s[0] for s in det.hole_stages()] == ["wide", "refine"]
+    p = det.predict(img)
+    det.save(tmp_path / "wide.pt")
+    np.testing.assert_allclose(dt.Detector.load(tmp_path / "wide.pt").predict(img), p)
+    with pytest.raises(dt.DetectorError, match="wide stage"):
+        dt.Detector.new(dt.DetectorConfig(wide_crop_px=128, wide_rho_px=(8.0,)))
     with pytest.raises(dt.DetectorError, match="hole_radius_px"):
         dt.Detector.new(dt.DetectorConfig(n_keypoints=2, hole=True, hole_radius_px=(6.0,)))
     with pytest.raises(dt.DetectorError, match="refine_head"):

@@ -33,7 +33,10 @@ Every error is in pixels of the 640×480 image.
   inpainting mask wherever the true point lies within `rho` of the estimate; passes with a
   shrinking `rho` (`hole_rho_px`) walk the estimate in. Outside the mask a marker image, an
   inpainted one and a clean render are the same pixels, so the training and test pictures
-  are drawn from the same distribution: only the robot around the point can be learned."""))
+  are drawn from the same distribution: only the robot around the point can be learned.
+  An optional *wide* stage (`wide_crop_px`, a large downscaled hole crop) first pulls the
+  coarse estimate into the refinement's reach: the coarse net sees whole marked images and
+  is biased on clean ones."""))
 cells.append(params_cell(STEM))
 cells.append(code("""import time
 import numpy as np
@@ -57,7 +60,7 @@ cells.append(md("""## Train every condition
 Same network, steps and seed for each; labels are the seed-000 label files (detected marker
 centres) in every condition; only the training images differ. Validation error (full detector,
 against the validation labels) is tracked during the refinement stage."""))
-cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, batch_coarse=P.batch_coarse,
+cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
                       batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
                       val_every=max(1, P.refine_steps // 8), time_budget_s=P.time_budget_s,
                       distractors=P.distractors)
@@ -73,7 +76,9 @@ for robot, conds in conditions.items():
                                 coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px,
                                 hole=hole, hole_radius_px=tuple(ks.footprint_radius(data[robot])) if hole else (),
                                 hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
-                                refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap")
+                                refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap",
+                                wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
+                                wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if hole and P.wide_crop_px else ())
         models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg,
                                                               checkpoint=model_dir / f"detector_{robot}_{cond}.pt")
         print(f"{robot}/{cond}: {len(imgs)} images, {models[robot, cond].meta['train_s']:.0f} s")

@@ -9,19 +9,23 @@ max_val_images: 60
 coarse_scale: 0.25
 coarse_width: 32
 refine_width: 24
-crop_px: 48
+crop_px: 256
 coarse_steps: 6000
 refine_steps: 6000
 batch_coarse: 16
-batch_refine: 48
+batch_refine: 32
 lr: 0.003
 coord_weight: 0.2
 time_budget_s: 7200.0
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
 distractors: 0
-refine_mode: plain
+refine_mode: hole
 refine_head: regress
 refine_scale: 0.5
-hole_rho_px: "16, 6, 2"
+hole_rho_px: "8, 4, 2"
+wide_crop_px: 384
+wide_scale: 0.25
+wide_rho_px: "32, 16, 8"
+wide_steps: 6000
 infer_frames: 200
 n_show: 8

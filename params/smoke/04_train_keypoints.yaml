@@ -9,7 +9,7 @@ max_val_images: 2
 coarse_scale: 0.25
 coarse_width: 24
 refine_width: 16
-crop_px: 48
+crop_px: 128
 coarse_steps: 4
 refine_steps: 4
 batch_coarse: 2
@@ -19,9 +19,13 @@ coord_weight: 0.2
 time_budget_s: 60.0
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
 distractors: 0
-refine_mode: plain
+refine_mode: hole
 refine_head: regress
-refine_scale: 0.5
-hole_rho_px: "16, 6, 2"
+refine_scale: 0.25
+hole_rho_px: "8, 2"
+wide_crop_px: 256
+wide_scale: 0.125
+wide_rho_px: "32, 8"
+wide_steps: 3
 infer_frames: 3
 n_show: 2

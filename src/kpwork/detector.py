@@ -54,6 +54,12 @@ class DetectorConfig:
     hole_rho_px: tuple = (24.0, 8.0, 3.0)  # assumed estimate error per refinement pass
     refine_scale: float = 1.0  # the refine crop is resized by this before the net
     refine_head: str = "heatmap"  # hole mode: "heatmap" or "regress" (offset from the centre)
+    # hole mode's optional wide stage between the coarse net and the refinement: a regression
+    # net on a large, downscaled hole crop that pulls the coarse estimate into the
+    # refinement's reach (the coarse net, trained on marked images, is biased on clean ones)
+    wide_crop_px: int = 0  # 0: no wide stage
+    wide_scale: float = 0.25
+    wide_rho_px: tuple = ()
 
 
 def _block(i: int, o: int, s: int = 1) -> nn.Sequential:
@@ -323,12 +329,14 @@ def hole_crop(img: np.ndarray, centre: np.ndarray, holes: np.ndarray, radii: np.
 class Detector:
     """The two trained stages; :meth:`predict` maps an RGB image to (K, 3) x, y, score."""
 
-    def __init__(self, cfg: DetectorConfig, coarse: CoarseNet, refine: RefineNet,
-                 meta: dict | None = None, device: str = "auto") -> None:
+    def __init__(self, cfg: DetectorConfig, coarse: CoarseNet, refine: nn.Module,
+                 meta: dict | None = None, device: str = "auto",
+                 wide: ContextNet | None = None) -> None:
         self.cfg = cfg
         self.device = knn.device(device)
         self.coarse = coarse.to(self.device).eval()
         self.refine = refine.to(self.device).eval()
+        self.wide = wide.to(self.device).eval() if wide is not None else None
         self.meta = meta or {}
 
     @classmethod
@@ -344,7 +352,25 @@ class Detector:
         else:
             raise DetectorError(f"refine_head {cfg.refine_head!r}: 'heatmap', or 'regress' "
                                 "with hole mode")
-        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width), refine)
+        wide = None
+        if cfg.wide_crop_px:
+            if not cfg.hole or not cfg.wide_rho_px:
+                raise DetectorError("a wide stage (wide_crop_px > 0) needs hole mode and "
+                                    f"wide_rho_px, got hole={cfg.hole}, {cfg.wide_rho_px}")
+            wide = ContextNet(cfg.n_keypoints, cfg.refine_width,
+                              int(round(cfg.wide_crop_px * cfg.wide_scale)))
+        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width), refine, wide=wide)
+
+    def hole_stages(self):
+        """Hole mode's context stages in order: (name, net, crop_px, scale, rho passes, head)."""
+        c = self.cfg
+        out = []
+        if self.wide is not None:
+            out.append(("wide", self.wide, c.wide_crop_px, c.wide_scale, tuple(c.wide_rho_px),
+                        "regress"))
+        out.append(("refine", self.refine, c.crop_px, c.refine_scale, tuple(c.hole_rho_px),
+                    c.refine_head))
+        return out
 
     def hole_radii(self, rho: float) -> np.ndarray:
         """(K,) hole radius per keypoint for an estimate error up to ``rho`` pixels (the
@@ -388,7 +414,9 @@ class Detector:
             for b in range(len(imgs)):
                 cells, out[b, :, 2] = local_peak(logits[b])
                 out[b, :, :2] = coarse_cell_to_px(self.cfg, cells)
-            return self._refine_holes(imgs, out)
+            for _, net, crop, sc, rhos, head in self.hole_stages():
+                out = self._refine_holes(imgs, out, net, crop, sc, rhos, head)
+            return out
         crops, origins = [], []
         for b, img in enumerate(imgs):
             cells, score = local_peak(logits[b])
@@ -405,11 +433,12 @@ class Detector:
         return out
 
     @torch.no_grad()
-    def _refine_holes(self, imgs: list[np.ndarray], out: np.ndarray) -> np.ndarray:
-        """Hole-mode refinement passes over ``out`` (B, K, 3) coarse estimates, in place: each
-        pass crops around every estimate with every confident estimate blanked out."""
-        K, sc = self.cfg.n_keypoints, self.cfg.refine_scale
-        for rho in self.cfg.hole_rho_px:
+    def _refine_holes(self, imgs: list[np.ndarray], out: np.ndarray, net: nn.Module,
+                      crop_px: int, sc: float, rhos, head: str) -> np.ndarray:
+        """Hole-mode passes of ``net`` over ``out`` (B, K, 3) estimates, in place: each pass
+        crops around every estimate with every confident estimate blanked out."""
+        K = self.cfg.n_keypoints
+        for rho in rhos:
             radii = self.hole_radii(rho)
             xs, origins = [], []
             for b, img in enumerate(imgs):
@@ -418,13 +447,13 @@ class Detector:
                     sel = keep.copy()
                     sel[k] = True
                     x, o = hole_crop(img, out[b, k, :2], out[b, sel, :2], radii[sel],
-                                     self.cfg.crop_px, sc)
+                                     crop_px, sc)
                     xs.append(x)
                     origins.append(o)
-            r = self.refine(torch.from_numpy(np.stack(xs)).to(self.device))
+            r = net(torch.from_numpy(np.stack(xs)).to(self.device))
             own = r[torch.arange(len(xs)), torch.arange(len(xs)) % K]
-            if self.cfg.refine_head == "regress":
-                xy = own.cpu().numpy() + (r.shape[-1] if r.ndim == 4 else xs[0].shape[-1]) / 2 - 0.5
+            if head == "regress":  # offsets from the crop's centre cell
+                xy = own.cpu().numpy() + xs[0].shape[-1] / 2 - 0.5
             else:
                 xy = local_soft_argmax(own).cpu().numpy()
             uv = (xy + 0.5) / sc - 0.5 + np.array(origins)
@@ -437,7 +466,8 @@ class Detector:
 
     def save(self, path: str | Path) -> None:
         knn.save_checkpoint(path, {"config": asdict(self.cfg), "coarse": self.coarse.state_dict(),
-                                   "refine": self.refine.state_dict(), "meta": self.meta})
+                                   "refine": self.refine.state_dict(), "meta": self.meta,
+                                   "wide": self.wide.state_dict() if self.wide else None})
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto") -> Detector:
@@ -448,7 +478,9 @@ class Detector:
         d = cls.new(cfg)
         d.coarse.load_state_dict(ck["coarse"])
         d.refine.load_state_dict(ck["refine"])
-        return cls(cfg, d.coarse, d.refine, ck.get("meta"), device)
+        if d.wide is not None:
+            d.wide.load_state_dict(ck["wide"])
+        return cls(cfg, d.coarse, d.refine, ck.get("meta"), device, d.wide)
 
 
 # ---------------------------------------------------------------------- training
@@ -456,6 +488,7 @@ class Detector:
 class TrainConfig:
     coarse_steps: int = 1500
     refine_steps: int = 1500
+    wide_steps: int = 0  # hole mode's wide stage (when the detector has one)
     batch_coarse: int = 16
     batch_refine: int = 64
     lr: float = 2e-3
@@ -490,7 +523,11 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     small = np.stack([det.downscale(i) for i in images])  # (N, h, w, 3)
     small_val = np.stack([det.downscale(i) for i in val_images]) if len(val_images) else small[:0]
     h, w = small.shape[1:3]
-    budget = tcfg.time_budget_s * tcfg.coarse_steps / (tcfg.coarse_steps + tcfg.refine_steps)
+    wide_steps = tcfg.wide_steps if det.wide is not None else 0
+    if det.wide is not None and wide_steps < 1:
+        raise DetectorError("the detector has a wide stage: wide_steps must be >= 1")
+    total = tcfg.coarse_steps + wide_steps + tcfg.refine_steps
+    budget = tcfg.time_budget_s * tcfg.coarse_steps / total
 
     # stage 1: coarse heatmaps on the downscaled image
     net = det.coarse.train()
@@ -525,8 +562,12 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
 
     # stage 2: refinement on full-resolution crops around (shifted) true keypoints
     if cfg.hole:
-        _train_refine_holes(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng,
-                            history, t0, progress)
+        for name, net, crop, sc, rhos, head in det.hole_stages():
+            steps = wide_steps if name == "wide" else tcfg.refine_steps
+            budget += tcfg.time_budget_s * steps / total
+            _train_refine_holes(det, name, net, crop, sc, rhos, steps, images, uv, vis,
+                                val_images, val_uv, val_vis, tcfg, rng, history, t0, budget,
+                                progress)
     else:
         _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history,
                       t0, progress)
@@ -561,24 +602,23 @@ def _refine_step(det, net, opt, sched, x, tgt, kk, cs, tcfg, scale: float = 1.0)
     return loss.item(), coord.item()
 
 
-def _train_refine_holes(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history,
-                        t0, progress):
+def _train_refine_holes(det, name, net, S, sc, rhos, steps, images, uv, vis, val_images, val_uv,
+                        val_vis, tcfg, rng, history, t0, budget, progress):
     """Hole-mode refinement: each sample is a crop centred on an estimate drawn uniformly in
     a disc of radius rho around the true point (rho log-uniform over the pass schedule's
     range), every visible keypoint blanked by a disc of ``hole_radii(rho)`` around its own
     such estimate - the same picture the detector makes at test time, whatever the images'
     markers looked like."""
     cfg = det.cfg
-    net = det.refine.train()
-    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.refine_steps)
-    S, sc = cfg.crop_px, cfg.refine_scale
-    rho_lo, rho_hi = min(cfg.hole_rho_px), max(cfg.hole_rho_px)
+    net.train()
+    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, steps)
+    rho_lo, rho_hi = min(rhos), max(rhos)
     n_cells = int(round(S * sc))
     pairs = np.argwhere(vis)
     if len(pairs) == 0:
         raise DetectorError("no visible keypoint in the training set")
     pad = int(np.ceil(rho_hi)) + 4
-    for step in tqdm(range(tcfg.refine_steps), desc="refine", disable=not progress):
+    for step in tqdm(range(steps), desc=name, disable=not progress):
         sel = pairs[rng.integers(0, len(pairs), tcfg.batch_refine)]
         xs, ts, kk, cs = [], [], [], []
         for i, k in sel:
@@ -599,15 +639,16 @@ def _train_refine_holes(det, images, uv, vis, val_images, val_uv, val_vis, tcfg,
             cs.append(local[k])
         loss, coord = _refine_step(det, net, opt, sched, torch.from_numpy(np.stack(xs)),
                                    torch.from_numpy(np.stack(ts)), kk, cs, tcfg, sc)
-        rec = {"stage": "refine", "step": step, "loss": loss, "coord_err_px": coord,
+        rec = {"stage": name, "step": step, "loss": loss, "coord_err_px": coord,
                "elapsed_s": time.perf_counter() - t0}
-        if (step + 1) % tcfg.val_every == 0 or step == tcfg.refine_steps - 1:
-            det.refine.eval()
+        if name == "refine" and ((step + 1) % tcfg.val_every == 0 or step == steps - 1):
+            net.eval()
             rec["val_err_px"] = _val_full(det, val_images, val_uv, val_vis)
             net.train()
         history.append(rec)
-        if rec["elapsed_s"] > tcfg.time_budget_s:
+        if rec["elapsed_s"] > budget:
             break
+    net.eval()
 
 
 def _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history, t0,

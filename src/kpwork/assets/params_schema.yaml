@@ -221,6 +221,10 @@
   refine_head: {type: str, choices: [heatmap, regress], doc: "hole mode: heatmap soft-argmax, or regression of the offset from the crop centre"}
   refine_scale: {type: float, min: 0.1, max: 1.0, doc: "hole mode: the refinement crop is resized by this"}
   hole_rho_px: {type: float_list, min: 0.5, max: 64.0, doc: "hole mode: estimate error assumed by each refinement pass (training draws it log-uniformly in their range)"}
+  wide_crop_px: {type: int, min: 0, max: 640, doc: "hole mode: side of the wide stage's crops (0: no wide stage between coarse and refinement)"}
+  wide_scale: {type: float, min: 0.05, max: 1.0, doc: "hole mode: the wide crops are resized by this (times wide_crop_px a multiple of 32)"}
+  wide_rho_px: {type: float_list, min: 0.5, max: 128.0, doc: "hole mode: estimate error assumed by each wide pass"}
+  wide_steps: {type: int, min: 1, doc: "optimiser steps of the wide stage"}
   infer_frames: {type: int, min: 1, doc: "frames timed for infer_ms_per_frame (batch 1, 640x480)"}
   n_show: {type: int, min: 1, max: 40, doc: "images in the prediction grids"}
 
