@@ -108,3 +108,22 @@ def test_random_masks_are_varied_and_inside(rng):
     ms = [ip.random_mask(rng, 64) for _ in range(50)]
     fr = np.array([m.mean() for m in ms])
     assert (fr > 0).all() and fr.max() < 0.9 and fr.std() > 0.02
+
+
+def test_patches_and_their_mask_crops_stay_aligned(rng):
+    H, W = 120, 160
+    yy, xx = np.mgrid[0:H, 0:W]
+    img = np.stack([xx, yy, np.zeros_like(xx)], -1).astype(np.uint8)  # pixel = its position
+    mask = ((xx - 150) ** 2 + (yy - 10) ** 2 < 64).astype(np.uint8) * 255  # near a corner
+    p, m = ip.extract_patches([img], [np.array([[150.0, 10.0], [40.0, 60.0]])], 32, rng,
+                              masks=[mask])
+    assert p.shape == (2, 32, 32, 3) and m.shape == (2, 32, 32) and m.dtype == bool
+    for pi, mi in zip(p, m, strict=True):
+        x0, y0 = int(pi[0, 0, 0]), int(pi[0, 0, 1])
+        np.testing.assert_array_equal(mi, mask[y0:y0 + 32, x0:x0 + 32] > 0)
+    assert m[0].any() and not m[1].any()
+    # training takes them
+    cfg = ip.TrainConfig(steps=2, batch=2, seed=0, val_every=10, real_mask_frac=1.0)
+    net_cfg = ip.NetConfig(width=4, blocks=1, crop_px=32)
+    model, hist = ip.train(p, p, net_cfg, cfg, progress=False, patch_masks=m)
+    assert len(hist) == 2 and np.isfinite(hist[-1]["loss"])

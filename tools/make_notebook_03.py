@@ -41,10 +41,16 @@ cells.append(md("""## Training data: clean patches and random masks
 
 Patches of the training split's *clean* images, one around each labelled marker (where the
 masks will be) and a few around random robot pixels, `crop_px` plus a margin for random
-shifts. The masks are drawn afresh at every step."""))
+shifts. The masks are drawn afresh at every step: a share `real_mask_frac` of the samples
+takes the inpainting mask the markers put on that configuration (the clean render is the
+truth under it; the test split's masks are never seen), the others a random quadrilateral,
+stroke or box. A real rig would have marker-free images at other configurations, with the
+markers' masks on the same links."""))
 cells.append(code("""net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px)
 size = P.crop_px + 16
-patches = np.concatenate([st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images) for r in robots])
+tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images, with_masks=True) for r in robots]
+patches, patch_masks = np.concatenate([p for p, _ in tp]), np.concatenate([m for _, m in tp])
+del tp
 val_patches = np.concatenate([st.training_patches(src[r], "val", size, rng, 0, 64) for r in robots])
 show_masks = [ip.random_mask(rng, size) for _ in range(8)]
 shown = [np.where(m[..., None], 255, p).astype(np.uint8) for p, m in zip(patches[rng.integers(0, len(patches), 8)], show_masks)]
@@ -56,9 +62,10 @@ One-cycle AdamW for `train_steps` steps (or until `time_budget_s`), on CPU unles
 present. The validation curve is the mean L1 (grey levels) inside fixed masks on fixed
 validation patches."""))
 cells.append(code("""tcfg = ip.TrainConfig(steps=P.train_steps, batch=P.batch, lr=P.lr, grad_weight=P.grad_weight,
-                     seed=P.seed, time_budget_s=P.time_budget_s, val_every=max(1, P.train_steps // 12))
+                     seed=P.seed, time_budget_s=P.time_budget_s, val_every=max(1, P.train_steps // 12),
+                     real_mask_frac=P.real_mask_frac)
 model_path = resolve(P.model_path)
-model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path)
+model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks)
 hist = pd.DataFrame(history)
 print(f"{model.meta['steps_done']} steps in {model.meta['train_s']:.0f} s; checkpoint {model_path}")
 ax = report.line_plot(hist.assign(step=hist.step // 50 * 50), "step", ["l1_mask"], "step", "L1 in mask (grey levels)", "training loss (batch) and validation")

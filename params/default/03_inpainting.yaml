@@ -6,13 +6,14 @@ model_path: data/models/default/inpainter.pt
 methods: "telea, ns, learned"
 net_width: 16
 net_blocks: 4
-crop_px: 64
+crop_px: 80
 train_steps: 2000
 batch: 16
 lr: 0.002
 grad_weight: 0.5
 time_budget_s: 580.0
 random_patches_per_image: 2
+real_mask_frac: 0.5
 max_train_images: 3000
 telea_radius_px: 3.0
 ring_px: 4

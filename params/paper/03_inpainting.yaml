@@ -13,6 +13,7 @@ lr: 0.002
 grad_weight: 0.5
 time_budget_s: 7200.0
 random_patches_per_image: 2
+real_mask_frac: 0.5
 max_train_images: 7000
 telea_radius_px: 3.0
 ring_px: 4

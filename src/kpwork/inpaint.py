@@ -328,18 +328,23 @@ def random_mask(rng: np.random.Generator, size: int) -> np.ndarray:
 
 
 def extract_patches(images: list[np.ndarray], centres: list[np.ndarray], size: int,
-                    rng: np.random.Generator, jitter_px: float = 12.0) -> np.ndarray:
+                    rng: np.random.Generator, jitter_px: float = 12.0, masks=None):
     """(N, size, size, 3) uint8 crops of ``images`` around the given (K, 2) pixel centres,
-    jittered, shifted inside the image where a centre is near the border."""
-    out = []
-    for img, cs in zip(images, centres, strict=True):
+    jittered, shifted inside the image where a centre is near the border. With ``masks`` (one
+    (H, W) array per image) also returns the same crops of the masks, (N, size, size) bool."""
+    out, mout = [], []
+    for n, (img, cs) in enumerate(zip(images, centres, strict=True)):
         H, W = img.shape[:2]
         for c in np.asarray(cs, float).reshape(-1, 2):
             cx, cy = c + rng.uniform(-jitter_px, jitter_px, 2)
             x0 = int(np.clip(round(cx - size / 2), 0, W - size))
             y0 = int(np.clip(round(cy - size / 2), 0, H - size))
             out.append(img[y0:y0 + size, x0:x0 + size])
-    return np.stack(out)
+            if masks is not None:
+                mout.append(np.asarray(masks[n])[y0:y0 + size, x0:x0 + size] > 0)
+    if masks is None:
+        return np.stack(out)
+    return np.stack(out), np.stack(mout)
 
 
 @dataclass(frozen=True)
@@ -351,6 +356,7 @@ class TrainConfig:
     seed: int = 0
     time_budget_s: float = 1e9  # stop early when the wall clock runs out
     val_every: int = 250
+    real_mask_frac: float = 0.0  # share of samples masked by their own marker mask, if given
 
 
 def _grad_l1(a: torch.Tensor, b: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
@@ -363,12 +369,15 @@ def _grad_l1(a: torch.Tensor, b: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
 
 def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = NetConfig(),
           cfg: TrainConfig = TrainConfig(), device: str = "auto", progress: bool = True,
-          checkpoint: str | Path | None = None):
+          checkpoint: str | Path | None = None, patch_masks: np.ndarray | None = None):
     """Train an :class:`InpaintNet` on marker-free patches with random masks.
 
     patches : (N, S, S, 3) uint8 with S >= crop; random crops, flips and masks are drawn per
         step from ``cfg.seed``. Loss: L1 inside the mask plus ``grad_weight`` x L1 of image
         gradients there (edges are what a smooth fill loses).
+    patch_masks : optional (N, S, S) bool, the inpainting mask a marker put on each patch's
+        own configuration (empty where none): a share ``cfg.real_mask_frac`` of the samples
+        that have one are masked by it - the shapes and places the inpainter is used on.
     Returns (LearnedInpainter, history list of dicts).
     """
     torch.manual_seed(cfg.seed)
@@ -392,6 +401,12 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
         flip = rng.random(cfg.batch) < 0.5
         img[flip] = img[flip, :, ::-1]
         m = np.stack([random_mask(rng, c) for _ in range(cfg.batch)])
+        if patch_masks is not None and cfg.real_mask_frac > 0:
+            real = np.stack([patch_masks[i, y:y + c, x:x + c]
+                             for i, x, y in zip(idx, ox, oy, strict=True)])
+            real[flip] = real[flip, :, ::-1]
+            use = (rng.random(cfg.batch) < cfg.real_mask_frac) & real.any((1, 2))
+            m[use] = real[use]
         x = _to_input(img, m).to(dev)
         gt = torch.from_numpy(img).float().div(255).permute(0, 3, 1, 2).to(dev)
         w = torch.from_numpy(m.astype(np.float32))[:, None].to(dev)

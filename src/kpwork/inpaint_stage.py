@@ -33,16 +33,21 @@ def read_mask(path: Path) -> np.ndarray:
 
 
 def training_patches(path: str | Path, split: str, size: int, rng: np.random.Generator,
-                     random_per_image: int = 2, limit: int | None = None) -> np.ndarray:
+                     random_per_image: int = 2, limit: int | None = None,
+                     with_masks: bool = False):
     """(N, size, size, 3) uint8 patches of a split's *clean* images: one around each labelled
-    marker (where the masks will be) and ``random_per_image`` around random robot pixels."""
+    marker (where the masks will be) and ``random_per_image`` around random robot pixels.
+    With ``with_masks`` also the same crops of each image's own inpainting mask ((N, size,
+    size) bool; the clean render is the truth under it)."""
     path = Path(path)
     man = load_manifest(path)
     recs = man["images"][split][:limit]
-    imgs, centres = [], []
+    imgs, centres, masks = [], [], []
     for r in recs:
         n = f"{r['id']:06d}.png"
         imgs.append(read_rgb(path / split / "clean" / n))
+        if with_masks:
+            masks.append(read_mask(path / split / "mask" / n))
         c = [m["uv"] for m in r["markers"] if m["detected"]]
         seg = cv2.imread(str(path / split / "seg" / n), cv2.IMREAD_GRAYSCALE)
         ys, xs = np.nonzero(seg == 1)
@@ -50,7 +55,7 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
             pick = rng.integers(0, len(xs), random_per_image)
             c += [[float(xs[i]), float(ys[i])] for i in pick]
         centres.append(np.array(c, float).reshape(-1, 2))
-    return ip.extract_patches(imgs, centres, size, rng)
+    return ip.extract_patches(imgs, centres, size, rng, masks=masks if with_masks else None)
 
 
 def _file_sha(path: Path) -> str:

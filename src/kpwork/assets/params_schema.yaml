@@ -156,6 +156,7 @@
   grad_weight: {type: float, min: 0.0, max: 10.0, doc: "weight of the image-gradient L1 term"}
   time_budget_s: {type: float, min: 1.0, doc: "training stops when its wall clock passes this"}
   random_patches_per_image: {type: int, min: 0, max: 20, doc: "training patches at random robot pixels, besides one per marker"}
+  real_mask_frac: {type: float, min: 0.0, max: 1.0, doc: "share of training samples masked by their own configuration's marker mask (the rest: random masks)"}
   max_train_images: {type: int, min: 1, doc: "clean training images read per robot"}
   telea_radius_px: {type: float, min: 1.0, max: 30.0, doc: "neighbourhood radius of cv2.inpaint"}
   ring_px: {type: int, min: 1, max: 32, doc: "width of the ring outside the mask where seams are scored"}
