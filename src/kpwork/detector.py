@@ -587,14 +587,10 @@ def _refine_step(det, net, opt, sched, x, tgt, kk, cs, tcfg, scale: float = 1.0)
     dev = det.device
     logits = net(x.to(dev))  # (B, K, S, S), or (B, K, 2) for a regression head
     own = logits[torch.arange(len(kk)), torch.as_tensor(kk)]  # (B, S, S)
-    if logits.ndim == 3:  # regression: offsets from the crop's centre cell
-        xy = own + (x.shape[-1] / 2 - 0.5)
-        coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean() / scale
-        loss = coord
-    else:
-        xy = local_soft_argmax(own)
-        coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean() / scale
-        loss = focal_loss(logits, tgt.to(dev)) + tcfg.coord_weight * coord
+    regress = logits.ndim == 3  # offsets from the crop's centre cell
+    xy = own + (x.shape[-1] / 2 - 0.5) if regress else local_soft_argmax(own)
+    coord = (xy - torch.as_tensor(np.array(cs), dtype=xy.dtype, device=dev)).abs().mean() / scale
+    loss = coord if regress else focal_loss(logits, tgt.to(dev)) + tcfg.coord_weight * coord
     opt.zero_grad(set_to_none=True)
     loss.backward()
     opt.step()
