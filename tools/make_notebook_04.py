@@ -106,10 +106,7 @@ configurations, against the same labels. A gap means the model relies on somethi
 robot does not show."""))
 cells.append(code("""gap_rows = []
 for (robot, cond), det in models.items():
-    own = ks.load_labelled(data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"), "train", 100)
-    cln = ks.load_labelled(data[robot], data[robot] / "train" / "clean", "train", 100)
-    e_own = km.error_summary(km.pixel_errors(det.predict_batch(own[0]), own[1], own[2]))["err_mean_px"]
-    e_cln = km.error_summary(km.pixel_errors(det.predict_batch(cln[0]), cln[1], cln[2]))["err_mean_px"]
+    e_own, e_cln = ks.own_vs_clean_error(det, data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"))
     gap_rows.append({"robot": robot, "condition": cond, "train_err_own_images_px": e_own, "train_err_clean_renders_px": e_cln})
 gaps = pd.DataFrame(gap_rows).set_index(["robot", "condition"])
 gaps.round(3)"""))

@@ -68,6 +68,18 @@ def footprint_radius(dataset: Path, split: str = "train") -> np.ndarray:
     return r
 
 
+def own_vs_clean_error(det, dataset: Path, images: Path, limit: int = 100) -> tuple[float, float]:
+    """Mean pixel error of ``det`` against the labels on the first ``limit`` training images
+    of its condition (``images``) and on the paired clean renders of the same configurations.
+    A gap means the model relies on something the clean robot does not show."""
+    errs = []
+    for d in (images, Path(dataset) / "train" / "clean"):
+        imgs, uv, vis = load_labelled(dataset, d, "train", limit)
+        pred = np.concatenate([det.predict_batch(imgs[i:i + 16]) for i in range(0, len(imgs), 16)])
+        errs.append(km.error_summary(km.pixel_errors(pred, uv, vis))["err_mean_px"])
+    return errs[0], errs[1]
+
+
 def load_truth(dataset: Path, split: str, limit: int | None = None):
     """Clean images of a split and the truth: (images, uv_true (N, K, 2), visible (N, K),
     robot bounding box (N, 2) w, h, image ids, records)."""
