@@ -149,3 +149,29 @@ def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
         dt.Detector.new(dt.DetectorConfig(n_keypoints=2, hole=True, hole_radius_px=(6.0,)))
     with pytest.raises(dt.DetectorError, match="refine_head"):
         dt.Detector.new(dt.DetectorConfig(refine_head="regress"))
+
+
+def test_pass_schedules_share_the_trained_nets(rng):
+    img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
+    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
+                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
+                            refine_scale=0.5, refine_head="regress", wide_crop_px=128,
+                            wide_scale=0.25, wide_rho_px=(16.0, 8.0))
+    det = dt.Detector.new(cfg)
+    torch.manual_seed(0)
+    for net in (det.wide, det.refine):  # regression heads start at "no offset": make them move
+        torch.nn.init.normal_(net.fc[-1].weight, 0, 0.5)
+    full = det.predict(img)
+    np.testing.assert_allclose(det.with_passes().predict(img), full)
+    coarse_only = det.with_passes((), ()).predict(img)
+    wide_only = det.with_passes(None, ()).predict(img)
+    assert np.abs(coarse_only[:, :2] - full[:, :2]).max() > 1e-3
+    assert np.abs(wide_only[:, :2] - full[:, :2]).max() > 1e-3
+    np.testing.assert_allclose(coarse_only[:, 2], full[:, 2])  # scores come from the coarse net
+    # the refinement alone, run on the wide-only estimates, gives the full schedule's answer
+    one = det.with_passes(None, ())
+    xy = det._refine_holes([img], one.predict_batch([img]), det.refine, cfg.crop_px,
+                           cfg.refine_scale, cfg.hole_rho_px, "regress")
+    np.testing.assert_allclose(xy[0], full)
+    with pytest.raises(dt.DetectorError, match="plain"):
+        dt.Detector.new(dt.DetectorConfig()).with_passes((), ())

@@ -156,6 +156,21 @@ for i in range(P.infer_frames):
     times.append(1e3 * (time.perf_counter() - t0))
 infer_ms = float(np.median(times[1:] if len(times) > 1 else times))
 print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} ms")"""))
+cells.append(md("""## Which stage buys what: pass schedules
+
+Hole mode's passes can change without retraining (training drew the estimate error over each
+schedule's range). The `learned` and `clean` Panda models on the test images, with each stage
+alone, all stages, and only the first and last pass of each; the time is the batch-1 median
+over 50 frames."""))
+cells.append(code("""abl_rows = []
+for cond in ("learned", "clean"):
+    det_c = models.get(("panda", cond))
+    if det_c is None or not det_c.cfg.hole:
+        continue
+    for r in ks.pass_ablation(det_c, *truth["panda"][:3], ks.pass_schedules(det_c)):
+        abl_rows.append({"condition": cond, **r})
+ablation = pd.DataFrame(abl_rows)
+ablation.set_index(["condition", "schedule"])[["wide_rho_px", "refine_rho_px", "err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "ms_per_frame"]].round(3) if len(ablation) else ablation"""))
 cells.append(md("""## Metrics"""))
 cells.append(code("""metrics = {}
 for (robot, cond), r in table.iterrows():
@@ -170,6 +185,11 @@ for (robot, cond), r in gaps.iterrows():
     metrics[f"train_err_clean_px_{suffix}"] = float(r.train_err_clean_renders_px)
 metrics["train_s_per_condition"] = float(max(d.meta["train_s"] for d in models.values()))
 metrics["infer_ms_per_frame"] = infer_ms
+for r in abl_rows:
+    key = r["schedule"].replace(" + ", "_").replace(" ", "_")
+    metrics[f"passes_err_mean_px_{r['condition']}_{key}"] = r["err_mean_px"]
+    metrics[f"passes_err_median_px_{r['condition']}_{key}"] = r["err_median_px"]
+    metrics[f"passes_ms_{r['condition']}_{key}"] = r["ms_per_frame"]
 metrics.update({f"eval20_{k}": v for k, v in e_err.items()})
 metrics.update({f"trajectory_{k}": v for k, v in t_err.items()})
 if "err_mean_px_clean" in metrics and "err_mean_px_learned" in metrics:

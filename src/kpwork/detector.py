@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -338,6 +338,7 @@ class Detector:
         self.refine = refine.to(self.device).eval()
         self.wide = wide.to(self.device).eval() if wide is not None else None
         self.meta = meta or {}
+        self._fused = knn.FusedCache()  # inference runs the nets with BatchNorm folded in
 
     @classmethod
     def new(cls, cfg: DetectorConfig) -> Detector:
@@ -371,6 +372,19 @@ class Detector:
         out.append(("refine", self.refine, c.crop_px, c.refine_scale, tuple(c.hole_rho_px),
                     c.refine_head))
         return out
+
+    def with_passes(self, wide_rho_px=None, hole_rho_px=None) -> Detector:
+        """The same trained nets with another pass schedule (hole mode): ``()`` skips a
+        stage, ``None`` keeps it. Training drew rho over each schedule's range, so passes
+        within that range need no retraining."""
+        if not self.cfg.hole:
+            raise DetectorError("pass schedules belong to hole mode; this detector is plain")
+        c = self.cfg
+        cfg = replace(c, wide_rho_px=c.wide_rho_px if wide_rho_px is None else tuple(wide_rho_px),
+                      hole_rho_px=c.hole_rho_px if hole_rho_px is None else tuple(hole_rho_px))
+        d = Detector(cfg, self.coarse, self.refine, self.meta, str(self.device), self.wide)
+        d._fused = self._fused  # the nets are shared, so are their folded copies
+        return d
 
     def hole_radii(self, rho: float) -> np.ndarray:
         """(K,) hole radius per keypoint for an estimate error up to ``rho`` pixels (the
@@ -408,7 +422,8 @@ class Detector:
             self._check(i)
         K, S = self.cfg.n_keypoints, self.cfg.crop_px
         small = np.stack([self.downscale(i) for i in imgs])
-        logits = self.coarse(_to_tensor(small).to(self.device)).cpu().numpy()  # (B, K, h, w)
+        coarse = self._fused(self.coarse)
+        logits = coarse(_to_tensor(small).to(self.device)).cpu().numpy()  # (B, K, h, w)
         out = np.zeros((len(imgs), K, 3))
         if self.cfg.hole:
             for b in range(len(imgs)):
@@ -425,7 +440,8 @@ class Detector:
             origins.append(o)
             crops += [img[y:y + S, x:x + S] for x, y in o]
             out[b, :, 2] = score
-        r = self.refine(_to_tensor(np.stack(crops)).to(self.device))  # (B*K, K, S, S)
+        refine = self._fused(self.refine)
+        r = refine(_to_tensor(np.stack(crops)).to(self.device))  # (B*K, K, S, S)
         k_idx = torch.arange(len(crops)) % K
         own = r[torch.arange(len(crops)), k_idx]  # (B*K, S, S): keypoint k's map in crop k
         xy = local_soft_argmax(own).cpu().numpy()  # (B*K, 2)
@@ -438,6 +454,7 @@ class Detector:
         """Hole-mode passes of ``net`` over ``out`` (B, K, 3) estimates, in place: each pass
         crops around every estimate with every confident estimate blanked out."""
         K = self.cfg.n_keypoints
+        net = self._fused(net)
         for rho in rhos:
             radii = self.hole_radii(rho)
             xs, origins = [], []

@@ -134,6 +134,10 @@ class FourierUnit(nn.Module):
         re, im = f.chunk(2, dim=1)
         return torch.fft.irfft2(torch.complex(re, im), s=(H, W), norm="ortho")  # (B, C, H, W)
 
+    def fold_bn(self) -> None:
+        """Inference only (:func:`kpwork.nn.fuse_conv_bn`): the BatchNorm into the conv."""
+        self.conv, self.bn = knn.scale_conv(self.conv, self.bn, True), nn.Identity()
+
 
 class FFC(nn.Module):
     """Fast Fourier convolution (Chi et al. 2020, as in LaMa): a local branch (3x3 convs) and a
@@ -143,9 +147,9 @@ class FFC(nn.Module):
         super().__init__()
         self.cl = c // 2
         self.cg = c - self.cl
-        self.ll = nn.Conv2d(self.cl, self.cl, 3, padding=1, padding_mode="reflect", bias=False)
-        self.gl = nn.Conv2d(self.cg, self.cl, 3, padding=1, padding_mode="reflect", bias=False)
-        self.lg = nn.Conv2d(self.cl, self.cg, 3, padding=1, padding_mode="reflect", bias=False)
+        self.ll = nn.Conv2d(self.cl, self.cl, 3, padding=1, bias=False)
+        self.gl = nn.Conv2d(self.cg, self.cl, 3, padding=1, bias=False)
+        self.lg = nn.Conv2d(self.cl, self.cg, 3, padding=1, bias=False)
         self.pre = nn.Sequential(nn.Conv2d(self.cg, self.cg // 2, 1, bias=False),
                                  nn.BatchNorm2d(self.cg // 2), nn.GELU())
         self.fu = FourierUnit(self.cg // 2)
@@ -158,6 +162,15 @@ class FFC(nn.Module):
         yl = self.ll(xl) + self.gl(xg)
         yg = self.lg(xl) + self.post(p + self.fu(p))
         return F.gelu(torch.cat([self.bn_l(yl), self.bn_g(yg)], dim=1))
+
+    def fold_bn(self) -> None:
+        """Inference only (:func:`kpwork.nn.fuse_conv_bn`): each output BatchNorm into the
+        convolutions summed before it (its shift into one of them)."""
+        self.ll, self.gl = (knn.scale_conv(self.ll, self.bn_l, True),
+                            knn.scale_conv(self.gl, self.bn_l, False))
+        self.lg, self.post = (knn.scale_conv(self.lg, self.bn_g, True),
+                              knn.scale_conv(self.post, self.bn_g, False))
+        self.bn_l, self.bn_g = nn.Identity(), nn.Identity()
 
 
 class FFCResBlock(nn.Module):
@@ -180,6 +193,8 @@ class InpaintNet(nn.Module):
     """Masked image (B, 4, H, W) in, RGB (B, 3, H, W) in [0, 1] out; H, W multiples of 4.
 
     Encoder to 1/4 resolution, FFC residual blocks there, decoder with skip connections.
+    Convolutions pad with zeros, not LaMa's reflection: the crops carry context around every
+    mask, and the reflection pad cost 17 % of the inference time on this CPU.
     """
 
     def __init__(self, cfg: NetConfig = NetConfig()) -> None:
@@ -187,7 +202,7 @@ class InpaintNet(nn.Module):
         c = cfg.width
 
         def conv(i, o, k=3, s=1):
-            return nn.Sequential(nn.Conv2d(i, o, k, s, k // 2, padding_mode="reflect"),
+            return nn.Sequential(nn.Conv2d(i, o, k, s, k // 2),
                                  nn.BatchNorm2d(o), nn.GELU())
 
         self.e0 = conv(4, c, 5)  # (B, c, H, W)
@@ -196,7 +211,7 @@ class InpaintNet(nn.Module):
         self.body = nn.Sequential(*[FFCResBlock(4 * c) for _ in range(cfg.blocks)])
         self.d1 = conv(4 * c + 2 * c, 2 * c)  # after x2 upsampling, with skip e1
         self.d0 = conv(2 * c + c, c)  # after x2 upsampling, with skip e0
-        self.out = nn.Conv2d(c, 3, 3, padding=1, padding_mode="reflect")
+        self.out = nn.Conv2d(c, 3, 3, padding=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         e0 = self.e0(x)
@@ -258,6 +273,7 @@ class LearnedInpainter:
         self.net = net.to(self.device).eval()
         self.cfg = cfg
         self.meta = meta or {}
+        self._fused = knn.FusedCache()  # inference runs the net with BatchNorm folded in
 
     @torch.no_grad()
     def inpaint(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -275,7 +291,7 @@ class LearnedInpainter:
                int(np.clip(y + (s - size) // 2, 0, H - size)), size) for x, y, s in wins]
         imgs = np.stack([image[y:y + size, x:x + size] for x, y, _ in ws])
         ms = np.stack([m[y:y + size, x:x + size] for x, y, _ in ws])
-        pred = self.net(_to_input(imgs, ms).to(self.device))  # (N, 3, s, s)
+        pred = self._fused(self.net)(_to_input(imgs, ms).to(self.device))  # (N, 3, s, s)
         pred = (pred.permute(0, 2, 3, 1).cpu().numpy() * 255).round().clip(0, 255)
         for (x, y, _), (x0, y0, s0), p, mm in zip(ws, wins, pred.astype(np.uint8), ms,
                                                   strict=True):

@@ -80,6 +80,44 @@ def own_vs_clean_error(det, dataset: Path, images: Path, limit: int = 100) -> tu
     return errs[0], errs[1]
 
 
+def pass_schedules(det) -> dict[str, tuple]:
+    """Named (wide, refine) pass schedules of a hole-mode detector for
+    :func:`pass_ablation`: each stage alone, all, and only the first and last pass of each."""
+    c = det.cfg
+    out = {"coarse only": ((), ())}
+    if det.wide is not None:
+        out["coarse + wide"] = (None, ())
+        out["coarse + refine"] = ((), None)
+    out["configured"] = (None, None)
+    short = (tuple(sorted({c.wide_rho_px[0], c.wide_rho_px[-1]}, reverse=True)) if c.wide_rho_px
+             else (), tuple(sorted({c.hole_rho_px[0], c.hole_rho_px[-1]}, reverse=True)))
+    if short != (tuple(c.wide_rho_px), tuple(c.hole_rho_px)):
+        out["first and last pass"] = short
+    return out
+
+
+def pass_ablation(det, imgs: np.ndarray, uv: np.ndarray, vis: np.ndarray, schedules: dict,
+                  n_time: int = 50) -> list[dict]:
+    """Error and batch-1 time of ``det`` under each (wide, refine) pass schedule of
+    ``schedules`` (see :meth:`Detector.with_passes`): which stage buys what."""
+    import time
+
+    rows = []
+    for name, (wide, refine) in schedules.items():
+        d = det.with_passes(wide, refine)
+        pred = np.concatenate([d.predict_batch(imgs[i:i + 16]) for i in range(0, len(imgs), 16)])
+        times = []
+        for i in range(min(n_time, len(imgs))):
+            t0 = time.perf_counter()
+            d.predict(imgs[i])
+            times.append(1e3 * (time.perf_counter() - t0))
+        e = km.error_summary(km.pixel_errors(pred, uv, vis))
+        rows.append({"schedule": name, "wide_rho_px": str(d.cfg.wide_rho_px if d.wide else ()),
+                     "refine_rho_px": str(d.cfg.hole_rho_px), **e,
+                     "ms_per_frame": float(np.median(times))})
+    return rows
+
+
 def load_truth(dataset: Path, split: str, limit: int | None = None):
     """Clean images of a split and the truth: (images, uv_true (N, K, 2), visible (N, K),
     robot bounding box (N, 2) w, h, image ids, records)."""
@@ -132,21 +170,25 @@ def draw_predictions(img: np.ndarray, pred: np.ndarray, true: np.ndarray, vis: n
 
 
 def loss_figure(histories: dict[str, list[dict]]):
-    """Training loss and validation error per condition and stage."""
+    """Training loss of each stage (coarse, hole mode's wide stage when a model has one,
+    refine) and the validation error of the full detector, per condition."""
     import matplotlib.pyplot as plt
     import pandas as pd
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
-    for c, h in histories.items():
-        df = pd.DataFrame(h)
-        for ax, stage in zip(axes[:2], ("coarse", "refine"), strict=True):
+    dfs = {c: pd.DataFrame(h) for c, h in histories.items()}
+    stages = [s for s in ("coarse", "wide", "refine")
+              if any((d.stage == s).any() for d in dfs.values())]
+    fig, axes = plt.subplots(1, len(stages) + 1, figsize=(5 * (len(stages) + 1), 3.6))
+    for c, df in dfs.items():
+        for ax, stage in zip(axes[:-1], stages, strict=True):
             d = df[df.stage == stage]
-            ax.plot(d.step, d.loss.rolling(25, min_periods=1).mean(), label=c)
+            if len(d):
+                ax.plot(d.step, d.loss.rolling(25, min_periods=1).mean(), label=c)
             ax.set_title(f"{stage} training loss (rolling mean)", fontsize=9)
             ax.set_yscale("log")
         d = df[df.stage == "refine"].dropna(subset=["val_err_px"]) if "val_err_px" in df else df[:0]
-        axes[2].plot(d.step, d.val_err_px, "o-", label=c)
-    axes[2].set_title("validation error of the full detector (px)", fontsize=9)
+        axes[-1].plot(d.step, d.val_err_px, "o-", label=c)
+    axes[-1].set_title("validation error of the full detector (px)", fontsize=9)
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)

@@ -1,12 +1,16 @@
 """Torch plumbing shared by the trained models (inpainter, detector): device choice, the
-optimiser and its schedule, and checkpoints written atomically."""
+optimiser and its schedule, checkpoints written atomically, and BatchNorm folded into the
+convolutions for inference."""
 
 from __future__ import annotations
 
+import copy
 import io
 from pathlib import Path
 
 import torch
+from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from .io import atomic_write_bytes
 
@@ -41,3 +45,55 @@ def load_checkpoint(path: str | Path, missing: type[Exception], what: str) -> di
     if not path.exists():
         raise missing(f"no {what} at {path}")
     return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def fuse_conv_bn(net: nn.Module) -> nn.Module:
+    """An eval-mode copy of ``net`` in which every ``Conv2d`` followed directly by a
+    ``BatchNorm2d`` inside an ``nn.Sequential`` is one convolution (torch's
+    ``fuse_conv_bn_eval``), the BatchNorm replaced by ``Identity``. The same function up to
+    float rounding, without the separate memory pass per normalisation; ``net`` is untouched.
+    """
+    net = copy.deepcopy(net).eval()
+    for m in net.modules():
+        if hasattr(m, "fold_bn"):  # a module whose BatchNorms follow sums of convolutions
+            m.fold_bn()
+        if not isinstance(m, nn.Sequential):
+            continue
+        names = list(m._modules)
+        for a, b in zip(names, names[1:], strict=False):
+            conv, bn = m._modules[a], m._modules[b]
+            if isinstance(conv, nn.Conv2d) and isinstance(bn, nn.BatchNorm2d):
+                m._modules[a] = fuse_conv_bn_eval(conv, bn)
+                m._modules[b] = nn.Identity()
+    return net
+
+
+def scale_conv(conv: nn.Conv2d, bn: nn.BatchNorm2d, with_shift: bool) -> nn.Conv2d:
+    """``conv`` times ``bn``'s per-channel scale (eval mode), plus its shift when
+    ``with_shift``: for ``bn(a(x) + b(y))``, fold ``bn`` into ``a`` with the shift and into
+    ``b`` without it."""
+    if with_shift:
+        return fuse_conv_bn_eval(conv, bn)
+    out = copy.deepcopy(conv)
+    s = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+    out.weight = nn.Parameter(conv.weight * s.reshape(-1, 1, 1, 1), requires_grad=False)
+    if conv.bias is not None:
+        out.bias = nn.Parameter(conv.bias * s, requires_grad=False)
+    return out
+
+
+class FusedCache:
+    """:func:`fuse_conv_bn` of each net it is called with, redone only when that net's
+    parameters or buffers changed since (an optimiser step, a BatchNorm update in train mode
+    or ``load_state_dict`` bumps their version counters), so that validation during training
+    and inference after it both run the current weights."""
+
+    def __init__(self) -> None:
+        self._fused: dict[int, tuple[tuple, nn.Module]] = {}
+
+    def __call__(self, net: nn.Module) -> nn.Module:
+        key = tuple(t._version for t in net.state_dict(keep_vars=True).values())
+        hit = self._fused.get(id(net))
+        if hit is None or hit[0] != key:
+            hit = self._fused[id(net)] = (key, fuse_conv_bn(net))
+        return hit[1]

@@ -1,0 +1,64 @@
+"""BatchNorm folding for inference: same function, refreshed when the weights change."""
+
+import pytest
+import torch
+from torch import nn
+
+from kpwork import nn as knn
+from kpwork.detector import CoarseNet, ContextNet, RefineNet
+from kpwork.inpaint import InpaintNet, NetConfig
+
+
+def _with_bn_stats(net: nn.Module, x: torch.Tensor) -> nn.Module:
+    """Non-trivial running statistics and affine parameters in every BatchNorm."""
+    torch.manual_seed(1)
+    for m in net.modules():
+        if isinstance(m, nn.BatchNorm2d):
+            nn.init.uniform_(m.weight, 0.5, 1.5)
+            nn.init.uniform_(m.bias, -0.2, 0.2)
+    net.train()
+    with torch.no_grad():
+        for _ in range(3):
+            net(x + torch.randn_like(x))
+    return net.eval()
+
+
+@pytest.mark.parametrize("make, shape", [
+    (lambda: CoarseNet(4, 8), (2, 3, 64, 80)),
+    (lambda: RefineNet(4, 8, 4), (2, 4, 32, 32)),
+    (lambda: ContextNet(4, 8, 64), (2, 4, 64, 64)),
+    (lambda: InpaintNet(NetConfig(8, 2, 32)), (2, 4, 32, 32)),
+])
+def test_fused_net_computes_the_same_function(make, shape):
+    torch.manual_seed(0)
+    net = make()
+    for m in net.modules():  # regression heads start at zero: make the output depend on x
+        if isinstance(m, nn.Linear):
+            nn.init.normal_(m.weight, 0, 0.1)
+    x = torch.randn(shape)
+    net = _with_bn_stats(net, x)
+    fused = knn.fuse_conv_bn(net)
+    assert not any(isinstance(m, nn.BatchNorm2d) for m in fused.modules())  # all folded
+    with torch.no_grad():
+        a, b = net(x), fused(x)
+    assert a.abs().max() > 1e-3
+    torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
+    assert any(isinstance(m, nn.BatchNorm2d) for m in net.modules())  # original untouched
+
+
+def test_fused_cache_follows_weight_updates():
+    torch.manual_seed(0)
+    net = _with_bn_stats(CoarseNet(4, 8), torch.randn(2, 3, 64, 80))
+    cache = knn.FusedCache()
+    f1 = cache(net)
+    assert cache(net) is f1  # unchanged weights: no refolding
+    opt = torch.optim.SGD(net.parameters(), lr=0.1)
+    x = torch.randn(2, 3, 64, 80)
+    net.train()
+    net(x).square().mean().backward()
+    opt.step()
+    net.eval()
+    f2 = cache(net)
+    assert f2 is not f1
+    with torch.no_grad():
+        torch.testing.assert_close(f2(x), net(x), rtol=1e-4, atol=1e-5)
