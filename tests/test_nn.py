@@ -1,4 +1,5 @@
-"""BatchNorm folding for inference: same function, refreshed when the weights change."""
+"""Inference copies of the nets: BatchNorm folded and traced, the same function at any input
+shape, rebuilt when the weights change."""
 
 import pytest
 import torch
@@ -44,21 +45,31 @@ def test_fused_net_computes_the_same_function(make, shape):
     assert a.abs().max() > 1e-3
     torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-5)
     assert any(isinstance(m, nn.BatchNorm2d) for m in net.modules())  # original untouched
+    traced = knn.compile_for_inference(net, x)
+    assert isinstance(traced, torch.jit.ScriptModule)  # tracing worked: not the fallback
+    others = [x, x[:1], torch.cat([x, x])]  # any batch size
+    if not isinstance(net, ContextNet):  # fully convolutional: any image size too
+        others.append(x[..., :shape[-2] // 2, :])
+    for xx in others:
+        with torch.no_grad():
+            torch.testing.assert_close(traced(xx), net(xx), rtol=1e-4, atol=1e-5)
 
 
-def test_fused_cache_follows_weight_updates():
+def test_inference_cache_follows_weight_updates():
     torch.manual_seed(0)
-    net = _with_bn_stats(CoarseNet(4, 8), torch.randn(2, 3, 64, 80))
-    cache = knn.FusedCache()
-    f1 = cache(net)
-    assert cache(net) is f1  # unchanged weights: no refolding
-    opt = torch.optim.SGD(net.parameters(), lr=0.1)
     x = torch.randn(2, 3, 64, 80)
+    net = _with_bn_stats(CoarseNet(4, 8), x)
+    cache = knn.InferenceCache()
+    with torch.no_grad():
+        torch.testing.assert_close(cache(net, x), net(x), rtol=1e-4, atol=1e-5)
+    first = cache._nets[id(net)][1]
+    cache(net, x)
+    assert cache._nets[id(net)][1] is first  # unchanged weights: not rebuilt
+    opt = torch.optim.SGD(net.parameters(), lr=0.1)
     net.train()
     net(x).square().mean().backward()
     opt.step()
     net.eval()
-    f2 = cache(net)
-    assert f2 is not f1
     with torch.no_grad():
-        torch.testing.assert_close(f2(x), net(x), rtol=1e-4, atol=1e-5)
+        torch.testing.assert_close(cache(net, x), net(x), rtol=1e-4, atol=1e-5)
+    assert cache._nets[id(net)][1] is not first

@@ -144,7 +144,7 @@ class ContextNet(nn.Module):
         nn.init.zeros_(self.fc[-1].bias)  # start at "the estimate is right"
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.fc(self.enc(x)).reshape(len(x), self.k, 2)
+        return self.fc(self.enc(x)).reshape(-1, self.k, 2)  # -1: traceable at any batch
 
 
 # ---------------------------------------------------------------------- coordinates
@@ -338,7 +338,7 @@ class Detector:
         self.refine = refine.to(self.device).eval()
         self.wide = wide.to(self.device).eval() if wide is not None else None
         self.meta = meta or {}
-        self._fused = knn.FusedCache()  # inference runs the nets with BatchNorm folded in
+        self._infer = knn.InferenceCache()  # BatchNorm folded, traced (kpwork.nn)
 
     @classmethod
     def new(cls, cfg: DetectorConfig) -> Detector:
@@ -383,7 +383,7 @@ class Detector:
         cfg = replace(c, wide_rho_px=c.wide_rho_px if wide_rho_px is None else tuple(wide_rho_px),
                       hole_rho_px=c.hole_rho_px if hole_rho_px is None else tuple(hole_rho_px))
         d = Detector(cfg, self.coarse, self.refine, self.meta, str(self.device), self.wide)
-        d._fused = self._fused  # the nets are shared, so are their folded copies
+        d._infer = self._infer  # the nets are shared, so are their inference copies
         return d
 
     def hole_radii(self, rho: float) -> np.ndarray:
@@ -422,8 +422,8 @@ class Detector:
             self._check(i)
         K, S = self.cfg.n_keypoints, self.cfg.crop_px
         small = np.stack([self.downscale(i) for i in imgs])
-        coarse = self._fused(self.coarse)
-        logits = coarse(_to_tensor(small).to(self.device)).cpu().numpy()  # (B, K, h, w)
+        x = _to_tensor(small).to(self.device)
+        logits = self._infer(self.coarse, x).cpu().numpy()  # (B, K, h, w)
         out = np.zeros((len(imgs), K, 3))
         if self.cfg.hole:
             for b in range(len(imgs)):
@@ -440,8 +440,8 @@ class Detector:
             origins.append(o)
             crops += [img[y:y + S, x:x + S] for x, y in o]
             out[b, :, 2] = score
-        refine = self._fused(self.refine)
-        r = refine(_to_tensor(np.stack(crops)).to(self.device))  # (B*K, K, S, S)
+        x = _to_tensor(np.stack(crops)).to(self.device)
+        r = self._infer(self.refine, x)  # (B*K, K, S, S)
         k_idx = torch.arange(len(crops)) % K
         own = r[torch.arange(len(crops)), k_idx]  # (B*K, S, S): keypoint k's map in crop k
         xy = local_soft_argmax(own).cpu().numpy()  # (B*K, 2)
@@ -454,7 +454,6 @@ class Detector:
         """Hole-mode passes of ``net`` over ``out`` (B, K, 3) estimates, in place: each pass
         crops around every estimate with every confident estimate blanked out."""
         K = self.cfg.n_keypoints
-        net = self._fused(net)
         for rho in rhos:
             radii = self.hole_radii(rho)
             xs, origins = [], []
@@ -467,7 +466,7 @@ class Detector:
                                      crop_px, sc)
                     xs.append(x)
                     origins.append(o)
-            r = net(torch.from_numpy(np.stack(xs)).to(self.device))
+            r = self._infer(net, torch.from_numpy(np.stack(xs)).to(self.device))
             own = r[torch.arange(len(xs)), torch.arange(len(xs)) % K]
             if head == "regress":  # offsets from the crop's centre cell
                 xy = own.cpu().numpy() + xs[0].shape[-1] / 2 - 0.5

@@ -273,7 +273,7 @@ class LearnedInpainter:
         self.net = net.to(self.device).eval()
         self.cfg = cfg
         self.meta = meta or {}
-        self._fused = knn.FusedCache()  # inference runs the net with BatchNorm folded in
+        self._infer = knn.InferenceCache()  # BatchNorm folded, traced (kpwork.nn)
 
     @torch.no_grad()
     def inpaint(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -291,7 +291,7 @@ class LearnedInpainter:
                int(np.clip(y + (s - size) // 2, 0, H - size)), size) for x, y, s in wins]
         imgs = np.stack([image[y:y + size, x:x + size] for x, y, _ in ws])
         ms = np.stack([m[y:y + size, x:x + size] for x, y, _ in ws])
-        pred = self._fused(self.net)(_to_input(imgs, ms).to(self.device))  # (N, 3, s, s)
+        pred = self._infer(self.net, _to_input(imgs, ms).to(self.device))  # (N, 3, s, s)
         pred = (pred.permute(0, 2, 3, 1).cpu().numpy() * 255).round().clip(0, 255)
         for (x, y, _), (x0, y0, s0), p, mm in zip(ws, wins, pred.astype(np.uint8), ms,
                                                   strict=True):

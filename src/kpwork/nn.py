@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import io
+import warnings
 from pathlib import Path
 
 import torch
@@ -82,18 +83,36 @@ def scale_conv(conv: nn.Conv2d, bn: nn.BatchNorm2d, with_shift: bool) -> nn.Conv
     return out
 
 
-class FusedCache:
-    """:func:`fuse_conv_bn` of each net it is called with, redone only when that net's
-    parameters or buffers changed since (an optimiser step, a BatchNorm update in train mode
-    or ``load_state_dict`` bumps their version counters), so that validation during training
-    and inference after it both run the current weights."""
+def compile_for_inference(net: nn.Module, example: torch.Tensor) -> nn.Module:
+    """:func:`fuse_conv_bn` of ``net``, then traced, frozen and optimised for inference by
+    TorchScript (which fuses each convolution with its activation through oneDNN: half the
+    time of the eager net on this CPU). The traced graph takes any batch and image size the
+    net does. TorchScript is deprecated in favour of ``torch.compile``, whose compile time
+    (tens of seconds per net and input shape) a notebook training five detectors cannot pay;
+    where tracing fails, the folded eager net is returned."""
+    fused = fuse_conv_bn(net)
+    try:
+        with torch.no_grad(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the deprecation notices of torch.jit
+            traced = torch.jit.freeze(torch.jit.trace(fused, example))
+            return torch.jit.optimize_for_inference(traced)
+    except Exception:  # noqa: BLE001 - any tracing failure leaves the eager path, same result
+        return fused
+
+
+class InferenceCache:
+    """Runs a net's inference copy (:func:`compile_for_inference`), rebuilt only when the
+    net's parameters or buffers changed since (an optimiser step, a BatchNorm update in
+    train mode or ``load_state_dict`` bumps their version counters), so that validation
+    during training and inference after it both run the current weights."""
 
     def __init__(self) -> None:
-        self._fused: dict[int, tuple[tuple, nn.Module]] = {}
+        self._nets: dict[int, tuple[tuple, nn.Module]] = {}
 
-    def __call__(self, net: nn.Module) -> nn.Module:
+    @torch.no_grad()
+    def __call__(self, net: nn.Module, x: torch.Tensor) -> torch.Tensor:
         key = tuple(t._version for t in net.state_dict(keep_vars=True).values())
-        hit = self._fused.get(id(net))
+        hit = self._nets.get(id(net))
         if hit is None or hit[0] != key:
-            hit = self._fused[id(net)] = (key, fuse_conv_bn(net))
-        return hit[1]
+            hit = self._nets[id(net)] = (key, compile_for_inference(net, x))
+        return hit[1](x)
