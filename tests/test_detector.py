@@ -4,6 +4,7 @@ import pytest
 import torch
 
 from kpwork import detector as dt
+from kpwork import keypoint_stage as ks
 
 
 def test_coarse_cell_and_pixel_coordinates_round_trip(rng):
@@ -175,3 +176,8 @@ def test_pass_schedules_share_the_trained_nets(rng):
     np.testing.assert_allclose(xy[0], full)
     with pytest.raises(dt.DetectorError, match="plain"):
         dt.Detector.new(dt.DetectorConfig()).with_passes((), ())
+    sch = ks.pass_schedules(det)
+    assert sch["configured"] == (None, None) and sch["coarse only"] == ((), ())
+    assert "halving passes" not in sch  # (16, 8) and (4,) already halve
+    assert ks._halving((32.0, 8.0)) == (32.0, 16.0, 8.0)
+    assert ks._halving((24.0, 3.0)) == (24.0, 12.0, 6.0, 3.0)

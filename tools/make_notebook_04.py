@@ -159,9 +159,10 @@ print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} m
 cells.append(md("""## Which stage buys what: pass schedules
 
 Hole mode's passes can change without retraining (training drew the estimate error over each
-schedule's range). The `learned` and `clean` Panda models on the test images, with each stage
-alone, all stages, and only the first and last pass of each; the time is the batch-1 median
-over 50 frames."""))
+schedule's range). The `learned` and `clean` Panda models on the test images: the coarse net
+alone, each context stage alone after it, the configured passes, and passes halving rho over
+each stage's trained range (more passes, more time); the time is the batch-1 median over 50
+frames."""))
 cells.append(code("""abl_rows = []
 for cond in ("learned", "clean"):
     det_c = models.get(("panda", cond))

@@ -10,8 +10,8 @@ coarse_scale: 0.25
 coarse_width: 24
 refine_width: 16
 crop_px: 256
-coarse_steps: 500
-refine_steps: 800
+coarse_steps: 800
+refine_steps: 1000
 batch_coarse: 16
 batch_refine: 32
 lr: 0.003
@@ -22,10 +22,10 @@ distractors: 0
 refine_mode: hole
 refine_head: regress
 refine_scale: 0.375
-hole_rho_px: "8, 4, 2"
+hole_rho_px: "8, 2"
 wide_crop_px: 384
 wide_scale: 0.25
-wide_rho_px: "32, 16, 8"
+wide_rho_px: "32, 8"
 wide_steps: 600
 infer_frames: 200
 n_show: 8

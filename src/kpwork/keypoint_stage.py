@@ -80,19 +80,31 @@ def own_vs_clean_error(det, dataset: Path, images: Path, limit: int = 100) -> tu
     return errs[0], errs[1]
 
 
+def _halving(rhos) -> tuple:
+    """rho from the schedule's largest down to its smallest, halving: (32, 8) -> (32, 16, 8)."""
+    hi, lo = max(rhos), min(rhos)
+    out = [hi]
+    while out[-1] / 2 >= lo * 0.999:
+        out.append(out[-1] / 2)
+    if out[-1] > lo * 1.001:
+        out.append(lo)
+    return tuple(out)
+
+
 def pass_schedules(det) -> dict[str, tuple]:
     """Named (wide, refine) pass schedules of a hole-mode detector for
-    :func:`pass_ablation`: each stage alone, all, and only the first and last pass of each."""
+    :func:`pass_ablation`: each stage alone, the configured passes, and passes halving rho
+    over each stage's trained range."""
     c = det.cfg
     out = {"coarse only": ((), ())}
     if det.wide is not None:
         out["coarse + wide"] = (None, ())
         out["coarse + refine"] = ((), None)
     out["configured"] = (None, None)
-    short = (tuple(sorted({c.wide_rho_px[0], c.wide_rho_px[-1]}, reverse=True)) if c.wide_rho_px
-             else (), tuple(sorted({c.hole_rho_px[0], c.hole_rho_px[-1]}, reverse=True)))
-    if short != (tuple(c.wide_rho_px), tuple(c.hole_rho_px)):
-        out["first and last pass"] = short
+    dense = (_halving(c.wide_rho_px) if det.wide is not None and c.wide_rho_px else (),
+             _halving(c.hole_rho_px))
+    if dense != ((tuple(c.wide_rho_px) if det.wide is not None else ()), tuple(c.hole_rho_px)):
+        out["halving passes"] = dense
     return out
 
 
