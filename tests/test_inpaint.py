@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -102,6 +104,16 @@ def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
                                   ip.inpaint(img, mask, "learned", loaded))
     with pytest.raises(ip.InpaintError, match="no inpainting model"):
         ip.LearnedInpainter.load(tmp_path / "missing.pt")
+    # a rerun that only re-measures gets the same model back, and only with the same params
+    net_cfg = ip.NetConfig(width=8, blocks=1, crop_px=32)
+    again = ip.load_trained(tmp_path / "m.pt", net_cfg, cfg, 48, "cpu")
+    np.testing.assert_array_equal(ip.inpaint(img, mask, "learned", again),
+                                  ip.inpaint(img, mask, "learned", model))
+    assert len(again.meta["history"]) == len(hist)
+    with pytest.raises(ip.InpaintError, match=r"train\.lr"):
+        ip.load_trained(tmp_path / "m.pt", net_cfg, replace(cfg, lr=1e-3), 48, "cpu")
+    with pytest.raises(ip.InpaintError, match="n_patches"):
+        ip.load_trained(tmp_path / "m.pt", net_cfg, cfg, 47, "cpu")
 
 
 def test_random_masks_are_varied_and_inside(rng):

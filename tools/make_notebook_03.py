@@ -59,14 +59,20 @@ stage.figure(report.image_grid(shown, cols=8, width_in=14), "training_masks")"""
 cells.append(md("""## Training
 
 One-cycle AdamW for `train_steps` steps (or until `time_budget_s`), on CPU unless CUDA is
-present. The validation curve is the mean L1 (grey levels) inside fixed masks on fixed
+present. With `reuse_model: true` the checkpoint is loaded instead, when it was trained with
+these params on as many patches (an error names what differs): a rerun that only re-measures. The validation curve is the mean L1 (grey levels) inside fixed masks on fixed
 validation patches."""))
 cells.append(code("""tcfg = ip.TrainConfig(steps=P.train_steps, batch=P.batch, lr=P.lr, grad_weight=P.grad_weight,
                      seed=P.seed, time_budget_s=P.time_budget_s, val_every=max(1, P.train_steps // 12),
                      real_mask_frac=P.real_mask_frac)
 model_path = resolve(P.model_path)
-model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks)
-hist = pd.DataFrame(history)
+if P.reuse_model:  # re-measure a trained model: the checkpoint must match these params
+    model = ip.load_trained(model_path, net_cfg, tcfg, len(patches))
+    history = model.meta.get("history", [])
+    print(f"reusing {model_path} (trained with these params; not retrained)")
+else:
+    model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks)
+hist = pd.DataFrame(history) if history else pd.DataFrame({"step": [], "l1_mask": []})
 print(f"{model.meta['steps_done']} steps in {model.meta['train_s']:.0f} s; checkpoint {model_path}")
 ax = report.line_plot(hist.assign(step=hist.step // 50 * 50), "step", ["l1_mask"], "step", "L1 in mask (grey levels)", "training loss (batch) and validation")
 val = hist.dropna(subset=["val_l1_mask"]) if "val_l1_mask" in hist else hist.iloc[:0]

@@ -25,7 +25,9 @@ in and control out:
 **Perception is pluggable.** Each loop's keypoints come from the trained detector when its
 checkpoint exists (issue 5), otherwise from the true keypoints projected through the camera
 plus Gaussian pixel noise. The setup cell prints which was used; the metrics carry
-`perception_*` keys (1 = detector, 0 = projected truth + noise) and the noise level."""))
+`perception_*` keys (1 = detector, 0 = projected truth + noise) and the noise level.
+`detector_passes: no_wide` runs a hole-mode detector without its wide stage: notebook 04's
+pass ablation measured that stage adding error on the markerless test images."""))
 cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
@@ -38,8 +40,8 @@ P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
 S = study.setup(P)
 stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
-per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, rng)
-per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.detector_min_score, rng)
+per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, rng, P.detector_passes)
+per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.detector_min_score, rng, P.detector_passes)
 per_gt = cs.Perception(None, 0.0, 0.0, rng)
 pd.set_option("display.precision", 3)
 print(stage.describe())

@@ -12,6 +12,7 @@ batch: 16
 lr: 0.002
 grad_weight: 0.5
 time_budget_s: 7200.0
+reuse_model: false
 random_patches_per_image: 2
 real_mask_frac: 0.5
 max_train_images: 7000

@@ -40,11 +40,13 @@ class Perception:
     ``detector_path``: checkpoint of ``kpwork.detector.Detector`` (used when the file exists
     and the module imports); otherwise ``kind == "projected_noise"``: the true keypoints
     (K, 2) plus i.i.d. Gaussian noise of ``noise_px``. ``noise_px == 0`` without a detector
-    gives ``kind == "ground_truth"``. ``why`` says which was used and why.
+    gives ``kind == "ground_truth"``. ``why`` says which was used and why. ``passes``:
+    ``"checkpoint"`` runs the detector's own pass schedule, ``"no_wide"`` skips a hole-mode
+    detector's wide stage.
     """
 
     def __init__(self, detector_path: str | None, noise_px: float, min_score: float,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, passes: str = "checkpoint") -> None:
         self.noise_px, self.min_score, self.rng = noise_px, min_score, rng
         self.detector = None
         path = resolve(detector_path) if detector_path else None
@@ -56,6 +58,11 @@ class Perception:
             else:
                 self.detector = Detector.load(path)
                 self.why = f"trained detector {path}"
+                if passes == "no_wide" and self.detector.wide is not None:
+                    self.detector = self.detector.with_passes((), None)
+                    self.why += " without its wide stage"
+                elif passes not in ("checkpoint", "no_wide"):
+                    raise ValueError(f"detector passes {passes!r}: 'checkpoint' or 'no_wide'")
         else:
             self.why = f"no detector checkpoint at {path}"
         if self.detector is not None:

@@ -445,11 +445,30 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
             break
     bar.close()
     meta = {"train": asdict(cfg), "steps_done": len(history),
-            "train_s": time.perf_counter() - t0, "n_patches": int(len(patches))}
+            "train_s": time.perf_counter() - t0, "n_patches": int(len(patches)),
+            "history": history}
     model = LearnedInpainter(net, net_cfg, device, meta)
     if checkpoint is not None:
         model.save(checkpoint)
     return model, history
+
+
+def load_trained(path: str | Path, net_cfg: NetConfig, cfg: TrainConfig, n_patches: int,
+                 device: str = "auto") -> LearnedInpainter:
+    """The checkpoint at ``path`` when :func:`train` made it with ``net_cfg`` and ``cfg`` on
+    ``n_patches`` patches (a notebook rerun that only re-measures); else InpaintError
+    naming each value that differs."""
+    model = LearnedInpainter.load(path, device)
+    want = {"net." + k: v for k, v in asdict(net_cfg).items()}
+    want.update({"train." + k: v for k, v in asdict(cfg).items()})
+    want["n_patches"] = int(n_patches)
+    have = {"net." + k: v for k, v in asdict(model.cfg).items()}
+    have.update({"train." + k: v for k, v in model.meta.get("train", {}).items()})
+    have["n_patches"] = model.meta.get("n_patches")
+    diff = {k: (have.get(k), v) for k, v in want.items() if have.get(k) != v}
+    if diff:
+        raise InpaintError(f"{path} was trained otherwise; (checkpoint, asked): {diff}")
+    return model
 
 
 @torch.no_grad()

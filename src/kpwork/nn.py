@@ -4,6 +4,7 @@ convolutions for inference."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import io
 import warnings
@@ -100,14 +101,34 @@ def compile_for_inference(net: nn.Module, example: torch.Tensor) -> nn.Module:
         return fused
 
 
+@contextlib.contextmanager
+def threads(n: int):
+    """torch's intra-op thread count set to ``n`` inside the block, restored after."""
+    old = torch.get_num_threads()
+    if n != old:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if n != old:
+            torch.set_num_threads(old)
+
+
 class InferenceCache:
     """Runs a net's inference copy (:func:`compile_for_inference`), rebuilt only when the
     net's parameters or buffers changed since (an optimiser step, a BatchNorm update in
     train mode or ``load_state_dict`` bumps their version counters), so that validation
-    during training and inference after it both run the current weights."""
+    during training and inference after it both run the current weights.
 
-    def __init__(self) -> None:
+    Inputs of at most ``single_thread_numel`` elements run on one thread. kpwork sets
+    ``OMP_WAIT_POLICY=PASSIVE`` (see ``kpwork/__init__``): waiting OpenMP threads sleep, so
+    each small convolution pays a wake-up. On this 2-core CPU the batch-1 detector took
+    56 ms on two threads and 30 ms on one (26 ms on two spinning threads, which took 500 ms
+    as soon as a second process ran)."""
+
+    def __init__(self, single_thread_numel: int = 1 << 20) -> None:
         self._nets: dict[int, tuple[tuple, nn.Module]] = {}
+        self.single_thread_numel = single_thread_numel
 
     @torch.no_grad()
     def __call__(self, net: nn.Module, x: torch.Tensor) -> torch.Tensor:
@@ -115,4 +136,6 @@ class InferenceCache:
         hit = self._nets.get(id(net))
         if hit is None or hit[0] != key:
             hit = self._nets[id(net)] = (key, compile_for_inference(net, x))
-        return hit[1](x)
+        small = x.numel() <= self.single_thread_numel and x.device.type == "cpu"
+        with threads(1 if small else torch.get_num_threads()):
+            return hit[1](x)

@@ -155,6 +155,7 @@
   lr: {type: float, min: 0.000001, max: 1.0, doc: "peak learning rate (one-cycle schedule)"}
   grad_weight: {type: float, min: 0.0, max: 10.0, doc: "weight of the image-gradient L1 term"}
   time_budget_s: {type: float, min: 1.0, doc: "training stops when its wall clock passes this"}
+  reuse_model: {type: bool, doc: "load the checkpoint at model_path instead of training when it was trained with these params on as many patches (an error names what differs)"}
   random_patches_per_image: {type: int, min: 0, max: 20, doc: "training patches at random robot pixels, besides one per marker"}
   real_mask_frac: {type: float, min: 0.0, max: 1.0, doc: "share of training samples masked by their own configuration's marker mask (the rest: random masks)"}
   max_train_images: {type: int, min: 1, doc: "clean training images read per robot"}
@@ -235,6 +236,7 @@
   detector_panda_path: {type: path, doc: "trained Panda keypoint detector (issue 5); projected truth + noise when missing"}
   detector_excavator_path: {type: path, doc: "trained excavator keypoint detector; projected truth + noise when missing"}
   detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "detector keypoints below this score count as not seen"}
+  detector_passes: {type: str, choices: [checkpoint, no_wide], doc: "hole-mode pass schedule: the checkpoint's, or without the wide stage (notebook 04's pass ablation)"}
   render_frames: {type: bool, doc: "render every frame of the perception-fed loops (the detector needs them; loop_hz counts them)"}
   margin_px: {type: float, min: 0.0, max: 200.0, doc: "configurations keep every keypoint this far inside the image"}
   vs_targets: {type: int, min: 1, max: 1000, doc: "servoing targets (seed 000: 20)"}
