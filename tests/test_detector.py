@@ -152,7 +152,7 @@ def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
         dt.Detector.new(dt.DetectorConfig(refine_head="regress"))
 
 
-def test_pass_schedules_share_the_trained_nets(rng):
+def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
     cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
                             crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
@@ -176,6 +176,12 @@ def test_pass_schedules_share_the_trained_nets(rng):
     np.testing.assert_allclose(xy[0], full)
     with pytest.raises(dt.DetectorError, match="plain"):
         dt.Detector.new(dt.DetectorConfig()).with_passes((), ())
+    det.save(tmp_path / "d.pt")
+    np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt").predict(img), full)
+    np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt", "no_wide").predict(img),
+                               det.with_passes((), None).predict(img))
+    with pytest.raises(dt.DetectorError, match="passes 'fast'"):
+        dt.load_with_passes(tmp_path / "d.pt", "fast")
     sch = ks.pass_schedules(det)
     assert sch["configured"] == (None, None) and sch["coarse only"] == ((), ())
     assert "halving passes" not in sch  # (16, 8) and (4,) already halve

@@ -159,7 +159,8 @@ pd.concat(calib, names=["robot"]).round(3)"""))
 cells.append(md("""## f. Keypoints found in rendered images
 
 When stage 02's excavator dataset exists, the ArUco centres its generator detected are solved
-(markers it did not find are invisible). When stage 04's detector exists, its keypoints on the
+(markers it did not find are invisible). When stage 04's detector exists (run with the pass
+schedule `detector_passes`), its keypoints on the
 test images are solved and set beside seed 002 Table 4.6 (VECTOR 3.28°, CRAVES 4.18°,
 RoboPose 5.4°). Either is skipped, with a message, when its input is missing. These sections use
 the excavator at `robots.yaml`'s pose, the one the dataset was rendered with."""))
@@ -174,7 +175,7 @@ if (ds / "manifest.json").exists():
 else:
     print(f"skipped: no dataset at {ds} (run stage 02 for the excavator)")
 if det_path.exists() and (ds / "manifest.json").exists():
-    df_det = rc.image_keypoints_study(ds, P.dataset_split, m_ds, "detector", P.init_perturb_deg, rng, det_path, P.detector_image_kind, P.detector_min_score, P.max_images)
+    df_det = rc.image_keypoints_study(ds, P.dataset_split, m_ds, "detector", P.init_perturb_deg, rng, det_path, P.detector_image_kind, P.detector_min_score, P.max_images, P.detector_passes)
     image_metrics["excavator_mae_deg_detector"] = df_det.filter(like="err_deg").abs().mean().mean()
     image_metrics.update({f"excavator_mae_deg_detector_j{j + 1}": v for j, v in enumerate(df_det.filter(like="err_deg").abs().mean())})
     print(df_det.filter(like="err_deg").abs().mean())

@@ -29,4 +29,5 @@ dataset_split: test
 detector_path: data/models/default/detector_excavator_learned.pt
 detector_image_kind: clean
 detector_min_score: 0.5
+detector_passes: no_wide  # notebook 04: the wide stage added error (passes_* metrics)
 max_images: 200

@@ -52,17 +52,12 @@ class Perception:
         path = resolve(detector_path) if detector_path else None
         if path is not None and path.exists():
             try:
-                from .detector import Detector  # issue 5; absent on branches without it
+                from .detector import load_with_passes  # issue 5; absent on branches without it
             except ImportError as err:
                 self.why = f"checkpoint {path} exists but kpwork.detector is missing ({err})"
             else:
-                self.detector = Detector.load(path)
-                self.why = f"trained detector {path}"
-                if passes == "no_wide" and self.detector.wide is not None:
-                    self.detector = self.detector.with_passes((), None)
-                    self.why += " without its wide stage"
-                elif passes not in ("checkpoint", "no_wide"):
-                    raise ValueError(f"detector passes {passes!r}: 'checkpoint' or 'no_wide'")
+                self.detector = load_with_passes(path, passes)
+                self.why = f"trained detector {path}, passes: {passes}"
         else:
             self.why = f"no detector checkpoint at {path}"
         if self.detector is not None:

@@ -499,6 +499,21 @@ class Detector:
         return cls(cfg, d.coarse, d.refine, ck.get("meta"), device, d.wide)
 
 
+PASSES = ("checkpoint", "no_wide")
+
+
+def load_with_passes(path: str | Path, passes: str = "checkpoint",
+                     device: str = "auto") -> Detector:
+    """:meth:`Detector.load`; ``passes="no_wide"`` skips a hole-mode detector's wide stage
+    (notebook 04's pass ablation), ``"checkpoint"`` keeps the schedule it was saved with."""
+    if passes not in PASSES:
+        raise DetectorError(f"detector passes {passes!r}: one of {PASSES}")
+    det = Detector.load(path, device)
+    if passes == "no_wide" and det.wide is not None:
+        det = det.with_passes((), None)
+    return det
+
+
 # ---------------------------------------------------------------------- training
 @dataclass(frozen=True)
 class TrainConfig:

@@ -333,13 +333,15 @@ def plot_tracking(r: Tracked, joint_names, title: str):
 def image_keypoints_study(dataset_dir, split: str, model_solve: kin.ProjectionModel,
                           source: str, init_perturb_deg: float, rng: np.random.Generator,
                           detector_path=None, image_kind: str = "clean",
-                          min_score: float = 0.5, max_images: int | None = None) -> pd.DataFrame:
+                          min_score: float = 0.5, max_images: int | None = None,
+                          passes: str = "checkpoint") -> pd.DataFrame:
     """Joint errors from keypoints found in a dataset's rendered images.
 
     ``source="aruco"``: the marker centres the dataset generator detected (manifest ``uv``;
     a marker not found is invisible). ``source="detector"``: ``kpwork.detector``'s
     ``Detector.load(detector_path).predict(image)`` (K, 3) x, y, score on the
-    ``<split>/<image_kind>/`` images; a score below ``min_score`` hides the keypoint. Rows:
+    ``<split>/<image_kind>/`` images, with the pass schedule ``passes``
+    (``kpwork.detector.load_with_passes``); a score below ``min_score`` hides the keypoint. Rows:
     ``image, err_deg_j<i>, n_visible, error`` (refusal message, e.g. too few keypoints).
     """
     from pathlib import Path
@@ -352,9 +354,9 @@ def image_keypoints_study(dataset_dir, split: str, model_solve: kin.ProjectionMo
     ch = model_solve.chain
     det = None
     if source == "detector":
-        from .detector import Detector  # issue 5: exists once the detector is trained
+        from .detector import load_with_passes  # issue 5: exists once the detector is trained
 
-        det = Detector.load(detector_path)
+        det = load_with_passes(detector_path, passes)
     elif source != "aruco":
         raise ValueError(f"source must be 'aruco' or 'detector', got {source!r}")
     rows = []

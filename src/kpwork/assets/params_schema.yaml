@@ -195,6 +195,7 @@
   detector_path: {type: path, doc: "trained keypoint detector of stage 04 (section skipped when absent)"}
   detector_image_kind: {type: str, choices: [clean, markers, inpainted], doc: "which images the detector reads"}
   detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "keypoints scored below are invisible"}
+  detector_passes: {type: str, choices: [checkpoint, no_wide], doc: "hole-mode pass schedule: the checkpoint's, or without the wide stage (notebook 04's pass ablation)"}
   max_images: {type: int, min: 1, max: 100000, doc: "at most this many dataset images"}
 
 04_train_keypoints:
