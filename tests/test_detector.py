@@ -176,6 +176,10 @@ def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
     np.testing.assert_allclose(xy[0], full)
     with pytest.raises(dt.DetectorError, match="plain"):
         dt.Detector.new(dt.DetectorConfig()).with_passes((), ())
+    imgs = np.stack([img, img[::-1].copy(), img[:, ::-1].copy()])
+    np.testing.assert_allclose(det.predict_all(imgs, batch=2),
+                               np.stack([det.predict(i) for i in imgs]), atol=1e-9)
+    assert det.frame_ms(imgs, 4).shape == (4,)
     det.save(tmp_path / "d.pt")
     np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt").predict(img), full)
     np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt", "no_wide").predict(img),

@@ -38,8 +38,7 @@ Every error is in pixels of the 640×480 image.
   coarse estimate into the refinement's reach: the coarse net sees whole marked images and
   is biased on clean ones."""))
 cells.append(params_cell(STEM))
-cells.append(code("""import time
-import numpy as np
+cells.append(code("""import numpy as np
 import pandas as pd
 import torch
 from kpwork import detector as dt, keypoint_stage as ks, metrics as km, params, report
@@ -94,7 +93,7 @@ cells.append(code("""rows, preds = [], {}
 truth = {r: ks.load_truth(data[r], "test") for r in conditions}
 for (robot, cond), det in models.items():
     imgs, uv, vis, wh, ids, recs = truth[robot]
-    pred = np.concatenate([det.predict_batch(imgs[i:i + 16]) for i in range(0, len(imgs), 16)])
+    pred = det.predict_all(imgs)
     preds[robot, cond] = pred
     rows.append({"robot": robot, "condition": cond, **ks.evaluate(pred, uv, vis, wh, ks.truth_coco(data[robot], "test", recs), ids, sigmas)})
 table = pd.DataFrame(rows).set_index(["robot", "condition"])
@@ -149,11 +148,7 @@ networks, decoding, all on this CPU."""))
 cells.append(code("""det = models["panda", best]
 torch.set_num_threads(max(1, torch.get_num_threads()))
 imgs = truth["panda"][0]
-times = []
-for i in range(P.infer_frames):
-    t0 = time.perf_counter()
-    det.predict(imgs[i % len(imgs)])
-    times.append(1e3 * (time.perf_counter() - t0))
+times = det.frame_ms(imgs, P.infer_frames)
 infer_ms = float(np.median(times[1:] if len(times) > 1 else times))
 print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} ms")"""))
 cells.append(md("""## Which stage buys what: pass schedules

@@ -480,6 +480,21 @@ class Detector:
         """(K, 3) x, y (original pixels), score for one (H, W, 3) uint8 RGB image."""
         return self.predict_batch([image])[0]
 
+    def predict_all(self, images, batch: int = 16) -> np.ndarray:
+        """:meth:`predict_batch` over any number of images, ``batch`` at a time."""
+        return np.concatenate([self.predict_batch(images[i:i + batch])
+                               for i in range(0, len(images), batch)])
+
+    def frame_ms(self, images, n: int) -> np.ndarray:
+        """(n,) wall time in ms of :meth:`predict` on ``n`` single frames (cycling through
+        ``images``): the batch-1 latency, pre- and post-processing included."""
+        times = []
+        for i in range(n):
+            t0 = time.perf_counter()
+            self.predict(images[i % len(images)])
+            times.append(1e3 * (time.perf_counter() - t0))
+        return np.array(times)
+
     def save(self, path: str | Path) -> None:
         knn.save_checkpoint(path, {"config": asdict(self.cfg), "coarse": self.coarse.state_dict(),
                                    "refine": self.refine.state_dict(), "meta": self.meta,
@@ -751,5 +766,5 @@ def _val_coarse(det: Detector, small, uv, vis) -> float:
 def _val_full(det: Detector, images, uv, vis) -> float:
     if len(images) == 0:
         return float("nan")
-    pred = np.concatenate([det.predict_batch(images[i:i + 16]) for i in range(0, len(images), 16)])
+    pred = det.predict_all(images)
     return float(np.linalg.norm(pred[..., :2] - uv, axis=-1)[vis].mean())

@@ -75,7 +75,7 @@ def own_vs_clean_error(det, dataset: Path, images: Path, limit: int = 100) -> tu
     errs = []
     for d in (images, Path(dataset) / "train" / "clean"):
         imgs, uv, vis = load_labelled(dataset, d, "train", limit)
-        pred = np.concatenate([det.predict_batch(imgs[i:i + 16]) for i in range(0, len(imgs), 16)])
+        pred = det.predict_all(imgs)
         errs.append(km.error_summary(km.pixel_errors(pred, uv, vis))["err_mean_px"])
     return errs[0], errs[1]
 
@@ -112,17 +112,11 @@ def pass_ablation(det, imgs: np.ndarray, uv: np.ndarray, vis: np.ndarray, schedu
                   n_time: int = 50) -> list[dict]:
     """Error and batch-1 time of ``det`` under each (wide, refine) pass schedule of
     ``schedules`` (see :meth:`Detector.with_passes`): which stage buys what."""
-    import time
-
     rows = []
     for name, (wide, refine) in schedules.items():
         d = det.with_passes(wide, refine)
-        pred = np.concatenate([d.predict_batch(imgs[i:i + 16]) for i in range(0, len(imgs), 16)])
-        times = []
-        for i in range(min(n_time, len(imgs))):
-            t0 = time.perf_counter()
-            d.predict(imgs[i])
-            times.append(1e3 * (time.perf_counter() - t0))
+        pred = d.predict_all(imgs)
+        times = d.frame_ms(imgs, min(n_time, len(imgs)))
         e = km.error_summary(km.pixel_errors(pred, uv, vis))
         rows.append({"schedule": name, "wide_rho_px": str(d.cfg.wide_rho_px if d.wide else ()),
                      "refine_rho_px": str(d.cfg.hole_rho_px), **e,
