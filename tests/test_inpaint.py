@@ -68,10 +68,16 @@ def test_crop_windows_cover_masks_at_the_border():
     wins = ip.crop_windows(mask, 32, context_px=8)
     assert len(wins) == 2
     covered = np.zeros_like(mask)
-    for x, y, s in wins:
-        assert 0 <= x and 0 <= y and x + s <= 150 and y + s <= 100 and s % 4 == 0 and s >= 32
-        covered[y:y + s, x:x + s] = True
+    for x, y, w, h in wins:
+        assert 0 <= x and 0 <= y and x + w <= 150 and y + h <= 100
+        assert w % 4 == 0 and h % 4 == 0 and w >= 32 and h >= 32
+        covered[y:y + h, x:x + w] = True
     assert covered[mask].all()
+    # an elongated region gets a rectangle of its own extent plus context, not a square
+    long = np.zeros((100, 150), bool)
+    long[40:50, 20:120] = True
+    (x, y, w, h), = ip.crop_windows(long, 32, context_px=8)
+    assert (w, h) == (116, 32) and x <= 12 and y <= 37 and y + h >= 53
 
 
 def test_network_shapes_and_fourier_unit():
@@ -102,6 +108,13 @@ def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
     mask[20:35, 30:50] = 1
     np.testing.assert_array_equal(ip.inpaint(img, mask, "learned", model),
                                   ip.inpaint(img, mask, "learned", loaded))
+    # windows in parallel give exactly what they give one after another
+    many = np.zeros((60, 80), np.uint8)
+    many[5:12, 5:12] = many[40:50, 60:70] = many[45:55, 5:15] = 1
+    loaded.workers = 1
+    one = ip.inpaint(img, many, "learned", loaded)
+    loaded.workers = 2
+    np.testing.assert_array_equal(ip.inpaint(img, many, "learned", loaded), one)
     with pytest.raises(ip.InpaintError, match="no inpainting model"):
         ip.LearnedInpainter.load(tmp_path / "missing.pt")
     # a rerun that only re-measures gets the same model back, and only with the same params

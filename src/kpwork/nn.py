@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import io
+import threading
 import warnings
 from pathlib import Path
 
@@ -128,14 +129,16 @@ class InferenceCache:
 
     def __init__(self, single_thread_numel: int = 1 << 20) -> None:
         self._nets: dict[int, tuple[tuple, nn.Module]] = {}
+        self._lock = threading.Lock()
         self.single_thread_numel = single_thread_numel
 
     @torch.no_grad()
     def __call__(self, net: nn.Module, x: torch.Tensor) -> torch.Tensor:
         key = tuple(t._version for t in net.state_dict(keep_vars=True).values())
-        hit = self._nets.get(id(net))
-        if hit is None or hit[0] != key:
-            hit = self._nets[id(net)] = (key, compile_for_inference(net, x))
+        with self._lock:  # callers on several threads (the inpainter's windows) build once
+            hit = self._nets.get(id(net))
+            if hit is None or hit[0] != key:
+                hit = self._nets[id(net)] = (key, compile_for_inference(net, x))
         small = x.numel() <= self.single_thread_numel and x.device.type == "cpu"
         with threads(1 if small else torch.get_num_threads()):
             return hit[1](x)
