@@ -149,3 +149,26 @@ def test_render_window_matches_the_full_render(cams):
     x0, y0, w, h = win
     d = np.abs(part.astype(int) - full[y0:y0 + h, x0:x0 + w].astype(int))
     assert d.max() <= 2 and d.mean() < 0.05
+
+
+def test_inpainted_copy_is_reused_only_for_the_same_model_and_tiling(small, tmp_path,
+                                                                     monkeypatch):
+    from kpwork import inpaint as ip
+    from kpwork import inpaint_stage as st
+
+    src = small.path
+    model = ip.LearnedInpainter(ip.InpaintNet(ip.NetConfig(width=4, blocks=1, crop_px=32)),
+                                ip.NetConfig(width=4, blocks=1, crop_px=32), "cpu")
+    model.save(tmp_path / "m.pt")
+    out = tmp_path / "learned"
+    first = st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
+                               progress=False, splits=["eval"])
+    assert st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
+                              progress=False, splits=["eval"]) == first  # reused
+    monkeypatch.setattr(ip, "WINDOWS_VERSION", ip.WINDOWS_VERSION + 1)
+    with pytest.raises(ds.DatasetError, match="windows_version"):
+        st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
+                           progress=False, splits=["eval"])
+    again = st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
+                               overwrite=True, progress=False, splits=["eval"])
+    assert again["identity"]["windows_version"] == ip.WINDOWS_VERSION

@@ -75,7 +75,8 @@ else:
 hist = pd.DataFrame(history) if history else pd.DataFrame({"step": [], "l1_mask": []})
 print(f"{model.meta['steps_done']} steps in {model.meta['train_s']:.0f} s; checkpoint {model_path}")
 ax = report.line_plot(hist.assign(step=hist.step // 50 * 50), "step", ["l1_mask"], "step", "L1 in mask (grey levels)", "training loss (batch) and validation")
-val = hist.dropna(subset=["val_l1_mask"]) if "val_l1_mask" in hist else hist.iloc[:0]
+val = (hist.dropna(subset=["val_l1_mask"]) if "val_l1_mask" in hist  # none in a reused
+       else pd.DataFrame({"step": [], "val_l1_mask": []}))  # checkpoint older than its history
 ax.plot(val.step, val.val_l1_mask, "ks-", label="validation")
 ax.legend(fontsize=8)
 stage.figure(ax.figure, "training")"""))

@@ -10,8 +10,8 @@ coarse_scale: 0.25
 coarse_width: 24
 refine_width: 16
 crop_px: 256
-coarse_steps: 800
-refine_steps: 1000
+coarse_steps: 1600
+refine_steps: 1300
 batch_coarse: 16
 batch_refine: 32
 lr: 0.003
@@ -23,7 +23,7 @@ refine_mode: hole
 refine_head: regress
 refine_scale: 0.375
 hole_rho_px: "8, 2"
-wide_crop_px: 384
+wide_crop_px: 0
 wide_scale: 0.25
 wide_rho_px: "32, 8"
 wide_steps: 600

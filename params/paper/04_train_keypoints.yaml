@@ -23,7 +23,7 @@ refine_mode: hole
 refine_head: regress
 refine_scale: 0.5
 hole_rho_px: "8, 4, 2"
-wide_crop_px: 384
+wide_crop_px: 0
 wide_scale: 0.25
 wide_rho_px: "32, 16, 8"
 wide_steps: 6000

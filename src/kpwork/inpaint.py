@@ -29,6 +29,10 @@ from tqdm.auto import tqdm
 from . import nn as knn
 
 METHODS = ("telea", "ns", "learned")
+# How the learned inpainter tiles an image into network windows; part of an inpainted
+# dataset's identity (kpwork.inpaint_stage), so a change here re-inpaints instead of reusing
+# images the former tiling made. 1: squares grown to the largest; 2: each region's rectangle.
+WINDOWS_VERSION = 2
 
 
 class InpaintError(ValueError):

@@ -113,7 +113,8 @@ def inpaint_dataset(src: str | Path, out: str | Path, method: str,
     splits = list(splits or sman["images"])
     ident = {"source": str(src), "source_hash": sman["params_hash"], "method": method,
              "radius_px": radius_px, "splits": splits,
-             "model_sha256": _file_sha(Path(model_path)) if method == "learned" else None}
+             "model_sha256": _file_sha(Path(model_path)) if method == "learned" else None,
+             "windows_version": ip.WINDOWS_VERSION if method == "learned" else None}
     if out.exists():
         old = json.loads((out / "manifest.json").read_text()) if (out / "manifest.json").exists() \
             else {}
