@@ -176,3 +176,33 @@ def test_per_degree_gains_are_the_per_radian_gains_times_180_over_pi():
     e = np.radians(1.0)
     assert a(np.array([1.0]), np.array([0.0]), 0.2)[0] == pytest.approx(180.0)
     assert b(np.array([e]), np.array([0.0]), 0.2)[0] == pytest.approx(180.0)
+
+
+def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
+    # a motor model 40 % too fast stops the joints short; the averaged, post-stop estimates
+    # then move each one by its remaining error, and every joint ends still near the target
+    from dataclasses import replace
+
+    from kpwork import control_sim as cs
+    from kpwork import geometry as geo
+    from kpwork import kinematics as kin
+    from kpwork import robots
+    from kpwork.camera import Camera
+
+    spec = robots.load_spec("excavator")
+    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
+                 T_cam_world=geo.inverse(geo.look_at([0.0, -2.0, 0.4], [0.0, 0.0, 0.4])))
+    model = kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
+    q0 = np.zeros(4)
+    q_ref = np.array([0.25, -0.2, 0.3, -0.25])
+    cfg = cs.PIDConfig(motor_rate_per_pwm=2e-4, la_tol_rad=0.01, la_resume_rad=0.02,
+                       la_resume_window_s=2.0, la_filter_cutoff_hz=0.3, horizon_s=45.0,
+                       model_rate_rel_err=0.4, backlash_rad=0.0)
+    truth = cs.Perception(None, 0.0, 0.0, np.random.default_rng(0))
+    fixed = cs.pid_run(model, model, q0, q_ref, cfg, "smith", truth)
+    once = cs.pid_run(model, model, q0, q_ref, replace(cfg, la_resume_rad=0.5), "smith", truth)
+    err_fixed = np.abs(fixed.theta[-1] - q_ref)
+    err_once = np.abs(once.theta[-1] - q_ref)
+    assert err_once.max() > 0.03  # stopped short by the model's error
+    assert err_fixed.max() <= cfg.la_resume_rad
+    assert fixed.metrics["tail_swing_deg"] < 0.05

@@ -130,11 +130,15 @@ reproduction; the latency-aware variant's results hold over the whole range (swe
 **paper**: `simple-pid` (its integral clamped to the output limits) with Algorithm 2 (|PWM| in
 [30, 50) → ±50, below 30 → 0, |error| ≤ 0.05 rad → 0). **smith**: the same PID on a
 Smith-predictor estimate (a motor model with a `model_rate_rel_err` gain error, delayed and
-filtered like the measurement), the deadband inverted continuously, a finer stop tolerance
-`la_tol_rad`, and a **stop hysteresis**: a joint that reached `la_tol_rad` is held until the
-mean of its error over the last `la_resume_window_s` exceeds `la_resume_rad`. Without it the
-1 px keypoint noise (≈1–2° of filtered bucket-angle noise, more than `la_tol_rad`) restarted
-stopped joints and 85 % of the moves failed the stillness test.
+filtered like the measurement; its own filter cutoff `la_filter_cutoff_hz`, since the predictor
+compensates the filter's delay), the deadband inverted continuously, and a finer stop
+tolerance `la_tol_rad`. **Stop, wait, look, correct**: a joint that reached `la_tol_rad` is held;
+it is judged again only on estimates made after the stop reached the camera and the filter
+(latency plus filter delay), averaged over `la_resume_window_s`, and when that mean exceeds
+`la_resume_rad` the joint is moved by it on the motor model, open loop, then held and judged
+again. Single noisy estimates never restart a stopped joint: the 1 px keypoint noise (≈1–2° of
+filtered bucket-angle noise, more than `la_tol_rad`) did, and 85 % of the moves failed the
+stillness test, in an earlier version that restarted the PID on a single estimate.
 
 **Success** (the thesis: "all the joints reach a final angle in close proximity to reach the
 required end effector position and remain stationary thereafter"): final end-effector error

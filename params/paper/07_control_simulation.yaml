@@ -46,10 +46,11 @@ motor_rate_per_pwm: 0.0002  # see notebook 07 section 2: chosen against seed 002
 motor_deadband_pwm: 45.0
 backlash_rad: 0.01
 model_rate_rel_err: 0.1
-la_tol_rad: 0.02
+la_tol_rad: 0.01
 la_deadband_pwm: 45.0
 la_resume_rad: 0.05
 la_resume_window_s: 4.0
+la_filter_cutoff_hz: 0.3
 pid_motor_rate_sweep: "0.0001, 0.0002, 0.0003, 0.0004, 0.0005"
 pid_success_ee_cm: 2.0
 pid_stationary_deg: 0.5

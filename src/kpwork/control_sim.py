@@ -17,7 +17,6 @@ otherwise the true keypoints projected through the camera plus Gaussian pixel no
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import cv2
@@ -294,10 +293,12 @@ class PIDConfig:
     la_tol_rad: float = 0.005
     la_deadband_pwm: float = 45.0
     # stop hysteresis of the latency-aware variant: a joint that reached la_tol_rad is held
-    # until the mean of its error over the last la_resume_window_s exceeds la_resume_rad
-    # (the single noisy estimate is not enough to restart it)
+    # until the mean of its error over la_resume_window_s exceeds la_resume_rad, the window
+    # taken from estimates made after the stop (the latency and the filter's delay later):
+    # a single noisy estimate does not restart it, nor do the estimates still in flight
     la_resume_rad: float = 0.05
     la_resume_window_s: float = 2.0
+    la_filter_cutoff_hz: float = 0.0  # its own measurement filter; 0: the thesis's
     # outcome
     success_ee_cm: float = 2.0
     stationary_deg: float = 0.5
@@ -315,6 +316,21 @@ class PIDRun:
     metrics: dict = field(default_factory=dict)
     loop_s: float = 0.0
     frames: int = 0
+
+
+def _filter(cfg: PIDConfig, variant: str):
+    """The measurement filter's (b, a): the thesis's Butterworth, or for the latency-aware
+    variant its own cutoff (``la_filter_cutoff_hz``; 0 keeps the thesis's): the Smith
+    predictor compensates the filter's delay, so a lower cutoff buys less noise."""
+    fc = cfg.la_filter_cutoff_hz if variant == "smith" and cfg.la_filter_cutoff_hz > 0 \
+        else cfg.filter_cutoff_hz
+    return signal.butter(cfg.filter_order, fc, fs=cfg.fs_hz)
+
+
+def _filter_delay_ticks(b, a) -> int:
+    """Controller ticks until a filter's step response first reaches 90 %."""
+    step = signal.lfilter(b, a, np.ones(2000))
+    return int(np.argmax(step >= 0.9))
 
 
 def _time_to_steady(t: np.ndarray, x: np.ndarray, band: float) -> float:
@@ -350,11 +366,19 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     per_rad = np.degrees(1.0) if cfg.gain_unit == "deg" else 1.0  # error units per rad
     pid = ctl.JointPID(np.multiply(cfg.kp, per_rad), np.multiply(cfg.ki, per_rad),
                        np.multiply(cfg.kd, per_rad), cfg.pwm_limit)
-    b, a = signal.butter(cfg.filter_order, cfg.filter_cutoff_hz, fs=cfg.fs_hz)
+    b, a = _filter(cfg, variant)
     zi = signal.lfilter_zi(b, a)[:, None] * q0[None, :]
     smith = None
-    held = np.zeros(n, dtype=bool)  # latency-aware variant: joints stopped at the reference
-    recent: deque = deque(maxlen=max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz))))
+    # latency-aware variant: joints stopped at the reference, the tick each stopped at, and
+    # the errors since; a stopped joint is judged again only on estimates taken after the
+    # stop reached them (latency plus the filter's delay), averaged over the window
+    held = np.zeros(n, dtype=bool)
+    held_at = np.zeros(n, dtype=int)
+    goal = np.full(n, np.nan)  # a correction's end in the model's angles (rad), or nan
+    kp_rad = np.multiply(cfg.kp, per_rad)
+    errs: list[np.ndarray] = []
+    win = max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz)))
+    blind = int(round(cfg.latency_s * cfg.fs_hz)) + _filter_delay_ticks(b, a)
     if variant == "smith":
         believed = ctl.MotorModel(cfg.motor_rate_per_pwm * (1 + cfg.model_rate_rel_err),
                                   cfg.la_deadband_pwm, 255.0)
@@ -398,10 +422,19 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 y_hat = smith.predict(y)
                 u = pid(q_ref, y_hat, dt_c)
                 e = q_ref - y_hat
-                recent.append(e)
-                e_mean = np.mean(recent, axis=0)
-                held = np.where(held, np.abs(e_mean) <= cfg.la_resume_rad,
-                                np.abs(e) <= cfg.la_tol_rad)
+                c = len(errs)
+                errs.append(e)
+                stop = ~held & ~np.isfinite(goal) & (np.abs(e) <= cfg.la_tol_rad)
+                held_at[stop], held = c, held | stop
+                seen = held & (c - held_at >= blind + win - 1)  # a full window since the stop
+                if seen.any():  # correct by the averaged error, on the model, open loop
+                    e_mean = np.mean(errs[-win:], axis=0)
+                    go = seen & (np.abs(e_mean) > cfg.la_resume_rad)
+                    goal[go], held = smith.m[go] + e_mean[go], held & ~go
+                d = goal - smith.m  # nan where not correcting
+                there = np.isfinite(d) & (np.abs(d) <= 0.1 * cfg.la_tol_rad)
+                held_at[there], held, goal[there] = c, held | there, np.nan
+                u = np.where(np.isfinite(goal), kp_rad * np.nan_to_num(d), u)
                 pwm = np.where(held, 0.0, np.clip(
                     np.sign(u) * (cfg.la_deadband_pwm + np.abs(u)), -cfg.pwm_limit,
                     cfg.pwm_limit))

@@ -67,7 +67,8 @@ def setup(P) -> Setup:
                        horizon_s=P.pid_horizon_s, model_rate_rel_err=P.model_rate_rel_err,
                        la_tol_rad=P.la_tol_rad, la_deadband_pwm=P.la_deadband_pwm,
                        la_resume_rad=P.la_resume_rad,
-                       la_resume_window_s=P.la_resume_window_s, gain_unit=P.pid_gain_unit,
+                       la_resume_window_s=P.la_resume_window_s,
+                       la_filter_cutoff_hz=P.la_filter_cutoff_hz, gain_unit=P.pid_gain_unit,
                        success_ee_cm=P.pid_success_ee_cm, stationary_deg=P.pid_stationary_deg,
                        hold_s=P.pid_hold_s)
     dock = cs.DockConfig(k_rho=P.k_rho, k_alpha=P.k_alpha, k_beta=P.k_beta,

@@ -277,8 +277,9 @@
   model_rate_rel_err: {type: float, min: -0.9, max: 2.0, doc: "Smith predictor: relative error of its motor gain"}
   la_tol_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant's stop tolerance"}
   la_deadband_pwm: {type: float, min: 0.0, max: 200.0, doc: "latency-aware variant: deadband it inverts (its belief)"}
-  la_resume_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant: a held joint restarts when its mean error over la_resume_window_s exceeds this"}
-  la_resume_window_s: {type: float, min: 0.0, max: 30.0, doc: "latency-aware variant: window of the restart test"}
+  la_resume_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant: a held joint is corrected (open loop, by its mean error) when that mean over la_resume_window_s, from estimates made after the stop, exceeds this"}
+  la_resume_window_s: {type: float, min: 0.0, max: 30.0, doc: "latency-aware variant: window of the correction test"}
+  la_filter_cutoff_hz: {type: float, min: 0.0, max: 100.0, doc: "latency-aware variant: its own Butterworth cutoff (the Smith predictor compensates the filter's delay); 0 keeps filter_cutoff_hz"}
   pid_motor_rate_sweep: {type: float_list, min: 1.0e-5, max: 1.0, doc: "motor rates (rad/s per PWM) of the paper-algorithm sensitivity table"}
   pid_success_ee_cm: {type: float, min: 0.01, max: 100.0, doc: "success: final end-effector error at most this"}
   pid_stationary_deg: {type: float, min: 0.0, max: 90.0, doc: "success: every joint moves less than this over the last pid_hold_s"}
