@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
@@ -191,3 +193,30 @@ def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
     assert "halving passes" not in sch  # (16, 8) and (4,) already halve
     assert ks._halving((32.0, 8.0)) == (32.0, 16.0, 8.0)
     assert ks._halving((24.0, 3.0)) == (24.0, 12.0, 6.0, 3.0)
+
+
+def test_a_trained_detector_is_reused_only_for_the_same_params_and_images(tmp_path, rng):
+    imgs = rng.integers(0, 255, (6, 96, 128, 3)).astype(np.uint8)
+    uv = rng.uniform(20, 80, (6, 2, 2))
+    vis = np.ones((6, 2), bool)
+    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
+                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
+                            refine_scale=0.5, refine_head="regress")
+    tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=2, batch_coarse=2, batch_refine=2,
+                          val_every=1)
+    det, hist = dt.train(imgs, uv, vis, imgs[:2], uv[:2], vis[:2], cfg, tcfg, device="cpu",
+                         progress=False, checkpoint=tmp_path / "d.pt")
+    again = dt.load_trained(tmp_path / "d.pt", cfg, tcfg, imgs, uv, vis, "cpu")
+    np.testing.assert_allclose(again.predict(imgs[0]), det.predict(imgs[0]))
+    assert len(again.meta["history"]) == len(hist)
+    with pytest.raises(dt.DetectorError, match=r"train\.refine_steps"):
+        dt.load_trained(tmp_path / "d.pt", cfg, replace(tcfg, refine_steps=3), imgs, uv, vis)
+    with pytest.raises(dt.DetectorError, match="net.hole_rho_px"):
+        dt.load_trained(tmp_path / "d.pt", replace(cfg, hole_rho_px=(8.0, 2.0)), tcfg, imgs,
+                        uv, vis)
+    other = imgs.copy()
+    other[0, 0, 0] ^= 1  # one pixel of one image
+    with pytest.raises(dt.DetectorError, match="train_data"):
+        dt.load_trained(tmp_path / "d.pt", cfg, tcfg, other, uv, vis)
+    # the notebook's loss figure takes a reused model's history, or none (older checkpoints)
+    assert len(ks.loss_figure({"new": hist, "old": []}).axes) == 3

@@ -36,7 +36,10 @@ Every error is in pixels of the 640×480 image.
   are drawn from the same distribution: only the robot around the point can be learned.
   An optional *wide* stage (`wide_crop_px`, a large downscaled hole crop) first pulls the
   coarse estimate into the refinement's reach: the coarse net sees whole marked images and
-  is biased on clean ones."""))
+  is biased on clean ones. The default has none (`wide_crop_px: 0`): an earlier run's pass
+  ablation (below) measured it adding error (learned: 1.73 px without it, 3.63 px with it;
+  stop 12's closing note), since at 800 coarse steps the coarse estimate was already well
+  inside the refinement's reach. The steps it took went to the coarse and refine stages."""))
 cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
@@ -57,7 +60,9 @@ print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available()
 cells.append(md("""## Train every condition
 
 Same network, steps and seed for each; labels are the seed-000 label files (detected marker
-centres) in every condition; only the training images differ. Validation error (full detector,
+centres) in every condition; only the training images differ. With `reuse_models: true` each
+checkpoint is loaded instead, when it was trained with these params on exactly these images
+and labels (an error names what differs): a rerun that only re-measures. Validation error (full detector,
 against the validation labels) is tracked during the refinement stage."""))
 cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
                       batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
@@ -78,8 +83,13 @@ for robot, conds in conditions.items():
                                 refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap",
                                 wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
                                 wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if hole and P.wide_crop_px else ())
-        models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg,
-                                                              checkpoint=model_dir / f"detector_{robot}_{cond}.pt")
+        path = model_dir / f"detector_{robot}_{cond}.pt"
+        if P.reuse_models:  # re-measure trained models: each checkpoint must match exactly
+            models[robot, cond] = dt.load_trained(path, cfg, tcfg, imgs, uv, vis)
+            histories[robot, cond] = models[robot, cond].meta.get("history", [])
+            print(f"{robot}/{cond}: reusing {path} (trained with these params on these images)")
+        else:
+            models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg, checkpoint=path)
         print(f"{robot}/{cond}: {len(imgs)} images, {models[robot, cond].meta['train_s']:.0f} s")
         del imgs
 stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")"""))

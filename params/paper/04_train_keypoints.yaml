@@ -27,5 +27,6 @@ wide_crop_px: 0
 wide_scale: 0.25
 wide_rho_px: "32, 16, 8"
 wide_steps: 6000
+reuse_models: false
 infer_frames: 200
 n_show: 8

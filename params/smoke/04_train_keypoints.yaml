@@ -27,5 +27,6 @@ wide_crop_px: 256
 wide_scale: 0.125
 wide_rho_px: "32, 8"
 wide_steps: 3
+reuse_models: false
 infer_frames: 3
 n_show: 2

@@ -15,6 +15,7 @@ pixel.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import time
 from dataclasses import asdict, dataclass, replace
@@ -529,6 +530,38 @@ def load_with_passes(path: str | Path, passes: str = "checkpoint",
     return det
 
 
+def training_fingerprint(images: np.ndarray, uv: np.ndarray, vis: np.ndarray) -> str:
+    """SHA-256 of a training set (images, labels, visibility): a checkpoint records it, so a
+    rerun reuses a model only when trained on the very same pictures and labels."""
+    h = hashlib.sha256()
+    for a in (images, np.asarray(uv, np.float64), np.asarray(vis, bool)):
+        h.update(str(a.shape).encode())
+        h.update(np.ascontiguousarray(a).data)
+    return h.hexdigest()
+
+
+def _listed(v):
+    return list(v) if isinstance(v, tuple) else v
+
+
+def load_trained(path: str | Path, cfg: DetectorConfig, tcfg: TrainConfig, images: np.ndarray,
+                 uv: np.ndarray, vis: np.ndarray, device: str = "auto") -> Detector:
+    """The checkpoint at ``path`` when :func:`train` made it with ``cfg`` and ``tcfg`` on
+    exactly these training images and labels (a notebook rerun that only re-measures); else
+    DetectorError naming each value that differs."""
+    det = Detector.load(path, device)
+    want = {"net." + k: v for k, v in asdict(cfg).items()}
+    want.update({"train." + k: v for k, v in asdict(tcfg).items()})
+    want["train_data"] = training_fingerprint(images, uv, vis)
+    have = {"net." + k: v for k, v in asdict(det.cfg).items()}
+    have.update({"train." + k: v for k, v in det.meta.get("train", {}).items()})
+    have["train_data"] = det.meta.get("train_data")
+    diff = {k: (have.get(k), v) for k, v in want.items() if _listed(have.get(k)) != _listed(v)}
+    if diff:
+        raise DetectorError(f"{path} was trained otherwise; (checkpoint, asked): {diff}")
+    return det
+
+
 # ---------------------------------------------------------------------- training
 @dataclass(frozen=True)
 class TrainConfig:
@@ -621,7 +654,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     det.meta = {"train": asdict(tcfg), "train_s": time.perf_counter() - t0,
                 "coarse_steps_done": sum(h["stage"] == "coarse" for h in history),
                 "refine_steps_done": sum(h["stage"] == "refine" for h in history),
-                "n_train": int(len(images))}
+                "n_train": int(len(images)), "train_data": training_fingerprint(images, uv, vis),
+                "history": history}
     if checkpoint is not None:
         det.save(checkpoint)
     return det, history

@@ -181,10 +181,14 @@ def loss_figure(histories: dict[str, list[dict]]):
     import matplotlib.pyplot as plt
     import pandas as pd
 
-    dfs = {c: pd.DataFrame(h) for c, h in histories.items()}
+    dfs = {c: pd.DataFrame(h) for c, h in histories.items() if h}  # none: a reused model
+    if not dfs:                                                     # saved without history
+        dfs = {"(no training history)": pd.DataFrame({"stage": [], "step": [], "loss": []})}
     stages = [s for s in ("coarse", "wide", "refine")
               if any((d.stage == s).any() for d in dfs.values())]
-    fig, axes = plt.subplots(1, len(stages) + 1, figsize=(5 * (len(stages) + 1), 3.6))
+    fig, axes = plt.subplots(1, len(stages) + 1, figsize=(5 * (len(stages) + 1), 3.6),
+                             squeeze=False)
+    axes = axes[0]
     for c, df in dfs.items():
         for ax, stage in zip(axes[:-1], stages, strict=True):
             d = df[df.stage == stage]
@@ -192,8 +196,9 @@ def loss_figure(histories: dict[str, list[dict]]):
                 ax.plot(d.step, d.loss.rolling(25, min_periods=1).mean(), label=c)
             ax.set_title(f"{stage} training loss (rolling mean)", fontsize=9)
             ax.set_yscale("log")
-        d = df[df.stage == "refine"].dropna(subset=["val_err_px"]) if "val_err_px" in df else df[:0]
-        axes[-1].plot(d.step, d.val_err_px, "o-", label=c)
+        if "val_err_px" in df:
+            d = df[df.stage == "refine"].dropna(subset=["val_err_px"])
+            axes[-1].plot(d.step, d.val_err_px, "o-", label=c)
     axes[-1].set_title("validation error of the full detector (px)", fontsize=9)
     for ax in axes:
         ax.grid(alpha=0.3)
