@@ -193,8 +193,8 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
     cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
                  T_cam_world=geo.inverse(geo.look_at([0.0, -2.0, 0.4], [0.0, 0.0, 0.4])))
     model = kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
-    q0 = np.array([0.0, 0.1, 0.7, 1.2])  # inside the joint limits, as the estimates must be
-    q_ref = q0 + np.array([0.25, -0.2, 0.3, -0.25])
+    q0 = np.zeros(4)
+    q_ref = np.array([0.25, -0.2, 0.3, -0.25])
     cfg = cs.PIDConfig(motor_rate_per_pwm=2e-4, la_tol_rad=0.01, la_resume_rad=0.02,
                        la_resume_window_s=2.0, la_filter_cutoff_hz=0.3, horizon_s=45.0,
                        model_rate_rel_err=0.4, backlash_rad=0.0)

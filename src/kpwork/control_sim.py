@@ -403,14 +403,6 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 sol = pose.joint_angles(uv, vis, model_cal.camera, model_cal.T_cam_base,
                                         model_cal.chain, prev_est, solver="numpy",
                                         model=model_cal)
-                ch = model_cal.chain
-                if np.any(sol.theta < ch.lower) or np.any(sol.theta > ch.upper):
-                    # a misdetected keypoint pulled the tracking solve out of the joint range
-                    # (estimates of hundreds of degrees in the first detector runs, which
-                    # both variants then chased): solve again within the limits
-                    sol = pose.joint_angles(uv, vis, model_cal.camera, model_cal.T_cam_base,
-                                            ch, np.clip(prev_est, ch.lower, ch.upper),
-                                            bounds="limits", model=model_cal)
                 prev_est = sol.theta
             except pose.PoseError:
                 pass  # keep the last estimate
