@@ -364,8 +364,9 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     if cfg.gain_unit not in ("deg", "rad"):
         raise ValueError(f"unknown PID gain unit {cfg.gain_unit!r}; choose 'deg' or 'rad'")
     per_rad = np.degrees(1.0) if cfg.gain_unit == "deg" else 1.0  # error units per rad
-    pid = ctl.JointPID(np.multiply(cfg.kp, per_rad), np.multiply(cfg.ki, per_rad),
-                       np.multiply(cfg.kd, per_rad), cfg.pwm_limit)
+    kp_rad = np.multiply(cfg.kp, per_rad)
+    pid = ctl.JointPID(kp_rad, np.multiply(cfg.ki, per_rad), np.multiply(cfg.kd, per_rad),
+                       cfg.pwm_limit)
     b, a = _filter(cfg, variant)
     zi = signal.lfilter_zi(b, a)[:, None] * q0[None, :]
     smith = None
@@ -375,7 +376,6 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     held = np.zeros(n, dtype=bool)
     held_at = np.zeros(n, dtype=int)
     goal = np.full(n, np.nan)  # a correction's end in the model's angles (rad), or nan
-    kp_rad = np.multiply(cfg.kp, per_rad)
     errs: list[np.ndarray] = []
     win = max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz)))
     blind = int(round(cfg.latency_s * cfg.fs_hz)) + _filter_delay_ticks(b, a)
