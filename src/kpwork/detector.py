@@ -540,10 +540,6 @@ def training_fingerprint(images: np.ndarray, uv: np.ndarray, vis: np.ndarray) ->
     return h.hexdigest()
 
 
-def _listed(v):
-    return list(v) if isinstance(v, tuple) else v
-
-
 def load_trained(path: str | Path, cfg: DetectorConfig, tcfg: TrainConfig, images: np.ndarray,
                  uv: np.ndarray, vis: np.ndarray, device: str = "auto") -> Detector:
     """The checkpoint at ``path`` when :func:`train` made it with ``cfg`` and ``tcfg`` on
@@ -556,7 +552,7 @@ def load_trained(path: str | Path, cfg: DetectorConfig, tcfg: TrainConfig, image
     have = {"net." + k: v for k, v in asdict(det.cfg).items()}
     have.update({"train." + k: v for k, v in det.meta.get("train", {}).items()})
     have["train_data"] = det.meta.get("train_data")
-    diff = {k: (have.get(k), v) for k, v in want.items() if _listed(have.get(k)) != _listed(v)}
+    diff = knn.trained_otherwise(want, have)
     if diff:
         raise DetectorError(f"{path} was trained otherwise; (checkpoint, asked): {diff}")
     return det

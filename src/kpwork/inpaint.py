@@ -295,6 +295,7 @@ class LearnedInpainter:
         self.workers = workers
         self._infer = knn.InferenceCache()  # BatchNorm folded, traced (kpwork.nn)
         self._pool: ThreadPoolExecutor | None = None
+        self._pool_size = 0
 
     def _window(self, image: np.ndarray, m: np.ndarray, win: tuple) -> np.ndarray:
         x, y, w, h = win
@@ -314,8 +315,9 @@ class LearnedInpainter:
         if self.device.type != "cpu" or workers == 1 or len(wins) == 1:
             preds = [self._window(image, m, w) for w in wins]
         else:
-            if self._pool is None or self._pool._max_workers != workers:
+            if self._pool is None or self._pool_size != workers:
                 self._pool = ThreadPoolExecutor(workers, thread_name_prefix="kpwork-inpaint")
+                self._pool_size = workers
             order = sorted(range(len(wins)), key=lambda i: -wins[i][2] * wins[i][3])
             with knn.threads(1):  # largest first, so that the threads end together
                 done = self._pool.map(lambda i: self._window(image, m, wins[i]), order)
@@ -490,7 +492,7 @@ def load_trained(path: str | Path, net_cfg: NetConfig, cfg: TrainConfig, n_patch
     have = {"net." + k: v for k, v in asdict(model.cfg).items()}
     have.update({"train." + k: v for k, v in model.meta.get("train", {}).items()})
     have["n_patches"] = model.meta.get("n_patches")
-    diff = {k: (have.get(k), v) for k, v in want.items() if have.get(k) != v}
+    diff = knn.trained_otherwise(want, have)
     if diff:
         raise InpaintError(f"{path} was trained otherwise; (checkpoint, asked): {diff}")
     return model

@@ -142,3 +142,13 @@ class InferenceCache:
         small = x.numel() <= self.single_thread_numel and x.device.type == "cpu"
         with threads(1 if small else torch.get_num_threads()):
             return hit[1](x)
+
+
+def trained_otherwise(asked: dict, checkpoint: dict) -> dict:
+    """{key: (checkpoint's value, asked value)} for every key of ``asked`` whose value the
+    checkpoint's record differs in (tuples and lists compare alike: checkpoints store
+    either): what a "reuse the trained model" option must refuse and name."""
+    def listed(v):
+        return list(v) if isinstance(v, tuple) else v
+    return {k: (checkpoint.get(k), v) for k, v in asked.items()
+            if listed(checkpoint.get(k)) != listed(v)}
