@@ -139,3 +139,31 @@ def test_visible_keypoint_with_nan_pixels_is_an_error():
     uv[2] = np.nan
     with pytest.raises(pose.PoseError, match="stick_kp"):
         pose.joint_angles(uv, None, cam, T, chain, th)
+
+
+def test_tracking_solve_refuses_an_impossible_answer_and_drops_the_outlier():
+    spec, chain, cam, T, model = _setup("excavator")
+    rng = np.random.default_rng(7)
+    margin = 0.2
+    lo, hi = chain.lower - margin, chain.upper + margin
+    recovered = refused = 0
+    for th in spec.sample_q(rng, 40):
+        uv = model(th)[0]
+        same = pose.track_joint_angles(uv, None, model, th + 0.02, limit_margin_rad=margin)
+        np.testing.assert_allclose(same.theta, th, atol=1e-8)  # clean keypoints: plain solve
+        bad = uv.copy()
+        k = int(rng.integers(chain.n_keypoints - 1))  # not the bucket: without it joint 4 is unobserved
+        bad[k] += rng.normal(0, 120.0, 2)
+        try:
+            full = pose.joint_angles(bad, None, cam, T, chain, th, solver="numpy", model=model)
+        except pose.PoseError:
+            continue
+        if np.all((full.theta >= lo) & (full.theta <= hi)):
+            continue  # this outlier stays within the limits: nothing to refuse
+        s = pose.track_joint_angles(bad, None, model, th, limit_margin_rad=margin)
+        if s is None:
+            refused += 1
+            continue
+        assert np.all((s.theta >= lo) & (s.theta <= hi))
+        recovered += np.allclose(s.theta, th, atol=1e-6)  # the outlier was the one left out
+    assert recovered >= 10, (recovered, refused)

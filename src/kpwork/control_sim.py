@@ -288,6 +288,9 @@ class PIDConfig:
     motor_deadband_pwm: float = 45.0  # the motors' true friction threshold
     backlash_rad: float = 0.01
     horizon_s: float = 30.0
+    # a tracking solve beyond the joint limits by more than this is refused (solved again
+    # without its worst keypoint, or the last estimate kept: pose.track_joint_angles)
+    limit_margin_rad: float = np.inf
     # the latency-aware variant
     model_rate_rel_err: float = 0.1  # its motor model's gain error
     la_tol_rad: float = 0.005
@@ -400,12 +403,12 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 rgb = renderer.render(camera).rgb
             uv, vis = perception(rgb, model_true(q)[0])
             try:
-                sol = pose.joint_angles(uv, vis, model_cal.camera, model_cal.T_cam_base,
-                                        model_cal.chain, prev_est, solver="numpy",
-                                        model=model_cal)
-                prev_est = sol.theta
+                sol = pose.track_joint_angles(uv, vis, model_cal, prev_est,
+                                              limit_margin_rad=cfg.limit_margin_rad)
             except pose.PoseError:
-                pass  # keep the last estimate
+                sol = None
+            if sol is not None:  # otherwise keep the last estimate
+                prev_est = sol.theta
             pending.append((k + lat_steps, prev_est.copy()))
             timer.s += time.perf_counter() - t0
             timer.n += 1

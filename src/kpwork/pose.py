@@ -262,6 +262,47 @@ def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None):
     return th, False, max_iter, ev
 
 
+def track_joint_angles(uv, visible, model: kin.ProjectionModel, init, *,
+                       limit_margin_rad: float = np.inf) -> JointSolution | None:
+    """One tracking solve (the numpy LM from the previous estimate) that refuses an answer the
+    robot cannot take.
+
+    A solution beyond the joint limits by more than ``limit_margin_rad`` means a misdetected
+    keypoint pulled the solve into another basin (the excavator loop of notebook 07 once
+    followed one to hundreds of degrees, and tracked from there). The solve is then repeated
+    without one visible keypoint at a time, the largest residual first, and the first
+    solution within the margin is returned; ``None`` when there is none (the caller keeps its
+    last estimate). With the default infinite margin this is :func:`joint_angles`.
+
+    Raises :class:`PoseError` as :func:`joint_angles` for the full keypoint set.
+    """
+    chain = model.chain
+    lo, hi = chain.lower - limit_margin_rad, chain.upper + limit_margin_rad
+
+    def solve(vis):
+        return joint_angles(uv, vis, model.camera, model.T_cam_base, chain, init,
+                            solver="numpy", model=model)
+
+    def inside(sol):
+        return bool(np.all((sol.theta >= lo) & (sol.theta <= hi)))
+
+    sol = solve(visible)
+    if inside(sol):
+        return sol
+    vis = np.ones(len(uv), bool) if visible is None else np.asarray(visible, bool)
+    worst = np.argsort(-np.nan_to_num(np.linalg.norm(sol.residuals_px, axis=1), nan=-1.0))
+    for k in worst[vis[worst]]:
+        fewer = vis.copy()
+        fewer[k] = False
+        try:
+            alt = solve(fewer)
+        except PoseError:  # without keypoint k a joint is unobserved
+            continue
+        if inside(alt) and not alt.underdetermined:
+            return alt
+    return None
+
+
 def joint_angles_3d(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
                     xtol: float = 1e-10, max_nfev: int = 350) -> JointSolution:
     """The 3D distance method (seed 002 §4.3.2): fit the keypoints to their back-projected rays.

@@ -264,6 +264,7 @@
   pid_latency_s: {type: float, min: 0.0, max: 10.0, doc: "vision latency (seed 002: about 1.33 s)"}
   pid_fs_hz: {type: float, min: 0.5, max: 100.0, doc: "estimates and controller ticks per second (eq. 5.2 designed at 5 Hz)"}
   pid_horizon_s: {type: float, min: 2.0, max: 600.0, doc: "time per move"}
+  pid_limit_margin_rad: {type: float, min: 0.0, max: 10.0, doc: "a tracking solve beyond the joint limits by more than this is refused: solved again without its worst keypoint, else the last estimate is kept (pose.track_joint_angles)"}
   pid_kp: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM per pid_gain_unit of error, per joint (seed 002: 180)"}
   pid_ki: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM/(rad s) per joint (seed 002: 0.5, 0.5, 0.5, 0.8)"}
   pid_kd: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM s/rad per joint (seed 002: 2)"}
