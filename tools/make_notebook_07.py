@@ -100,7 +100,10 @@ Plant (our assumption where the thesis gives no number): each motor turns its jo
 saturation at 255, through `backlash_rad` of play. Every `1/pid_fs_hz` s a frame is taken,
 its keypoints go to `kpwork.pose.joint_angles` (warm-started, the *calibrated* camera of stage
 01), and the estimate reaches the controller `pid_latency_s` later, through the causal
-Butterworth of eq. 5.2.
+Butterworth of eq. 5.2. A solve that lands more than `pid_limit_margin_rad` past the joint
+limits followed a misdetected keypoint (the robot cannot be there); it is solved again without
+its worst keypoint, and when no such solve stays within, the last estimate is kept
+(`kpwork.pose.track_joint_angles`).
 
 **Unit of the gains (`pid_gain_unit`).** The thesis gives kp 180, ki 0.5/0.8, kd 2 without a
 unit, and Algorithm 2's tolerance as "0.05 rad". We read the gains as **PWM per degree of
