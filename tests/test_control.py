@@ -19,6 +19,53 @@ def test_broyden_update_satisfies_the_secant_condition():
         ctl.broyden_update(J, np.zeros(3), ds)
 
 
+@pytest.mark.parametrize("kind", ["broyden", "rls"])
+def test_a_missed_feature_leaves_only_its_own_rows_unchanged(kind):
+    rng = np.random.default_rng(3)
+    J0 = rng.normal(size=(8, 3))
+    J0[6:] = np.nan  # a keypoint missed during exploration
+    full, part = ctl.make_estimator(kind, J0), ctl.make_estimator(kind, J0)
+    dq, ds = rng.normal(size=3), rng.normal(size=8)
+    miss = ds.copy()
+    miss[2:4] = np.nan  # a keypoint missed in this frame
+    assert full.update(dq, ds) and part.update(dq, miss)
+    np.testing.assert_array_equal(part.J[2:4], J0[2:4])
+    np.testing.assert_allclose(part.J[[0, 1, 4, 5]], full.J[[0, 1, 4, 5]], atol=1e-12)
+    assert np.isnan(part.J[6:]).all() and np.isnan(full.J[6:]).all()
+    assert not (part.J[[0, 1, 4, 5]] == J0[[0, 1, 4, 5]]).all()
+    all_missed = np.full(8, np.nan)
+    assert not part.update(dq, all_missed)
+
+
+def test_servoing_goes_on_without_a_keypoint_missed_from_the_start():
+    # the perception never finds keypoint 2: its Jacobian rows are NaN from the exploration
+    # on, which must not read as a blown-up estimate; the other three keypoints servo
+    from kpwork import control_sim as cs
+    from kpwork import geometry as geo
+    from kpwork import kinematics as kin
+    from kpwork import robots
+    from kpwork.camera import Camera
+
+    spec = robots.load_spec("panda")
+    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
+                 T_cam_world=geo.inverse(geo.look_at([0.0, -1.3, 0.5], [0.0, 0.0, 0.45])))
+    model = kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
+
+    class Blind(cs.Perception):
+        def __call__(self, rgb, uv_true):
+            uv, vis = super().__call__(rgb, uv_true)
+            vis[2] = False
+            return uv, vis
+
+    q_ref = np.array([0.3, -0.4, 0.5])
+    q0 = q_ref + np.array([0.25, -0.2, 0.2])
+    cfg = cs.VSConfig(gain=1.2, horizon_s=10.0)
+    run = cs.vs_run(model, q0, q_ref, cfg, Blind(None, 0.0, 0.0, np.random.default_rng(0)))
+    assert not run.metrics["safety_stop"]
+    assert np.isnan(run.s_meas[:, 2]).all()
+    np.testing.assert_allclose(run.q[-1], q_ref, atol=2e-3)
+
+
 def test_rls_converges_to_a_known_linear_map():
     rng = np.random.default_rng(1)
     J_true = rng.normal(scale=100, size=(8, 3))

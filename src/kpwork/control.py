@@ -56,9 +56,19 @@ def broyden_update(J: np.ndarray, dq: np.ndarray, ds: np.ndarray, alpha: float =
     return J + alpha * np.outer(ds - J @ dq, dq) / nn
 
 
+def _usable_rows(J: np.ndarray, ds: np.ndarray) -> np.ndarray:
+    """(m,) rows an update may change: the feature was measured at both ends (``ds`` finite)
+    and its row is known (a feature missed during exploration has a NaN row, and no secant
+    can start one)."""
+    return np.isfinite(ds) & np.isfinite(J).all(axis=1)
+
+
 class BroydenJacobian:
     """Online image Jacobian by Broyden updates; steps shorter than ``min_step_rad`` are
-    skipped (their feature change is mostly pixel noise)."""
+    skipped (their feature change is mostly pixel noise).
+
+    The update is row by row (each row's correction depends on its own feature alone), so a
+    feature missed in one frame leaves only its own two rows as they were."""
 
     name = "broyden"
 
@@ -67,10 +77,13 @@ class BroydenJacobian:
         self.alpha, self.min_step = alpha, min_step_rad
 
     def update(self, dq: np.ndarray, ds: np.ndarray) -> bool:
-        """Fold in one (dq (n,), ds (m,)) pair; returns whether it was used."""
-        if np.linalg.norm(dq) <= self.min_step or not np.all(np.isfinite(ds)):
+        """Fold in one (dq (n,), ds (m,)) pair, NaN where a feature was not measured;
+        returns whether any row was updated."""
+        ds = np.asarray(ds, float)
+        rows = _usable_rows(self.J, ds)
+        if np.linalg.norm(dq) <= self.min_step or not rows.any():
             return False
-        self.J = broyden_update(self.J, dq, ds, self.alpha)
+        self.J[rows] = broyden_update(self.J[rows], dq, ds[rows], self.alpha)
         return True
 
 
@@ -95,12 +108,16 @@ class RLSJacobian:
         self.lam, self.p_max, self.min_step = forgetting, p_max, min_step_rad
 
     def update(self, dq: np.ndarray, ds: np.ndarray) -> bool:
+        """As :meth:`BroydenJacobian.update`: rows whose feature is NaN keep their values.
+        They share ``P``, which every update shrinks, so a row that misses updates ends a
+        little more confident than its own data would make it."""
         dq, ds = np.asarray(dq, float), np.asarray(ds, float)
-        if np.linalg.norm(dq) <= self.min_step or not np.all(np.isfinite(ds)):
+        rows = _usable_rows(self.J, ds)
+        if np.linalg.norm(dq) <= self.min_step or not rows.any():
             return False
         Pdq = self.P @ dq
         k = Pdq / (self.lam + dq @ Pdq)  # (n,) gain
-        self.J = self.J + np.outer(ds - self.J @ dq, k)
+        self.J[rows] = self.J[rows] + np.outer(ds[rows] - self.J[rows] @ dq, k)
         self.P = (self.P - np.outer(k, Pdq)) / self.lam
         self.P = 0.5 * (self.P + self.P.T)
         tr = np.trace(self.P)

@@ -165,10 +165,12 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
         timer.n += 1
         return np.where(vis[:, None], uv, np.nan)
 
-    def at_rest(q):
+    def at_rest(q):  # per keypoint the mean of the frames that found it, NaN if none did
         frames = np.array([measure(q) for _ in range(max(1, cfg.rest_frames))])
-        with np.errstate(invalid="ignore"):
-            return np.nanmean(frames, axis=0) if np.isfinite(frames).any() else frames[0]
+        found = np.isfinite(frames)
+        n = found.sum(axis=0)
+        return np.where(n > 0, np.where(found, frames, 0.0).sum(axis=0) / np.maximum(n, 1),
+                        np.nan)
 
     s_star = at_rest(q_ref).ravel()  # the reference image's keypoints
     s0 = at_rest(q0).ravel()
@@ -179,6 +181,9 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
         moved.append(at_rest(q0 + dq).ravel())
     est = ctl.make_estimator(cfg.estimator, ctl.exploratory_jacobian(s0, moved, cfg.explore_rad),
                              cfg.forgetting, min_step_rad=0.0)
+    # rows of a keypoint missed at the start or in an exploratory motion stay NaN: that
+    # keypoint is not servoed on, the others are (a NaN there is no blown-up estimate)
+    known = np.isfinite(est.J).all(axis=1)
     n_steps = int(round(cfg.horizon_s * cfg.rate_hz)) + 1
     q, qd = q0.astype(float).copy(), np.zeros_like(q0, dtype=float)
     Q, S, M = [], [], []
@@ -190,9 +195,10 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
         if not stopped and np.linalg.norm(q - q_a) >= cfg.update_step_rad:
             est.update(q - q_a, s - s_a)
             s_a, q_a = s, q.copy()
-        stopped = stopped or not np.all(np.isfinite(est.J)) or not np.all(np.isfinite(q))
+        stopped = stopped or not np.all(np.isfinite(est.J[known])) or \
+            not np.all(np.isfinite(q))
         e = s - s_star
-        ok = np.isfinite(e)
+        ok = np.isfinite(e) & known
         cmd = ctl.ibvs_velocity(est.J[ok], e[ok], cfg.gain, cfg.dq_max) \
             if ok.sum() >= len(q) and not stopped else np.zeros_like(q)
         timer.s += time.perf_counter() - t0
