@@ -74,7 +74,22 @@ secant is informative. With both, the final true RMS error dropped from ≈2.2 p
 the 2 % band is no longer part of it and is reported apart (`vs_settled_2pct_rate`;
 `vs_settling_s_mean` averages the runs that settled): the band is 2 % of the initial error,
 0.6 px for a 28 px step, below the ≈0.5–0.8 px jitter that 2 px frame noise induces through
-the loop, so it measured the noise floor rather than the controller."""))
+the loop, so it measured the noise floor rather than the controller.
+
+**Missed keypoints (2026-12-16).** With a detector, a keypoint the detector scores below
+`detector_min_score` counts as not seen. A keypoint missed in every frame of a rest (the start
+or an exploratory motion) leaves its two Jacobian rows unknown (NaN); the loop read that as a
+blown-up estimate and stopped the robot before it moved: 14 of 20 runs at the stop-14
+default run (`vs_success_rate` 0.30). Now such rows are left out of the control law and of the
+updates, and Broyden and RLS update the rows of the features a frame did see. That alone did
+not suffice: the Panda detector scores its end-effector keypoint below 0.3 on 34 % of the
+clean test images (its error there is 6 px, not an outlier), and without that keypoint the
+wrist joint is unobservable. A low-scored detection still serves a servo loop, whose fixed
+point is the reference image's own detections: `detector_min_score` is 0 here (every
+detection is used). In an experiment outside the notebook, four runs that failed at 0.3
+ended at 2.4, 0.54 and 0.94 px with 0.1; the fourth, whose reference image scored the
+end-effector keypoint below 0.1, ended at 0.06 px with 0. On six excavator PID targets it changed the success rate from 4/6 to 4/6 (paper) and
+2/6 to 3/6 (latency-aware)."""))
 cells.append(code("""tune_pairs = study.valid_pairs(S, "panda", P.vs_tune_targets, P.vs_offset_rad, P.margin_px, rng)
 gain, tune_rows = cs.tune_gain(S.models_true["panda"], tune_pairs, parse_list(P.vs_gain_ladder), S.vs_cfg, P.vs_max_overshoot_pct)
 S.vs_cfg.gain = gain

@@ -3,7 +3,7 @@ seed: 0
 calibration_dir: data/calibration/default
 detector_panda_path: data/models/default/detector_panda_learned.pt
 detector_excavator_path: data/models/default/detector_excavator_learned.pt
-detector_min_score: 0.3
+detector_min_score: 0.0
 detector_passes: no_wide  # notebook 04: the wide stage added error (passes_* metrics)
 render_frames: true
 margin_px: 20.0
