@@ -82,7 +82,8 @@ def test_crop_windows_cover_masks_at_the_border():
 
 def test_network_shapes_and_fourier_unit():
     net = ip.InpaintNet(ip.NetConfig(width=8, blocks=1, crop_px=32)).eval()
-    y = net(torch.zeros(2, 4, 32, 48))
+    with torch.no_grad():
+        y = net(torch.zeros(2, 4, 32, 48))
     assert y.shape == (2, 3, 32, 48) and float(y.min()) >= 0 and float(y.max()) <= 1
     fu = ip.FourierUnit(3)
     assert fu(torch.randn(1, 3, 10, 14)).shape == (1, 3, 10, 14)
