@@ -41,7 +41,7 @@ S = study.setup(P)
 stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
 per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, rng, P.detector_passes)
-per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.detector_min_score, rng, P.detector_passes)
+per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.pid_min_score, rng, P.detector_passes)
 per_gt = cs.Perception(None, 0.0, 0.0, rng)
 pd.set_option("display.precision", 3)
 print(stage.describe())
@@ -88,8 +88,11 @@ wrist joint is unobservable. A low-scored detection still serves a servo loop, w
 point is the reference image's own detections: `detector_min_score` is 0 here (every
 detection is used). In an experiment outside the notebook, four runs that failed at 0.3
 ended at 2.4, 0.54 and 0.94 px with 0.1; the fourth, whose reference image scored the
-end-effector keypoint below 0.1, ended at 0.06 px with 0. On six excavator PID targets it changed the success rate from 4/6 to 4/6 (paper) and
-2/6 to 3/6 (latency-aware)."""))
+end-effector keypoint below 0.1, ended at 0.06 px with 0 (the default run gave 0.90
+success, against 0.30). The excavator's joint-angle solve has its own threshold,
+`pid_min_score` (0.3): with every detection in it, the default run's mean end-effector error
+rose from 1.56 to 2.87 cm, since the excavator detector scores its third keypoint below 0.3
+on 56 % of the clean test images, at 10 px error."""))
 cells.append(code("""tune_pairs = study.valid_pairs(S, "panda", P.vs_tune_targets, P.vs_offset_rad, P.margin_px, rng)
 gain, tune_rows = cs.tune_gain(S.models_true["panda"], tune_pairs, parse_list(P.vs_gain_ladder), S.vs_cfg, P.vs_max_overshoot_pct)
 S.vs_cfg.gain = gain

@@ -31,6 +31,7 @@ vs_repeats: 5
 pid_targets: 35
 pid_offset_rad: 0.6
 pid_noise_px: 1.0
+pid_min_score: 0.3
 pid_latency_s: 1.33
 pid_fs_hz: 5.0
 pid_horizon_s: 30.0

@@ -237,7 +237,7 @@
   calibration_dir: {type: path, doc: "stage 01 output: camera.json (calibrated) and camera_true.json"}
   detector_panda_path: {type: path, doc: "trained Panda keypoint detector (issue 5); projected truth + noise when missing"}
   detector_excavator_path: {type: path, doc: "trained excavator keypoint detector; projected truth + noise when missing"}
-  detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "detector keypoints below this score count as not seen"}
+  detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "visual servoing: Panda detector keypoints below this score count as not seen"}
   detector_passes: {type: str, choices: [checkpoint, no_wide], doc: "hole-mode pass schedule: the checkpoint's, or without the wide stage (notebook 04's pass ablation)"}
   render_frames: {type: bool, doc: "render every frame of the perception-fed loops (the detector needs them; loop_hz counts them)"}
   margin_px: {type: float, min: 0.0, max: 200.0, doc: "configurations keep every keypoint this far inside the image"}
@@ -261,6 +261,7 @@
   pid_targets: {type: int, min: 1, max: 1000, doc: "excavator point-to-point moves (seed 002: more than 20)"}
   pid_offset_rad: {type: float, min: 0.05, max: 2.0, doc: "start within this of the reference, per joint"}
   pid_noise_px: {type: float, min: 0.0, max: 20.0, doc: "keypoint noise of the fallback perception"}
+  pid_min_score: {type: float, min: 0.0, max: 1.0, doc: "excavator PID: detector keypoints below this score are left out of the joint-angle solve"}
   pid_latency_s: {type: float, min: 0.0, max: 10.0, doc: "vision latency (seed 002: about 1.33 s)"}
   pid_fs_hz: {type: float, min: 0.5, max: 100.0, doc: "estimates and controller ticks per second (eq. 5.2 designed at 5 Hz)"}
   pid_horizon_s: {type: float, min: 2.0, max: 600.0, doc: "time per move"}
