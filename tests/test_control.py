@@ -253,3 +253,14 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
     assert err_once.max() > 0.03  # stopped short by the model's error
     assert err_fixed.max() <= cfg.la_resume_rad
     assert fixed.metrics["tail_swing_deg"] < 0.05
+    # the same correction is gated by the estimate's own uncertainty (la_resume_z): an error
+    # model that trusts the keypoints to 0.05 px lets it through, one of 50 px holds it
+    from kpwork import pose
+    z = replace(cfg, la_resume_z=2.0)
+    K = model.chain.n_keypoints
+    sharp = cs.pid_run(model, model, q0, q_ref, z, "smith", truth,
+                       error_model=pose.LinkErrorModel(np.full((K, 2), 0.05)))
+    blunt = cs.pid_run(model, model, q0, q_ref, z, "smith", truth,
+                       error_model=pose.LinkErrorModel(np.full((K, 2), 50.0)))
+    np.testing.assert_allclose(sharp.theta[-1], fixed.theta[-1], atol=1e-3)
+    np.testing.assert_allclose(blunt.theta[-1], once.theta[-1], atol=1e-3)

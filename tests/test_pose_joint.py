@@ -167,3 +167,80 @@ def test_tracking_solve_refuses_an_impossible_answer_and_drops_the_outlier():
         assert np.all((s.theta >= lo) & (s.theta <= hi))
         recovered += np.allclose(s.theta, th, atol=1e-6)  # the outlier was the one left out
     assert recovered >= 10, (recovered, refused)
+
+
+# ------------------------------------------------------------------ weighted solves, link errors
+
+def _link_noise(model, th, sigma, rng):
+    """Keypoints at ``th`` with Gaussian errors of ``sigma`` (K, 2) along / across each link."""
+    F = pose.link_frames(model, th)  # rows along, across: orthonormal, so F^T maps back
+    n = rng.normal(size=sigma.shape) * sigma
+    return model(th)[0] + np.einsum("kab,ka->kb", F, n)
+
+
+def test_link_frames_are_orthonormal_and_across_is_the_own_joints_motion(setup):
+    spec, chain, cam, T, model = setup
+    th = spec.sample_q(np.random.default_rng(4), 1)[0]
+    F = pose.link_frames(model, th)
+    np.testing.assert_allclose(np.einsum("kab,kcb->kac", F, F), np.tile(np.eye(2), (len(F), 1, 1)),
+                               atol=1e-12)
+    for k, j in enumerate(chain.last_joint):
+        if j < 0:
+            continue
+        dq = np.zeros(chain.dof)
+        dq[j] = 1e-6
+        d = (model(th + dq)[0][k] - model(th - dq)[0][k]) / 2e-6  # finite difference
+        np.testing.assert_allclose(abs(F[k, 1] @ d), np.linalg.norm(d), rtol=1e-6)
+        assert abs(F[k, 0] @ d) < 1e-6 * np.linalg.norm(d)
+
+
+def test_whitening_by_the_identity_or_a_scale_changes_only_the_covariance(setup):
+    spec, chain, cam, T, model = setup
+    rng = np.random.default_rng(5)
+    K = chain.n_keypoints
+    for th in spec.sample_q(rng, 4):
+        uv = model(th)[0] + rng.normal(0, 2.0, (K, 2))
+        for solver in ("scipy", "numpy"):
+            a = pose.joint_angles(uv, None, cam, T, chain, th, solver=solver, sigma_px=1.0)
+            b = pose.joint_angles(uv, None, cam, T, chain, th, solver=solver,
+                                  sqrt_info=np.tile(np.eye(2), (K, 1, 1)))
+            c = pose.joint_angles(uv, None, cam, T, chain, th, solver=solver,
+                                  sqrt_info=np.tile(np.eye(2) / 3.0, (K, 1, 1)))
+            np.testing.assert_allclose(b.theta, a.theta, atol=1e-9)
+            np.testing.assert_allclose(c.theta, a.theta, atol=1e-7)
+            np.testing.assert_allclose(b.cov, a.cov, rtol=1e-9)
+            np.testing.assert_allclose(c.cov, 9.0 * a.cov, rtol=1e-6)  # sigma 3 px everywhere
+
+
+def test_weighted_numpy_lm_agrees_with_scipy_and_bad_weights_are_refused(setup):
+    spec, chain, cam, T, model = setup
+    rng = np.random.default_rng(6)
+    em = pose.LinkErrorModel(np.tile([6.0, 1.0], (chain.n_keypoints, 1)))
+    for th in spec.sample_q(rng, 6):
+        uv = _link_noise(model, th, em.sigma_px, rng)
+        W = em.sqrt_info(model, th)
+        a = pose.joint_angles(uv, None, cam, T, chain, th, sqrt_info=W)
+        b = pose.joint_angles(uv, None, cam, T, chain, th, solver="numpy", sqrt_info=W)
+        np.testing.assert_allclose(b.theta, a.theta, atol=1e-7)
+    with pytest.raises(pose.PoseError, match="sqrt_info"):
+        pose.joint_angles(uv, None, cam, T, chain, th, sqrt_info=W[:-1])
+
+
+def test_link_error_model_fits_its_sigmas_and_its_weights_beat_equal_weights(setup):
+    spec, chain, cam, T, model = setup
+    rng = np.random.default_rng(7)
+    K = chain.n_keypoints
+    sigma = np.tile([8.0, 1.0], (K, 1))  # found well across each link, badly along it
+    qs = spec.sample_q(rng, 300)
+    uv = np.array([_link_noise(model, q, sigma, rng) for q in qs])
+    em = pose.LinkErrorModel.fit(model, qs, uv, np.ones((len(qs), K), bool))
+    moved = chain.last_joint >= 0
+    np.testing.assert_allclose(em.sigma_px[moved], sigma[moved], rtol=0.15)
+    e_eq, e_w = [], []
+    for q, u in zip(qs[:80], uv[:80], strict=True):
+        e_eq.append(np.abs(pose.joint_angles(u, None, cam, T, chain, q).theta - q))
+        e_w.append(np.abs(pose.joint_angles(u, None, cam, T, chain, q,
+                                            sqrt_info=em.sqrt_info(model, q)).theta - q))
+    assert np.mean(e_w) < 0.8 * np.mean(e_eq)
+    with pytest.raises(ValueError, match="never visible"):
+        pose.LinkErrorModel.fit(model, qs[:3], uv[:3], np.zeros((3, K), bool))

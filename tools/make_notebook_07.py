@@ -167,8 +167,19 @@ required end effector position and remain stationary thereafter"): final end-eff
 last `pid_hold_s`. `ee_err_cm` is the true end-effector error at the end of the horizon;
 `time_to_steady_s` the time after which every joint stays within `pid_stationary_deg` of its
 final angle."""))
+cells.append(md("""**The detector's errors lie along the links.** Each excavator keypoint sits mid-link on a
+plain bar (it is a marker's centre), so the detector finds it well across the bar and poorly
+along it. The joint solve therefore weights each keypoint by its errors along and across its
+link (`pose.LinkErrorModel`), measured here on `pid_error_model_frames` rendered
+configurations of their own (drawn like the moves, from seed + 2), and the latency-aware
+variant corrects a held joint only by a mean error beyond `la_resume_z` standard deviations of
+that solve (a smaller correction chases the detector, not the joint). Both variants get the
+same weighted estimates. Along / across, px:"""))
+cells.append(code("""err_model = study.fit_error_model(S, per_pid, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 2))
+names = S.models_true["excavator"].chain.names
+pd.DataFrame(err_model.sigma_px, index=names, columns=["along_px", "across_px"]) if err_model else 'no error model (pid_error_model_frames = 0)'"""))
 cells.append(code("""pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, rng)
-df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, ["paper", "smith"], P.render_frames)
+df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, ["paper", "smith"], P.render_frames, err_model)
 pid_table = study.pid_summary(df_pid)
 pid_table"""))
 cells.append(code("""worst = int(df_pid[df_pid.variant == "paper"].tail_swing_deg.idxmax() % len(pid_pairs))
@@ -179,10 +190,11 @@ cells.append(md("""What to look for: with the paper's algorithm the loop acts on
 filter's delay), so whatever moves the joint near the reference is seen too late; the Smith
 predictor acts on the model's present instead. Sensitivity to the assumed motor speed (paper's
 algorithm and the Smith variant, the same targets, true keypoints + `pid_noise_px` noise,
-nothing rendered):"""))
+nothing rendered; its own error model, fitted to that noise):"""))
 cells.append(code("""per_sweep = cs.Perception(None, P.pid_noise_px, 0.0, np.random.default_rng(P.seed + 1))
+em_sweep = study.fit_error_model(S, per_sweep, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 3))
 rates = parse_list(P.pid_motor_rate_sweep)
-sweep = pd.concat([study.pid_rate_sweep(S, pid_pairs, per_sweep, rates, v).assign(variant=v) for v in ("paper", "smith")])
+sweep = pd.concat([study.pid_rate_sweep(S, pid_pairs, per_sweep, rates, v, em_sweep).assign(variant=v) for v in ("paper", "smith")])
 sweep"""))
 cells.append(md("""## 3. Docking with the polar controller (seed 004's board)
 

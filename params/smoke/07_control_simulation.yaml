@@ -32,6 +32,7 @@ pid_targets: 2
 pid_offset_rad: 0.6
 pid_noise_px: 1.0
 pid_min_score: 0.3
+pid_error_model_frames: 6  # the detector's errors along/across each link, on frames of their own
 pid_latency_s: 1.33
 pid_fs_hz: 5.0
 pid_horizon_s: 12.0
@@ -50,7 +51,8 @@ backlash_rad: 0.01
 model_rate_rel_err: 0.1
 la_tol_rad: 0.01
 la_deadband_pwm: 45.0
-la_resume_rad: 0.05
+la_resume_rad: 0.02  # the floor; la_resume_z gates by the estimate's own sd
+la_resume_z: 1.0  # and beyond 1 sd of the estimate (notebook 07, section 2)
 la_resume_window_s: 4.0
 la_filter_cutoff_hz: 0.3
 pid_motor_rate_sweep: "0.0001, 0.0002, 0.0003, 0.0004, 0.0005"

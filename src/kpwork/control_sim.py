@@ -306,6 +306,10 @@ class PIDConfig:
     # taken from estimates made after the stop (the latency and the filter's delay later):
     # a single noisy estimate does not restart it, nor do the estimates still in flight
     la_resume_rad: float = 0.05
+    # ... and a joint is corrected only by a mean error beyond la_resume_z standard deviations
+    # of its estimate (the solve's covariance under the perception's error model; 0: off):
+    # a correction smaller than the estimate's own error chases the detector, not the joint
+    la_resume_z: float = 0.0
     la_resume_window_s: float = 2.0
     la_filter_cutoff_hz: float = 0.0  # its own measurement filter; 0: the thesis's
     # outcome
@@ -353,7 +357,8 @@ def _time_to_steady(t: np.ndarray, x: np.ndarray, band: float) -> float:
 
 def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0: np.ndarray,
             q_ref: np.ndarray, cfg: PIDConfig, variant: str, perception: Perception,
-            renderer=None, camera: Camera | None = None) -> PIDRun:
+            renderer=None, camera: Camera | None = None,
+            error_model: pose.LinkErrorModel | None = None) -> PIDRun:
     """One point-to-point move of the excavator under vision feedback.
 
     variant : ``"paper"`` (simple-pid + Algorithm 2 on the delayed filtered estimate) or
@@ -361,6 +366,9 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
         continuously, a finer stop tolerance).
     model_true / model_cal : projection with the true camera (renders, ground truth) and with
         the calibrated one (what ``joint_angles`` is given).
+    error_model : the perception's keypoint errors along and across each link; the joint
+        solve then weights each keypoint by them, and gives the covariance that
+        ``la_resume_z`` reads. None: every keypoint weighs 1 px in both directions.
     """
     if variant not in ("paper", "smith"):
         raise ValueError(f"unknown PID variant {variant!r}; choose 'paper' or 'smith'")
@@ -386,6 +394,7 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     held_at = np.zeros(n, dtype=int)
     goal = np.full(n, np.nan)  # a correction's end in the model's angles (rad), or nan
     errs: list[np.ndarray] = []
+    sds: list[np.ndarray] = []  # each error's standard deviation under error_model (0: none)
     win = max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz)))
     blind = int(round(cfg.latency_s * cfg.fs_hz)) + _filter_delay_ticks(b, a)
     if variant == "smith":
@@ -395,8 +404,9 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     timer = _Timer()
     motor_q, q = q0.astype(float).copy(), q0.astype(float).copy()
     prev_est = q0.astype(float).copy()  # the estimator starts from a known home
-    pending: list[tuple[int, np.ndarray]] = []
-    latest = q0.astype(float).copy()
+    prev_sd = np.zeros(n)  # its standard deviation (rad) under error_model; 0 without one
+    pending: list[tuple[int, np.ndarray, np.ndarray]] = []
+    latest, latest_sd = q0.astype(float).copy(), np.zeros(n)
     pwm = np.zeros(n)
     n_steps = int(round(cfg.horizon_s * cfg.plant_hz)) + 1
     T, Tm, Mm, Pw = [], [], [], []
@@ -408,18 +418,22 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 renderer.pose(q, markers=False)
                 rgb = renderer.render(camera).rgb
             uv, vis = perception(rgb, model_true(q)[0])
+            W = None if error_model is None else error_model.sqrt_info(model_cal, prev_est)
             try:
                 sol = pose.track_joint_angles(uv, vis, model_cal, prev_est,
-                                              limit_margin_rad=cfg.limit_margin_rad)
+                                              limit_margin_rad=cfg.limit_margin_rad,
+                                              sqrt_info=W)
             except pose.PoseError:
                 sol = None
             if sol is not None:  # otherwise keep the last estimate
                 prev_est = sol.theta
-            pending.append((k + lat_steps, prev_est.copy()))
+                if W is not None:
+                    prev_sd = np.sqrt(np.diag(sol.cov))
+            pending.append((k + lat_steps, prev_est.copy(), prev_sd.copy()))
             timer.s += time.perf_counter() - t0
             timer.n += 1
         while pending and pending[0][0] <= k:
-            latest = pending.pop(0)[1]
+            _, latest, latest_sd = pending.pop(0)
         if k % per == 0:  # controller tick on the newest delivered estimate
             t0 = time.perf_counter()
             yf, zi = signal.lfilter(b, a, latest[None, :], axis=0, zi=zi)
@@ -433,12 +447,21 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 e = q_ref - y_hat
                 c = len(errs)
                 errs.append(e)
+                sds.append(latest_sd)
                 stop = ~held & ~np.isfinite(goal) & (np.abs(e) <= cfg.la_tol_rad)
                 held_at[stop], held = c, held | stop
                 seen = held & (c - held_at >= blind + win - 1)  # a full window since the stop
                 if seen.any():  # correct by the averaged error, on the model, open loop
-                    e_mean = np.mean(errs[-win:], axis=0)
-                    go = seen & (np.abs(e_mean) > cfg.la_resume_rad)
+                    # precision-weighted: an estimate the keypoints barely determined (a
+                    # link's keypoint dropped) hardly counts; its typical sd (not shrunk by
+                    # the window's length: a detector's errors at one pose are not
+                    # independent from frame to frame) gates the correction
+                    w = 1.0 / np.maximum(np.array(sds[-win:]), 1e-12) ** 2
+                    with np.errstate(invalid="ignore", divide="ignore"):
+                        e_mean = (w * np.array(errs[-win:])).sum(axis=0) / w.sum(axis=0)
+                        sd_win = np.sqrt(len(w) / w.sum(axis=0))
+                    go = seen & (np.abs(e_mean) > np.maximum(cfg.la_resume_rad,
+                                                             cfg.la_resume_z * sd_win))
                     goal[go], held = smith.m[go] + e_mean[go], held & ~go
                 d = goal - smith.m  # nan where not correcting
                 there = np.isfinite(d) & (np.abs(d) <= 0.1 * cfg.la_tol_rad)

@@ -14,7 +14,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from . import control_sim as cs
-from . import datasets, robots
+from . import datasets, pose, robots
 from . import docking as dk
 from . import kinematics as kin
 from .camera import Camera
@@ -67,7 +67,7 @@ def setup(P) -> Setup:
                        horizon_s=P.pid_horizon_s, limit_margin_rad=P.pid_limit_margin_rad,
                        model_rate_rel_err=P.model_rate_rel_err,
                        la_tol_rad=P.la_tol_rad, la_deadband_pwm=P.la_deadband_pwm,
-                       la_resume_rad=P.la_resume_rad,
+                       la_resume_rad=P.la_resume_rad, la_resume_z=P.la_resume_z,
                        la_resume_window_s=P.la_resume_window_s,
                        la_filter_cutoff_hz=P.la_filter_cutoff_hz, gain_unit=P.pid_gain_unit,
                        success_ee_cm=P.pid_success_ee_cm, stationary_deg=P.pid_stationary_deg,
@@ -140,7 +140,36 @@ def plot_vs(run: cs.VSRun, title: str):
 # ----------------------------------------------------------------------------- excavator
 
 
-def pid_study(S: Setup, pairs, perception: cs.Perception, variants: list[str], render: bool
+def fit_error_model(S: Setup, perception: cs.Perception, n: int, offset_rad: float,
+                    margin_px: float, rng: np.random.Generator) -> pose.LinkErrorModel | None:
+    """The excavator perception's errors along and across each link, measured on ``n``
+    configurations of their own, drawn as the PID moves are (both ends of each); rendered
+    when the perception needs images. None for n = 0.
+    """
+    if n == 0:
+        return None
+    pairs = valid_pairs(S, "excavator", (n + 1) // 2, offset_rad, margin_px, rng)
+    qs = [q for pair in pairs for q in pair][:n]
+    model = S.models_true["excavator"]
+    ctx = PairRenderer(S.specs["excavator"]) if perception.needs_image else None
+    uv, vis = [], []
+    try:
+        for q in qs:
+            rgb = None
+            if ctx is not None:
+                ctx.pose(q, markers=False)
+                rgb = ctx.render(S.cam_true).rgb
+            u, v = perception(rgb, model(q)[0])
+            uv.append(u)
+            vis.append(v)
+    finally:
+        if ctx is not None:
+            ctx.close()
+    return pose.LinkErrorModel.fit(model, qs, uv, vis)
+
+
+def pid_study(S: Setup, pairs, perception: cs.Perception, variants: list[str], render: bool,
+              error_model: pose.LinkErrorModel | None = None
               ) -> tuple[pd.DataFrame, dict, float]:
     """Every pair under every variant; rows, runs keyed (variant, i), loop frames per second."""
     rows, runs = [], {}
@@ -151,7 +180,7 @@ def pid_study(S: Setup, pairs, perception: cs.Perception, variants: list[str], r
         for v in variants:
             for i, (q0, qr) in enumerate(tqdm(pairs, desc=f"PID {v}", leave=False)):
                 r = cs.pid_run(S.models_true["excavator"], S.model_cal_excavator, q0, qr,
-                               S.pid_cfg, v, perception, ctx, S.cam_true)
+                               S.pid_cfg, v, perception, ctx, S.cam_true, error_model)
                 runs[(v, i)] = r
                 loop_s += r.loop_s
                 frames += r.frames
@@ -244,8 +273,8 @@ def valid_pairs(S: Setup, robot: str, n: int, offset_rad: float, margin_px: floa
         chk.close()
 
 
-def pid_rate_sweep(S: Setup, pairs, perception: cs.Perception, rates, variant: str = "paper"
-                   ) -> pd.DataFrame:
+def pid_rate_sweep(S: Setup, pairs, perception: cs.Perception, rates, variant: str = "paper",
+                   error_model: pose.LinkErrorModel | None = None) -> pd.DataFrame:
     """Sensitivity of one variant to the (assumed) motor speed: success rate, end-effector
     error, tail swing and time to steady state for each ``motor_rate_per_pwm`` in ``rates``.
     No frames are rendered: ``perception`` must not need images."""
@@ -255,7 +284,8 @@ def pid_rate_sweep(S: Setup, pairs, perception: cs.Perception, rates, variant: s
     for rate in rates:
         cfg = cs.PIDConfig(**{**S.pid_cfg.__dict__, "motor_rate_per_pwm": float(rate)})
         ms = [cs.pid_run(S.models_true["excavator"], S.model_cal_excavator, q0, qr, cfg,
-                         variant, perception).metrics for q0, qr in pairs]
+                         variant, perception, error_model=error_model).metrics
+              for q0, qr in pairs]
         df = pd.DataFrame(ms)
         rows.append({"motor_rate_per_pwm": float(rate),
                      "speed_at_200_deg_s": float(np.degrees(

@@ -132,7 +132,7 @@ def _bounds(chain, bounds):
     return lo, hi
 
 
-def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None):
+def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None, W=None):
     chain = model.chain
     uv_m, Z, J = model(theta) if ev is None else ev
     _check_front(Z, vis, chain, "solution")
@@ -142,7 +142,13 @@ def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None)
     A = Jv.T @ Jv  # (n, n) Gauss-Newton normal matrix, px^2/rad^2
     eig = np.linalg.eigvalsh(A)  # ascending; cond(J) = sqrt(cond(A))
     under = bool(eig[0] <= 0 or eig[-1] / eig[0] > max_cond ** 2)
-    cov = np.full((chain.dof, chain.dof), np.inf) if under else sigma_px ** 2 * np.linalg.inv(A)
+    if under:
+        cov = np.full((chain.dof, chain.dof), np.inf)
+    elif W is None:
+        cov = sigma_px ** 2 * np.linalg.inv(A)
+    else:  # whitened residuals are in units of their own sigmas
+        Jw = np.einsum("kab,kbn->kan", W[vis], J[vis]).reshape(-1, chain.dof)
+        cov = np.linalg.inv(Jw.T @ Jw)
     rms = float(np.sqrt(np.mean(res[vis] ** 2)))
     return JointSolution(theta=theta, residuals_px=res, cov=cov, underdetermined=under,
                          success=bool(success), n_iter=int(n_iter), rms_px=rms)
@@ -151,7 +157,7 @@ def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None)
 def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
                  bounds=None, loss: str = "linear", f_scale_px: float = 1.0,
                  sigma_px: float = 1.0, solver: str = "scipy", xtol: float = 1e-10,
-                 max_nfev: int = 350, max_cond: float = 1e8,
+                 max_nfev: int = 350, max_cond: float = 1e8, sqrt_info: np.ndarray | None = None,
                  model: kin.ProjectionModel | None = None) -> JointSolution:
     """Joint angles from 2D keypoints by minimising the reprojection error (seed 002 §4.3.3.1).
 
@@ -172,6 +178,10 @@ def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, ini
         :func:`_lm_numpy`; unbounded, linear loss: the real-time tracking path).
     xtol, max_nfev : stopping rules (seed 002 used xtol 1e-10, maxfev 350).
     max_cond : a Jacobian condition number above this flags the result under-determined.
+    sqrt_info : optional (K, 2, 2) whitening matrices: keypoint k's residual ``r_k`` enters
+        the cost as ``sqrt_info[k] @ r_k`` (``inv(L_k)`` for an error covariance
+        ``L_k L_k^T``; :class:`LinkErrorModel` builds them). The returned ``cov`` is then
+        ``(J_w^T J_w)^-1`` and ``sigma_px`` is not used.
     model : optional prebuilt :class:`~kpwork.kinematics.ProjectionModel` of this camera,
         ``T_cam_base`` and chain (a tracking loop builds it once); rebuilt if it does not match.
 
@@ -187,6 +197,12 @@ def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, ini
         behind the camera at ``init`` or at the solution.
     """
     uv, vis, th0 = _check_keypoints(uv, visible, chain, init)
+    W = None
+    if sqrt_info is not None:
+        W = np.asarray(sqrt_info, dtype=float)
+        if W.shape != (chain.n_keypoints, 2, 2) or not np.all(np.isfinite(W[vis])):
+            raise PoseError(f"sqrt_info must be ({chain.n_keypoints}, 2, 2) finite whitening "
+                            f"matrices, got shape {W.shape}")
     if model is None or not (model.chain is chain and model.camera is camera
                              and np.array_equal(model.T_cam_base, T_cam_base)):
         model = kin.ProjectionModel(camera, T_cam_base, chain)
@@ -197,17 +213,20 @@ def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, ini
         if b is not None or loss != "linear":
             raise ValueError("solver='numpy' is unbounded least squares; use solver='scipy' "
                              f"for bounds={bounds!r} or loss={loss!r}")
-        th, ok, it, ev = _lm_numpy(model, uv, vis, th0, xtol, max_nfev, ev0=ev0)
-        return _finish(model, uv, vis, th, sigma_px, max_cond, ok, it, ev)
+        th, ok, it, ev = _lm_numpy(model, uv, vis, th0, xtol, max_nfev, ev0=ev0, W=W)
+        return _finish(model, uv, vis, th, sigma_px, max_cond, ok, it, ev, W)
     if solver != "scipy":
         raise ValueError(f"solver must be 'scipy' or 'numpy', got {solver!r}")
 
+    Wv = None if W is None else W[vis]
+
     def fun(th):
-        uv_m, _, _ = model(th)
-        return (uv_m[vis] - uv[vis]).ravel()
+        r = model(th)[0][vis] - uv[vis]
+        return (r if Wv is None else np.einsum("kab,kb->ka", Wv, r)).ravel()
 
     def jac(th):
-        return model(th)[2][vis].reshape(-1, chain.dof)
+        J = model(th)[2][vis]
+        return (J if Wv is None else np.einsum("kab,kbn->kan", Wv, J)).reshape(-1, chain.dof)
 
     kw = dict(jac=jac, xtol=xtol, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev, x_scale=1.0)
     if b is None and loss == "linear":
@@ -219,10 +238,10 @@ def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, ini
     th = r.x
     if not np.all(np.isfinite(th)):
         raise PoseError(f"solver diverged (theta = {th}); keypoints {uv[vis].tolist()}")
-    return _finish(model, uv, vis, th, sigma_px, max_cond, r.success, r.nfev)
+    return _finish(model, uv, vis, th, sigma_px, max_cond, r.success, r.nfev, W=W)
 
 
-def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None):
+def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None, W=None):
     """Levenberg–Marquardt in numpy for the warm-started tracking path.
 
     Written by hand because scipy's ``least_squares`` costs about a millisecond per call in
@@ -231,13 +250,22 @@ def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None):
     :class:`~kpwork.kinematics.ProjectionModel` call and an (n, n) solve. Marquardt's diagonal
     damping; stops when the step is below ``xtol`` relative to ``|theta|`` or the cost falls
     by less than ``ftol`` relative. Tested against the scipy reference
-    (tests/test_pose_joint.py). Returns ``theta, converged, iterations, (uv, Z, J)`` at theta.
+    (tests/test_pose_joint.py). ``W``: optional (K, 2, 2) whitening of each keypoint's
+    residual. Returns ``theta, converged, iterations, (uv, Z, J)`` at theta.
     """
     n = model.chain.dof
     target = uv[vis]
+    Wv = None if W is None else W[vis]
+
+    def white(ev):
+        r, J = ev[0][vis] - target, ev[2][vis]
+        if Wv is not None:
+            r, J = np.einsum("kab,kb->ka", Wv, r), np.einsum("kab,kbn->kan", Wv, J)
+        return r.ravel(), J.reshape(-1, n)
+
     lam = 1e-3
     ev = model(th) if ev0 is None else ev0
-    r, J = (ev[0][vis] - target).ravel(), ev[2][vis].reshape(-1, n)
+    r, J = white(ev)
     cost = r @ r
     for it in range(1, max_iter + 1):
         A, g = J.T @ J, J.T @ r
@@ -246,12 +274,11 @@ def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None):
             return th, True, it, ev
         th_new = th + step
         ev_new = model(th_new)
-        r_new = (ev_new[0][vis] - target).ravel()
+        r_new, J_new = white(ev_new)
         cost_new = r_new @ r_new if np.all(ev_new[1][vis] > 0) else np.inf
         if cost_new < cost:
             done = cost - cost_new <= ftol * cost
-            th, ev, r, cost = th_new, ev_new, r_new, cost_new
-            J = ev[2][vis].reshape(-1, n)
+            th, ev, r, J, cost = th_new, ev_new, r_new, J_new, cost_new
             lam = max(lam * 0.1, 1e-12)
             if done:
                 return th, True, it, ev
@@ -263,7 +290,8 @@ def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None):
 
 
 def track_joint_angles(uv, visible, model: kin.ProjectionModel, init, *,
-                       limit_margin_rad: float = np.inf) -> JointSolution | None:
+                       limit_margin_rad: float = np.inf,
+                       sqrt_info: np.ndarray | None = None) -> JointSolution | None:
     """One tracking solve (the numpy LM from the previous estimate) that refuses an answer the
     robot cannot take.
 
@@ -273,6 +301,7 @@ def track_joint_angles(uv, visible, model: kin.ProjectionModel, init, *,
     without one visible keypoint at a time, the largest residual first, and the first
     solution within the margin is returned; ``None`` when there is none (the caller keeps its
     last estimate). With the default infinite margin this is :func:`joint_angles`.
+    ``sqrt_info`` weights the keypoints as in :func:`joint_angles`.
 
     Raises :class:`PoseError` as :func:`joint_angles` for the full keypoint set.
     """
@@ -281,7 +310,7 @@ def track_joint_angles(uv, visible, model: kin.ProjectionModel, init, *,
 
     def solve(vis):
         return joint_angles(uv, vis, model.camera, model.T_cam_base, chain, init,
-                            solver="numpy", model=model)
+                            solver="numpy", sqrt_info=sqrt_info, model=model)
 
     def inside(sol):
         return bool(np.all((sol.theta >= lo) & (sol.theta <= hi)))
@@ -301,6 +330,64 @@ def track_joint_angles(uv, visible, model: kin.ProjectionModel, init, *,
         if inside(alt) and not alt.underdetermined:
             return alt
     return None
+
+
+def link_frames(model: kin.ProjectionModel, theta) -> np.ndarray:
+    """(K, 2, 2) image directions of each keypoint's link at ``theta``: row 0 along the link,
+    row 1 across it.
+
+    "Across" is the direction keypoint k moves when its own joint (the last that moves it)
+    turns; "along" is perpendicular to it in the image. A keypoint on a plain bar is found
+    well across the bar and poorly along it (notebook 07 measured 12 px along against 6 px
+    across for the excavator's arm keypoint). A keypoint no joint moves gets the image axes.
+    """
+    J = model(np.asarray(theta, dtype=float))[2]  # (K, 2, n)
+    F = np.tile(np.eye(2), (len(J), 1, 1))
+    for k, j in enumerate(model.chain.last_joint):
+        d = J[k, :, j] if j >= 0 else np.zeros(2)
+        norm = np.linalg.norm(d)
+        if norm > 1e-9:
+            d = d / norm
+            F[k] = [[-d[1], d[0]], d]
+    return F
+
+
+@dataclass(frozen=True)
+class LinkErrorModel:
+    """A detector's keypoint errors as independent Gaussians along and across each link.
+
+    ``sigma_px`` (K, 2): standard deviations along and across (:func:`link_frames`), measured
+    by :meth:`fit` against ground truth on frames of their own. :meth:`sqrt_info` turns them
+    into the whitening matrices of :func:`joint_angles`, so that a solve trusts each keypoint
+    in the direction it is found well.
+    """
+
+    sigma_px: np.ndarray
+
+    @classmethod
+    def fit(cls, model: kin.ProjectionModel, thetas, uv, visible, floor_px: float = 0.25
+            ) -> LinkErrorModel:
+        """RMS along/across errors of detections ``uv`` (N, K, 2) (``visible`` (N, K)) at the
+        true angles ``thetas`` (N, n); each floored at ``floor_px``. Raises ``ValueError``
+        when a keypoint was never visible."""
+        thetas, uv = np.asarray(thetas, float), np.asarray(uv, float)
+        vis = np.asarray(visible, bool)
+        K = model.chain.n_keypoints
+        if uv.shape != (len(thetas), K, 2) or vis.shape != (len(thetas), K):
+            raise ValueError(f"uv must be (N, {K}, 2) and visible (N, {K}) for N = "
+                             f"{len(thetas)} angle sets, got {uv.shape} and {vis.shape}")
+        sq, cnt = np.zeros((K, 2)), vis.sum(axis=0)
+        if (cnt == 0).any():
+            raise ValueError(f"keypoints {[model.chain.names[k] for k in np.flatnonzero(cnt == 0)]}"
+                             " were never visible: no error model for them")
+        for th, u, v in zip(thetas, uv, vis, strict=True):
+            e = np.einsum("kab,kb->ka", link_frames(model, th), u - model(th)[0])
+            sq[v] += e[v] ** 2
+        return cls(np.maximum(np.sqrt(sq / cnt[:, None]), floor_px))
+
+    def sqrt_info(self, model: kin.ProjectionModel, theta) -> np.ndarray:
+        """(K, 2, 2) whitening matrices at ``theta`` (the previous estimate when tracking)."""
+        return link_frames(model, theta) / self.sigma_px[:, :, None]
 
 
 def joint_angles_3d(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,

@@ -262,6 +262,7 @@
   pid_offset_rad: {type: float, min: 0.05, max: 2.0, doc: "start within this of the reference, per joint"}
   pid_noise_px: {type: float, min: 0.0, max: 20.0, doc: "keypoint noise of the fallback perception"}
   pid_min_score: {type: float, min: 0.0, max: 1.0, doc: "excavator PID: detector keypoints below this score are left out of the joint-angle solve"}
+  pid_error_model_frames: {type: int, min: 0, max: 2000, doc: "excavator PID: rendered frames of their own draw (seed + 2) on which the perception's errors along and across each link are measured; the joint solve weights keypoints by them (pose.LinkErrorModel). 0: unweighted"}
   pid_latency_s: {type: float, min: 0.0, max: 10.0, doc: "vision latency (seed 002: about 1.33 s)"}
   pid_fs_hz: {type: float, min: 0.5, max: 100.0, doc: "estimates and controller ticks per second (eq. 5.2 designed at 5 Hz)"}
   pid_horizon_s: {type: float, min: 2.0, max: 600.0, doc: "time per move"}
@@ -281,6 +282,7 @@
   la_tol_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant's stop tolerance"}
   la_deadband_pwm: {type: float, min: 0.0, max: 200.0, doc: "latency-aware variant: deadband it inverts (its belief)"}
   la_resume_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant: a held joint is corrected (open loop, by its mean error) when that mean over la_resume_window_s, from estimates made after the stop, exceeds this"}
+  la_resume_z: {type: float, min: 0.0, max: 10.0, doc: "latency-aware variant: a held joint is corrected only when its mean error also exceeds this many standard deviations of its estimate (the error model's covariance); 0: off"}
   la_resume_window_s: {type: float, min: 0.0, max: 30.0, doc: "latency-aware variant: window of the correction test"}
   la_filter_cutoff_hz: {type: float, min: 0.0, max: 100.0, doc: "latency-aware variant: its own Butterworth cutoff (the Smith predictor compensates the filter's delay); 0 keeps filter_cutoff_hz"}
   pid_motor_rate_sweep: {type: float_list, min: 1.0e-5, max: 1.0, doc: "motor rates (rad/s per PWM) of the paper-algorithm sensitivity table"}
