@@ -140,15 +140,17 @@ def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None,
     res[vis] = uv[vis] - uv_m[vis]
     Jv = J[vis].reshape(-1, chain.dof)
     A = Jv.T @ Jv  # (n, n) Gauss-Newton normal matrix, px^2/rad^2
+    if W is not None:  # whitened residuals are in units of their own sigmas
+        Jw = np.einsum("kab,kbn->kan", W[vis], J[vis]).reshape(-1, chain.dof)
+        A, sigma_px = Jw.T @ Jw, 1.0
     eig = np.linalg.eigvalsh(A)  # ascending; cond(J) = sqrt(cond(A))
     under = bool(eig[0] <= 0 or eig[-1] / eig[0] > max_cond ** 2)
-    if under:
-        cov = np.full((chain.dof, chain.dof), np.inf)
-    elif W is None:
-        cov = sigma_px ** 2 * np.linalg.inv(A)
-    else:  # whitened residuals are in units of their own sigmas
-        Jw = np.einsum("kab,kbn->kan", W[vis], J[vis]).reshape(-1, chain.dof)
-        cov = np.linalg.inv(Jw.T @ Jw)
+    cov = np.full((chain.dof, chain.dof), np.inf)
+    if not under:
+        try:
+            cov = sigma_px ** 2 * np.linalg.inv(A)
+        except np.linalg.LinAlgError:  # singular in floating point despite its eigenvalues
+            under = True
     rms = float(np.sqrt(np.mean(res[vis] ** 2)))
     return JointSolution(theta=theta, residuals_px=res, cov=cov, underdetermined=under,
                          success=bool(success), n_iter=int(n_iter), rms_px=rms)
