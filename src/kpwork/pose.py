@@ -132,17 +132,22 @@ def _bounds(chain, bounds):
     return lo, hi
 
 
+def _whiten(W, x):
+    """Each keypoint's rows of ``x`` ((K, 2) residuals or (K, 2, n) Jacobians) times its
+    (2, 2) whitening matrix in ``W``; ``x`` itself when ``W`` is None."""
+    return x if W is None else np.einsum("kab,kb...->ka...", W, x)
+
+
 def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None, W=None):
     chain = model.chain
     uv_m, Z, J = model(theta) if ev is None else ev
     _check_front(Z, vis, chain, "solution")
     res = np.full_like(uv, np.nan)
     res[vis] = uv[vis] - uv_m[vis]
-    Jv = J[vis].reshape(-1, chain.dof)
-    A = Jv.T @ Jv  # (n, n) Gauss-Newton normal matrix, px^2/rad^2
     if W is not None:  # whitened residuals are in units of their own sigmas
-        Jw = np.einsum("kab,kbn->kan", W[vis], J[vis]).reshape(-1, chain.dof)
-        A, sigma_px = Jw.T @ Jw, 1.0
+        sigma_px = 1.0
+    Jv = _whiten(None if W is None else W[vis], J[vis]).reshape(-1, chain.dof)
+    A = Jv.T @ Jv  # (n, n) Gauss-Newton normal matrix, px^2/rad^2 (whitened: 1/rad^2)
     eig = np.linalg.eigvalsh(A)  # ascending; cond(J) = sqrt(cond(A))
     under = bool(eig[0] <= 0 or eig[-1] / eig[0] > max_cond ** 2)
     cov = np.full((chain.dof, chain.dof), np.inf)
@@ -223,12 +228,10 @@ def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, ini
     Wv = None if W is None else W[vis]
 
     def fun(th):
-        r = model(th)[0][vis] - uv[vis]
-        return (r if Wv is None else np.einsum("kab,kb->ka", Wv, r)).ravel()
+        return _whiten(Wv, model(th)[0][vis] - uv[vis]).ravel()
 
     def jac(th):
-        J = model(th)[2][vis]
-        return (J if Wv is None else np.einsum("kab,kbn->kan", Wv, J)).reshape(-1, chain.dof)
+        return _whiten(Wv, model(th)[2][vis]).reshape(-1, chain.dof)
 
     kw = dict(jac=jac, xtol=xtol, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev, x_scale=1.0)
     if b is None and loss == "linear":
@@ -260,10 +263,7 @@ def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None, W=None):
     Wv = None if W is None else W[vis]
 
     def white(ev):
-        r, J = ev[0][vis] - target, ev[2][vis]
-        if Wv is not None:
-            r, J = np.einsum("kab,kb->ka", Wv, r), np.einsum("kab,kbn->kan", Wv, J)
-        return r.ravel(), J.reshape(-1, n)
+        return _whiten(Wv, ev[0][vis] - target).ravel(), _whiten(Wv, ev[2][vis]).reshape(-1, n)
 
     lam = 1e-3
     ev = model(th) if ev0 is None else ev0
@@ -340,8 +340,8 @@ def link_frames(model: kin.ProjectionModel, theta) -> np.ndarray:
 
     "Across" is the direction keypoint k moves when its own joint (the last that moves it)
     turns; "along" is perpendicular to it in the image. A keypoint on a plain bar is found
-    well across the bar and poorly along it (notebook 07 measured 12 px along against 6 px
-    across for the excavator's arm keypoint). A keypoint no joint moves gets the image axes.
+    well across the bar and poorly along it (notebook 07's table of the excavator's errors).
+    A keypoint no joint moves gets the image axes.
     """
     J = model(np.asarray(theta, dtype=float))[2]  # (K, 2, n)
     F = np.tile(np.eye(2), (len(J), 1, 1))
@@ -383,7 +383,7 @@ class LinkErrorModel:
             raise ValueError(f"keypoints {[model.chain.names[k] for k in np.flatnonzero(cnt == 0)]}"
                              " were never visible: no error model for them")
         for th, u, v in zip(thetas, uv, vis, strict=True):
-            e = np.einsum("kab,kb->ka", link_frames(model, th), u - model(th)[0])
+            e = _whiten(link_frames(model, th), u - model(th)[0])
             sq[v] += e[v] ** 2
         return cls(np.maximum(np.sqrt(sq / cnt[:, None]), floor_px))
 
