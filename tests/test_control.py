@@ -264,3 +264,79 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
                        error_model=pose.LinkErrorModel(np.full((K, 2), 50.0)))
     np.testing.assert_allclose(sharp.theta[-1], fixed.theta[-1], atol=1e-3)
     np.testing.assert_allclose(blunt.theta[-1], once.theta[-1], atol=1e-3)
+
+
+def _excavator_setup():
+    from kpwork import control_sim as cs
+    from kpwork import geometry as geo
+    from kpwork import kinematics as kin
+    from kpwork import robots
+    from kpwork.camera import Camera
+
+    spec = robots.load_spec("excavator")
+    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
+                 T_cam_world=geo.inverse(geo.look_at([0.0, -2.0, 0.4], [0.0, 0.0, 0.4])))
+    return spec, kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
+
+
+@pytest.mark.parametrize("variant", ["paper", "smith"])
+def test_pid_stops_the_arm_when_its_estimate_goes_stale(variant):
+    # the detector goes blind 2 s into a move: every later solve fails. With the stale stop
+    # the arm halts about stale_stop_s + latency later; without it the PID drives on, on the
+    # frozen estimate, for the rest of the horizon
+    from dataclasses import replace
+
+    from kpwork import control_sim as cs
+
+    spec, model = _excavator_setup()
+
+    class GoesBlind:
+        needs_image = False
+
+        def __init__(self):
+            self.calls = 0
+
+        def __call__(self, rgb, uv_true):
+            self.calls += 1
+            vis = np.full(len(uv_true), self.calls <= 10)  # 10 frames at 5 Hz: 2 s
+            return np.array(uv_true, float), vis
+
+    q0, q_ref = np.zeros(4), np.array([0.3, 0.3, -0.3, 0.3])
+    cfg = cs.PIDConfig(motor_rate_per_pwm=4e-4, horizon_s=20.0, stale_stop_s=1.0)
+    stop = cs.pid_run(model, model, q0, q_ref, cfg, variant, GoesBlind())
+    drive = cs.pid_run(model, model, q0, q_ref, replace(cfg, stale_stop_s=0.0), variant,
+                       GoesBlind())
+    # blind from the 11th frame (t = 2 s); seen by the controller a latency later; stopped
+    # after 5 stale deliveries: by t = 2 + 1.33 + 1 s, within a tick
+    t_stop = 2.0 + cfg.latency_s + cfg.stale_stop_s + 1.0 / cfg.fs_hz
+    after = stop.t_meas_s >= t_stop
+    assert np.all(stop.pwm[after] == 0.0)
+    assert stop.metrics["blind_stop_s"] >= cfg.horizon_s - t_stop - 0.01
+    assert np.ptp(stop.theta[stop.t_s >= t_stop], axis=0).max() < 1e-3
+    assert drive.metrics["blind_stop_s"] == 0.0
+    assert np.abs(drive.pwm[drive.t_meas_s >= t_stop]).max() > 0.0
+    moved_on = np.abs(drive.theta[-1] - drive.theta[int(t_stop * cfg.plant_hz)]).max()
+    assert moved_on > 0.1  # rad: the frozen estimate kept a joint driving
+
+
+def test_servo_targets_stay_inside_the_sample_range():
+    # a start offset by up to offset_rad from a reference near the range's edge must not leave
+    # the range (the robot's limits, and where its detector was trained)
+    from kpwork import control_sim as cs
+
+    spec, _ = _excavator_setup()
+
+    class AllOk:
+        def ok(self, q):
+            return True
+
+    pairs = cs.vs_targets(AllOk(), spec, 200, 0.6, np.random.default_rng(0))
+    lo, hi = spec.sample_range[:, 0], spec.sample_range[:, 1]
+    q0 = np.array([p[0] for p in pairs])
+    qr = np.array([p[1] for p in pairs])
+    assert np.all((q0 >= lo) & (q0 <= hi)) and np.all((qr >= lo) & (qr <= hi))
+    assert np.all(np.abs(q0 - qr) <= 0.6)
+    assert np.all(np.linalg.norm(q0 - qr, axis=1) >= 0.3)
+    # the offsets still reach the range's ends, not only its middle
+    assert np.all(q0.min(axis=0) < lo + 0.1 * (hi - lo))
+    assert np.all(q0.max(axis=0) > hi - 0.1 * (hi - lo))

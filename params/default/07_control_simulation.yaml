@@ -37,6 +37,7 @@ pid_latency_s: 1.33
 pid_fs_hz: 5.0
 pid_horizon_s: 30.0
 pid_limit_margin_rad: 0.2  # a solve this far past the joint limits followed a misdetected keypoint
+pid_stale_stop_s: 1.0  # 5 frames without a fresh solve stop the arm (notebook 07, section 2)
 pid_kp: "180, 180, 180, 180"
 pid_ki: "0.5, 0.5, 0.5, 0.8"
 pid_kd: "2, 2, 2, 2"

@@ -234,12 +234,20 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
 
 def vs_targets(checker, spec, n: int, offset_rad: float, rng: np.random.Generator,
                max_tries: int = 10000) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``n`` (q0, q_ref) pairs, both valid (``checker.ok``), q0 within ``offset_rad`` of
-    q_ref per joint (uniform) and at least half of it in norm."""
+    """``n`` (q0, q_ref) pairs, both valid (``checker.ok``) and inside the spec's
+    ``sample_range``, q0 within ``offset_rad`` of q_ref per joint (uniform on the part of that
+    interval inside the range) and at least half of it in norm.
+
+    Both ends stay inside ``sample_range``: it lies within the joint limits, and it is the
+    range the detectors were trained on. (Before this, q0 was q_ref plus an unclipped offset:
+    18 of the default profile's 20 excavator starts lay outside it, one 31 deg beyond the
+    boom's joint limit, where the detector had never seen the robot.)
+    """
+    lo, hi = spec.sample_range[:, 0], spec.sample_range[:, 1]
     out = []
     for _ in range(max_tries):
         q_ref = spec.sample_q(rng, 1)[0]
-        q0 = q_ref + rng.uniform(-offset_rad, offset_rad, q_ref.shape)
+        q0 = rng.uniform(np.maximum(lo, q_ref - offset_rad), np.minimum(hi, q_ref + offset_rad))
         if np.linalg.norm(q0 - q_ref) < offset_rad / 2:
             continue
         if checker.ok(q_ref) and checker.ok(q0):
@@ -297,6 +305,10 @@ class PIDConfig:
     # a tracking solve beyond the joint limits by more than this is refused (solved again
     # without its worst keypoint, or the last estimate kept: pose.track_joint_angles)
     limit_margin_rad: float = np.inf
+    # a stale estimate must not drive the robot: once this long (s) of delivered estimates
+    # came from frames whose solve failed (raised, or was refused and the last estimate kept),
+    # both variants send zero PWM until a fresh one arrives (0: off, the thesis's loop)
+    stale_stop_s: float = 0.0
     # the latency-aware variant
     model_rate_rel_err: float = 0.1  # its motor model's gain error
     la_tol_rad: float = 0.005
@@ -405,8 +417,11 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     motor_q, q = q0.astype(float).copy(), q0.astype(float).copy()
     prev_est = q0.astype(float).copy()  # the estimator starts from a known home
     prev_sd = np.zeros(n)  # its standard deviation (rad) under error_model; 0 without one
-    pending: list[tuple[int, np.ndarray, np.ndarray]] = []
+    pending: list[tuple[int, np.ndarray, np.ndarray, bool]] = []
     latest, latest_sd = q0.astype(float).copy(), np.zeros(n)
+    stale_ticks = int(round(cfg.stale_stop_s * cfg.fs_hz)) if cfg.stale_stop_s > 0 else 0
+    stale_run = 0  # delivered estimates in a row whose frame gave no fresh solve
+    blind_ticks = 0  # controller ticks stopped for it
     pwm = np.zeros(n)
     n_steps = int(round(cfg.horizon_s * cfg.plant_hz)) + 1
     T, Tm, Mm, Pw = [], [], [], []
@@ -429,16 +444,23 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 prev_est = sol.theta
                 if W is not None:
                     prev_sd = np.sqrt(np.diag(sol.cov))
-            pending.append((k + lat_steps, prev_est.copy(), prev_sd.copy()))
+            pending.append((k + lat_steps, prev_est.copy(), prev_sd.copy(), sol is not None))
             timer.s += time.perf_counter() - t0
             timer.n += 1
         while pending and pending[0][0] <= k:
-            _, latest, latest_sd = pending.pop(0)
+            _, latest, latest_sd, fresh = pending.pop(0)
+            stale_run = 0 if fresh else stale_run + 1
         if k % per == 0:  # controller tick on the newest delivered estimate
             t0 = time.perf_counter()
             yf, zi = signal.lfilter(b, a, latest[None, :], axis=0, zi=zi)
             y = yf[0]
-            if smith is None:
+            if stale_ticks and stale_run >= stale_ticks:  # blind: stop, wait for a fresh one
+                pwm = np.zeros(n)
+                blind_ticks += 1
+                if smith is not None:
+                    smith.predict(y)  # its filter stays in step with the measurement's
+                    smith.advance(pwm, dt_c)
+            elif smith is None:
                 u = pid(q_ref, y, dt_c)
                 pwm = ctl.algorithm2(u, q_ref - y, cfg.tol_rad)
             else:
@@ -493,6 +515,7 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
         "joint_err_deg_max": float(np.degrees(np.abs(theta[-1] - q_ref)).max()),
         "tail_swing_deg": float(swing),
         "time_to_steady_s": _time_to_steady(t, theta, np.radians(cfg.stationary_deg)),
+        "blind_stop_s": blind_ticks * dt_c,
         "success": bool(ee_err_cm <= cfg.success_ee_cm and swing <= cfg.stationary_deg),
     }
     return run

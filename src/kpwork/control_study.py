@@ -65,6 +65,7 @@ def setup(P) -> Setup:
                        motor_rate_per_pwm=P.motor_rate_per_pwm,
                        motor_deadband_pwm=P.motor_deadband_pwm, backlash_rad=P.backlash_rad,
                        horizon_s=P.pid_horizon_s, limit_margin_rad=P.pid_limit_margin_rad,
+                       stale_stop_s=P.pid_stale_stop_s,
                        model_rate_rel_err=P.model_rate_rel_err,
                        la_tol_rad=P.la_tol_rad, la_deadband_pwm=P.la_deadband_pwm,
                        la_resume_rad=P.la_resume_rad, la_resume_z=P.la_resume_z,

@@ -267,6 +267,7 @@
   pid_fs_hz: {type: float, min: 0.5, max: 100.0, doc: "estimates and controller ticks per second (eq. 5.2 designed at 5 Hz)"}
   pid_horizon_s: {type: float, min: 2.0, max: 600.0, doc: "time per move"}
   pid_limit_margin_rad: {type: float, min: 0.0, max: 10.0, doc: "a tracking solve beyond the joint limits by more than this is refused: solved again without its worst keypoint, else the last estimate is kept (pose.track_joint_angles)"}
+  pid_stale_stop_s: {type: float, min: 0.0, max: 100.0, doc: "both PID variants send zero PWM once this long of delivered estimates came from frames with no fresh solve (a stale estimate must not drive the robot); 0: off, the thesis's loop"}
   pid_kp: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM per pid_gain_unit of error, per joint (seed 002: 180)"}
   pid_ki: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM/(rad s) per joint (seed 002: 0.5, 0.5, 0.5, 0.8)"}
   pid_kd: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM s/rad per joint (seed 002: 2)"}
