@@ -231,15 +231,8 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
     from dataclasses import replace
 
     from kpwork import control_sim as cs
-    from kpwork import geometry as geo
-    from kpwork import kinematics as kin
-    from kpwork import robots
-    from kpwork.camera import Camera
 
-    spec = robots.load_spec("excavator")
-    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
-                 T_cam_world=geo.inverse(geo.look_at([0.0, -2.0, 0.4], [0.0, 0.0, 0.4])))
-    model = kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
+    _, model = _excavator_setup()
     q0 = np.zeros(4)
     q_ref = np.array([0.25, -0.2, 0.3, -0.25])
     cfg = cs.PIDConfig(motor_rate_per_pwm=2e-4, la_tol_rad=0.01, la_resume_rad=0.02,
