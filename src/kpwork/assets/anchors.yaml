@@ -100,7 +100,7 @@
   vs_rise_s_std: {paper: "system rise 6.82 ± 0.11 s over 5 runs", source: "seed 000 Table II"}
   vs_overshoot_pct_std: {paper: "overshoot 1.096 ± 0.27 %", source: "seed 000 Table II"}
   vs_success_rate_gt: {paper: "", source: "issue 8: true keypoints, so perception's cost is visible"}
-  pid_success_rate: {paper: "88.6 % (CRAVES 59.3 %)", source: "seed 002 Table 5.2, Table 5.3"}
+  pid_success_rate: {target: ">= 0.95", paper: "88.6 % (CRAVES 59.3 %)", source: "seed 002 Table 5.2, Table 5.3; issue 8"}
   pid_success_rate_latency_aware: {target: ">= 0.95", paper: "not reported", source: "issue 8"}
   pid_ee_err_cm_mean: {target: "<= 1.78", paper: "1.78 cm (CRAVES 2.66 cm)", source: "seed 002 Table 5.2, Table 5.3"}
   pid_ee_err_cm_mean_latency_aware: {target: "<= 1.78", paper: "not reported", source: "issue 8"}
