@@ -281,7 +281,7 @@ def test_pid_stops_the_arm_when_its_estimate_goes_stale(variant):
 
     from kpwork import control_sim as cs
 
-    spec, model = _excavator_setup()
+    _, model = _excavator_setup()
 
     class GoesBlind:
         needs_image = False

@@ -152,7 +152,8 @@ def test_tracking_solve_refuses_an_impossible_answer_and_drops_the_outlier():
         same = pose.track_joint_angles(uv, None, model, th + 0.02, limit_margin_rad=margin)
         np.testing.assert_allclose(same.theta, th, atol=1e-8)  # clean keypoints: plain solve
         bad = uv.copy()
-        k = int(rng.integers(chain.n_keypoints - 1))  # not the bucket: without it joint 4 is unobserved
+        # not the bucket: without it joint 4 is unobserved
+        k = int(rng.integers(chain.n_keypoints - 1))
         bad[k] += rng.normal(0, 120.0, 2)
         try:
             full = pose.joint_angles(bad, None, cam, T, chain, th, solver="numpy", model=model)

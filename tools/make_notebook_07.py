@@ -122,6 +122,7 @@ Butterworth of eq. 5.2. A solve that lands more than `pid_limit_margin_rad` past
 limits followed a misdetected keypoint (the robot cannot be there); it is solved again without
 its worst keypoint, and when no such solve stays within, the last estimate is kept
 (`kpwork.pose.track_joint_angles`).
+
 **A stale estimate must not drive the robot.** When `pid_stale_stop_s` of delivered estimates
 in a row came from frames whose solve failed (raised, or was refused and the last estimate
 kept), both variants send zero PWM until a fresh estimate arrives. The thesis's loop has no
@@ -131,7 +132,8 @@ the time each move spent stopped so.
 
 **Moves** start and end inside the excavator's `sample_range` (within its joint limits, and
 the range its detector was trained on): the start is the reference plus a uniform offset of
-up to `pid_offset_rad` per joint, on the part of that interval inside the range.
+up to `pid_offset_rad` per joint, on the part of that interval inside the range. The Panda's
+servoing targets of section 1 are drawn the same way (`control_sim.vs_targets`).
 
 **Unit of the gains (`pid_gain_unit`).** The thesis gives kp 180, ki 0.5/0.8, kd 2 without a
 unit, and Algorithm 2's tolerance as "0.05 rad". We read the gains as **PWM per degree of

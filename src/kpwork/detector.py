@@ -637,7 +637,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
 
     # stage 2: refinement on full-resolution crops around (shifted) true keypoints
     if cfg.hole:
-        for name, net, crop, sc, rhos, head in det.hole_stages():
+        for name, net, crop, sc, rhos, _head in det.hole_stages():
             steps = wide_steps if name == "wide" else tcfg.refine_steps
             budget += tcfg.time_budget_s * steps / total
             _train_refine_holes(det, name, net, crop, sc, rhos, steps, images, uv, vis,
