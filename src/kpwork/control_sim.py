@@ -419,7 +419,7 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     prev_sd = np.zeros(n)  # its standard deviation (rad) under error_model; 0 without one
     pending: list[tuple[int, np.ndarray, np.ndarray, bool]] = []
     latest, latest_sd = q0.astype(float).copy(), np.zeros(n)
-    stale_ticks = int(round(cfg.stale_stop_s * cfg.fs_hz)) if cfg.stale_stop_s > 0 else 0
+    stale_ticks = int(round(cfg.stale_stop_s * cfg.fs_hz))  # 0: the stop is off
     stale_run = 0  # delivered estimates in a row whose frame gave no fresh solve
     blind_ticks = 0  # controller ticks stopped for it
     pwm = np.zeros(n)
