@@ -259,6 +259,46 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
     np.testing.assert_allclose(blunt.theta[-1], once.theta[-1], atol=1e-3)
 
 
+def test_latency_aware_pid_abandons_a_correction_that_went_past():
+    # every joint starts at its reference, but for its first 5 s of frames the bucket looks
+    # 0.3 rad off (a link moving beside it can do that): the window judges it so and starts
+    # an open-loop correction. Fresh estimates then show it passing the reference; with
+    # la_abandon_past the correction stops there, without it runs its full 0.3 rad
+    from dataclasses import replace
+
+    from kpwork import control_sim as cs
+    from kpwork import pose
+
+    _, model = _excavator_setup()
+    q_ref = np.array([0.1, 0.0, 0.3, 0.5])
+
+    class BiasedAtFirst:
+        needs_image = False
+
+        def __init__(self):
+            self.calls = 0
+
+        def __call__(self, rgb, uv_true):
+            self.calls += 1
+            vis = np.ones(len(uv_true), bool)
+            if self.calls > 25:  # 5 s at 5 Hz
+                return np.array(uv_true, float), vis
+            q = pose.track_joint_angles(uv_true, vis, model, q_ref).theta  # exact keypoints
+            return model(q + np.array([0.0, 0.0, 0.0, 0.3]))[0], vis
+
+    cfg = cs.PIDConfig(motor_rate_per_pwm=2e-4, la_tol_rad=0.01, la_resume_rad=0.02,
+                       la_resume_window_s=2.0, la_filter_cutoff_hz=0.3, horizon_s=30.0,
+                       backlash_rad=0.0, la_abandon_past=True)
+    stops = cs.pid_run(model, model, q_ref, q_ref, cfg, "smith", BiasedAtFirst())
+    runs = cs.pid_run(model, model, q_ref, q_ref, replace(cfg, la_abandon_past=False), "smith",
+                      BiasedAtFirst())
+    far = [np.abs(r.theta[:, 3] - q_ref[3]).max() for r in (stops, runs)]
+    assert far[1] > 0.25  # the full correction, the wrong way
+    assert far[0] < 0.6 * far[1]
+    assert np.abs(stops.theta[:, :3] - q_ref[:3]).max() < 1e-9  # the others never moved
+    assert np.abs(stops.theta[-1, 3] - q_ref[3]) < np.abs(runs.theta[-1, 3] - q_ref[3])
+
+
 def _excavator_setup():
     from kpwork import control_sim as cs
     from kpwork import geometry as geo

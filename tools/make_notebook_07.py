@@ -172,6 +172,13 @@ it is judged again only on estimates made after the stop reached the camera and 
 again. Single noisy estimates never restart a stopped joint: the 1 px keypoint noise (≈1–2° of
 filtered bucket-angle noise, more than `la_tol_rad`) did, and 85 % of the moves failed the
 stillness test, in an earlier version that restarted the PID on a single estimate.
+**A correction that went past stops** (`la_abandon_past`): the window a correction was judged
+on can be biased by a link moving beside the held joint. Once the Smith-predictor estimate, on
+frames taken after the correction began (latency plus filter delay later), puts the joint past
+the reference by more than the correction's own gate, the correction is abandoned and the joint
+held and judged again. In the run before this rule, one move's bucket was judged 30° short
+while the arm still drove, and then driven 29° the wrong way, open loop, while the fresh
+estimates showed it passing the reference.
 
 **Success** (the thesis: "all the joints reach a final angle in close proximity to reach the
 required end effector position and remain stationary thereafter"): final end-effector error
@@ -190,6 +197,14 @@ same weighted estimates. Along / across, px:"""))
 cells.append(code("""err_model = study.fit_error_model(S, per_pid, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 2))
 names = S.models_true["excavator"].chain.names
 pd.DataFrame(err_model.sigma_px, index=names, columns=["along_px", "across_px"]) if err_model else 'no error model (pid_error_model_frames = 0)'"""))
+cells.append(md("""**How far to trust one judgment.** On as many still configurations again, drawn from seed + 4
+(not the error model's), the solve's error per joint against its own standard deviation. A
+joint that stands at its reference is corrected away from it whenever its estimate errs beyond
+`la_resume_z` sd (and `la_resume_rad`), so the `beyond_*` columns are the chance of such a
+false correction at each judgment. The detector's errors at a pose repeat from frame to frame,
+so averaging the window does not shrink them."""))
+cells.append(code("""calib = study.estimate_calibration(S, per_pid, err_model, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 4))
+calib if calib is not None else 'no error model (pid_error_model_frames = 0)'"""))
 cells.append(code("""pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, rng)
 df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, ["paper", "smith"], P.render_frames, err_model)
 pid_table = study.pid_summary(df_pid)

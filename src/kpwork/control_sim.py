@@ -324,6 +324,11 @@ class PIDConfig:
     la_resume_z: float = 0.0
     la_resume_window_s: float = 2.0
     la_filter_cutoff_hz: float = 0.0  # its own measurement filter; 0: the thesis's
+    # a correction runs open loop on the motor model, by a mean judged on one window; it is
+    # abandoned (the joint held, and judged again) once the Smith-predictor estimate, on frames
+    # taken after it began, puts the joint past the reference by more than the correction's
+    # gate: the window may have been biased by a link moving beside it (notebook 07, section 2)
+    la_abandon_past: bool = False
     # outcome
     success_ee_cm: float = 2.0
     stationary_deg: float = 0.5
@@ -405,6 +410,7 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     held = np.zeros(n, dtype=bool)
     held_at = np.zeros(n, dtype=int)
     goal = np.full(n, np.nan)  # a correction's end in the model's angles (rad), or nan
+    corr_at, corr_dir = np.zeros(n, dtype=int), np.zeros(n)  # a correction's start tick, sign
     errs: list[np.ndarray] = []
     sds: list[np.ndarray] = []  # each error's standard deviation under error_model (0: none)
     win = max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz)))
@@ -485,6 +491,11 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                     go = seen & (np.abs(e_mean) > np.maximum(cfg.la_resume_rad,
                                                              cfg.la_resume_z * sd_win))
                     goal[go], held = smith.m[go] + e_mean[go], held & ~go
+                    corr_at[go], corr_dir[go] = c, np.sign(e_mean[go])
+                if cfg.la_abandon_past:  # fresh estimates since it began say it went past
+                    gate = np.maximum(cfg.la_resume_rad, cfg.la_resume_z * latest_sd)
+                    past = np.isfinite(goal) & (c - corr_at >= blind) & (corr_dir * e < -gate)
+                    held_at[past], held, goal[past] = c, held | past, np.nan
                 d = goal - smith.m  # nan where not correcting
                 there = np.isfinite(d) & (np.abs(d) <= 0.1 * cfg.la_tol_rad)
                 held_at[there], held, goal[there] = c, held | there, np.nan

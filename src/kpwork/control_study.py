@@ -69,6 +69,7 @@ def setup(P) -> Setup:
                        model_rate_rel_err=P.model_rate_rel_err,
                        la_tol_rad=P.la_tol_rad, la_deadband_pwm=P.la_deadband_pwm,
                        la_resume_rad=P.la_resume_rad, la_resume_z=P.la_resume_z,
+                       la_abandon_past=P.la_abandon_past,
                        la_resume_window_s=P.la_resume_window_s,
                        la_filter_cutoff_hz=P.la_filter_cutoff_hz, gain_unit=P.pid_gain_unit,
                        success_ee_cm=P.pid_success_ee_cm, stationary_deg=P.pid_stationary_deg,
@@ -149,6 +150,15 @@ def fit_error_model(S: Setup, perception: cs.Perception, n: int, offset_rad: flo
     """
     if n == 0:
         return None
+    qs, uv, vis = _still_frames(S, perception, n, offset_rad, margin_px, rng)
+    return pose.LinkErrorModel.fit(S.models_true["excavator"], qs, uv, vis)
+
+
+def _still_frames(S: Setup, perception: cs.Perception, n: int, offset_rad: float,
+                  margin_px: float, rng: np.random.Generator):
+    """``n`` excavator configurations drawn as the PID moves are (both ends of each), and the
+    perception's keypoints (n, K, 2) and visibility (n, K) on each, rendered when it needs
+    images."""
     pairs = valid_pairs(S, "excavator", (n + 1) // 2, offset_rad, margin_px, rng)
     qs = [q for pair in pairs for q in pair][:n]
     model = S.models_true["excavator"]
@@ -166,7 +176,40 @@ def fit_error_model(S: Setup, perception: cs.Perception, n: int, offset_rad: flo
     finally:
         if ctx is not None:
             ctx.close()
-    return pose.LinkErrorModel.fit(model, qs, uv, vis)
+    return qs, uv, vis
+
+
+def estimate_calibration(S: Setup, perception: cs.Perception,
+                         error_model: pose.LinkErrorModel | None, n: int, offset_rad: float,
+                         margin_px: float, rng: np.random.Generator) -> pd.DataFrame | None:
+    """How often a still pose's joint estimate errs beyond one and two of its standard
+    deviations (the weighted solve's covariance under ``error_model``), per joint, on ``n``
+    configurations of their own drawn as the PID moves are; the solve starts at the truth,
+    as a tracking solve starts near it. This is what ``la_resume_z`` reads: at a joint that
+    stands at its reference, the fraction beyond z sd is the chance that one judgment
+    corrects it away. None without an error model (no covariance to judge by) or n = 0."""
+    if error_model is None or n == 0:
+        return None
+    model, m_cal = S.models_true["excavator"], S.model_cal_excavator
+    qs, uvs, viss = _still_frames(S, perception, n, offset_rad, margin_px, rng)
+    err, sd = [], []
+    for q, uv, vis in zip(qs, uvs, viss, strict=True):
+        try:
+            sol = pose.track_joint_angles(uv, vis, m_cal, q,
+                                          limit_margin_rad=S.pid_cfg.limit_margin_rad,
+                                          sqrt_info=error_model.sqrt_info(m_cal, q))
+        except pose.PoseError:
+            sol = None
+        if sol is not None:
+            err.append(sol.theta - q)
+            sd.append(np.sqrt(np.diag(sol.cov)))
+    if not err:
+        return None
+    z = np.abs(np.array(err)) / np.array(sd)
+    return pd.DataFrame({"rms_err_deg": np.degrees(np.sqrt((np.array(err) ** 2).mean(axis=0))),
+                         "median_sd_deg": np.degrees(np.median(np.array(sd), axis=0)),
+                         "beyond_1sd": (z > 1).mean(axis=0), "beyond_2sd": (z > 2).mean(axis=0),
+                         "frames": len(err)}, index=list(model.chain.joint_names))
 
 
 def pid_study(S: Setup, pairs, perception: cs.Perception, variants: list[str], render: bool,

@@ -284,6 +284,7 @@
   la_deadband_pwm: {type: float, min: 0.0, max: 200.0, doc: "latency-aware variant: deadband it inverts (its belief)"}
   la_resume_rad: {type: float, min: 0.0, max: 0.5, doc: "latency-aware variant: a held joint is corrected (open loop, by its mean error) when that mean over la_resume_window_s, from estimates made after the stop, exceeds this"}
   la_resume_z: {type: float, min: 0.0, max: 10.0, doc: "latency-aware variant: a held joint is corrected only when its mean error also exceeds this many standard deviations of its estimate (the error model's covariance); 0: off"}
+  la_abandon_past: {type: bool, doc: "latency-aware variant: a correction (open loop on the motor model) is abandoned, the joint held and judged again, once the Smith-predictor estimate on frames taken after it began puts the joint past the reference by more than the correction gate"}
   la_resume_window_s: {type: float, min: 0.0, max: 30.0, doc: "latency-aware variant: window of the correction test"}
   la_filter_cutoff_hz: {type: float, min: 0.0, max: 100.0, doc: "latency-aware variant: its own Butterworth cutoff (the Smith predictor compensates the filter's delay); 0 keeps filter_cutoff_hz"}
   pid_motor_rate_sweep: {type: float_list, min: 1.0e-5, max: 1.0, doc: "motor rates (rad/s per PWM) of the paper-algorithm sensitivity table"}
