@@ -61,8 +61,9 @@ cells.append(md("""## Train every condition
 
 Same network, steps and seed for each; labels are the seed-000 label files (detected marker
 centres) in every condition; only the training images differ. With `reuse_models: true` each
-checkpoint is loaded instead, when it was trained with these params on exactly these images
-and labels (an error names what differs): a rerun that only re-measures. Validation error (full detector,
+checkpoint that exists is loaded instead, when it was trained with these params on exactly
+these images and labels (an error names what differs), and a condition without one is
+trained: a rerun that re-measures, or completes the conditions an earlier run left out. Validation error (full detector,
 against the validation labels) is tracked during the refinement stage."""))
 cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
                       batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
@@ -84,7 +85,7 @@ for robot, conds in conditions.items():
                                 wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
                                 wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if hole and P.wide_crop_px else ())
         path = model_dir / f"detector_{robot}_{cond}.pt"
-        if P.reuse_models:  # re-measure trained models: each checkpoint must match exactly
+        if P.reuse_models and path.exists():  # re-measure a trained model: it must match exactly
             models[robot, cond] = dt.load_trained(path, cfg, tcfg, imgs, uv, vis)
             histories[robot, cond] = models[robot, cond].meta.get("history", [])
             print(f"{robot}/{cond}: reusing {path} (trained with these params on these images)")

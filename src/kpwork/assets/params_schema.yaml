@@ -228,7 +228,7 @@
   wide_scale: {type: float, min: 0.05, max: 1.0, doc: "hole mode: the wide crops are resized by this (times wide_crop_px a multiple of 32)"}
   wide_rho_px: {type: float_list, min: 0.5, max: 128.0, doc: "hole mode: estimate error assumed by each wide pass"}
   wide_steps: {type: int, min: 1, doc: "optimiser steps of the wide stage"}
-  reuse_models: {type: bool, doc: "load each checkpoint instead of training, when it was trained with these params on exactly these images (a rerun that only re-measures)"}
+  reuse_models: {type: bool, doc: "load each checkpoint that exists instead of training, when it was trained with these params on exactly these images (else an error names what differs); a condition without one is trained"}
   infer_frames: {type: int, min: 1, doc: "frames timed for infer_ms_per_frame (batch 1, 640x480)"}
   n_show: {type: int, min: 1, max: 40, doc: "images in the prediction grids"}
 
