@@ -410,7 +410,7 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     held = np.zeros(n, dtype=bool)
     held_at = np.zeros(n, dtype=int)
     goal = np.full(n, np.nan)  # a correction's end in the model's angles (rad), or nan
-    corr_at, corr_dir = np.zeros(n, dtype=int), np.zeros(n)  # a correction's start tick, sign
+    corr_at = np.zeros(n, dtype=int)  # the tick each correction began
     errs: list[np.ndarray] = []
     sds: list[np.ndarray] = []  # each error's standard deviation under error_model (0: none)
     win = max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz)))
@@ -491,10 +491,11 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                     go = seen & (np.abs(e_mean) > np.maximum(cfg.la_resume_rad,
                                                              cfg.la_resume_z * sd_win))
                     goal[go], held = smith.m[go] + e_mean[go], held & ~go
-                    corr_at[go], corr_dir[go] = c, np.sign(e_mean[go])
+                    corr_at[go] = c
                 if cfg.la_abandon_past:  # fresh estimates since it began say it went past
                     gate = np.maximum(cfg.la_resume_rad, cfg.la_resume_z * latest_sd)
-                    past = np.isfinite(goal) & (c - corr_at >= blind) & (corr_dir * e < -gate)
+                    toward = np.sign(goal - smith.m)  # the correction's way; nan where none
+                    past = np.isfinite(goal) & (c - corr_at >= blind) & (toward * e < -gate)
                     held_at[past], held, goal[past] = c, held | past, np.nan
                 d = goal - smith.m  # nan where not correcting
                 there = np.isfinite(d) & (np.abs(d) <= 0.1 * cfg.la_tol_rad)
