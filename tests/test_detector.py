@@ -188,6 +188,13 @@ def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
                                det.with_passes((), None).predict(img))
     with pytest.raises(dt.DetectorError, match="passes 'fast'"):
         dt.load_with_passes(tmp_path / "d.pt", "fast")
+    np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt", "coarse_only").predict(img),
+                               coarse_only)
+    assert dt.apply_passes(det, "checkpoint") is det
+    with pytest.raises(dt.DetectorError, match="passes 'fast'"):
+        dt.apply_passes(det, "fast")
+    with pytest.raises(dt.DetectorError, match="coarse_only.*hole-mode"):
+        dt.apply_passes(dt.Detector.new(dt.DetectorConfig()), "coarse_only")
     sch = ks.pass_schedules(det)
     assert sch["configured"] == (None, None) and sch["coarse only"] == ((), ())
     assert "halving passes" not in sch  # (16, 8) and (4,) already halve

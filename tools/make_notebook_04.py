@@ -39,7 +39,17 @@ Every error is in pixels of the 640×480 image.
   is biased on clean ones. The default has none (`wide_crop_px: 0`): an earlier run's pass
   ablation (below) measured it adding error (learned: 1.73 px without it, 3.63 px with it;
   stop 12's closing note), since at 800 coarse steps the coarse estimate was already well
-  inside the refinement's reach. The steps it took went to the coarse and refine stages."""))
+  inside the refinement's reach. The steps it took went to the coarse and refine stages.
+
+`passes` chooses the schedule every evaluation below and the speed figure use
+(`detector.apply_passes`); the pass ablation at the end measures the others on the same
+models. The default is `coarse_only`: on the validation renders of the models trained at
+450991b and a52e503 (a script outside the notebooks, 2026-12-16), the context passes (8, 2)
+moved the `learned` Panda model from 2.74 to 2.55 px, the `clean` one from 0.93 to 1.02 px
+and the `learned` excavator from 4.32 to 4.30 px, at three times the time (43 against
+14 ms). The context net barely corrects what it is given: started from the true points
+moved by up to 6 px, one pass left 3 px of error, with either model. The hole's own
+position is the strongest cue it has."""))
 cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
@@ -100,9 +110,11 @@ Seed 000 reports 2.19 px, 98.75 % < 5 px and 100 % < 10 px (20 configurations, r
 the keypoints scored here are those whose marker was detected in the paired marker image.
 PCK@0.2 uses the robot's bounding box (seed 002 §3.4.3), PDJ@0.05 its diagonal (seed 001), OKS AP
 the per-keypoint sigmas `oks_sigmas` with the robot's pixel area as scale."""))
-cells.append(code("""rows, preds = [], {}
+cells.append(code("""evaluated = {key: dt.apply_passes(det, P.passes) for key, det in models.items()}
+print(f"passes: {P.passes}")
+rows, preds = [], {}
 truth = {r: ks.load_truth(data[r], "test") for r in conditions}
-for (robot, cond), det in models.items():
+for (robot, cond), det in evaluated.items():
     imgs, uv, vis, wh, ids, recs = truth[robot]
     pred = det.predict_all(imgs)
     preds[robot, cond] = pred
@@ -115,7 +127,7 @@ Each model on 100 of its own training images and on the paired clean renders of 
 configurations, against the same labels. A gap means the model relies on something the clean
 robot does not show."""))
 cells.append(code("""gap_rows = []
-for (robot, cond), det in models.items():
+for (robot, cond), det in evaluated.items():
     e_own, e_cln = ks.own_vs_clean_error(det, data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"))
     gap_rows.append({"robot": robot, "condition": cond, "train_err_own_images_px": e_own, "train_err_clean_renders_px": e_cln})
 gaps = pd.DataFrame(gap_rows).set_index(["robot", "condition"])
@@ -130,14 +142,14 @@ The evaluation split: 20 configurations spread over the planar workspace, clean 
 circles are the true keypoints, red dots the `learned` detector's predictions."""))
 cells.append(code("""best = "learned" if ("panda", "learned") in models else conditions["panda"][-1]
 e_imgs, e_uv, e_vis, e_wh, e_ids, e_recs = ks.load_truth(data["panda"], "eval")
-e_pred = models["panda", best].predict_batch(e_imgs)
+e_pred = evaluated["panda", best].predict_batch(e_imgs)
 e_err = km.error_summary(km.pixel_errors(e_pred, e_uv, e_vis))
 shown = [ks.draw_predictions(e_imgs[i], e_pred[i], e_uv[i], e_vis[i]) for i in range(min(P.n_show, len(e_imgs)))]
 stage.figure(report.image_grid(shown, [f"eval {i}" for i in e_ids[:len(shown)]], cols=4), "eval20")
 pd.Series(e_err).round(3)"""))
 cells.append(md("""## Detection along a continuous motion (its Fig. 6)"""))
 cells.append(code("""t_imgs, t_uv, t_vis, *_ = ks.load_truth(data["panda"], "trajectory")
-t_pred = models["panda", best].predict_batch(t_imgs)
+t_pred = evaluated["panda", best].predict_batch(t_imgs)
 stage.figure(ks.track_figure(t_pred, t_uv, names), "trajectory")
 t_err = km.error_summary(km.pixel_errors(t_pred, t_uv, t_vis))
 pd.Series(t_err).round(3)"""))
@@ -154,9 +166,9 @@ for cond in conditions["panda"]:
 stage.figure(report.image_grid(fails, titles, cols=4), "failures")"""))
 cells.append(md("""## Inference speed
 
-Median over `infer_frames` frames at batch 1, 640×480 RGB in, (K, 3) out: downscaling, both
-networks, decoding, all on this CPU."""))
-cells.append(code("""det = models["panda", best]
+Median over `infer_frames` frames at batch 1, 640×480 RGB in, (K, 3) out: downscaling, the
+networks of the `passes` schedule, decoding, all on this CPU."""))
+cells.append(code("""det = evaluated["panda", best]
 torch.set_num_threads(max(1, torch.get_num_threads()))
 imgs = truth["panda"][0]
 times = det.frame_ms(imgs, P.infer_frames)

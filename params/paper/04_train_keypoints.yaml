@@ -27,6 +27,7 @@ wide_crop_px: 0
 wide_scale: 0.25
 wide_rho_px: "32, 16, 8"
 wide_steps: 6000
+passes: checkpoint  # the longer-trained context passes of this profile are not measured against the coarse net yet
 reuse_models: false
 infer_frames: 200
 n_show: 8

@@ -27,6 +27,7 @@ wide_crop_px: 256
 wide_scale: 0.125
 wide_rho_px: "32, 8"
 wide_steps: 3
+passes: coarse_only  # as the default profile
 reuse_models: false
 infer_frames: 3
 n_show: 2

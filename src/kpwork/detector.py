@@ -515,19 +515,31 @@ class Detector:
         return cls(cfg, d.coarse, d.refine, ck.get("meta"), device, d.wide)
 
 
-PASSES = ("checkpoint", "no_wide")
+PASSES = ("checkpoint", "no_wide", "coarse_only")
+
+
+def apply_passes(det: Detector, passes: str = "checkpoint") -> Detector:
+    """``det`` with the pass schedule ``passes``: ``"checkpoint"`` keeps the one it was saved
+    with, ``"no_wide"`` skips a hole-mode detector's wide stage, ``"coarse_only"`` skips every
+    context stage (the coarse net's estimate is the answer). The trained nets are shared."""
+    if passes not in PASSES:
+        raise DetectorError(f"detector passes {passes!r}: one of {PASSES}")
+    if passes == "no_wide" and det.wide is not None:
+        return det.with_passes((), None)
+    if passes == "coarse_only":
+        if not det.cfg.hole:
+            raise DetectorError("detector passes 'coarse_only' need a hole-mode detector "
+                                "(a plain one always refines its crops)")
+        return det.with_passes((), ())
+    return det
 
 
 def load_with_passes(path: str | Path, passes: str = "checkpoint",
                      device: str = "auto") -> Detector:
-    """:meth:`Detector.load`; ``passes="no_wide"`` skips a hole-mode detector's wide stage
-    (notebook 04's pass ablation), ``"checkpoint"`` keeps the schedule it was saved with."""
+    """:meth:`Detector.load` with the pass schedule ``passes`` (:func:`apply_passes`)."""
     if passes not in PASSES:
         raise DetectorError(f"detector passes {passes!r}: one of {PASSES}")
-    det = Detector.load(path, device)
-    if passes == "no_wide" and det.wide is not None:
-        det = det.with_passes((), None)
-    return det
+    return apply_passes(Detector.load(path, device), passes)
 
 
 def training_fingerprint(images: np.ndarray, uv: np.ndarray, vis: np.ndarray) -> str:

@@ -195,7 +195,7 @@
   detector_path: {type: path, doc: "trained keypoint detector of stage 04 (section skipped when absent)"}
   detector_image_kind: {type: str, choices: [clean, markers, inpainted], doc: "which images the detector reads"}
   detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "keypoints scored below are invisible"}
-  detector_passes: {type: str, choices: [checkpoint, no_wide], doc: "hole-mode pass schedule: the checkpoint's, or without the wide stage (notebook 04's pass ablation)"}
+  detector_passes: {type: str, choices: [checkpoint, no_wide, coarse_only], doc: "hole-mode pass schedule: the checkpoint's, without the wide stage, or the coarse net alone (notebook 04's pass ablation)"}
   max_images: {type: int, min: 1, max: 100000, doc: "at most this many dataset images"}
 
 04_train_keypoints:
@@ -228,6 +228,7 @@
   wide_scale: {type: float, min: 0.05, max: 1.0, doc: "hole mode: the wide crops are resized by this (times wide_crop_px a multiple of 32)"}
   wide_rho_px: {type: float_list, min: 0.5, max: 128.0, doc: "hole mode: estimate error assumed by each wide pass"}
   wide_steps: {type: int, min: 1, doc: "optimiser steps of the wide stage"}
+  passes: {type: str, choices: [checkpoint, no_wide, coarse_only], doc: "pass schedule every evaluation and the speed figure use (kpwork.detector.apply_passes); the pass ablation measures the others"}
   reuse_models: {type: bool, doc: "load each checkpoint that exists instead of training, when it was trained with these params on exactly these images (else an error names what differs); a condition without one is trained"}
   infer_frames: {type: int, min: 1, doc: "frames timed for infer_ms_per_frame (batch 1, 640x480)"}
   n_show: {type: int, min: 1, max: 40, doc: "images in the prediction grids"}
@@ -238,7 +239,7 @@
   detector_panda_path: {type: path, doc: "trained Panda keypoint detector (issue 5); projected truth + noise when missing"}
   detector_excavator_path: {type: path, doc: "trained excavator keypoint detector; projected truth + noise when missing"}
   detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "visual servoing: Panda detector keypoints below this score count as not seen"}
-  detector_passes: {type: str, choices: [checkpoint, no_wide], doc: "hole-mode pass schedule: the checkpoint's, or without the wide stage (notebook 04's pass ablation)"}
+  detector_passes: {type: str, choices: [checkpoint, no_wide, coarse_only], doc: "hole-mode pass schedule: the checkpoint's, without the wide stage, or the coarse net alone (notebook 04's pass ablation)"}
   render_frames: {type: bool, doc: "render every frame of the perception-fed loops (the detector needs them; loop_hz counts them)"}
   margin_px: {type: float, min: 0.0, max: 200.0, doc: "configurations keep every keypoint this far inside the image"}
   vs_targets: {type: int, min: 1, max: 1000, doc: "servoing targets (seed 000: 20)"}
