@@ -73,3 +73,29 @@ def test_inference_cache_follows_weight_updates():
     with torch.no_grad():
         torch.testing.assert_close(cache(net, x), net(x), rtol=1e-4, atol=1e-5)
     assert cache._nets[id(net)][1] is not first
+
+
+def test_budget_schedule_follows_steps_when_time_is_ample_and_anneals_by_the_budget():
+    now = [0.0]
+    opt = torch.optim.SGD(nn.Linear(2, 1).parameters(), lr=1.0)
+    ref_opt = torch.optim.SGD(nn.Linear(2, 1).parameters(), lr=1.0)
+    ref = torch.optim.lr_scheduler.OneCycleLR(ref_opt, 0.1, total_steps=50, pct_start=0.1,
+                                              cycle_momentum=False)
+    s = knn.BudgetSchedule(opt, 0.1, 50, budget_s=1e6, clock=lambda: now[0])
+    for _ in range(49):  # no time passes: the step-counted one-cycle curve, as torch's
+        assert opt.param_groups[0]["lr"] == pytest.approx(ref.get_last_lr()[0], rel=1e-6)
+        ref_opt.step()
+        ref.step()
+        s.step()
+    # a budget that binds: the rate follows the clock and reaches the floor with it
+    s = knn.BudgetSchedule(opt, 0.1, 1000, budget_s=10.0, clock=lambda: now[0])
+    peak = 0.0
+    for _ in range(80):
+        now[0] += 0.125  # exact in binary: 80 steps end on the budget
+        s.step()
+        peak = max(peak, opt.param_groups[0]["lr"])
+    assert s.finished and s.done == 80
+    assert peak == pytest.approx(0.1, rel=0.02)
+    assert opt.param_groups[0]["lr"] == pytest.approx(0.1 / 25e4)
+    with pytest.raises(ValueError, match="budget_s"):
+        knn.BudgetSchedule(opt, 0.1, 10, budget_s=0.0)

@@ -618,7 +618,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
 
     # stage 1: coarse heatmaps on the downscaled image
     net = det.coarse.train()
-    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.coarse_steps)
+    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.coarse_steps,
+                               _left(budget, t0))
     s = cfg.coarse_scale
     for step in tqdm(range(tcfg.coarse_steps), desc="coarse", disable=not progress):
         idx = rng.integers(0, len(small), tcfg.batch_coarse)
@@ -669,6 +670,12 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     return det, history
 
 
+def _left(budget: float, t0: float) -> float:
+    """Seconds of a stage's cumulative ``budget`` left at this moment (at least a
+    millisecond: a stage always takes its first step), for its learning-rate schedule."""
+    return max(budget - (time.perf_counter() - t0), 1e-3)
+
+
 def _refine_step(det, net, opt, sched, x, tgt, kk, cs, tcfg, scale: float = 1.0):
     """One refinement step: focal loss on the heatmaps plus L1 on keypoint kk's soft-argmax
     (cs: the true positions in cells); returns (loss, coordinate error in original px)."""
@@ -695,7 +702,7 @@ def _train_refine_holes(det, name, net, S, sc, rhos, steps, images, uv, vis, val
     markers looked like."""
     cfg = det.cfg
     net.train()
-    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, steps)
+    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, steps, _left(budget, t0))
     rho_lo, rho_hi = min(rhos), max(rhos)
     n_cells = int(round(S * sc))
     pairs = np.argwhere(vis)
@@ -739,7 +746,8 @@ def _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, 
                   progress):
     cfg = det.cfg
     net = det.refine.train()
-    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.refine_steps)
+    opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.refine_steps,
+                               _left(tcfg.time_budget_s, t0))
     S = cfg.crop_px
     pairs = np.argwhere(vis)  # (M, 2) image, keypoint
     if len(pairs) == 0:

@@ -7,7 +7,9 @@ from __future__ import annotations
 import contextlib
 import copy
 import io
+import math
 import threading
+import time
 import warnings
 from pathlib import Path
 
@@ -25,13 +27,66 @@ def device(name: str = "auto") -> torch.device:
     return torch.device(name)
 
 
-def optimiser(params, lr: float, steps: int):
-    """AdamW (weight decay 1e-4) with a one-cycle schedule over ``steps``; the warm-up is 10 %
-    of the steps but at least 3 (fewer would divide by zero in OneCycleLR) and at most 30 %."""
+class BudgetSchedule:
+    """A one-cycle learning rate over a training's *progress*: the larger of the steps done
+    over ``steps`` and the seconds since construction over ``budget_s``. Cosine up from
+    ``lr / 25`` to ``lr`` over the first ``pct_start`` of the progress, cosine down to
+    ``lr / 25e4`` after (OneCycleLR's curve and defaults, without its momentum cycling).
+
+    torch's ``OneCycleLR`` counts steps only: a training that its time budget stops early
+    ends at a high rate, never annealed. On 2026-12-16 stage 03's inpainter stopped at 679 of
+    its 2000 steps at 83 % of the peak rate, and notebook 04's refinement at 556 of 1300 at
+    68 %. Here the anneal ends when the budget does, whichever of the two runs out first;
+    with time to spare the curve is the step-counted one. ``finished`` says when to stop.
+    """
+
+    def __init__(self, opt: torch.optim.Optimizer, lr: float, steps: int,
+                 budget_s: float = math.inf, pct_start: float | None = None,
+                 clock=time.perf_counter) -> None:
+        if steps < 1 or not budget_s > 0:
+            raise ValueError(f"a schedule needs steps >= 1 and budget_s > 0, got {steps}, "
+                             f"{budget_s}")
+        self.opt, self.lr, self.steps, self.budget_s = opt, float(lr), int(steps), budget_s
+        self.pct_start = min(0.3, max(0.1, 3 / steps)) if pct_start is None else pct_start
+        self.clock, self.t0, self.done = clock, clock(), 0
+        self._set(self.lr_at(0.0))
+
+    def lr_at(self, progress: float) -> float:
+        """The rate at ``progress`` in [0, 1]: OneCycleLR's cosine phases, placed on the
+        step axis as it places them (warm-up to step ``pct_start * steps - 1``, anneal to
+        step ``steps - 1``), with the step a fraction when the clock leads."""
+        def cos(a: float, b: float, t: float) -> float:
+            return b + (a - b) * 0.5 * (1 + math.cos(math.pi * min(max(t, 0.0), 1.0)))
+        lo, hi, end = self.lr / 25, self.lr, self.lr / 25e4
+        x = min(max(progress, 0.0), 1.0) * self.steps
+        e1, e2 = self.pct_start * self.steps - 1, self.steps - 1
+        if x <= e1:
+            return cos(lo, hi, x / e1)
+        return cos(hi, end, (x - e1) / max(e2 - e1, 1e-9))
+
+    def progress(self) -> float:
+        return max(self.done / self.steps, (self.clock() - self.t0) / self.budget_s)
+
+    def _set(self, lr: float) -> None:
+        for g in self.opt.param_groups:
+            g["lr"] = lr
+
+    def step(self) -> None:
+        """After each optimiser step: the rate for the next one."""
+        self.done += 1
+        self._set(self.lr_at(self.progress()))
+
+    @property
+    def finished(self) -> bool:
+        return self.progress() >= 1.0
+
+
+def optimiser(params, lr: float, steps: int, budget_s: float = math.inf):
+    """AdamW (weight decay 1e-4) with a :class:`BudgetSchedule` over ``steps`` or
+    ``budget_s`` seconds from now, whichever ends first; the warm-up is 10 % of the progress
+    but at least 3 steps' worth and at most 30 %."""
     opt = torch.optim.AdamW(params, lr=lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, lr, total_steps=steps,
-                                                pct_start=min(0.3, max(0.1, 3 / steps)))
-    return opt, sched
+    return opt, BudgetSchedule(opt, lr, steps, budget_s)
 
 
 def save_checkpoint(path: str | Path, obj: dict) -> None:
