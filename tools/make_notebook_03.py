@@ -25,7 +25,7 @@ cells.append(code("""import os
 import numpy as np
 import pandas as pd
 import torch
-from kpwork import inpaint as ip, inpaint_stage as st, params, report
+from kpwork import inpaint as ip, inpaint_stage as st, nn as knn, params, report
 from kpwork.io import resolve
 
 STEM = "03_inpainting"
@@ -58,7 +58,8 @@ print(f"{len(patches)} training patches, {len(val_patches)} validation patches o
 stage.figure(report.image_grid(shown, cols=8, width_in=14), "training_masks")"""))
 cells.append(md("""## Training
 
-One-cycle AdamW for `train_steps` steps (or until `time_budget_s`), on CPU unless CUDA is
+One-cycle AdamW for `train_steps` steps or `time_budget_s` seconds, whichever ends first (the
+rate anneals by then either way, `nn.BudgetSchedule`), on CPU unless CUDA is
 present. With `reuse_model: true` the checkpoint is loaded instead, when it was trained with
 these params on as many patches (an error names what differs): a rerun that only re-measures. The validation curve is the mean L1 (grey levels) inside fixed masks on fixed
 validation patches."""))
@@ -69,7 +70,7 @@ model_path = resolve(P.model_path)
 if P.reuse_model:  # re-measure a trained model: the checkpoint must match these params
     model = ip.load_trained(model_path, net_cfg, tcfg, len(patches))
     history = model.meta.get("history", [])
-    print(f"reusing {model_path} (trained with these params; not retrained)")
+    print(f"reusing {model_path} (trained with these params; not retrained; rate: {model.meta.get('lr_schedule', knn.SCHEDULE_BEFORE)})")
 else:
     model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks)
 hist = pd.DataFrame(history) if history else pd.DataFrame({"step": [], "l1_mask": []})

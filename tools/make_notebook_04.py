@@ -54,7 +54,7 @@ cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
 import torch
-from kpwork import detector as dt, keypoint_stage as ks, metrics as km, params, report
+from kpwork import detector as dt, keypoint_stage as ks, metrics as km, nn as knn, params, report
 from kpwork.io import resolve
 
 STEM = "04_train_keypoints"
@@ -70,7 +70,9 @@ print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available()
 cells.append(md("""## Train every condition
 
 Same network, steps and seed for each; labels are the seed-000 label files (detected marker
-centres) in every condition; only the training images differ. With `reuse_models: true` each
+centres) in every condition; only the training images differ. Each stage's learning rate runs one
+cycle over its steps or its share of `time_budget_s`, whichever ends first
+(`nn.BudgetSchedule`), so a budget that stops the training early still ends it annealed. With `reuse_models: true` each
 checkpoint that exists is loaded instead, when it was trained with these params on exactly
 these images and labels (an error names what differs), and a condition without one is
 trained: a rerun that re-measures, or completes the conditions an earlier run left out. Validation error (full detector,
@@ -98,7 +100,8 @@ for robot, conds in conditions.items():
         if P.reuse_models and path.exists():  # re-measure a trained model: it must match exactly
             models[robot, cond] = dt.load_trained(path, cfg, tcfg, imgs, uv, vis)
             histories[robot, cond] = models[robot, cond].meta.get("history", [])
-            print(f"{robot}/{cond}: reusing {path} (trained with these params on these images)")
+            sched = models[robot, cond].meta.get("lr_schedule", knn.SCHEDULE_BEFORE)
+            print(f"{robot}/{cond}: reusing {path} (trained with these params on these images; rate: {sched})")
         else:
             models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg, checkpoint=path)
         print(f"{robot}/{cond}: {len(imgs)} images, {models[robot, cond].meta['train_s']:.0f} s")

@@ -660,7 +660,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history,
                       t0, progress)
     det.refine.eval()
-    det.meta = {"train": asdict(tcfg), "train_s": time.perf_counter() - t0,
+    det.meta = {"train": asdict(tcfg), "lr_schedule": knn.SCHEDULE,
+                "train_s": time.perf_counter() - t0,
                 "coarse_steps_done": sum(h["stage"] == "coarse" for h in history),
                 "refine_steps_done": sum(h["stage"] == "refine" for h in history),
                 "n_train": int(len(images)), "train_data": training_fingerprint(images, uv, vis),

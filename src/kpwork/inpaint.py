@@ -471,7 +471,7 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
             rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev)
             break
     bar.close()
-    meta = {"train": asdict(cfg), "steps_done": len(history),
+    meta = {"train": asdict(cfg), "lr_schedule": knn.SCHEDULE, "steps_done": len(history),
             "train_s": time.perf_counter() - t0, "n_patches": int(len(patches)),
             "history": history}
     model = LearnedInpainter(net, net_cfg, device, meta)

@@ -27,6 +27,10 @@ def device(name: str = "auto") -> torch.device:
     return torch.device(name)
 
 
+SCHEDULE = "one-cycle over steps or budget"  # recorded in checkpoints trained with it
+SCHEDULE_BEFORE = "one-cycle over steps only"  # what a checkpoint without the record had
+
+
 class BudgetSchedule:
     """A one-cycle learning rate over a training's *progress*: the larger of the steps done
     over ``steps`` and the seconds since construction over ``budget_s``. Cosine up from
@@ -36,7 +40,7 @@ class BudgetSchedule:
     torch's ``OneCycleLR`` counts steps only: a training that its time budget stops early
     ends at a high rate, never annealed. On 2026-12-16 stage 03's inpainter stopped at 679 of
     its 2000 steps at 83 % of the peak rate, and notebook 04's refinement at 556 of 1300 at
-    68 %. Here the anneal ends when the budget does, whichever of the two runs out first;
+    71 %. Here the anneal ends when the budget does, whichever of the two runs out first;
     with time to spare the curve is the step-counted one. ``finished`` says when to stop.
     """
 
