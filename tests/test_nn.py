@@ -94,7 +94,7 @@ def test_budget_schedule_follows_steps_when_time_is_ample_and_anneals_by_the_bud
         now[0] += 0.125  # exact in binary: 80 steps end on the budget
         s.step()
         peak = max(peak, opt.param_groups[0]["lr"])
-    assert s.finished and s.done == 80
+    assert s.progress() == 1.0 and s.done == 80
     assert peak == pytest.approx(0.1, rel=0.02)
     assert opt.param_groups[0]["lr"] == pytest.approx(0.1 / 25e4)
     with pytest.raises(ValueError, match="budget_s"):

@@ -537,8 +537,6 @@ def apply_passes(det: Detector, passes: str = "checkpoint") -> Detector:
 def load_with_passes(path: str | Path, passes: str = "checkpoint",
                      device: str = "auto") -> Detector:
     """:meth:`Detector.load` with the pass schedule ``passes`` (:func:`apply_passes`)."""
-    if passes not in PASSES:
-        raise DetectorError(f"detector passes {passes!r}: one of {PASSES}")
     return apply_passes(Detector.load(path, device), passes)
 
 

@@ -41,7 +41,7 @@ class BudgetSchedule:
     ends at a high rate, never annealed. On 2026-12-16 stage 03's inpainter stopped at 679 of
     its 2000 steps at 83 % of the peak rate, and notebook 04's refinement at 556 of 1300 at
     71 %. Here the anneal ends when the budget does, whichever of the two runs out first;
-    with time to spare the curve is the step-counted one. ``finished`` says when to stop.
+    with time to spare the curve is the step-counted one.
     """
 
     def __init__(self, opt: torch.optim.Optimizer, lr: float, steps: int,
@@ -79,10 +79,6 @@ class BudgetSchedule:
         """After each optimiser step: the rate for the next one."""
         self.done += 1
         self._set(self.lr_at(self.progress()))
-
-    @property
-    def finished(self) -> bool:
-        return self.progress() >= 1.0
 
 
 def optimiser(params, lr: float, steps: int, budget_s: float = math.inf):
