@@ -99,3 +99,5 @@ def test_budget_schedule_follows_steps_when_time_is_ample_and_anneals_by_the_bud
     assert opt.param_groups[0]["lr"] == pytest.approx(0.1 / 25e4)
     with pytest.raises(ValueError, match="budget_s"):
         knn.BudgetSchedule(opt, 0.1, 10, budget_s=0.0)
+    assert knn.trained_schedule({}) == knn.SCHEDULE_BEFORE
+    assert knn.trained_schedule({"lr_schedule": knn.SCHEDULE}) == knn.SCHEDULE

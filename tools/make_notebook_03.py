@@ -70,7 +70,7 @@ model_path = resolve(P.model_path)
 if P.reuse_model:  # re-measure a trained model: the checkpoint must match these params
     model = ip.load_trained(model_path, net_cfg, tcfg, len(patches))
     history = model.meta.get("history", [])
-    print(f"reusing {model_path} (trained with these params; not retrained; rate: {model.meta.get('lr_schedule', knn.SCHEDULE_BEFORE)})")
+    print(f"reusing {model_path} (trained with these params; not retrained; rate: {knn.trained_schedule(model.meta)})")
 else:
     model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks)
 hist = pd.DataFrame(history) if history else pd.DataFrame({"step": [], "l1_mask": []})

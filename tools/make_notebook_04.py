@@ -100,7 +100,7 @@ for robot, conds in conditions.items():
         if P.reuse_models and path.exists():  # re-measure a trained model: it must match exactly
             models[robot, cond] = dt.load_trained(path, cfg, tcfg, imgs, uv, vis)
             histories[robot, cond] = models[robot, cond].meta.get("history", [])
-            sched = models[robot, cond].meta.get("lr_schedule", knn.SCHEDULE_BEFORE)
+            sched = knn.trained_schedule(models[robot, cond].meta)
             print(f"{robot}/{cond}: reusing {path} (trained with these params on these images; rate: {sched})")
         else:
             models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg, checkpoint=path)

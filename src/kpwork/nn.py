@@ -31,6 +31,11 @@ SCHEDULE = "one-cycle over steps or budget"  # recorded in checkpoints trained w
 SCHEDULE_BEFORE = "one-cycle over steps only"  # what a checkpoint without the record had
 
 
+def trained_schedule(meta: dict) -> str:
+    """The rate schedule a checkpoint's ``meta`` says trained it (older ones have no record)."""
+    return meta.get("lr_schedule", SCHEDULE_BEFORE)
+
+
 class BudgetSchedule:
     """A one-cycle learning rate over a training's *progress*: the larger of the steps done
     over ``steps`` and the seconds since construction over ``budget_s``. Cosine up from
