@@ -208,6 +208,38 @@ def test_fallback_perception_says_what_it_is(tmp_path):
     assert cs.Perception(None, 0.0, 0.5, rng).kind == "ground_truth"
 
 
+def test_camera_noise_reaches_the_detector_and_repeats_with_the_seed():
+    from kpwork import control_sim as cs
+
+    class Echo:  # a stand-in detector: keypoint 0 at the frame's mean level, so noise shows
+        def __init__(self):
+            self.frames = []
+
+        def predict(self, rgb):
+            self.frames.append(rgb)
+            return np.array([[rgb.mean(), 0.0, 1.0]])
+
+    frame = np.full((48, 64, 3), 128, np.uint8)
+    frame[:, :8] = 254  # near the top: clipping must keep uint8
+    runs = []
+    for seed in (1, 1, 2):
+        p = cs.Perception(None, 0.0, 0.5, np.random.default_rng(seed), image_noise_dn=2.0)
+        p.detector, p.kind = Echo(), "detector"
+        p(frame, np.zeros((1, 2)))
+        got = p.detector.frames[0]
+        assert got.dtype == np.uint8 and got.shape == frame.shape
+        d = got[:, 8:].astype(float) - 128
+        assert abs(d.mean()) < 0.1 and 1.8 < d.std() < 2.2
+        runs.append(got)
+    assert np.array_equal(runs[0], runs[1]) and not np.array_equal(runs[0], runs[2])
+    quiet = cs.Perception(None, 0.0, 0.5, np.random.default_rng(0))
+    quiet.detector, quiet.kind = Echo(), "detector"
+    quiet(frame, np.zeros((1, 2)))
+    assert np.array_equal(quiet.detector.frames[0], frame)
+    with pytest.raises(ValueError, match="image_noise_dn"):
+        cs.Perception(None, 0.0, 0.5, np.random.default_rng(0), image_noise_dn=-1.0)
+
+
 def test_pid_run_rejects_an_unknown_gain_unit():
     from kpwork import control_sim as cs
 

@@ -26,8 +26,11 @@ in and control out:
 checkpoint exists (issue 5), otherwise from the true keypoints projected through the camera
 plus Gaussian pixel noise. The setup cell prints which was used; the metrics carry
 `perception_*` keys (1 = detector, 0 = projected truth + noise) and the noise level.
-`detector_passes: no_wide` runs a hole-mode detector without its wide stage: notebook 04's
-pass ablation measured that stage adding error on the markerless test images."""))
+`detector_passes: coarse_only` runs a hole-mode detector's coarse net alone: notebook 04's
+pass ablation measured the context passes buying little accuracy at three times the time.
+Every frame the detector reads carries the camera's sensor noise (`camera_noise_dn`, 8-bit
+levels, its own random stream): without it a rendered pose is the same frame every time, so
+frames averaged at rest would be one frame and repeated runs one run."""))
 cells.append(params_cell(STEM))
 cells.append(code("""import numpy as np
 import pandas as pd
@@ -40,8 +43,10 @@ P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
 S = study.setup(P)
 stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
-per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, rng, P.detector_passes)
-per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.pid_min_score, rng, P.detector_passes)
+per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, np.random.default_rng(P.seed + 10),
+                       P.detector_passes, P.camera_noise_dn)
+per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.pid_min_score, np.random.default_rng(P.seed + 11),
+                        P.detector_passes, P.camera_noise_dn)
 per_gt = cs.Perception(None, 0.0, 0.0, rng)
 pd.set_option("display.precision", 3)
 print(stage.describe())
@@ -108,7 +113,7 @@ vs_table"""))
 cells.append(code("""fig = study.plot_vs(runs_vs[0], f"target 1 ({per_vs.kind})")
 stage.figure(fig, "vs_target1")"""))
 cells.append(md("""Repeatability (seed 000 Table II): the same start and reference `vs_repeats` times, with
-fresh perception noise each run."""))
+fresh perception noise each run (the camera's noise with the detector, the keypoint noise without)."""))
 cells.append(code("""df_rep, runs_rep, _ = study.vs_study(S, [pairs[0]] * P.vs_repeats, per_vs, S.vs_cfg, P.render_frames, "repeat")
 df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_px", "success"]].agg(["mean", "std"])"""))
 cells.append(md("""## 2. Excavator joint PID under 1.33 s latency (seed 002 ch. 5)
@@ -201,8 +206,8 @@ cells.append(md("""**How far to trust one judgment.** On as many still configura
 (not the error model's), the solve's error per joint against its own standard deviation. A
 joint that stands at its reference is corrected away from it whenever its estimate errs beyond
 `la_resume_z` sd (and `la_resume_rad`), so the `beyond_*` columns are the chance of such a
-false correction at each judgment. The detector's errors at a pose repeat from frame to frame,
-so averaging the window does not shrink them."""))
+false correction at each judgment. The detector's errors at a pose repeat from frame to frame
+(the camera's noise moves them little), so averaging the window does not shrink them."""))
 cells.append(code("""calib = study.estimate_calibration(S, per_pid, err_model, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 4))
 calib if calib is not None else 'no error model (pid_error_model_frames = 0)'"""))
 cells.append(code("""pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, rng)

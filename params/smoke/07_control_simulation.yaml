@@ -4,7 +4,8 @@ calibration_dir: data/calibration/smoke
 detector_panda_path: data/models/smoke/detector_panda_learned.pt
 detector_excavator_path: data/models/smoke/detector_excavator_learned.pt
 detector_min_score: 0.0
-detector_passes: no_wide  # notebook 04: the wide stage added error (passes_* metrics)
+detector_passes: coarse_only  # notebook 04: the context passes bought little at 3x the time (passes_* metrics)
+camera_noise_dn: 2.0  # a webcam-like sensor noise; repeated runs differ by it
 render_frames: true
 margin_px: 20.0
 # seed 000: 20 targets of the planar Panda, adaptive (model-free) IBVS, gains tuned for the

@@ -41,12 +41,22 @@ class Perception:
     (K, 2) plus i.i.d. Gaussian noise of ``noise_px``. ``noise_px == 0`` without a detector
     gives ``kind == "ground_truth"``. ``why`` says which was used and why. ``passes``:
     ``"checkpoint"`` runs the detector's own pass schedule, ``"no_wide"`` skips a hole-mode
-    detector's wide stage.
+    detector's wide stage, ``"coarse_only"`` runs the coarse net alone.
+
+    ``image_noise_dn``: the camera's sensor noise, i.i.d. Gaussian of this standard deviation
+    (8-bit levels) added to every frame the detector reads, drawn from ``rng``. A rendered
+    frame is otherwise the same at the same pose, and so is every detection of it: without
+    the noise, frames averaged at rest are one frame, and runs repeated from one start are
+    one run.
     """
 
     def __init__(self, detector_path: str | None, noise_px: float, min_score: float,
-                 rng: np.random.Generator, passes: str = "checkpoint") -> None:
+                 rng: np.random.Generator, passes: str = "checkpoint",
+                 image_noise_dn: float = 0.0) -> None:
+        if not image_noise_dn >= 0.0:
+            raise ValueError(f"image_noise_dn must be >= 0, got {image_noise_dn!r}")
         self.noise_px, self.min_score, self.rng = noise_px, min_score, rng
+        self.image_noise_dn = float(image_noise_dn)
         self.detector = None
         path = resolve(detector_path) if detector_path else None
         if path is not None and path.exists():
@@ -61,6 +71,8 @@ class Perception:
             self.why = f"no detector checkpoint at {path}"
         if self.detector is not None:
             self.kind = "detector"
+            if self.image_noise_dn > 0:
+                self.why += f"; camera noise {self.image_noise_dn:g} DN per pixel"
         elif noise_px > 0:
             self.kind = "projected_noise"
             self.why += f"; true keypoints projected through the camera + {noise_px:g} px noise"
@@ -76,12 +88,20 @@ class Perception:
                                                                               np.ndarray]:
         """(K, 2) keypoints (px) and (K,) visibility for one frame."""
         if self.detector is not None:
+            if self.image_noise_dn > 0:
+                rgb = add_sensor_noise(rgb, self.image_noise_dn, self.rng)
             out = np.asarray(self.detector.predict(rgb))  # (K, 3) x, y, score
             return out[:, :2].astype(float), out[:, 2] >= self.min_score
         uv = np.array(uv_true, dtype=float)
         if self.noise_px > 0:
             uv = uv + self.rng.normal(0.0, self.noise_px, uv.shape)
         return uv, np.isfinite(uv).all(axis=1)
+
+
+def add_sensor_noise(rgb: np.ndarray, sigma_dn: float, rng: np.random.Generator) -> np.ndarray:
+    """An 8-bit frame plus i.i.d. Gaussian noise of ``sigma_dn`` levels, rounded and clipped."""
+    noisy = np.asarray(rgb, dtype=np.float32) + rng.normal(0.0, sigma_dn, np.shape(rgb)).astype(np.float32)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
 
 class _Timer:
