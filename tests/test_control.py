@@ -228,6 +228,7 @@ def test_camera_noise_reaches_the_detector_and_repeats_with_the_seed():
         p(frame, np.zeros((1, 2)))
         got = p.detector.frames[0]
         assert got.dtype == np.uint8 and got.shape == frame.shape
+        assert got[:, :8].min() > 240  # clipped at 255, not wrapped round to small values
         d = got[:, 8:].astype(float) - 128
         assert abs(d.mean()) < 0.1 and 1.8 < d.std() < 2.2
         runs.append(got)
