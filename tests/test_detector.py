@@ -69,6 +69,21 @@ def test_predict_shapes_checkpoint_round_trip_and_bad_images(tmp_path, rng):
         dt.Detector.load(tmp_path / "none.pt")
 
 
+def test_a_checkpoint_saved_before_down_kernel_existed_loads_with_kernel_three(tmp_path, rng):
+    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
+                            crop_px=32, down_kernel=3)
+    det = dt.Detector.new(cfg)
+    img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
+    det.save(tmp_path / "old.pt")
+    ck = torch.load(tmp_path / "old.pt", weights_only=False)
+    del ck["config"]["down_kernel"]
+    torch.save(ck, tmp_path / "old.pt")
+    old = dt.Detector.load(tmp_path / "old.pt")
+    assert old.cfg.down_kernel == 3 and dt.DetectorConfig().down_kernel == 4
+    assert old.coarse.s1[0][0].kernel_size == (3, 3)
+    np.testing.assert_allclose(old.predict(img), det.predict(img))
+
+
 def test_heatmap_targets_have_one_positive_per_visible_keypoint():
     t = dt._gaussians((20, 30), np.array([[4.4, 7.6], [10.5, 3.5], [1.0, 1.0]]),
                       np.array([True, True, False]), 1.5)

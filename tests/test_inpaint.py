@@ -153,3 +153,16 @@ def test_patches_and_their_mask_crops_stay_aligned(rng):
     net_cfg = ip.NetConfig(width=4, blocks=1, crop_px=32)
     model, hist = ip.train(p, p, net_cfg, cfg, progress=False, patch_masks=m)
     assert len(hist) == 2 and np.isfinite(hist[-1]["loss"])
+
+
+def test_a_checkpoint_saved_before_down_kernel_existed_loads_with_kernel_three(tmp_path):
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, down_kernel=3)
+    model = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
+    model.save(tmp_path / "old.pt")
+    ck = torch.load(tmp_path / "old.pt", weights_only=False)
+    del ck["config"]["down_kernel"]
+    torch.save(ck, tmp_path / "old.pt")
+    loaded = ip.LearnedInpainter.load(tmp_path / "old.pt", "cpu")
+    assert loaded.cfg.down_kernel == 3
+    assert ip.NetConfig().down_kernel == 4
+    assert loaded.net.e1[0].kernel_size == (3, 3)

@@ -101,3 +101,27 @@ def test_budget_schedule_follows_steps_when_time_is_ample_and_anneals_by_the_bud
         knn.BudgetSchedule(opt, 0.1, 10, budget_s=0.0)
     assert knn.trained_schedule({}) == knn.SCHEDULE_BEFORE
     assert knn.trained_schedule({"lr_schedule": knn.SCHEDULE}) == knn.SCHEDULE
+
+
+@pytest.mark.parametrize("kernel, shift", [(4, 0.0), (3, 0.5)])
+def test_down_conv_and_bilinear_upsampling_keep_a_ramp_in_place_only_with_an_even_kernel(
+        kernel, shift):
+    """A box-filtered stride-2 level upsampled by torch's bilinear (align_corners=False)
+    returns a linear ramp where it was for kernel 4; kernel 3 moves it half a pixel
+    towards +x and +y (what the inpainter's fill did before 2026-12-17)."""
+    conv = knn.down_conv(1, 1, kernel, bias=False).double()
+    with torch.no_grad():
+        conv.weight.fill_(1.0 / kernel ** 2)
+    v, u = torch.meshgrid(torch.arange(32.0), torch.arange(32.0), indexing="ij")
+    ramp = (u + 2 * v).double()[None, None]
+    down = conv(ramp)
+    assert down.shape[-2:] == (16, 16)
+    up = nn.functional.interpolate(down, scale_factor=2, mode="bilinear")
+    inner = (slice(None), slice(None), slice(4, -4), slice(4, -4))
+    moved = ramp - shift * (1 + 2)  # ramp at (u - shift, v - shift)
+    torch.testing.assert_close(up[inner], moved[inner], atol=1e-9, rtol=0)
+
+
+def test_down_conv_rejects_a_kernel_below_two():
+    with pytest.raises(ValueError, match="kernel"):
+        knn.down_conv(1, 1, 1)

@@ -61,22 +61,29 @@ class DetectorConfig:
     wide_crop_px: int = 0  # 0: no wide stage
     wide_scale: float = 0.25
     wide_rho_px: tuple = ()
+    # stride-2 kernel of the coarse and refine nets, whose pyramids upsample (see
+    # kpwork.nn.down_conv): 4 keeps each level's features where the finer levels see them;
+    # 3, the checkpoints before 2026-12-17, displaced the coarse net's 1/16 level by 7 of
+    # its input pixels against its 1/2 level. The context nets only flatten: they keep 3.
+    down_kernel: int = 4
 
 
-def _block(i: int, o: int, s: int = 1) -> nn.Sequential:
-    return nn.Sequential(nn.Conv2d(i, o, 3, s, 1, bias=False), nn.BatchNorm2d(o),
-                         nn.ReLU(inplace=True))
+def _block(i: int, o: int, s: int = 1, down_kernel: int = 3) -> nn.Sequential:
+    conv = (nn.Conv2d(i, o, 3, 1, 1, bias=False) if s == 1
+            else knn.down_conv(i, o, down_kernel, bias=False))
+    return nn.Sequential(conv, nn.BatchNorm2d(o), nn.ReLU(inplace=True))
 
 
 class CoarseNet(nn.Module):
     """(B, 3, h, w) -> (B, K, h/2, w/2) heatmap logits; h, w multiples of 16."""
 
-    def __init__(self, k: int, c: int = 24) -> None:
+    def __init__(self, k: int, c: int = 24, down_kernel: int = 4) -> None:
         super().__init__()
-        self.s1 = nn.Sequential(_block(3, c, 2), _block(c, c))  # h/2
-        self.s2 = nn.Sequential(_block(c, 2 * c, 2), _block(2 * c, 2 * c))  # h/4
-        self.s3 = nn.Sequential(_block(2 * c, 4 * c, 2), _block(4 * c, 4 * c))  # h/8
-        self.s4 = nn.Sequential(_block(4 * c, 4 * c, 2), _block(4 * c, 4 * c),
+        dk = down_kernel
+        self.s1 = nn.Sequential(_block(3, c, 2, dk), _block(c, c))  # h/2
+        self.s2 = nn.Sequential(_block(c, 2 * c, 2, dk), _block(2 * c, 2 * c))  # h/4
+        self.s3 = nn.Sequential(_block(2 * c, 4 * c, 2, dk), _block(4 * c, 4 * c))  # h/8
+        self.s4 = nn.Sequential(_block(4 * c, 4 * c, 2, dk), _block(4 * c, 4 * c),
                                 _block(4 * c, 4 * c))  # h/16: context for keypoint identity
         # feature-pyramid laterals to c channels, fused at h/2
         self.l4, self.l3 = nn.Conv2d(4 * c, c, 1), nn.Conv2d(4 * c, c, 1)
@@ -101,12 +108,13 @@ class RefineNet(nn.Module):
     """(B, C, S, S) crops -> (B, K, S, S) heatmap logits; S multiple of 8. C is 3 (RGB) or 4
     (RGB with holes, and the hole mask)."""
 
-    def __init__(self, k: int, c: int = 16, in_ch: int = 3) -> None:
+    def __init__(self, k: int, c: int = 16, in_ch: int = 3, down_kernel: int = 4) -> None:
         super().__init__()
+        dk = down_kernel
         self.e0 = nn.Sequential(_block(in_ch, c), _block(c, c))
-        self.e1 = nn.Sequential(_block(c, 2 * c, 2), _block(2 * c, 2 * c))
-        self.e2 = nn.Sequential(_block(2 * c, 4 * c, 2), _block(4 * c, 4 * c))
-        self.e3 = nn.Sequential(_block(4 * c, 4 * c, 2), _block(4 * c, 4 * c))
+        self.e1 = nn.Sequential(_block(c, 2 * c, 2, dk), _block(2 * c, 2 * c))
+        self.e2 = nn.Sequential(_block(2 * c, 4 * c, 2, dk), _block(4 * c, 4 * c))
+        self.e3 = nn.Sequential(_block(4 * c, 4 * c, 2, dk), _block(4 * c, 4 * c))
         self.d2 = _block(8 * c, 2 * c)
         self.d1 = _block(4 * c, c)
         self.d0 = _block(2 * c, c)
@@ -350,7 +358,8 @@ class Detector:
             refine = ContextNet(cfg.n_keypoints, cfg.refine_width,
                                 int(round(cfg.crop_px * cfg.refine_scale)))
         elif cfg.refine_head == "heatmap":
-            refine = RefineNet(cfg.n_keypoints, cfg.refine_width, 4 if cfg.hole else 3)
+            refine = RefineNet(cfg.n_keypoints, cfg.refine_width, 4 if cfg.hole else 3,
+                               cfg.down_kernel)
         else:
             raise DetectorError(f"refine_head {cfg.refine_head!r}: 'heatmap', or 'regress' "
                                 "with hole mode")
@@ -361,7 +370,8 @@ class Detector:
                                     f"wide_rho_px, got hole={cfg.hole}, {cfg.wide_rho_px}")
             wide = ContextNet(cfg.n_keypoints, cfg.refine_width,
                               int(round(cfg.wide_crop_px * cfg.wide_scale)))
-        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width), refine, wide=wide)
+        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width, cfg.down_kernel), refine,
+                   wide=wide)
 
     def hole_stages(self):
         """Hole mode's context stages in order: (name, net, crop_px, scale, rho passes, head)."""
@@ -504,7 +514,7 @@ class Detector:
     @classmethod
     def load(cls, path: str | Path, device: str = "auto") -> Detector:
         ck = knn.load_checkpoint(path, DetectorError, "detector checkpoint")
-        c = dict(ck["config"])
+        c = {"down_kernel": 3, **ck["config"]}  # checkpoints older than the field
         c["image_hw"] = tuple(c["image_hw"])
         cfg = DetectorConfig(**c)
         d = cls.new(cfg)

@@ -192,6 +192,12 @@ class NetConfig:
     width: int = 24  # channels at full resolution; x2 and x4 below
     blocks: int = 4  # FFC residual blocks at 1/4 resolution
     crop_px: int = 96  # training crop; inference crops are at least this
+    # stride-2 kernel of the encoder: 4 centres an output cell between its input pixels,
+    # where the decoder's bilinear upsampling (align_corners=False) puts it back; 3, the
+    # checkpoints before 2026-12-17, centres it on a pixel, so that each level's features
+    # came back displaced by half a pixel of that level, and the fill moved by half a
+    # pixel right and down (kpwork.nn.down_conv)
+    down_kernel: int = 4
 
 
 class InpaintNet(nn.Module):
@@ -211,8 +217,12 @@ class InpaintNet(nn.Module):
                                  nn.BatchNorm2d(o), nn.GELU())
 
         self.e0 = conv(4, c, 5)  # (B, c, H, W)
-        self.e1 = conv(c, 2 * c, 3, 2)  # (B, 2c, H/2, W/2)
-        self.e2 = conv(2 * c, 4 * c, 3, 2)  # (B, 4c, H/4, W/4)
+        def down(i, o):
+            return nn.Sequential(knn.down_conv(i, o, cfg.down_kernel),
+                                 nn.BatchNorm2d(o), nn.GELU())
+
+        self.e1 = down(c, 2 * c)  # (B, 2c, H/2, W/2)
+        self.e2 = down(2 * c, 4 * c)  # (B, 4c, H/4, W/4)
         self.body = nn.Sequential(*[FFCResBlock(4 * c) for _ in range(cfg.blocks)])
         self.d1 = conv(4 * c + 2 * c, 2 * c)  # after x2 upsampling, with skip e1
         self.d0 = conv(2 * c + c, c)  # after x2 upsampling, with skip e0
@@ -335,7 +345,7 @@ class LearnedInpainter:
     @classmethod
     def load(cls, path: str | Path, device: str = "auto") -> LearnedInpainter:
         ck = knn.load_checkpoint(path, InpaintError, "inpainting model")
-        cfg = NetConfig(**ck["config"])
+        cfg = NetConfig(**{"down_kernel": 3, **ck["config"]})  # older ones lack the field
         net = InpaintNet(cfg)
         net.load_state_dict(ck["state_dict"])
         return cls(net, cfg, device, ck.get("meta"))

@@ -110,6 +110,19 @@ def load_checkpoint(path: str | Path, missing: type[Exception], what: str) -> di
     return torch.load(path, map_location="cpu", weights_only=False)
 
 
+def down_conv(i: int, o: int, kernel: int = 4, bias: bool = True) -> nn.Conv2d:
+    """Stride-2 convolution halving H and W (even sizes), output cell c centred at input
+    pixel 2c + 0.5 for an even ``kernel`` (2c for an odd one).
+
+    torch's bilinear upsampling by 2 (``align_corners=False``) puts input cell c at output
+    pixel 2c + 0.5, so only the even kernel returns an encoder's features to where they were
+    computed; the odd one displaces them by half an output pixel per level, towards +x and +y.
+    """
+    if kernel < 2:
+        raise ValueError(f"stride-2 kernel must be >= 2, got {kernel}")
+    return nn.Conv2d(i, o, kernel, 2, (kernel - 1) // 2, bias=bias)
+
+
 def fuse_conv_bn(net: nn.Module) -> nn.Module:
     """An eval-mode copy of ``net`` in which every ``Conv2d`` followed directly by a
     ``BatchNorm2d`` inside an ``nn.Sequential`` is one convolution (torch's
