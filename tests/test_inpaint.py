@@ -1,5 +1,6 @@
 from dataclasses import replace
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -166,3 +167,23 @@ def test_a_checkpoint_saved_before_down_kernel_existed_loads_with_kernel_three(t
     assert loaded.cfg.down_kernel == 3
     assert ip.NetConfig().down_kernel == 4
     assert loaded.net.e1[0].kernel_size == (3, 3)
+
+
+@pytest.mark.parametrize("dx, dy", [(0.5, 0.5), (-0.75, 0.25), (0.0, 0.0)])
+def test_fill_offset_recovers_a_known_displacement_and_none_for_a_blur(rng, dx, dy):
+    """A fill that is the truth moved by (dx, dy), or only blurred, over a smooth texture."""
+    tex = cv2.GaussianBlur(rng.uniform(0, 255, (80, 96, 3)).astype(np.float32), (0, 0), 2.0)
+    tex = cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX)
+    gt = tex.round().astype(np.uint8)
+    mask = np.zeros((80, 96), np.uint8)
+    mask[20:60, 25:70] = 1
+    M = np.float32([[1, 0, dx], [0, 1, dy]])
+    moved = cv2.warpAffine(tex, M, (96, 80), flags=cv2.INTER_LINEAR,
+                           borderMode=cv2.BORDER_REPLICATE)
+    if dx == dy == 0:
+        moved = cv2.GaussianBlur(tex, (0, 0), 1.0)
+    pred = gt.copy()
+    pred[mask > 0] = moved.round().astype(np.uint8)[mask > 0]
+    ox, oy = ip.fill_offset([ip.fill_shift_surface(pred, gt, mask)])
+    assert abs(ox - dx) < 0.08 and abs(oy - dy) < 0.08
+    assert np.isnan(ip.fill_offset([ip.fill_shift_surface(pred, gt, np.zeros_like(mask))])[0])

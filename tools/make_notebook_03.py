@@ -98,6 +98,15 @@ Each method against the clean render on the `eval_split` images, inside the mask
 ring measures only how the fill meets its surroundings in SSIM's window)."""))
 cells.append(code("""scores = pd.concat([st.score_split(src[r], out[r], P.eval_split, P.ring_px).assign(robot=r) for r in robots], ignore_index=True)
 scores.groupby(["robot", "method"])[["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]].mean().round(3)"""))
+cells.append(md("""Where each fill sits: the displacement (x, y) of the clean render that best matches
+the fill inside the mask (positive: the fill shows the robot moved right / down). A blur
+has none (TELEA's and NS's are left out: their smooth fills match every displacement
+about as badly); until 2026-12-17 the learned fill sat half a pixel right and down, from the
+network's stride-2 convolutions (`kpwork.nn.down_conv`), and the detector trained on it
+learned that."""))
+cells.append(code("""learned_out = {r: {m: d for m, d in out[r].items() if m == "learned"} for r in robots}  # a smooth fill matches no displacement best
+offsets = {r: st.fill_offsets(src[r], learned_out[r], P.eval_split) for r in robots}
+pd.DataFrame([{"robot": r, "method": m, "dx_px": d[0], "dy_px": d[1]} for r, o in offsets.items() for m, d in o.items()]).round(3)"""))
 cells.append(code("""for r in robots:
     ids = [rec["id"] for rec in st.load_manifest(src[r])["images"][P.eval_split][:P.n_show]]
     imgs, titles = st.comparison_crops(src[r], out[r], P.eval_split, ids)
@@ -112,6 +121,9 @@ pd.Series(ips, name="images_per_s").round(1)"""))
 cells.append(md("""## Metrics"""))
 cells.append(code("""metrics = st.summarize(scores)
 metrics.update({f"inpaint_images_per_s_{m}": v for m, v in ips.items()})
+for r, o in offsets.items():
+    for m, (dx, dy) in o.items():
+        metrics.update({f"fill_offset_x_px_{m}_{r}": dx, f"fill_offset_y_px_{m}_{r}": dy})
 metrics.update(train_s=model.meta["train_s"], train_steps_done=model.meta["steps_done"],
                n_train_patches=len(patches), n_scored_images=len(scores) // len(methods))
 doc = stage.finish(metrics)

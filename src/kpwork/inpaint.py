@@ -122,6 +122,57 @@ def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
     return out
 
 
+SHIFTS_PX = np.arange(-1.5, 1.51, 0.25)  # fill_shift_surface's trial displacements
+
+
+def fill_shift_surface(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
+                       erode_px: int = 2) -> np.ndarray:
+    """(S, S) mean L1 inside the mask (eroded by ``erode_px``) between ``pred`` and ``gt``
+    displaced by (SHIFTS_PX[row], SHIFTS_PX[col]) in (y, x), bilinear: ``pred`` against
+    ``gt`` resampled at (x - dx, y - dy). Summed over images, its minimum says how far a
+    method's fill sits from where the clean render has the same content (:func:`fill_offset`);
+    a symmetric blur has its minimum at 0, a displaced fill does not."""
+    m = np.asarray(mask) > 0
+    k = 2 * erode_px + 1
+    inner = cv2.erode(m.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+    out = np.full((len(SHIFTS_PX),) * 2, np.nan)
+    if not inner.any():
+        return out
+    ys, xs = np.nonzero(inner)
+    pad = 3  # > the largest shift, so that the window's border never reaches a pixel used
+    y0, y1 = max(ys.min() - pad, 0), min(ys.max() + pad + 1, m.shape[0])
+    x0, x1 = max(xs.min() - pad, 0), min(xs.max() + pad + 1, m.shape[1])
+    g = gt[y0:y1, x0:x1].astype(np.float32)
+    p = pred[y0:y1, x0:x1].astype(np.float32)[inner[y0:y1, x0:x1]]
+    for a, dy in enumerate(SHIFTS_PX):
+        for b, dx in enumerate(SHIFTS_PX):
+            M = np.float32([[1, 0, dx], [0, 1, dy]])  # moved(x) = g(x - dx)
+            moved = cv2.warpAffine(g, M, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR,
+                                   borderMode=cv2.BORDER_REPLICATE)
+            out[a, b] = np.abs(p - moved[inner[y0:y1, x0:x1]]).mean()
+    return out
+
+
+def fill_offset(surfaces) -> tuple[float, float]:
+    """(dx, dy) in pixels: where the mean of :func:`fill_shift_surface`'s surfaces is least,
+    refined by a parabola through the minimum and its neighbours along each axis (positive:
+    the fill shows the clean render's content moved right / down)."""
+    s = np.nanmean(np.stack(list(surfaces)), axis=0)
+    if not np.isfinite(s).any():
+        return float("nan"), float("nan")
+    a, b = np.unravel_index(np.nanargmin(s), s.shape)
+    step = SHIFTS_PX[1] - SHIFTS_PX[0]
+
+    def vertex(line, i):
+        if i == 0 or i == len(line) - 1:
+            return SHIFTS_PX[i]
+        lo, mid, hi = line[i - 1], line[i], line[i + 1]
+        den = lo - 2 * mid + hi
+        return SHIFTS_PX[i] + (0.5 * (lo - hi) / den * step if den > 0 else 0.0)
+
+    return float(vertex(s[a, :], b)), float(vertex(s[:, b], a))
+
+
 # ---------------------------------------------------------------------- the network
 class FourierUnit(nn.Module):
     """Pointwise convolution in the frequency domain: every output pixel sees the whole crop."""

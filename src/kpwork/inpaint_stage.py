@@ -182,6 +182,30 @@ def score_split(src: str | Path, inpainted: dict[str, str | Path], split: str,
     return pd.DataFrame(rows)
 
 
+def fill_offsets(src: str | Path, inpainted: dict[str, str | Path], split: str,
+                 limit: int | None = 60) -> dict[str, tuple[float, float]]:
+    """Per method, (dx, dy) pixels: how far its fill shows the clean render's content from
+    where the clean render has it, over the split's first ``limit`` images with a mask
+    (:func:`kpwork.inpaint.fill_offset`). A detector trained on a displaced fill learns
+    the displacement."""
+    src = Path(src)
+    man = load_manifest(src)
+    surfaces: dict[str, list] = {m: [] for m in inpainted}
+    for r in man["images"][split]:
+        if limit is not None and all(len(v) >= limit for v in surfaces.values()):
+            break
+        n = f"{r['id']:06d}.png"
+        mask = read_mask(src / split / "mask" / n)
+        if not mask.any():
+            continue
+        gt = read_rgb(src / split / "clean" / n)
+        for method, p in inpainted.items():
+            pred = read_rgb(Path(p) / split / "images" / n)
+            surfaces[method].append(ip.fill_shift_surface(pred, gt, mask))
+    return {m: ip.fill_offset(v) if v else (float("nan"), float("nan"))
+            for m, v in surfaces.items()}
+
+
 def comparison_crops(src: str | Path, inpainted: dict[str, str | Path], split: str,
                      ids: list[int], size: int = 96):
     """For each image id, crops around its first labelled marker: marker image, mask, each
