@@ -52,3 +52,16 @@ def test_oks_ap_against_hand_computed_similarities():
     assert ap["oks_ap50"] == pytest.approx(1.0) and ap["oks_ap75"] == pytest.approx(0.0)
     with pytest.raises(ValueError, match="one OKS sigma per keypoint"):
         km.oks_ap(coco, perfect, [0, 1, 2, 3], [sigma] * 2)
+
+
+def test_keypoint_bias_and_table_by_hand():
+    true = np.zeros((3, 2, 2))
+    pred = np.array([[[1, 2, 0.9], [5, 5, 0.1]], [[3, -2, 0.8], [9, 9, 0.2]],
+                     [[2, 3, 0.5], [7, 1, 0.3]]], float)  # x, y, score
+    vis = np.array([[True, False], [True, False], [True, True]])
+    b = km.keypoint_bias(pred, true, vis)
+    np.testing.assert_allclose(b, [[2, 1], [7, 1]])  # keypoint 1 only on image 2
+    assert np.isnan(km.keypoint_bias(pred, true, np.zeros_like(vis))).all()
+    t = km.keypoint_table(km.pixel_errors(pred[..., :2], true, vis), ["a", "b"], b)
+    assert t.loc["a", "bias_x_px"] == 2 and t.loc["b", "bias_y_px"] == 1 and t.loc["b", "n"] == 1
+    assert "bias_x_px" not in km.keypoint_table(km.pixel_errors(pred[..., :2], true, vis), ["a", "b"])

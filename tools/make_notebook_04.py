@@ -135,9 +135,12 @@ for (robot, cond), det in evaluated.items():
     gap_rows.append({"robot": robot, "condition": cond, "train_err_own_images_px": e_own, "train_err_clean_renders_px": e_cln})
 gaps = pd.DataFrame(gap_rows).set_index(["robot", "condition"])
 gaps.round(3)"""))
-cells.append(md("""Per keypoint, for each Panda condition:"""))
+cells.append(md("""Per keypoint, for each Panda condition, with the mean residual (bias, x and y): the
+part of the error that is the same on every image (`bias_px` in the metrics: the length of
+each keypoint's bias, averaged)."""))
 cells.append(code("""names = ks.load_manifest(data["panda"])["keypoint_names"]
-pd.concat({c: km.keypoint_table(km.pixel_errors(preds["panda", c], truth["panda"][1], truth["panda"][2]), names)
+pd.concat({c: km.keypoint_table(km.pixel_errors(preds["panda", c], truth["panda"][1], truth["panda"][2]), names,
+                                km.keypoint_bias(preds["panda", c], truth["panda"][1], truth["panda"][2]))
            for c in conditions["panda"]}, names=["condition"]).round(3)"""))
 cells.append(md("""## Seed 000's 20 configurations (its Fig. 5)
 

@@ -160,6 +160,8 @@ def evaluate(pred: np.ndarray, uv: np.ndarray, vis: np.ndarray, wh: np.ndarray, 
     out["pdj005"] = km.pdj(err, wh, 0.05)
     out.update(km.oks_ap(coco, pred, ids, sigmas))
     out["score_visible_mean"] = float(pred[..., 2][vis].mean())
+    # the systematic part: the length of each keypoint's mean residual, averaged
+    out["bias_px"] = float(np.nanmean(np.linalg.norm(km.keypoint_bias(pred, uv, vis), axis=1)))
     return out
 
 

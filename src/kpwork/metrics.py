@@ -80,17 +80,33 @@ def oks_ap(coco_gt: dict, pred: np.ndarray, image_ids: list[int], sigmas) -> dic
             "oks_ap75": float(ev.stats[2])}
 
 
-def keypoint_table(err: np.ndarray, names: list[str]):
-    """Per-keypoint error statistics (pandas DataFrame, one row per keypoint)."""
+def keypoint_bias(pred: np.ndarray, true: np.ndarray, vis: np.ndarray) -> np.ndarray:
+    """(K, 2) mean residual pred - true (x, y pixels) of each keypoint over the images where it
+    is visible (NaN where never): the systematic part of the error, which more data or
+    averaging does not remove."""
+    d = np.asarray(pred, float)[..., :2] - np.asarray(true, float)
+    v = np.asarray(vis, bool)
+    n = v.sum(0)
+    s = np.where(v[..., None], d, 0.0).sum(0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n[:, None] > 0, s / n[:, None], np.nan)
+
+
+def keypoint_table(err: np.ndarray, names: list[str], bias: np.ndarray | None = None):
+    """Per-keypoint error statistics (pandas DataFrame, one row per keypoint), with the
+    mean residual (:func:`keypoint_bias`) when ``bias`` is given."""
     import pandas as pd
 
     rows = []
     for k, n in enumerate(names):
         e = err[:, k]
         e = e[np.isfinite(e)]
-        rows.append({"keypoint": n, "n": int(e.size),
-                     "mean_px": float(e.mean()) if e.size else np.nan,
-                     "median_px": float(np.median(e)) if e.size else np.nan,
-                     "p95_px": float(np.percentile(e, 95)) if e.size else np.nan,
-                     "within5": float((e < 5).mean()) if e.size else np.nan})
+        row = {"keypoint": n, "n": int(e.size),
+               "mean_px": float(e.mean()) if e.size else np.nan,
+               "median_px": float(np.median(e)) if e.size else np.nan,
+               "p95_px": float(np.percentile(e, 95)) if e.size else np.nan,
+               "within5": float((e < 5).mean()) if e.size else np.nan}
+        if bias is not None:
+            row.update(bias_x_px=float(bias[k, 0]), bias_y_px=float(bias[k, 1]))
+        rows.append(row)
     return pd.DataFrame(rows).set_index("keypoint")
