@@ -108,7 +108,7 @@ def test_down_conv_and_bilinear_upsampling_keep_a_ramp_in_place_only_with_an_eve
         kernel, shift):
     """A box-filtered stride-2 level upsampled by torch's bilinear (align_corners=False)
     returns a linear ramp where it was for kernel 4; kernel 3 moves it half a pixel
-    towards +x and +y (what the inpainter's fill did before 2026-12-17)."""
+    towards +x and +y (the inpainter and the detector before 2026-12-17)."""
     conv = knn.down_conv(1, 1, kernel, bias=False).double()
     with torch.no_grad():
         conv.weight.fill_(1.0 / kernel ** 2)

@@ -246,8 +246,9 @@ class NetConfig:
     # stride-2 kernel of the encoder: 4 centres an output cell between its input pixels,
     # where the decoder's bilinear upsampling (align_corners=False) puts it back; 3, the
     # checkpoints before 2026-12-17, centres it on a pixel, so that each level's features
-    # came back displaced by half a pixel of that level, and the fill moved by half a
-    # pixel right and down (kpwork.nn.down_conv)
+    # came back displaced by half a pixel of that level against the skip connection
+    # (kpwork.nn.down_conv). Retrained with 4 the fill still sat about half a pixel off
+    # (notebook 03's fill_offset metrics), so that was not the whole cause.
     down_kernel: int = 4
 
 
