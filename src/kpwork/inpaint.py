@@ -157,9 +157,10 @@ def fill_offset(surfaces) -> tuple[float, float]:
     """(dx, dy) in pixels: where the mean of :func:`fill_shift_surface`'s surfaces is least,
     refined by a parabola through the minimum and its neighbours along each axis (positive:
     the fill shows the clean render's content moved right / down)."""
-    s = np.nanmean(np.stack(list(surfaces)), axis=0)
-    if not np.isfinite(s).any():
+    stack = np.stack(list(surfaces))
+    if not np.isfinite(stack).any():  # no image had a mask left after the erosion
         return float("nan"), float("nan")
+    s = np.nanmean(stack, axis=0)
     a, b = np.unravel_index(np.nanargmin(s), s.shape)
     step = SHIFTS_PX[1] - SHIFTS_PX[0]
 
