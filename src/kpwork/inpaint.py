@@ -143,13 +143,14 @@ def fill_shift_surface(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
     y0, y1 = max(ys.min() - pad, 0), min(ys.max() + pad + 1, m.shape[0])
     x0, x1 = max(xs.min() - pad, 0), min(xs.max() + pad + 1, m.shape[1])
     g = gt[y0:y1, x0:x1].astype(np.float32)
-    p = pred[y0:y1, x0:x1].astype(np.float32)[inner[y0:y1, x0:x1]]
+    sel = inner[y0:y1, x0:x1]
+    p = pred[y0:y1, x0:x1].astype(np.float32)[sel]
     for a, dy in enumerate(SHIFTS_PX):
         for b, dx in enumerate(SHIFTS_PX):
             M = np.float32([[1, 0, dx], [0, 1, dy]])  # moved(x) = g(x - dx)
             moved = cv2.warpAffine(g, M, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR,
                                    borderMode=cv2.BORDER_REPLICATE)
-            out[a, b] = np.abs(p - moved[inner[y0:y1, x0:x1]]).mean()
+            out[a, b] = np.abs(p - moved[sel]).mean()
     return out
 
 
