@@ -187,3 +187,38 @@ def test_fill_offset_recovers_a_known_displacement_and_none_for_a_blur(rng, dx, 
     ox, oy = ip.fill_offset([ip.fill_shift_surface(pred, gt, mask)])
     assert abs(ox - dx) < 0.08 and abs(oy - dy) < 0.08
     assert np.isnan(ip.fill_offset([ip.fill_shift_surface(pred, gt, np.zeros_like(mask))])[0])
+
+
+def test_downscale_masked_keeps_every_masked_pixel_out_of_the_context():
+    img = np.full((8, 12, 3), 100, np.uint8)
+    img[3, 5] = 255  # a marker pixel
+    mask = np.zeros((8, 12), bool)
+    mask[3, 5] = True
+    small, m = ip.downscale_masked(img, mask, 0.5)
+    assert small.shape == (4, 6, 3) and m.shape == (4, 6)
+    assert m.sum() == 1 and m[1, 2]  # the cell that pixel falls in, and only it
+    assert (small[~m] == 100).all()  # no unmasked cell saw the marker pixel
+    same_img, same_m = ip.downscale_masked(img, mask, 1.0)
+    assert same_img is img and same_m is mask
+
+
+def test_a_half_resolution_net_fills_inside_the_mask_only_and_trains(rng):
+    with pytest.raises(ip.InpaintError, match="scale"):
+        ip.NetConfig(scale=0.3)
+    with pytest.raises(ip.InpaintError, match="multiple of 4"):
+        ip.NetConfig(crop_px=36, scale=0.5)
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.5)
+    assert cfg.multiple == 8
+    mask = np.zeros((100, 150), bool)
+    mask[40:47, 60:75] = True
+    for x, y, w, h in ip.crop_windows(mask, 32, multiple=cfg.multiple):
+        assert w % 8 == 0 and h % 8 == 0
+    P = rng.integers(0, 255, (24, 48, 48, 3)).astype(np.uint8)
+    model, hist = ip.train(P[:16], P[16:], cfg, ip.TrainConfig(steps=3, batch=2, seed=0, val_every=2),
+                           device="cpu", progress=False)
+    assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])
+    img = rng.integers(0, 255, (100, 150, 3)).astype(np.uint8)
+    out = ip.inpaint(img, mask, "learned", model)
+    assert out.shape == img.shape
+    np.testing.assert_array_equal(out[~mask], img[~mask])
+    assert (out[mask] != img[mask]).any()

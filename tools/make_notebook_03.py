@@ -46,7 +46,7 @@ takes the inpainting mask the markers put on that configuration (the clean rende
 truth under it; the test split's masks are never seen), the others a random quadrilateral,
 stroke or box. A real rig would have marker-free images at other configurations, with the
 markers' masks on the same links."""))
-cells.append(code("""net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px)
+cells.append(code("""net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px, scale=P.net_scale)
 size = P.crop_px + 16
 tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images, with_masks=True) for r in robots]
 patches, patch_masks = np.concatenate([p for p, _ in tp]), np.concatenate([m for _, m in tp])

@@ -6,6 +6,7 @@ model_path: data/models/default/inpainter.pt
 methods: "telea, ns, learned"
 net_width: 16
 net_blocks: 4
+net_scale: 1.0
 crop_px: 80
 train_steps: 2000
 batch: 16

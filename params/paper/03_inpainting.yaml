@@ -6,6 +6,7 @@ model_path: data/models/paper/inpainter.pt
 methods: "telea, ns, learned"
 net_width: 32
 net_blocks: 6
+net_scale: 1.0
 crop_px: 96
 train_steps: 20000
 batch: 16

@@ -6,6 +6,7 @@ model_path: data/models/smoke/inpainter.pt
 methods: "telea, ns, learned"
 net_width: 16
 net_blocks: 4
+net_scale: 1.0
 crop_px: 64
 train_steps: 8
 batch: 4

@@ -252,6 +252,23 @@ class NetConfig:
     # (kpwork.nn.down_conv). Retrained with 4 the fill still sat about half a pixel off
     # (notebook 03's fill_offset metrics), so that was not the whole cause.
     down_kernel: int = 4
+    # resolution the net works at, as a fraction of the image's (1, 1/2 or 1/4): windows and
+    # training patches are area-downscaled by it and the fill bilinearly upscaled back.
+    # Notebook 04's detector reads images at a quarter of their size, where a fill needs its
+    # low frequencies right; at 1/2 a training step costs about a quarter as much.
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.scale not in (1.0, 0.5, 0.25):
+            raise InpaintError(f"NetConfig.scale must be 1, 0.5 or 0.25, got {self.scale!r}")
+        if self.crop_px * self.scale % 4:
+            raise InpaintError(f"NetConfig.crop_px {self.crop_px} x scale {self.scale} must be a "
+                               "multiple of 4 (the net halves it twice)")
+
+    @property
+    def multiple(self) -> int:
+        """Window sides in image pixels must be multiples of this."""
+        return int(round(4 / self.scale))
 
 
 class InpaintNet(nn.Module):
@@ -291,6 +308,20 @@ class InpaintNet(nn.Module):
         return torch.sigmoid(self.out(z))
 
 
+def downscale_masked(img: np.ndarray, mask: np.ndarray, scale: float):
+    """((h, w, 3) uint8, (h, w) bool) downscaled by ``scale`` (sides divisible by 1/scale):
+    the image by area, the mask to every cell that any masked pixel touches, so that an
+    unmasked cell holds no masked pixel (no marker leaks into the net's context)."""
+    if scale == 1.0:
+        return img, mask
+    h, w = mask.shape
+    size = (int(round(w * scale)), int(round(h * scale)))
+    small = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    f = int(round(1 / scale))
+    m = np.asarray(mask, bool).reshape(h // f, f, w // f, f).any(axis=(1, 3))
+    return small, m
+
+
 def _to_input(img: np.ndarray, m: np.ndarray) -> torch.Tensor:
     """(N, h, w, 3) uint8 and (N, h, w) bool -> (N, 4, h, w) float: masked RGB - 0.5, mask."""
     x = torch.from_numpy(img).float().div_(255.0).permute(0, 3, 1, 2)  # (N, 3, h, w)
@@ -298,12 +329,13 @@ def _to_input(img: np.ndarray, m: np.ndarray) -> torch.Tensor:
     return torch.cat([(x - 0.5) * (1 - mm), mm], dim=1)
 
 
-def crop_windows(mask: np.ndarray, min_crop_px: int, context_px: int = 24):
+def crop_windows(mask: np.ndarray, min_crop_px: int, context_px: int = 24, multiple: int = 4):
     """Windows (x0, y0, w, h) covering every connected mask region with context.
 
     Regions whose context boxes overlap are merged. Each window is the region's box grown by
     ``context_px`` on every side, at least ``min_crop_px`` on each side, its sides multiples of
-    4 for the network; a window at the border is shifted inside the image (never padded).
+    ``multiple`` for the network (4; 8 for a net at half resolution); a window at the border
+    is shifted inside the image (never padded).
     Rectangles, not squares: an elongated region (a marker seen obliquely, two merged
     markers) costs its own area, which is 16 % less network input than squares on the test
     images (and an in-mask PSNR no worse).
@@ -329,7 +361,7 @@ def crop_windows(mask: np.ndarray, min_crop_px: int, context_px: int = 24):
 
     def span(a0: int, a1: int, n_px: int) -> tuple[int, int]:
         size = max(min_crop_px, a1 - a0 + 2 * context_px)
-        size = min(int(math.ceil(size / 4) * 4), (n_px // 4) * 4)
+        size = min(int(math.ceil(size / multiple) * multiple), (n_px // multiple) * multiple)
         return int(np.clip(round((a0 + a1) / 2 - size / 2), 0, n_px - size)), size
 
     wins = []
@@ -363,16 +395,19 @@ class LearnedInpainter:
 
     def _window(self, image: np.ndarray, m: np.ndarray, win: tuple) -> np.ndarray:
         x, y, w, h = win
-        inp = _to_input(image[None, y:y + h, x:x + w], m[None, y:y + h, x:x + w])
-        pred = self._infer(self.net, inp.to(self.device))  # (1, 3, h, w)
-        return (pred[0].permute(1, 2, 0).cpu().numpy() * 255).round().clip(0, 255).astype(np.uint8)
+        img, mm = downscale_masked(image[y:y + h, x:x + w], m[y:y + h, x:x + w], self.cfg.scale)
+        pred = self._infer(self.net, _to_input(img[None], mm[None]).to(self.device))
+        out = pred[0].permute(1, 2, 0).cpu().numpy() * 255  # (h * scale, w * scale, 3)
+        if self.cfg.scale != 1.0:
+            out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
+        return out.round().clip(0, 255).astype(np.uint8)
 
     @torch.no_grad()
     def inpaint(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """(H, W, 3) uint8 with the masked pixels predicted (use :func:`inpaint` for checks)."""
         m = np.asarray(mask) > 0
         out = image.copy()
-        wins = crop_windows(m, self.cfg.crop_px)
+        wins = crop_windows(m, self.cfg.crop_px, multiple=self.cfg.multiple)
         if not wins:
             return out
         workers = self.workers or torch.get_num_threads()
@@ -485,6 +520,8 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     patch_masks : optional (N, S, S) bool, the inpainting mask a marker put on each patch's
         own configuration (empty where none): a share ``cfg.real_mask_frac`` of the samples
         that have one are masked by it - the shapes and places the inpainter is used on.
+    With ``net_cfg.scale`` below 1 the patches and masks are downscaled first
+    (:func:`downscale_masked`), and the losses and L1 figures are at the net's resolution.
     Returns (LearnedInpainter, history list of dicts).
     """
     torch.manual_seed(cfg.seed)
@@ -493,7 +530,22 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     dev = knn.device(device)
     net = InpaintNet(net_cfg).to(dev)
     opt, sched = knn.optimiser(net.parameters(), cfg.lr, cfg.steps, cfg.time_budget_s)
-    S, c = patches.shape[1], net_cfg.crop_px
+    if net_cfg.scale != 1.0:  # the net learns at its own resolution
+        f = net_cfg.multiple // 4
+        for name, arr in (("patches", patches), ("val_patches", val_patches)):
+            if arr.shape[1] % f:
+                raise InpaintError(f"{name} of side {arr.shape[1]} do not divide by {f} "
+                                   f"(NetConfig.scale {net_cfg.scale})")
+        blank = np.zeros(patches.shape[1:3], bool)
+        if patch_masks is not None:
+            patches, patch_masks = map(np.stack, zip(*[
+                downscale_masked(p, pm, net_cfg.scale)
+                for p, pm in zip(patches, patch_masks, strict=True)]))
+        else:
+            patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0] for p in patches])
+        val_patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0]
+                                for p in val_patches])
+    S, c = patches.shape[1], int(round(net_cfg.crop_px * net_cfg.scale))
     vrng = np.random.default_rng(cfg.seed + 1)
     o = (val_patches.shape[1] - c) // 2  # fixed centre crops and masks: a comparable curve
     vimg = np.ascontiguousarray(val_patches[:, o:o + c, o:o + c])

@@ -149,6 +149,7 @@
   methods: {type: str_list, choices: [telea, ns, learned], doc: "inpainting methods to run and compare"}
   net_width: {type: int, min: 4, max: 128, doc: "channels at full resolution (x2, x4 deeper)"}
   net_blocks: {type: int, min: 1, max: 18, doc: "FFC residual blocks at 1/4 resolution"}
+  net_scale: {type: float, choices: [1.0, 0.5, 0.25], doc: "resolution the net fills at, as a fraction of the image's (windows area-downscaled, the fill upscaled back)"}
   crop_px: {type: int, min: 32, max: 512, doc: "training crop side; inference crops are at least this"}
   train_steps: {type: int, min: 1, doc: "optimiser steps (fewer if the time budget runs out)"}
   batch: {type: int, min: 1, max: 512, doc: "crops per step"}
