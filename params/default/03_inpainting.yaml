@@ -6,7 +6,7 @@ model_path: data/models/default/inpainter.pt
 methods: "telea, ns, learned"
 net_width: 16
 net_blocks: 4
-net_scale: 1.0
+net_scale: 0.5  # the detector reads a quarter-size image; at 1/2 the 580 s buy 2.5x the steps (README)
 crop_px: 80
 train_steps: 2000
 batch: 16
