@@ -255,7 +255,8 @@ class NetConfig:
     # resolution the net works at, as a fraction of the image's (1, 1/2 or 1/4): windows and
     # training patches are area-downscaled by it and the fill bilinearly upscaled back.
     # Notebook 04's detector reads images at a quarter of their size, where a fill needs its
-    # low frequencies right; at 1/2 a training step costs about a quarter as much.
+    # low frequencies right. At 1/2 a training step took 0.34 s against 0.84 s here (the
+    # batches' loading and masks do not shrink with it).
     scale: float = 1.0
 
     def __post_init__(self) -> None:
