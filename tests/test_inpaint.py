@@ -169,24 +169,50 @@ def test_a_checkpoint_saved_before_down_kernel_existed_loads_with_kernel_three(t
     assert loaded.net.e1[0].kernel_size == (3, 3)
 
 
-@pytest.mark.parametrize("dx, dy", [(0.5, 0.5), (-0.75, 0.25), (0.0, 0.0)])
-def test_fill_offset_recovers_a_known_displacement_and_none_for_a_blur(rng, dx, dy):
-    """A fill that is the truth moved by (dx, dy), or only blurred, over a smooth texture."""
-    tex = cv2.GaussianBlur(rng.uniform(0, 255, (80, 96, 3)).astype(np.float32), (0, 0), 2.0)
-    tex = cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX)
+def _texture(rng, sigma):
+    tex = cv2.GaussianBlur(rng.uniform(0, 255, (80, 96, 3)).astype(np.float32), (0, 0), sigma)
+    return cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX)
+
+
+def _filled(tex, fill):
+    """``tex`` rounded to uint8, ``fill`` inside a box mask; (pred, gt, mask)."""
     gt = tex.round().astype(np.uint8)
     mask = np.zeros((80, 96), np.uint8)
     mask[20:60, 25:70] = 1
-    M = np.float32([[1, 0, dx], [0, 1, dy]])
-    moved = cv2.warpAffine(tex, M, (96, 80), flags=cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_REPLICATE)
-    if dx == dy == 0:
-        moved = cv2.GaussianBlur(tex, (0, 0), 1.0)
     pred = gt.copy()
-    pred[mask > 0] = moved.round().astype(np.uint8)[mask > 0]
-    ox, oy = ip.fill_offset([ip.fill_shift_surface(pred, gt, mask)])
-    assert abs(ox - dx) < 0.08 and abs(oy - dy) < 0.08
-    assert np.isnan(ip.fill_offset([ip.fill_shift_surface(pred, gt, np.zeros_like(mask))])[0])
+    pred[mask > 0] = np.clip(fill.round(), 0, 255).astype(np.uint8)[mask > 0]
+    return pred, gt, mask
+
+
+@pytest.mark.parametrize("dx, dy", [(0.5, 0.5), (-0.75, 0.25), (0.3, -1.2)])
+def test_fill_offset_recovers_a_known_displacement(rng, dx, dy):
+    """A fill that is the truth moved by (dx, dy), sharp or blurred as well."""
+    tex = _texture(rng, 1.2)
+    M = np.float32([[1, 0, dx], [0, 1, dy]])
+    for blur in (0.0, 1.5):
+        src = cv2.GaussianBlur(tex, (0, 0), blur) if blur else tex
+        moved = cv2.warpAffine(src, M, (96, 80), flags=cv2.INTER_CUBIC,
+                               borderMode=cv2.BORDER_REPLICATE)
+        ox, oy = ip.fill_offset([ip.fill_window(*_filled(tex, moved))])
+        assert abs(ox - dx) < 0.05 and abs(oy - dy) < 0.05, (blur, ox, oy)
+
+
+def test_fill_offset_reads_no_displacement_for_a_symmetric_blur(rng):
+    """The L1 surface over bilinear shifts that this replaced read such a fill as about half
+    a pixel off (a fractional bilinear shift blurs the truth towards the fill)."""
+    tex = _texture(rng, 1.0)
+    for sigma in (1.0, 2.0, 3.0):
+        pred, gt, mask = _filled(tex, cv2.GaussianBlur(tex, (0, 0), sigma))
+        ox, oy = ip.fill_offset([ip.fill_window(pred, gt, mask)])
+        assert abs(ox) < 0.1 and abs(oy) < 0.1, (sigma, ox, oy)  # sampling noise of one box
+
+
+def test_fill_offset_is_nan_without_a_mask_or_a_gradient(rng):
+    pred, gt, mask = _filled(_texture(rng, 1.0), _texture(rng, 1.0))
+    assert ip.fill_window(pred, gt, np.zeros_like(mask)) is None
+    assert np.isnan(ip.fill_offset([None])).all()
+    flat = np.full_like(gt, 90)
+    assert np.isnan(ip.fill_offset([ip.fill_window(flat, flat, mask)])).all()
 
 
 def test_downscale_masked_keeps_every_masked_pixel_out_of_the_context():

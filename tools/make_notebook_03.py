@@ -99,15 +99,17 @@ ring measures only how the fill meets its surroundings in SSIM's window)."""))
 cells.append(code("""scores = pd.concat([st.score_split(src[r], out[r], P.eval_split, P.ring_px).assign(robot=r) for r in robots], ignore_index=True)
 scores.groupby(["robot", "method"])[["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]].mean().round(3)"""))
 cells.append(md("""Where each fill sits: the displacement (x, y) of the clean render that best matches
-the fill inside the mask (positive: the fill shows the robot moved right / down). A symmetric
-blur has none. A detector trained on the fill learns its displacement (moving the fill by
-half a pixel moved the detector's bias by about as much, in an experiment on 2026-12-17), so
-a displaced fill costs accuracy on markerless images. The learned fills measured so far sat
-about half a pixel off, in directions that differ between robots and trainings: it is not
-the network's stride-2 sampling alone (kernel 4 since 2026-12-17, `kpwork.nn.down_conv`,
-left it there). The L1 surface is shallow (a few per cent between no displacement and the
-best), and a value at ±1.5 px is the edge of the search, not a measurement. TELEA's and NS's
-fills are left out: smooth, they match every displacement about as badly."""))
+the fill inside the mask (positive: the fill shows the robot moved right / down), a
+least-squares fit over the first 60 test images (`kpwork.inpaint.fill_offset`). A
+symmetric blur reads none. A detector trained on the fill learns its displacement (moving
+the fill by half a pixel moved the detector's bias by about as much, in an experiment on
+2026-12-17), so a displaced fill would cost accuracy on markerless images. Until
+2026-12-17 this was the minimum of an L1 surface over bilinearly shifted clean renders,
+and every learned fill read about half a pixel off, in directions that differed between
+robots and trainings: the shift's own interpolation blurred the truth towards the fill,
+and a Gaussian blur of the clean renders read (−0.35, −0.38) px with it. TELEA's and NS's
+fills are left out: smooth, they fix no displacement (TELEA's fit leaves its ±3 px
+range)."""))
 cells.append(code("""learned_out = {r: {m: d for m, d in out[r].items() if m == "learned"} for r in robots}  # a smooth fill matches no displacement best
 offsets = {r: st.fill_offsets(src[r], learned_out[r], P.eval_split) for r in robots}
 pd.DataFrame([{"robot": r, "method": m, "dx_px": d[0], "dy_px": d[1]} for r, o in offsets.items() for m, d in o.items()]).round(3)"""))

@@ -122,57 +122,62 @@ def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
     return out
 
 
-SHIFTS_PX = np.arange(-1.5, 1.51, 0.25)  # fill_shift_surface's trial displacements
-
-
-def fill_shift_surface(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
-                       erode_px: int = 2) -> np.ndarray:
-    """(S, S) mean L1 inside the mask (eroded by ``erode_px``) between ``pred`` and ``gt``
-    displaced by (SHIFTS_PX[row], SHIFTS_PX[col]) in (y, x), bilinear: ``pred`` against
-    ``gt`` resampled at (x - dx, y - dy). Summed over images, its minimum says how far a
-    method's fill sits from where the clean render has the same content (:func:`fill_offset`);
-    a symmetric blur has its minimum at 0, a displaced fill does not."""
+def fill_window(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray, erode_px: int = 2,
+                pad: int = 4):
+    """What :func:`fill_offset` needs of one image: (pred, gt, inner), float32 crops of both
+    images around the mask eroded by ``erode_px`` (with ``pad`` pixels for the shifts) and
+    that eroded mask in the crop; None when no mask is left after the erosion."""
     m = np.asarray(mask) > 0
     k = 2 * erode_px + 1
     inner = cv2.erode(m.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
-    out = np.full((len(SHIFTS_PX),) * 2, np.nan)
     if not inner.any():
-        return out
+        return None
     ys, xs = np.nonzero(inner)
-    pad = 3  # > the largest shift, so that the window's border never reaches a pixel used
     y0, y1 = max(ys.min() - pad, 0), min(ys.max() + pad + 1, m.shape[0])
     x0, x1 = max(xs.min() - pad, 0), min(xs.max() + pad + 1, m.shape[1])
-    g = gt[y0:y1, x0:x1].astype(np.float32)
-    sel = inner[y0:y1, x0:x1]
-    p = pred[y0:y1, x0:x1].astype(np.float32)[sel]
-    for a, dy in enumerate(SHIFTS_PX):
-        for b, dx in enumerate(SHIFTS_PX):
-            M = np.float32([[1, 0, dx], [0, 1, dy]])  # moved(x) = g(x - dx)
-            moved = cv2.warpAffine(g, M, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR,
-                                   borderMode=cv2.BORDER_REPLICATE)
-            out[a, b] = np.abs(p - moved[sel]).mean()
-    return out
+    return (pred[y0:y1, x0:x1].astype(np.float32), gt[y0:y1, x0:x1].astype(np.float32),
+            inner[y0:y1, x0:x1])
 
 
-def fill_offset(surfaces) -> tuple[float, float]:
-    """(dx, dy) in pixels: where the mean of :func:`fill_shift_surface`'s surfaces is least,
-    refined by a parabola through the minimum and its neighbours along each axis (positive:
-    the fill shows the clean render's content moved right / down)."""
-    stack = np.stack(list(surfaces))
-    if not np.isfinite(stack).any():  # no image had a mask left after the erosion
+def fill_offset(windows, iters: int = 20, tol_px: float = 1e-3,
+                max_px: float = 3.0) -> tuple[float, float]:
+    """(dx, dy) in pixels: the displacement d for which a method's fill inside the masks is
+    most like the clean render moved by d, pred(x) = gt(x - d) (positive: the fill shows
+    the clean content moved right / down), over the :func:`fill_window` s of some images
+    together (None entries skipped); NaN when there is none, when the gradients span no
+    plane, or when d leaves ``max_px``.
+
+    Gauss-Newton on the squared residual pred - gt(x - d) over the three channels, ``gt``
+    moved by bicubic warps, the gradient the mean of both images' (second-order exact).
+    Why not the minimum of an L1 surface over bilinearly shifted ``gt`` (this function
+    until 2026-12-17): a fractional shift blurs ``gt``, most at half a pixel, and a blurred
+    fill matched a blurred truth best, so every smooth fill read about half a pixel off in
+    some direction (a Gaussian blur of the clean Panda test renders, sigma 2, read
+    (-0.35, -0.38) px). A least-squares fit has no such pull: a symmetric blur's residual is
+    even where the gradient is odd, and an interpolating kernel moves content by exactly d."""
+    wins = [w for w in windows if w is not None]
+    if not wins:
         return float("nan"), float("nan")
-    s = np.nanmean(stack, axis=0)
-    a, b = np.unravel_index(np.nanargmin(s), s.shape)
-    step = SHIFTS_PX[1] - SHIFTS_PX[0]
-
-    def vertex(line, i):
-        if i == 0 or i == len(line) - 1:
-            return SHIFTS_PX[i]
-        lo, mid, hi = line[i - 1], line[i], line[i + 1]
-        den = lo - 2 * mid + hi
-        return SHIFTS_PX[i] + (0.5 * (lo - hi) / den * step if den > 0 else 0.0)
-
-    return float(vertex(s[a, :], b)), float(vertex(s[:, b], a))
+    d = np.zeros(2)
+    for _ in range(iters):
+        A, b = np.zeros((2, 2)), np.zeros(2)
+        for p, g, sel in wins:
+            M = np.float32([[1, 0, d[0]], [0, 1, d[1]]])  # moved(x) = g(x - d)
+            moved = cv2.warpAffine(g, M, g.shape[1::-1], flags=cv2.INTER_CUBIC,
+                                   borderMode=cv2.BORDER_REPLICATE)
+            gy, gx = np.gradient(0.5 * (p + moved), axis=(0, 1))
+            J = np.stack([gx[sel].ravel(), gy[sel].ravel()], 1)  # (n, 2)
+            A += J.T @ J
+            b += J.T @ (p - moved)[sel].ravel()
+        if not np.linalg.det(A) > 1e-9 * max(A[0, 0] * A[1, 1], 1e-300):
+            return float("nan"), float("nan")
+        step = -np.linalg.solve(A, b)  # r = pred - moved = -J . (d_true - d)
+        d += step
+        if np.abs(d).max() > max_px:
+            return float("nan"), float("nan")
+        if np.abs(step).max() < tol_px:
+            break
+    return float(d[0]), float(d[1])
 
 
 # ---------------------------------------------------------------------- the network
@@ -249,8 +254,8 @@ class NetConfig:
     # where the decoder's bilinear upsampling (align_corners=False) puts it back; 3, the
     # checkpoints before 2026-12-17, centres it on a pixel, so that each level's features
     # came back displaced by half a pixel of that level against the skip connection
-    # (kpwork.nn.down_conv). Retrained with 4 the fill still sat about half a pixel off
-    # (notebook 03's fill_offset metrics), so that was not the whole cause.
+    # (kpwork.nn.down_conv). The half-pixel offset the fills still showed after that was the
+    # old fill_offset's own bias (see fill_offset).
     down_kernel: int = 4
     # resolution the net works at, as a fraction of the image's (1, 1/2 or 1/4): windows and
     # training patches are area-downscaled by it and the fill bilinearly upscaled back.

@@ -190,9 +190,9 @@ def fill_offsets(src: str | Path, inpainted: dict[str, str | Path], split: str,
     the displacement."""
     src = Path(src)
     man = load_manifest(src)
-    surfaces: dict[str, list] = {m: [] for m in inpainted}
+    windows: dict[str, list] = {m: [] for m in inpainted}
     for r in man["images"][split]:
-        if limit is not None and all(len(v) >= limit for v in surfaces.values()):
+        if limit is not None and all(len(v) >= limit for v in windows.values()):
             break
         n = f"{r['id']:06d}.png"
         mask = read_mask(src / split / "mask" / n)
@@ -201,9 +201,8 @@ def fill_offsets(src: str | Path, inpainted: dict[str, str | Path], split: str,
         gt = read_rgb(src / split / "clean" / n)
         for method, p in inpainted.items():
             pred = read_rgb(Path(p) / split / "images" / n)
-            surfaces[method].append(ip.fill_shift_surface(pred, gt, mask))
-    return {m: ip.fill_offset(v) if v else (float("nan"), float("nan"))
-            for m, v in surfaces.items()}
+            windows[method].append(ip.fill_window(pred, gt, mask))
+    return {m: ip.fill_offset(v) for m, v in windows.items()}
 
 
 def comparison_crops(src: str | Path, inpainted: dict[str, str | Path], split: str,
