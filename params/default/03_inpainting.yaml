@@ -8,7 +8,7 @@ net_width: 16
 net_blocks: 4
 net_scale: 0.5  # the detector reads a quarter-size image; at 1/2 the 580 s buy 2.5x the steps (README)
 crop_px: 80
-train_steps: 2000
+train_steps: 20000  # a cap the 580 s budget reaches first: on 2026-12-17 this machine took 2000 steps in 112 s
 batch: 16
 lr: 0.002
 grad_weight: 0.5
