@@ -10,7 +10,7 @@ coarse_scale: 0.25
 coarse_width: 24
 refine_width: 16
 crop_px: 256
-coarse_steps: 1600
+coarse_steps: 4000  # 1600 ended the coarse training in 172 s of its 850 s budget on 2026-12-17 (README)
 refine_steps: 1300
 batch_coarse: 16
 batch_refine: 32
