@@ -154,7 +154,10 @@ def fill_offset(windows, iters: int = 20, tol_px: float = 1e-3,
     fill matched a blurred truth best, so every smooth fill read about half a pixel off in
     some direction (a Gaussian blur of the clean Panda test renders, sigma 2, read
     (-0.35, -0.38) px). A least-squares fit has no such pull: a symmetric blur's residual is
-    even where the gradient is odd, and an interpolating kernel moves content by exactly d."""
+    even where the gradient is odd, and an interpolating kernel moves content by exactly d.
+    Written here, not taken from a library: cv2.findTransformECC and skimage's
+    phase_cross_correlation register one pair of images (the masked variant of the latter
+    to whole pixels only), where this fit pools the masks of many images."""
     wins = [w for w in windows if w is not None]
     if not wins:
         return float("nan"), float("nan")
