@@ -217,6 +217,49 @@ def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
     assert ks._halving((24.0, 3.0)) == (24.0, 12.0, 6.0, 3.0)
 
 
+def test_fill_jitter_blurs_or_sharpens_only_under_its_weight(rng):
+    img = np.zeros((40, 60, 3), np.uint8)
+    img[:, 30:] = 200  # a vertical edge
+    img[:, :30] = 40
+    w = np.zeros((40, 60), np.float32)
+    w[10:30, 20:40] = 1.0
+    w[10:30, 18:20] = 0.5  # a soft rim
+    assert np.array_equal(dt.jitter_fill(img, np.zeros_like(w), rng), img)
+
+    def contrast(a):  # range across the edge, inside the fully weighted box
+        row = a[20, 22:38, 0].astype(float)
+        return row.max() - row.min()
+
+    seen = set()
+    for _ in range(40):
+        out = dt.jitter_fill(img, w, rng, max_blur_px=1.5, max_sharpen=1.5)
+        assert np.array_equal(out[w == 0], img[w == 0])
+        slope = np.abs(np.diff(out[20, 26:35, 0].astype(float))).max()
+        seen.add("sharper" if contrast(out) > 160 else "blurrier" if slope < 159 else "same")
+    assert {"sharper", "blurrier"} <= seen
+
+
+def test_fill_jitter_needs_the_masks_of_the_training_images(rng):
+    imgs = rng.integers(0, 255, (4, 96, 128, 3)).astype(np.uint8)
+    uv = rng.uniform(20, 80, (4, 2, 2))
+    vis = np.ones((4, 2), bool)
+    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
+                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
+                            refine_scale=0.5, refine_head="regress")
+    tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2,
+                          val_every=1, fill_jitter=1.0)
+    with pytest.raises(dt.DetectorError, match="fill_jitter 1.0 needs one mask per training"):
+        dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False)
+    with pytest.raises(dt.DetectorError, match=r"masks are \(48, 64\)"):
+        dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
+                 masks=np.zeros((4, 48, 64), bool))
+    masks = np.zeros((4, 96, 128), bool)
+    masks[:, 30:60, 40:80] = True
+    det, _ = dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
+                      masks=masks, device="cpu")
+    assert det.meta["train"]["fill_jitter"] == 1.0
+
+
 def test_a_trained_detector_is_reused_only_for_the_same_params_and_images(tmp_path, rng):
     imgs = rng.integers(0, 255, (6, 96, 128, 3)).astype(np.uint8)
     uv = rng.uniform(20, 80, (6, 2, 2))

@@ -70,7 +70,11 @@ print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available()
 cells.append(md("""## Train every condition
 
 Same network, steps and seed for each; labels are the seed-000 label files (detected marker
-centres) in every condition; only the training images differ. Each stage's learning rate runs one
+centres) in every condition; only the training images differ. With `fill_jitter` above 0 the coarse net's samples,
+in every condition, have the pixels under their inpainting mask blurred or sharpened by a random
+amount (`detector.jitter_fill`, up to a blur of `fill_blur_px` or an unsharp-masking amount of
+`fill_sharpen`): a learned fill is smoother than the render it stands for, and a detector trained
+on fills otherwise learns their smoothness around every keypoint. Each stage's learning rate runs one
 cycle over its steps or its share of `time_budget_s`, whichever ends first
 (`nn.BudgetSchedule`), so a budget that stops the training early still ends it annealed. With `reuse_models: true` each
 checkpoint that exists is loaded instead, when it was trained with these params on exactly
@@ -80,7 +84,8 @@ against the validation labels) is tracked during the refinement stage."""))
 cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
                       batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
                       val_every=max(1, P.refine_steps // 8), time_budget_s=P.time_budget_s,
-                      distractors=P.distractors)
+                      distractors=P.distractors, fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
+                      fill_sharpen=P.fill_sharpen)
 models, histories = {}, {}
 for robot, conds in conditions.items():
     val = None
@@ -103,7 +108,9 @@ for robot, conds in conditions.items():
             sched = knn.trained_schedule(models[robot, cond].meta)
             print(f"{robot}/{cond}: reusing {path} (trained with these params on these images; rate: {sched})")
         else:
-            models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg, checkpoint=path)
+            masks = ks.load_masks(data[robot], "train", P.max_train_images) if P.fill_jitter > 0 else None
+            models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg, checkpoint=path, masks=masks)
+            del masks
         print(f"{robot}/{cond}: {len(imgs)} images, {models[robot, cond].meta['train_s']:.0f} s")
         del imgs
 stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")"""))

@@ -19,6 +19,9 @@ coord_weight: 0.2
 time_budget_s: 60.0
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
 distractors: 0
+fill_jitter: 1.0  # as the default profile
+fill_blur_px: 0.3
+fill_sharpen: 4.0
 refine_mode: hole
 refine_head: regress
 refine_scale: 0.25

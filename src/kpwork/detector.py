@@ -276,6 +276,26 @@ def augment(img: np.ndarray, uv: np.ndarray, rng: np.random.Generator, geometric
     return np.clip(x, 0, 255).astype(np.uint8), uv
 
 
+def jitter_fill(img: np.ndarray, weight: np.ndarray, rng: np.random.Generator,
+                max_blur_px: float = 1.5, max_sharpen: float = 1.5) -> np.ndarray:
+    """Blur or sharpen ``img`` where ``weight`` (H, W) in [0, 1] is high: a draw t in [-1, 1]
+    blurs by a Gaussian of sigma -t * max_blur_px (t < 0) or adds t * max_sharpen times the
+    detail of a sigma-1 blur (unsharp masking, t > 0); the result is blended by ``weight``.
+
+    A fill is a guess at the hidden surface, and a learned one is smoother than the render it
+    guesses (its L1 loss averages the possible surfaces): a detector trained on fills learns
+    their sharpness around every keypoint. Jittering it, blurrier and sharper, keeps it from
+    keying on the amount."""
+    t = rng.uniform(-1.0, 1.0)
+    x = img.astype(np.float32)
+    if t < 0:
+        y = cv2.GaussianBlur(x, (0, 0), -t * max_blur_px)
+    else:
+        y = x + t * max_sharpen * (x - cv2.GaussianBlur(x, (0, 0), 1.0))
+    w = np.asarray(weight, np.float32)[..., None]
+    return np.clip(x + w * (y - x), 0, 255).astype(np.uint8)
+
+
 def add_distractors(img: np.ndarray, uv: np.ndarray, vis: np.ndarray, rng: np.random.Generator,
                     n: int, side_px: float, min_dist_px: float) -> np.ndarray:
     """Inpaint ``n`` marker-sized quadrilaterals away at random places near the keypoints but
@@ -594,16 +614,23 @@ class TrainConfig:
     time_budget_s: float = 1e9  # for both stages together; the steps split it
     distractors: int = 0  # inpainted marker-sized blobs away from the keypoints, per sample
     distractor_side_px: float = 30.0  # their side in original pixels
+    # per coarse sample, the chance that the pixels inside the inpainting mask (``masks`` of
+    # :func:`train`) are blurred or sharpened by a random amount (:func:`jitter_fill`)
+    fill_jitter: float = 0.0
+    fill_blur_px: float = 1.5  # its largest blur sigma, in coarse-input pixels
+    fill_sharpen: float = 1.5  # its largest unsharp-masking amount
 
 
 def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.ndarray,
           val_uv: np.ndarray, val_vis: np.ndarray, cfg: DetectorConfig = DetectorConfig(),
           tcfg: TrainConfig = TrainConfig(), progress: bool = True,
-          checkpoint: str | Path | None = None, device: str = "auto"):
+          checkpoint: str | Path | None = None, device: str = "auto",
+          masks: np.ndarray | None = None):
     """Train both stages.
 
     images : (N, H, W, 3) uint8 training images; uv : (N, K, 2) keypoints (original pixels);
     vis : (N, K) bool, False where the label has no position. The val_* arrays likewise.
+    masks : (N, H, W) the images' inpainting masks (nonzero: filled), for ``fill_jitter``.
     Returns (Detector, history: list of dicts with stage, step, loss, val_err_px...).
     """
     if len(images) == 0:
@@ -618,6 +645,16 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     small = np.stack([det.downscale(i) for i in images])  # (N, h, w, 3)
     small_val = np.stack([det.downscale(i) for i in val_images]) if len(val_images) else small[:0]
     h, w = small.shape[1:3]
+    if tcfg.fill_jitter > 0:
+        if masks is None or len(masks) != len(images):
+            raise DetectorError(f"fill_jitter {tcfg.fill_jitter} needs one mask per training "
+                                f"image, got {None if masks is None else len(masks)}")
+        if np.shape(masks)[1:3] != images.shape[1:3]:
+            raise DetectorError(f"masks are {np.shape(masks)[1:3]}, the training images "
+                                f"{images.shape[1:3]}")
+        # the masks at the coarse scale, area-averaged: a soft blend weight per pixel
+        small_w = np.stack([cv2.resize((np.asarray(m) > 0).astype(np.float32), (w, h),
+                                       interpolation=cv2.INTER_AREA) for m in masks])
     wide_steps = tcfg.wide_steps if det.wide is not None else 0
     if det.wide is not None and wide_steps < 1:
         raise DetectorError("the detector has a wide stage: wide_steps must be >= 1")
@@ -634,7 +671,10 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         xs, ts = [], []
         for i in idx:
             kp_s = (uv[i] + 0.5) * s - 0.5
-            src = add_distractors(small[i], kp_s, vis[i], rng, tcfg.distractors,
+            src = small[i]
+            if tcfg.fill_jitter > 0 and rng.random() < tcfg.fill_jitter:
+                src = jitter_fill(src, small_w[i], rng, tcfg.fill_blur_px, tcfg.fill_sharpen)
+            src = add_distractors(src, kp_s, vis[i], rng, tcfg.distractors,
                                   tcfg.distractor_side_px * s, tcfg.distractor_side_px * s)
             img, kp = augment(src, kp_s, rng, max_shift_px=6 * s * 4)
             xs.append(img)

@@ -50,6 +50,24 @@ def load_labelled(dataset: Path, images: Path, split: str, limit: int | None = N
     return np.stack(imgs), np.stack(uv), np.stack(vis)
 
 
+def load_masks(dataset: Path, split: str, limit: int | None = None) -> np.ndarray:
+    """(N, H, W) bool: the inpainting masks of a split's images, in :func:`load_labelled`'s
+    order (the same ``limit``)."""
+    import cv2
+
+    man = load_manifest(dataset)
+    out = []
+    for r in man["images"][split][:limit]:
+        path = Path(dataset) / split / "mask" / f"{r['id']:06d}.png"
+        m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        if m is None:
+            raise DatasetError(f"cannot read mask {path}")
+        out.append(m > 0)
+    if not out:
+        raise DatasetError(f"{dataset}: split {split!r} has no images")
+    return np.stack(out)
+
+
 def footprint_radius(dataset: Path, split: str = "train") -> np.ndarray:
     """(K,) per keypoint, the largest distance from a label to the edge of its marker's
     inpainting mask (the marker's detected corners scaled by the dataset's ``mask_scale``
