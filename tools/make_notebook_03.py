@@ -43,8 +43,8 @@ Patches of the training split's *clean* images, one around each labelled marker 
 masks will be) and a few around random robot pixels, `crop_px` plus a margin for random
 shifts. The masks are drawn afresh at every step: a share `real_mask_frac` of the samples
 takes the inpainting mask the markers put on that configuration (the clean render is the
-truth under it; the test split's masks are never seen), the others a random quadrilateral,
-stroke or box. A real rig would have marker-free images at other configurations, with the
+truth under it; the test split's masks are never seen), the others, and every sample whose crop
+holds no marker mask, a random quadrilateral, stroke or box. A real rig would have marker-free images at other configurations, with the
 markers' masks on the same links."""))
 cells.append(code("""net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px, scale=P.net_scale)
 size = P.crop_px + 16
