@@ -239,13 +239,18 @@ def test_fill_jitter_blurs_or_sharpens_only_under_its_weight(rng):
     assert {"sharper", "blurrier"} <= seen
 
 
-def test_fill_jitter_needs_the_masks_of_the_training_images(rng):
-    imgs = rng.integers(0, 255, (4, 96, 128, 3)).astype(np.uint8)
-    uv = rng.uniform(20, 80, (4, 2, 2))
-    vis = np.ones((4, 2), bool)
+def _tiny_hole_training_set(rng, n):
+    """n random 128x96 images with two keypoints each, and a small hole-mode config."""
+    imgs = rng.integers(0, 255, (n, 96, 128, 3)).astype(np.uint8)
+    uv = rng.uniform(20, 80, (n, 2, 2))
     cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
                             crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
                             refine_scale=0.5, refine_head="regress")
+    return imgs, uv, np.ones((n, 2), bool), cfg
+
+
+def test_fill_jitter_needs_the_masks_of_the_training_images(rng):
+    imgs, uv, vis, cfg = _tiny_hole_training_set(rng, 4)
     tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2,
                           val_every=1, fill_jitter=1.0)
     with pytest.raises(dt.DetectorError, match="fill_jitter 1.0 needs one mask per training"):
@@ -261,12 +266,7 @@ def test_fill_jitter_needs_the_masks_of_the_training_images(rng):
 
 
 def test_a_trained_detector_is_reused_only_for_the_same_params_and_images(tmp_path, rng):
-    imgs = rng.integers(0, 255, (6, 96, 128, 3)).astype(np.uint8)
-    uv = rng.uniform(20, 80, (6, 2, 2))
-    vis = np.ones((6, 2), bool)
-    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
-                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
-                            refine_scale=0.5, refine_head="regress")
+    imgs, uv, vis, cfg = _tiny_hole_training_set(rng, 6)
     tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=2, batch_coarse=2, batch_refine=2,
                           val_every=1)
     det, hist = dt.train(imgs, uv, vis, imgs[:2], uv[:2], vis[:2], cfg, tcfg, device="cpu",
