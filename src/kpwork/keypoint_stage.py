@@ -53,16 +53,11 @@ def load_labelled(dataset: Path, images: Path, split: str, limit: int | None = N
 def load_masks(dataset: Path, split: str, limit: int | None = None) -> np.ndarray:
     """(N, H, W) bool: the inpainting masks of a split's images, in :func:`load_labelled`'s
     order (the same ``limit``)."""
-    import cv2
+    from .inpaint_stage import read_mask  # imported here: it brings torch (kpwork.inpaint)
 
     man = load_manifest(dataset)
-    out = []
-    for r in man["images"][split][:limit]:
-        path = Path(dataset) / split / "mask" / f"{r['id']:06d}.png"
-        m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-        if m is None:
-            raise DatasetError(f"cannot read mask {path}")
-        out.append(m > 0)
+    out = [read_mask(Path(dataset) / split / "mask" / f"{r['id']:06d}.png") > 0
+           for r in man["images"][split][:limit]]
     if not out:
         raise DatasetError(f"{dataset}: split {split!r} has no images")
     return np.stack(out)
