@@ -88,7 +88,7 @@ cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_s
                       fill_sharpen=P.fill_sharpen)
 models, histories = {}, {}
 for robot, conds in conditions.items():
-    val = None
+    val = masks = None  # the robot's validation set and training masks, loaded once
     for cond in conds:
         imgs, uv, vis = ks.load_labelled(data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"), "train", P.max_train_images)
         if val is None:
@@ -108,9 +108,9 @@ for robot, conds in conditions.items():
             sched = knn.trained_schedule(models[robot, cond].meta)
             print(f"{robot}/{cond}: reusing {path} (trained with these params on these images; rate: {sched})")
         else:
-            masks = ks.load_masks(data[robot], "train", P.max_train_images) if P.fill_jitter > 0 else None
+            if masks is None and P.fill_jitter > 0:
+                masks = ks.load_masks(data[robot], "train", P.max_train_images)
             models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tcfg, checkpoint=path, masks=masks)
-            del masks
         print(f"{robot}/{cond}: {len(imgs)} images, {models[robot, cond].meta['train_s']:.0f} s")
         del imgs
 stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")"""))
