@@ -34,6 +34,34 @@ def test_soft_argmax_and_local_peak_find_a_subpixel_gaussian():
     assert 0 < score[0] < 1
 
 
+def test_peak_centroid_is_local_peaks_estimate_and_differentiable(rng):
+    logits = rng.normal(0, 1, (2, 3, 12, 16))
+    cells = np.array([[[5, 4], [9, 7], [1, 6]], [[14, 9], [7, 2], [8, 5]]], float)
+    for b in range(2):  # a peak at each cell, so that local_peak's argmax is that cell
+        for k in range(3):
+            x, y = cells[b, k].astype(int)
+            logits[b, k, y, x] = 6.0
+    cen, inside = dt.peak_centroid(torch.tensor(logits), torch.tensor(cells + 0.3))
+    np.testing.assert_array_equal(inside.numpy(), [[True, True, False], [False, True, True]])
+    for b in range(2):
+        want, _ = dt.local_peak(logits[b], r=2)
+        got = cen[b].numpy()
+        np.testing.assert_allclose(got[inside[b].numpy()], want[inside[b].numpy()], atol=1e-9)
+    # gradient against finite differences (double precision)
+    lg = torch.tensor(logits[:1, :2], requires_grad=True)
+    assert torch.autograd.gradcheck(lambda z: dt.peak_centroid(z, torch.tensor(cells[:1, :2]))[0], (lg,))
+
+
+def test_the_coarse_coordinate_loss_trains_and_is_recorded(rng):
+    imgs, uv, vis, cfg = _tiny_hole_training_set(rng, 4)
+    tcfg = dt.TrainConfig(coarse_steps=3, refine_steps=1, batch_coarse=2, batch_refine=2,
+                          val_every=1, coarse_coord_weight=0.5)
+    det, hist = dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
+                         device="cpu")
+    assert det.meta["train"]["coarse_coord_weight"] == 0.5
+    assert all(np.isfinite(h["loss"]) for h in hist if h["stage"] == "coarse")
+
+
 def test_augmentation_moves_keypoints_with_the_image(rng):
     img = np.zeros((120, 160, 3), np.uint8)
     uv = np.array([[50.0, 40.0], [110.0, 90.0]])

@@ -74,7 +74,10 @@ centres) in every condition; only the training images differ. With `fill_jitter`
 in every condition, have the pixels under their inpainting mask blurred or sharpened by a random
 amount (`detector.jitter_fill`, up to a blur of `fill_blur_px` or an unsharp-masking amount of
 `fill_sharpen`): a learned fill is smoother than the render it stands for, and a detector trained
-on fills otherwise learns their smoothness around every keypoint. Each stage's learning rate runs one
+on fills otherwise learns their smoothness around every keypoint. With `coarse_coord_weight` above 0
+the coarse net also learns its decoded sub-cell position (`detector.peak_centroid`, what `local_peak`
+reports): its output cell is 8 original pixels, and the focal loss alone left that position to the
+heatmap's shape. Each stage's learning rate runs one
 cycle over its steps or its share of `time_budget_s`, whichever ends first
 (`nn.BudgetSchedule`), so a budget that stops the training early still ends it annealed. With `reuse_models: true` each
 checkpoint that exists is loaded instead, when it was trained with these params on exactly
@@ -85,7 +88,7 @@ cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_s
                       batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
                       val_every=max(1, P.refine_steps // 8), time_budget_s=P.time_budget_s,
                       distractors=P.distractors, fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
-                      fill_sharpen=P.fill_sharpen)
+                      fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
 models, histories = {}, {}
 for robot, conds in conditions.items():
     val = masks = None  # the robot's validation set and training masks, loaded once

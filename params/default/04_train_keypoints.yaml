@@ -22,6 +22,7 @@ distractors: 0
 fill_jitter: 1.0  # every sample; with fill_blur_px 0.3, half are sharpened by up to fill_sharpen, half left about as they are
 fill_blur_px: 0.3
 fill_sharpen: 4.0
+coarse_coord_weight: 0.2  # 2000 steps (experiment script, 2026-12-17): learned 1.00 -> 0.78 px, clean 0.77 -> 0.52 px
 refine_mode: hole
 refine_head: regress
 refine_scale: 0.375

@@ -22,6 +22,7 @@ distractors: 0
 fill_jitter: 1.0  # every sample; with fill_blur_px 0.3, half are sharpened by up to fill_sharpen, half left about as they are
 fill_blur_px: 0.3
 fill_sharpen: 4.0
+coarse_coord_weight: 0.2
 refine_mode: hole
 refine_head: regress
 refine_scale: 0.5

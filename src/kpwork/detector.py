@@ -224,6 +224,30 @@ def local_peak(logits: np.ndarray, r: int = 2) -> tuple[np.ndarray, np.ndarray]:
     return out, score
 
 
+def peak_centroid(logits: torch.Tensor, cells: torch.Tensor, r: int = 2):
+    """Differentiable twin of :func:`local_peak`'s sub-cell estimate, for training.
+
+    logits (B, K, H, W); cells (B, K, 2) x, y. Returns ((B, K, 2) the sigmoid-weighted
+    centroid of the (2r+1)^2 window around the cell nearest ``cells``, (B, K) bool: the
+    window lies inside the map). Where the net peaks at that cell (a trained net, near its
+    truth) this is what the detector reports, so a loss on it trains the sub-cell position
+    itself; the focal loss alone leaves it to the heatmap's shape.
+    """
+    B, K, H, W = logits.shape
+    c = torch.round(cells).long()
+    inside = ((c[..., 0] >= r) & (c[..., 0] <= W - 1 - r) & (c[..., 1] >= r)
+              & (c[..., 1] <= H - 1 - r))
+    cx, cy = c[..., 0].clamp(r, W - 1 - r), c[..., 1].clamp(r, H - 1 - r)
+    o = torch.arange(-r, r + 1, device=logits.device)
+    ys = (cy[..., None] + o)[..., :, None].expand(B, K, 2 * r + 1, 2 * r + 1)
+    xs = (cx[..., None] + o)[..., None, :].expand(B, K, 2 * r + 1, 2 * r + 1)
+    bi = torch.arange(B, device=logits.device)[:, None, None, None].expand_as(ys)
+    ki = torch.arange(K, device=logits.device)[None, :, None, None].expand_as(ys)
+    p = torch.sigmoid(logits[bi, ki, ys, xs])
+    n = p.sum((-1, -2))
+    return torch.stack([(p * xs).sum((-1, -2)) / n, (p * ys).sum((-1, -2)) / n], -1), inside
+
+
 def _gaussians(shape_hw: tuple[int, int], centres: np.ndarray, vis: np.ndarray,
                sigma: float) -> np.ndarray:
     """(K, H, W) float32 Gaussian targets at (K, 2) cell centres, exactly 1 at the nearest
@@ -619,6 +643,9 @@ class TrainConfig:
     fill_jitter: float = 0.0
     fill_blur_px: float = 1.5  # its largest blur sigma, in coarse-input pixels
     fill_sharpen: float = 1.5  # its largest unsharp-masking amount
+    # weight of an L1 loss (in output cells) on the coarse net's decoded sub-cell position
+    # (:func:`peak_centroid`) beside its focal loss; 0: the focal loss alone
+    coarse_coord_weight: float = 0.0
 
 
 def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.ndarray,
@@ -668,7 +695,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     s = cfg.coarse_scale
     for step in tqdm(range(tcfg.coarse_steps), desc="coarse", disable=not progress):
         idx = rng.integers(0, len(small), tcfg.batch_coarse)
-        xs, ts = [], []
+        xs, ts, cs = [], [], []
         for i in idx:
             kp_s = (uv[i] + 0.5) * s - 0.5
             src = small[i]
@@ -680,8 +707,15 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
             xs.append(img)
             cells = ((kp + 0.5) - 0.5 * 2) / 2  # scaled pixels -> output cells
             ts.append(_gaussians((h // 2, w // 2), cells, vis[i], cfg.sigma_coarse))
+            cs.append(cells)
         logits = net(_to_tensor(np.stack(xs)).to(dev))
         loss = focal_loss(logits, torch.from_numpy(np.stack(ts)).to(dev))
+        if tcfg.coarse_coord_weight > 0:
+            tgt = torch.from_numpy(np.stack(cs)).float().to(dev)
+            cen, inside = peak_centroid(logits, tgt)
+            use = inside & torch.from_numpy(vis[idx]).to(dev)
+            if bool(use.any()):
+                loss = loss + tcfg.coarse_coord_weight * (cen - tgt).abs().sum(-1)[use].mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

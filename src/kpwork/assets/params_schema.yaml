@@ -224,6 +224,7 @@
   fill_jitter: {type: float, min: 0.0, max: 1.0, doc: "chance per coarse training sample that the pixels under its inpainting mask are blurred or sharpened by a random amount (every condition; 0: never)"}
   fill_blur_px: {type: float, min: 0.05, max: 5.0, doc: "fill jitter's largest blur sigma, in coarse-input pixels"}
   fill_sharpen: {type: float, min: 0.0, max: 20.0, doc: "fill jitter's largest unsharp-masking amount (detail of a sigma-1 blur, added)"}
+  coarse_coord_weight: {type: float, min: 0.0, max: 100.0, doc: "weight of an L1 loss (output cells) on the coarse net's decoded sub-cell position beside its focal loss (0: the focal loss alone)"}
   refine_mode: {type: str, choices: [plain, hole], doc: "plain: the refinement sees the whole crop; hole: a disc hiding every marker's footprint is blanked around each estimate (train and test)"}
   refine_head: {type: str, choices: [heatmap, regress], doc: "hole mode: heatmap soft-argmax, or regression of the offset from the crop centre"}
   refine_scale: {type: float, min: 0.1, max: 1.0, doc: "hole mode: the refinement crop is resized by this"}
