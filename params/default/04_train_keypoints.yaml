@@ -31,7 +31,7 @@ wide_crop_px: 0
 wide_scale: 0.25
 wide_rho_px: "32, 8"
 wide_steps: 600
-passes: coarse_only  # notebook 04: the context passes bought 0.19 px on learned val, lost 0.09 px on clean, at 3x the time
+passes: coarse_only  # notebook 04 at c6e8dfe: the context passes cost learned 0.17 px and clean 0.24 px (0.871, 0.642 against 0.702, 0.400) at 4x the time
 reuse_models: false
 infer_frames: 200
 n_show: 8
