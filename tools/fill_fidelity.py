@@ -1,0 +1,96 @@
+"""How good must a fill be? The `learned` Panda detector trained on fills moved toward the truth.
+
+An analysis script beside notebook 04 (it reads the datasets of stages 02 and 03 in a
+profile). Each training image is ``clean + alpha * (fill - clean)``: alpha 1 is notebook 03's
+learned fill, 0 the paired clean render (the oracle). The residual under the masks scales
+by alpha, so the fill's PSNR there rises by -20 log10(alpha) dB. This is a diagnostic, not a
+method: it uses the pairing, which a detector trained on inpainted images does not have.
+Each run trains the coarse net alone (notebook 04's params otherwise, the step cap instead
+of the time budget) and scores it on the clean test renders.
+
+    .venv/bin/python tools/fill_fidelity.py --alpha 0.5 --steps 2000 --threads 1 --out a05.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def blend(fill: np.ndarray, clean: np.ndarray, alpha: float) -> np.ndarray:
+    """clean + alpha (fill - clean), rounded to uint8 (alpha in [0, 1])."""
+    if not 0.0 <= alpha <= 1.0:
+        raise ValueError(f"alpha must be in [0, 1], got {alpha!r}")
+    out = clean.astype(np.float32) + alpha * (fill.astype(np.float32) - clean.astype(np.float32))
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def mask_psnr(a: np.ndarray, b: np.ndarray, masks: np.ndarray) -> float:
+    """PSNR (8-bit) over every masked pixel of the stacks a and b."""
+    d = a.astype(np.float64)[masks] - b.astype(np.float64)[masks]
+    return float(10 * np.log10(255.0 ** 2 / np.mean(d ** 2)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--alpha", type=float, required=True)
+    ap.add_argument("--steps", type=int, default=2000, help="coarse steps")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--profile", default="default")
+    ap.add_argument("--robot", default="panda")
+    ap.add_argument("--out", required=True, help="JSON file for the result")
+    a = ap.parse_args(argv)
+    # detector.train uses every core it is told of; two runs side by side take one each
+    os.cpu_count = lambda: a.threads  # noqa: E731 - read by detector.train
+    from kpwork import detector as dt, keypoint_stage as ks, metrics as km, params
+    from kpwork.io import resolve
+
+    P = params.load("04_train_keypoints", profile=a.profile)
+    data = resolve(P.dataset_root) / a.robot
+    fills, uv, vis = ks.load_labelled(data, ks.image_dir(data, resolve(P.inpainted_root),
+                                                         a.robot, "learned", "train"),
+                                      "train", P.max_train_images)
+    clean, uv_c, _ = ks.load_labelled(data, data / "train" / "clean", "train", P.max_train_images)
+    if not np.array_equal(uv, uv_c):
+        raise SystemExit("the fills and the clean renders carry different labels")
+    masks = ks.load_masks(data, "train", P.max_train_images)
+    psnr_fill = mask_psnr(fills, clean, masks)
+    imgs = blend(fills, clean, a.alpha)
+    del fills, clean
+    val = ks.load_labelled(data, data / "val" / "clean", "val", P.max_val_images)
+    cfg = dt.DetectorConfig(n_keypoints=uv.shape[1], image_hw=imgs.shape[1:3],
+                            coarse_scale=P.coarse_scale, coarse_width=P.coarse_width,
+                            refine_width=P.refine_width, crop_px=P.crop_px, hole=True,
+                            hole_radius_px=tuple(ks.footprint_radius(data)),
+                            hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
+                            refine_scale=P.refine_scale, refine_head=P.refine_head)
+    tcfg = dt.TrainConfig(coarse_steps=a.steps, refine_steps=1, wide_steps=0,
+                          batch_coarse=P.batch_coarse, batch_refine=P.batch_refine, lr=P.lr,
+                          coord_weight=P.coord_weight, seed=P.seed, val_every=a.steps,
+                          fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
+                          fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
+    t0 = time.perf_counter()
+    det, _ = dt.train(imgs, uv, vis, *val, cfg, tcfg, masks=masks, progress=False)
+    train_s = time.perf_counter() - t0
+    det = dt.apply_passes(det, "coarse_only")
+    t_imgs, t_uv, t_vis, *_ = ks.load_truth(data, "test")
+    err = km.pixel_errors(det.predict_all(t_imgs), t_uv, t_vis)
+    res = {"alpha": a.alpha, "coarse_steps": a.steps, "threads": a.threads,
+           "profile": a.profile, "robot": a.robot, "train_s": train_s,
+           "fill_mask_psnr_db_train": psnr_fill,
+           "blend_mask_psnr_db_train": psnr_fill - 20 * np.log10(a.alpha) if a.alpha > 0
+           else float("inf"),
+           **km.error_summary(err),
+           "err_mean_px_per_keypoint": np.nanmean(err, axis=0).tolist()}
+    Path(a.out).write_text(json.dumps(res, indent=1))
+    print(json.dumps(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
