@@ -26,13 +26,16 @@ def blend(fill: np.ndarray, clean: np.ndarray, alpha: float) -> np.ndarray:
     """clean + alpha (fill - clean), rounded to uint8 (alpha in [0, 1])."""
     if not 0.0 <= alpha <= 1.0:
         raise ValueError(f"alpha must be in [0, 1], got {alpha!r}")
-    out = clean.astype(np.float32) + alpha * (fill.astype(np.float32) - clean.astype(np.float32))
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+    out = np.empty_like(fill)
+    for i in np.ndindex(fill.shape[:-3]):  # one image at a time: float copies of a whole
+        c = clean[i].astype(np.float32)    # training set do not fit in memory
+        out[i] = np.clip(np.rint(c + alpha * (fill[i].astype(np.float32) - c)), 0, 255)
+    return out
 
 
 def mask_psnr(a: np.ndarray, b: np.ndarray, masks: np.ndarray) -> float:
     """PSNR (8-bit) over every masked pixel of the stacks a and b."""
-    d = a.astype(np.float64)[masks] - b.astype(np.float64)[masks]
+    d = a[masks].astype(np.float64) - b[masks].astype(np.float64)
     return float(10 * np.log10(255.0 ** 2 / np.mean(d ** 2)))
 
 
@@ -47,7 +50,10 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     # detector.train uses every core it is told of; two runs side by side take one each
     os.cpu_count = lambda: a.threads  # noqa: E731 - read by detector.train
-    from kpwork import detector as dt, keypoint_stage as ks, metrics as km, params
+    from kpwork import detector as dt
+    from kpwork import keypoint_stage as ks
+    from kpwork import metrics as km
+    from kpwork import params
     from kpwork.io import resolve
 
     P = params.load("04_train_keypoints", profile=a.profile)
