@@ -27,7 +27,22 @@ def test_blend_ends_and_psnr_shift():
     assert gain == pytest.approx(20 * np.log10(2), abs=0.05)
 
 
+def test_bands_add_up_to_the_residual():
+    rng = np.random.default_rng(1)
+    clean = rng.integers(60, 190, (30, 40, 3)).astype(np.uint8)
+    fill = np.clip(clean.astype(int) + rng.integers(-50, 51, clean.shape), 0, 255).astype(np.uint8)
+    low, high = ff.blend(fill, clean, 1.0, "low", 2.0), ff.blend(fill, clean, 1.0, "high", 2.0)
+    total = low.astype(int) + high.astype(int) - clean.astype(int)
+    assert np.abs(total - fill.astype(int)).max() <= 1  # two roundings
+    # the low band is smooth: its residual varies less from pixel to pixel than the fill's
+    assert np.abs(np.diff(low.astype(int) - clean, axis=1)).mean() < \
+        0.3 * np.abs(np.diff(fill.astype(int) - clean, axis=1)).mean()
+    assert ff.mask_psnr(clean, clean, np.ones(clean.shape[:2], bool)) == float("inf")
+
+
 def test_blend_rejects_alpha_outside_unit_interval():
     img = np.zeros((4, 4, 3), np.uint8)
     with pytest.raises(ValueError, match="1.5"):
         ff.blend(img, img, 1.5)
+    with pytest.raises(ValueError, match="mid"):
+        ff.blend(img, img, 0.5, "mid")

@@ -19,24 +19,35 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 
-def blend(fill: np.ndarray, clean: np.ndarray, alpha: float) -> np.ndarray:
-    """clean + alpha (fill - clean), rounded to uint8 (alpha in [0, 1])."""
+def blend(fill: np.ndarray, clean: np.ndarray, alpha: float, band: str = "all",
+          sigma_px: float = 4.0) -> np.ndarray:
+    """clean + alpha R, rounded to uint8 (alpha in [0, 1]), where R is the residual
+    fill - clean (``band`` "all"), its Gaussian low-pass of ``sigma_px`` ("low", which
+    spreads a little past the masks) or what that low-pass leaves ("high")."""
     if not 0.0 <= alpha <= 1.0:
         raise ValueError(f"alpha must be in [0, 1], got {alpha!r}")
+    if band not in ("all", "low", "high"):
+        raise ValueError(f"band must be all, low or high, got {band!r}")
     out = np.empty_like(fill)
     for i in np.ndindex(fill.shape[:-3]):  # one image at a time: float copies of a whole
         c = clean[i].astype(np.float32)    # training set do not fit in memory
-        out[i] = np.clip(np.rint(c + alpha * (fill[i].astype(np.float32) - c)), 0, 255)
+        r = fill[i].astype(np.float32) - c
+        if band != "all":
+            low = cv2.GaussianBlur(r, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT)
+            r = low if band == "low" else r - low
+        out[i] = np.clip(np.rint(c + alpha * r), 0, 255)
     return out
 
 
 def mask_psnr(a: np.ndarray, b: np.ndarray, masks: np.ndarray) -> float:
     """PSNR (8-bit) over every masked pixel of the stacks a and b."""
     d = a[masks].astype(np.float64) - b[masks].astype(np.float64)
-    return float(10 * np.log10(255.0 ** 2 / np.mean(d ** 2)))
+    mse = float(np.mean(d ** 2))
+    return float("inf") if mse == 0 else float(10 * np.log10(255.0 ** 2 / mse))
 
 
 def main(argv=None) -> int:
@@ -44,6 +55,10 @@ def main(argv=None) -> int:
     ap.add_argument("--alpha", type=float, required=True)
     ap.add_argument("--steps", type=int, default=2000, help="coarse steps")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--band", default="all", choices=("all", "low", "high"),
+                    help="which part of the residual the images keep (see blend)")
+    ap.add_argument("--sigma", type=float, default=4.0, help="the band split, original px")
+    ap.add_argument("--seed", type=int, default=None, help="the training seed (params' seed)")
     ap.add_argument("--profile", default="default")
     ap.add_argument("--robot", default="panda")
     ap.add_argument("--out", required=True, help="JSON file for the result")
@@ -66,7 +81,8 @@ def main(argv=None) -> int:
         raise SystemExit("the fills and the clean renders carry different labels")
     masks = ks.load_masks(data, "train", P.max_train_images)
     psnr_fill = mask_psnr(fills, clean, masks)
-    imgs = blend(fills, clean, a.alpha)
+    imgs = blend(fills, clean, a.alpha, a.band, a.sigma)
+    psnr_blend = mask_psnr(imgs, clean, masks)
     del fills, clean
     val = ks.load_labelled(data, data / "val" / "clean", "val", P.max_val_images)
     cfg = dt.DetectorConfig(n_keypoints=uv.shape[1], image_hw=imgs.shape[1:3],
@@ -77,7 +93,8 @@ def main(argv=None) -> int:
                             refine_scale=P.refine_scale, refine_head=P.refine_head)
     tcfg = dt.TrainConfig(coarse_steps=a.steps, refine_steps=1, wide_steps=0,
                           batch_coarse=P.batch_coarse, batch_refine=P.batch_refine, lr=P.lr,
-                          coord_weight=P.coord_weight, seed=P.seed, val_every=a.steps,
+                          coord_weight=P.coord_weight, val_every=a.steps,
+                          seed=P.seed if a.seed is None else a.seed,
                           fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
                           fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
     t0 = time.perf_counter()
@@ -86,11 +103,10 @@ def main(argv=None) -> int:
     det = dt.apply_passes(det, "coarse_only")
     t_imgs, t_uv, t_vis, *_ = ks.load_truth(data, "test")
     err = km.pixel_errors(det.predict_all(t_imgs), t_uv, t_vis)
-    res = {"alpha": a.alpha, "coarse_steps": a.steps, "threads": a.threads,
+    res = {"alpha": a.alpha, "coarse_steps": a.steps, "threads": a.threads, "seed": tcfg.seed,
            "profile": a.profile, "robot": a.robot, "train_s": train_s,
            "fill_mask_psnr_db_train": psnr_fill,
-           "blend_mask_psnr_db_train": psnr_fill - 20 * np.log10(a.alpha) if a.alpha > 0
-           else float("inf"),
+           "band": a.band, "sigma_px": a.sigma, "blend_mask_psnr_db_train": psnr_blend,
            **km.error_summary(err),
            "err_mean_px_per_keypoint": np.nanmean(err, axis=0).tolist()}
     Path(a.out).write_text(json.dumps(res, indent=1))
