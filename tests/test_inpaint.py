@@ -248,3 +248,27 @@ def test_a_half_resolution_net_fills_inside_the_mask_only_and_trains(rng):
     assert out.shape == img.shape
     np.testing.assert_array_equal(out[~mask], img[~mask])
     assert (out[mask] != img[mask]).any()
+
+
+def test_gaussian_blur_agrees_with_opencv(rng):
+    img = rng.uniform(0, 1, (23, 31, 3)).astype(np.float32)
+    for sigma in (0.7, 2.0):
+        r = max(1, int(np.ceil(3 * sigma)))
+        want = cv2.GaussianBlur(img, (2 * r + 1, 2 * r + 1), sigma, borderType=cv2.BORDER_CONSTANT)
+        got = ip.gaussian_blur(torch.from_numpy(img).permute(2, 0, 1)[None], sigma)[0]
+        np.testing.assert_allclose(got.permute(1, 2, 0).numpy(), want, atol=1e-5)
+
+
+def test_low_pass_l1_sees_offsets_not_fine_noise(rng):
+    gt = torch.from_numpy(rng.uniform(0.2, 0.8, (1, 3, 64, 64)).astype(np.float32))
+    w = torch.zeros(1, 1, 64, 64)
+    w[..., 12:52, 12:52] = 1
+    assert float(ip.low_pass_l1(gt, gt, w, 2.0)) == 0.0
+    # a constant offset under a wide mask keeps most of its size through the low-pass ...
+    offset = float(ip.low_pass_l1(gt + 0.1, gt, w, 2.0))
+    assert 0.08 < offset <= 0.1 + 1e-6
+    # ... a checkerboard of the same amplitude almost none of it
+    check = torch.from_numpy(np.indices((64, 64)).sum(0) % 2 * 0.2 - 0.1).float()
+    assert float(ip.low_pass_l1(gt + check, gt, w, 2.0)) < 0.01
+    # nothing outside the mask counts
+    assert float(ip.low_pass_l1(gt + 0.1 * (1 - w), gt, w, 2.0)) == 0.0

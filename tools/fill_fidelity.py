@@ -58,6 +58,8 @@ def main(argv=None) -> int:
     ap.add_argument("--band", default="all", choices=("all", "low", "high"),
                     help="which part of the residual the images keep (see blend)")
     ap.add_argument("--sigma", type=float, default=4.0, help="the band split, original px")
+    ap.add_argument("--fills", default=None,
+                    help="folder of the training fills (default: notebook 03's learned fill)")
     ap.add_argument("--seed", type=int, default=None, help="the training seed (params' seed)")
     ap.add_argument("--profile", default="default")
     ap.add_argument("--robot", default="panda")
@@ -73,9 +75,9 @@ def main(argv=None) -> int:
 
     P = params.load("04_train_keypoints", profile=a.profile)
     data = resolve(P.dataset_root) / a.robot
-    fills, uv, vis = ks.load_labelled(data, ks.image_dir(data, resolve(P.inpainted_root),
-                                                         a.robot, "learned", "train"),
-                                      "train", P.max_train_images)
+    fill_dir = Path(a.fills) if a.fills else ks.image_dir(data, resolve(P.inpainted_root),
+                                                           a.robot, "learned", "train")
+    fills, uv, vis = ks.load_labelled(data, fill_dir, "train", P.max_train_images)
     clean, uv_c, _ = ks.load_labelled(data, data / "train" / "clean", "train", P.max_train_images)
     if not np.array_equal(uv, uv_c):
         raise SystemExit("the fills and the clean renders carry different labels")
@@ -104,6 +106,7 @@ def main(argv=None) -> int:
     t_imgs, t_uv, t_vis, *_ = ks.load_truth(data, "test")
     err = km.pixel_errors(det.predict_all(t_imgs), t_uv, t_vis)
     res = {"alpha": a.alpha, "coarse_steps": a.steps, "threads": a.threads, "seed": tcfg.seed,
+           "fills": str(fill_dir),
            "profile": a.profile, "robot": a.robot, "train_s": train_s,
            "fill_mask_psnr_db_train": psnr_fill,
            "band": a.band, "sigma_px": a.sigma, "blend_mask_psnr_db_train": psnr_blend,

@@ -508,6 +508,11 @@ class TrainConfig:
     time_budget_s: float = 1e9  # stop early when the wall clock runs out
     val_every: int = 250
     real_mask_frac: float = 0.0  # share of samples masked by their own marker mask, if given
+    # L1 of the fill's residual after a Gaussian low-pass of low_sigma_px (original pixels):
+    # the residual's low frequencies, at the scale of notebook 04's quarter-size input, cost
+    # a detector trained on the fills most (tools/fill_fidelity.py, README)
+    low_weight: float = 0.0
+    low_sigma_px: float = 4.0
 
 
 def _grad_l1(a: torch.Tensor, b: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
@@ -516,6 +521,26 @@ def _grad_l1(a: torch.Tensor, b: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
     wx, wy = w[..., :, 1:] * w[..., :, :-1], w[..., 1:, :] * w[..., :-1, :]
     return ((dxa - dxb).abs() * wx).sum() / wx.sum().clamp(min=1) / 3 + \
         ((dya - dyb).abs() * wy).sum() / wy.sum().clamp(min=1) / 3
+
+
+def gaussian_blur(x: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Separable Gaussian blur of (B, C, H, W), zero padding, kernel radius 3 sigma (plain
+    torch: kornia's twin would be one more dependency for four lines)."""
+    r = max(1, int(math.ceil(3 * sigma)))
+    t = torch.arange(-r, r + 1, dtype=x.dtype, device=x.device)
+    g = torch.exp(-0.5 * (t / sigma) ** 2)
+    g = g / g.sum()
+    c = x.shape[1]
+    x = F.conv2d(x, g.view(1, 1, 1, -1).repeat(c, 1, 1, 1), padding=(0, r), groups=c)
+    return F.conv2d(x, g.view(1, 1, -1, 1).repeat(c, 1, 1, 1), padding=(r, 0), groups=c)
+
+
+def low_pass_l1(pred: torch.Tensor, gt: torch.Tensor, w: torch.Tensor, sigma: float):
+    """Mean absolute low-pass residual of the composite fill (pred inside the mask w, gt
+    outside) per masked pixel and channel: the part of a fill's error a downscaling reader
+    sees."""
+    low = gaussian_blur((pred - gt) * w, sigma)
+    return low.abs().sum() / (w.sum() * 3).clamp(min=1)
 
 
 def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = NetConfig(),
@@ -582,6 +607,9 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
         pred = net(x)
         l1 = ((pred - gt).abs() * w).sum() / (w.sum() * 3).clamp(min=1)
         loss = l1 + cfg.grad_weight * _grad_l1(pred, gt, w)
+        if cfg.low_weight > 0:
+            sigma = cfg.low_sigma_px * net_cfg.scale  # in the net's pixels
+            loss = loss + cfg.low_weight * low_pass_l1(pred, gt, w, sigma)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
