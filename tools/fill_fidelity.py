@@ -44,7 +44,8 @@ def blend(fill: np.ndarray, clean: np.ndarray, alpha: float, band: str = "all",
 
 
 def mask_psnr(a: np.ndarray, b: np.ndarray, masks: np.ndarray) -> float:
-    """PSNR (8-bit) over every masked pixel of the stacks a and b."""
+    """PSNR (8-bit) over every masked pixel of the stacks a and b, pooled (notebook 03's
+    ``inpaint.region_metrics`` averages per image instead)."""
     d = a[masks].astype(np.float64) - b[masks].astype(np.float64)
     mse = float(np.mean(d ** 2))
     return float("inf") if mse == 0 else float(10 * np.log10(255.0 ** 2 / mse))
