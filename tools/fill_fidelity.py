@@ -5,6 +5,8 @@ profile). Each training image is ``clean + alpha * (fill - clean)``: alpha 1 is 
 learned fill, 0 the paired clean render (the oracle). The residual under the masks scales
 by alpha, so the fill's PSNR there rises by -20 log10(alpha) dB. This is a diagnostic, not a
 method: it uses the pairing, which a detector trained on inpainted images does not have.
+With ``--band low`` or ``high`` the images keep only the residual's Gaussian low-pass, or
+what it leaves (see :func:`blend`).
 Each run trains the coarse net alone (notebook 04's params otherwise, the step cap instead
 of the time budget) and scores it on the clean test renders.
 
@@ -36,7 +38,9 @@ def blend(fill: np.ndarray, clean: np.ndarray, alpha: float, band: str = "all",
     for i in np.ndindex(fill.shape[:-3]):  # one image at a time: float copies of a whole
         c = clean[i].astype(np.float32)    # training set do not fit in memory
         r = fill[i].astype(np.float32) - c
-        if band != "all":
+        if band != "all":  # inpaint.gaussian_blur is the training loss's twin (torch, zero
+            # padding, radius 3 sigma): R is 0 outside the masks, so the two differ only
+            # where a mask meets the image border and in OpenCV's 4-sigma tails
             low = cv2.GaussianBlur(r, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT)
             r = low if band == "low" else r - low
         out[i] = np.clip(np.rint(c + alpha * r), 0, 255)
