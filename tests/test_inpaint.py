@@ -62,6 +62,26 @@ def test_region_metrics_against_hand_computed_values():
     assert same["ssim_mask"] == pytest.approx(1.0)
 
 
+def test_region_metrics_at_quarter_size_see_the_low_band_only():
+    gt = np.full((40, 48, 3), 100, np.uint8)
+    mask = np.zeros((40, 48), np.uint8)
+    mask[8:24, 12:32] = 1  # whole 4 x 4 cells
+    checker = gt.copy()  # +-10 in alternate pixels: zero mean in every cell
+    yy, xx = np.mgrid[:40, :48]
+    checker[(mask > 0) & ((yy + xx) % 2 == 0)] = 110
+    checker[(mask > 0) & ((yy + xx) % 2 == 1)] = 90
+    m = ip.region_metrics(checker, gt, mask)
+    assert m["psnr_mask_db"] == pytest.approx(10 * np.log10(255 ** 2 / 100.0))
+    assert m["psnr_mask_small_db"] > 100  # the area downscale averages it away
+    offset = gt.copy()
+    offset[mask > 0] = 110  # a uniform error is the same at both sizes
+    m = ip.region_metrics(offset, gt, mask)
+    assert m["psnr_mask_small_db"] == pytest.approx(m["psnr_mask_db"], abs=1e-6)
+    tiny = np.zeros_like(mask)
+    tiny[5, 5] = 1  # no cell mostly masked
+    assert np.isnan(ip.region_metrics(offset, gt, tiny)["psnr_mask_small_db"])
+
+
 def test_crop_windows_cover_masks_at_the_border():
     mask = np.zeros((100, 150), bool)
     mask[0:12, 140:150] = True  # touches two borders

@@ -93,9 +93,12 @@ def inpaint(image: np.ndarray, mask: np.ndarray, method: str = "telea", model=No
 
 # ---------------------------------------------------------------------- quality metrics
 def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
-                   ring_px: int = 4) -> dict[str, float]:
+                   ring_px: int = 4, small_factor: int = 4) -> dict[str, float]:
     """PSNR (dB), SSIM and mean L1 (grey levels) of ``pred`` against ``gt`` inside the mask and
-    in a ring of ``ring_px`` just outside it (where seams show).
+    in a ring of ``ring_px`` just outside it (where seams show), and ``psnr_mask_small_db``:
+    the mask's PSNR after both images are area-downscaled by ``small_factor`` (the pixels
+    whose cell is mostly masked), which is what notebook 04's detector reads at its default
+    ``coarse_scale`` 0.25.
 
     SSIM is scikit-image's (Gaussian window, sigma 1.5), averaged over the region's pixels.
     """
@@ -119,6 +122,16 @@ def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
         out[f"psnr_{name}_db"] = 10 * math.log10(255.0 ** 2 / max(mse, 1e-10))
         out[f"ssim_{name}"] = float(ssim_map[region].mean())
         out[f"l1_{name}"] = float(np.abs(d[region]).mean())
+    f = int(small_factor)
+    H, W = (m.shape[0] // f) * f, (m.shape[1] // f) * f  # whole cells only
+    cell = (W // f, H // f)
+    small_m = cv2.resize(m[:H, :W].astype(np.float32), cell, interpolation=cv2.INTER_AREA) > 0.5
+    if not small_m.any():
+        out["psnr_mask_small_db"] = float("nan")
+    else:
+        ds = cv2.resize(d[:H, :W].astype(np.float32), cell, interpolation=cv2.INTER_AREA)
+        mse = float((ds[small_m].astype(np.float64) ** 2).mean())
+        out["psnr_mask_small_db"] = 10 * math.log10(255.0 ** 2 / max(mse, 1e-10))
     return out
 
 

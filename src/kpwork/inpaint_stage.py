@@ -246,9 +246,11 @@ def comparison_crops(src: str | Path, inpainted: dict[str, str | Path], split: s
 
 def summarize(scores, robots_col: str = "robot") -> dict[str, float]:
     """Notebook 03's quality metrics: per method, means over images (all robots pooled, and
-    per robot with a ``_<robot>`` suffix) of PSNR / SSIM / L1 in the mask and the ring."""
+    per robot with a ``_<robot>`` suffix) of PSNR / SSIM / L1 in the mask and the ring, and
+    of the mask's PSNR at quarter size (:func:`kpwork.inpaint.region_metrics`)."""
     out = {}
-    cols = ["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]
+    cols = ["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring",
+            "psnr_mask_small_db"]
     for method, g in scores.groupby("method"):
         for c in cols:
             out[f"{c}_{method}"] = float(g[c].mean())
