@@ -6,8 +6,8 @@ model_path: data/models/default/inpainter.pt
 methods: "telea, ns, learned"
 net_width: 16
 net_blocks: 4
-net_scale: 0.5  # the detector reads a quarter-size image; at 1/2 the 580 s buy 2.5x the steps (README)
-crop_px: 80
+net_scale: 0.25  # the detector reads a quarter-size image: fill what it sees (README, 2026-12-17: 0.747 px against 0.916 at 1/2)
+crop_px: 160  # 40 net pixels, as 80 were at 1/2: twice the context at the same cost per step
 train_steps: 20000  # a cap the 580 s budget reaches first: on 2026-12-17 this machine took 2000 steps in 112 s
 batch: 16
 lr: 0.002
