@@ -46,3 +46,27 @@ def test_blend_rejects_alpha_outside_unit_interval():
         ff.blend(img, img, 1.5)
     with pytest.raises(ValueError, match="mid"):
         ff.blend(img, img, 0.5, "mid")
+
+
+_spec2 = importlib.util.spec_from_file_location(
+    "inpaint_trial", Path(__file__).parents[1] / "tools" / "inpaint_trial.py")
+it = importlib.util.module_from_spec(_spec2)
+_spec2.loader.exec_module(it)
+
+
+def test_low_band_rms_splits_a_checkerboard_from_an_offset():
+    clean = np.full((48, 64, 3), 100, np.uint8)
+    mask = np.zeros((48, 64), bool)
+    mask[8:40, 16:48] = True
+    yy, xx = np.mgrid[:48, :64]
+    fill = clean.copy()
+    fill[mask] = 120  # a uniform offset of 20: all of it is low band, inside the mask
+    total, low, n = it.low_band_rms(fill, clean, mask)
+    assert n == 8 * 8 and total == pytest.approx(3 * n * 400.0)
+    assert 0.5 * total < low < total  # the blur spreads a little of it past the mask
+    cells = ((yy // 4 + xx // 4) % 2 == 0)  # a checkerboard of whole 4-pixel cells
+    fill = clean.copy()
+    fill[mask & cells], fill[mask & ~cells] = 120, 80
+    total, low, n = it.low_band_rms(fill, clean, mask)
+    assert total == pytest.approx(3 * n * 400.0)  # it survives the downscale...
+    assert low < 0.2 * total  # ...but not the low-pass
