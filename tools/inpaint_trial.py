@@ -27,14 +27,10 @@ def low_band_rms(fill: np.ndarray, clean: np.ndarray, mask: np.ndarray, factor: 
     ``sigma_px``; pixel count), both taken after the images are area-downscaled by ``factor``
     (notebook 04's input), over the downscaled pixels that are mostly masked. Sum over
     images and divide to pool them: RMS = sqrt(sum / (3 n))."""
-    h, w = (mask.shape[0] // factor) * factor, (mask.shape[1] // factor) * factor
-    size = (w // factor, h // factor)
+    from kpwork.inpaint import area_downscale
 
-    def small(a):
-        return cv2.resize(np.asarray(a[:h, :w], np.float32), size, interpolation=cv2.INTER_AREA)
-
-    m = small(np.asarray(mask) > 0) > 0.5
-    r = small(fill) - small(clean)
+    m = area_downscale(np.asarray(mask) > 0, factor) > 0.5
+    r = area_downscale(fill, factor) - area_downscale(clean, factor)
     low = cv2.GaussianBlur(r, (0, 0), sigma_px, borderType=cv2.BORDER_REFLECT)
     return float((r[m] ** 2).sum()), float((low[m] ** 2).sum()), int(m.sum())
 

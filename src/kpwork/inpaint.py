@@ -122,17 +122,23 @@ def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
         out[f"psnr_{name}_db"] = 10 * math.log10(255.0 ** 2 / max(mse, 1e-10))
         out[f"ssim_{name}"] = float(ssim_map[region].mean())
         out[f"l1_{name}"] = float(np.abs(d[region]).mean())
-    f = int(small_factor)
-    H, W = (m.shape[0] // f) * f, (m.shape[1] // f) * f  # whole cells only
-    cell = (W // f, H // f)
-    small_m = cv2.resize(m[:H, :W].astype(np.float32), cell, interpolation=cv2.INTER_AREA) > 0.5
+    small_m = area_downscale(m, small_factor) > 0.5  # the cells that are mostly masked
     if not small_m.any():
         out["psnr_mask_small_db"] = float("nan")
     else:
-        ds = cv2.resize(d[:H, :W].astype(np.float32), cell, interpolation=cv2.INTER_AREA)
+        ds = area_downscale(d, small_factor)
         mse = float((ds[small_m].astype(np.float64) ** 2).mean())
         out["psnr_mask_small_db"] = 10 * math.log10(255.0 ** 2 / max(mse, 1e-10))
     return out
+
+
+def area_downscale(a: np.ndarray, factor: int) -> np.ndarray:
+    """``a`` (H, W[, C]) as float32, averaged over ``factor`` x ``factor`` cells (OpenCV's
+    INTER_AREA), whole cells only (a remainder at the bottom or right is dropped)."""
+    f = int(factor)
+    h, w = (a.shape[0] // f) * f, (a.shape[1] // f) * f
+    return cv2.resize(np.asarray(a[:h, :w], np.float32), (w // f, h // f),
+                      interpolation=cv2.INTER_AREA)
 
 
 def fill_window(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray, erode_px: int = 2,
