@@ -292,3 +292,42 @@ def test_low_pass_l1_sees_offsets_not_fine_noise(rng):
     assert float(ip.low_pass_l1(gt + check, gt, w, 2.0)) < 0.01
     # nothing outside the mask counts
     assert float(ip.low_pass_l1(gt + 0.1 * (1 - w), gt, w, 2.0)) == 0.0
+
+
+def test_coverage_is_each_cells_masked_share_on_the_grown_mask(rng):
+    mask = rng.random((16, 24)) < 0.2
+    small, m, cov = ip.downscale_masked(np.zeros((16, 24, 3), np.uint8), mask, 0.25, coverage=True)
+    assert cov.shape == m.shape == (4, 6) and cov.dtype == np.float32
+    np.testing.assert_array_equal(cov > 0, m)  # nonzero exactly on the grown mask
+    assert cov.sum() * 16 == pytest.approx(mask.sum())  # the mask's area is kept
+    np.testing.assert_allclose(cov[1, 2], mask[4:8, 8:12].mean())
+
+
+def test_a_soft_mask_net_reads_where_inside_its_cells_the_mask_lies(rng):
+    """Two masks that grow to the same cells at quarter size differ only in their shares: a
+    soft-mask net fills them differently, a binary one the same."""
+    img = rng.integers(0, 255, (64, 64, 3)).astype(np.uint8)
+    a = np.zeros((64, 64), bool)
+    a[21:43, 21:43] = True  # cells 5..10 at quarter size
+    b = np.zeros((64, 64), bool)
+    b[23:41, 23:41] = True  # the same cells, less of the edge ones
+    fills = {}
+    for soft in (False, True):
+        torch.manual_seed(0)
+        cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, soft_mask=soft)
+        model = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
+        fills[soft] = [ip.inpaint(img, a, "learned", model)[b],
+                       ip.inpaint(img, b, "learned", model)[b]]
+    np.testing.assert_array_equal(*fills[False])
+    assert (fills[True][0] != fills[True][1]).any()
+
+
+def test_soft_mask_training_runs_on_real_masks(rng):
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, soft_mask=True)
+    P = rng.integers(0, 255, (12, 48, 48, 3)).astype(np.uint8)
+    pm = np.zeros((12, 48, 48), bool)
+    pm[:, 17:31, 18:29] = True
+    model, hist = ip.train(P[:8], P[8:], cfg, ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2,
+                                                             real_mask_frac=1.0),
+                           device="cpu", progress=False, patch_masks=pm[:8])
+    assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"]) and model.cfg.soft_mask

@@ -285,6 +285,12 @@ class NetConfig:
     # low frequencies right. At 1/2 a training step took 0.34 s against 0.84 s here (the
     # batches' loading and masks do not shrink with it).
     scale: float = 1.0
+    # below full scale, the mask channel carries each net pixel's masked share of its cell
+    # instead of 1: the binary grown mask puts the mask's centroid (the marker's centre, the
+    # keypoint) anywhere within about half a cell, and the fill paints the joint where the
+    # mask centres it (README, "The fill follows its mask"). False: the checkpoints before
+    # 2026-12-17's stop 28.
+    soft_mask: bool = False
 
     def __post_init__(self) -> None:
         if self.scale not in (1.0, 0.5, 0.25):
@@ -336,25 +342,33 @@ class InpaintNet(nn.Module):
         return torch.sigmoid(self.out(z))
 
 
-def downscale_masked(img: np.ndarray, mask: np.ndarray, scale: float):
+def downscale_masked(img: np.ndarray, mask: np.ndarray, scale: float, coverage: bool = False):
     """((h, w, 3) uint8, (h, w) bool) downscaled by ``scale`` (sides divisible by 1/scale):
     the image by area, the mask to every cell that any masked pixel touches, so that an
-    unmasked cell holds no masked pixel (no marker leaks into the net's context)."""
+    unmasked cell holds no masked pixel (no marker leaks into the net's context).
+    With ``coverage`` also returns each cell's masked share, (h * scale, w * scale) float32
+    (nonzero exactly where the grown mask is)."""
+    mask = np.asarray(mask, bool)
     if scale == 1.0:
-        return img, mask
+        return (img, mask, mask.astype(np.float32)) if coverage else (img, mask)
     h, w = mask.shape
     size = (int(round(w * scale)), int(round(h * scale)))
     small = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
     f = int(round(1 / scale))
-    m = np.asarray(mask, bool).reshape(h // f, f, w // f, f).any(axis=(1, 3))
+    cells = mask.reshape(h // f, f, w // f, f)
+    m = cells.any(axis=(1, 3))
+    if coverage:
+        return small, m, cells.mean(axis=(1, 3), dtype=np.float32)
     return small, m
 
 
-def _to_input(img: np.ndarray, m: np.ndarray) -> torch.Tensor:
-    """(N, h, w, 3) uint8 and (N, h, w) bool -> (N, 4, h, w) float: masked RGB - 0.5, mask."""
+def _to_input(img: np.ndarray, m: np.ndarray, cov: np.ndarray | None = None) -> torch.Tensor:
+    """(N, h, w, 3) uint8 and (N, h, w) bool -> (N, 4, h, w) float: masked RGB - 0.5, and the
+    mask, or ``cov`` (N, h, w), the masked share of each pixel, where given (NetConfig.soft_mask)."""
     x = torch.from_numpy(img).float().div_(255.0).permute(0, 3, 1, 2)  # (N, 3, h, w)
     mm = torch.from_numpy(m.astype(np.float32))[:, None]  # (N, 1, h, w)
-    return torch.cat([(x - 0.5) * (1 - mm), mm], dim=1)
+    ch = mm if cov is None else torch.from_numpy(np.asarray(cov, np.float32))[:, None]
+    return torch.cat([(x - 0.5) * (1 - mm), ch], dim=1)
 
 
 def crop_windows(mask: np.ndarray, min_crop_px: int, context_px: int = 24, multiple: int = 4):
@@ -423,8 +437,10 @@ class LearnedInpainter:
 
     def _window(self, image: np.ndarray, m: np.ndarray, win: tuple) -> np.ndarray:
         x, y, w, h = win
-        img, mm = downscale_masked(image[y:y + h, x:x + w], m[y:y + h, x:x + w], self.cfg.scale)
-        pred = self._infer(self.net, _to_input(img[None], mm[None]).to(self.device))
+        img, mm, cov = downscale_masked(image[y:y + h, x:x + w], m[y:y + h, x:x + w],
+                                        self.cfg.scale, coverage=True)
+        cov = cov[None] if self.cfg.soft_mask else None
+        pred = self._infer(self.net, _to_input(img[None], mm[None], cov).to(self.device))
         out = pred[0].permute(1, 2, 0).cpu().numpy() * 255  # (h * scale, w * scale, 3)
         if self.cfg.scale != 1.0:
             out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
@@ -591,13 +607,16 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
                                    f"(NetConfig.scale {net_cfg.scale})")
         blank = np.zeros(patches.shape[1:3], bool)
         if patch_masks is not None:
-            patches, patch_masks = map(np.stack, zip(*[
-                downscale_masked(p, pm, net_cfg.scale)
+            patches, patch_masks, patch_cov = map(np.stack, zip(*[
+                downscale_masked(p, pm, net_cfg.scale, coverage=True)
                 for p, pm in zip(patches, patch_masks, strict=True)]))
         else:
             patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0] for p in patches])
         val_patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0]
                                 for p in val_patches])
+    if patch_masks is not None and net_cfg.scale == 1.0:
+        patch_cov = patch_masks.astype(np.float32)
+    soft = net_cfg.soft_mask and patch_masks is not None and cfg.real_mask_frac > 0
     S, c = patches.shape[1], int(round(net_cfg.crop_px * net_cfg.scale))
     vrng = np.random.default_rng(cfg.seed + 1)
     o = (val_patches.shape[1] - c) // 2  # fixed centre crops and masks: a comparable curve
@@ -619,7 +638,14 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
             real[flip] = real[flip, :, ::-1]
             use = (rng.random(cfg.batch) < cfg.real_mask_frac) & real.any((1, 2))
             m[use] = real[use]
-        x = _to_input(img, m).to(dev)
+        cov = None
+        if soft:  # a random mask covers whole net pixels; a real one its cells' shares
+            cov = m.astype(np.float32)
+            rc = np.stack([patch_cov[i, y:y + c, x:x + c]
+                           for i, x, y in zip(idx, ox, oy, strict=True)])
+            rc[flip] = rc[flip, :, ::-1]
+            cov[use] = rc[use]
+        x = _to_input(img, m, cov).to(dev)
         gt = torch.from_numpy(img).float().div(255).permute(0, 3, 1, 2).to(dev)
         w = torch.from_numpy(m.astype(np.float32))[:, None].to(dev)
         net.train()
