@@ -286,10 +286,11 @@ class NetConfig:
     # batches' loading and masks do not shrink with it).
     scale: float = 1.0
     # below full scale, the mask channel carries each net pixel's masked share of its cell
-    # instead of 1: the binary grown mask puts the mask's centroid (the marker's centre, the
-    # keypoint) anywhere within about half a cell, and the fill paints the joint where the
-    # mask centres it (README, "The fill follows its mask"). False: the checkpoints before
-    # 2026-12-17's stop 28.
+    # instead of 1: the binary grown mask puts its centroid 0.48 px RMS from the marker's
+    # centre (the keypoint) at 1/4, and the fill paints the joint about half-way towards
+    # it (README, "The fill paints the joint where its mask is"). In one trial the
+    # detector trained on its fill erred as much as without it (0.801 against 0.807 px),
+    # so it is off by default; the checkpoints made before it load without it.
     soft_mask: bool = False
 
     def __post_init__(self) -> None:
