@@ -53,6 +53,8 @@ def main(argv=None) -> int:
     ap.add_argument("--shift", type=float, default=3.0, help="mask shift d (px), +d and -d")
     ap.add_argument("--rounds", type=int, default=3, help="test-time re-inpainting rounds")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--inpainter", default=None,
+                    help="another inpainter checkpoint (tools/inpaint_trial.py's model.pt)")
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     import torch
@@ -74,7 +76,7 @@ def main(argv=None) -> int:
     Q = quads(recs, vis)
     uv_det = np.array([[m["uv"] if m["detected"] else m["uv_true"] for m in r["markers"]]
                        for r in recs], float)
-    inp = ip.LearnedInpainter.load(resolve(P3.model_path))
+    inp = ip.LearnedInpainter.load(resolve(a.inpainter or P3.model_path))
 
     def refill(offsets: np.ndarray) -> np.ndarray:  # offsets (N, K, 2)
         return np.stack([ip.inpaint(img, moved_masks(img.shape[:2], Q[n], offsets[n], scale),
@@ -87,7 +89,8 @@ def main(argv=None) -> int:
     dx = np.zeros(uv.shape)
     dx[..., 0] = a.shift
     fills = {d: refill(zero + s * dx) for d, s in (("-", -1), ("0", 0), ("+", 1))}
-    out = {"profile": a.profile, "robot": a.robot, "images": len(imgs), "shift_px": a.shift}
+    out = {"profile": a.profile, "robot": a.robot, "images": len(imgs), "shift_px": a.shift,
+           "inpainter": str(a.inpainter or P3.model_path)}
     for cond in ("learned", "clean"):
         det = dt.apply_passes(dt.Detector.load(
             resolve(P4.model_dir) / f"detector_{a.robot}_{cond}.pt"), "coarse_only")
