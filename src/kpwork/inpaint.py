@@ -438,9 +438,9 @@ class LearnedInpainter:
 
     def _window(self, image: np.ndarray, m: np.ndarray, win: tuple) -> np.ndarray:
         x, y, w, h = win
-        img, mm, cov = downscale_masked(image[y:y + h, x:x + w], m[y:y + h, x:x + w],
-                                        self.cfg.scale, coverage=True)
-        cov = cov[None] if self.cfg.soft_mask else None
+        img, mm, *cov = downscale_masked(image[y:y + h, x:x + w], m[y:y + h, x:x + w],
+                                         self.cfg.scale, coverage=self.cfg.soft_mask)
+        cov = cov[0][None] if cov else None
         pred = self._infer(self.net, _to_input(img[None], mm[None], cov).to(self.device))
         out = pred[0].permute(1, 2, 0).cpu().numpy() * 255  # (h * scale, w * scale, 3)
         if self.cfg.scale != 1.0:
@@ -599,6 +599,7 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     rng = np.random.default_rng(cfg.seed)
     dev = knn.device(device)
     net = InpaintNet(net_cfg).to(dev)
+    soft = net_cfg.soft_mask and patch_masks is not None and cfg.real_mask_frac > 0
     opt, sched = knn.optimiser(net.parameters(), cfg.lr, cfg.steps, cfg.time_budget_s)
     if net_cfg.scale != 1.0:  # the net learns at its own resolution
         f = net_cfg.multiple // 4
@@ -608,16 +609,15 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
                                    f"(NetConfig.scale {net_cfg.scale})")
         blank = np.zeros(patches.shape[1:3], bool)
         if patch_masks is not None:
-            patches, patch_masks, patch_cov = map(np.stack, zip(*[
-                downscale_masked(p, pm, net_cfg.scale, coverage=True)
+            patches, patch_masks, *patch_cov = map(np.stack, zip(*[
+                downscale_masked(p, pm, net_cfg.scale, coverage=soft)
                 for p, pm in zip(patches, patch_masks, strict=True)]))
         else:
             patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0] for p in patches])
         val_patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0]
                                 for p in val_patches])
-    if patch_masks is not None and net_cfg.scale == 1.0:
-        patch_cov = patch_masks.astype(np.float32)
-    soft = net_cfg.soft_mask and patch_masks is not None and cfg.real_mask_frac > 0
+    if soft:
+        patch_cov = patch_cov[0] if net_cfg.scale != 1.0 else patch_masks.astype(np.float32)
     S, c = patches.shape[1], int(round(net_cfg.crop_px * net_cfg.scale))
     vrng = np.random.default_rng(cfg.seed + 1)
     o = (val_patches.shape[1] - c) // 2  # fixed centre crops and masks: a comparable curve
