@@ -629,23 +629,23 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     for step in bar:
         idx = rng.integers(0, len(patches), cfg.batch)
         ox, oy = rng.integers(0, S - c + 1, (2, cfg.batch))
-        img = np.stack([patches[i, y:y + c, x:x + c] for i, x, y in zip(idx, ox, oy, strict=True)])
         flip = rng.random(cfg.batch) < 0.5
-        img[flip] = img[flip, :, ::-1]
+
+        def crop(a: np.ndarray) -> np.ndarray:  # the batch's windows of a, flipped alike
+            out = np.stack([a[i, y:y + c, x:x + c] for i, x, y in zip(idx, ox, oy, strict=True)])
+            out[flip] = out[flip, :, ::-1]
+            return out
+
+        img = crop(patches)
         m = np.stack([random_mask(rng, c) for _ in range(cfg.batch)])
         if patch_masks is not None and cfg.real_mask_frac > 0:
-            real = np.stack([patch_masks[i, y:y + c, x:x + c]
-                             for i, x, y in zip(idx, ox, oy, strict=True)])
-            real[flip] = real[flip, :, ::-1]
+            real = crop(patch_masks)
             use = (rng.random(cfg.batch) < cfg.real_mask_frac) & real.any((1, 2))
             m[use] = real[use]
         cov = None
         if soft:  # a random mask covers whole net pixels; a real one its cells' shares
             cov = m.astype(np.float32)
-            rc = np.stack([patch_cov[i, y:y + c, x:x + c]
-                           for i, x, y in zip(idx, ox, oy, strict=True)])
-            rc[flip] = rc[flip, :, ::-1]
-            cov[use] = rc[use]
+            cov[use] = crop(patch_cov)[use]
         x = _to_input(img, m, cov).to(dev)
         gt = torch.from_numpy(img).float().div(255).permute(0, 3, 1, 2).to(dev)
         w = torch.from_numpy(m.astype(np.float32))[:, None].to(dev)
