@@ -65,14 +65,16 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(P.seed)
     size = net_cfg.crop_px + 16
     tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image,
-                              P.max_train_images, with_masks=True) for r in robots]
-    patches, patch_masks = np.concatenate([p for p, _ in tp]), np.concatenate([m for _, m in tp])
+                              P.max_train_images, with_masks=True, map_ids=net_cfg.marker_ids,
+                              map_scale=net_cfg.scale) for r in robots]
+    patches, patch_masks = np.concatenate([t[0] for t in tp]), np.concatenate([t[1] for t in tp])
+    patch_maps = np.concatenate([t[2] for t in tp]) if net_cfg.marker_ids else None
     del tp
     val = np.concatenate([st.training_patches(src[r], "val", size, rng, 0, 64) for r in robots])
     model, _ = ip.train(patches, val, net_cfg, tcfg, checkpoint=out / "model.pt",
-                        patch_masks=patch_masks, progress=False)
+                        patch_masks=patch_masks, patch_maps=patch_maps, progress=False)
     meta = {"steps_done": model.meta["steps_done"], "train_s": model.meta["train_s"]}
-    del patches, patch_masks, model
+    del patches, patch_masks, patch_maps, model
     fills = out / a.robot
     st.inpaint_dataset(src[a.robot], fills, "learned", out / "model.pt", P.telea_radius_px,
                        P.workers, True, progress=False, splits=["train", "test"])

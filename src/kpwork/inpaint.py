@@ -59,7 +59,7 @@ def check_inputs(image: np.ndarray, mask: np.ndarray, max_mask_frac: float = 0.5
 
 
 def inpaint(image: np.ndarray, mask: np.ndarray, method: str = "telea", model=None,
-            radius_px: float = 3.0) -> np.ndarray:
+            radius_px: float = 3.0, marker_map: np.ndarray | None = None) -> np.ndarray:
     """Fill the masked pixels of ``image``.
 
     Parameters
@@ -69,6 +69,8 @@ def inpaint(image: np.ndarray, mask: np.ndarray, method: str = "telea", model=No
     method : "telea" or "ns" (``cv2.inpaint``), or "learned" (needs ``model``, a
         :class:`LearnedInpainter`).
     radius_px : neighbourhood of the OpenCV methods.
+    marker_map : what the detected markers say (:func:`kpwork.markers.marker_map`), for a
+        learned model that reads it.
 
     Returns
     -------
@@ -83,7 +85,7 @@ def inpaint(image: np.ndarray, mask: np.ndarray, method: str = "telea", model=No
     elif method == "learned":
         if model is None:
             raise InpaintError("method 'learned' needs a trained model (LearnedInpainter)")
-        out = model.inpaint(image, m)
+        out = model.inpaint(image, m, marker_map)
     else:
         raise InpaintError(f"unknown inpainting method {method!r}; one of {METHODS}")
     out = out.copy()
@@ -292,13 +294,23 @@ class NetConfig:
     # detector trained on its fill erred as much as without it (0.801 against 0.807 px),
     # so it is off by default; the checkpoints made before it load without it.
     soft_mask: bool = False
+    # the marker ids whose detections the net reads beside the mask (markers.marker_map: each
+    # masked pixel's coordinates in its marker's plane and a one-hot of the id, 2 + len
+    # channels); empty: the mask alone, as the checkpoints made before it
+    marker_ids: tuple = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "marker_ids", tuple(int(i) for i in self.marker_ids))
         if self.scale not in (1.0, 0.5, 0.25):
             raise InpaintError(f"NetConfig.scale must be 1, 0.5 or 0.25, got {self.scale!r}")
         if self.crop_px * self.scale % 4:
             raise InpaintError(f"NetConfig.crop_px {self.crop_px} x scale {self.scale} must be a "
                                "multiple of 4 (the net halves it twice)")
+
+    @property
+    def map_channels(self) -> int:
+        """Channels of the marker map the net reads (0: none)."""
+        return 2 + len(self.marker_ids) if self.marker_ids else 0
 
     @property
     def multiple(self) -> int:
@@ -307,7 +319,8 @@ class NetConfig:
 
 
 class InpaintNet(nn.Module):
-    """Masked image (B, 4, H, W) in, RGB (B, 3, H, W) in [0, 1] out; H, W multiples of 4.
+    """Masked image (B, 4 + map_channels, H, W) in, RGB (B, 3, H, W) in [0, 1] out; H, W
+    multiples of 4.
 
     Encoder to 1/4 resolution, FFC residual blocks there, decoder with skip connections.
     Convolutions pad with zeros, not LaMa's reflection: the crops carry context around every
@@ -322,7 +335,7 @@ class InpaintNet(nn.Module):
             return nn.Sequential(nn.Conv2d(i, o, k, s, k // 2),
                                  nn.BatchNorm2d(o), nn.GELU())
 
-        self.e0 = conv(4, c, 5)  # (B, c, H, W)
+        self.e0 = conv(4 + cfg.map_channels, c, 5)  # (B, c, H, W)
         def down(i, o):
             return nn.Sequential(knn.down_conv(i, o, cfg.down_kernel),
                                  nn.BatchNorm2d(o), nn.GELU())
@@ -363,13 +376,29 @@ def downscale_masked(img: np.ndarray, mask: np.ndarray, scale: float, coverage: 
     return small, m
 
 
-def _to_input(img: np.ndarray, m: np.ndarray, cov: np.ndarray | None = None) -> torch.Tensor:
+def downscale_map(mmap: np.ndarray, scale: float) -> np.ndarray:
+    """(h, w, C) marker map (markers.marker_map) area-averaged to the net's resolution: in a
+    cell the plane coordinates average to about their value at its centre (the homography is
+    near affine over a few pixels)."""
+    if scale == 1.0:
+        return np.asarray(mmap, np.float32)
+    h, w = mmap.shape[:2]
+    f = int(round(1 / scale))
+    return np.asarray(mmap, np.float32).reshape(h // f, f, w // f, f, -1).mean(axis=(1, 3))
+
+
+def _to_input(img: np.ndarray, m: np.ndarray, cov: np.ndarray | None = None,
+              mmap: np.ndarray | None = None) -> torch.Tensor:
     """(N, h, w, 3) uint8 and (N, h, w) bool -> (N, 4, h, w) float: masked RGB - 0.5, and the
-    mask, or ``cov`` (N, h, w), the masked share of each pixel, where given (NetConfig.soft_mask)."""
+    mask, or ``cov`` (N, h, w), the masked share of each pixel, where given (NetConfig.soft_mask);
+    with ``mmap`` (N, h, w, C), the marker map, also its C channels inside the mask."""
     x = torch.from_numpy(img).float().div_(255.0).permute(0, 3, 1, 2)  # (N, 3, h, w)
     mm = torch.from_numpy(m.astype(np.float32))[:, None]  # (N, 1, h, w)
     ch = mm if cov is None else torch.from_numpy(np.asarray(cov, np.float32))[:, None]
-    return torch.cat([(x - 0.5) * (1 - mm), ch], dim=1)
+    parts = [(x - 0.5) * (1 - mm), ch]
+    if mmap is not None:
+        parts.append(torch.from_numpy(np.asarray(mmap, np.float32)).permute(0, 3, 1, 2) * mm)
+    return torch.cat(parts, dim=1)
 
 
 def crop_windows(mask: np.ndarray, min_crop_px: int, context_px: int = 24, multiple: int = 4):
@@ -436,35 +465,46 @@ class LearnedInpainter:
         self._pool: ThreadPoolExecutor | None = None
         self._pool_size = 0
 
-    def _window(self, image: np.ndarray, m: np.ndarray, win: tuple) -> np.ndarray:
+    def _window(self, image: np.ndarray, m: np.ndarray, win: tuple,
+                mmap: np.ndarray | None = None) -> np.ndarray:
         x, y, w, h = win
         img, mm, *cov = downscale_masked(image[y:y + h, x:x + w], m[y:y + h, x:x + w],
                                          self.cfg.scale, coverage=self.cfg.soft_mask)
         cov = cov[0][None] if cov else None
-        pred = self._infer(self.net, _to_input(img[None], mm[None], cov).to(self.device))
+        mw = None if mmap is None else downscale_map(mmap[y:y + h, x:x + w], self.cfg.scale)[None]
+        pred = self._infer(self.net, _to_input(img[None], mm[None], cov, mw).to(self.device))
         out = pred[0].permute(1, 2, 0).cpu().numpy() * 255  # (h * scale, w * scale, 3)
         if self.cfg.scale != 1.0:
             out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
         return out.round().clip(0, 255).astype(np.uint8)
 
     @torch.no_grad()
-    def inpaint(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """(H, W, 3) uint8 with the masked pixels predicted (use :func:`inpaint` for checks)."""
+    def inpaint(self, image: np.ndarray, mask: np.ndarray,
+                marker_map: np.ndarray | None = None) -> np.ndarray:
+        """(H, W, 3) uint8 with the masked pixels predicted (use :func:`inpaint` for checks).
+        A net that reads markers (``NetConfig.marker_ids``) needs ``marker_map``, (H, W, C)
+        from :func:`kpwork.markers.marker_map` with those ids."""
         m = np.asarray(mask) > 0
+        C = self.cfg.map_channels
+        if C and (marker_map is None or marker_map.shape != (*m.shape, C)):
+            got = None if marker_map is None else marker_map.shape
+            raise InpaintError(f"this inpainter reads a marker map of shape {(*m.shape, C)} "
+                               f"(ids {self.cfg.marker_ids}); got {got}")
+        mmap = marker_map if C else None
         out = image.copy()
         wins = crop_windows(m, self.cfg.crop_px, multiple=self.cfg.multiple)
         if not wins:
             return out
         workers = self.workers or torch.get_num_threads()
         if self.device.type != "cpu" or workers == 1 or len(wins) == 1:
-            preds = [self._window(image, m, w) for w in wins]
+            preds = [self._window(image, m, w, mmap) for w in wins]
         else:
             if self._pool is None or self._pool_size != workers:
                 self._pool = ThreadPoolExecutor(workers, thread_name_prefix="kpwork-inpaint")
                 self._pool_size = workers
             order = sorted(range(len(wins)), key=lambda i: -wins[i][2] * wins[i][3])
             with knn.threads(1):  # largest first, so that the threads end together
-                done = self._pool.map(lambda i: self._window(image, m, wins[i]), order)
+                done = self._pool.map(lambda i: self._window(image, m, wins[i], mmap), order)
                 by_idx = dict(zip(order, done, strict=True))
             preds = [by_idx[i] for i in range(len(wins))]
         for (x, y, w, h), p in zip(wins, preds, strict=True):
@@ -515,11 +555,13 @@ def random_mask(rng: np.random.Generator, size: int) -> np.ndarray:
 
 
 def extract_patches(images: list[np.ndarray], centres: list[np.ndarray], size: int,
-                    rng: np.random.Generator, jitter_px: float = 12.0, masks=None):
+                    rng: np.random.Generator, jitter_px: float = 12.0, masks=None,
+                    origins: bool = False):
     """(N, size, size, 3) uint8 crops of ``images`` around the given (K, 2) pixel centres,
     jittered, shifted inside the image where a centre is near the border. With ``masks`` (one
-    (H, W) array per image) also returns the same crops of the masks, (N, size, size) bool."""
-    out, mout = [], []
+    (H, W) array per image) also returns the same crops of the masks, (N, size, size) bool;
+    with ``origins`` also each crop's (image index, x0, y0)."""
+    out, mout, orig = [], [], []
     for n, (img, cs) in enumerate(zip(images, centres, strict=True)):
         H, W = img.shape[:2]
         for c in np.asarray(cs, float).reshape(-1, 2):
@@ -527,11 +569,12 @@ def extract_patches(images: list[np.ndarray], centres: list[np.ndarray], size: i
             x0 = int(np.clip(round(cx - size / 2), 0, W - size))
             y0 = int(np.clip(round(cy - size / 2), 0, H - size))
             out.append(img[y0:y0 + size, x0:x0 + size])
+            orig.append((n, x0, y0))
             if masks is not None:
                 mout.append(np.asarray(masks[n])[y0:y0 + size, x0:x0 + size] > 0)
-    if masks is None:
-        return np.stack(out)
-    return np.stack(out), np.stack(mout)
+    res = (np.stack(out),) if masks is None else (np.stack(out), np.stack(mout))
+    res += (orig,) if origins else ()
+    return res if len(res) > 1 else res[0]
 
 
 @dataclass(frozen=True)
@@ -581,7 +624,8 @@ def low_pass_l1(pred: torch.Tensor, gt: torch.Tensor, w: torch.Tensor, sigma: fl
 
 def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = NetConfig(),
           cfg: TrainConfig = TrainConfig(), device: str = "auto", progress: bool = True,
-          checkpoint: str | Path | None = None, patch_masks: np.ndarray | None = None):
+          checkpoint: str | Path | None = None, patch_masks: np.ndarray | None = None,
+          patch_maps: np.ndarray | None = None):
     """Train an :class:`InpaintNet` on marker-free patches with random masks.
 
     patches : (N, S, S, 3) uint8 with S >= crop; random crops, flips and masks are drawn per
@@ -590,6 +634,9 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     patch_masks : optional (N, S, S) bool, the inpainting mask a marker put on each patch's
         own configuration (empty where none): a share ``cfg.real_mask_frac`` of the samples
         that have one are masked by it - the shapes and places the inpainter is used on.
+    patch_maps : (N, s, s, C) float16 marker maps of the patches at the net's resolution
+        (s = S x scale, :func:`downscale_map`), needed when ``net_cfg.marker_ids`` is set; a
+        sample masked by its real mask reads its map, one with a random mask zeros.
     With ``net_cfg.scale`` below 1 the patches and masks are downscaled first
     (:func:`downscale_masked`), and the losses and L1 figures are at the net's resolution.
     Returns (LearnedInpainter, history list of dicts).
@@ -600,6 +647,14 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     dev = knn.device(device)
     net = InpaintNet(net_cfg).to(dev)
     soft = net_cfg.soft_mask and patch_masks is not None and cfg.real_mask_frac > 0
+    C = net_cfg.map_channels
+    if C:
+        s_net = int(round(patches.shape[1] * net_cfg.scale))
+        if patch_masks is None or patch_maps is None or \
+                patch_maps.shape != (len(patches), s_net, s_net, C):
+            got = None if patch_maps is None else patch_maps.shape
+            raise InpaintError(f"NetConfig.marker_ids {net_cfg.marker_ids} needs patch_masks and "
+                               f"patch_maps of shape {(len(patches), s_net, s_net, C)}; got {got}")
     opt, sched = knn.optimiser(net.parameters(), cfg.lr, cfg.steps, cfg.time_budget_s)
     if net_cfg.scale != 1.0:  # the net learns at its own resolution
         f = net_cfg.multiple // 4
@@ -642,11 +697,15 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
             real = crop(patch_masks)
             use = (rng.random(cfg.batch) < cfg.real_mask_frac) & real.any((1, 2))
             m[use] = real[use]
+        mb = None
+        if C:  # only a real mask comes with what its markers say
+            mb = crop(patch_maps).astype(np.float32)
+            mb[~(use if cfg.real_mask_frac > 0 else np.zeros(cfg.batch, bool))] = 0
         cov = None
         if soft:  # a random mask covers whole net pixels; a real one its cells' shares
             cov = m.astype(np.float32)
             cov[use] = crop(patch_cov)[use]
-        x = _to_input(img, m, cov).to(dev)
+        x = _to_input(img, m, cov, mb).to(dev)
         gt = torch.from_numpy(img).float().div(255).permute(0, 3, 1, 2).to(dev)
         w = torch.from_numpy(m.astype(np.float32))[:, None].to(dev)
         net.train()
@@ -700,5 +759,7 @@ def load_trained(path: str | Path, net_cfg: NetConfig, cfg: TrainConfig, n_patch
 @torch.no_grad()
 def _val_l1(net, img, m, dev) -> float:
     net.eval()
-    pred = net(_to_input(img, m).to(dev)).permute(0, 2, 3, 1).cpu().numpy() * 255
+    C = net.e0[0].in_channels - 4  # the validation crops' random masks carry no markers
+    mmap = np.zeros((*m.shape, C), np.float32) if C else None
+    pred = net(_to_input(img, m, mmap=mmap).to(dev)).permute(0, 2, 3, 1).cpu().numpy() * 255
     return float(np.abs(pred - img.astype(np.float32))[m].mean())

@@ -21,6 +21,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import inpaint as ip
+from . import markers as mk
 from .datasets import DatasetError, load_manifest, read_rgb
 from .io import atomic_write_bytes, atomic_write_text
 
@@ -32,13 +33,22 @@ def read_mask(path: Path) -> np.ndarray:
     return m
 
 
+def record_marker_map(rec: dict, shape_hw, ids, mask_scale: float) -> np.ndarray:
+    """:func:`kpwork.markers.marker_map` of a dataset record's detected markers, the ones its
+    inpainting mask was made from."""
+    return mk.marker_map(shape_hw, [(m["id"], m["corners_px"]) for m in rec["markers"]
+                                    if m["detected"]], ids, mask_scale)
+
+
 def training_patches(path: str | Path, split: str, size: int, rng: np.random.Generator,
                      random_per_image: int = 2, limit: int | None = None,
-                     with_masks: bool = False):
+                     with_masks: bool = False, map_ids=(), map_scale: float = 1.0):
     """(N, size, size, 3) uint8 patches of a split's *clean* images: one around each labelled
     marker (where the masks will be) and ``random_per_image`` around random robot pixels.
     With ``with_masks`` also the same crops of each image's own inpainting mask ((N, size,
-    size) bool; the clean render is the truth under it)."""
+    size) bool; the clean render is the truth under it). With ``map_ids`` (and
+    ``with_masks``) also the crops' marker maps (:func:`record_marker_map`) area-downscaled
+    by ``map_scale``: (N, s, s, 2 + len(map_ids)) float16."""
     path = Path(path)
     man = load_manifest(path)
     recs = man["images"][split][:limit]
@@ -55,7 +65,22 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
             pick = rng.integers(0, len(xs), random_per_image)
             c += [[float(xs[i]), float(ys[i])] for i in pick]
         centres.append(np.array(c, float).reshape(-1, 2))
-    return ip.extract_patches(imgs, centres, size, rng, masks=masks if with_masks else None)
+    if not map_ids:
+        return ip.extract_patches(imgs, centres, size, rng, masks=masks if with_masks else None)
+    if not with_masks:
+        raise DatasetError("training_patches: map_ids needs with_masks")
+    patches, pmasks, origins = ip.extract_patches(imgs, centres, size, rng, masks=masks,
+                                                  origins=True)
+    mask_scale = float(man["identity"]["config"]["mask_scale"])
+    maps, at = [], 0
+    for n, r in enumerate(recs):  # an image's full-size map at a time (12 MB each)
+        full = record_marker_map(r, imgs[n].shape[:2], map_ids, mask_scale)
+        while at < len(origins) and origins[at][0] == n:  # the crops come in image order
+            _, x, y = origins[at]
+            maps.append(ip.downscale_map(full[y:y + size, x:x + size], map_scale)
+                        .astype(np.float16))
+            at += 1
+    return patches, pmasks, np.stack(maps)
 
 
 def _file_sha(path: Path) -> str:
@@ -72,13 +97,22 @@ class _Job:
         self.src, self.out = Path(src), Path(out)
         self.method, self.radius = method, radius_px
         self.model = ip.LearnedInpainter.load(model_path, "cpu") if method == "learned" else None
+        self.recs, self.mask_scale = {}, None
+        if self.model is not None and self.model.cfg.map_channels:  # it reads the markers
+            man = load_manifest(self.src)
+            self.mask_scale = float(man["identity"]["config"]["mask_scale"])
+            self.recs = {(s, r["id"]): r for s, rs in man["images"].items() for r in rs}
 
     def run(self, split: str, idx: int) -> tuple[str, str, float]:
         n = f"{idx:06d}.png"
         img = read_rgb(self.src / split / "markers" / n)
         mask = read_mask(self.src / split / "mask" / n)
         t0 = time.perf_counter()
-        out = ip.inpaint(img, mask, self.method, self.model, self.radius)
+        mmap = None
+        if self.mask_scale is not None:
+            mmap = record_marker_map(self.recs[(split, idx)], mask.shape,
+                                     self.model.cfg.marker_ids, self.mask_scale)
+        out = ip.inpaint(img, mask, self.method, self.model, self.radius, marker_map=mmap)
         dt = time.perf_counter() - t0
         ok, buf = cv2.imencode(".png", cv2.cvtColor(out, cv2.COLOR_RGB2BGR),
                                [cv2.IMWRITE_PNG_COMPRESSION, 1])
@@ -266,14 +300,22 @@ def summarize(scores, robots_col: str = "robot") -> dict[str, float]:
 def speed(src: str | Path, split: str, method: str, model=None, n: int = 20,
           radius_px: float = 3.0) -> float:
     """Images per second of ``inpaint`` on ``n`` of a split's 640x480 marker images (reading
-    and writing excluded), after one warm-up call."""
+    and writing excluded; a model that reads the markers' map builds it inside the timing),
+    after one warm-up call."""
     src = Path(src)
     man = load_manifest(src)
     recs = man["images"][split][:n]
     data = [(read_rgb(src / split / "markers" / f"{r['id']:06d}.png"),
-             read_mask(src / split / "mask" / f"{r['id']:06d}.png")) for r in recs]
-    ip.inpaint(*data[0], method, model, radius_px)
+             read_mask(src / split / "mask" / f"{r['id']:06d}.png"), r) for r in recs]
+    ids = model.cfg.marker_ids if method == "learned" and model.cfg.map_channels else ()
+    scale = float(man["identity"]["config"]["mask_scale"])
+
+    def one(img, m, r):
+        mmap = record_marker_map(r, m.shape, ids, scale) if ids else None
+        ip.inpaint(img, m, method, model, radius_px, marker_map=mmap)
+
+    one(*data[0])
     t0 = time.perf_counter()
-    for img, m in data:
-        ip.inpaint(img, m, method, model, radius_px)
+    for d in data:
+        one(*d)
     return len(data) / (time.perf_counter() - t0)
