@@ -172,3 +172,25 @@ def test_inpainted_copy_is_reused_only_for_the_same_model_and_tiling(small, tmp_
     again = st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
                                overwrite=True, progress=False, splits=["eval"])
     assert again["identity"]["windows_version"] == ip.WINDOWS_VERSION
+
+
+def test_a_marker_reading_inpainter_gets_each_records_map(small, tmp_path):
+    from kpwork import inpaint as ip
+    from kpwork import inpaint_stage as st
+
+    src = small.path
+    ids = (0, 1, 2, 3)
+    # the training patches' maps sit on their masks' grown cells, and only there
+    p, pm, maps = st.training_patches(src, "train", 48, np.random.default_rng(0), 1,
+                                      with_masks=True, map_ids=ids, map_scale=0.25)
+    assert maps.shape == (len(p), 12, 12, 6) and maps.dtype == np.float16
+    grown = np.stack([ip.downscale_masked(a, b, 0.25)[1] for a, b in zip(p, pm)])
+    assert grown.any()
+    onehot = maps[..., 2:].astype(np.float32).sum(-1)
+    np.testing.assert_allclose(onehot[grown], 1, atol=1e-3)
+    cfg = ip.NetConfig(width=4, blocks=1, crop_px=32, scale=0.25, marker_ids=ids)
+    ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu").save(tmp_path / "m.pt")
+    man = st.inpaint_dataset(src, tmp_path / "learned", "learned", tmp_path / "m.pt",
+                             workers=1, progress=False, splits=["eval"])
+    assert any(k.startswith("eval/images/") for k in man["files"])
+    assert st.speed(src, "eval", "learned", ip.LearnedInpainter.load(tmp_path / "m.pt"), n=2) > 0

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from kpwork import inpaint as ip
+from kpwork import markers as mk
 
 
 @pytest.fixture
@@ -331,3 +332,41 @@ def test_soft_mask_training_runs_on_real_masks(rng):
                                                              real_mask_frac=1.0),
                            device="cpu", progress=False, patch_masks=pm[:8])
     assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"]) and model.cfg.soft_mask
+
+
+def test_a_net_that_reads_markers_needs_their_map_and_its_fill_depends_on_it(rng):
+    img = rng.integers(0, 255, (64, 64, 3)).astype(np.uint8)
+    mask = np.zeros((64, 64), bool)
+    mask[22:42, 20:40] = True
+    torch.manual_seed(0)
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, marker_ids=[0, 5])
+    assert cfg.marker_ids == (0, 5) and cfg.map_channels == 4  # a list from JSON is kept as a tuple
+    model = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
+    with pytest.raises(ip.InpaintError, match="marker map of shape"):
+        ip.inpaint(img, mask, "learned", model)
+    with pytest.raises(ip.InpaintError, match="marker map of shape"):
+        ip.inpaint(img, mask, "learned", model, marker_map=np.zeros((64, 64, 3), np.float32))
+    c = np.array([[24, 26], [36, 25], [37, 38], [23, 37]], float)
+    maps = [mk.marker_map((64, 64), [(i, c)], cfg.marker_ids) for i in (0, 5)]
+    a, b = (ip.inpaint(img, mask, "learned", model, marker_map=m) for m in maps)
+    np.testing.assert_array_equal(a[~mask], img[~mask])
+    assert (a[mask] != b[mask]).any()  # the id changes the fill
+    # the map outside the grown mask is never read
+    far = maps[0].copy()
+    far[:4] = 9.0
+    np.testing.assert_array_equal(ip.inpaint(img, mask, "learned", model, marker_map=far), a)
+
+
+def test_training_a_net_that_reads_markers_needs_and_takes_their_maps(rng):
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, marker_ids=[2])
+    P = rng.integers(0, 255, (12, 48, 48, 3)).astype(np.uint8)
+    pm = np.zeros((12, 48, 48), bool)
+    pm[:, 17:31, 18:29] = True
+    full = mk.marker_map((48, 48), [(2, [[20, 19], [28, 19], [28, 28], [20, 28]])], [2])
+    maps = np.repeat(ip.downscale_map(full, 0.25)[None], 8, 0).astype(np.float16)
+    tcfg = ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2, real_mask_frac=1.0)
+    with pytest.raises(ip.InpaintError, match="patch_maps of shape"):
+        ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False, patch_masks=pm[:8])
+    model, hist = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False,
+                           patch_masks=pm[:8], patch_maps=maps)
+    assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])

@@ -76,3 +76,30 @@ def test_detect_rejects_bad_images_and_finds_nothing_on_blank():
 def test_quad_side_includes_the_quiet_zone():
     assert mk.quad_side(0.06, border_cells=1) == pytest.approx(0.08)
     assert cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50).markerSize == 4
+
+
+def test_marker_map_gives_plane_coordinates_ids_and_nothing_beyond_its_reach():
+    c = np.array([[100, 100], [160, 108], [152, 170], [96, 160]], float)  # in perspective
+    M = mk.marker_map((300, 300), [(7, c)], ids=[3, 7], scale=1.5)
+    assert M.shape == (300, 300, 4) and M.dtype == np.float32
+    # the plane's points land where the homography of the corners puts them
+    Hm = cv2.getPerspectiveTransform(np.float32([[-1, -1], [1, -1], [1, 1], [-1, 1]]),
+                                     c.astype(np.float32))
+    for a, b in [(0, 0), (0.5, -0.25), (-0.9, 0.8), (1.2, 0)]:
+        p = Hm @ [a, b, 1]
+        x, y = np.round(p[:2] / p[2]).astype(int)  # the nearest pixel centre
+        q = np.linalg.inv(Hm) @ [x, y, 1]
+        np.testing.assert_allclose(M[y, x, :2], q[:2] / q[2] / 1.5, atol=1e-5)
+        np.testing.assert_array_equal(M[y, x, 2:], [0, 1])  # id 7 is the second
+    # it covers the mask, and stops at scale x reach
+    inside = np.abs(M).sum(-1) > 0
+    assert inside[mk.mask((300, 300), [c], 1.5) > 0].all()
+    assert not inside[mk.mask((300, 300), [c], 1.5 * 1.3) == 0].any()
+    # the polygon is scaled in the image, not in the plane: under perspective it reaches a
+    # little past 1.25 in the plane on the far side
+    assert 1.2 < np.abs(M[..., :2][inside]).max() < 1.25 * 1.1
+    # an id it does not encode keeps the coordinates and no one-hot; no markers, no map
+    M2 = mk.marker_map((300, 300), [(9, c)], ids=[3, 7])
+    np.testing.assert_array_equal(M2[..., :2], M[..., :2])
+    assert M2[..., 2:].sum() == 0
+    assert mk.marker_map((50, 50), [], ids=[1]).sum() == 0

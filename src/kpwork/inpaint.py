@@ -296,7 +296,9 @@ class NetConfig:
     soft_mask: bool = False
     # the marker ids whose detections the net reads beside the mask (markers.marker_map: each
     # masked pixel's coordinates in its marker's plane and a one-hot of the id, 2 + len
-    # channels); empty: the mask alone, as the checkpoints made before it
+    # channels); empty: the mask alone, as the checkpoints made before it. In one trial the
+    # detector trained on its fill erred as much as without it (0.804 against 0.776 px;
+    # README, "The markers' pose does not improve the fill"), so it is off by default.
     marker_ids: tuple = ()
 
     def __post_init__(self) -> None:

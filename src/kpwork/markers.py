@@ -152,7 +152,8 @@ def marker_map(shape_hw: tuple[int, int], markers, ids, scale: float = 1.5,
     The mask alone says only where the marker was. Its plane coordinates also give the
     sub-pixel centre (the keypoint), the marker's turn and the perspective of the surface it
     sits on, and its id which part that is: the rigid part under a marker looks the same in
-    its frame whatever the robot's pose (README, "The marker tells the fill what lies under it").
+    its frame whatever the robot's pose. In a trial the fill came no closer for it (README,
+    "The markers' pose does not improve the fill").
     A pixel two markers reach takes the later one's. Lens distortion is ignored (the mask
     is built without it too).
     """
