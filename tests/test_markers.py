@@ -91,13 +91,11 @@ def test_marker_map_gives_plane_coordinates_ids_and_nothing_beyond_its_reach():
         q = np.linalg.inv(Hm) @ [x, y, 1]
         np.testing.assert_allclose(M[y, x, :2], q[:2] / q[2] / 1.5, atol=1e-5)
         np.testing.assert_array_equal(M[y, x, 2:], [0, 1])  # id 7 is the second
-    # it covers the mask, and stops at scale x reach
+    # it covers the mask and stops grow_px (4) beyond it
     inside = np.abs(M).sum(-1) > 0
-    assert inside[mk.mask((300, 300), [c], 1.5) > 0].all()
-    assert not inside[mk.mask((300, 300), [c], 1.5 * 1.3) == 0].any()
-    # the polygon is scaled in the image, not in the plane: under perspective it reaches a
-    # little past 1.25 in the plane on the far side
-    assert 1.2 < np.abs(M[..., :2][inside]).max() < 1.25 * 1.1
+    m = mk.mask((300, 300), [c], 1.5)
+    assert inside[m > 0].all()
+    np.testing.assert_array_equal(inside, cv2.dilate(m, np.ones((9, 9), np.uint8)) > 0)
     # an id it does not encode keeps the coordinates and no one-hot; no markers, no map
     M2 = mk.marker_map((300, 300), [(9, c)], ids=[3, 7])
     np.testing.assert_array_equal(M2[..., :2], M[..., :2])

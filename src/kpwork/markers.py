@@ -140,15 +140,16 @@ def mask(shape_hw: tuple[int, int], corner_sets, scale: float = 1.5) -> np.ndarr
 
 
 def marker_map(shape_hw: tuple[int, int], markers, ids, scale: float = 1.5,
-               reach: float = 1.25) -> np.ndarray:
+               grow_px: int = 4) -> np.ndarray:
     """What each detected marker says about the surface under its inpainting mask.
 
     markers : iterable of (aruco_id, (4, 2) pixel corners) as detected; ids : the marker ids
-    the map encodes, in order. Returns (H, W, 2 + len(ids)) float32: at every pixel within
-    the marker's polygon scaled by ``scale * reach`` about its centre (the mask, and the cells
-    a coarser grid grows it by), the pixel's coordinates in the marker's plane (the homography
-    of its corners; the black square spans [-1, 1], x along corner 0 -> 1, y along 1 -> 2),
-    divided by ``scale``, and a one-hot of its id among ``ids``; zero elsewhere.
+    the map encodes, in order. Returns (H, W, 2 + len(ids)) float32: at every pixel of the
+    marker's polygon scaled by ``scale`` about its centre (its part of the mask) or within
+    ``grow_px`` pixels of it (the cells of a net at 1/4 that a masked pixel touches lie within
+    3), the pixel's coordinates in the marker's plane (the homography of its corners; the
+    black square spans [-1, 1], x along corner 0 -> 1, y along 1 -> 2), divided by
+    ``scale``, and a one-hot of its id among ``ids``; zero elsewhere.
     The mask alone says only where the marker was. Its plane coordinates also give the
     sub-pixel centre (the keypoint), the marker's turn and the perspective of the surface it
     sits on, and its id which part that is: the rigid part under a marker looks the same in
@@ -161,25 +162,17 @@ def marker_map(shape_hw: tuple[int, int], markers, ids, scale: float = 1.5,
     H, W = shape_hw
     out = np.zeros((H, W, 2 + len(ids)), np.float32)
     unit = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float32)
+    kernel = np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8)
     for mid, c in markers:
         c = np.asarray(c, dtype=float).reshape(4, 2)
-        ctr = diagonal_intersection(c)
-        poly = ctr + scale * reach * (c - ctr)
-        x0, y0 = np.floor(poly.min(0)).astype(int).clip(0, [W - 1, H - 1])
-        x1, y1 = np.ceil(poly.max(0)).astype(int).clip(0, [W - 1, H - 1])
-        if x1 < x0 or y1 < y0:
-            continue
-        reg = np.zeros((y1 - y0 + 1, x1 - x0 + 1), np.uint8)
-        cv2.fillPoly(reg, [np.round((poly - [x0, y0]) * 16).astype(np.int32)], 1,
-                     lineType=cv2.LINE_8, shift=4)
+        reg = cv2.dilate(mask((H, W), [c], scale), kernel) > 0
         ys, xs = np.nonzero(reg)
         if not len(xs):
             continue
         Hm = cv2.getPerspectiveTransform(c.astype(np.float32), unit)  # image -> marker plane
-        p = np.stack([xs + x0, ys + y0, np.ones(len(xs))], 1) @ Hm.T
-        ab = p[:, :2] / p[:, 2:3] / scale
-        out[ys + y0, xs + x0] = 0
-        out[ys + y0, xs + x0, :2] = ab
+        p = np.stack([xs, ys, np.ones(len(xs))], 1) @ Hm.T
+        out[ys, xs] = 0
+        out[ys, xs, :2] = p[:, :2] / p[:, 2:3] / scale
         if mid in ids:
-            out[ys + y0, xs + x0, 2 + ids.index(mid)] = 1
+            out[ys, xs, 2 + ids.index(mid)] = 1
     return out
