@@ -165,10 +165,19 @@ def marker_map(shape_hw: tuple[int, int], markers, ids, scale: float = 1.5,
     kernel = np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8)
     for mid, c in markers:
         c = np.asarray(c, dtype=float).reshape(4, 2)
-        reg = cv2.dilate(mask((H, W), [c], scale), kernel) > 0
-        ys, xs = np.nonzero(reg)
+        poly = diagonal_intersection(c) + scale * (c - diagonal_intersection(c))
+        x0, y0 = np.floor(poly.min(0)).astype(int) - grow_px - 1
+        x1, y1 = np.ceil(poly.max(0)).astype(int) + grow_px + 2
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, W), min(y1, H)
+        if x1 <= x0 or y1 <= y0:
+            continue
+        # the mask and its growth within the polygon's box (a whole-image pass per marker
+        # took three times as long)
+        reg = mask((y1 - y0, x1 - x0), [c - [x0, y0]], scale)
+        ys, xs = np.nonzero(cv2.dilate(reg, kernel) > 0)
         if not len(xs):
             continue
+        ys, xs = ys + y0, xs + x0
         Hm = cv2.getPerspectiveTransform(c.astype(np.float32), unit)  # image -> marker plane
         p = np.stack([xs, ys, np.ones(len(xs))], 1) @ Hm.T
         out[ys, xs] = 0
