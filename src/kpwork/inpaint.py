@@ -695,6 +695,7 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
 
         img = crop(patches)
         m = np.stack([random_mask(rng, c) for _ in range(cfg.batch)])
+        use = np.zeros(cfg.batch, bool)  # the samples masked by their own marker mask
         if patch_masks is not None and cfg.real_mask_frac > 0:
             real = crop(patch_masks)
             use = (rng.random(cfg.batch) < cfg.real_mask_frac) & real.any((1, 2))
@@ -702,7 +703,7 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
         mb = None
         if C:  # only a real mask comes with what its markers say
             mb = crop(patch_maps).astype(np.float32)
-            mb[~(use if cfg.real_mask_frac > 0 else np.zeros(cfg.batch, bool))] = 0
+            mb[~use] = 0
         cov = None
         if soft:  # a random mask covers whole net pixels; a real one its cells' shares
             cov = m.astype(np.float32)
@@ -724,11 +725,11 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
         rec = {"step": step, "loss": loss.item(), "l1_mask": l1.item() * 255,
                "elapsed_s": time.perf_counter() - t0}
         if (step + 1) % cfg.val_every == 0 or step == cfg.steps - 1:
-            rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev)
+            rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev, C)
             bar.set_postfix(val_l1=f"{rec['val_l1_mask']:.2f}")
         history.append(rec)
         if rec["elapsed_s"] > cfg.time_budget_s:
-            rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev)
+            rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev, C)
             break
     bar.close()
     meta = {"train": asdict(cfg), "lr_schedule": knn.SCHEDULE, "steps_done": len(history),
@@ -759,9 +760,8 @@ def load_trained(path: str | Path, net_cfg: NetConfig, cfg: TrainConfig, n_patch
 
 
 @torch.no_grad()
-def _val_l1(net, img, m, dev) -> float:
-    net.eval()
-    C = net.e0[0].in_channels - 4  # the validation crops' random masks carry no markers
-    mmap = np.zeros((*m.shape, C), np.float32) if C else None
+def _val_l1(net, img, m, dev, map_channels: int = 0) -> float:
+    net.eval()  # the validation crops' random masks carry no markers: a zero map
+    mmap = np.zeros((*m.shape, map_channels), np.float32) if map_channels else None
     pred = net(_to_input(img, m, mmap=mmap).to(dev)).permute(0, 2, 3, 1).cpu().numpy() * 255
     return float(np.abs(pred - img.astype(np.float32))[m].mean())
