@@ -33,6 +33,11 @@ def read_mask(path: Path) -> np.ndarray:
     return m
 
 
+def mask_scale(man: dict) -> float:
+    """The ``mask_scale`` a paired dataset's masks were made with (from its manifest)."""
+    return float(man["identity"]["config"]["mask_scale"])
+
+
 def record_marker_map(rec: dict, shape_hw, ids, mask_scale: float) -> np.ndarray:
     """:func:`kpwork.markers.marker_map` of a dataset record's detected markers, the ones its
     inpainting mask was made from."""
@@ -71,10 +76,10 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
         raise DatasetError("training_patches: map_ids needs with_masks")
     patches, pmasks, origins = ip.extract_patches(imgs, centres, size, rng, masks=masks,
                                                   origins=True)
-    mask_scale = float(man["identity"]["config"]["mask_scale"])
+    scale = mask_scale(man)
     maps, at = [], 0
     for n, r in enumerate(recs):  # an image's full-size map at a time (12 MB each)
-        full = record_marker_map(r, imgs[n].shape[:2], map_ids, mask_scale)
+        full = record_marker_map(r, imgs[n].shape[:2], map_ids, scale)
         while at < len(origins) and origins[at][0] == n:  # the crops come in image order
             _, x, y = origins[at]
             maps.append(ip.downscale_map(full[y:y + size, x:x + size], map_scale)
@@ -100,7 +105,7 @@ class _Job:
         self.recs, self.mask_scale = {}, None
         if self.model is not None and self.model.cfg.map_channels:  # it reads the markers
             man = load_manifest(self.src)
-            self.mask_scale = float(man["identity"]["config"]["mask_scale"])
+            self.mask_scale = mask_scale(man)
             self.recs = {(s, r["id"]): r for s, rs in man["images"].items() for r in rs}
 
     def run(self, split: str, idx: int) -> tuple[str, str, float]:
@@ -308,7 +313,7 @@ def speed(src: str | Path, split: str, method: str, model=None, n: int = 20,
     data = [(read_rgb(src / split / "markers" / f"{r['id']:06d}.png"),
              read_mask(src / split / "mask" / f"{r['id']:06d}.png"), r) for r in recs]
     ids = model.cfg.marker_ids if method == "learned" and model.cfg.map_channels else ()
-    scale = float(man["identity"]["config"]["mask_scale"])
+    scale = mask_scale(man) if ids else None
 
     def one(img, m, r):
         mmap = record_marker_map(r, m.shape, ids, scale) if ids else None

@@ -165,7 +165,8 @@ def marker_map(shape_hw: tuple[int, int], markers, ids, scale: float = 1.5,
     kernel = np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8)
     for mid, c in markers:
         c = np.asarray(c, dtype=float).reshape(4, 2)
-        poly = diagonal_intersection(c) + scale * (c - diagonal_intersection(c))
+        ctr = diagonal_intersection(c)
+        poly = ctr + scale * (c - ctr)
         x0, y0 = np.floor(poly.min(0)).astype(int) - grow_px - 1
         x1, y1 = np.ceil(poly.max(0)).astype(int) + grow_px + 2
         x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, W), min(y1, H)
