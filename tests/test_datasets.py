@@ -194,3 +194,40 @@ def test_a_marker_reading_inpainter_gets_each_records_map(small, tmp_path):
                              workers=1, progress=False, splits=["eval"])
     assert any(k.startswith("eval/images/") for k in man["files"])
     assert st.speed(src, "eval", "learned", ip.LearnedInpainter.load(tmp_path / "m.pt"), n=2) > 0
+
+
+def test_an_exemplar_reading_inpainter_gets_each_records_leave_one_out_fill(small, tmp_path):
+    from kpwork import inpaint as ip
+    from kpwork import inpaint_stage as st
+
+    src = small.path
+    bank = st.exemplar_bank(src)
+    man = ds.load_manifest(src)
+    assert len(bank) == sum(len(st.record_markers(r)) for r in man["images"]["train"])
+    cfg = ip.NetConfig(width=4, blocks=1, crop_px=32, scale=0.25, exemplar=True)
+    # a training image is filled from the other configurations, never its own clean render
+    r = man["images"]["train"][0]
+    n = f"{r['id']:06d}.png"
+    marked = ds.read_rgb(src / "train" / "markers" / n)
+    clean = ds.read_rgb(src / "train" / "clean" / n)
+    mask = st.read_mask(src / "train" / "mask" / n) > 0
+    full = st.record_map(cfg, r, "train", marked, mask, bank)
+    fill = np.rint((full[..., :3] + 0.5) * 255)
+    assert np.abs(fill[mask] - clean[mask]).mean() > 0.5
+    own = bank.fill(marked, mask, st.record_markers(r))  # its own render is in the bank
+    assert np.abs(own[mask].astype(float) - clean[mask]).mean() < \
+        np.abs(fill[mask] - clean[mask]).mean()
+    with pytest.raises(ds.DatasetError, match="exemplar bank"):
+        st.record_map(cfg, r, "train", marked, mask)
+    p, pm, maps = st.training_patches(src, "train", 48, np.random.default_rng(0), 1,
+                                      with_masks=True, map_scale=0.25, bank=bank)
+    assert maps.shape == (len(p), 12, 12, 4) and maps.dtype == np.float16
+    # 1 where an exemplar filled, 0 where the tiny training split holds no other
+    # configuration with that marker
+    pres = maps[..., 3].astype(np.float32)
+    assert (pres >= 0).all() and (pres <= 1).all() and (pres == 1).any()
+    ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu").save(tmp_path / "m.pt")
+    out = st.inpaint_dataset(src, tmp_path / "learned", "learned", tmp_path / "m.pt",
+                             workers=1, progress=False, splits=["eval"])
+    assert any(k.startswith("eval/images/") for k in out["files"])
+    assert st.speed(src, "eval", "learned", ip.LearnedInpainter.load(tmp_path / "m.pt"), n=2) > 0

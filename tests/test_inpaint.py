@@ -342,9 +342,9 @@ def test_a_net_that_reads_markers_needs_their_map_and_its_fill_depends_on_it(rng
     cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, marker_ids=[0, 5])
     assert cfg.marker_ids == (0, 5) and cfg.map_channels == 4  # a list from JSON is kept as a tuple
     model = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
-    with pytest.raises(ip.InpaintError, match="marker map of shape"):
+    with pytest.raises(ip.InpaintError, match="a map of shape"):
         ip.inpaint(img, mask, "learned", model)
-    with pytest.raises(ip.InpaintError, match="marker map of shape"):
+    with pytest.raises(ip.InpaintError, match="a map of shape"):
         ip.inpaint(img, mask, "learned", model, marker_map=np.zeros((64, 64, 3), np.float32))
     c = np.array([[24, 26], [36, 25], [37, 38], [23, 37]], float)
     maps = [mk.marker_map((64, 64), [(i, c)], cfg.marker_ids) for i in (0, 5)]
@@ -369,4 +369,38 @@ def test_training_a_net_that_reads_markers_needs_and_takes_their_maps(rng):
         ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False, patch_masks=pm[:8])
     model, hist = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False,
                            patch_masks=pm[:8], patch_maps=maps)
+    assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])
+
+
+def test_an_exemplar_reading_net_needs_its_map_and_its_fill_depends_on_it(rng):
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, exemplar=True)
+    assert cfg.map_channels == ip.EXEMPLAR_CHANNELS == 4
+    with pytest.raises(ip.InpaintError, match="two kinds of map"):
+        ip.NetConfig(exemplar=True, marker_ids=[1])
+    img = rng.integers(0, 255, (64, 64, 3)).astype(np.uint8)
+    mask = np.zeros((64, 64), bool)
+    mask[22:42, 20:40] = True
+    m = ip.exemplar_map(img)
+    assert m.shape == (64, 64, 4) and m.dtype == np.float32
+    np.testing.assert_allclose(m[..., :3], img / 255.0 - 0.5, atol=1e-6)
+    np.testing.assert_array_equal(m[..., 3], 1.0)
+    with pytest.raises(ip.InpaintError, match=r"\(H, W, 3\)"):
+        ip.exemplar_map(img[..., 0])
+    torch.manual_seed(0)
+    model = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
+    with pytest.raises(ip.InpaintError, match="a map of shape"):
+        ip.inpaint(img, mask, "learned", model)
+    other = img.copy()
+    other[mask] = 255 - other[mask]  # another exemplar under the mask
+    a = ip.inpaint(img, mask, "learned", model, marker_map=ip.exemplar_map(img))
+    b = ip.inpaint(img, mask, "learned", model, marker_map=ip.exemplar_map(other))
+    np.testing.assert_array_equal(a[~mask], img[~mask])
+    assert (a[mask] != b[mask]).any()
+    P = rng.integers(0, 255, (12, 48, 48, 3)).astype(np.uint8)
+    pm = np.zeros((12, 48, 48), bool)
+    pm[:, 17:31, 18:29] = True
+    maps = np.stack([ip.downscale_map(ip.exemplar_map(p), 0.25) for p in P[:8]]).astype(np.float16)
+    tcfg = ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2, real_mask_frac=1.0)
+    _, hist = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False, patch_masks=pm[:8],
+                       patch_maps=maps)
     assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])

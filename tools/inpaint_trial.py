@@ -66,9 +66,11 @@ def main(argv=None) -> int:
     size = net_cfg.crop_px + 16
     tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image,
                               P.max_train_images, with_masks=True, map_ids=net_cfg.marker_ids,
-                              map_scale=net_cfg.scale) for r in robots]
+                              map_scale=net_cfg.scale,
+                              bank=st.exemplar_bank(src[r]) if net_cfg.exemplar else None)
+          for r in robots]
     patches, patch_masks = np.concatenate([t[0] for t in tp]), np.concatenate([t[1] for t in tp])
-    patch_maps = np.concatenate([t[2] for t in tp]) if net_cfg.marker_ids else None
+    patch_maps = np.concatenate([t[2] for t in tp]) if net_cfg.map_channels else None
     del tp
     val = np.concatenate([st.training_patches(src[r], "val", size, rng, 0, 64) for r in robots])
     model, _ = ip.train(patches, val, net_cfg, tcfg, checkpoint=out / "model.pt",

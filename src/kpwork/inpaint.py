@@ -69,8 +69,9 @@ def inpaint(image: np.ndarray, mask: np.ndarray, method: str = "telea", model=No
     method : "telea" or "ns" (``cv2.inpaint``), or "learned" (needs ``model``, a
         :class:`LearnedInpainter`).
     radius_px : neighbourhood of the OpenCV methods.
-    marker_map : what the detected markers say (:func:`kpwork.markers.marker_map`), for a
-        learned model that reads it.
+    marker_map : what the detected markers say, for a learned model that reads it
+        (``NetConfig.map_channels``): :func:`kpwork.markers.marker_map` for ``marker_ids``,
+        :func:`exemplar_map` for ``exemplar``.
 
     Returns
     -------
@@ -205,6 +206,24 @@ def fill_offset(windows, iters: int = 20, tol_px: float = 1e-3,
 
 
 # ---------------------------------------------------------------------- the network
+EXEMPLAR_CHANNELS = 4  # an exemplar map's RGB - 0.5 and its presence (NetConfig.exemplar)
+
+
+def exemplar_map(fill: np.ndarray, covered: np.ndarray | None = None) -> np.ndarray:
+    """(H, W, 4) float32 map of an exemplar fill (:meth:`kpwork.exemplar.ExemplarBank.fill`,
+    (H, W, 3) uint8) for a net with ``NetConfig.exemplar``: RGB / 255 - 0.5 and 1, or 0
+    wherever ``covered`` (H, W) bool is False (a masked pixel no exemplar filled); the net
+    reads it inside the mask only."""
+    fill = np.asarray(fill)
+    if fill.ndim != 3 or fill.shape[2] != 3:
+        raise InpaintError(f"an exemplar fill is (H, W, 3), got {fill.shape}")
+    out = np.ones((*fill.shape[:2], EXEMPLAR_CHANNELS), np.float32)
+    out[..., :3] = fill.astype(np.float32) / 255.0 - 0.5
+    if covered is not None:
+        out[~np.asarray(covered, bool)] = 0.0
+    return out
+
+
 class FourierUnit(nn.Module):
     """Pointwise convolution in the frequency domain: every output pixel sees the whole crop."""
 
@@ -300,9 +319,18 @@ class NetConfig:
     # detector trained on its fill erred as much as without it (0.804 against 0.776 px;
     # README, "The markers' pose does not improve the fill"), so it is off by default.
     marker_ids: tuple = ()
+    # the net reads, beside the mask, an exemplar fill (kpwork.exemplar: the clean renders of
+    # the training configurations whose markers' surroundings look most alike, warped into
+    # place; inpaint_stage.exemplar_map) and learns to correct it: 4 channels, the exemplar's
+    # RGB - 0.5 and 1 inside the mask (0 where a sample has none). Off: the checkpoints
+    # made before it.
+    exemplar: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "marker_ids", tuple(int(i) for i in self.marker_ids))
+        if self.exemplar and self.marker_ids:
+            raise InpaintError("NetConfig: exemplar and marker_ids are two kinds of map; "
+                               f"set one (marker_ids {self.marker_ids})")
         if self.scale not in (1.0, 0.5, 0.25):
             raise InpaintError(f"NetConfig.scale must be 1, 0.5 or 0.25, got {self.scale!r}")
         if self.crop_px * self.scale % 4:
@@ -311,7 +339,10 @@ class NetConfig:
 
     @property
     def map_channels(self) -> int:
-        """Channels of the marker map the net reads (0: none)."""
+        """Channels of the map the net reads beside the mask (0: none): the marker map's
+        or the exemplar's."""
+        if self.exemplar:
+            return EXEMPLAR_CHANNELS
         return 2 + len(self.marker_ids) if self.marker_ids else 0
 
     @property
@@ -484,14 +515,15 @@ class LearnedInpainter:
     def inpaint(self, image: np.ndarray, mask: np.ndarray,
                 marker_map: np.ndarray | None = None) -> np.ndarray:
         """(H, W, 3) uint8 with the masked pixels predicted (use :func:`inpaint` for checks).
-        A net that reads markers (``NetConfig.marker_ids``) needs ``marker_map``, (H, W, C)
-        from :func:`kpwork.markers.marker_map` with those ids."""
+        A net that reads a map (``NetConfig.map_channels``) needs ``marker_map``, (H, W, C):
+        :func:`kpwork.markers.marker_map` with its ``marker_ids``, or :func:`exemplar_map`
+        for ``exemplar``."""
         m = np.asarray(mask) > 0
         C = self.cfg.map_channels
         if C and (marker_map is None or marker_map.shape != (*m.shape, C)):
             got = None if marker_map is None else marker_map.shape
-            raise InpaintError(f"this inpainter reads a marker map of shape {(*m.shape, C)} "
-                               f"(ids {self.cfg.marker_ids}); got {got}")
+            raise InpaintError(f"this inpainter reads a map of shape {(*m.shape, C)} (marker ids "
+                               f"{self.cfg.marker_ids}, exemplar {self.cfg.exemplar}); got {got}")
         mmap = marker_map if C else None
         out = image.copy()
         wins = crop_windows(m, self.cfg.crop_px, multiple=self.cfg.multiple)
@@ -636,9 +668,10 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     patch_masks : optional (N, S, S) bool, the inpainting mask a marker put on each patch's
         own configuration (empty where none): a share ``cfg.real_mask_frac`` of the samples
         that have one are masked by it - the shapes and places the inpainter is used on.
-    patch_maps : (N, s, s, C) float16 marker maps of the patches at the net's resolution
-        (s = S x scale, :func:`downscale_map`), needed when ``net_cfg.marker_ids`` is set; a
-        sample masked by its real mask reads its map, one with a random mask zeros.
+    patch_maps : (N, s, s, C) float16 maps of the patches at the net's resolution
+        (s = S x scale, :func:`downscale_map`), needed when the net reads one
+        (``net_cfg.marker_ids`` or ``exemplar``); a sample masked by its real mask reads its
+        map, one with a random mask zeros.
     With ``net_cfg.scale`` below 1 the patches and masks are downscaled first
     (:func:`downscale_masked`), and the losses and L1 figures are at the net's resolution.
     Returns (LearnedInpainter, history list of dicts).
@@ -655,8 +688,9 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
         if patch_masks is None or patch_maps is None or \
                 patch_maps.shape != (len(patches), s_net, s_net, C):
             got = None if patch_maps is None else patch_maps.shape
-            raise InpaintError(f"NetConfig.marker_ids {net_cfg.marker_ids} needs patch_masks and "
-                               f"patch_maps of shape {(len(patches), s_net, s_net, C)}; got {got}")
+            raise InpaintError(f"NetConfig.marker_ids {net_cfg.marker_ids} / exemplar "
+                               f"{net_cfg.exemplar} needs patch_masks and patch_maps of shape "
+                               f"{(len(patches), s_net, s_net, C)}; got {got}")
     opt, sched = knn.optimiser(net.parameters(), cfg.lr, cfg.steps, cfg.time_budget_s)
     if net_cfg.scale != 1.0:  # the net learns at its own resolution
         f = net_cfg.multiple // 4

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 from tqdm.auto import tqdm
 
+from . import exemplar as ex
 from . import inpaint as ip
 from . import markers as mk
 from .datasets import DatasetError, load_manifest, read_rgb
@@ -45,15 +46,56 @@ def record_marker_map(rec: dict, shape_hw, ids, mask_scale: float) -> np.ndarray
                                     if m["detected"]], ids, mask_scale)
 
 
+def record_markers(rec: dict) -> list:
+    """[(id, (4, 2) corners px)] of a dataset record's detected markers, the ones its
+    inpainting mask was made from."""
+    return [(m["id"], m["corners_px"]) for m in rec["markers"] if m["detected"]]
+
+
+def exemplar_bank(path: str | Path, split: str = "train", limit: int | None = None,
+                  **kw) -> ex.ExemplarBank:
+    """The :class:`kpwork.exemplar.ExemplarBank` of a paired dataset's split: its clean
+    renders with their detected markers, each keyed ``"<split>/<id>"`` (what
+    :func:`record_map` excludes when it fills an image of that split)."""
+    path = Path(path)
+    bank = ex.ExemplarBank(**kw)
+    for r in load_manifest(path)["images"][split][:limit]:
+        bank.add(read_rgb(path / split / "clean" / f"{r['id']:06d}.png"), record_markers(r),
+                 key=f"{split}/{r['id']}")
+    if not len(bank):
+        raise DatasetError(f"{path}: split {split!r} has no detected marker for an exemplar bank")
+    return bank
+
+
+def record_map(cfg: ip.NetConfig, rec: dict, split: str, image: np.ndarray, mask: np.ndarray,
+               bank: ex.ExemplarBank | None = None, mask_scale: float | None = None):
+    """The map a net that reads one needs (``cfg.map_channels``) for a record's marker image
+    ``image`` and mask, (H, W, C) float32, or None for a net that reads none: the exemplar
+    map of ``bank``'s fill (the record's own configuration excluded, so a training image is
+    filled leave-one-out), or the marker map at ``mask_scale``."""
+    if cfg.exemplar:
+        if bank is None:
+            raise DatasetError("an exemplar-reading inpainter needs its dataset's exemplar bank")
+        m = np.asarray(mask) > 0
+        fill, done = bank.fill(image, m, record_markers(rec), exclude=f"{split}/{rec['id']}",
+                               covered=True)
+        return ip.exemplar_map(fill, done | ~m)  # a masked pixel without an exemplar reads 0
+    if cfg.marker_ids:
+        return record_marker_map(rec, np.asarray(mask).shape, cfg.marker_ids, mask_scale)
+    return None
+
+
 def training_patches(path: str | Path, split: str, size: int, rng: np.random.Generator,
                      random_per_image: int = 2, limit: int | None = None,
-                     with_masks: bool = False, map_ids=(), map_scale: float = 1.0):
+                     with_masks: bool = False, map_ids=(), map_scale: float = 1.0,
+                     bank: ex.ExemplarBank | None = None):
     """(N, size, size, 3) uint8 patches of a split's *clean* images: one around each labelled
     marker (where the masks will be) and ``random_per_image`` around random robot pixels.
     With ``with_masks`` also the same crops of each image's own inpainting mask ((N, size,
     size) bool; the clean render is the truth under it). With ``map_ids`` (and
     ``with_masks``) also the crops' marker maps (:func:`record_marker_map`) area-downscaled
-    by ``map_scale``: (N, s, s, 2 + len(map_ids)) float16."""
+    by ``map_scale``: (N, s, s, 2 + len(map_ids)) float16; with ``bank`` instead, the
+    exemplar maps of the split's marker images (:func:`record_map`), (N, s, s, 4)."""
     path = Path(path)
     man = load_manifest(path)
     recs = man["images"][split][:limit]
@@ -70,16 +112,20 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
             pick = rng.integers(0, len(xs), random_per_image)
             c += [[float(xs[i]), float(ys[i])] for i in pick]
         centres.append(np.array(c, float).reshape(-1, 2))
-    if not map_ids:
+    if not map_ids and bank is None:
         return ip.extract_patches(imgs, centres, size, rng, masks=masks if with_masks else None)
     if not with_masks:
-        raise DatasetError("training_patches: map_ids needs with_masks")
+        raise DatasetError("training_patches: a map (map_ids or bank) needs with_masks")
     patches, pmasks, origins = ip.extract_patches(imgs, centres, size, rng, masks=masks,
                                                   origins=True)
     scale = mask_scale(man)
     maps, at = [], 0
     for n, r in enumerate(recs):  # an image's full-size map at a time (12 MB each)
-        full = record_marker_map(r, imgs[n].shape[:2], map_ids, scale)
+        if bank is not None:  # filled from the marker image, as inference will
+            marked = read_rgb(path / split / "markers" / f"{r['id']:06d}.png")
+            full = record_map(ip.NetConfig(exemplar=True), r, split, marked, masks[n], bank)
+        else:
+            full = record_marker_map(r, imgs[n].shape[:2], map_ids, scale)
         while at < len(origins) and origins[at][0] == n:  # the crops come in image order
             _, x, y = origins[at]
             maps.append(ip.downscale_map(full[y:y + size, x:x + size], map_scale)
@@ -102,11 +148,13 @@ class _Job:
         self.src, self.out = Path(src), Path(out)
         self.method, self.radius = method, radius_px
         self.model = ip.LearnedInpainter.load(model_path, "cpu") if method == "learned" else None
-        self.recs, self.mask_scale = {}, None
+        self.recs, self.mask_scale, self.bank = {}, None, None
         if self.model is not None and self.model.cfg.map_channels:  # it reads the markers
             man = load_manifest(self.src)
             self.mask_scale = mask_scale(man)
             self.recs = {(s, r["id"]): r for s, rs in man["images"].items() for r in rs}
+            if self.model.cfg.exemplar:
+                self.bank = exemplar_bank(self.src)
 
     def run(self, split: str, idx: int) -> tuple[str, str, float]:
         n = f"{idx:06d}.png"
@@ -115,8 +163,8 @@ class _Job:
         t0 = time.perf_counter()
         mmap = None
         if self.mask_scale is not None:
-            mmap = record_marker_map(self.recs[(split, idx)], mask.shape,
-                                     self.model.cfg.marker_ids, self.mask_scale)
+            mmap = record_map(self.model.cfg, self.recs[(split, idx)], split, img, mask,
+                              self.bank, self.mask_scale)
         out = ip.inpaint(img, mask, self.method, self.model, self.radius, marker_map=mmap)
         dt = time.perf_counter() - t0
         ok, buf = cv2.imencode(".png", cv2.cvtColor(out, cv2.COLOR_RGB2BGR),
@@ -312,11 +360,12 @@ def speed(src: str | Path, split: str, method: str, model=None, n: int = 20,
     recs = man["images"][split][:n]
     data = [(read_rgb(src / split / "markers" / f"{r['id']:06d}.png"),
              read_mask(src / split / "mask" / f"{r['id']:06d}.png"), r) for r in recs]
-    ids = model.cfg.marker_ids if method == "learned" and model.cfg.map_channels else ()
-    scale = mask_scale(man) if ids else None
+    reads = method == "learned" and model.cfg.map_channels
+    scale = mask_scale(man) if reads else None
+    bank = exemplar_bank(src) if reads and model.cfg.exemplar else None  # the model's memory
 
     def one(img, m, r):
-        mmap = record_marker_map(r, m.shape, ids, scale) if ids else None
+        mmap = record_map(model.cfg, r, split, img, m, bank, scale) if reads else None
         ip.inpaint(img, m, method, model, radius_px, marker_map=mmap)
 
     one(*data[0])
