@@ -395,7 +395,12 @@ def test_an_exemplar_reading_net_needs_its_map_and_its_fill_depends_on_it(rng):
     a = ip.inpaint(img, mask, "learned", model, marker_map=ip.exemplar_map(img))
     b = ip.inpaint(img, mask, "learned", model, marker_map=ip.exemplar_map(other))
     np.testing.assert_array_equal(a[~mask], img[~mask])
-    assert (a[mask] != b[mask]).any()
+    # its correction starts at zero: an untrained net returns the exemplar, at full size
+    assert np.abs(a.astype(int) - img)[mask].max() <= 1
+    assert np.abs(b.astype(int) - other)[mask].max() <= 1
+    # where no exemplar lies (presence 0) it fills on its own
+    c = ip.inpaint(img, mask, "learned", model, marker_map=ip.exemplar_map(img, ~mask))
+    assert np.abs(c.astype(int) - img)[mask].mean() > 10
     P = rng.integers(0, 255, (12, 48, 48, 3)).astype(np.uint8)
     pm = np.zeros((12, 48, 48), bool)
     pm[:, 17:31, 18:29] = True

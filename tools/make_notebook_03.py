@@ -46,11 +46,29 @@ takes the inpainting mask the markers put on that configuration (the clean rende
 truth under it; the test split's masks are never seen), the others, and every sample whose crop
 holds no marker mask, a random quadrilateral, stroke or box. A real rig would have marker-free images at other configurations, with the
 markers' masks on the same links."""))
-cells.append(code("""net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px, scale=P.net_scale)
+cells.append(md("""With `exemplar: true` the net also reads an *exemplar fill* beside the mask
+(`kpwork.exemplar`). A marker is a fiducial as well as an occluder: its detected corners fix
+the plane of the part it sits on, so in the marker's own frame that part looks about the same
+in every configuration. The exemplar bank keeps the training split's clean renders; for each
+marker of an image it compares the unmasked ring around the mask, in the marker's frame, with
+every training marker of the same id (after a per-channel gain and offset fitted in closed
+form), and pastes the mean of the four best, warped by the homography between the markers'
+corners. A training image never reads its own configuration's render (leave-one-out), so the
+net learns to correct the exemplar as it will have to on images whose renders the bank
+lacks. The bank and the training patches' exemplar maps are made before the training clock
+starts (`exemplar_s`)."""))
+cells.append(code("""import time
+net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px, scale=P.net_scale, exemplar=P.exemplar)
 size = P.crop_px + 16
-tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images, with_masks=True) for r in robots]
-patches, patch_masks = np.concatenate([p for p, _ in tp]), np.concatenate([m for _, m in tp])
-del tp
+t0 = time.perf_counter()
+banks = {r: st.exemplar_bank(src[r], "train", P.max_train_images) for r in robots} if P.exemplar else {}
+tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images, with_masks=True,
+                          map_scale=P.net_scale, bank=banks.get(r)) for r in robots]
+patches, patch_masks = np.concatenate([t[0] for t in tp]), np.concatenate([t[1] for t in tp])
+patch_maps = np.concatenate([t[2] for t in tp]) if P.exemplar else None
+exemplar_s = time.perf_counter() - t0 if P.exemplar else 0.0
+print({r: f"{len(b)} training markers" for r, b in banks.items()}, f"patches and maps in {exemplar_s:.0f} s")
+del tp, banks
 val_patches = np.concatenate([st.training_patches(src[r], "val", size, rng, 0, 64) for r in robots])
 show_masks = [ip.random_mask(rng, size) for _ in range(8)]
 shown = [np.where(m[..., None], 255, p).astype(np.uint8) for p, m in zip(patches[rng.integers(0, len(patches), 8)], show_masks)]
@@ -72,7 +90,8 @@ if P.reuse_model:  # re-measure a trained model: the checkpoint must match these
     history = model.meta.get("history", [])
     print(f"reusing {model_path} (trained with these params; not retrained; rate: {knn.trained_schedule(model.meta)})")
 else:
-    model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks)
+    model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks,
+                              patch_maps=patch_maps)
 hist = pd.DataFrame(history) if history else pd.DataFrame({"step": [], "l1_mask": []})
 print(f"{model.meta['steps_done']} steps in {model.meta['train_s']:.0f} s; checkpoint {model_path}")
 ax = report.line_plot(hist.assign(step=hist.step // 50 * 50), "step", ["l1_mask"], "step", "L1 in mask (grey levels)", "training loss (batch) and validation")
@@ -130,7 +149,7 @@ metrics.update({f"inpaint_images_per_s_{m}": v for m, v in ips.items()})
 for r, o in offsets.items():
     for m, (dx, dy) in o.items():
         metrics.update({f"fill_offset_x_px_{m}_{r}": dx, f"fill_offset_y_px_{m}_{r}": dy})
-metrics.update(train_s=model.meta["train_s"], train_steps_done=model.meta["steps_done"],
+metrics.update(train_s=model.meta["train_s"], train_steps_done=model.meta["steps_done"], exemplar_s=exemplar_s,
                n_train_patches=len(patches), n_scored_images=len(scores) // len(methods))
 doc = stage.finish(metrics)
 report.comparison_table(doc)"""))

@@ -16,7 +16,9 @@ budget are trained under each **condition** and tested on the same clean (never-
 renders against the *exact* projections of the 3D marker centres:
 
 * `markers`: the raw marker images (the detector may learn to find markers, not robot parts);
-* `telea`: OpenCV-inpainted; `learned`: inpainted by stage 03's network;
+* `telea`: OpenCV-inpainted; `learned`: inpainted by stage 03's network, which (with its
+  `exemplar: true`) corrects an exemplar fill taken from the *other* training configurations'
+  clean renders, matched in each marker's own frame (`kpwork.exemplar`);
 * `clean`: the paired clean renders, an oracle no real experiment has.
 
 The detector (`kpwork.detector`) is a two-stage network sized for a CPU and trained from

@@ -16,6 +16,7 @@ time_budget_s: 580.0
 reuse_model: false
 random_patches_per_image: 2
 real_mask_frac: 1.0  # 3000 steps (experiment script, 2026-12-17): Panda test fills 22.10 dB at 0.5, 23.53 at 1.0
+exemplar: true
 max_train_images: 3000
 telea_radius_px: 3.0
 ring_px: 4

@@ -16,6 +16,7 @@ time_budget_s: 60.0
 reuse_model: false
 random_patches_per_image: 2
 real_mask_frac: 1.0  # as the default profile
+exemplar: true  # as the default profile
 max_train_images: 6
 telea_radius_px: 3.0
 ring_px: 4

@@ -23,6 +23,9 @@ import cv2
 import numpy as np
 
 
+_MID = 128.0
+
+
 class ExemplarError(ValueError):
     """Bad input to the exemplar bank (no entries, bad shapes, bad parameters)."""
 
@@ -79,8 +82,8 @@ class ExemplarBank:
             return
         for e in self._entries.values():
             f = np.stack(e["frame"]).astype(np.float32)  # (n, S, S, 3)
-            e["X"] = np.ascontiguousarray(f.transpose(0, 3, 1, 2).reshape(len(f), 3, -1))
-            e["X2"] = e["X"] ** 2  # (n, 3, P)
+            # about mid-grey, so that the float32 sums of squares below keep their precision
+            e["X"] = np.ascontiguousarray(f.transpose(0, 3, 1, 2).reshape(len(f), 3, -1)) - _MID
             e["img_a"] = np.asarray(e["img"])
             e["corners_a"] = np.stack(e["corners"])
             e["key_a"] = np.array([self.keys[i] for i in e["img"]])
@@ -109,22 +112,23 @@ class ExemplarBank:
         q = self._to_frame(image, c).astype(np.float32)  # (S, S, 3)
         m = self._to_frame(np.asarray(mask, np.uint8) * 255, c, cv2.INTER_NEAREST) > 0
         ring = cv2.dilate(m.astype(np.uint8), np.ones((2 * self.ring + 1,) * 2, np.uint8)) > 0
-        r = (ring & ~m).ravel().astype(np.float32)  # (P,)
-        N = float(r.sum())
+        idx = np.flatnonzero(ring & ~m)  # the ring's pixels in the frame
+        N = float(len(idx))
         if N < 8:
             raise ExemplarError(f"marker {marker_id}: only {N:.0f} unmasked ring pixels to "
                                 "compare (the mask covers its surroundings)")
-        Y = q.reshape(-1, 3).T  # (3, P)
-        X, X2 = e["X"], e["X2"]
+        Y = q.reshape(-1, 3).T[:, idx] - _MID  # (3, R)
+        X = e["X"][:, :, idx]  # (n, 3, R)
         # closed-form least squares of Y ~ a X + b per entry and channel, over the ring
-        Sx, Sxx = X @ r, X2 @ r  # (n, 3)
-        Sxy = np.einsum("ncp,cp->nc", X, Y * r)
-        Sy, Syy = Y @ r, (Y ** 2) @ r  # (3,)
+        Sx, Sxx = X.sum(-1), np.einsum("ncr,ncr->nc", X, X)  # (n, 3)
+        Sxy = np.einsum("ncr,cr->nc", X, Y)
+        Sy, Syy = Y.sum(-1), (Y ** 2).sum(-1)  # (3,)
         var_x = np.maximum(Sxx - Sx ** 2 / N, 1e-3)
         a = np.clip((Sxy - Sx * Sy / N) / var_x, 0.5, 2.0)  # a flat ring fits any gain
         b = (Sy - a * Sx) / N
         sse = Syy - 2 * a * Sxy - 2 * b * Sy + a ** 2 * Sxx + 2 * a * b * Sx + N * b ** 2
         err = sse.sum(1) / (3 * N)
+        b = b + _MID * (1 - a)  # the offset of the images themselves, not of their shift
         if exclude is not None:
             err = np.where(e["key_a"] == exclude, np.inf, err)
         k = min(self.k, int(np.isfinite(err).sum()))

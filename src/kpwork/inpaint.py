@@ -379,6 +379,11 @@ class InpaintNet(nn.Module):
         self.d1 = conv(4 * c + 2 * c, 2 * c)  # after x2 upsampling, with skip e1
         self.d0 = conv(2 * c + c, c)  # after x2 upsampling, with skip e0
         self.out = nn.Conv2d(c, 3, 3, padding=1)
+        self.exemplar = cfg.exemplar
+        if cfg.exemplar:  # a correction of the exemplar, zero at the start: the net begins
+            self.delta = nn.Conv2d(c, 3, 3, padding=1)  # where the exemplar is
+            nn.init.zeros_(self.delta.weight)
+            nn.init.zeros_(self.delta.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         e0 = self.e0(x)
@@ -386,7 +391,13 @@ class InpaintNet(nn.Module):
         z = self.body(self.e2(e1))
         z = self.d1(torch.cat([F.interpolate(z, scale_factor=2, mode="bilinear"), e1], 1))
         z = self.d0(torch.cat([F.interpolate(z, scale_factor=2, mode="bilinear"), e0], 1))
-        return torch.sigmoid(self.out(z))
+        free = torch.sigmoid(self.out(z))
+        if not self.exemplar:
+            return free
+        # where an exemplar lies (its presence channel, 0 outside the mask) the output is the
+        # exemplar plus a learned correction, elsewhere the net's own fill
+        ex, pres = x[:, 4:7] + 0.5, x[:, 7:8]
+        return pres * (ex + self.delta(z)) + (1 - pres) * free
 
 
 def downscale_masked(img: np.ndarray, mask: np.ndarray, scale: float, coverage: bool = False):
@@ -507,7 +518,17 @@ class LearnedInpainter:
         mw = None if mmap is None else downscale_map(mmap[y:y + h, x:x + w], self.cfg.scale)[None]
         pred = self._infer(self.net, _to_input(img[None], mm[None], cov, mw).to(self.device))
         out = pred[0].permute(1, 2, 0).cpu().numpy() * 255  # (h * scale, w * scale, 3)
-        if self.cfg.scale != 1.0:
+        if self.cfg.scale != 1.0 and self.cfg.exemplar:
+            # the exemplar at full size plus the net's correction upscaled: the upscale would
+            # blur the detail the exemplar brings. Where no exemplar lies, the net's own fill.
+            ex_small = (mw[0, ..., :3] + 0.5) * 255
+            ex = (mmap[y:y + h, x:x + w, :3] + 0.5) * 255
+            pres = mmap[y:y + h, x:x + w, 3:4] > 0.5
+            corr = (out - ex_small) * mm[..., None]  # the net's correction, on its mask only
+            up = cv2.resize(np.concatenate([corr, out], -1), (w, h),
+                            interpolation=cv2.INTER_LINEAR)
+            out = np.where(pres, ex + up[..., :3], up[..., 3:])
+        elif self.cfg.scale != 1.0:
             out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
         return out.round().clip(0, 255).astype(np.uint8)
 

@@ -159,6 +159,7 @@
   reuse_model: {type: bool, doc: "load the checkpoint at model_path instead of training when it was trained with these params on as many patches (an error names what differs)"}
   random_patches_per_image: {type: int, min: 0, max: 20, doc: "training patches at random robot pixels, besides one per marker"}
   real_mask_frac: {type: float, min: 0.0, max: 1.0, doc: "share of training samples masked by their own configuration's marker mask (the rest: random masks)"}
+  exemplar: {type: bool, doc: "the net reads, beside the mask, an exemplar fill from the training split's clean renders (kpwork.exemplar; a training image's own render excluded) and learns to correct it"}
   max_train_images: {type: int, min: 1, doc: "clean training images read per robot"}
   telea_radius_px: {type: float, min: 1.0, max: 30.0, doc: "neighbourhood radius of cv2.inpaint"}
   ring_px: {type: int, min: 1, max: 32, doc: "width of the ring outside the mask where seams are scored"}
