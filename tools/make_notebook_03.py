@@ -139,7 +139,10 @@ cells.append(code("""for r in robots:
 cells.append(md("""## Speed
 
 Images per second at 640×480 (reading and writing excluded) on `bench_images` marker images,
-in this process with every core available to torch."""))
+in this process with every core available to torch. With `exemplar: true` the learned
+method's time includes the exemplar bank's search and paste for every marker; the bank itself
+is built (the training split's renders read and seen in their markers' frames) before the
+clock starts, as a model is loaded."""))
 cells.append(code("""torch.set_num_threads(max(1, os.cpu_count()))
 ips = {m: st.speed(src[robots[0]], P.eval_split, m, model if m == "learned" else None, P.bench_images, P.telea_radius_px) for m in methods}
 pd.Series(ips, name="images_per_s").round(1)"""))
