@@ -133,3 +133,23 @@ def test_bad_inputs():
     with pytest.raises(ex.ExemplarError, match="mask"):
         bank.fill(img, mask[:-1], [(3, c)])
     np.testing.assert_array_equal(bank.fill(img, np.zeros_like(mask), [(3, c)]), img)
+
+
+def test_threads_fill_exactly_as_one():
+    a, b = texture(7), texture(8)
+    bank1 = ex.ExemplarBank(k=2)
+    bank2 = ex.ExemplarBank(k=2, workers=2)
+    for ang in (-0.4, 0.0, 0.5):
+        img1, c1 = view(a, ang, centre=(40.0, 40.0), scale=0.6)
+        img2, c2 = view(b, ang, centre=(90.0, 88.0), scale=0.6)
+        img = np.where(np.arange(128)[None, :, None] < 64, img1, img2).astype(np.uint8)
+        for bank in (bank1, bank2):
+            bank.add(img, [(1, c1), (2, c2)])
+    q1, c1 = view(a, 0.2, centre=(40.0, 40.0), scale=0.6)
+    q2, c2 = view(b, 0.2, centre=(90.0, 88.0), scale=0.6)
+    q = np.where(np.arange(128)[None, :, None] < 64, q1, q2).astype(np.uint8)
+    mask = mk.mask(q.shape[:2], [c1, c2], 1.5) > 0
+    one, two = (bk.fill(q, mask, [(1, c1), (2, c2)], covered=True) for bk in (bank1, bank2))
+    np.testing.assert_array_equal(one[0], two[0])
+    np.testing.assert_array_equal(one[1], two[1])
+    assert one[1].sum() == mask.sum()

@@ -11,13 +11,15 @@ in that marker's frame, with every training marker of the same id (after a per-c
 and offset, fitted in closed form), and pastes the mean of the ``k`` best, warped by the
 homography between the two markers' corners and corrected by their gains.
 
-Written here: this is patch retrieval in a frame the markers define, with the ranking's
-sums as matrix products over the whole bank; no inpainting library does it. It is numpy and
-OpenCV's warps. A training image never reads its own configuration's render (``exclude``),
+Written here: this is patch retrieval in a frame the markers define, with the least-squares
+sums of every bank entry taken at once over the ring's pixels; no inpainting library does
+it. It is numpy and OpenCV's warps. A training image never reads its own configuration's render (``exclude``),
 so a fill of the training split is leave-one-out.
 """
 
 from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -37,9 +39,11 @@ class ExemplarBank:
         ``3.5 x side_px`` a side, centred on the marker.
     ring_px : width (ranking-frame pixels) of the unmasked ring compared around the mask.
     k : how many of the best-matching exemplars are averaged.
+    workers : threads that fill an image's markers at once (1 in the dataset workers, which
+        are processes of their own; every core where one process inpaints alone).
     """
 
-    def __init__(self, side_px: int = 8, ring_px: int = 4, k: int = 4) -> None:
+    def __init__(self, side_px: int = 8, ring_px: int = 4, k: int = 4, workers: int = 1) -> None:
         if side_px < 2 or ring_px < 1 or k < 1:
             raise ExemplarError(f"side_px {side_px}, ring_px {ring_px}, k {k}: side_px must be "
                                 ">= 2, ring_px and k >= 1")
@@ -51,6 +55,8 @@ class ExemplarBank:
         self.keys: list = []  # the configuration of each image (what ``exclude`` names)
         self._entries: dict[int, dict] = {}
         self._ready = False
+        self.workers = max(1, int(workers))
+        self._pool: ThreadPoolExecutor | None = None
 
     # ------------------------------------------------------------------ building
     def _to_frame(self, img: np.ndarray, corners: np.ndarray, flags=cv2.INTER_LINEAR):
@@ -82,8 +88,9 @@ class ExemplarBank:
             return
         for e in self._entries.values():
             f = np.stack(e["frame"]).astype(np.float32)  # (n, S, S, 3)
-            # about mid-grey, so that the float32 sums of squares below keep their precision
-            e["X"] = np.ascontiguousarray(f.transpose(0, 3, 1, 2).reshape(len(f), 3, -1)) - _MID
+            # (P, n, 3): a ring's pixels are whole rows, gathered as fast as memory copies them.
+            # About mid-grey, so that the float32 sums of squares below keep their precision.
+            e["XT"] = np.ascontiguousarray(f.reshape(len(f), -1, 3).transpose(1, 0, 2)) - _MID
             e["img_a"] = np.asarray(e["img"])
             e["corners_a"] = np.stack(e["corners"])
             e["key_a"] = np.array([self.keys[i] for i in e["img"]])
@@ -118,7 +125,7 @@ class ExemplarBank:
             raise ExemplarError(f"marker {marker_id}: only {N:.0f} unmasked ring pixels to "
                                 "compare (the mask covers its surroundings)")
         Y = q.reshape(-1, 3).T[:, idx] - _MID  # (3, R)
-        X = e["X"][:, :, idx]  # (n, 3, R)
+        X = np.ascontiguousarray(e["XT"][idx].transpose(1, 2, 0))  # (n, 3, R)
         # closed-form least squares of Y ~ a X + b per entry and channel, over the ring
         Sx, Sxx = X.sum(-1), np.einsum("ncr,ncr->nc", X, X)  # (n, 3)
         Sxy = np.einsum("ncr,cr->nc", X, Y)
@@ -158,15 +165,29 @@ class ExemplarBank:
         if ms and mask.any():
             self._finish()
             owner, yy, xx = _owners(mask, ms)
+            jobs = []
             for j, (mid, c) in enumerate(ms):
                 sel = owner == j
                 e = self._entries.get(mid)
                 if not sel.any() or e is None or \
                         (exclude is not None and (e["key_a"] != exclude).sum() == 0):
                     continue
+                jobs.append((mid, c, yy[sel], xx[sel]))
+
+            def one(job):
+                mid, c, py, px = job
                 best, a, b, _ = self.rank(image, mask, mid, c, exclude)
-                py, px = yy[sel], xx[sel]
-                out[py, px] = self._paste(e, best, a, b, c, py, px)
+                return self._paste(self._entries[mid], best, a, b, c, py, px)
+
+            if self.workers > 1 and len(jobs) > 1:  # numpy and OpenCV release the GIL
+                if self._pool is None:
+                    self._pool = ThreadPoolExecutor(self.workers,
+                                                    thread_name_prefix="kpwork-exemplar")
+                fills = list(self._pool.map(one, jobs))
+            else:
+                fills = [one(j) for j in jobs]
+            for (_, _, py, px), f in zip(jobs, fills, strict=True):
+                out[py, px] = f
                 done[py, px] = True
         return (out, done) if covered else out
 

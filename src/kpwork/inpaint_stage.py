@@ -12,6 +12,7 @@ import concurrent.futures as cf
 import hashlib
 import json
 import multiprocessing as mp
+import os
 import shutil
 import time
 from pathlib import Path
@@ -362,7 +363,8 @@ def speed(src: str | Path, split: str, method: str, model=None, n: int = 20,
              read_mask(src / split / "mask" / f"{r['id']:06d}.png"), r) for r in recs]
     reads = method == "learned" and model.cfg.map_channels
     scale = mask_scale(man) if reads else None
-    bank = exemplar_bank(src) if reads and model.cfg.exemplar else None  # the model's memory
+    bank = exemplar_bank(src, workers=os.cpu_count() or 1) if reads and model.cfg.exemplar \
+        else None  # the model's memory, built before the clock starts
 
     def one(img, m, r):
         mmap = record_map(model.cfg, r, split, img, m, bank, scale) if reads else None
