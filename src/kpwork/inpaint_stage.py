@@ -43,8 +43,7 @@ def mask_scale(man: dict) -> float:
 def record_marker_map(rec: dict, shape_hw, ids, mask_scale: float) -> np.ndarray:
     """:func:`kpwork.markers.marker_map` of a dataset record's detected markers, the ones its
     inpainting mask was made from."""
-    return mk.marker_map(shape_hw, [(m["id"], m["corners_px"]) for m in rec["markers"]
-                                    if m["detected"]], ids, mask_scale)
+    return mk.marker_map(shape_hw, record_markers(rec), ids, mask_scale)
 
 
 def record_markers(rec: dict) -> list:
@@ -68,6 +67,16 @@ def exemplar_bank(path: str | Path, split: str = "train", limit: int | None = No
     return bank
 
 
+def record_exemplar_map(bank: ex.ExemplarBank, rec: dict, split: str, image: np.ndarray,
+                        mask: np.ndarray) -> np.ndarray:
+    """:func:`kpwork.inpaint.exemplar_map` of ``bank``'s fill of a record's marker image,
+    the record's own configuration excluded (a training image is filled leave-one-out)."""
+    m = np.asarray(mask) > 0
+    fill, done = bank.fill(image, m, record_markers(rec), exclude=f"{split}/{rec['id']}",
+                           covered=True)
+    return ip.exemplar_map(fill, done | ~m)  # a masked pixel without an exemplar reads 0
+
+
 def record_map(cfg: ip.NetConfig, rec: dict, split: str, image: np.ndarray, mask: np.ndarray,
                bank: ex.ExemplarBank | None = None, mask_scale: float | None = None):
     """The map a net that reads one needs (``cfg.map_channels``) for a record's marker image
@@ -77,10 +86,7 @@ def record_map(cfg: ip.NetConfig, rec: dict, split: str, image: np.ndarray, mask
     if cfg.exemplar:
         if bank is None:
             raise DatasetError("an exemplar-reading inpainter needs its dataset's exemplar bank")
-        m = np.asarray(mask) > 0
-        fill, done = bank.fill(image, m, record_markers(rec), exclude=f"{split}/{rec['id']}",
-                               covered=True)
-        return ip.exemplar_map(fill, done | ~m)  # a masked pixel without an exemplar reads 0
+        return record_exemplar_map(bank, rec, split, image, mask)
     if cfg.marker_ids:
         return record_marker_map(rec, np.asarray(mask).shape, cfg.marker_ids, mask_scale)
     return None
@@ -96,7 +102,7 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
     size) bool; the clean render is the truth under it). With ``map_ids`` (and
     ``with_masks``) also the crops' marker maps (:func:`record_marker_map`) area-downscaled
     by ``map_scale``: (N, s, s, 2 + len(map_ids)) float16; with ``bank`` instead, the
-    exemplar maps of the split's marker images (:func:`record_map`), (N, s, s, 4)."""
+    exemplar maps of the split's marker images (:func:`record_exemplar_map`), (N, s, s, 4)."""
     path = Path(path)
     man = load_manifest(path)
     recs = man["images"][split][:limit]
@@ -124,7 +130,7 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
     for n, r in enumerate(recs):  # an image's full-size map at a time (12 MB each)
         if bank is not None:  # filled from the marker image, as inference will
             marked = read_rgb(path / split / "markers" / f"{r['id']:06d}.png")
-            full = record_map(ip.NetConfig(exemplar=True), r, split, marked, masks[n], bank)
+            full = record_exemplar_map(bank, r, split, marked, masks[n])
         else:
             full = record_marker_map(r, imgs[n].shape[:2], map_ids, scale)
         while at < len(origins) and origins[at][0] == n:  # the crops come in image order
