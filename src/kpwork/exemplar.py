@@ -26,6 +26,9 @@ import numpy as np
 
 
 _MID = 128.0
+# the bank's settings wherever the workbook builds one (inpaint_stage.exemplar_bank); an
+# inpainted dataset's identity names them, since they shape every exemplar a net reads
+SETTINGS = {"side_px": 8, "ring_px": 4, "k": 4}
 
 
 class ExemplarError(ValueError):
@@ -43,7 +46,8 @@ class ExemplarBank:
         are processes of their own; every core where one process inpaints alone).
     """
 
-    def __init__(self, side_px: int = 8, ring_px: int = 4, k: int = 4, workers: int = 1) -> None:
+    def __init__(self, side_px: int = SETTINGS["side_px"], ring_px: int = SETTINGS["ring_px"],
+                 k: int = SETTINGS["k"], workers: int = 1) -> None:
         if side_px < 2 or ring_px < 1 or k < 1:
             raise ExemplarError(f"side_px {side_px}, ring_px {ring_px}, k {k}: side_px must be "
                                 ">= 2, ring_px and k >= 1")

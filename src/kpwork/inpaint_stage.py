@@ -208,7 +208,8 @@ def inpaint_dataset(src: str | Path, out: str | Path, method: str,
     ident = {"source": str(src), "source_hash": sman["params_hash"], "method": method,
              "radius_px": radius_px, "splits": splits,
              "model_sha256": _file_sha(Path(model_path)) if method == "learned" else None,
-             "windows_version": ip.WINDOWS_VERSION if method == "learned" else None}
+             "windows_version": ip.WINDOWS_VERSION if method == "learned" else None,
+             "exemplar_bank": ex.SETTINGS if method == "learned" else None}
     if out.exists():
         old = json.loads((out / "manifest.json").read_text()) if (out / "manifest.json").exists() \
             else {}
@@ -233,8 +234,8 @@ def inpaint_dataset(src: str | Path, out: str | Path, method: str,
     else:
         chunks = [items[k:k + 16] for k in range(0, len(items), 16)]
         with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
-                                    initializer=_init, initargs=args) as ex:
-            for res in ex.map(_run, chunks):
+                                    initializer=_init, initargs=args) as pool:
+            for res in pool.map(_run, chunks):
                 results.extend(res)
                 bar.update(len(res))
     bar.close()
