@@ -61,7 +61,7 @@ cells.append(code("""import time
 net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px, scale=P.net_scale, exemplar=P.exemplar)
 size = P.crop_px + 16
 t0 = time.perf_counter()
-banks = {r: st.exemplar_bank(src[r], "train", P.max_train_images) for r in robots} if P.exemplar else {}
+banks = {r: st.exemplar_bank(src[r]) for r in robots} if P.exemplar else {}  # the whole split, as the fills read
 tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images, with_masks=True,
                           map_scale=P.net_scale, bank=banks.get(r)) for r in robots]
 patches, patch_masks = np.concatenate([t[0] for t in tp]), np.concatenate([t[1] for t in tp])

@@ -13,8 +13,8 @@ homography between the two markers' corners and corrected by their gains.
 
 Written here: this is patch retrieval in a frame the markers define, with the least-squares
 sums of every bank entry taken at once over the ring's pixels; no inpainting library does
-it. It is numpy and OpenCV's warps. A training image never reads its own configuration's render (``exclude``),
-so a fill of the training split is leave-one-out.
+it. It is numpy and OpenCV's warps. A training image never reads its own configuration's
+render (``exclude``), so a fill of the training split is leave-one-out.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
-
 
 _MID = 128.0
 # the bank's settings wherever the workbook builds one (inpaint_stage.exemplar_bank); an
