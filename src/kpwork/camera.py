@@ -34,6 +34,19 @@ _CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 _SAMPLE_X = 0.0
 _SAMPLE_Y_FROM_TOP = 1.0
 
+# How far T_cam_world's rotation may be from orthonormal (and its last row from (0, 0, 0, 1)):
+# a JSON round trip or pybullet's float32 view matrix stays far below it, a hand-edited or
+# scaled matrix does not.
+RIGID_TOL = 1e-6
+
+# The fields a camera file must hold: a missing `dist` or `T_cam_world` is an error, not zero
+# distortion or the identity pose (either would render a plausible, wrong dataset).
+REQUIRED_FIELDS = ("K", "dist", "width", "height", "T_cam_world")
+
+
+class CameraError(ValueError):
+    """A camera that cannot project: the message names the field (and the file, on load)."""
+
 
 @dataclass
 class Camera:
@@ -56,19 +69,34 @@ class Camera:
     name: str = "camera"
 
     def __post_init__(self) -> None:
-        self.K = np.asarray(self.K, dtype=float).reshape(3, 3)
-        d = np.zeros(5)
-        dist = np.asarray(self.dist, dtype=float).ravel()
+        # Every check names the field, so that a camera file that fails names file and field
+        # (:meth:`load` adds the file).
+        self.K = _finite_array(self.name, "K", self.K, (3, 3))
+        dist = _finite_array(self.name, "dist", self.dist, None).ravel()
         if dist.size > 5:
-            raise ValueError(f"Camera {self.name!r}: at most 5 distortion terms, got {dist.size}")
+            raise CameraError(f"Camera {self.name!r}: field 'dist': at most 5 distortion terms, "
+                              f"got {dist.size}")
+        d = np.zeros(5)
         d[: dist.size] = dist
         self.dist = d
-        self.T_cam_world = np.asarray(self.T_cam_world, dtype=float).reshape(4, 4)
-        self.width, self.height = int(self.width), int(self.height)
-        if self.width <= 0 or self.height <= 0:
-            raise ValueError(f"Camera {self.name!r}: bad image size {self.width}x{self.height}")
-        if self.K[0, 0] <= 0 or self.K[1, 1] <= 0:
-            raise ValueError(f"Camera {self.name!r}: focal lengths must be > 0, got K={self.K}")
+        self.T_cam_world = _finite_array(self.name, "T_cam_world", self.T_cam_world, (4, 4))
+        self.width = _pixel_count(self.name, "width", self.width)
+        self.height = _pixel_count(self.name, "height", self.height)
+        K = self.K
+        if K[1, 0] != 0.0 or K[2, 0] != 0.0 or K[2, 1] != 0.0 or K[2, 2] != 1.0:
+            raise CameraError(f"Camera {self.name!r}: field 'K' must be upper triangular with "
+                              f"last row (0, 0, 1), got {K.tolist()}")
+        if K[0, 0] <= 0 or K[1, 1] <= 0:
+            raise CameraError(f"Camera {self.name!r}: field 'K': focal lengths must be > 0, "
+                              f"got fx={K[0, 0]}, fy={K[1, 1]}")
+        T = self.T_cam_world
+        R = T[:3, :3]
+        err = max(float(np.abs(R.T @ R - np.eye(3)).max()),
+                  float(np.abs(T[3] - [0.0, 0.0, 0.0, 1.0]).max()))
+        if err > RIGID_TOL or np.linalg.det(R) <= 0:
+            raise CameraError(f"Camera {self.name!r}: field 'T_cam_world' is not a rigid "
+                              f"transform (|R^T R - I|, last row off (0, 0, 0, 1) by {err:.3g} "
+                              f"> {RIGID_TOL:g}, det R = {np.linalg.det(R):.6g})")
 
     # ------------------------------------------------------------------ basic properties
     @property
@@ -250,12 +278,14 @@ class Camera:
 
     @classmethod
     def from_dict(cls, d: dict) -> Camera:
-        missing = {"K", "width", "height"} - set(d)
+        """The camera of a :meth:`to_dict` dict; every field but ``name`` is required."""
+        if not isinstance(d, dict):
+            raise CameraError(f"a camera is a JSON object, got {type(d).__name__}")
+        missing = [k for k in REQUIRED_FIELDS if k not in d]
         if missing:
-            raise ValueError(f"camera dict lacks {sorted(missing)}")
-        return cls(K=d["K"], dist=d.get("dist", np.zeros(5)), width=d["width"],
-                   height=d["height"], T_cam_world=d.get("T_cam_world", np.eye(4)),
-                   name=d.get("name", "camera"))
+            raise CameraError(f"camera lacks field(s) {missing}")
+        return cls(K=d["K"], dist=d["dist"], width=d["width"], height=d["height"],
+                   T_cam_world=d["T_cam_world"], name=d.get("name", "camera"))
 
     def save(self, path: str | Path) -> None:
         """Write the camera JSON atomically."""
@@ -263,15 +293,43 @@ class Camera:
 
     @classmethod
     def load(cls, path: str | Path) -> Camera:
+        """Read and validate a camera JSON; :class:`CameraError` names the file and field."""
         path = Path(path)
         try:
             d = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as e:
-            raise ValueError(f"cannot read camera JSON {path}: {e}") from e
+            raise CameraError(f"cannot read camera JSON {path}: {e}") from e
         try:
             return cls.from_dict(d)
         except (ValueError, TypeError) as e:
-            raise ValueError(f"bad camera JSON {path}: {e}") from e
+            raise CameraError(f"bad camera JSON {path}: {e}") from e
+
+
+def _finite_array(name: str, field_name: str, value, shape) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+        if shape is not None:
+            a = a.reshape(shape)
+    except (TypeError, ValueError) as e:
+        want = "x".join(map(str, shape)) if shape else "numbers"
+        raise CameraError(f"Camera {name!r}: field {field_name!r} is not {want}: {e}") from e
+    if not np.all(np.isfinite(a)):
+        raise CameraError(f"Camera {name!r}: field {field_name!r} holds non-finite values: "
+                          f"{a.tolist()}")
+    return a
+
+
+def _pixel_count(name: str, field_name: str, value) -> int:
+    # An image size is a whole number: 640.9 is a typo, not 640 (int() would truncate it).
+    try:
+        f = float(value)
+    except (TypeError, ValueError) as e:
+        raise CameraError(f"Camera {name!r}: field {field_name!r} is not a number: "
+                          f"{value!r}") from e
+    if isinstance(value, bool) or not np.isfinite(f) or f != int(f) or f <= 0:
+        raise CameraError(f"Camera {name!r}: field {field_name!r} must be a positive integer "
+                          f"pixel count, got {value!r}")
+    return int(f)
 
 
 def depth_from_pybullet_buffer(buf: np.ndarray, near: float, far: float) -> np.ndarray:
