@@ -89,3 +89,77 @@ def test_truncated_camera_file_names_it(tmp_path):
         Camera.load(path)
     with pytest.raises(CameraError, match="nope.json"):
         Camera.load(tmp_path / "nope.json")
+
+
+# ---------------------------------------------------------------------- params
+def _params_file(tmp_path, stem, text_edits=(), **changes):
+    import yaml
+
+    from kpwork import params
+
+    values = yaml.safe_load(params.params_path(stem, "smoke").read_text())
+    values.update(changes)
+    text = yaml.safe_dump(values, sort_keys=False)
+    for old, new in text_edits:
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / f"{stem}.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("stem, text_edits, changes, pattern", [
+    ("01_camera_calibration", [("fx_px: 230.0", "fx_px: .nan")], {"fx_px": 230.0},
+     r"'fx_px' has value nan: expected a finite number"),
+    ("01_camera_calibration", [("fx_px: 230.0", "fx_px: .inf")], {"fx_px": 230.0},
+     r"'fx_px' has value inf: expected a finite number"),
+    ("01_camera_calibration", [], {"noise_ladder_px": "0, nan"},
+     r"'noise_ladder_px' has value '0, nan': expected a finite number in every item"),
+    ("01_camera_calibration", [("seed: 0\n", "seed: 0\nseed: 1\n")], {"seed": 0},
+     r"key 'seed' is written twice \(lines 1 and 2\)"),
+    ("04_train_keypoints", [], {"crop_px": 100}, r"'crop_px' has value 100: must be a multiple "
+                                                  r"of 8"),
+    ("04_train_keypoints", [], {"crop_px": 120}, r"'crop_px' has value 120: times refine_scale = "
+                                                  r"0.25 gives 30, which must be a whole "
+                                                  r"multiple of 32 \(with refine_mode = 'hole'\)"),
+    ("04_train_keypoints", [], {"wide_scale": 0.2}, r"'wide_crop_px' has value 256: times "
+                                                     r"wide_scale = 0.2 gives 51.2"),
+    ("06_solvepnp_failure", [], {"mc_noise_min_px": 5.0}, r"'mc_noise_min_px' has value 5.0: "
+                                                           r"must be at most mc_noise_max_px"),
+    ("06_solvepnp_failure", [], {"loc_range_m": "0.5, 1.5"}, r"expected 6 values, got 2"),
+    ("05_pose_recovery", [], {"noise_ladder_px": "0, 3"}, r"must contain 1.0"),
+    ("07_control_simulation", [], {"k_alpha": 0.4}, r"'k_alpha' has value 0.4: must be above "
+                                                     r"k_rho = 0.5"),
+    ("07_control_simulation", [], {"k_beta": 0.4}, r"'k_beta' has value 0.4: must be below 0"),
+    ("03_inpainting", [], {"net_scale": 0.3}, r"'net_scale' has value 0.3: expected one of"),
+])
+def test_bad_params_name_key_and_file(tmp_path, stem, text_edits, changes, pattern):
+    from kpwork import params
+
+    path = _params_file(tmp_path, stem, text_edits, **changes)
+    with pytest.raises(params.ParamsError, match=pattern) as e:
+        params.load(stem, path)
+    assert str(path) in str(e.value)
+
+
+def test_yaml_12_numbers_are_numbers(tmp_path):
+    from kpwork import params
+
+    path = _params_file(tmp_path, "01_camera_calibration",
+                        [("fx_px: 230.0", "fx_px: 4.6e2"), ("k1: -0.06", "k1: -1e-2")],
+                        fx_px=230.0, k1=-0.06)
+    P = params.load("01_camera_calibration", path)
+    assert P.fx_px == 460.0 and isinstance(P.fx_px, float) and P.k1 == -0.01
+    assert isinstance(P.seed, int)
+
+
+def test_notebook_cell_values_get_the_same_rules():
+    import yaml
+
+    from kpwork import params
+
+    stem = "04_train_keypoints"
+    values = yaml.safe_load(params.params_path(stem, "smoke").read_text())
+    values["lr"] = float("nan")
+    with pytest.raises(params.ParamsError, match=r"parameters cell: key 'lr' has value nan"):
+        params.validate(stem, values)

@@ -100,12 +100,16 @@ def test_params_are_read_only_and_lists_parse():
 
 
 def test_cross_key_checks():
+    # the schema's rule stops it before a kernel starts; the stage's own check agrees
     from kpwork.calibration import check_stage_params
 
     values = _good()
     values["view_distance_min_m"] = 0.9
+    with pytest.raises(params.ParamsError, match=r"'view_distance_min_m' has value 0.9: must be "
+                                                 r"below view_distance_max_m = 0.5"):
+        params.validate(STEM, values)
     with pytest.raises(params.ParamsError, match="view_distance_min_m = 0.9 must be below"):
-        check_stage_params(params.validate(STEM, values))
+        check_stage_params(params.Params(STEM, values, "cell"))
 
 
 def test_schema_bounds_are_numbers():

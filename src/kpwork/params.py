@@ -4,15 +4,28 @@ The schema of every stage is data: ``assets/params_schema.yaml`` lists, per note
 each key with its type (``int``, ``float``, ``bool``, ``str``, ``path``, ``int_list``,
 ``float_list``, ``str_list``; lists are comma-separated strings so that the parameters
 cell holds scalars only), an optional range (``min``/``max``) or set of ``choices``, and a
-one-line ``doc``.
+one-line ``doc``. A rule the doc states is a schema field too, so that it is checked before a
+kernel starts:
 
-An unknown key, a missing key, a wrong type or an out-of-range value raises
-:class:`ParamsError` whose message names the key, the value and the source file.
+- ``finite: false`` lets a number be ``.inf`` or ``.nan`` (otherwise every number, list items
+  included, must be finite);
+- ``multiple_of: n`` (int), ``length: n`` and ``contains: x`` (lists);
+- ``lt``, ``le``, ``gt``, ``ge``: a number, or another key of the stage, the value (each item
+  of a list) must be below / at most / above / at least;
+- ``scaled_multiple_of: {by: key, of: n, when: {key: value}}``: value times ``key`` is a whole
+  multiple of ``n`` (where every ``when`` key has its value).
+
+An unknown key, a missing key, a wrong type, an out-of-range value or a broken rule raises
+:class:`ParamsError` whose message names the key, the value and the source file. The YAML is
+read with YAML 1.2's numbers (``4.6e2`` and ``1e-6`` are numbers, not strings) and a key
+written twice is an error, not "the last one wins".
 """
 
 from __future__ import annotations
 
 import functools
+import math
+import re
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -27,6 +40,39 @@ PROFILES = ("smoke", "default", "paper")
 
 class ParamsError(ValueError):
     """A parameter file or parameters cell does not match its stage's schema."""
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 exponent floats and duplicate keys refused.
+
+    PyYAML implements YAML 1.1, where a float needs a dot and a signed exponent (``4.6e2`` and
+    ``1e-6`` are strings); it has no option for either rule, and the YAML 1.2 loader
+    (ruamel.yaml) is not a dependency, so both are a few lines on top of the safe loader.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise ParamsError(f"key {key!r} is written twice (lines "
+                                  f"{seen[key] + 1} and {key_node.start_mark.line + 1})")
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+# Only the forms YAML 1.1 misses (an exponent without a dot or without a sign); the int
+# resolver, registered first, still reads "5" as an int.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)[eE][-+]?[0-9]+$"),
+    list("-+.0123456789"))
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Read a YAML file with :class:`_Loader` (YAML 1.2 numbers, no duplicate keys)."""
+    with open(path) as f:
+        return yaml.load(f, Loader=_Loader)  # noqa: S506  (a SafeLoader subclass)
 
 
 class Params:
@@ -61,8 +107,7 @@ class Params:
 @functools.lru_cache(maxsize=1)
 def schemas() -> dict[str, dict[str, dict]]:
     """All stage schemas: ``{stem: {key: spec}}``."""
-    with open(_SCHEMA_FILE) as f:
-        return yaml.safe_load(f)
+    return read_yaml(_SCHEMA_FILE)
 
 
 def keys(stem: str) -> list[str]:
@@ -87,12 +132,13 @@ def load(stem: str, path: str | Path | None = None, profile: str = "default") ->
     """Read and validate ``params/<profile>/<stem>.yaml`` (or ``path``)."""
     path = resolve(path) if path is not None else params_path(stem, profile)
     try:
-        with open(path) as f:
-            values = yaml.safe_load(f)
+        values = read_yaml(path)
     except OSError as e:
         raise ParamsError(f"cannot read parameter file {path}: {e}") from e
     except yaml.YAMLError as e:
         raise ParamsError(f"{path}: not valid YAML: {e}") from e
+    except ParamsError as e:
+        raise ParamsError(f"{path}: {e}") from e
     if not isinstance(values, dict):
         raise ParamsError(f"{path}: expected a mapping of key: value, got {type(values).__name__}")
     return validate(stem, values, source=str(path))
@@ -111,6 +157,8 @@ def validate(stem: str, values: dict[str, Any], source: str = "parameters cell")
         raise ParamsError(f"{source}: missing key(s) {missing} for stage {stem}")
     for k, spec in schema.items():
         _check(k, values[k], spec, source)
+    for k, spec in schema.items():
+        _check_rules(k, values, spec, schema, source)
     return Params(stem, {k: values[k] for k in schema}, source)
 
 
@@ -133,6 +181,8 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
     elif t == "float":
         if isinstance(value, bool) or not isinstance(value, int | float):
             fail("expected a number")
+        if "choices" in spec and value not in spec["choices"]:
+            fail(f"expected one of {spec['choices']}")
         nums = [float(value)]
     elif t in ("str", "path"):
         if not isinstance(value, str) or (t == "path" and not value.strip()):
@@ -163,11 +213,61 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
             fail("expected at least one value")
     else:  # a schema bug, not a user error
         raise RuntimeError(f"schema type {t!r} of {key!r} is not supported")
+    if not spec.get("finite", True):
+        nums = [x for x in nums if math.isfinite(x)]
+    elif not all(math.isfinite(x) for x in nums):
+        # NaN passes every comparison with min and max, and would drop a study point later
+        fail("expected a finite number" + (" in every item" if t.endswith("_list") else ""))
     lo, hi = spec.get("min"), spec.get("max")
     for x in nums:
         if lo is not None and x < lo or hi is not None and x > hi:
             fail(f"out of range [{lo if lo is not None else '-inf'}, "
                  f"{hi if hi is not None else 'inf'}]")
+
+
+_COMPARE = {"lt": (lambda a, b: a < b, "below"), "le": (lambda a, b: a <= b, "at most"),
+            "gt": (lambda a, b: a > b, "above"), "ge": (lambda a, b: a >= b, "at least")}
+
+
+def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict,
+                 source: str) -> None:
+    """The rules of ``spec`` that its doc states (see the module doc); types are checked."""
+    value, t = values[key], spec["type"]
+
+    def fail(why: str) -> None:
+        raise ParamsError(f"{source}: key {key!r} has value {value!r}: {why}")
+
+    if t in ("int_list", "float_list", "str_list"):
+        items = parse_list(value, {"int_list": int, "float_list": float, "str_list": str}[t])
+    else:
+        items = [value]
+    if "length" in spec and len(items) != spec["length"]:
+        fail(f"expected {spec['length']} values, got {len(items)}")
+    if "contains" in spec and not any(math.isclose(x, spec["contains"]) for x in items):
+        fail(f"must contain {spec['contains']}")
+    if "multiple_of" in spec:
+        bad = [x for x in items if x % spec["multiple_of"]]
+        if bad:
+            fail(f"must be a multiple of {spec['multiple_of']}")
+    for op, (ok, words) in _COMPARE.items():
+        if op not in spec:
+            continue
+        bound, name = spec[op], ""
+        if isinstance(bound, str):  # another key of the stage
+            if bound not in schema:
+                raise RuntimeError(f"schema rule {op}: {bound!r} of {key!r} names no key")
+            bound, name = values[bound], f"{bound} = "
+        bad = [x for x in items if not ok(x, bound)]
+        if bad:
+            fail(f"must be {words} {name}{bound!r}")
+    rule = spec.get("scaled_multiple_of")
+    if rule and all(values[k] == v for k, v in rule.get("when", {}).items()):
+        scaled = value * values[rule["by"]]
+        n = round(scaled)
+        if abs(scaled - n) > 1e-9 * max(1.0, abs(scaled)) or n % rule["of"]:
+            when = "".join(f" (with {k} = {v!r})" for k, v in rule.get("when", {}).items())
+            fail(f"times {rule['by']} = {values[rule['by']]!r} gives {scaled:g}, which must be "
+                 f"a whole multiple of {rule['of']}{when}")
 
 
 def parse_list(text: str, kind: type = float) -> list:

@@ -1,5 +1,8 @@
 # Parameter schema of every notebook: key -> type, range or choices, doc.
 # Types: int, float, bool, str, path, int_list, float_list (lists as "1, 2, 3" strings).
+# Rules a doc states are fields beside it (kpwork.params checks them before a kernel starts):
+# finite: false (allow .inf/.nan), multiple_of, length, contains, lt/le/gt/ge (a number or
+# another key), scaled_multiple_of: {by: key, of: n, when: {key: value}}.
 # tests/test_params.py checks that each params/<profile>/<stem>.yaml and the tagged
 # parameters cell of notebooks/<stem>.ipynb have exactly these keys.
 
@@ -23,13 +26,13 @@
   charuco_squares_x: {type: int, min: 3, max: 30, doc: "ChArUco squares along x"}
   charuco_squares_y: {type: int, min: 3, max: 30, doc: "ChArUco squares along y"}
   charuco_square_m: {type: float, min: 0.001, max: 1.0, doc: "ChArUco square side"}
-  charuco_marker_m: {type: float, min: 0.001, max: 1.0, doc: "ChArUco marker side"}
+  charuco_marker_m: {type: float, min: 0.001, max: 1.0, lt: charuco_square_m, doc: "ChArUco marker side"}
   checker_cols: {type: int, min: 3, max: 30, doc: "checkerboard inner corners along x"}
   checker_rows: {type: int, min: 3, max: 30, doc: "checkerboard inner corners along y"}
   checker_square_m: {type: float, min: 0.001, max: 1.0, doc: "checkerboard square side"}
   n_views: {type: int, min: 3, max: 500, doc: "board views for mono calibration"}
-  min_views: {type: int, min: 3, max: 500, doc: "fewer usable views stop the calibration"}
-  view_distance_min_m: {type: float, min: 0.05, max: 20.0, doc: "nearest board distance"}
+  min_views: {type: int, min: 3, max: 500, le: n_views, doc: "fewer usable views stop the calibration"}
+  view_distance_min_m: {type: float, min: 0.05, max: 20.0, lt: view_distance_max_m, doc: "nearest board distance"}
   view_distance_max_m: {type: float, min: 0.05, max: 20.0, doc: "farthest board distance"}
   max_tilt_deg: {type: float, min: 0.0, max: 80.0, doc: "largest board tilt from fronto-parallel"}
   views_ladder: {type: int_list, min: 3, doc: "numbers of views for the error-vs-views study"}
@@ -39,10 +42,10 @@
   stereo_toe_in_deg: {type: float, min: 0.0, max: 30.0, doc: "camera 1 rotated towards camera 0"}
   stereo_focal_scale: {type: float, min: 0.5, max: 2.0, doc: "camera 1 focal / camera 0 focal"}
   stereo_n_views: {type: int, min: 3, max: 500, doc: "board views seen by both cameras"}
-  stereo_distance_min_m: {type: float, min: 0.05, max: 20.0, doc: "nearest stereo board"}
+  stereo_distance_min_m: {type: float, min: 0.05, max: 20.0, lt: stereo_distance_max_m, doc: "nearest stereo board"}
   stereo_distance_max_m: {type: float, min: 0.05, max: 20.0, doc: "farthest stereo board"}
   triang_n_points: {type: int, min: 1, max: 100000, doc: "random 3D points per noise level"}
-  triang_depth_min_m: {type: float, min: 0.05, max: 50.0, doc: "nearest triangulated point"}
+  triang_depth_min_m: {type: float, min: 0.05, max: 50.0, lt: triang_depth_max_m, doc: "nearest triangulated point"}
   triang_depth_max_m: {type: float, min: 0.05, max: 50.0, doc: "farthest triangulated point"}
   triang_noise_ladder_px: {type: float_list, min: 0.0, max: 50.0, doc: "pixel noise levels"}
   cam_eye_x_m: {type: float, doc: "camera position in the robot base frame, x"}
@@ -55,8 +58,8 @@
   ext_squares_x: {type: int, min: 3, max: 30, doc: "extrinsics ChArUco squares along x"}
   ext_squares_y: {type: int, min: 3, max: 30, doc: "extrinsics ChArUco squares along y"}
   ext_square_m: {type: float, min: 0.001, max: 1.0, doc: "extrinsics ChArUco square side"}
-  ext_marker_m: {type: float, min: 0.001, max: 1.0, doc: "extrinsics ChArUco marker side"}
-  ext_distance_min_m: {type: float, min: 0.05, max: 20.0, doc: "nearest extrinsics board"}
+  ext_marker_m: {type: float, min: 0.001, max: 1.0, lt: ext_square_m, doc: "extrinsics ChArUco marker side"}
+  ext_distance_min_m: {type: float, min: 0.05, max: 20.0, lt: ext_distance_max_m, doc: "nearest extrinsics board"}
   ext_distance_max_m: {type: float, min: 0.05, max: 20.0, doc: "farthest extrinsics board"}
 
 06_solvepnp_failure:
@@ -81,9 +84,9 @@
   raise_m: {type: float, min: 0.0, max: 0.3, doc: "how far the raised logo stands off the board"}
   cam_height_m: {type: float, min: 0.05, max: 3.0, doc: "camera height on the base"}
   cam_pitch_deg: {type: float, min: -45.0, max: 45.0, doc: "camera tilt up on the base"}
-  loc_lateral_m: {type: float_list, min: -3.0, max: 3.0, doc: "lateral x of dock, amcl, left_close, left_far, right_close, right_far"}
-  loc_range_m: {type: float_list, min: 0.1, max: 5.0, doc: "range of the six locations"}
-  loc_yaw_offset_deg: {type: float_list, min: -45.0, max: 45.0, doc: "yaw of the six locations beyond facing the board centre"}
+  loc_lateral_m: {type: float_list, min: -3.0, max: 3.0, length: 6, doc: "lateral x of dock, amcl, left_close, left_far, right_close, right_far"}
+  loc_range_m: {type: float_list, min: 0.1, max: 5.0, length: 6, doc: "range of the six locations"}
+  loc_yaw_offset_deg: {type: float_list, min: -45.0, max: 45.0, length: 6, doc: "yaw of the six locations beyond facing the board centre"}
   images_per_location: {type: int, min: 1, max: 200, doc: "rendered images per location (seed 004: 15)"}
   jitter_m: {type: float, min: 0.0, max: 0.1, doc: "std of the base position between images at a location"}
   jitter_deg: {type: float, min: 0.0, max: 10.0, doc: "std of the base yaw between images"}
@@ -100,9 +103,9 @@
   pp_offset_px: {type: float, min: -100.0, max: 100.0, doc: "principal-point error of the first calibration"}
   colmap_max_error_px: {type: float, min: 0.1, max: 100.0, doc: "pycolmap RANSAC inlier threshold"}
   mc_trials: {type: int, min: 1, max: 1000000, doc: "Monte-Carlo trials per point kind for the flip rate (issue: >= 1000)"}
-  mc_noise_min_px: {type: float, min: 0.0, max: 20.0, doc: "smallest Monte-Carlo noise"}
+  mc_noise_min_px: {type: float, min: 0.0, max: 20.0, le: mc_noise_max_px, doc: "smallest Monte-Carlo noise"}
   mc_noise_max_px: {type: float, min: 0.0, max: 20.0, doc: "largest Monte-Carlo noise"}
-  mc_range_min_m: {type: float, min: 0.1, max: 5.0, doc: "nearest Monte-Carlo base pose"}
+  mc_range_min_m: {type: float, min: 0.1, max: 5.0, le: mc_range_max_m, doc: "nearest Monte-Carlo base pose"}
   mc_range_max_m: {type: float, min: 0.1, max: 5.0, doc: "farthest Monte-Carlo base pose"}
   mc_lateral_frac: {type: float, min: 0.0, max: 1.0, doc: "Monte-Carlo lateral offset up to this fraction of the range"}
   mc_yaw_jitter_deg: {type: float, min: 0.0, max: 30.0, doc: "Monte-Carlo yaw std about facing the board"}
@@ -134,7 +137,7 @@
   image_noise_std: {type: float, min: 0.0, max: 50.0, doc: "Gaussian sensor noise, grey levels (same draw on both images of a pair)"}
   randomize_light: {type: bool, doc: "random light direction, colour and coefficients per pair"}
   randomize_background: {type: bool, doc: "random uniform background colour per pair (seed 000: one uniform background)"}
-  background_rgb: {type: int_list, min: 0, max: 255, doc: "the uniform background colour"}
+  background_rgb: {type: int_list, min: 0, max: 255, length: 3, doc: "the uniform background colour"}
   min_side_px: {type: float, min: 1.0, doc: "markers at least this big count towards marker_detect_rate"}
   max_normal_deg: {type: float, min: 0.0, max: 90.0, doc: "... and whose normal is within this angle of the camera axis"}
   n_show: {type: int, min: 1, max: 64, doc: "pairs shown in the grid"}
@@ -176,7 +179,7 @@
   jacobian_configs: {type: int, min: 1, max: 10000, doc: "random configurations for the finite-difference check"}
   n_configs: {type: int, min: 2, max: 100000, doc: "in-view configurations per noise level"}
   margin_px: {type: float, min: 0.0, max: 200.0, doc: "keypoints at least this far inside the image"}
-  noise_ladder_px: {type: float_list, min: 0.0, max: 50.0, doc: "pixel noise std levels (must hold 1.0)"}
+  noise_ladder_px: {type: float_list, min: 0.0, max: 50.0, contains: 1.0, doc: "pixel noise std levels (must hold 1.0)"}
   compare_noise_px: {type: float, min: 0.0, max: 50.0, doc: "noise of the method comparison"}
   init_perturb_deg: {type: float, min: 0.0, max: 90.0, doc: "std of the start's offset from the truth"}
   oks_k_px: {type: float, min: 0.01, max: 1000.0, doc: "OKS scale k of seed 002 §4.3.3.2"}
@@ -213,7 +216,7 @@
   coarse_scale: {type: float, min: 0.1, max: 1.0, doc: "input scale of the coarse stage"}
   coarse_width: {type: int, min: 4, max: 128, doc: "channels of the coarse net's first stage"}
   refine_width: {type: int, min: 4, max: 128, doc: "channels of the refinement net's first stage"}
-  crop_px: {type: int, min: 16, max: 512, doc: "side of the full-resolution refinement crops (multiple of 8; in hole mode times refine_scale a multiple of 32)"}
+  crop_px: {type: int, min: 16, max: 512, multiple_of: 8, scaled_multiple_of: {by: refine_scale, of: 32, when: {refine_mode: hole}}, doc: "side of the full-resolution refinement crops (multiple of 8; in hole mode times refine_scale a multiple of 32)"}
   coarse_steps: {type: int, min: 1, doc: "optimiser steps of the coarse stage"}
   refine_steps: {type: int, min: 1, doc: "optimiser steps of the refinement stage"}
   batch_coarse: {type: int, min: 1, max: 512, doc: "images per coarse step"}
@@ -234,7 +237,7 @@
   refine_head: {type: str, choices: [heatmap, regress], doc: "hole mode: heatmap soft-argmax, or regression of the offset from the crop centre"}
   refine_scale: {type: float, min: 0.1, max: 1.0, doc: "hole mode: the refinement crop is resized by this"}
   hole_rho_px: {type: float_list, min: 0.5, max: 64.0, doc: "hole mode: estimate error assumed by each refinement pass (training draws it log-uniformly in their range)"}
-  wide_crop_px: {type: int, min: 0, max: 640, doc: "hole mode: side of the wide stage's crops (0: no wide stage between coarse and refinement)"}
+  wide_crop_px: {type: int, min: 0, max: 640, scaled_multiple_of: {by: wide_scale, of: 32, when: {refine_mode: hole}}, doc: "hole mode: side of the wide stage's crops (0: no wide stage between coarse and refinement)"}
   wide_scale: {type: float, min: 0.05, max: 1.0, doc: "hole mode: the wide crops are resized by this (times wide_crop_px a multiple of 32)"}
   wide_rho_px: {type: float_list, min: 0.5, max: 128.0, doc: "hole mode: estimate error assumed by each wide pass"}
   wide_steps: {type: int, min: 1, doc: "optimiser steps of the wide stage"}
@@ -281,9 +284,9 @@
   pid_horizon_s: {type: float, min: 2.0, max: 600.0, doc: "time per move"}
   pid_limit_margin_rad: {type: float, min: 0.0, max: 10.0, doc: "a tracking solve beyond the joint limits by more than this is refused: solved again without its worst keypoint, else the last estimate is kept (pose.track_joint_angles)"}
   pid_stale_stop_s: {type: float, min: 0.0, max: 100.0, doc: "both PID variants send zero PWM once this long of delivered estimates came from frames with no fresh solve (a stale estimate must not drive the robot); 0: off, the thesis's loop"}
-  pid_kp: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM per pid_gain_unit of error, per joint (seed 002: 180)"}
-  pid_ki: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM/(rad s) per joint (seed 002: 0.5, 0.5, 0.5, 0.8)"}
-  pid_kd: {type: float_list, min: 0.0, max: 10000.0, doc: "PWM s/rad per joint (seed 002: 2)"}
+  pid_kp: {type: float_list, min: 0.0, max: 10000.0, length: 4, doc: "PWM per pid_gain_unit of error, per joint (seed 002: 180)"}
+  pid_ki: {type: float_list, min: 0.0, max: 10000.0, length: 4, doc: "PWM/(rad s) per joint (seed 002: 0.5, 0.5, 0.5, 0.8)"}
+  pid_kd: {type: float_list, min: 0.0, max: 10000.0, length: 4, doc: "PWM s/rad per joint (seed 002: 2)"}
   pid_gain_unit: {type: str, choices: [deg, rad], doc: "unit of the error seed 002's gains act on (deg: our reading of ch. 5, see notebook 07)"}
   pid_pwm_limit: {type: float, min: 1.0, max: 255.0, doc: "PID output limit (seed 002: 200)"}
   pid_tol_rad: {type: float, min: 0.0, max: 0.5, doc: "Algorithm 2's stop tolerance (0.05 rad)"}
@@ -305,14 +308,14 @@
   pid_stationary_deg: {type: float, min: 0.0, max: 90.0, doc: "success: every joint moves less than this over the last pid_hold_s"}
   pid_hold_s: {type: float, min: 0.1, max: 100.0, doc: "window of the stationarity test"}
   dock_starts: {type: int, min: 1, max: 1000, doc: "docking start poses (issue: 10)"}
-  dock_range_min_m: {type: float, min: 0.3, max: 5.0, doc: "nearest start range"}
+  dock_range_min_m: {type: float, min: 0.3, max: 5.0, le: dock_range_max_m, doc: "nearest start range"}
   dock_range_max_m: {type: float, min: 0.3, max: 5.0, doc: "farthest start range"}
   dock_lateral_frac: {type: float, min: 0.0, max: 1.0, doc: "start lateral offset up to this fraction of the range"}
   dock_yaw_jitter_deg: {type: float, min: 0.0, max: 45.0, doc: "start yaw: facing the board plus this std"}
   dock_goal_range_m: {type: float, min: 0.2, max: 3.0, doc: "docking pose: this far in front of the board, centred, facing it"}
-  k_rho: {type: float, doc: "polar controller gain (> 0)"}
-  k_alpha: {type: float, doc: "polar controller gain (k_alpha - k_rho > 0)"}
-  k_beta: {type: float, doc: "polar controller gain (< 0)"}
+  k_rho: {type: float, gt: 0, doc: "polar controller gain (> 0)"}
+  k_alpha: {type: float, gt: k_rho, doc: "polar controller gain (k_alpha - k_rho > 0)"}
+  k_beta: {type: float, lt: 0, doc: "polar controller gain (< 0)"}
   dock_v_max_m_s: {type: float, min: 0.01, max: 3.0, doc: "speed limit"}
   dock_omega_max_rad_s: {type: float, min: 0.01, max: 10.0, doc: "turn-rate limit"}
   dock_rho_align_m: {type: float, min: 0.0, max: 1.0, doc: "switch to final alignment this close to the goal"}
