@@ -32,9 +32,12 @@ def test_metrics_contract_and_index(tmp_path, monkeypatch):
     page = report.build_index().read_text()
     assert "fx_rel_err" in page and "seed 002 eq. 4.7" in page
     assert "class='ok'>0.001<" in page and "class='bad'>0.5<" in page
-    df = report.comparison_table(doc)
-    assert df.set_index("metric").loc["rms_reproj_px", "meets"] is False or \
-        not df.set_index("metric").loc["rms_reproj_px", "meets"]
+    table = report.comparison_table(doc).set_index("metric")
+    assert table.loc["rms_reproj_px", "meets"] is False  # 0.5 against "<= 0.3"
+    assert table.loc["fx_rel_err", "meets"] is True  # 0.001 against "<= 0.002"
+    assert table.loc["nan_metric", "meets"] is None  # no anchor, no value: nothing judged
+    assert table.loc["fx_rel_err", "kind"] == "workbook"
+    assert table.loc["fx_rel_err", "source"] == "seed 002 eq. 4.7"
 
 
 @pytest.mark.parametrize("value, target, ok", [

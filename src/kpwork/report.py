@@ -97,32 +97,124 @@ class Stage:
         return doc
 
 
-def anchors() -> dict:
-    with open(_ANCHORS) as f:
-        return yaml.safe_load(f) or {}
+#: what an anchor is (``kind`` in anchors.yaml, whose header documents the schema)
+ANCHOR_KINDS = ("comparable", "context", "workbook")
+#: the kinds whose target is judged pass/fail: a comparable paper figure, or the workbook's own
+#: bar where the seed reports nothing; a context anchor is shown, never judged
+JUDGED_KINDS = ("comparable", "workbook")
+SEEDS = ("000", "001", "002", "003", "004")
+_ANCHOR_KEYS = {"seed", "source", "kind", "reason", "paper", "target", "target_from"}
+_TARGET_OPS = ("<=", ">=", "<", ">", "==")
+
+
+class AnchorError(ValueError):
+    """anchors.yaml does not follow its schema; the message names the stage and metric."""
+
+
+def _parse_target(target: str) -> tuple[str, float]:
+    op, _, num = str(target).strip().partition(" ")
+    if op not in _TARGET_OPS:
+        raise ValueError(f"operator {op!r} not one of {', '.join(_TARGET_OPS)}")
+    return op, float(num)
+
+
+def validate_anchors(doc, path: Path | str = _ANCHORS) -> dict:
+    """``doc`` (anchors.yaml as loaded) if every entry follows the schema in the file's
+    header, else :class:`AnchorError` naming the file, the stage and the metric."""
+    name = Path(path).name
+    if not isinstance(doc, dict):
+        raise AnchorError(f"{name}: expected a mapping of stages, got {type(doc).__name__}")
+    for stage, metrics in doc.items():
+        if not isinstance(metrics, dict):
+            raise AnchorError(f"{name}: stage {stage}: expected a mapping of metrics")
+        for metric, spec in metrics.items():
+            where = f"{name}: stage {stage}, metric {metric}"
+            if not isinstance(spec, dict):
+                raise AnchorError(f"{where}: expected a mapping, got {spec!r}")
+            unknown = sorted(set(spec) - _ANCHOR_KEYS)
+            if unknown:
+                raise AnchorError(f"{where}: unknown field(s) {', '.join(unknown)}")
+            missing = [k for k in ("seed", "source", "kind", "reason")
+                       if not str(spec.get(k) or "").strip()]
+            if missing:
+                raise AnchorError(f"{where}: missing {', '.join(missing)}")
+            seed, kind = str(spec["seed"]), spec["kind"]
+            if seed not in (*SEEDS, "none"):
+                raise AnchorError(f"{where}: unknown seed {spec['seed']!r} (one of "
+                                  f"{', '.join(SEEDS)}, or none)")
+            if kind not in ANCHOR_KINDS:
+                raise AnchorError(f"{where}: unknown kind {kind!r} (one of "
+                                  f"{', '.join(ANCHOR_KINDS)})")
+            if seed == "none" and kind != "workbook":
+                raise AnchorError(f"{where}: kind {kind} needs a seed (seed none is for "
+                                  "workbook quantities)")
+            if kind != "workbook" and not str(spec.get("paper") or "").strip():
+                raise AnchorError(f"{where}: a {kind} anchor needs the paper's figure")
+            if spec.get("target") is not None:
+                try:
+                    _parse_target(spec["target"])
+                except ValueError as e:
+                    raise AnchorError(f"{where}: target {spec['target']!r}: {e}") from None
+    return doc
+
+
+def anchors(path: Path | str | None = None) -> dict:
+    """anchors.yaml (or ``path``), validated: ``{stage: {metric: spec}}``."""
+    path = Path(path or _ANCHORS)
+    with open(path) as f:
+        return validate_anchors(yaml.safe_load(f) or {}, path)
+
+
+def anchor_counts(a: dict | None = None) -> dict[str, int]:
+    """How many anchors of each kind: ``anchors_comparable``, ``anchors_context``,
+    ``anchors_workbook``."""
+    a = anchors() if a is None else a
+    out = {f"anchors_{k}": 0 for k in ANCHOR_KINDS}
+    for metrics in a.values():
+        for spec in metrics.values():
+            out[f"anchors_{spec['kind']}"] += 1
+    return out
+
+
+def anchor_source(spec: dict) -> str:
+    """Where an anchor comes from, in words: ``seed 002 Table 4.1``."""
+    if not spec:
+        return ""
+    seed = str(spec.get("seed", ""))
+    return spec.get("source", "") if seed in ("", "none") else f"seed {seed} {spec['source']}"
+
+
+def judge(value: float | None, spec: dict) -> bool | None:
+    """Whether ``value`` meets the anchor's target, or None where nothing is judged: no
+    target, no value, or a context anchor (a paper figure under other conditions)."""
+    if not spec or spec.get("kind") not in JUDGED_KINDS:
+        return None
+    return check_target(value, spec.get("target"))
 
 
 def check_target(value: float | None, target: str | None) -> bool | None:
     """Whether ``value`` meets a target such as ``"<= 0.002"`` or ``">= 0.95"``."""
     if value is None or not target:
         return None
-    op, _, num = target.strip().partition(" ")
-    x = float(num)
+    op, x = _parse_target(target)
     return {"<=": value <= x, ">=": value >= x, "<": value < x, ">": value > x,
-            "==": value == x}.get(op)
+            "==": value == x}[op]
 
 
 def comparison_table(doc: dict):
-    """DataFrame of one stage's metrics beside their anchors (for the notebook's last cell)."""
+    """DataFrame of one stage's metrics beside their anchors (for the notebook's last cell).
+    ``meets`` is judged for comparable and workbook anchors only; a context anchor's row has
+    ``meets`` None (its paper figure is not a target)."""
     import pandas as pd
 
     a = anchors().get(doc["stage"], {})
     rows = []
     for k, v in doc["metrics"].items():
         spec = a.get(k, {})
-        rows.append({"metric": k, "value": v, "target": spec.get("target"),
-                     "meets": check_target(v, spec.get("target")),
-                     "paper": spec.get("paper"), "source": spec.get("source")})
+        rows.append({"metric": k, "value": v, "kind": spec.get("kind"),
+                     "target": spec.get("target"), "meets": judge(v, spec),
+                     "paper": spec.get("paper"), "source": anchor_source(spec) or None,
+                     "reason": spec.get("reason")})
     return pd.DataFrame(rows)
 
 
@@ -188,36 +280,67 @@ def build_index(out: Path | None = None) -> Path:
         for k in names:
             v = d["metrics"].get(k)
             spec = stage_anchors.get(k, {})
-            ok = check_target(v, spec.get("target"))
-            cls = {True: "ok", False: "bad", None: ""}[ok]
+            kind = spec.get("kind", "")
+            ok = judge(v, spec)
+            cls = {True: "ok", False: "bad", None: "context" if kind == "context" else ""}[ok]
             val = ("missing" if k not in d["metrics"] else "n/a") if v is None else f"{v:.6g}"
             rows.append(
                 f"<tr><td>{link}</td><td>{html.escape(k)}</td><td class='{cls}'>{val}</td>"
                 f"{_verify_cells(vrows.get(k), verr or 'no reference')}"
-                f"<td>{html.escape(str(spec.get('target', '')))}</td>"
+                f"{_target_cell(spec)}"
+                f"<td class='kind-{html.escape(kind)}'>{html.escape(kind)}</td>"
                 f"<td>{html.escape(str(spec.get('paper', '')))}</td>"
-                f"<td>{html.escape(str(spec.get('source', '')))}</td>"
+                f"<td>{html.escape(anchor_source(spec))}</td>"
+                f"<td>{html.escape(str(spec.get('reason', '')))}</td>"
                 f"<td>{html.escape(d.get('profile', ''))}</td></tr>")
-    body = "\n".join(rows) or "<tr><td colspan=10>no metrics yet: run make reproduce</td></tr>"
+    body = "\n".join(rows) or "<tr><td colspan=12>no metrics yet: run make reproduce</td></tr>"
     run_html = _run_summary(rdir)
+    counts = anchor_counts(a)
+    counts_html = (
+        "<p>Anchors in anchors.yaml: <b id='anchors_comparable'>"
+        f"{counts['anchors_comparable']}</b> comparable (anchors_comparable), "
+        f"<b id='anchors_context'>{counts['anchors_context']}</b> context (anchors_context), "
+        f"<b id='anchors_workbook'>{counts['anchors_workbook']}</b> workbook only "
+        "(anchors_workbook).</p>")
     page = f"""<!doctype html><html><head><meta charset="utf-8"><title>kpwork results</title>
 <style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left}} .ok{{background:#d8f5d0}}
-.bad{{background:#f8d0d0}}</style></head><body>
+.bad{{background:#f8d0d0}} .context{{font-style:italic}} .kind-context{{color:#666}}
+</style></head><body>
 <h1>kpwork: every metric beside the papers</h1>
-<p>Each row is measured by the stage's notebook (link: its rendered report). Green: meets the
-issue's target; red: does not. Paper anchors and sources: src/kpwork/assets/anchors.yaml.</p>
+<p>Each row is measured by the stage's notebook (link: its rendered report). Kind (from
+src/kpwork/assets/anchors.yaml): <i>comparable</i>, the seed reports this quantity under our
+conditions; <i>context</i>, the seed's figure is for other conditions or another quantity (real
+robot against synthetic images, moving against static), shown beside ours and never judged;
+<i>workbook</i>, the seed reports no figure and the target is the workbook's own bar. Green:
+meets the target; red: does not; only comparable and workbook rows are judged.</p>
+{counts_html}
 <p>Reference, tolerance, verify: the committed reference run of the profile
 (reference/&lt;profile&gt;/&lt;stem&gt;.json) and whether this run reproduces it within the
 tolerance, as <code>make verify</code> checks; timings are shown, never compared.</p>
 {run_html}
 <table><tr><th>stage</th><th>metric</th><th>value</th><th>reference</th><th>tolerance</th>
-<th>verify</th><th>target</th><th>paper</th><th>source</th><th>profile</th></tr>
+<th>verify</th><th>target</th><th>kind</th><th>paper</th><th>source</th><th>reason</th>
+<th>profile</th></tr>
 {body}
 </table></body></html>
 """
     atomic_write_text(out, page)
     return out
+
+
+def _target_cell(spec: dict) -> str:
+    """The target cell: the bar, the issue it comes from, and "not judged" for a context
+    anchor's bar."""
+    target = spec.get("target")
+    if target is None:
+        return "<td></td>"
+    text = html.escape(str(target))
+    if spec.get("target_from"):
+        text += f" <small>({html.escape(str(spec['target_from']))})</small>"
+    if spec.get("kind") == "context":
+        text += " <small>(not judged: context)</small>"
+    return f"<td>{text}</td>"
 
 
 def _run_summary(rdir: Path) -> str:

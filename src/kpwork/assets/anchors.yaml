@@ -1,114 +1,699 @@
-# Paper anchors and issue targets, per stage and metric. reports/index.html shows each metric
-# beside these. paper: the number the seed reports (or what it reported instead); source: where;
-# target: the bar the workbook's issue sets ("<= x", ">= x").
+# Paper anchors and issue targets, per stage (notebook stem) and metric. reports/index.html and
+# each notebook's last cell (kpwork.report.comparison_table) show every metric beside its entry.
+#
+# Schema (checked when kpwork.report loads this file; a bad entry is an error naming its stage
+# and metric):
+#   seed:   "000".."004", the study (shared/seeds/) the entry refers to; "none" for a quantity
+#           of the workbook's own that no seed addresses (run time, trial counts).
+#   source: where in that seed: section, table, equation, figure ("Table 4.1", "§5.5.1");
+#           for seed "none", the issue that defines the metric.
+#   kind:   comparable  the seed reports this quantity under the same conditions as our figure;
+#                       its target is judged (pass/fail).
+#           context     the seed reports a figure for this or a related quantity, but not under
+#                       our conditions (real robot against synthetic images, moving against
+#                       static, another robot) or not defined as ours; shown beside our figure,
+#                       never judged, even where a target is given.
+#           workbook    the seed reports no figure for this quantity; `paper` says "not
+#                       reported" (and what the seed says instead); the target, if any, is the
+#                       workbook's own bar and is judged.
+#   reason: why that kind, in a few words.
+#   paper:  the seed's figure, quoted exactly, or "not reported ..." (required for comparable
+#           and context).
+#   target: optional, the workbook issue's bar: "<= x", ">= x", "< x", "> x" or "== x".
+#   target_from: optional, the issue that set the target and under what conditions.
 
 01_camera_calibration:
-  fx_rel_err: {target: "<= 0.002", paper: "not reported (K only: fx 918.6686 at 1280x720)", source: "seed 002 eq. 4.7"}
-  fy_rel_err: {target: "<= 0.002", paper: "not reported (fy 918.4182)", source: "seed 002 eq. 4.7"}
-  cx_rel_err: {target: "<= 0.002", paper: "not reported (cx 639.3897)", source: "seed 002 eq. 4.7"}
-  cy_rel_err: {target: "<= 0.002", paper: "not reported (cy 361.0150)", source: "seed 002 eq. 4.7"}
-  rms_reproj_px: {target: "<= 0.3", paper: "not reported", source: "seed 001 §3.1; seed 002 §4.1.1.1"}
-  lens_max_disp_px: {paper: "distortion 'auto-rectified', coefficients not reported", source: "seed 002 §4.1.1.1"}
-  fx_rel_err_checkerboard: {paper: "checkerboard + findChessboardCorners", source: "seed 001 §3.1 Fig. 3"}
-  rms_reproj_px_checkerboard: {paper: "not reported", source: "seed 001 §3.1"}
-  stereo_baseline_err_mm: {target: "<= 1.0", paper: "not reported", source: "seed 001 §3.3"}
-  stereo_rot_err_deg: {target: "<= 0.1", paper: "not reported", source: "seed 001 §3.3"}
-  extrinsic_trans_err_mm: {target: "<= 2.0", paper: "g_cw by checkerboard + Vicon, error not reported", source: "seed 002 §4.1.2 eq. 4.11"}
-  extrinsic_rot_err_deg: {target: "<= 0.1", paper: "not reported", source: "seed 002 §4.1.2"}
-  elapsed_s: {target: "<= 180", paper: "", source: "issue: default profile on a 2-core CPU"}
+  fx_rel_err:
+    seed: "002"
+    source: "eq. 4.7"
+    kind: workbook
+    reason: "the thesis gives its calibrated K, no calibration error; ours is the error against a known synthetic camera"
+    paper: "not reported (K only: fx 918.6686; RGB frames 1280 X 720, §2.1.2.1)"
+    target: "<= 0.002"
+  fy_rel_err:
+    seed: "002"
+    source: "eq. 4.7"
+    kind: workbook
+    reason: "K without an error"
+    paper: "not reported (fy 918.4182)"
+    target: "<= 0.002"
+  cx_rel_err:
+    seed: "002"
+    source: "eq. 4.7"
+    kind: workbook
+    reason: "K without an error"
+    paper: "not reported (cx 639.3897)"
+    target: "<= 0.002"
+  cy_rel_err:
+    seed: "002"
+    source: "eq. 4.7"
+    kind: workbook
+    reason: "K without an error"
+    paper: "not reported (cy 361.0150)"
+    target: "<= 0.002"
+  rms_reproj_px:
+    seed: "002"
+    source: "§4.1.1.1"
+    kind: workbook
+    reason: "checkerboard calibration described, no reprojection error (seed 001 §3.1 gives none either)"
+    paper: "not reported"
+    target: "<= 0.3"
+  lens_max_disp_px:
+    seed: "002"
+    source: "§4.1.1.1"
+    kind: workbook
+    reason: "distortion coefficients withheld"
+    paper: "not reported (distortion 'auto-rectified', coefficients 'not reported here')"
+  fx_rel_err_checkerboard:
+    seed: "001"
+    source: "§3.1, Figure 3"
+    kind: workbook
+    reason: "chessboard calibration described, no intrinsics or errors given"
+    paper: "not reported (checkerboard, OpenCV findChessboardCorners)"
+  rms_reproj_px_checkerboard:
+    seed: "001"
+    source: "§3.1"
+    kind: workbook
+    reason: "no reprojection error given"
+    paper: "not reported"
+  stereo_baseline_err_mm:
+    seed: "001"
+    source: "§3.3"
+    kind: workbook
+    reason: "stereo geometry described, no baseline or its error given"
+    paper: "not reported"
+    target: "<= 1.0"
+  stereo_rot_err_deg:
+    seed: "001"
+    source: "§3.3"
+    kind: workbook
+    reason: "no relative rotation or its error given"
+    paper: "not reported"
+    target: "<= 0.1"
+  extrinsic_trans_err_mm:
+    seed: "002"
+    source: "§4.1.2, eq. 4.11"
+    kind: workbook
+    reason: "g_cw given without an error"
+    paper: "not reported (g_cw by checkerboard and Vicon, eq. 4.11)"
+    target: "<= 2.0"
+  extrinsic_rot_err_deg:
+    seed: "002"
+    source: "§4.1.2, eq. 4.11"
+    kind: workbook
+    reason: "g_cw given without an error"
+    paper: "not reported"
+    target: "<= 0.1"
+  elapsed_s:
+    seed: "none"
+    source: "issue: default profile on a 2-core CPU"
+    kind: workbook
+    reason: "run time of this notebook"
+    paper: "not reported"
+    target: "<= 180"
 
 06_solvepnp_failure:
-  repro_lateral_err_cm_paper_setup_dock: {paper: "10-50 cm lateral error (all locations)", source: "seed 004 §4 Fig. 2, abstract"}
-  repro_lateral_err_cm_paper_setup_amcl: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
-  repro_lateral_err_cm_paper_setup_left_close: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
-  repro_lateral_err_cm_paper_setup_left_far: {paper: "10-50 cm; estimates close to those at amcl", source: "seed 004 §4 Fig. 2"}
-  repro_lateral_err_cm_paper_setup_right_close: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
-  repro_lateral_err_cm_paper_setup_right_far: {paper: "10-50 cm", source: "seed 004 §4 Fig. 2"}
-  repro_lateral_err_cm_paper_setup_mean: {paper: "10-50 cm, systematic", source: "seed 004 abstract, §5"}
-  repro_flip_rate_iterative: {paper: "'almost all' ITERATIVE estimates point-reflected", source: "seed 004 §4 Fig. 2"}
-  recommended_flip_rate: {target: "<= 0", paper: "not reported (no working estimator)", source: "issue 7: >= 1000 trials at 1-4 px"}
-  recommended_lateral_rmse_over_crlb: {target: "<= 1.2", paper: "not reported", source: "issue 7: 1 px noise at the six locations"}
-  recommended_lateral_rmse_cm_1px_0p5m: {paper: "not reported (robot never docked)", source: "issue 7"}
-  recommended_lateral_rmse_cm_1px_1p5m: {paper: "not reported", source: "issue 7"}
-  recommended_mc_trials: {target: ">= 1000", paper: "", source: "issue 7"}
-  elapsed_s: {paper: "", source: "issue 7: default profile, a few minutes on a 2-core CPU"}
+  repro_lateral_err_cm_paper_setup_dock:
+    seed: "004"
+    source: "abstract; §4, Figure 2 (plotted, no per-location value)"
+    kind: context
+    reason: "real robot and camera; ours simulated at location coordinates we chose; the range covers all estimates, not this location"
+    paper: "'off by ten to fifty centimeters' (all estimates)"
+  repro_lateral_err_cm_paper_setup_amcl:
+    seed: "004"
+    source: "abstract; §4, Figure 2"
+    kind: context
+    reason: "real robot against simulated locations of our choosing; no per-location value"
+    paper: "'off by ten to fifty centimeters' (all estimates)"
+  repro_lateral_err_cm_paper_setup_left_close:
+    seed: "004"
+    source: "abstract; §4, Figure 2"
+    kind: context
+    reason: "real robot against simulated locations of our choosing; no per-location value"
+    paper: "'off by ten to fifty centimeters' (all estimates)"
+  repro_lateral_err_cm_paper_setup_left_far:
+    seed: "004"
+    source: "abstract; §4, Figure 2"
+    kind: context
+    reason: "real robot against simulated locations of our choosing; no per-location value"
+    paper: "'off by ten to fifty centimeters' (all estimates); left_far estimates 'very close to the estimates for K_{amcl}'"
+  repro_lateral_err_cm_paper_setup_right_close:
+    seed: "004"
+    source: "abstract; §4, Figure 2"
+    kind: context
+    reason: "real robot against simulated locations of our choosing; no per-location value"
+    paper: "'off by ten to fifty centimeters' (all estimates)"
+  repro_lateral_err_cm_paper_setup_right_far:
+    seed: "004"
+    source: "abstract; §4, Figure 2"
+    kind: context
+    reason: "real robot against simulated locations of our choosing; no per-location value"
+    paper: "'off by ten to fifty centimeters' (all estimates)"
+  repro_lateral_err_cm_paper_setup_mean:
+    seed: "004"
+    source: "abstract; §5"
+    kind: context
+    reason: "real robot, cause unknown; ours a simulated reproduction whose size follows our location coordinates"
+    paper: "'off by ten to fifty centimeters', 'systematically inaccurate' in x"
+  repro_flip_rate_iterative:
+    seed: "004"
+    source: "§4, Figure 2"
+    kind: context
+    reason: "real images; ours simulated boxes and noise"
+    paper: "ITERATIVE 'flipped the signs for all three axis in almost all estimates'"
+  recommended_flip_rate:
+    seed: "004"
+    source: "§4"
+    kind: workbook
+    reason: "the seed found no estimator that worked; the recommended solver is ours"
+    paper: "not reported"
+    target: "<= 0"
+    target_from: "issue 7: >= 1000 trials at 1-4 px"
+  recommended_lateral_rmse_over_crlb:
+    seed: "004"
+    source: "§4"
+    kind: workbook
+    reason: "no CRLB or working estimator in the seed"
+    paper: "not reported"
+    target: "<= 1.2"
+    target_from: "issue 7: 1 px noise at the six locations"
+  recommended_lateral_rmse_cm_1px_0p5m:
+    seed: "004"
+    source: "§5"
+    kind: workbook
+    reason: "the seed's estimates were never good enough to dock"
+    paper: "not reported"
+    target_from: "issue 7"
+  recommended_lateral_rmse_cm_1px_1p5m:
+    seed: "004"
+    source: "§5"
+    kind: workbook
+    reason: "as above"
+    paper: "not reported"
+    target_from: "issue 7"
+  recommended_mc_trials:
+    seed: "none"
+    source: "issue 7"
+    kind: workbook
+    reason: "size of our own Monte Carlo study"
+    paper: "not reported"
+    target: ">= 1000"
+  elapsed_s:
+    seed: "none"
+    source: "issue 7: default profile, a few minutes on a 2-core CPU"
+    kind: workbook
+    reason: "run time of this notebook"
+    paper: "not reported"
+
 05_pose_recovery:
-  fk_max_err_m: {target: "<= 1e-6", paper: "POE from the URDF, not checked", source: "seed 002 eqs. 4.12-4.23"}
-  jacobian_max_rel_err: {target: "<= 1e-5", paper: "Eigen NumericalDiff (finite differences)", source: "seed 002 §4.4"}
-  excavator_mae_deg_noise1px: {paper: "3.28 deg (detected keypoints, real excavator)", source: "seed 002 Table 4.6"}
-  excavator_mae_over_crlb_noise1px: {target: "<= 1.2", paper: "not reported", source: "issue 6"}
-  panda_mae_over_crlb_noise1px: {target: "<= 1.2", paper: "not reported", source: "issue 6 (same bar, planar Panda)"}
-  panda_mae_deg_noise1px: {paper: "Baxter 3.23-6.52 deg per joint (DREAM keypoints)", source: "seed 002 Table 4.1"}
-  excavator_mae_deg_detector: {target: "<= 2.0", paper: "VECTOR 3.28; CRAVES 4.18; RoboPose 5.4 deg", source: "seed 002 Table 4.6"}
-  excavator_mae_deg_dist3d: {paper: "3D distance method: 'inconsistent results with low accuracy'", source: "seed 002 §4.3.2"}
-  excavator_mae_deg_oks: {paper: "OKS: dropped, k_i too sensitive", source: "seed 002 §4.3.3.2, §4.4"}
-  excavator_traj1_mae_deg_unfiltered: {paper: "2.270 / 0.836 / 2.405 / 5.192 deg per joint", source: "seed 002 Table 4.2"}
-  excavator_traj1_mae_deg_filtered: {paper: "2.410 / 0.974 / 2.719 / 5.347 deg", source: "seed 002 Table 4.2"}
-  excavator_traj2_mae_deg_unfiltered: {paper: "3.020 / 1.437 / 2.411 / 4.316 deg", source: "seed 002 Table 4.3"}
-  excavator_traj2_mae_deg_filtered: {paper: "3.126 / 1.843 / 2.880 / 4.887 deg", source: "seed 002 Table 4.3"}
-  excavator_traj3_mae_deg_unfiltered: {paper: "4.832 / 1.072 / 3.276 / 5.188 deg", source: "seed 002 Table 4.4"}
-  excavator_traj3_mae_deg_filtered: {paper: "5.051 / 1.235 / 3.823 / 5.896 deg", source: "seed 002 Table 4.4"}
-  excavator_traj4_mae_deg_unfiltered: {paper: "4.552 / 1.346 / 2.353 / 4.899 deg", source: "seed 002 Table 4.5"}
-  excavator_traj4_mae_deg_filtered: {paper: "4.861 / 1.656 / 2.897 / 5.724 deg", source: "seed 002 Table 4.5"}
-  filter_delay_s: {paper: "a 'slight time shift' (not measured)", source: "seed 002 §5.2 Fig. 5.5"}
-  butterworth_coeff_max_abs_err: {target: "<= 5e-5", paper: "b 0.1174 0.2347 0.1174; a 1 -0.8252 0.2946", source: "seed 002 eq. 5.2"}
-  solve_ms_median: {target: "<= 1.0", paper: "about 1330 ms per frame (detection and solve)", source: "seed 002 §5.4"}
-  solve_ms_p99: {paper: "not reported", source: "issue 6"}
-  solve_ms_median_scipy: {paper: "Eigen LM (maxfev 350, xtol 1e-10)", source: "seed 002 §4.4"}
+  fk_max_err_m:
+    seed: "002"
+    source: "eqs. 4.12-4.23"
+    kind: workbook
+    reason: "POE forward kinematics from the URDF, never checked against another model"
+    paper: "not reported (POE from the URDF)"
+    target: "<= 1e-6"
+  jacobian_max_rel_err:
+    seed: "002"
+    source: "§4.4"
+    kind: workbook
+    reason: "the thesis differentiates numerically and reports no Jacobian error"
+    paper: "not reported (Eigen NumericalDiff)"
+    target: "<= 1e-5"
+  excavator_mae_deg_noise1px:
+    seed: "002"
+    source: "Table 4.6"
+    kind: context
+    reason: "real excavator, detected keypoints, real-time; ours static synthetic poses with 1 px keypoint noise"
+    paper: "Joint angle error: 3.28° (real-time processing)"
+  excavator_mae_over_crlb_noise1px:
+    seed: "002"
+    source: "§4.4"
+    kind: workbook
+    reason: "no CRLB in the thesis"
+    paper: "not reported"
+    target: "<= 1.2"
+    target_from: "issue 6"
+  panda_mae_over_crlb_noise1px:
+    seed: "002"
+    source: "§4.4"
+    kind: workbook
+    reason: "no CRLB; the thesis solves Baxter and the excavator, not a Panda"
+    paper: "not reported"
+    target: "<= 1.2"
+    target_from: "issue 6 (same bar, planar Panda)"
+  panda_mae_deg_noise1px:
+    seed: "002"
+    source: "Table 4.1"
+    kind: context
+    reason: "real Baxter over 185 s of detected keypoints; ours a planar Panda at static poses with 1 px noise"
+    paper: "Baxter θ1-θ4, VECTOR 3.997 / 5.758 / 6.515 / 3.233 deg; DREAM 4.548 / 3.328 / 6.251 / 4.491 deg"
+  excavator_mae_deg_detector:
+    seed: "002"
+    source: "Table 4.6"
+    kind: context
+    reason: "real excavator in real time; ours our detector on synthetic renders; CRAVES and RoboPose are other systems"
+    paper: "VECTOR 3.28° (real-time processing); CRAVES 7.13° (synthetic) and 4.18° (refined); RoboPose 5.4°"
+    target: "<= 2.0"
+  excavator_mae_deg_dist3d:
+    seed: "002"
+    source: "§4.3.2"
+    kind: workbook
+    reason: "method dropped without a figure"
+    paper: "not reported ('inconsistent results with low accuracy')"
+  excavator_mae_deg_oks:
+    seed: "002"
+    source: "§4.3.3.2, §4.4"
+    kind: workbook
+    reason: "method dropped without a figure"
+    paper: "not reported (dropped: free parameters such as k_i too sensitive)"
+  excavator_traj1_mae_deg_unfiltered:
+    seed: "002"
+    source: "Table 4.2 (successive motor actuation)"
+    kind: context
+    reason: "real excavator with latency, per joint; ours synthetic keypoints without latency, mean of the four joints"
+    paper: "θ1-θ4 2.270 / 0.836 / 2.405 / 5.192 deg"
+  excavator_traj1_mae_deg_filtered:
+    seed: "002"
+    source: "Table 4.2 (successive motor actuation)"
+    kind: context
+    reason: "as traj1 unfiltered"
+    paper: "θ1-θ4 2.410 / 0.974 / 2.719 / 5.347 deg"
+  excavator_traj2_mae_deg_unfiltered:
+    seed: "002"
+    source: "Table 4.3 (2 motors simultaneously)"
+    kind: context
+    reason: "real excavator with latency, per joint; ours synthetic keypoints without latency, mean of the four joints"
+    paper: "θ1-θ4 3.020 / 1.437 / 2.411 / 4.316 deg"
+  excavator_traj2_mae_deg_filtered:
+    seed: "002"
+    source: "Table 4.3 (2 motors simultaneously)"
+    kind: context
+    reason: "as traj2 unfiltered"
+    paper: "θ1-θ4 3.126 / 1.843 / 2.880 / 4.887 deg"
+  excavator_traj3_mae_deg_unfiltered:
+    seed: "002"
+    source: "Table 4.4 (3 motors simultaneously)"
+    kind: context
+    reason: "real excavator with latency, per joint; ours synthetic keypoints without latency, mean of the four joints"
+    paper: "θ1-θ4 4.832 / 1.072 / 3.276 / 5.188 deg"
+  excavator_traj3_mae_deg_filtered:
+    seed: "002"
+    source: "Table 4.4 (3 motors simultaneously)"
+    kind: context
+    reason: "as traj3 unfiltered"
+    paper: "θ1-θ4 5.051 / 1.235 / 3.823 / 5.896 deg"
+  excavator_traj4_mae_deg_unfiltered:
+    seed: "002"
+    source: "Table 4.5 (all motors simultaneously)"
+    kind: context
+    reason: "real excavator with latency, per joint; ours synthetic keypoints without latency, mean of the four joints"
+    paper: "θ1-θ4 4.552 / 1.346 / 2.353 / 4.899 deg"
+  excavator_traj4_mae_deg_filtered:
+    seed: "002"
+    source: "Table 4.5 (all motors simultaneously)"
+    kind: context
+    reason: "as traj4 unfiltered"
+    paper: "θ1-θ4 4.861 / 1.656 / 2.897 / 5.724 deg"
+  filter_delay_s:
+    seed: "002"
+    source: "§5.2, Figure 5.5"
+    kind: workbook
+    reason: "the shift is shown, not measured"
+    paper: "not reported (a 'slight time shift')"
+  butterworth_coeff_max_abs_err:
+    seed: "002"
+    source: "eq. 5.2"
+    kind: comparable
+    reason: "the same second-order 0.7 Hz low-pass design; the sampling rate (5 Hz) is our reading, the thesis does not state it"
+    paper: "b 0.1174 0.2347 0.1174; a 1 -0.8252 0.2946"
+    target: "<= 5e-5"
+  solve_ms_median:
+    seed: "002"
+    source: "§5.5.1"
+    kind: context
+    reason: "a different quantity: their latency of the whole joint computation; ours the LM solve alone on a 2-core CPU"
+    paper: "latency '≈ 1.33 sec' in the joint computation"
+    target: "<= 1.0"
+    target_from: "issue 6"
+  solve_ms_p99:
+    seed: "002"
+    source: "§4.4"
+    kind: workbook
+    reason: "no solve time given"
+    paper: "not reported"
+    target_from: "issue 6"
+  solve_ms_median_scipy:
+    seed: "002"
+    source: "§4.4"
+    kind: workbook
+    reason: "no solve time given"
+    paper: "not reported (Eigen LM, maxfev = 350, xtol = 1.0e-10, factor = 0.1)"
 
 02_synthetic_pairs:
-  label_err_mean_px: {target: "<= 0.15", paper: "not measurable (no ground truth for real markers)", source: "seed 000 §III-A.2; issue 3"}
-  label_err_p99_px: {target: "<= 0.5", paper: "not reported", source: "issue 3"}
-  label_err_mean_px_1x: {paper: "", source: "the same markers re-detected on the 1x image only"}
-  corner_mean_offset_mean_px: {paper: "centre = ArUco centre (method not stated)", source: "seed 000 §III-A.3"}
-  marker_detect_rate: {target: ">= 0.99", paper: "not reported", source: "issue 3: side >= 15 px, normal within 60 deg"}
-  marker_detect_rate_all: {paper: "not reported", source: "issue 3"}
-  pairs_per_s: {target: ">= 10", paper: "not reported (real photographs)", source: "issue 3: 2-core CPU"}
-  render_only_per_s: {paper: "", source: "issue 3: pybullet alone, same run"}
-  n_pairs_panda_train: {target: ">= 2000", paper: "several thousand (image 004136.jpg)", source: "seed 000 §III-A.3"}
-  n_pairs_excavator_train: {target: ">= 1000", paper: "small hand-labelled set", source: "seed 002 §3.4"}
+  label_err_mean_px:
+    seed: "000"
+    source: "§III-A.2"
+    kind: workbook
+    reason: "labels are the detected marker centres; no ground truth to measure them against"
+    paper: "not reported"
+    target: "<= 0.15"
+    target_from: "issue 3"
+  label_err_p99_px:
+    seed: "000"
+    source: "§III-A.2"
+    kind: workbook
+    reason: "as label_err_mean_px"
+    paper: "not reported"
+    target: "<= 0.5"
+    target_from: "issue 3"
+  label_err_mean_px_1x:
+    seed: "000"
+    source: "§III-A.2"
+    kind: workbook
+    reason: "the same markers re-detected on the 1x image only"
+    paper: "not reported"
+  corner_mean_offset_mean_px:
+    seed: "000"
+    source: "§III-A.2, §III-A.3"
+    kind: workbook
+    reason: "how the centre is computed is not stated"
+    paper: "not reported (labels: the 'center coordinates of the ArUco markers')"
+  marker_detect_rate:
+    seed: "000"
+    source: "§III-A.2"
+    kind: workbook
+    reason: "markers are detected automatically, no rate given"
+    paper: "not reported"
+    target: ">= 0.99"
+    target_from: "issue 3: side >= 15 px, normal within 60 deg"
+  marker_detect_rate_all:
+    seed: "000"
+    source: "§III-A.2"
+    kind: workbook
+    reason: "no rate given"
+    paper: "not reported"
+    target_from: "issue 3"
+  pairs_per_s:
+    seed: "000"
+    source: "§III-A"
+    kind: workbook
+    reason: "the seed photographs real pairs"
+    paper: "not reported"
+    target: ">= 10"
+    target_from: "issue 3: 2-core CPU"
+  render_only_per_s:
+    seed: "none"
+    source: "issue 3: pybullet alone, same run"
+    kind: workbook
+    reason: "speed of our renderer"
+    paper: "not reported"
+  n_pairs_panda_train:
+    seed: "000"
+    source: "§III-A.3"
+    kind: workbook
+    reason: "no image count given; the sample label's id is 4136"
+    paper: "not reported (sample image '004136.jpg')"
+    target: ">= 2000"
+  n_pairs_excavator_train:
+    seed: "002"
+    source: "§3.5.1"
+    kind: context
+    reason: "hand-labelled photographs, split 9:1 train/test; ours rendered pairs"
+    paper: "350 images of the excavator"
+    target: ">= 1000"
 
 03_inpainting:
-  psnr_mask_db_learned: {paper: "judged by eye (LaMa big-lama fine-tuned, 80 epochs, batch 30)", source: "seed 000 §III-A.1, Fig. 3"}
-  psnr_mask_db_telea: {paper: "not used", source: "seed 000 §III-A.1"}
-  psnr_gain_learned_over_telea_db: {target: ">= 3.0", paper: "", source: "issue 4"}
-  ssim_mask_learned: {paper: "not reported", source: "seed 000"}
-  train_s: {target: "<= 600", paper: "80 epochs on a GPU", source: "issue 4: default profile, 2-core CPU"}
-  inpaint_images_per_s_learned: {target: ">= 10", paper: "not reported", source: "issue 4: 640x480"}
+  psnr_mask_db_learned:
+    seed: "000"
+    source: "§III-A.1, Figure 3"
+    kind: workbook
+    reason: "the fill is shown, not scored"
+    paper: "not reported (LaMa big-lama fine-tuned, 80 epochs of batch size 30)"
+  psnr_mask_db_telea:
+    seed: "000"
+    source: "§III-A.1"
+    kind: workbook
+    reason: "Telea is our baseline; the seed considered CoModGAN and LaMa"
+    paper: "not reported"
+  psnr_gain_learned_over_telea_db:
+    seed: "000"
+    source: "§III-A.1"
+    kind: workbook
+    reason: "no score of the fill"
+    paper: "not reported"
+    target: ">= 3.0"
+    target_from: "issue 4"
+  ssim_mask_learned:
+    seed: "000"
+    source: "§III-A.1"
+    kind: workbook
+    reason: "no score of the fill"
+    paper: "not reported"
+  train_s:
+    seed: "000"
+    source: "§III-A.1"
+    kind: workbook
+    reason: "no training time given"
+    paper: "not reported (80 epochs of batch size 30)"
+    target: "<= 600"
+    target_from: "issue 4: default profile, 2-core CPU"
+  inpaint_images_per_s_learned:
+    seed: "000"
+    source: "§III-A.2"
+    kind: workbook
+    reason: "no speed given"
+    paper: "not reported"
+    target: ">= 10"
+    target_from: "issue 4: 640x480"
 
 04_train_keypoints:
-  err_mean_px_learned: {target: "<= 1.5", paper: "2.19 px (Keypoint R-CNN, 20 configurations)", source: "seed 000 §IV-A"}
-  within5_learned: {target: ">= 0.99", paper: "0.9875", source: "seed 000 §IV-A"}
-  within10_learned: {target: ">= 1.0", paper: "1.0", source: "seed 000 §IV-A"}
-  oks_ap_learned: {target: ">= 0.95", paper: "0.987 keypoint AP (excavator)", source: "seed 002 Table 3.1"}
-  err_mean_px_learned_excavator: {paper: "not reported (AP 0.987)", source: "seed 002 §3.4"}
-  err_mean_px_markers: {paper: "not tested", source: "issue 5: trained on marker images"}
-  err_mean_px_clean: {paper: "not possible on real data", source: "issue 5: oracle"}
-  learned_over_clean_err_ratio: {target: "<= 1.2", paper: "", source: "issue 5"}
-  infer_ms_per_frame: {target: "<= 25", paper: "real time (GPU)", source: "issue 5: batch 1, 2-core CPU"}
-  train_s_per_condition: {target: "<= 900", paper: "30 epochs, batch 4, GPU", source: "issue 5: default profile"}
-  eval20_err_mean_px: {paper: "2.19 px", source: "seed 000 §IV-A (20 configurations)"}
+  err_mean_px_learned:
+    seed: "000"
+    source: "§IV-A"
+    kind: context
+    reason: "real photographs of 20 configurations; ours synthetic renders"
+    paper: "2.19 pixels"
+    target: "<= 1.5"
+  within5_learned:
+    seed: "000"
+    source: "§IV-A"
+    kind: context
+    reason: "real photographs; ours synthetic renders"
+    paper: "98.75 % below 5 px"
+    target: ">= 0.99"
+  within10_learned:
+    seed: "000"
+    source: "§IV-A"
+    kind: context
+    reason: "real photographs; ours synthetic renders"
+    paper: "100 % below 10 px"
+    target: ">= 1.0"
+  oks_ap_learned:
+    seed: "002"
+    source: "Table 3.1"
+    kind: context
+    reason: "another robot (the real excavator) and its hand-labelled test images"
+    paper: "AP^kp 0.987 (excavator; Baxter 0.948)"
+    target: ">= 0.95"
+  err_mean_px_learned_excavator:
+    seed: "002"
+    source: "§3.4.3"
+    kind: workbook
+    reason: "no ground-truth keypoints for the excavator"
+    paper: "not reported"
+  err_mean_px_markers:
+    seed: "000"
+    source: "§III-B"
+    kind: workbook
+    reason: "the seed trained no detector on images with markers"
+    paper: "not reported"
+    target_from: "issue 5: trained on marker images"
+  err_mean_px_clean:
+    seed: "000"
+    source: "§III-B"
+    kind: workbook
+    reason: "oracle training on marker-free renders, possible only with synthetic data"
+    paper: "not reported"
+    target_from: "issue 5: oracle"
+  learned_over_clean_err_ratio:
+    seed: "000"
+    source: "§IV-A"
+    kind: workbook
+    reason: "no oracle in the seed"
+    paper: "not reported"
+    target: "<= 1.2"
+    target_from: "issue 5"
+  infer_ms_per_frame:
+    seed: "000"
+    source: "abstract, §IV-B"
+    kind: workbook
+    reason: "no time per frame given"
+    paper: "not reported ('realtime')"
+    target: "<= 25"
+    target_from: "issue 5: batch 1, 2-core CPU"
+  train_s_per_condition:
+    seed: "000"
+    source: "§III-B"
+    kind: workbook
+    reason: "no training time given"
+    paper: "not reported (30 epochs, batch size 4)"
+    target: "<= 900"
+    target_from: "issue 5: default profile"
+  eval20_err_mean_px:
+    seed: "000"
+    source: "§IV-A"
+    kind: context
+    reason: "their 20 photographed configurations; ours 20 rendered ones"
+    paper: "2.19 pixels"
 
 07_control_simulation:
-  vs_success_rate: {target: ">= 1.0", paper: "20 of 20 targets reached", source: "seed 000 §IV-B; issue 8"}
-  vs_overshoot_pct_mean: {target: "<= 5", paper: "3.43 ± 3.28 % (prior method 2.9 ± 2.73)", source: "seed 000 Table I"}
-  vs_rise_s_mean: {paper: "system 5.85 ± 2.9 s (prior 6.16 ± 2.10)", source: "seed 000 Table I"}
-  vs_settling_s_mean: {paper: "system 8.31 ± 2.9 s (prior 11.29 ± 2.42)", source: "seed 000 Table I"}
-  vs_ee_rise_s_mean: {paper: "end effector 5.435 ± 2.65 s", source: "seed 000 Table I"}
-  vs_ee_settling_s_mean: {paper: "end effector 7.72 ± 3.1 s", source: "seed 000 Table I"}
-  vs_settling_s_std: {paper: "system settling 9.12 ± 0.23 s over 5 runs", source: "seed 000 Table II"}
-  vs_rise_s_std: {paper: "system rise 6.82 ± 0.11 s over 5 runs", source: "seed 000 Table II"}
-  vs_overshoot_pct_std: {paper: "overshoot 1.096 ± 0.27 %", source: "seed 000 Table II"}
-  vs_success_rate_gt: {paper: "", source: "issue 8: true keypoints, so perception's cost is visible"}
-  pid_success_rate: {target: ">= 0.95", paper: "88.6 % (CRAVES 59.3 %)", source: "seed 002 Table 5.2, Table 5.3; issue 8"}
-  pid_success_rate_latency_aware: {target: ">= 0.95", paper: "not reported", source: "issue 8"}
-  pid_ee_err_cm_mean: {target: "<= 1.78", paper: "1.78 cm (CRAVES 2.66 cm)", source: "seed 002 Table 5.2, Table 5.3"}
-  pid_ee_err_cm_mean_latency_aware: {target: "<= 1.78", paper: "not reported", source: "issue 8"}
-  pid_joint_err_deg_mean: {paper: "3.696 deg (|theta_gt - theta_r|, mean of 4 joints)", source: "seed 002 Table 5.1"}
-  pid_tail_swing_deg_mean: {paper: "steady oscillation of about ±4-5 deg in some runs", source: "seed 002 §5.5.1 Fig. 5.9"}
-  pid_time_s_mean: {paper: "6.5 s (CRAVES 21.2 s)", source: "seed 002 Table 5.2"}
-  dock_success_rate_recommended: {target: ">= 1.0", paper: "never docked", source: "seed 004 §5; issue 8"}
-  dock_pos_err_cm_mean: {target: "<= 1.0", paper: "not reported", source: "issue 8"}
-  dock_yaw_err_deg_mean: {target: "<= 1.0", paper: "not reported", source: "issue 8"}
-  dock_success_rate_paper_pipeline: {paper: "0 (never docked)", source: "seed 004 abstract, §5"}
-  loop_hz: {paper: "about 0.75 Hz (1.33 s per frame)", source: "seed 002 §5.5.1"}
+  vs_success_rate:
+    seed: "000"
+    source: "§IV-B"
+    kind: workbook
+    reason: "20 experiments run, no count of targets reached"
+    paper: "not reported (20 vision-based control experiments)"
+    target: ">= 1.0"
+    target_from: "issue 8"
+  vs_overshoot_pct_mean:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated"
+    paper: "3.43 ± 3.28 % (prior method 2.9 ± 2.73); gains tuned so that overshoot 'remained within 5%' (§IV-B)"
+    target: "<= 5"
+  vs_rise_s_mean:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera; ours simulated"
+    paper: "system 5.85 ± 2.9 s (prior method 6.16 ± 2.10)"
+  vs_settling_s_mean:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera; ours simulated"
+    paper: "system 8.31 ± 2.9 s (prior method 11.29 ± 2.42)"
+  vs_ee_rise_s_mean:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera; ours simulated"
+    paper: "end effector 5.435 ± 2.65 s (prior method 5.37 ± 1.66)"
+  vs_ee_settling_s_mean:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera; ours simulated"
+    paper: "end effector 7.72 ± 3.1 s (prior method 10.05 ± 3.48)"
+  vs_settling_s_std:
+    seed: "000"
+    source: "Table II"
+    kind: context
+    reason: "five real runs from one start to one reference; ours simulated repeats"
+    paper: "system settling 9.12 ± 0.23 s"
+  vs_rise_s_std:
+    seed: "000"
+    source: "Table II"
+    kind: context
+    reason: "five real runs; ours simulated repeats"
+    paper: "system rise 6.82 ± 0.11 s"
+  vs_overshoot_pct_std:
+    seed: "000"
+    source: "Table II"
+    kind: context
+    reason: "five real runs; ours simulated repeats"
+    paper: "overshoot 1.096 ± 0.27 %"
+  vs_success_rate_gt:
+    seed: "000"
+    source: "§IV-B"
+    kind: workbook
+    reason: "true keypoints, so perception's cost is visible; no such run in the seed"
+    paper: "not reported"
+    target_from: "issue 8"
+  pid_success_rate:
+    seed: "002"
+    source: "Table 5.2, Table 5.3"
+    kind: context
+    reason: "real excavator; ours simulated, with a motor speed chosen to match this figure; CRAVES is another arm and task"
+    paper: "88.6% (CRAVES 59.3%)"
+    target: ">= 0.95"
+    target_from: "issue 8"
+  pid_success_rate_latency_aware:
+    seed: "002"
+    source: "§5.5.1"
+    kind: workbook
+    reason: "the thesis's controller does not model its latency"
+    paper: "not reported"
+    target: ">= 0.95"
+    target_from: "issue 8"
+  pid_ee_err_cm_mean:
+    seed: "002"
+    source: "Table 5.2, Table 5.3"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "1.78 cm (CRAVES 2.66 cm)"
+    target: "<= 1.78"
+  pid_ee_err_cm_mean_latency_aware:
+    seed: "002"
+    source: "§5.5.1"
+    kind: workbook
+    reason: "no latency-aware controller in the thesis"
+    paper: "not reported"
+    target: "<= 1.78"
+    target_from: "issue 8"
+  pid_joint_err_deg_mean:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "Average 3.696 deg (|θ_gt - θ_r|)"
+  pid_tail_swing_deg_mean:
+    seed: "002"
+    source: "§5.5.1, Figure 5.9"
+    kind: context
+    reason: "in some real runs only; ours the mean over simulated moves"
+    paper: "fluctuation 'around ±4 - 5°'"
+  pid_time_s_mean:
+    seed: "002"
+    source: "Table 5.2, Table 5.3"
+    kind: context
+    reason: "real excavator; ours simulated at the chosen motor speed"
+    paper: "6.5 s (CRAVES 21.2 s)"
+  dock_success_rate_recommended:
+    seed: "004"
+    source: "§5"
+    kind: workbook
+    reason: "the seed never attempted docking"
+    paper: "not reported (docking 'could not take place')"
+    target: ">= 1.0"
+    target_from: "issue 8"
+  dock_pos_err_cm_mean:
+    seed: "004"
+    source: "§5"
+    kind: workbook
+    reason: "no docking run"
+    paper: "not reported"
+    target: "<= 1.0"
+    target_from: "issue 8"
+  dock_yaw_err_deg_mean:
+    seed: "004"
+    source: "§5"
+    kind: workbook
+    reason: "no docking run"
+    paper: "not reported"
+    target: "<= 1.0"
+    target_from: "issue 8"
+  dock_success_rate_paper_pipeline:
+    seed: "004"
+    source: "abstract, §5"
+    kind: workbook
+    reason: "the seed never attempted docking; our figure is their pipeline driven in our simulation"
+    paper: "not reported (no control commands were generated; docking 'could not take place')"
+  loop_hz:
+    seed: "000"
+    source: "§IV-B"
+    kind: workbook
+    reason: "no loop rate given; seed 002's latency (§5.5.1) belongs to another system"
+    paper: "not reported (detector used 'in real time')"
