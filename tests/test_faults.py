@@ -163,3 +163,129 @@ def test_notebook_cell_values_get_the_same_rules():
     values["lr"] = float("nan")
     with pytest.raises(params.ParamsError, match=r"parameters cell: key 'lr' has value nan"):
         params.validate(stem, values)
+
+
+# ---------------------------------------------------------------------- checkpoints
+def _tiny_detector(tmp_path, robot=None):
+    from kpwork import detector as dt
+    from test_detector import _tiny_hole_training_set
+
+    imgs, uv, vis, cfg = _tiny_hole_training_set(np.random.default_rng(5), 4)
+    tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2,
+                          val_every=1)
+    path = tmp_path / f"detector_{robot}.pt"
+    dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
+             device="cpu", checkpoint=path, robot=robot)
+    return path
+
+
+def _tiny_inpainter(tmp_path):
+    from kpwork import inpaint as ip
+
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32)
+    path = tmp_path / "inpainter.pt"
+    ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu").save(path)
+    return path
+
+
+@pytest.mark.parametrize("content, pattern", [
+    (b"", r"0 bytes: empty, truncated or not a torch checkpoint"),
+    ("truncate", r"empty, truncated or not a torch checkpoint"),
+    ("foreign", r"is not a kpwork checkpoint"),
+    ("pickle", r"empty, truncated or not a torch checkpoint"),
+])
+def test_unreadable_checkpoints_name_the_file(tmp_path, content, pattern):
+    import pickle
+
+    import torch
+
+    from kpwork import detector as dt
+    from kpwork import inpaint as ip
+
+    good = _tiny_inpainter(tmp_path).read_bytes()
+    path = tmp_path / "bad.pt"
+    if content == "truncate":
+        content = good[: len(good) // 2]
+    elif content == "foreign":  # a torch file, but not one of ours
+        torch.save({"model": torch.nn.Linear(2, 2).state_dict()}, path)
+    elif content == "pickle":
+        content = pickle.dumps([1, 2, 3])
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    for loader, err, stage in ((dt.Detector.load, dt.DetectorError, "04_train_keypoints"),
+                               (ip.LearnedInpainter.load, ip.InpaintError, "03_inpainting")):
+        with pytest.raises(err, match=pattern) as e:
+            loader(path)
+        assert str(path) in str(e.value) and stage in str(e.value)
+
+
+def test_a_checkpoint_of_the_other_kind_is_refused_by_name(tmp_path):
+    from kpwork import detector as dt
+    from kpwork import inpaint as ip
+
+    inp, det = _tiny_inpainter(tmp_path), _tiny_detector(tmp_path)
+    with pytest.raises(dt.DetectorError, match=r"is an inpainter checkpoint, not a detector") \
+            as e:
+        dt.load_with_passes(inp)
+    assert str(inp) in str(e.value) and "make keypoints" in str(e.value)
+    with pytest.raises(ip.InpaintError, match=r"is a detector checkpoint, not an inpainter") \
+            as e:
+        ip.LearnedInpainter.load(det)
+    assert str(det) in str(e.value)
+
+
+def test_a_detector_of_another_robot_is_refused(tmp_path):
+    from kpwork import detector as dt
+
+    panda = _tiny_detector(tmp_path, robot="panda")
+    assert dt.Detector.load(panda, robot="panda").meta["robot"] == "panda"
+    with pytest.raises(dt.DetectorError, match=r"of the 'panda' robot, asked for one of "
+                                               r"'excavator'") as e:
+        dt.load_with_passes(panda, robot="excavator")
+    assert str(panda) in str(e.value)
+    # a checkpoint trained before robots were recorded still loads (nothing to compare)
+    old = _tiny_detector(tmp_path)
+    assert "robot" not in dt.Detector.load(old, robot="excavator").meta
+
+
+def test_checkpoint_bytes_do_not_depend_on_the_clock(tmp_path, monkeypatch):
+    """Train twice with clocks that run differently: the checkpoints are the same bytes (meta
+    and history hold no wall-clock value), only the timing beside them differs."""
+    import hashlib
+    import time
+
+    from kpwork import detector as dt
+    from kpwork import inpaint as ip
+    from kpwork import nn as knn
+
+    sums, timings = [], []
+    real = time.perf_counter
+    for run, rate in enumerate((1.0, 7.0)):
+        start = real()
+        monkeypatch.setattr(time, "perf_counter",
+                            lambda r=rate, s=start: 1e5 * r + r * (real() - s))
+        d = tmp_path / str(run)
+        det = _tiny_detector(d, robot="panda")
+        P = np.random.default_rng(2).integers(0, 255, (12, 40, 40, 3)).astype(np.uint8)
+        ip.train(P[:8], P[8:], ip.NetConfig(width=8, blocks=1, crop_px=32),
+                 ip.TrainConfig(steps=2, batch=4, seed=2, val_every=1), device="cpu",
+                 progress=False, checkpoint=d / "inpainter.pt")
+        monkeypatch.setattr(time, "perf_counter", real)
+        sums.append([hashlib.sha256(p.read_bytes()).hexdigest()
+                     for p in (det, d / "inpainter.pt")])
+        timings.append(knn.load_timing(det)["train_s"])
+        meta = dt.Detector.load(det).meta
+        keys = set(meta) | {k for h in meta["history"] for k in h}
+        assert not [k for k in keys if "time" in k or k.endswith("_s")], keys
+    assert sums[0] == sums[1]
+    assert timings[0] != timings[1]
+
+
+def test_make_targets_agree_with_the_makefile():
+    from pathlib import Path
+
+    from kpwork.io import MAKE_TARGETS
+
+    text = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    for stem, target in MAKE_TARGETS.items():
+        assert f"\n{target}: $(call METRICS,{stem})" in text, (stem, target)

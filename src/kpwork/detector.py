@@ -559,16 +559,27 @@ class Detector:
                             timing=self.timing)
 
     @classmethod
-    def load(cls, path: str | Path, device: str = "auto") -> Detector:
-        ck = knn.load_checkpoint(path, DetectorError, "detector checkpoint")
-        c = {"down_kernel": 3, **ck["config"]}  # checkpoints older than the field
-        c["image_hw"] = tuple(c["image_hw"])
-        cfg = DetectorConfig(**c)
-        d = cls.new(cfg)
-        d.coarse.load_state_dict(ck["coarse"])
-        d.refine.load_state_dict(ck["refine"])
-        if d.wide is not None:
-            d.wide.load_state_dict(ck["wide"])
+    def load(cls, path: str | Path, device: str = "auto", robot: str | None = None) -> Detector:
+        """The detector saved at ``path``; with ``robot``, one trained for that robot.
+
+        DetectorError names ``path`` when the file is missing, unreadable, another kind of
+        checkpoint, a detector of another robot (when its meta records one) or its weights do
+        not fit its config.
+        """
+        ck = knn.load_checkpoint(path, DetectorError, "detector checkpoint", kind="detector")
+        knn.check_robot(path, ck.get("meta"), robot, DetectorError)
+        try:
+            c = {"down_kernel": 3, **ck["config"]}  # checkpoints older than the field
+            c["image_hw"] = tuple(c["image_hw"])
+            cfg = DetectorConfig(**c)
+            d = cls.new(cfg)
+            d.coarse.load_state_dict(ck["coarse"])
+            d.refine.load_state_dict(ck["refine"])
+            if d.wide is not None:
+                d.wide.load_state_dict(ck["wide"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as e:
+            raise DetectorError(f"detector checkpoint {path} does not fit its own config: "
+                                f"{type(e).__name__}: {e}") from e
         out = cls(cfg, d.coarse, d.refine, ck.get("meta"), device, d.wide)
         out.timing = knn.load_timing(path)
         return out
@@ -594,9 +605,10 @@ def apply_passes(det: Detector, passes: str = "checkpoint") -> Detector:
 
 
 def load_with_passes(path: str | Path, passes: str = "checkpoint",
-                     device: str = "auto") -> Detector:
-    """:meth:`Detector.load` with the pass schedule ``passes`` (:func:`apply_passes`)."""
-    return apply_passes(Detector.load(path, device), passes)
+                     device: str = "auto", robot: str | None = None) -> Detector:
+    """:meth:`Detector.load` (of ``robot``'s detector, when given) with the pass schedule
+    ``passes`` (:func:`apply_passes`)."""
+    return apply_passes(Detector.load(path, device, robot), passes)
 
 
 def training_fingerprint(images: np.ndarray, uv: np.ndarray, vis: np.ndarray) -> str:
@@ -610,11 +622,12 @@ def training_fingerprint(images: np.ndarray, uv: np.ndarray, vis: np.ndarray) ->
 
 
 def load_trained(path: str | Path, cfg: DetectorConfig, tcfg: TrainConfig, images: np.ndarray,
-                 uv: np.ndarray, vis: np.ndarray, device: str = "auto") -> Detector:
+                 uv: np.ndarray, vis: np.ndarray, device: str = "auto",
+                 robot: str | None = None) -> Detector:
     """The checkpoint at ``path`` when :func:`train` made it with ``cfg`` and ``tcfg`` on
-    exactly these training images and labels (a notebook rerun that only re-measures); else
-    DetectorError naming each value that differs."""
-    det = Detector.load(path, device)
+    exactly these training images and labels (a notebook rerun that only re-measures), for
+    ``robot`` when given; else DetectorError naming each value that differs."""
+    det = Detector.load(path, device, robot)
     want = {"net." + k: v for k, v in asdict(cfg).items()}
     want.update({"train." + k: v for k, v in asdict(tcfg).items()})
     want["train_data"] = training_fingerprint(images, uv, vis)
@@ -657,7 +670,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
           val_uv: np.ndarray, val_vis: np.ndarray, cfg: DetectorConfig = DetectorConfig(),
           tcfg: TrainConfig = TrainConfig(), progress: bool = True,
           checkpoint: str | Path | None = None, device: str = "auto",
-          masks: np.ndarray | None = None, time_limit_s: float = math.inf):
+          masks: np.ndarray | None = None, time_limit_s: float = math.inf,
+          robot: str | None = None):
     """Train both stages, each for exactly its steps (``tcfg``), on ``tcfg.threads`` threads
     with torch's deterministic algorithms: the same inputs give the same checkpoint bytes.
     Past ``time_limit_s`` seconds (all stages together) it raises
@@ -666,6 +680,8 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     images : (N, H, W, 3) uint8 training images; uv : (N, K, 2) keypoints (original pixels);
     vis : (N, K) bool, False where the label has no position. The val_* arrays likewise.
     masks : (N, H, W) the images' inpainting masks (nonzero: filled), for ``fill_jitter``.
+    robot : the robot the images show, recorded in the checkpoint's meta so that a loader
+    asking for another robot's detector is refused (:meth:`Detector.load`); None records none.
     Returns (Detector, history: list of dicts with stage, step, loss, val_err_px...); the
     seconds it took are in the detector's ``timing``.
     """
@@ -673,11 +689,11 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
         raise DetectorError("no training images")
     with knn.reproducible(tcfg.seed, tcfg.threads):
         return _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress,
-                      checkpoint, masks, time_limit_s)
+                      checkpoint, masks, time_limit_s, robot)
 
 
 def _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress, checkpoint,
-           masks, time_limit_s):
+           masks, time_limit_s, robot=None):
     rng = np.random.default_rng(tcfg.seed)
     det = Detector.new(cfg)
     dev = det.device
@@ -758,6 +774,8 @@ def _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress, ch
                 **{f"{k}_steps_done": sum(h["stage"] == k for h in history) for k in planned},
                 "n_train": int(len(images)), "train_data": training_fingerprint(images, uv, vis),
                 "history": history}
+    if robot is not None:  # only when named: a checkpoint keeps its bytes otherwise
+        det.meta["robot"] = str(robot)
     det.timing = {"train_s": time.perf_counter() - t0}
     if checkpoint is not None:
         det.save(checkpoint)

@@ -574,10 +574,16 @@ class LearnedInpainter:
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto") -> LearnedInpainter:
-        ck = knn.load_checkpoint(path, InpaintError, "inpainting model")
-        cfg = NetConfig(**{"down_kernel": 3, **ck["config"]})  # older ones lack the field
-        net = InpaintNet(cfg)
-        net.load_state_dict(ck["state_dict"])
+        """The inpainter saved at ``path``; InpaintError names ``path`` when the file is
+        missing, unreadable, another kind of checkpoint or its weights do not fit its config."""
+        ck = knn.load_checkpoint(path, InpaintError, "inpainting model", kind="inpainter")
+        try:
+            cfg = NetConfig(**{"down_kernel": 3, **ck["config"]})  # older ones lack the field
+            net = InpaintNet(cfg)
+            net.load_state_dict(ck["state_dict"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as e:
+            raise InpaintError(f"inpainting model {path} does not fit its own config: "
+                               f"{type(e).__name__}: {e}") from e
         model = cls(net, cfg, device, ck.get("meta"))
         model.timing = knn.load_timing(path)
         return model

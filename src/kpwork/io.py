@@ -14,6 +14,28 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+# The make target that runs each stage (the Makefile's names; tests/test_faults.py checks the
+# two agree), so that an error about a stage's missing or broken output says how to remake it.
+MAKE_TARGETS = {
+    "01_camera_calibration": "calibration",
+    "02_synthetic_pairs": "pairs",
+    "03_inpainting": "inpaint",
+    "04_train_keypoints": "keypoints",
+    "05_pose_recovery": "pose",
+    "06_solvepnp_failure": "solvepnp",
+    "07_control_simulation": "control",
+}
+
+
+def remake_hint(stem: str, profile: str | None = None) -> str:
+    """``"stage 02_synthetic_pairs (`make pairs PROFILE=smoke`)"``: who makes an output and
+    the command that remakes it."""
+    target = MAKE_TARGETS.get(stem)
+    if target is None:
+        return f"stage {stem}"
+    prof = f" PROFILE={profile}" if profile else ""
+    return f"stage {stem} (`make {target}{prof}`)"
+
 
 def repo_root() -> Path:
     """The workbook's root folder (holds ``pyproject.toml``).

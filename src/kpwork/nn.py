@@ -18,7 +18,7 @@ import torch
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-from .io import atomic_write_bytes, atomic_write_text
+from .io import atomic_write_bytes, atomic_write_text, remake_hint
 
 
 def device(name: str = "auto") -> torch.device:
@@ -149,13 +149,60 @@ def save_checkpoint(path: str | Path, obj: dict, timing: dict | None = None) -> 
     atomic_write_bytes(Path(path), buf.getvalue())
 
 
-def load_checkpoint(path: str | Path, missing: type[Exception], what: str) -> dict:
-    """The dict saved by :func:`save_checkpoint`, on the CPU; ``missing(f"no {what} at ...")``
-    when the file does not exist."""
+# What each kind of checkpoint holds at its top level: how a loader tells a detector from an
+# inpainter (neither writes its kind, so that checkpoints keep the bytes they had).
+CHECKPOINT_KEYS = {"detector": ("config", "coarse", "refine"),
+                   "inpainter": ("config", "state_dict")}
+CHECKPOINT_MAKERS = {"detector": "04_train_keypoints", "inpainter": "03_inpainting"}
+
+
+def checkpoint_kind(ck) -> str | None:
+    """``"detector"`` or ``"inpainter"`` for a loaded kpwork checkpoint, else None."""
+    if not isinstance(ck, dict):
+        return None
+    for kind, keys in CHECKPOINT_KEYS.items():
+        if all(k in ck for k in keys):
+            return kind
+    return None
+
+
+def load_checkpoint(path: str | Path, missing: type[Exception], what: str,
+                    kind: str | None = None) -> dict:
+    """The dict saved by :func:`save_checkpoint`, on the CPU.
+
+    Raises ``missing`` naming ``path`` when the file does not exist, cannot be read by torch
+    (empty, truncated, not a checkpoint) or, with ``kind`` (``"detector"``, ``"inpainter"``),
+    holds another kind of checkpoint; the message says which stage remakes it.
+    """
     path = Path(path)
+    hint = f"; {remake_hint(CHECKPOINT_MAKERS[kind])} makes it" if kind in CHECKPOINT_MAKERS \
+        else ""
     if not path.exists():
-        raise missing(f"no {what} at {path}")
-    return torch.load(path, map_location="cpu", weights_only=False)
+        raise missing(f"no {what} at {path}{hint}")
+    try:
+        # weights_only=False: configs hold numpy scalars, which the safe unpickler refuses
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # noqa: BLE001 - torch and pickle raise many types; all mean "unreadable"
+        size = path.stat().st_size
+        raise missing(f"cannot read {what} {path} ({size} bytes: empty, truncated or not a "
+                      f"torch checkpoint): {type(e).__name__}: {e}{hint}") from e
+    found = checkpoint_kind(ck)
+    if kind is not None and found != kind:
+        def a(k: str) -> str:
+            return ("an " if k[0] in "aeiou" else "a ") + k
+
+        got = f"{a(found)} checkpoint" if found else "not a kpwork checkpoint"
+        raise missing(f"{path} is {got}, not {a(kind)} checkpoint (a {what} was asked for)"
+                      f"{hint}")
+    return ck
+
+
+def check_robot(path: str | Path, meta: dict, robot: str | None, error: type[Exception]) -> None:
+    """``error`` naming ``path`` when the checkpoint's ``meta`` records another robot than
+    ``robot``. A checkpoint trained before robots were recorded passes (nothing to compare)."""
+    have = (meta or {}).get("robot")
+    if robot is not None and have is not None and have != robot:
+        raise error(f"{path} is a detector of the {have!r} robot, asked for one of {robot!r}")
 
 
 def down_conv(i: int, o: int, kernel: int = 4, bias: bool = True) -> nn.Conv2d:
