@@ -289,3 +289,64 @@ def test_make_targets_agree_with_the_makefile():
     text = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
     for stem, target in MAKE_TARGETS.items():
         assert f"\n{target}: $(call METRICS,{stem})" in text, (stem, target)
+
+
+# ---------------------------------------------------------------------- PnP
+def _docking_view():
+    from kpwork import docking as dk
+
+    cam = dk.c920(935.0, 933.0, 482.0, 357.5, (0.08, -0.2, 0.001, -0.0005, 0.0))
+    T_wb = dk.T_world_base(0.2, 0.8, dk.facing_yaw(0.2, 0.8))
+    v = dk.projected_views(dk.Target(), cam, dk.T_base_cam(0.45), [("v", T_wb)], "corners")[0]
+    return cam, v
+
+
+def _degenerate(kind, cam, v, rng):
+    from kpwork import geometry as geo
+
+    P, uv = v.P_obj.copy(), v.uv.copy()
+    if kind == "three_twice":  # three distinct points, each listed twice
+        return np.concatenate([P[:3], P[:3]]), np.concatenate([uv[:3], uv[:3]])
+    if kind == "one_pixel":  # every image point the same pixel
+        return P, np.repeat(uv[:1], len(uv), axis=0)
+    if kind == "near_line":  # object points within 0.1 mm of a line, 0.5 px noise
+        t = np.linspace(-0.1, 0.1, 8)
+        L = np.stack([t, 1e-4 * rng.standard_normal(8), 1e-4 * rng.standard_normal(8)], axis=1)
+        L = L + [0.1, 0.05, 0.0]
+        uv = cam.project_cam(geo.transform_points(v.T_cam_board, L))
+        return L, uv + rng.normal(scale=0.5, size=uv.shape)
+    if kind == "pixel_line":  # pixels nearly on a line
+        s = np.linspace(0, 1, len(uv))[:, None]
+        return P, uv[:1] + s * [300.0, 200.0] + rng.normal(scale=0.3, size=uv.shape)
+    if kind == "scaled":  # pixels in another scale
+        return P, uv * 1e15
+    raise ValueError(kind)
+
+
+@pytest.mark.parametrize("kind, pattern", [
+    ("three_twice", r"only 3 distinct object points among 6 correspondences"),
+    ("one_pixel", r"only 1 distinct image points among 12"),
+    ("near_line", r"the 8 object points lie nearly on a line"),
+    ("pixel_line", r"the 12 image points lie nearly on a line"),
+    ("scaled", r"12 of 12 image points lie more than 10 image sizes"),
+])
+def test_pnp_refuses_inputs_that_cannot_fix_a_pose(kind, pattern):
+    from kpwork import pnp
+
+    cam, v = _docking_view()
+    P, uv = _degenerate(kind, cam, v, np.random.default_rng(3))
+    with pytest.raises(pnp.PnPError, match="recommended: " + pattern):
+        pnp.solve_pnp_recommended(P, uv, cam)
+    with pytest.raises(pnp.PnPError, match=pattern):
+        pnp.solve_pnp(P, uv, cam, "recommended")
+
+
+def test_pnp_valid_input_still_gives_its_pose_with_a_covariance():
+    from kpwork import geometry as geo
+    from kpwork import pnp
+
+    cam, v = _docking_view()
+    r = pnp.solve_pnp_recommended(v.P_obj, v.uv, cam)
+    assert geo.rotation_angle_deg(r.T_cam_obj[:3, :3], v.T_cam_board[:3, :3]) < 1e-6
+    assert r.cov_xi.shape == (6, 6) and np.all(np.linalg.eigvalsh(r.cov_xi) >= 0)
+    assert np.isfinite(r.condition)

@@ -167,3 +167,47 @@ def test_pose_reexports_pnp():
 
 def test_camera_fixture_type(c920):
     assert isinstance(c920, Camera) and (c920.width, c920.height) == (960, 720)
+
+
+def test_recommended_covariance_matches_monte_carlo(c920):
+    """The covariance a solve returns (sigma^2 (J^T J)^-1 at the solution) against the
+    scatter of 600 noisy solves of the same view, and its residual-based pixel std."""
+    rng = np.random.default_rng(11)
+    v = _view(c920, dk.Target(), "corners", lateral=0.15, rng_m=0.9)
+    sigma = 1.0
+    xis, sig_hat, covs = [], [], []
+    for _ in range(600):
+        uv = v.uv + rng.normal(scale=sigma, size=v.uv.shape)
+        r = pnp.solve_pnp_recommended(v.P_obj, uv, c920)
+        xis.append(geo.log_se3(v.T_cam_board @ geo.inverse(r.T_cam_obj)))  # T = exp(xi) T_hat
+        sig_hat.append(r.sigma_px)
+        covs.append(pnp.solve_pnp_recommended(v.P_obj, uv, c920, sigma_px=sigma).cov_xi)
+    emp = np.cov(np.array(xis).T)
+    pred = np.mean(covs, axis=0)
+    # diagonal within 12 % (600 draws: a variance's sampling error is about 6 %), correlations
+    # within 0.1
+    np.testing.assert_allclose(np.diag(emp) / np.diag(pred), 1.0, atol=0.12)
+    d_e, d_p = np.sqrt(np.diag(emp)), np.sqrt(np.diag(pred))
+    np.testing.assert_allclose(emp / np.outer(d_e, d_e), pred / np.outer(d_p, d_p), atol=0.1)
+    # E[sigma_hat^2] = sigma^2 with 2N - 6 degrees of freedom
+    assert abs(np.mean(np.square(sig_hat)) - sigma**2) < 0.05
+    assert 1 < r.condition < 1e4
+
+
+def test_recommended_std_of_is_the_bound_at_the_truth_and_poses_are_unchanged(c920):
+    target, Tbc = dk.Target(), dk.T_base_cam(0.45)
+    v = _view(c920, target, "corners")
+    r = pnp.solve_pnp_recommended(v.P_obj, v.uv, c920, sigma_px=0.5)
+
+    def q(T):
+        return dk.docking_from_estimate(T, target, Tbc)
+
+    np.testing.assert_allclose(r.std_of(q), dk.docking_crlb(c920, v, target, Tbc, 0.5),
+                               rtol=1e-5)
+    # the covariance is scaled by the caller's sigma, or else by the residual's (here ~0)
+    assert r.sigma_px == 0.5
+    assert pnp.solve_pnp_recommended(v.P_obj, v.uv, c920).sigma_px < 1e-6
+    # through solve_pnp the same pose and the same covariance
+    s = pnp.solve_pnp(v.P_obj, v.uv, c920, "recommended")
+    np.testing.assert_array_equal(s.T_cam_obj, r.T_cam_obj)
+    assert s.cov_xi.shape == (6, 6)

@@ -58,6 +58,18 @@ OPENCV_PLANAR_RATIO = 1e-3
 _COLLINEAR_TOL = 1e-6
 _COPLANAR_TOL = 1e-6
 
+# What the recommended estimator refuses as unable to fix a pose (:func:`check_determined`):
+# points (object or image) whose second singular value about their centroid is below this
+# share of the first lie so close to a line that the rotation about it is noise (0.1 mm off a
+# 0.2 m line gives 2e-3; the docking target's twelve corners give about 0.3) ...
+NEAR_COLLINEAR_RATIO = 1e-2
+# ... two points within this share of the set's spread are one point ...
+COINCIDENT_REL = 1e-9
+# ... and a pixel this many image sizes away from the principal point was not measured.
+MAX_PIXEL_IMAGES = 10.0
+# A pose whose column-scaled Jacobian has a condition number above this is not determined.
+MAX_CONDITION = 1e8
+
 
 @dataclass
 class PnPResult:
@@ -74,6 +86,24 @@ class PnPResult:
     reproj_rms_px: float
     in_front: bool
     n_points: int
+    # (6, 6) covariance of the pose error xi = (omega, v), a left perturbation
+    # T_true = exp(xi) T_cam_obj in the camera frame (rad, m), from the projection Jacobian
+    # at the solution: sigma_px^2 (J^T J)^-1 (:func:`solve_pnp_recommended` sets it)
+    cov_xi: np.ndarray | None = None
+    # the pixel noise std it is scaled by: the caller's, else the residual's estimate
+    sigma_px: float | None = None
+    # condition number of the Jacobian with unit-norm columns (unit-free: 1 is ideal; the
+    # docking target's twelve corners at 0.5-1.5 m give tens to hundreds)
+    condition: float | None = None
+
+    def std_of(self, quantities: Callable[[np.ndarray], np.ndarray],
+               step: float = 1e-6) -> np.ndarray:
+        """Standard deviations (k,) of ``quantities(T_cam_obj)`` under :attr:`cov_xi`
+        (first order, the quantities' Jacobian by central differences, as :func:`crlb`)."""
+        if self.cov_xi is None:
+            raise PnPError(f"{self.method}: this result carries no covariance")
+        G = _quantity_jacobian(self.T_cam_obj, quantities, step)
+        return np.sqrt(np.diag(G @ self.cov_xi @ G.T))
 
     @property
     def tvec(self) -> np.ndarray:
@@ -134,6 +164,56 @@ def check_correspondences(P_obj, uv, method: str) -> tuple[np.ndarray, np.ndarra
         raise PnPError(f"iterative: {n} non-coplanar points; OpenCV initialises them by DLT, "
                        "which needs at least 6")
     return P, x
+
+
+def check_determined(P: np.ndarray, x: np.ndarray, camera: Camera, method: str) -> None:
+    """PnPError when correspondences that passed :func:`check_correspondences` still cannot
+    fix a pose: fewer than 4 distinct object points or pixels, object points or pixels
+    nearly on a line (:data:`NEAR_COLLINEAR_RATIO`), pixels beyond
+    :data:`MAX_PIXEL_IMAGES` image sizes (a scale error). Such inputs gave confident poses
+    with a small reprojection error and the rotation tens of degrees off."""
+    n = len(P)
+    far = np.abs(x - [camera.cx, camera.cy]) > MAX_PIXEL_IMAGES * np.array(
+        [camera.width, camera.height])
+    if far.any():
+        rows = np.flatnonzero(far.any(axis=1))
+        raise PnPError(f"{method}: {len(rows)} of {n} image points lie more than "
+                       f"{MAX_PIXEL_IMAGES:g} image sizes from the principal point (rows "
+                       f"{rows[:10].tolist()}, e.g. {x[rows[0]].tolist()}): pixels in another "
+                       "scale or unit?")
+    for name, a in (("object points", P), ("image points", x)):
+        c = a - a.mean(axis=0)
+        sv = np.linalg.svd(c, compute_uv=False)
+        spread = sv[0] / np.sqrt(n)
+        distinct = len(np.unique(np.round(c / max(spread * COINCIDENT_REL, 1e-300)), axis=0))
+        if distinct < 4:
+            raise PnPError(f"{method}: only {distinct} distinct {name} among {n} "
+                           "correspondences; a pose needs at least 4")
+        if sv[1] < NEAR_COLLINEAR_RATIO * sv[0]:
+            raise PnPError(f"{method}: the {n} {name} lie nearly on a line (spread across it "
+                           f"{sv[1] / sv[0]:.2g} of the spread along it, below "
+                           f"{NEAR_COLLINEAR_RATIO:g}); the rotation about it is not fixed")
+
+
+def pose_covariance(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, uv: np.ndarray,
+                    sigma_px: float | None = None) -> tuple[np.ndarray, float, float]:
+    """Covariance of the pose at a least-squares solution, with the pixel std and condition.
+
+    ``cov_xi = sigma^2 (J^T J)^-1`` (6, 6) for the left perturbation ``xi = (omega, v)`` in the
+    camera frame (:func:`projection_jacobian` at ``T_cam_obj``): first order, for i.i.d.
+    Gaussian pixel noise of std ``sigma_px``, estimated from the residuals
+    (``sum r^2 / (2N - 6)``) when None. Returns ``(cov_xi, sigma_px, condition)``, condition
+    the condition number of J with unit-norm columns (unit-free).
+    """
+    J = projection_jacobian(camera, T_cam_obj, P_obj)  # (2N, 6)
+    if sigma_px is None:
+        r = (camera.project_cam(geo.transform_points(T_cam_obj, P_obj)) - uv).ravel()
+        sigma_px = float(np.sqrt(r @ r / max(len(r) - 6, 1)))
+    norms = np.linalg.norm(J, axis=0)
+    sv = np.linalg.svd(J / np.where(norms > 0, norms, 1.0), compute_uv=False)
+    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+    cov = sigma_px**2 * np.linalg.pinv(J.T @ J)
+    return cov, float(sigma_px), condition
 
 
 def reprojection_rms_px(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray,
@@ -241,16 +321,26 @@ def solve_colmap(P_obj, uv, camera: Camera, max_error_px: float = 12.0,
     return _result("colmap", camera, T, P, x)
 
 
-def solve_pnp_recommended(P_obj, uv, camera: Camera) -> PnPResult:
+def solve_pnp_recommended(P_obj, uv, camera: Camera,
+                          sigma_px: float | None = None) -> PnPResult:
     """The docking estimator: global candidates, LM refinement, cheirality, least error.
 
     Candidates come from SQPnP (a globally optimal solver with no planar special case), EPnP,
     and for coplanar points both IPPE solutions (the planar two-fold ambiguity); each is
     refined with ``cv2.solvePnPRefineLM`` (the maximum-likelihood pose under Gaussian pixel
     noise); any pose with a point at or behind the camera is rejected; the least reprojection
-    error wins. Raises PnPError when no candidate lies in front of the camera.
+    error wins. The result carries the pose's covariance ``cov_xi`` (6, 6), the pixel std it
+    is scaled by (``sigma_px``, else the residual's estimate) and the Jacobian's
+    ``condition`` (:func:`pose_covariance`), so that a caller can refuse a pose less certain
+    than it needs (``result.std_of(...)``).
+
+    Raises PnPError when the points cannot fix a pose (:func:`check_determined`: fewer than 4
+    distinct points or pixels, nearly collinear ones, pixels in another scale), when no
+    candidate lies in front of the camera, or when the pose's condition exceeds
+    :data:`MAX_CONDITION`.
     """
     P, x = check_correspondences(P_obj, uv, "recommended")
+    check_determined(P, x, camera, "recommended")
     K, dist = _cv(camera)
     cands = []
     methods = ["sqpnp", "epnp"]
@@ -271,6 +361,12 @@ def solve_pnp_recommended(P_obj, uv, camera: Camera) -> PnPResult:
     if best is None:
         raise PnPError(f"recommended: none of {len(cands)} candidate poses from {len(P)} points "
                        "has every point in front of the camera")
+    best.cov_xi, best.sigma_px, best.condition = pose_covariance(camera, best.T_cam_obj, P, x,
+                                                                 sigma_px)
+    if not best.condition <= MAX_CONDITION:
+        raise PnPError(f"recommended: the pose from {len(P)} points is not determined (its "
+                       f"Jacobian's condition number {best.condition:.3g} exceeds "
+                       f"{MAX_CONDITION:g})")
     return best
 
 
@@ -333,6 +429,14 @@ def crlb(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, sigma_px: flo
     analytically. Returns the bound on each quantity's standard deviation, same units.
     """
     F = pose_fisher(camera, T_cam_obj, P_obj, sigma_px)
+    G = _quantity_jacobian(T_cam_obj, quantities, step)
+    cov = G @ np.linalg.solve(F, G.T)
+    return np.sqrt(np.diag(cov))
+
+
+def _quantity_jacobian(T_cam_obj: np.ndarray, quantities, step: float) -> np.ndarray:
+    """(k, 6) d quantities / d xi at ``T_cam_obj`` by central differences (left
+    perturbation ``exp(xi) T_cam_obj``)."""
     q0 = np.asarray(quantities(T_cam_obj), dtype=float)
     G = np.zeros((q0.size, 6))
     for j in range(6):
@@ -341,5 +445,4 @@ def crlb(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, sigma_px: flo
         qp = np.asarray(quantities(geo.exp_se3(e) @ T_cam_obj))
         qm = np.asarray(quantities(geo.exp_se3(-e) @ T_cam_obj))
         G[:, j] = (qp - qm) / (2 * step)
-    cov = G @ np.linalg.solve(F, G.T)
-    return np.sqrt(np.diag(cov))
+    return G
