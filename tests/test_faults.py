@@ -350,3 +350,122 @@ def test_pnp_valid_input_still_gives_its_pose_with_a_covariance():
     assert geo.rotation_angle_deg(r.T_cam_obj[:3, :3], v.T_cam_board[:3, :3]) < 1e-6
     assert r.cov_xi.shape == (6, 6) and np.all(np.linalg.eigvalsh(r.cov_xi) >= 0)
     assert np.isfinite(r.condition)
+
+
+# ---------------------------------------------------------------------- stage inputs
+@pytest.fixture(scope="module")
+def pairs(tmp_path_factory, cams):
+    from kpwork import datasets as ds
+    from kpwork.robots import load_spec
+
+    out = tmp_path_factory.mktemp("pairs") / "panda"
+    cfg = ds.GenConfig(robot="panda", splits={"train": 2, "val": 1}, seed=4)
+    return ds.generate(load_spec("panda"), cfg, *cams, out, workers=1, progress=False).path
+
+
+def _copy(src, tmp_path):
+    import shutil
+
+    dst = tmp_path / "data" / "panda"
+    shutil.copytree(src, dst)
+    return dst
+
+
+@pytest.mark.parametrize("fault, pattern", [
+    ("moved_label", r"1 changed since it was made \(train/labels/000000.json\)"),
+    ("swapped_image", r"1 changed since it was made \(train/clean/000000.png\)"),
+    ("deleted_mask", r"1 missing \(val/mask/000000.png\)"),
+])
+def test_a_changed_dataset_is_refused_naming_file_stage_and_target(pairs, tmp_path, fault,
+                                                                   pattern, monkeypatch):
+    from kpwork import datasets as ds
+    from kpwork import keypoint_stage as ks
+
+    d = _copy(pairs, tmp_path)
+    ds.load_manifest(d)  # intact: a clean check, which writes the stamp
+    if fault == "moved_label":
+        f = d / "train" / "labels" / "000000.json"
+        lab = json.loads(f.read_text())
+        lab["keypoints"] = [[[u + 40 if v else u, w, v]] for [[u, w, v]] in lab["keypoints"]]
+        f.write_text(json.dumps(lab, indent=1))
+    elif fault == "swapped_image":
+        (d / "train" / "clean" / "000000.png").write_bytes(
+            (d / "train" / "clean" / "000001.png").read_bytes())
+    else:
+        (d / "val" / "mask" / "000000.png").unlink()
+    monkeypatch.setenv("KPWORK_PROFILE", "smoke")
+    for call in (lambda: ds.load_manifest(d),
+                 lambda: ks.load_labelled(d, d / "train" / "markers", "train")):
+        with pytest.raises(ds.DatasetError, match=pattern) as e:
+            call()
+        msg = str(e.value)
+        assert str(d) in msg and "02_synthetic_pairs" in msg and "`make pairs PROFILE=smoke`" in msg
+
+
+def test_a_second_check_hashes_only_what_changed(pairs, tmp_path, monkeypatch):
+    import os
+
+    from kpwork import datasets as ds
+
+    d = _copy(pairs, tmp_path)
+    ds.load_manifest(d)
+    assert ds.stamp_path(d).exists() and not (d / ds.stamp_path(d).name).exists()
+    hashed = []
+    real = ds._file_sha
+    monkeypatch.setattr(ds, "_file_sha", lambda p: hashed.append(p) or real(p))
+    ds.load_manifest(d)
+    assert hashed == []  # size, mtime and inode as stamped: nothing hashed
+    f = d / "train" / "seg" / "000001.png"
+    os.utime(f, ns=(f.stat().st_atime_ns, f.stat().st_mtime_ns + 10**9))  # touched, same bytes
+    ds.load_manifest(d)
+    assert hashed == [f]
+
+
+def test_a_truncated_manifest_names_its_path(pairs, tmp_path):
+    from kpwork import datasets as ds
+
+    d = _copy(pairs, tmp_path)
+    m = d / "manifest.json"
+    m.write_text(m.read_text()[:200])
+    with pytest.raises(ds.DatasetError, match=r"cannot read the manifest .*manifest.json") as e:
+        ds.load_manifest(d)
+    assert str(m) in str(e.value) and "02_synthetic_pairs" in str(e.value)
+    with pytest.raises(ds.DatasetError, match=r"no manifest.json.*02_synthetic_pairs"):
+        ds.load_manifest(tmp_path / "nothing" / "panda")
+
+
+def test_missing_or_changed_inpainted_images_name_stage_03(pairs, tmp_path):
+    from kpwork import datasets as ds
+    from kpwork import inpaint_stage as st
+    from kpwork import keypoint_stage as ks
+
+    d = _copy(pairs, tmp_path)
+    root = tmp_path / "inpainted"
+    images = ks.image_dir(d, root, "panda", "telea", "train")
+    with pytest.raises(ds.DatasetError, match=r"no images at .*telea/train/images: stage "
+                                              r"03_inpainting \(`make inpaint"):
+        ks.load_labelled(d, images, "train")
+    st.inpaint_dataset(d, root / "panda" / "telea", "telea", workers=1, progress=False)
+    assert len(ks.load_labelled(d, images, "train")[0]) == 2
+    (images / "000001.png").write_bytes((images / "000000.png").read_bytes())
+    with pytest.raises(ds.DatasetError, match=r"telea: 1 changed since it was made "
+                                              r"\(train/images/000001.png\).*03_inpainting"):
+        ks.load_labelled(d, images, "train")
+
+
+def test_a_label_that_is_not_a_finite_pixel_is_never_written(tmp_path, cams, monkeypatch):
+    from kpwork import datasets as ds
+    from kpwork import markers as mk
+    from kpwork import parallel as par
+    from kpwork.robots import load_spec
+
+    monkeypatch.setattr(mk, "centre", lambda c, cam: np.array([np.nan, np.nan]))
+    out = tmp_path / "panda"
+    # the worker's DatasetError, carried out of the worker by kpwork.parallel
+    with pytest.raises(par.TaskError, match=r"DatasetError: train pair 0: marker '.*' has a "
+                                            r"non-finite label \[nan, nan, 1\]"):
+        ds.generate(load_spec("panda"), ds.GenConfig(robot="panda", splits={"train": 1}),
+                    *cams, out, workers=1, progress=False)
+    assert not out.exists()  # only the hidden partial folder, which no stage reads
+    with pytest.raises(ds.DatasetError, match="not a finished dataset"):
+        ds.load_manifest(out)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import os
 import shutil
 import time
 from dataclasses import asdict, dataclass, field
@@ -38,7 +39,7 @@ from . import geometry as geo
 from . import markers as mk
 from . import parallel as par
 from .camera import Camera
-from .io import atomic_write_bytes, atomic_write_text
+from .io import atomic_write_bytes, atomic_write_text, remake_hint
 from .params import parse_list
 from .robots import PybulletRobot, RobotSpec, marker_points_world
 
@@ -496,6 +497,7 @@ class _Worker:
         msk = mk.mask((cam.height, cam.width), list(corners_det.values()), cfg.mask_scale)
 
         name = f"{idx:06d}"
+        _check_labels(split, idx, rec_markers, kp, boxes)
         label = {"id": int(idx), "image_rgb": f"{name}.png", "bboxes": boxes, "keypoints": kp}
         depth_mm10 = np.where(clean.seg >= 0, np.clip(clean.depth * 1e4, 0, 65535), 0) \
             .round().astype(np.uint16)
@@ -524,6 +526,17 @@ class _Worker:
                "t_render_s": t_render, "t_total_s": time.perf_counter() - t0}
         atomic_write_text(self.root / "records" / split / f"{name}.json", json.dumps(rec))
         return rec
+
+
+def _check_labels(split: str, idx: int, rec_markers: list[dict], kp: list, boxes: list) -> None:
+    """DatasetError before a pair's files are written when a detected marker's label is not a
+    finite pixel (a camera that does not project: a later stage would train on NaN)."""
+    for r, k, b in zip(rec_markers, kp, boxes, strict=True):
+        vals = [*k[0], *b] + ([v for c in r["corners_px"] for v in c] if r["detected"] else [])
+        if not np.all(np.isfinite(vals)):
+            raise DatasetError(f"{split} pair {idx}: marker {r['name']!r} has a non-finite "
+                               f"label {k[0]} (corners {r['corners_px']}); the cameras do not "
+                               "project, nothing of this pair is written")
 
 
 def _run_pair(worker: _Worker, item: tuple) -> dict:
@@ -564,7 +577,10 @@ def generate(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal: Camera,
     h = identity_hash(ident)
     if out_dir.exists():
         man = out_dir / "manifest.json"
-        old = json.loads(man.read_text()) if man.exists() else None
+        try:
+            old = json.loads(man.read_text()) if man.exists() else None
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            old = None  # a truncated manifest: the folder is not a finished dataset
         if old is not None and old.get("params_hash") == h:
             tfile = out_dir / "timing.json"
             timing = json.loads(tfile.read_text()) if tfile.exists() else {}
@@ -740,25 +756,120 @@ def generation_metrics(timings: dict[str, dict], mans: dict[str, dict]) -> dict[
     return out
 
 
-def load_manifest(path: str | Path) -> dict:
-    """The manifest of a dataset folder (a clear error if there is none)."""
-    p = Path(path) / "manifest.json"
+INPAINTED_METHODS = ("telea", "ns", "learned")  # the folder names of stage 03's datasets
+
+
+def _made_by(path: Path, man: dict | None = None) -> str:
+    """The stage that writes the dataset folder ``path``: 03 for an inpainted copy (its
+    manifest names a method; a folder named after one), else 02."""
+    if man is not None:
+        return "03_inpainting" if "method" in man.get("identity", {}) else "02_synthetic_pairs"
+    return "03_inpainting" if Path(path).name in INPAINTED_METHODS else "02_synthetic_pairs"
+
+
+def _hint(path: Path, man: dict | None = None) -> str:
+    return remake_hint(_made_by(path, man), os.environ.get("KPWORK_PROFILE"))
+
+
+def load_manifest(path: str | Path, verify: bool = True) -> dict:
+    """The manifest of a dataset folder, its files checked against it (:func:`check_intact`).
+
+    DatasetError names the folder, the stage that makes it and its make target when there is
+    no manifest, it is not valid JSON (a truncated write) or a file differs from it.
+    """
+    path = Path(path)
+    p = path / "manifest.json"
     if not p.exists():
-        raise DatasetError(f"{path} is not a finished dataset (no manifest.json)")
-    return json.loads(p.read_text())
+        raise DatasetError(f"{path} is not a finished dataset (no manifest.json); "
+                           f"{_hint(path)} makes it")
+    try:
+        man = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise DatasetError(f"cannot read the manifest {p} ({type(e).__name__}: {e}); "
+                           f"{_hint(path)} remakes it") from e
+    if not isinstance(man, dict) or not ("images" in man or "files" in man):
+        raise DatasetError(f"{p} is not a dataset manifest; {_hint(path)} remakes it")
+    if verify:
+        check_intact(path, man)
+    return man
+
+
+def manifest_files(man: dict) -> dict[str, str]:
+    """{relative path: SHA-256} of every file a manifest lists (a paired dataset's per-image
+    ``files``, an inpainted one's top-level ``files``)."""
+    if "files" in man:
+        return dict(man["files"])
+    out = {}
+    for recs in man["images"].values():
+        for r in recs:
+            out.update(r["files"])
+    return out
+
+
+def stamp_path(path: str | Path) -> Path:
+    """Where :func:`check_intact` keeps the stamp of a dataset folder: beside it (hidden), so
+    the folder's own files stay what its stage wrote."""
+    path = Path(path)
+    return path.parent / f".{path.name}.verified.json"
+
+
+def _stat_key(st: os.stat_result) -> list[int]:
+    # a replaced file has a new inode, an edited one a new mtime (and mostly size)
+    return [st.st_size, st.st_mtime_ns, st.st_ino]
+
+
+def check_intact(path: str | Path, man: dict | None = None) -> None:
+    """DatasetError naming the files of ``path`` that are missing or differ from its manifest,
+    the stage that made them and the command that remakes them.
+
+    Cheap on a second look: a file whose size, mtime and inode match the stamp of the last
+    check that hashed it (:func:`stamp_path`, valid for the same manifest file) is taken as
+    verified; any other file is hashed. The stamp is rewritten after a clean check.
+    """
+    path = Path(path)
+    if man is None:
+        man = load_manifest(path, verify=False)
+    files = manifest_files(man)
+    man_key = _stat_key((path / "manifest.json").stat())
+    sp = stamp_path(path)
+    try:
+        stamp = json.loads(sp.read_text())
+        known = stamp["files"] if stamp.get("manifest") == man_key else {}
+    except (OSError, ValueError, KeyError, TypeError):
+        known = {}
+    seen, missing, differ = {}, [], []
+    for rel, sha in files.items():
+        f = path / rel
+        try:
+            key = _stat_key(f.stat())
+        except FileNotFoundError:
+            missing.append(rel)
+            continue
+        if known.get(rel) != key and _file_sha(f) != sha:
+            differ.append(rel)
+            continue
+        seen[rel] = key
+    if missing or differ:
+        parts = [f"{len(x)} {what} ({', '.join(sorted(x)[:5])}{', ...' if len(x) > 5 else ''})"
+                 for x, what in ((missing, "missing"), (differ, "changed since it was made"))
+                 if x]
+        raise DatasetError(f"dataset {path}: {' and '.join(parts)} of {len(files)} files its "
+                           f"manifest lists; {_hint(path, man)} made it and remakes it")
+    if seen != known:
+        with contextlib.suppress(OSError):  # a read-only copy is checked in full each time
+            atomic_write_text(sp, json.dumps({"manifest": man_key, "files": seen}))
 
 
 def verify(path: str | Path) -> list[str]:
-    """Files whose checksum differs from the manifest (empty when the dataset is intact)."""
+    """Files whose checksum differs from the manifest (empty when the dataset is intact);
+    every file is hashed."""
     path = Path(path)
-    man = load_manifest(path)
+    man = load_manifest(path, verify=False)
     bad = []
-    for recs in man["images"].values():
-        for r in recs:
-            for rel, sha in r["files"].items():
-                f = path / rel
-                if not f.exists() or _file_sha(f) != sha:
-                    bad.append(rel)
+    for rel, sha in manifest_files(man).items():
+        f = path / rel
+        if not f.exists() or _file_sha(f) != sha:
+            bad.append(rel)
     return sorted(set(bad))
 
 

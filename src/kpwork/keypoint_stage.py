@@ -13,6 +13,7 @@ marker centres, for the keypoints whose marker was found (the others are not vis
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -20,6 +21,7 @@ import numpy as np
 
 from . import metrics as km
 from .datasets import DatasetError, load_manifest, read_rgb
+from .io import remake_hint
 
 CONDITIONS = ("markers", "telea", "ns", "learned", "clean")
 
@@ -32,11 +34,33 @@ def image_dir(dataset: Path, inpainted_root: Path, robot: str, condition: str, s
     raise DatasetError(f"unknown training condition {condition!r}; one of {CONDITIONS}")
 
 
+def check_images(images: Path) -> None:
+    """DatasetError naming the stage and make target when the image folder ``images`` does
+    not exist; an inpainted dataset's (``<root>/<split>/images``) is checked against its
+    manifest (a paired dataset's own folders are checked with it by ``load_manifest``)."""
+    images = Path(images)
+    root = images.parent.parent
+    inpainted = images.name == "images"
+    if not images.is_dir():
+        stage = "03_inpainting" if inpainted else "02_synthetic_pairs"
+        raise DatasetError(f"no images at {images}: {remake_hint(stage, _profile())} makes "
+                           "them")
+    if inpainted:
+        load_manifest(root)  # checks its files
+
+
+def _profile() -> str | None:
+    return os.environ.get("KPWORK_PROFILE")
+
+
 def load_labelled(dataset: Path, images: Path, split: str, limit: int | None = None):
     """Images of a split with their seed-000 labels.
 
-    Returns ((N, H, W, 3) uint8, (N, K, 2) pixels, (N, K) bool visible)."""
+    Returns ((N, H, W, 3) uint8, (N, K, 2) pixels, (N, K) bool visible). The dataset, and
+    the inpainted dataset ``images`` lies in, are checked against their manifests first
+    (:func:`kpwork.datasets.check_intact`); DatasetError names a missing folder's stage."""
     man = load_manifest(dataset)
+    check_images(images)
     recs = man["images"][split][:limit]
     imgs, uv, vis = [], [], []
     for r in recs:
