@@ -469,3 +469,70 @@ def test_a_label_that_is_not_a_finite_pixel_is_never_written(tmp_path, cams, mon
     assert not out.exists()  # only the hidden partial folder, which no stage reads
     with pytest.raises(ds.DatasetError, match="not a finished dataset"):
         ds.load_manifest(out)
+
+
+# ---------------------------------------------------------------------- killed runs
+_PARENT = """
+import sys
+sys.path.insert(0, {here!r})
+import kpwork.parallel as par
+import slow_task
+if __name__ == "__main__":  # spawned workers import this file again
+    for _ in par.imap_ordered(slow_task.run, [{out!r}] * 2, workers=2, chunksize=1):
+        pass
+"""
+
+_SLOW = """
+import os, time
+from pathlib import Path
+
+def run(out):
+    Path(out, str(os.getpid())).write_text("")
+    time.sleep(120)
+"""
+
+
+def _alive(pid: int) -> bool:
+    from pathlib import Path
+
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has exited
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="reads /proc")
+def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "slow_task.py").write_text(_SLOW)
+    out = tmp_path / "pids"
+    out.mkdir()
+    script = tmp_path / "parent.py"
+    script.write_text(_PARENT.format(here=str(tmp_path), out=str(out)))
+    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    parent = subprocess.Popen([sys.executable, str(script)], env=env)
+    try:
+        t0 = time.monotonic()
+        while len(list(out.iterdir())) < 2:
+            assert parent.poll() is None, "the parent script failed"
+            assert time.monotonic() - t0 < 120, "the workers never started"
+            time.sleep(0.2)
+        pids = [int(p.name) for p in out.iterdir()]
+        assert all(_alive(p) for p in pids)
+        parent.send_signal(signal.SIGKILL)  # as a killed kernel: no cleanup runs
+        parent.wait()
+        t0 = time.monotonic()
+        while any(_alive(p) for p in pids) and time.monotonic() - t0 < 10:
+            time.sleep(0.1)
+        assert not [p for p in pids if _alive(p)], "workers outlived their parent"
+    finally:
+        parent.kill()
+        for p in out.iterdir():
+            if _alive(int(p.name)):
+                os.kill(int(p.name), signal.SIGKILL)

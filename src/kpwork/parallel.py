@@ -33,8 +33,11 @@ import os
 import platform
 import re
 import reprlib
+import signal
 import socket
+import sys
 import threading
+import time
 import traceback
 import uuid
 from collections.abc import Callable, Iterable, Iterator
@@ -239,13 +242,49 @@ def _in_process(task: _Task, items: list) -> Iterator:
             task.teardown(state)
 
 
+PARENT_POLL_S = 0.5  # how often a pool worker looks whether its parent still lives
+
+
+def _exit_with_parent(parent_pid: int, from_main_thread: bool) -> None:
+    """Pool worker initializer: the worker ends when the process that started it does (a
+    killed kernel must not leave workers rendering, then idling at hundreds of MB each).
+
+    On Linux, ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` (through ctypes: the standard library has
+    no binding and the one package that has, python-prctl, is not a dependency); it fires
+    when the *thread* that spawned the worker ends, so it is set only for pools started from
+    the main thread. Everywhere, a daemon thread also polls the parent's pid (process
+    semantics, any platform) and ends the worker once it was re-parented.
+    """
+    if from_main_thread and sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass  # the watch thread below still ends the worker
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(PARENT_POLL_S)
+
+    if os.getppid() != parent_pid:  # the parent died while this worker started
+        os._exit(1)
+    threading.Thread(target=watch, name="kpwork-parent-watch", daemon=True).start()
+
+
 def _pool(task: _Task, items: list, chunksize: int, workers: int) -> Iterator:
     chunks = _chunks(items, chunksize)
     if not chunks:
         return
     # spawn, not fork: a forked child would inherit the parent's pybullet client and torch
     # threads
-    ex = cf.ProcessPoolExecutor(min(workers, len(chunks)), mp_context=mp.get_context("spawn"))
+    ex = cf.ProcessPoolExecutor(
+        min(workers, len(chunks)), mp_context=mp.get_context("spawn"),
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(), threading.current_thread() is threading.main_thread()))
     try:
         for out in ex.map(_run_chunk, [task] * len(chunks), *zip(*chunks, strict=True)):
             yield from out
