@@ -53,10 +53,12 @@ and the `learned` excavator from 4.32 to 4.30 px, at three times the time (43 ag
 moved by up to 6 px, one pass left 3 px of error, with either model. The hole's own
 position is the strongest cue it has."""))
 cells.append(params_cell(STEM))
-cells.append(code("""import numpy as np
+cells.append(code("""import time
+
+import numpy as np
 import pandas as pd
 import torch
-from kpwork import datasets as ds, detector as dt, keypoint_stage as ks, metrics as km, nn as knn, params, report
+from kpwork import datasets as ds, detector as dt, keypoint_stage as ks, keypoint_train as kt, metrics as km, nn as knn, params, report
 from kpwork.io import resolve
 
 STEM = "04_train_keypoints"
@@ -88,7 +90,9 @@ expected, with an error, saving nothing). The conditions in `verdict_conditions`
 checkpoint that exists is loaded instead, when it was trained with these params on exactly
 these images and labels (an error names what differs), and a condition without one is
 trained: a rerun that re-measures, or completes the conditions an earlier run left out. Validation error (full detector,
-against the validation labels) is tracked during the refinement stage."""))
+against the validation labels) is tracked during the refinement stage. The trainings run `train_workers` at a
+time, each in its own process on `train_threads` threads (`kpwork.keypoint_train`); a checkpoint does not depend on how
+many run beside it."""))
 cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
                       batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
                       val_every=max(1, P.coarse_steps // 10), threads=P.train_threads,
@@ -96,36 +100,22 @@ cells.append(code("""tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_s
                       fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
 ds.seal("test")  # training and every choice read the training and validation splits only
 verdict = params.parse_list(P.verdict_conditions, str)
-models, histories = {}, {}
-for robot, conds in conditions.items():
-    val = masks = None  # the robot's validation set and training masks, loaded once
-    for cond in conds:
-        imgs, uv, vis = ks.load_labelled(data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"), "train", P.max_train_images)
-        if val is None:
-            val = ks.load_labelled(data[robot], data[robot] / "val" / "clean", "val", P.max_val_images)
-        hole = P.refine_mode == "hole"
-        cfg = dt.DetectorConfig(n_keypoints=uv.shape[1], image_hw=imgs.shape[1:3], coarse_scale=P.coarse_scale,
-                                coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px,
-                                hole=hole, hole_radius_px=tuple(ks.footprint_radius(data[robot])) if hole else (),
-                                hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
-                                refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap",
-                                wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
-                                wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if hole and P.wide_crop_px else ())
-        path = model_dir / f"detector_{robot}_{cond}.pt"
-        tc = ks.condition_train_config(tcfg, cond in verdict, P.verdict_step_frac)
-        if P.reuse_models and path.exists():  # re-measure a trained model: it must match exactly
-            models[robot, cond] = dt.load_trained(path, cfg, tc, imgs, uv, vis)
-            histories[robot, cond] = models[robot, cond].meta.get("history", [])
-            sched = knn.trained_schedule(models[robot, cond].meta)
-            print(f"{robot}/{cond}: reusing {path} (trained with these params on these images; rate: {sched})")
-        else:
-            if masks is None and P.fill_jitter > 0:
-                masks = ks.load_masks(data[robot], "train", P.max_train_images)
-            models[robot, cond], histories[robot, cond] = dt.train(imgs, uv, vis, *val, cfg, tc, checkpoint=path, masks=masks,
-                                                                  time_limit_s=P.time_limit_s)
-        m = models[robot, cond]
-        print(f"{robot}/{cond}: {len(imgs)} images, {m.meta['steps_done']} of {m.meta['steps_planned']} steps, {m.timing.get('train_s', float('nan')):.0f} s")
-        del imgs
+hole = P.refine_mode == "hole"
+cfg_kw = dict(coarse_scale=P.coarse_scale, coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px,
+              hole=hole, hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
+              refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap",
+              wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
+              wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if hole and P.wide_crop_px else ())
+jobs = [kt.Job(robot, cond, str(data[robot]), str(ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train")),
+               str(model_dir / f"detector_{robot}_{cond}.pt"), cfg_kw, ks.condition_train_config(tcfg, cond in verdict, P.verdict_step_frac),
+               P.max_train_images, P.max_val_images, fill_masks=P.fill_jitter > 0, reuse=P.reuse_models, time_limit_s=P.time_limit_s)
+        for robot, conds in conditions.items() for cond in conds]
+print(f"{len(jobs)} trainings, {P.train_workers} at a time, {P.train_threads} torch thread(s) each")
+t_train = time.perf_counter()
+results = kt.run_jobs(jobs, P.train_workers)
+train_wall_s = time.perf_counter() - t_train
+models = {(r["robot"], r["condition"]): dt.Detector.load(r["checkpoint"], robot=r["robot"]) for r in results}
+histories = {(r["robot"], r["condition"]): r["history"] for r in results}
 stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")"""))
 cells.append(md("""### Validation error against steps
 
@@ -242,6 +232,7 @@ for (robot, cond), r in gaps.iterrows():
     metrics[f"train_err_own_px_{suffix}"] = float(r.train_err_own_images_px)
     metrics[f"train_err_clean_px_{suffix}"] = float(r.train_err_clean_renders_px)
 metrics["train_s_per_condition"] = float(max(d.timing.get("train_s", float("nan")) for d in models.values()))
+metrics["train_wall_s"] = train_wall_s  # every training, train_workers at a time
 metrics["infer_ms_per_frame"] = infer_ms
 for r in abl_rows:
     key = r["schedule"].replace(" + ", "_").replace(" ", "_")

@@ -16,7 +16,8 @@ batch_coarse: 16
 batch_refine: 32
 lr: 0.003
 coord_weight: 0.2
-train_threads: 2
+train_threads: 1  # per training; two one-thread trainings side by side did 1.5x the steps/s of one on two threads
+train_workers: 2  # trainings at once, each in its own process (the checkpoints do not depend on it)
 time_limit_s: 1800.0  # a guard per condition: about 3x its training's time on a 2-core laptop
 verdict_conditions: "markers, telea"
 verdict_step_frac: 0.2  # their errors (15-20 px) are tens of times the others'

@@ -1,0 +1,136 @@
+"""Notebook 04's trainings as jobs: every (robot, condition) detector trained in its own
+process, several at once.
+
+Each job loads its own training and validation images, trains with
+:func:`kpwork.detector.train` on ``tcfg.threads`` torch threads and saves its checkpoint;
+the caller loads the checkpoints. A training's result depends only on its inputs, its
+``TrainConfig`` (the thread count included) and its seed, never on how many jobs run beside
+it or in which process (``tests/test_keypoint_train.py`` compares the checkpoints' bytes).
+On this workbook's 2-core machine two one-thread trainings side by side did about 1.5 times
+the steps per second of one two-thread training (``docs/findings/training-time.md``): the
+small convolutions of these nets do not keep two threads busy.
+
+Why not torch.multiprocessing or a trainer library: :mod:`kpwork.parallel` already gives
+ordered results, error reports naming the job, and the Dask path; a job here is one call of
+an ordinary function.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import datasets as ds
+from . import detector as dt
+from . import keypoint_stage as ks
+from . import nn as knn
+from . import parallel as par
+
+
+@dataclass(frozen=True)
+class Job:
+    """One detector to train (or to reuse, when ``reuse`` and its checkpoint matches).
+
+    cfg_kw : :class:`kpwork.detector.DetectorConfig` fields other than ``n_keypoints``,
+    ``image_hw`` and ``hole_radius_px``, which come from the job's own data.
+    """
+
+    robot: str
+    condition: str
+    dataset: str  # the robot's synthetic dataset (labels, masks, validation renders)
+    images: str  # the training images' folder (the condition's)
+    checkpoint: str
+    cfg_kw: dict
+    tcfg: dt.TrainConfig
+    max_train_images: int | None = None
+    max_val_images: int | None = None
+    fill_masks: bool = False  # load the training masks (``TrainConfig.fill_jitter`` > 0)
+    reuse: bool = False
+    time_limit_s: float = float("inf")
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def key(self) -> tuple[str, str]:
+        return self.robot, self.condition
+
+
+def detector_config(job: Job, uv_shape, image_hw) -> dt.DetectorConfig:
+    """The job's network config for images of ``image_hw`` with ``uv_shape[1]`` keypoints."""
+    kw = dict(job.cfg_kw)
+    if kw.get("hole"):
+        kw["hole_radius_px"] = tuple(ks.footprint_radius(Path(job.dataset)))
+    return dt.DetectorConfig(n_keypoints=int(uv_shape[1]), image_hw=tuple(image_hw), **kw)
+
+
+def run_job(job: Job) -> dict:
+    """Train (or reuse) one detector; its checkpoint is at ``job.checkpoint`` after.
+
+    Returns robot, condition, checkpoint, reused, n_images, steps_planned, steps_done,
+    train_s and the training history."""
+    with ds.sealed("test"):  # a job reads the training and validation splits only, in any process
+        data = Path(job.dataset)
+        imgs, uv, vis = ks.load_labelled(data, Path(job.images), "train", job.max_train_images)
+        val = ks.load_labelled(data, data / "val" / "clean", "val", job.max_val_images)
+        cfg = detector_config(job, uv.shape, imgs.shape[1:3])
+        if job.reuse and Path(job.checkpoint).exists():
+            det = dt.load_trained(job.checkpoint, cfg, job.tcfg, imgs, uv, vis, robot=job.robot)
+            history, reused = det.meta.get("history", []), True
+        else:
+            masks = ks.load_masks(data, "train", job.max_train_images) if job.fill_masks else None
+            det, history = dt.train(
+                imgs,
+                uv,
+                vis,
+                *val,
+                cfg,
+                job.tcfg,
+                progress=False,
+                checkpoint=job.checkpoint,
+                masks=masks,
+                time_limit_s=job.time_limit_s,
+                robot=job.robot,
+            )
+            reused = False
+    return {
+        "robot": job.robot,
+        "condition": job.condition,
+        "checkpoint": job.checkpoint,
+        "reused": reused,
+        "n_images": len(imgs),
+        "steps_planned": det.meta["steps_planned"],
+        "steps_done": det.meta["steps_done"],
+        "train_s": det.timing.get("train_s"),
+        "schedule": knn.trained_schedule(det.meta),
+        "history": history,
+    }
+
+
+def run_jobs(jobs: list[Job], workers: int = 1, progress: bool = True) -> list[dict]:
+    """:func:`run_job` for every job, ``workers`` at a time (the longest first, so that the
+    short ones fill in beside them), the results in the jobs' order."""
+    total = [j.tcfg.coarse_steps + j.tcfg.refine_steps + j.tcfg.wide_steps for j in jobs]
+    order = sorted(range(len(jobs)), key=lambda i: -total[i])
+    out: list[dict | None] = [None] * len(jobs)
+    it = par.imap_ordered(
+        run_job,
+        [jobs[i] for i in order],
+        workers=min(workers, len(jobs)),
+        chunksize=1,
+        scheduler="",
+    )
+    for i, res in zip(order, it, strict=True):
+        out[i] = res
+        if progress:
+            how = "reused" if res["reused"] else f"{res['train_s']:.0f} s"
+            print(
+                f"{res['robot']}/{res['condition']}: {res['n_images']} images, "
+                f"{res['steps_done']} of {res['steps_planned']} steps, {how}",
+                flush=True,
+            )
+    return out
+
+
+def with_threads(tcfg: dt.TrainConfig, threads: int) -> dt.TrainConfig:
+    """``tcfg`` on ``threads`` torch threads."""
+    return dataclasses.replace(tcfg, threads=int(threads))

@@ -1,0 +1,100 @@
+import hashlib
+
+import pytest
+
+from kpwork import datasets as ds
+from kpwork import detector as dt
+from kpwork import keypoint_stage as ks
+from kpwork import keypoint_train as kt
+from kpwork import parallel as par
+from kpwork.robots import load_spec
+
+
+@pytest.fixture(scope="module")
+def panda(tmp_path_factory, cams):
+    """A tiny Panda dataset (half-size camera): 4 training and 2 validation pairs."""
+    out = tmp_path_factory.mktemp("kt") / "panda"
+    cfg = ds.GenConfig(robot="panda", splits={"train": 4, "val": 2}, seed=5)
+    return ds.generate(load_spec("panda"), cfg, *cams, out, workers=1, progress=False).path
+
+
+def _jobs(data, model_dir, **kw):
+    cfg_kw = dict(
+        coarse_width=8,
+        refine_width=8,
+        crop_px=64,
+        hole=True,
+        hole_rho_px=(4.0,),
+        refine_scale=0.5,
+        refine_head="regress",
+    )
+    tcfg = dt.TrainConfig(
+        coarse_steps=3,
+        refine_steps=2,
+        batch_coarse=2,
+        batch_refine=2,
+        val_every=2,
+        threads=1,
+        fill_jitter=1.0,
+    )
+    jobs = []
+    for cond, frac in (("markers", 0.5), ("clean", 1.0)):
+        tc = ks.condition_train_config(tcfg, frac < 1, frac)
+        jobs.append(
+            kt.Job(
+                "panda",
+                cond,
+                str(data),
+                str(ks.image_dir(data, data, "panda", cond, "train")),
+                str(model_dir / f"detector_panda_{cond}.pt"),
+                cfg_kw,
+                tc,
+                fill_masks=True,
+                **kw,
+            )
+        )
+    return jobs
+
+
+def _sha(path):
+    return hashlib.sha256(open(path, "rb").read()).hexdigest()
+
+
+def test_checkpoints_do_not_depend_on_how_many_train_at_once(panda, tmp_path):
+    sums = {}
+    for workers in (1, 2):
+        jobs = _jobs(panda, tmp_path / str(workers))
+        res = kt.run_jobs(jobs, workers, progress=False)
+        assert [(r["robot"], r["condition"]) for r in res] == [j.key for j in jobs]  # jobs' order
+        assert [r["steps_done"] for r in res] == [r["steps_planned"] for r in res] == [3, 5]
+        assert all(not r["reused"] and r["train_s"] > 0 for r in res)
+        sums[workers] = [_sha(r["checkpoint"]) for r in res]
+        det = dt.Detector.load(res[1]["checkpoint"], robot="panda")
+        assert det.cfg.n_keypoints == len(ks.load_manifest(panda)["keypoint_names"])
+        assert det.cfg.image_hw == (240, 320)
+    assert sums[1] == sums[2]
+    assert sums[1][0] != sums[1][1]  # the two conditions did train differently
+
+
+def test_a_job_reads_no_test_image_and_keeps_its_callers_seal(panda, tmp_path):
+    jobs = _jobs(panda, tmp_path)
+    ds.seal("test")
+    try:
+        kt.run_jobs(jobs[:1], 1, progress=False)
+        assert "test" in ds._SEALED  # the job's own seal did not lift the caller's
+    finally:
+        ds.unseal("test")
+    kt.run_jobs(jobs[:1], 1, progress=False)
+    assert "test" not in ds._SEALED
+
+
+def test_reuse_loads_a_matching_checkpoint_and_refuses_another_training(panda, tmp_path):
+    first = kt.run_jobs(_jobs(panda, tmp_path), 1, progress=False)
+    again = kt.run_jobs(_jobs(panda, tmp_path, reuse=True), 1, progress=False)
+    assert all(r["reused"] for r in again)
+    assert [_sha(r["checkpoint"]) for r in again] == [_sha(r["checkpoint"]) for r in first]
+    other = [
+        kt.Job(**{**j.__dict__, "max_train_images": 3}) for j in _jobs(panda, tmp_path, reuse=True)
+    ]
+    with pytest.raises(par.TaskError, match="DetectorError: .*markers.pt was trained otherwise"):
+        kt.run_jobs(other[:1], 1, progress=False)
