@@ -8,7 +8,7 @@ net_width: 16
 net_blocks: 4
 net_scale: 0.25  # the detector reads a quarter-size image: fill what it sees (README, 2026-12-17: 0.747 px against 0.916 at 1/2)
 crop_px: 160  # 40 net pixels, as 80 were at 1/2: twice the context at the same cost per step
-train_steps: 3000  # the validation curve (notebook 03, section Training) flattens before it
+train_steps: 1500  # docs/findings/training-time.md: the validation curve of a 3000-step run, and an hour for make reproduce
 batch: 16
 lr: 0.002
 grad_weight: 0.5

@@ -10,8 +10,8 @@ coarse_scale: 0.25
 coarse_width: 24
 refine_width: 16
 crop_px: 256
-coarse_steps: 2500  # the validation curve (notebook 04, 'Validation error against steps')
-refine_steps: 800  # the refine net serves the pass study and notebook 05's excavator detector
+coarse_steps: 1200  # experiments/steps_sweep.py (validation): 600/1200/2500 steps 0.79/0.66/0.51 px; docs/findings/training-time.md
+refine_steps: 300  # the refine net serves the pass study and notebook 05's excavator detector
 batch_coarse: 16
 batch_refine: 32
 lr: 0.003
@@ -20,7 +20,7 @@ train_threads: 1  # per training; two one-thread trainings side by side did 1.5x
 train_workers: 2  # trainings at once, each in its own process (the checkpoints do not depend on it)
 time_limit_s: 1800.0  # a guard per condition: about 3x its training's time on a 2-core laptop
 verdict_conditions: "markers, telea"
-verdict_step_frac: 0.2  # their errors (15-20 px) are tens of times the others'
+verdict_step_frac: 0.5  # their errors (15-20 px) are tens of times the others'; with 2 train_workers they cost no wall time
 oks_sigmas: "0.025, 0.025, 0.025, 0.025"
 distractors: 0
 fill_jitter: 1.0  # every sample; with fill_blur_px 0.3, half are sharpened by up to fill_sharpen, half left about as they are
