@@ -2,7 +2,9 @@
 
 Conventions (binding for the whole workbook): OpenCV camera frame (x right, y down, z
 forward); pixel (0, 0) is the *centre* of the top-left pixel; distortion ``(k1, k2, p1, p2, k3)``
-is OpenCV's plumb-bob model. ``T_cam_world`` maps world coordinates into the camera frame (the
+is OpenCV's plumb-bob model, ``(k1, k2, p1, p2, k3, k4, k5, k6)`` its rational model (radial
+factor ``(1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6)``, OpenCV's
+``CALIB_RATIONAL_MODEL``). ``T_cam_world`` maps world coordinates into the camera frame (the
 seeds' ``g_cw``).
 
 Projection and distortion are written in numpy rather than called through ``cv2.projectPoints``
@@ -43,6 +45,9 @@ RIGID_TOL = 1e-6
 # distortion or the identity pose (either would render a plausible, wrong dataset).
 REQUIRED_FIELDS = ("K", "dist", "width", "height", "T_cam_world")
 
+# Distortion models by their number of terms, named as ROS camera_info names them.
+DISTORTION_MODELS = {5: "plumb_bob", 8: "rational_polynomial"}
+
 
 class CameraError(ValueError):
     """A camera that cannot project: the message names the field (and the file, on load)."""
@@ -55,7 +60,9 @@ class Camera:
     Attributes
     ----------
     K : (3, 3) intrinsic matrix in pixels.
-    dist : (5,) OpenCV distortion ``(k1, k2, p1, p2, k3)``.
+    dist : (5,) OpenCV distortion ``(k1, k2, p1, p2, k3)``, or (8,) the rational model
+        ``(k1, k2, p1, p2, k3, k4, k5, k6)``. Up to 5 given terms are padded with zeros to 5,
+        6 to 8 terms to 8.
     width, height : image size in pixels.
     T_cam_world : (4, 4) transform from world to camera coordinates.
     name : free label (for reports and files).
@@ -73,10 +80,10 @@ class Camera:
         # (:meth:`load` adds the file).
         self.K = _finite_array(self.name, "K", self.K, (3, 3))
         dist = _finite_array(self.name, "dist", self.dist, None).ravel()
-        if dist.size > 5:
-            raise CameraError(f"Camera {self.name!r}: field 'dist': at most 5 distortion terms, "
-                              f"got {dist.size}")
-        d = np.zeros(5)
+        if dist.size > 8:
+            raise CameraError(f"Camera {self.name!r}: field 'dist': at most 8 distortion terms "
+                              f"(OpenCV's rational model), got {dist.size}")
+        d = np.zeros(5 if dist.size <= 5 else 8)
         d[: dist.size] = dist
         self.dist = d
         self.T_cam_world = _finite_array(self.name, "T_cam_world", self.T_cam_world, (4, 4))
@@ -118,6 +125,11 @@ class Camera:
     @property
     def T_world_cam(self) -> np.ndarray:
         return geo.inverse(self.T_cam_world)
+
+    @property
+    def distortion_model(self) -> str:
+        """``"plumb_bob"`` (5 terms) or ``"rational_polynomial"`` (8 terms), ROS's names."""
+        return DISTORTION_MODELS[self.dist.size]
 
     @property
     def has_distortion(self) -> bool:
@@ -338,12 +350,27 @@ def depth_from_pybullet_buffer(buf: np.ndarray, near: float, far: float) -> np.n
     return far * near / (far - (far - near) * buf)
 
 
+def _radial(r2: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The radial factor of the rational model and its derivative in r^2."""
+    k1, k2, _, _, k3, k4, k5, k6 = dist
+    a = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    b = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    da = k1 + r2 * (2 * k2 + 3 * k3 * r2)
+    db = k4 + r2 * (2 * k5 + 3 * k6 * r2)
+    return a / b, (da * b - a * db) / (b * b)
+
+
 def _distort_normalized(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
-    """OpenCV plumb-bob distortion of normalized coordinates (..., 2)."""
-    k1, k2, p1, p2, k3 = dist
+    """OpenCV plumb-bob (5 terms) or rational (8 terms) distortion of normalized coordinates
+    (..., 2)."""
     x, y = xn[..., 0], xn[..., 1]
     r2 = x * x + y * y
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    if len(dist) == 8:
+        radial = _radial(r2, dist)[0]
+        p1, p2 = dist[2], dist[3]
+    else:  # the 5-term expression as it always was, so that its figures stay bit-identical
+        k1, k2, p1, p2, k3 = dist
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
     xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
     yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
     return np.stack([xd, yd], axis=-1)
@@ -351,11 +378,15 @@ def _distort_normalized(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
 
 def _distort_jacobian(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
     """d(distorted)/d(normalized), shape (..., 2, 2)."""
-    k1, k2, p1, p2, k3 = dist
     x, y = xn[..., 0], xn[..., 1]
     r2 = x * x + y * y
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    dradial_dr2 = k1 + r2 * (2 * k2 + 3 * k3 * r2)
+    if len(dist) == 8:
+        radial, dradial_dr2 = _radial(r2, dist)
+        p1, p2 = dist[2], dist[3]
+    else:
+        k1, k2, p1, p2, k3 = dist
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        dradial_dr2 = k1 + r2 * (2 * k2 + 3 * k3 * r2)
     J = np.empty(xn.shape[:-1] + (2, 2))
     J[..., 0, 0] = radial + 2 * x * x * dradial_dr2 + 2 * p1 * y + 6 * p2 * x
     J[..., 0, 1] = 2 * x * y * dradial_dr2 + 2 * p1 * x + 2 * p2 * y
