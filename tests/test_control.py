@@ -1,4 +1,5 @@
 """Controllers of notebook 07: properties that could fail."""
+import control as ct
 import numpy as np
 import pytest
 
@@ -172,13 +173,35 @@ def test_unicycle_step_matches_fine_euler():
 def test_step_info_agrees_with_a_first_order_response():
     tau = 0.8
     t = np.linspace(0, 10, 20001)
-    m = ctl.step_metrics(t, 1 - np.exp(-t / tau))
+    m = ctl.step_metrics(t, 1 - np.exp(-t / tau), yfinal=1.0)
     assert m["rise_s"] == pytest.approx(tau * np.log(9), abs=1e-3)
     assert m["settling_s"] == pytest.approx(-tau * np.log(0.02), abs=1e-3)
     assert m["settling_5pct_s"] == pytest.approx(-tau * np.log(0.05), abs=1e-3)
     assert m["overshoot_pct"] == pytest.approx(0.0, abs=1e-9)
     # a response that never gets there has no figures
-    assert np.isnan(ctl.step_metrics(t, 0.5 * (1 - np.exp(-t)))["rise_s"])
+    assert np.isnan(ctl.step_metrics(t, 0.5 * (1 - np.exp(-t)), yfinal=1.0)["rise_s"])
+
+
+def test_step_metrics_reads_the_response_against_its_own_final_value():
+    # a second-order system of DC gain 2.5: step_info on the system itself is the reference
+    sys = ct.tf([2.5 * 0.7], [1.0, 1.0, 0.7])
+    t = np.linspace(0, 40, 40001)
+    _, y = ct.step_response(sys, t)
+    ref = ct.step_info(sys, T=t, SettlingTimeThreshold=0.02)
+    for yfinal in (2.5, "final"):
+        m = ctl.step_metrics(t, y, yfinal=yfinal)
+        assert m["rise_s"] == pytest.approx(ref["RiseTime"], abs=2e-3)
+        assert m["overshoot_pct"] == pytest.approx(ref["Overshoot"], rel=1e-3)
+        assert m["settling_s"] == pytest.approx(ref["SettlingTime"], abs=2e-3)
+    assert 5 < ref["Overshoot"] < 20
+    # read against 1.0 the same response looks like a huge overshoot: why 1.0 is never assumed
+    # silently
+    with pytest.warns(FutureWarning, match="yfinal"):
+        wrong = ctl.step_metrics(t, y)
+    assert wrong["overshoot_pct"] > 100
+    np.testing.assert_equal(wrong, ctl.step_metrics(t, y, yfinal=1.0))
+    with pytest.raises(ValueError, match="yfinal"):
+        ctl.step_metrics(t, y, yfinal="last")
 
 
 def test_quad_corners_of_a_rendered_logo_match_the_projected_corners():
