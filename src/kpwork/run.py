@@ -3,9 +3,34 @@
 ``python -m kpwork.run 01_camera_calibration --profile default``
 
 The YAML is validated before a kernel starts, so a typo stops the run at once with a message
-naming the key, the value and the file. The executed notebook and its HTML are written under
-temporary names and renamed when complete; a failed run leaves ``<stem>.failed.ipynb`` beside
-them for inspection and no ``<stem>.ipynb``.
+naming the key, the value and the file, and nothing on disk changes.
+
+What a run leaves in the reports folder (``reports/``, ``reports/<profile>/`` or
+``$KPWORK_REPORTS``): only a complete run leaves ``<stem>.ipynb``, ``<stem>.html`` and
+``metrics/<stem>.json`` (the file ``make`` takes for the stage being done).
+
+- **Starting**, a run withdraws the stage's previous report: ``<stem>.ipynb``,
+  ``<stem>.html``, ``metrics/<stem>.json`` and ``figures/<stem>_*.png`` are deleted, since
+  the run is about to replace the data they describe; a run that then fails cannot leave an
+  older run's report standing as its result. It also empties ``.partial/<stem>/`` and deletes
+  the hidden ``.<stem>.*.ipynb`` that runners before this one left on a kill.
+- **While it runs**, papermill writes the executed notebook, cell by cell, to
+  ``.partial/<stem>/<stem>.ipynb``, a hidden folder no report or reader looks in.
+- **A complete run** moves the metrics file that the notebook's last cell wrote into
+  ``.partial/<stem>/`` as soon as papermill returns, renders the HTML there, then moves into
+  place the HTML, the notebook and, last, the metrics file (files 0644). It deletes an older
+  ``<stem>.failed.ipynb``.
+- **A failed run** (an error in a cell, ``KeyboardInterrupt``, ``SIGTERM`` or ``SIGHUP``,
+  which the runner turns into ``KeyboardInterrupt`` while the notebook runs) moves the
+  executed notebook, up to the failing cell, to ``<stem>.failed.ipynb`` for debugging (never
+  rendered to HTML) and deletes any metrics file the kernel wrote. Figures it saved before it
+  failed stay in ``figures/``, shown in that notebook.
+- **A run killed outright** (``SIGKILL``) cleans nothing: its notebook stays in
+  ``.partial/<stem>/`` until the stage's next run, its kernel exits within a second of losing
+  its parent (ipykernel's parent poller) and the kernel's workers with the kernel
+  (:mod:`kpwork.parallel`). Only a kill in the moment between the notebook's last cell and
+  papermill's return (the kernel's shutdown) can leave ``metrics/<stem>.json`` behind; the
+  stage's next run withdraws it.
 """
 
 from __future__ import annotations
@@ -13,12 +38,63 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import shutil
+import signal
 import sys
-import tempfile
+import threading
+import time
 from pathlib import Path
 
 from . import params as params_mod
 from .io import atomic_write_text, repo_root, reports_dir
+
+#: the folder, inside the reports folder, that holds each stage's run in progress
+PARTIAL = ".partial"
+
+
+def notebook_path(stem: str) -> Path:
+    """The notebook a stage runs: ``notebooks/<stem>.ipynb``."""
+    return repo_root() / "notebooks" / f"{stem}.ipynb"
+
+
+def _unlink(path: Path) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        path.unlink()
+
+
+def _withdraw(rdir: Path, stem: str) -> Path:
+    """Delete the stage's previous report and its run leftovers; return an empty partial
+    folder for this run."""
+    for p in (rdir / f"{stem}.ipynb", rdir / f"{stem}.html", rdir / "metrics" / f"{stem}.json"):
+        _unlink(p)
+    for p in (rdir / "figures").glob(f"{stem}_*.png"):
+        _unlink(p)
+    for p in rdir.glob(f".{stem}.*.ipynb"):  # the temporary notebooks of earlier runners
+        _unlink(p)
+    part = rdir / PARTIAL / stem
+    shutil.rmtree(part, ignore_errors=True)
+    part.mkdir(parents=True, exist_ok=True)
+    return part
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """While the notebook runs, SIGTERM and SIGHUP raise KeyboardInterrupt (as Ctrl-C does), so
+    a terminated run cleans up like a failed one; the handlers are restored afterwards. Only
+    the main thread can take signals; elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+    old = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def run_stage(stem: str, profile: str = "default", params_file: str | Path | None = None) -> Path:
@@ -29,31 +105,51 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
 
     P = params_mod.load(stem, params_file, profile=profile)  # raises ParamsError first
     root = repo_root()
-    nb_in = root / "notebooks" / f"{stem}.ipynb"
+    nb_in = notebook_path(stem)
     if not nb_in.exists():
         raise FileNotFoundError(f"no notebook {nb_in}")
     rdir = reports_dir(profile)
     rdir.mkdir(parents=True, exist_ok=True)
     os.environ["KPWORK_PROFILE"] = profile
     os.environ["KPWORK_REPORTS"] = str(rdir)
-    fd, tmp = tempfile.mkstemp(dir=rdir, prefix=f".{stem}.", suffix=".ipynb")
-    os.close(fd)
+    part = _withdraw(rdir, stem)
+    tmp = part / f"{stem}.ipynb"
+    metrics = rdir / "metrics" / f"{stem}.json"
+    tmp_metrics = part / "metrics.json"
     failed = rdir / f"{stem}.failed.ipynb"
     try:
-        pm.execute_notebook(str(nb_in), tmp, parameters=P.as_dict(), cwd=str(root),
-                            kernel_name="python3", progress_bar=False, log_output=False)
-    except BaseException:
+        with _signals_interrupt():
+            pm.execute_notebook(str(nb_in), str(tmp), parameters=P.as_dict(), cwd=str(root),
+                                kernel_name="python3", progress_bar=False, log_output=False)
         with contextlib.suppress(FileNotFoundError):
+            os.replace(metrics, tmp_metrics)
+        nb = nbformat.read(tmp, as_version=4)
+        body, _ = HTMLExporter().from_notebook_node(nb)
+    except BaseException:
+        _unlink(metrics)
+        with contextlib.suppress(FileNotFoundError):
+            tmp.chmod(0o644)
             os.replace(tmp, failed)
+        shutil.rmtree(part, ignore_errors=True)
         raise
-    nb = nbformat.read(tmp, as_version=4)
-    body, _ = HTMLExporter().from_notebook_node(nb)
-    atomic_write_text(rdir / f"{stem}.html", body)
+    html = atomic_write_text(part / f"{stem}.html", body)
+    os.replace(html, rdir / f"{stem}.html")
     out = rdir / f"{stem}.ipynb"
+    tmp.chmod(0o644)
     os.replace(tmp, out)
-    with contextlib.suppress(FileNotFoundError):
-        failed.unlink()
+    if tmp_metrics.exists():
+        metrics.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(tmp_metrics, metrics)
+    _unlink(failed)
+    shutil.rmtree(part, ignore_errors=True)
     return out
+
+
+def _left(a, t0: float) -> str:
+    failed = reports_dir(a.profile) / f"{a.stem}.failed.ipynb"
+    if failed.exists() and failed.stat().st_mtime >= t0:
+        return f"the notebook as far as it ran: {failed}"
+    return "no notebook was executed"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,13 +158,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", default="default", choices=params_mod.PROFILES)
     ap.add_argument("--params", default=None, help="YAML instead of params/<profile>/<stem>.yaml")
     a = ap.parse_args(argv)
+    t0 = time.time()
     try:
         out = run_stage(a.stem, a.profile, a.params)
     except params_mod.ParamsError as e:
         print(f"kpwork: bad parameters: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:
+        print(f"kpwork: stage {a.stem} interrupted ({e or 'SIGINT'}); {_left(a, t0)}",
+              file=sys.stderr)
+        return 130
     except Exception as e:  # papermill's error already carries the failing cell
-        print(f"kpwork: stage {a.stem} failed: {e}", file=sys.stderr)
+        print(f"kpwork: stage {a.stem} failed: {e}\n{_left(a, t0)}", file=sys.stderr)
         return 1
     print(f"kpwork: {a.stem} ({a.profile}) -> {out}")
     return 0
