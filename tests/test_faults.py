@@ -47,7 +47,7 @@ def _K(**entries):
     ({"K": _K(k10=1.0)}, "K"),
     ({"K": [[459.3, 0.0], [0.0, 459.2]]}, "K"),
     ({"dist": [0.1, float("inf"), 0, 0, 0]}, "dist"),
-    ({"dist": [0.0] * 6}, "dist"),
+    ({"dist": [0.0] * 9}, "dist"),  # more than the rational model's 8 terms
     ({"width": 640.9}, "width"),
     ({"height": -480}, "height"),
     ({"height": "480px"}, "height"),
@@ -246,6 +246,65 @@ def test_a_detector_of_another_robot_is_refused(tmp_path):
     # a checkpoint trained before robots were recorded still loads (nothing to compare)
     old = _tiny_detector(tmp_path)
     assert "robot" not in dt.Detector.load(old, robot="excavator").meta
+
+
+def test_notebook_07_refuses_a_detector_of_another_robot(tmp_path):
+    """A Panda detector given as the excavator's: refused on load when the perception names
+    its robot, and by every study of the other robot when it does not."""
+    import pickle
+
+    from kpwork import control_sim as cs
+    from kpwork import control_study as study
+    from kpwork import detector as dt
+
+    panda = _tiny_detector(tmp_path, robot="panda")
+    rng = np.random.default_rng(0)
+    with pytest.raises(dt.DetectorError, match=r"of the 'panda' robot, asked for one of "
+                                               r"'excavator'") as e:
+        cs.Perception(str(panda), 0.0, 0.3, rng, robot="excavator")
+    assert str(panda) in str(e.value)
+    per = cs.Perception(str(panda), 0.0, 0.3, rng, robot="panda")
+    assert per.kind == "detector"
+    assert pickle.loads(pickle.dumps(per)).detector.meta["robot"] == "panda"  # as a worker
+    per.require_robot("panda")
+    unnamed = cs.Perception(str(panda), 0.0, 0.3, rng)  # as notebook 07 makes it
+    for call in (lambda: study.fit_error_model(None, unnamed, 2, 0.1, 10.0, rng),
+                 lambda: study.estimate_calibration(None, unnamed, object(), 2, 0.1, 10.0, rng),
+                 lambda: study.pid_study(None, [], unnamed, ["paper"], False)):
+        with pytest.raises(dt.DetectorError, match=r"of the 'panda' robot, asked for one of "
+                                                   r"'excavator' \(notebook 07's excavator "
+                                                   r"PID reads detector_excavator_path\)") as e:
+            call()
+        assert str(panda) in str(e.value)
+    excavator = _tiny_detector(tmp_path, robot="excavator")
+    job = study.VSJob("servo", [], cs.Perception(str(excavator), 0.0, 0.3, rng), None, False)
+    with pytest.raises(dt.DetectorError, match=r"of the 'excavator' robot, asked for one of "
+                                               r"'panda' \(notebook 07's visual servoing"):
+        study.vs_studies(None, [job])
+    # without a detector there is nothing to check
+    cs.Perception(None, 1.0, 0.3, rng).require_robot("excavator")
+
+
+def test_notebook_05_refuses_a_detector_of_another_robot_than_the_datasets(pairs, tmp_path):
+    import types
+
+    from kpwork import detector as dt
+    from kpwork import recovery as rc
+
+    model = types.SimpleNamespace(chain=None)  # no image is solved: max_images 0
+    rng = np.random.default_rng(0)
+    excavator = _tiny_detector(tmp_path, robot="excavator")
+    with pytest.raises(dt.DetectorError, match=r"of the 'excavator' robot, asked for one of "
+                                               r"'panda'") as e:  # the dataset's robot
+        rc.image_keypoints_study(pairs, "val", model, "detector", 0.0, rng, excavator,
+                                 max_images=0, passes="checkpoint")
+    assert str(excavator) in str(e.value)
+    panda = _tiny_detector(tmp_path, robot="panda")
+    assert rc.image_keypoints_study(pairs, "val", model, "detector", 0.0, rng, panda,
+                                    max_images=0).empty
+    with pytest.raises(dt.DetectorError, match=r"asked for one of 'excavator'"):
+        rc.image_keypoints_study(pairs, "val", model, "detector", 0.0, rng, panda,
+                                 max_images=0, robot="excavator")
 
 
 def test_checkpoint_bytes_do_not_depend_on_the_clock(tmp_path, monkeypatch):

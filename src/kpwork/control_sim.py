@@ -54,11 +54,15 @@ class Perception:
     frame is otherwise the same at the same pose, and so is every detection of it: without
     the noise, frames averaged at rest are one frame, and runs repeated from one start are
     one run.
+
+    ``robot``: the robot the detector must have been trained for, checked when it is loaded
+    (``DetectorError`` naming the checkpoint when it records another); the studies that use
+    a perception check it for their robot too (:meth:`require_robot`).
     """
 
     def __init__(self, detector_path: str | None, noise_px: float, min_score: float,
                  rng: np.random.Generator, passes: str = "checkpoint",
-                 image_noise_dn: float = 0.0) -> None:
+                 image_noise_dn: float = 0.0, robot: str | None = None) -> None:
         if not image_noise_dn >= 0.0:
             raise ValueError(f"image_noise_dn must be >= 0, got {image_noise_dn!r}")
         self.noise_px, self.min_score, self.rng = noise_px, min_score, rng
@@ -71,7 +75,7 @@ class Perception:
             except ImportError as err:
                 self.why = f"checkpoint {path} exists but kpwork.detector is missing ({err})"
             else:
-                self.detector = _load_detector(str(path), passes)
+                self.detector = _load_detector(str(path), passes, robot)
                 self.why = f"trained detector {path}, passes: {passes}"
         else:
             self.why = f"no detector checkpoint at {path}"
@@ -86,11 +90,26 @@ class Perception:
             self.kind = "ground_truth"
             self.why += "; true keypoints projected through the camera, no noise"
         # how to rebuild it in another process (the detector is loaded there, not pickled)
-        self._recipe = (None if path is None else str(path), passes)
+        self._recipe = (None if path is None else str(path), passes, robot)
 
     @property
     def needs_image(self) -> bool:
         return self.detector is not None
+
+    def require_robot(self, robot: str, what: str = "") -> None:
+        """Refuse a detector trained for another robot than ``robot`` (``DetectorError``
+        naming the checkpoint, both robots and ``what`` the perception is for). A perception
+        without a detector, or a checkpoint that records no robot, passes."""
+        if self.detector is None:
+            return
+        from .detector import DetectorError
+        from .nn import check_robot
+
+        try:
+            check_robot(self._recipe[0] or "the detector",
+                        getattr(self.detector, "meta", None), robot, DetectorError)
+        except DetectorError as e:
+            raise DetectorError(f"{e}{f' ({what})' if what else ''}") from None
 
     def for_move(self, key: tuple[int, ...]) -> Perception:
         """The same perception with a random stream of its own for one move: spawned from
@@ -151,18 +170,19 @@ def spawn_rng(rng: np.random.Generator, key: tuple[int, ...]) -> np.random.Gener
         ss.entropy, spawn_key=tuple(ss.spawn_key) + tuple(int(k) for k in key)))
 
 
-def _load_detector(path: str, passes: str):
-    """A detector checkpoint, loaded once per process and file version (a perception
-    unpickled in a worker loads it there; one checkpoint serves every perception)."""
+def _load_detector(path: str, passes: str, robot: str | None = None):
+    """A detector checkpoint (``robot``'s, when given), loaded once per process and file
+    version (a perception unpickled in a worker loads it there; one checkpoint serves every
+    perception)."""
     st = os.stat(path)
-    return _load_detector_at(path, passes, (st.st_mtime_ns, st.st_size))
+    return _load_detector_at(path, passes, robot, (st.st_mtime_ns, st.st_size))
 
 
 @functools.lru_cache(maxsize=4)
-def _load_detector_at(path: str, passes: str, stamp: tuple):
+def _load_detector_at(path: str, passes: str, robot: str | None, stamp: tuple):
     from .detector import load_with_passes
 
-    return load_with_passes(path, passes)
+    return load_with_passes(path, passes, robot=robot)
 
 
 def add_sensor_noise(rgb: np.ndarray, sigma_dn: float, rng: np.random.Generator) -> np.ndarray:

@@ -158,6 +158,12 @@ def _run_tasks(S: Setup, fn, items: list, workers: int, desc: str) -> list:
 # ----------------------------------------------------------------------------- visual servoing
 
 
+#: what a detector of each robot is for in notebook 07, named when a checkpoint of another
+#: robot is given (``Perception.require_robot``)
+_FOR = {"panda": "notebook 07's visual servoing reads detector_panda_path",
+        "excavator": "notebook 07's excavator PID reads detector_excavator_path"}
+
+
 @dataclass
 class VSJob:
     """One servoing study: every (q0, q_ref) pair under one perception and config.
@@ -184,6 +190,7 @@ def vs_studies(S: Setup, jobs: list[VSJob], workers: int = 1
     workers stay busy until the last move of all)."""
     items, spans = [], []
     for job in jobs:
+        job.perception.require_robot("panda", _FOR["panda"])
         render = job.render or job.perception.needs_image  # a detector needs frames
         spans.append((len(items), len(job.pairs), render))
         items += [(q0, qr, job.perception.for_move((job.stream, i)), job.cfg, render)
@@ -247,6 +254,7 @@ def fit_error_model(S: Setup, perception: cs.Perception, n: int, offset_rad: flo
     configurations of their own, drawn as the PID moves are (both ends of each); rendered
     when the perception needs images. None for n = 0.
     """
+    perception.require_robot("excavator", _FOR["excavator"])
     if n == 0:
         return None
     qs, uv, vis = _still_frames(S, perception, n, offset_rad, margin_px, rng)
@@ -296,6 +304,7 @@ def estimate_calibration(S: Setup, perception: cs.Perception,
     as a tracking solve starts near it. This is what ``la_resume_z`` reads: at a joint that
     stands at its reference, the fraction beyond z sd is the chance that one judgment
     corrects it away. None without an error model (no covariance to judge by) or n = 0."""
+    perception.require_robot("excavator", _FOR["excavator"])
     if error_model is None or n == 0:
         return None
     model, m_cal = S.models_true["excavator"], S.model_cal_excavator
@@ -335,6 +344,7 @@ def pid_study(S: Setup, pairs, perception: cs.Perception, variants: list[str], r
     """Every pair under every variant; rows, runs keyed (variant, i), loop frames per second.
     Move i of variant v draws its noise from ``perception.for_move((stream, v, i))``;
     ``workers``: processes (the results do not depend on it)."""
+    perception.require_robot("excavator", _FOR["excavator"])
     render = render or perception.needs_image
     keys = [(v, i) for v in variants for i in range(len(pairs))]
     items = [(*pairs[i], S.pid_cfg, v, perception.for_move((stream, variants.index(v), i)),

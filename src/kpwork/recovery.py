@@ -334,14 +334,17 @@ def image_keypoints_study(dataset_dir, split: str, model_solve: kin.ProjectionMo
                           source: str, init_perturb_deg: float, rng: np.random.Generator,
                           detector_path=None, image_kind: str = "clean",
                           min_score: float = 0.5, max_images: int | None = None,
-                          passes: str = "checkpoint") -> pd.DataFrame:
+                          passes: str = "checkpoint", robot: str | None = None
+                          ) -> pd.DataFrame:
     """Joint errors from keypoints found in a dataset's rendered images.
 
     ``source="aruco"``: the marker centres the dataset generator detected (manifest ``uv``;
     a marker not found is invisible). ``source="detector"``: ``kpwork.detector``'s
     ``Detector.load(detector_path).predict(image)`` (K, 3) x, y, score on the
     ``<split>/<image_kind>/`` images, with the pass schedule ``passes``
-    (``kpwork.detector.load_with_passes``); a score below ``min_score`` hides the keypoint. Rows:
+    (``kpwork.detector.load_with_passes``); a score below ``min_score`` hides the keypoint.
+    The detector must be one of ``robot``, by default the robot the dataset's manifest names:
+    a checkpoint that records another robot is refused (``DetectorError`` naming it). Rows:
     ``image, err_deg_j<i>, n_visible, error`` (refusal message, e.g. too few keypoints).
     """
     from pathlib import Path
@@ -356,7 +359,9 @@ def image_keypoints_study(dataset_dir, split: str, model_solve: kin.ProjectionMo
     if source == "detector":
         from .detector import load_with_passes  # issue 5: exists once the detector is trained
 
-        det = load_with_passes(detector_path, passes)
+        if robot is None:
+            robot = man.get("identity", {}).get("robot", {}).get("name")
+        det = load_with_passes(detector_path, passes, robot=robot)
     elif source != "aruco":
         raise ValueError(f"source must be 'aruco' or 'detector', got {source!r}")
     rows = []
