@@ -4,7 +4,7 @@ out_root: data/synthetic/default
 robots: "panda, excavator"
 workers: 2
 overwrite: false
-panda_n_train: 2000
+panda_n_train: 1600  # with 1200 detector steps of 16 images each image is seen 12 times; an hour for make reproduce (docs/findings/training-time.md)
 panda_n_val: 200
 panda_n_test: 200
 panda_n_eval: 20
