@@ -203,4 +203,8 @@ def test_photo_fidelity_reports_each_detector_against_the_truth(photo_cam):
     # kpwork's calibration against plain cv2.calibrateCamera on the same corners, and
     # OpenCV's tutorial as written on the same views
     assert m["fx_rel_diff_vs_opencv"] < 1e-6
+    table = pf.fidelity_table(m)
+    assert list(table.index) == ["classic", "classic11", "sb", "opencv"]
+    assert table.loc["sb", "fx_rel_err"] == m["photo_fx_rel_err_sb"]
+    assert np.isnan(table.loc["opencv", "rms_px"])
     assert m["photo_fx_rel_err_opencv"] > m["photo_fx_rel_err"]  # 11 px window, k3 free

@@ -166,3 +166,17 @@ def opencv_tutorial_fx(board: Checkerboard, views: Views) -> tuple[float, float]
         return float("nan"), rate
     _, K, *_ = cv2.calibrateCamera(obj, img, views.size, None, None)
     return float(K[0, 0]), rate
+
+
+def fidelity_table(metrics: dict[str, float]):
+    """DataFrame of :func:`photo_fidelity`'s figures: one row per detector (and ``opencv``,
+    the tutorial as written), columns ``fx_rel_err``, ``fy_rel_err``, ``detect_rate``,
+    ``rms_px`` (NaN where a detector does not report one)."""
+    import pandas as pd
+
+    rows = [*VARIANTS, "opencv"]
+    cols = ("fx_rel_err", "fy_rel_err", "detect_rate", "rms_px")
+    return pd.DataFrame(
+        {c: [metrics.get(f"photo_{c}_{r}", float("nan")) for r in rows] for c in cols},
+        index=pd.Index(rows, name="detector"),
+    )
