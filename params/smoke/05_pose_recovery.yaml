@@ -28,6 +28,6 @@ dataset_dir: data/synthetic/smoke/excavator
 dataset_split: test
 detector_path: data/models/smoke/detector_excavator_learned.pt
 detector_image_kind: clean
-detector_min_score: 0.5
+detector_min_score: 0.0  # every detection: notebook 04's smoke detectors (a few steps) score about 0.02
 detector_passes: no_wide  # notebook 04: the wide stage added error (passes_* metrics)
 max_images: 5
