@@ -1,6 +1,6 @@
 # kpwork: every stage is a notebook executed with papermill; see README.md.
 # make reproduce  - all stages in PROFILE (default), then reports/index.html
-# make test       - unit tests + every notebook in the smoke profile
+# make test       - ruff, unit tests + every notebook in the smoke profile
 PROFILE ?= default
 PYTHON3 ?= python3
 VENV := .venv
@@ -18,11 +18,12 @@ export KPWORK_REPORTS := $(abspath $(REPORTS))
 RUN = $(PY) -m kpwork.run $(1) --profile $(PROFILE)
 METRICS = $(REPORTS)/metrics/$(1).json
 # a stage reruns when its notebook, its params, the package modules it imports (followed
-# through the package's own imports: src/kpwork/deps.py) or the package's assets change
+# through the package's own imports: src/kpwork/deps.py) or the package's assets change;
+# deps.py reads the notebook's .py, since make reads this before it updates the .ipynb from it
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml \
-	$(shell $(PYTHON3) src/kpwork/deps.py notebooks/$(1).ipynb) $(STAMP)
+	$(shell $(PYTHON3) src/kpwork/deps.py notebooks/$(1).py) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab index clean venv calibration pairs inpaint keypoints pose solvepnp control verify
+.PHONY: all reproduce test unit smoke lab notebooks index clean venv calibration pairs inpaint keypoints pose solvepnp control verify
 
 all: reproduce
 
@@ -32,6 +33,17 @@ $(STAMP): pyproject.toml
 	@touch $@
 
 venv: $(STAMP)
+
+# ---- notebooks: NN_<name>.py (jupytext percent format) is the source, NN_<name>.ipynb its
+# pair, both committed (notebooks/jupytext.toml); an edited .py updates its .ipynb's cells,
+# keeping the .ipynb's cell ids (tests/test_notebook_sources.py checks that the two agree)
+NOTEBOOKS := $(patsubst %.py,%.ipynb,$(wildcard notebooks/[0-9][0-9]_*.py))
+
+notebooks/%.ipynb: notebooks/%.py | $(STAMP)
+	$(VENV)/bin/jupytext --quiet --update --to ipynb $<
+	@touch $@
+
+notebooks: $(NOTEBOOKS)
 
 # ---- stages (one target each; an unchanged stage is skipped) ----
 $(call METRICS,01_camera_calibration): $(call STAGE_DEPS,01_camera_calibration)
@@ -96,13 +108,15 @@ verify: $(STAMP)
 
 # ---- tests ----
 test: $(STAMP)
+	$(VENV)/bin/ruff check src tests notebooks tools experiments
 	$(PY) -m pytest -q
 
 unit: $(STAMP)
 	$(PY) -m pytest -q -m "not notebook"
 
-# OMP_WAIT_POLICY before torch loads (notebooks may import torch before kpwork sets it)
-lab: $(STAMP)
+# OMP_WAIT_POLICY before torch loads (notebooks may import torch before kpwork sets it);
+# JupyterLab opens the .ipynb and, through jupytext, saves its .py with it
+lab: $(STAMP) notebooks
 	OMP_WAIT_POLICY=PASSIVE $(VENV)/bin/jupyter lab notebooks/
 
 clean:

@@ -1,9 +1,11 @@
 """Which files of the package a stage notebook depends on: the kpwork modules it imports,
 followed through the package's own imports, and the package's assets.
 
-``python src/kpwork/deps.py notebooks/04_train_keypoints.ipynb`` prints them, one line, paths
+``python src/kpwork/deps.py notebooks/04_train_keypoints.py`` prints them, one line, paths
 relative to the repository root; the Makefile makes each stage depend on exactly these, so an
-edit to a module that a stage never imports does not rerun it.
+edit to a module that a stage never imports does not rerun it. It reads the notebook's
+jupytext source (``.py``, percent format: its magics are comments, so it parses as Python),
+which ``make`` brings the ``.ipynb`` up to date from, or the ``.ipynb`` itself.
 
 Standard library only (``ast``, ``json``): the Makefile runs it with the system Python before
 the virtual environment exists. ``modulefinder`` would import-resolve the whole dependency
@@ -53,7 +55,10 @@ def _module_file(src: Path, name: str) -> Path | None:
 
 
 def notebook_code(path: Path) -> str:
-    """The code cells of a notebook, IPython magics and shell lines left out."""
+    """The code cells of a notebook, IPython magics and shell lines left out; a ``.py`` (the
+    notebook's jupytext percent-format source) is its code as it is."""
+    if Path(path).suffix == ".py":
+        return Path(path).read_text()
     nb = json.loads(Path(path).read_text())
     lines = []
     for cell in nb.get("cells", []):
@@ -96,7 +101,7 @@ def stage_files(notebook: Path, root: Path) -> list[Path]:
 
 def main(argv: list[str]) -> int:
     if len(argv) != 1:
-        print("usage: deps.py notebooks/<stem>.ipynb", file=sys.stderr)
+        print("usage: deps.py notebooks/<stem>.py (or .ipynb)", file=sys.stderr)
         return 2
     nb = Path(argv[0]).resolve()
     root = Path(__file__).resolve().parents[2]

@@ -1,0 +1,198 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 02 · Synthetic paired images: the robot with markers and, for the same configuration, without
+#
+# Seed 000 glues ArUco markers on a Franka Panda, takes the marker centres as keypoint labels and
+# inpaints the markers away before training a detector; it could only photograph the robot with
+# markers and *another* time without. In simulation both images of a pair show the same
+# configuration under the same light, so the clean image is exact ground truth for the
+# inpainting stage and the markerless test set for the detector. Seed 002 needs the same kind of
+# data for an excavator arm, with true joint angles for pose recovery.
+#
+# For every sampled configuration pybullet renders, through the camera calibrated in stage 01
+# (its lens distortion applied, 640×480):
+#
+# * **a.** the robot with its markers (textured quads glued a few millimetres off the links), and
+# * **b.** the identical scene with the quads moved out of view.
+#
+# Labels come from detecting the markers with `cv2.aruco.ArucoDetector` (DICT_4X4_50) on image
+# (a), as a user would on a photograph; the keypoint is the marker's projective centre, the
+# intersection of the diagonals of the detected corners (undistorted with the *calibrated*
+# camera first, then distorted back). A marker that is not found gets visibility 0 and no
+# position.
+
+# %% tags=["parameters"]
+# Parameters (papermill overrides these from params/<profile>/02_synthetic_pairs.yaml)
+seed = 0
+camera_dir = 'data/calibration/default'
+out_root = 'data/synthetic/default'
+robots = 'panda, excavator'
+workers = 2
+overwrite = False
+panda_n_train = 1600
+panda_n_val = 200
+panda_n_test = 200
+panda_n_eval = 20
+panda_n_trajectory = 150
+excavator_n_train = 1000
+excavator_n_val = 100
+excavator_n_test = 100
+excavator_n_eval = 20
+excavator_n_trajectory = 150
+trajectory_waypoints = 6
+label_supersample = 3
+mask_scale = 1.5
+bb_size_px = 40.0
+image_noise_std = 0.0
+randomize_light = True
+randomize_background = False
+background_rgb = '96, 104, 112'
+min_side_px = 15.0
+max_normal_deg = 60.0
+n_show = 6
+bench_pairs = 240
+
+# %%
+import numpy as np
+import pandas as pd
+
+from kpwork import datasets as ds
+from kpwork import pairs_report as pr
+from kpwork import params, report
+from kpwork.camera import Camera
+from kpwork.io import resolve
+from kpwork.robots import load_spec
+
+STEM = "02_synthetic_pairs"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+stage = report.Stage(STEM, P)
+cam_true = Camera.load(resolve(P.camera_dir) / "camera_true.json")
+cam_cal = Camera.load(resolve(P.camera_dir) / "camera.json")
+robots = params.parse_list(P.robots, str)
+specs = {r: load_spec(r) for r in robots}
+print(stage.describe())
+
+# %% [markdown]
+# ## The robots and their markers
+#
+# The Panda moves in a vertical plane as in seed 000 (joints 2, 4 and 6, whose axes are parallel;
+# the others held); the camera faces that plane. The excavator is our 1:14 URDF after seed 002's
+# Appendix A (swing, boom, stick, bucket), turned 0.45 rad towards the camera so that swinging
+# moves its keypoints across the image rather than only along the line of sight. Marker
+# placements are data (`src/kpwork/assets/markers.yaml`); each marker is turned 20° in its plane,
+# because a marker whose edges stay parallel to the image axes has aliased edges whose error
+# does not average out.
+
+# %%
+pd.DataFrame([{"robot": r, "marker": m.name, "link": m.link, "aruco_id": m.aruco_id,
+               "side_mm": 1e3 * m.side_m, "offset_in_link_mm": np.round(1e3 * m.T_link_marker[:3, 3], 1)}
+              for r, s in specs.items() for m in s.markers])
+
+# %% [markdown]
+# ## Generate
+#
+# Each dataset is rendered by worker processes (one pybullet client each) into a hidden
+# `.partial` folder, one record per finished image, so an interrupted run resumes where it
+# stopped; the folder is renamed into place when complete. A folder that already holds this
+# dataset with the same params is reused; one made with other params is an error unless
+# `overwrite` is set. Splits: train / val / test (random configurations), `eval` (seed 000's 20
+# configurations spread over the workspace, by farthest-point sampling of keypoint positions), and
+# `trajectory` (one continuous motion through random waypoints, for seed 000 Fig. 6 and later for
+# control).
+
+# %%
+gens, mans = {}, {}
+for r in robots:
+    gens[r] = ds.generate(specs[r], ds.config_from_params(P, r), cam_true, cam_cal,
+                          resolve(P.out_root) / r, workers=P.workers, overwrite=P.overwrite)
+    mans[r] = ds.load_manifest(gens[r].path)
+    t = gens[r].timing
+    print(f"{r}: {gens[r].n_pairs} pairs in {gens[r].path}",
+          "(reused; timing of the run that made it)" if gens[r].reused else "",
+          f"{t.get('pairs', 0)} rendered in {t.get('wall_s', 0):.1f} s on {t.get('workers')} workers")
+df = ds.marker_tables(mans)
+
+# %% [markdown]
+# ## Pairs with labels, masks and boxes
+#
+# Left: the marker image with the detected centre (green), the seed-000 box of `bb_size_px`
+# around it (red) and the true projection of the 3D marker centre (blue cross). Middle: the
+# inpainting mask, the detected marker polygon scaled by `mask_scale` about its centre. Right: the
+# clean image of the same configuration.
+
+# %%
+for r in robots:
+    recs = mans[r]["images"]["train"][:P.n_show // 2] + mans[r]["images"]["test"][:P.n_show - P.n_show // 2]
+    imgs, titles = [], []
+    for rec in recs:
+        imgs += pr.annotated_pair(gens[r].path, rec["split"], rec)
+        titles += [f"{r} {rec['split']} {rec['id']}: labels", "mask", "clean"]
+    stage.figure(report.image_grid(imgs, titles, cols=3, width_in=13), f"pairs_{r}")
+
+# %% [markdown]
+# ## How good are the labels?
+#
+# The label error is the distance between the detected centre and the true projection of the 3D
+# marker centre through the true camera. Each marker found on the 1× image is re-detected on a
+# window of the same scene rendered at `label_supersample`× and averaged down: a real camera
+# integrates light over each pixel, while the renderer samples one point per pixel, and the
+# aliased edges of a 1× render bias the corners (the 1× error is shown for comparison). The
+# third panel is how far the mean of the four corners lies from the projective centre: the
+# mean is the wrong centre under perspective.
+
+# %%
+stage.figure(pr.label_error_figure(df), "label_error")
+pr.summary_table(df)
+
+# %% [markdown]
+# ## Which markers are found
+#
+# `marker_detect_rate` counts markers whose black square is fully visible (not occluded by
+# another link), projected at least `min_side_px` per side, with a normal within
+# `max_normal_deg` of the camera axis; `marker_detect_rate_all` counts every marker.
+
+# %%
+stage.figure(pr.detection_figure(df, P.min_side_px, P.max_normal_deg), "detection")
+df.groupby("robot")[["eligible", "detected"]].mean().round(4)
+
+# %% [markdown]
+# ## Workspace coverage
+#
+# Where the keypoints of the training set fall in the image, the spread-out evaluation
+# configurations, and the continuous trajectory.
+
+# %%
+stage.figure(pr.coverage_figure(mans, cam_true.width, cam_true.height), "coverage")
+
+# %% [markdown]
+# ## Speed
+#
+# Measured on a fresh benchmark dataset of `bench_pairs` pairs per robot, generated into a
+# temporary folder and deleted, so the figure does not depend on whether the datasets above were
+# reused. `pairs_per_s` includes everything: worker start-up, both renders, detection, the
+# supersampled label windows, labels and writing; `render_only_per_s` is the same run's pybullet
+# time alone (summed over pairs, divided by the number of workers).
+
+# %%
+timings = {r: ds.benchmark(specs[r], ds.config_from_params(P, r), cam_true, cam_cal, P.bench_pairs, P.workers)
+           for r in robots}
+pd.DataFrame(timings).T
+
+# %% [markdown]
+# ## Integrity and metrics
+#
+# Every file's checksum is in the manifest; `verify` re-reads them all.
+
+# %%
+bad = {r: ds.verify(gens[r].path) for r in robots}
+assert not any(bad.values()), f"files differ from their manifest: {bad}"
+metrics = ds.generation_metrics(timings, mans)
+doc = stage.finish(metrics)
+report.comparison_table(doc)

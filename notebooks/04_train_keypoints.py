@@ -1,0 +1,343 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 04 · Keypoint detectors trained on inpainted images, tested on a robot without markers
+#
+# Seed 000's claim: a detector trained on images whose markers were inpainted away finds the same
+# points on a robot that never wore markers: 2.19 px mean error, 98.75 % within 5 px, 100 %
+# within 10 px on 20 Panda configurations (Keypoint R-CNN, ImageNet-pretrained ResNet-50).
+# Seed 002 reports keypoint AP 0.987 on its excavator. Here the same network and the same
+# budget are trained under each **condition** and tested on the same clean (never-marked) test
+# renders against the *exact* projections of the 3D marker centres:
+#
+# * `markers`: the raw marker images (the detector may learn to find markers, not robot parts);
+# * `telea`: OpenCV-inpainted; `learned`: inpainted by stage 03's network, which (with its
+#   `exemplar: true`) corrects an exemplar fill taken from the *other* training configurations'
+#   clean renders, matched in each marker's own frame (`kpwork.exemplar`);
+# * `clean`: the paired clean renders, an oracle no real experiment has.
+#
+# The detector (`kpwork.detector`) is a two-stage network sized for a CPU and trained from
+# scratch: a coarse heatmap net on the image at 1/4 scale finds each keypoint within a few pixels
+# and scores it; a refinement net on a crop around each estimate gives the sub-pixel position.
+# Every error is in pixels of the 640×480 image.
+#
+# `refine_mode` chooses what the refinement may look at:
+#
+# * `plain`: the whole crop (heatmap and soft-argmax). Whatever marks the keypoint in the
+#   training images (the marker, or the inpainter's fill, which sits exactly on it) is the
+#   easiest cue, and on a robot without markers it is gone.
+# * `hole`: a disc around every current estimate is blanked, wide enough to hide the marker's
+#   inpainting mask wherever the true point lies within `rho` of the estimate; passes with a
+#   shrinking `rho` (`hole_rho_px`) walk the estimate in. Outside the mask a marker image, an
+#   inpainted one and a clean render are the same pixels, so the training and test pictures
+#   are drawn from the same distribution: only the robot around the point can be learned.
+#   An optional *wide* stage (`wide_crop_px`, a large downscaled hole crop) first pulls the
+#   coarse estimate into the refinement's reach: the coarse net sees whole marked images and
+#   is biased on clean ones. The default has none (`wide_crop_px: 0`): an earlier run's pass
+#   ablation (below) measured it adding error (learned: 1.73 px without it, 3.63 px with it,
+#   2026-12), since at 800 coarse steps the coarse estimate was already well
+#   inside the refinement's reach. The steps it took went to the coarse and refine stages.
+#
+# `passes` chooses the schedule every evaluation below and the speed figure use
+# (`detector.apply_passes`); the pass ablation at the end measures the others on the same
+# models. The default is `coarse_only`: on the validation renders of the models trained at
+# 450991b and a52e503 (a script outside the notebooks, 2026-12-16), the context passes (8, 2)
+# moved the `learned` Panda model from 2.74 to 2.55 px, the `clean` one from 0.93 to 1.02 px
+# and the `learned` excavator from 4.32 to 4.30 px, at three times the time (43 against
+# 14 ms). The context net barely corrects what it is given: started from the true points
+# moved by up to 6 px, one pass left 3 px of error, with either model. The hole's own
+# position is the strongest cue it has.
+
+# %% tags=["parameters"]
+# Parameters (papermill overrides these from params/<profile>/04_train_keypoints.yaml)
+seed = 0
+dataset_root = 'data/synthetic/default'
+inpainted_root = 'data/inpainted/default'
+model_dir = 'data/models/default'
+conditions = 'markers, telea, learned, clean'
+excavator_conditions = 'learned'
+max_train_images = 2000
+max_val_images = 60
+coarse_scale = 0.25
+coarse_width = 24
+refine_width = 16
+crop_px = 256
+coarse_steps = 1200
+refine_steps = 300
+batch_coarse = 16
+batch_refine = 32
+lr = 0.003
+coord_weight = 0.2
+train_threads = 1
+train_workers = 2
+time_limit_s = 1800.0
+verdict_conditions = 'markers, telea'
+verdict_step_frac = 0.5
+oks_sigmas = '0.025, 0.025, 0.025, 0.025'
+distractors = 0
+fill_jitter = 1.0
+fill_blur_px = 0.3
+fill_sharpen = 4.0
+coarse_coord_weight = 0.2
+refine_mode = 'hole'
+refine_head = 'regress'
+refine_scale = 0.375
+hole_rho_px = '8, 2'
+wide_crop_px = 0
+wide_scale = 0.25
+wide_rho_px = '32, 8'
+wide_steps = 600
+passes = 'coarse_only'
+reuse_models = False
+infer_frames = 200
+n_show = 8
+
+# %%
+import time
+
+import numpy as np
+import pandas as pd
+import torch
+
+from kpwork import datasets as ds
+from kpwork import detector as dt
+from kpwork import keypoint_stage as ks
+from kpwork import keypoint_train as kt
+from kpwork import metrics as km
+from kpwork import params, report
+from kpwork.io import resolve
+
+STEM = "04_train_keypoints"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+stage = report.Stage(STEM, P)
+conditions = {"panda": params.parse_list(P.conditions, str),
+              "excavator": params.parse_list(P.excavator_conditions, str)}
+sigmas = params.parse_list(P.oks_sigmas, float)
+data = {r: resolve(P.dataset_root) / r for r in conditions}
+model_dir = resolve(P.model_dir)
+print(stage.describe())
+print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available() else "cpu", "threads:", torch.get_num_threads())
+
+# %% [markdown]
+# ## Train every condition
+#
+# Same network, steps and seed for each; labels are the seed-000 label files (detected marker
+# centres) in every condition; only the training images differ. With `fill_jitter` above 0 the coarse net's samples,
+# in every condition, have the pixels under their inpainting mask blurred or sharpened by a random
+# amount (`detector.jitter_fill`, up to a blur of `fill_blur_px` or an unsharp-masking amount of
+# `fill_sharpen`): a learned fill is smoother than the render it stands for, and a detector trained
+# on fills otherwise learns their smoothness around every keypoint. With `coarse_coord_weight` above 0
+# the coarse net also learns its decoded sub-cell position (`detector.peak_centroid`, what `local_peak`
+# reports): its output cell is 8 original pixels, and the focal loss alone left that position to the
+# heatmap's shape. Each stage trains for exactly its steps, its learning rate one cycle over them
+# (`nn.OneCycle`), on `train_threads` torch threads with torch's deterministic algorithms: the same
+# params give the same checkpoints, byte for byte (`time_limit_s` only stops a run far slower than
+# expected, with an error, saving nothing). The conditions in `verdict_conditions` (`markers`,
+# `telea`) only show that a detector trained on such images fails on the real robot: they train
+# `verdict_step_frac` of the steps, enough for errors many times the others'. With `reuse_models: true` each
+# checkpoint that exists is loaded instead, when it was trained with these params on exactly
+# these images and labels (an error names what differs), and a condition without one is
+# trained: a rerun that re-measures, or completes the conditions an earlier run left out. Validation error (full detector,
+# against the validation labels) is tracked during the refinement stage. The trainings run `train_workers` at a
+# time, each in its own process on `train_threads` threads (`kpwork.keypoint_train`); a checkpoint does not depend on how
+# many run beside it.
+
+# %%
+tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
+                      batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
+                      val_every=max(1, P.coarse_steps // 10), threads=P.train_threads,
+                      distractors=P.distractors, fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
+                      fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
+ds.seal("test")  # training and every choice read the training and validation splits only
+verdict = params.parse_list(P.verdict_conditions, str)
+hole = P.refine_mode == "hole"
+cfg_kw = dict(coarse_scale=P.coarse_scale, coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px,
+              hole=hole, hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
+              refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap",
+              wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
+              wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if hole and P.wide_crop_px else ())
+jobs = [kt.Job(robot, cond, str(data[robot]), str(ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train")),
+               str(model_dir / f"detector_{robot}_{cond}.pt"), cfg_kw, ks.condition_train_config(tcfg, cond in verdict, P.verdict_step_frac),
+               P.max_train_images, P.max_val_images, fill_masks=P.fill_jitter > 0, reuse=P.reuse_models, time_limit_s=P.time_limit_s)
+        for robot, conds in conditions.items() for cond in conds]
+print(f"{len(jobs)} trainings, {P.train_workers} at a time, {P.train_threads} torch thread(s) each")
+t_train = time.perf_counter()
+results = kt.run_jobs(jobs, P.train_workers)
+train_wall_s = time.perf_counter() - t_train
+models = {(r["robot"], r["condition"]): dt.Detector.load(r["checkpoint"], robot=r["robot"]) for r in results}
+histories = {(r["robot"], r["condition"]): r["history"] for r in results}
+stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")
+
+# %% [markdown]
+# ### Validation error against steps
+#
+# The coarse net's mean error (px) on the validation images every tenth of its steps, per
+# condition: what the default step counts were chosen from (validation only; the test split is read
+# once, below). Along one run the rate is still annealing, so a point before the end is an upper
+# bound on what a training of that many steps reaches.
+
+# %%
+ks.steps_table(histories)
+
+# %% [markdown]
+# ## The ablation: every condition on the same markerless test images
+#
+# Seed 000 reports 2.19 px, 98.75 % < 5 px and 100 % < 10 px (20 configurations, real robot);
+# the keypoints scored here are those whose marker was detected in the paired marker image.
+# PCK@0.2 uses the robot's bounding box (seed 002 §3.4.3), PDJ@0.05 its diagonal (seed 001), OKS AP
+# the per-keypoint sigmas `oks_sigmas` with the robot's pixel area as scale.
+
+# %%
+ds.unseal("test")  # the final evaluation: the one reading of the test split
+evaluated = {key: dt.apply_passes(det, P.passes) for key, det in models.items()}
+print(f"passes: {P.passes}")
+rows, preds = [], {}
+truth = {r: ks.load_truth(data[r], "test") for r in conditions}
+for (robot, cond), det in evaluated.items():
+    imgs, uv, vis, wh, ids, recs = truth[robot]
+    pred = det.predict_all(imgs)
+    preds[robot, cond] = pred
+    rows.append({"robot": robot, "condition": cond, **ks.evaluate(pred, uv, vis, wh, ks.truth_coco(data[robot], "test", recs), ids, sigmas)})
+table = pd.DataFrame(rows).set_index(["robot", "condition"])
+table[["err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "pck02", "pdj005", "oks_ap", "oks_ap50", "oks_ap75"]].round(4)
+
+# %% [markdown]
+# ### Does the detector read the robot, or the marks on its training images?
+#
+# Each model on 100 of its own training images and on the paired clean renders of the same
+# configurations, against the same labels. A gap means the model relies on something the clean
+# robot does not show.
+
+# %%
+gap_rows = []
+for (robot, cond), det in evaluated.items():
+    e_own, e_cln = ks.own_vs_clean_error(det, data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"))
+    gap_rows.append({"robot": robot, "condition": cond, "train_err_own_images_px": e_own, "train_err_clean_renders_px": e_cln})
+gaps = pd.DataFrame(gap_rows).set_index(["robot", "condition"])
+gaps.round(3)
+
+# %% [markdown]
+# Per keypoint, for each Panda condition, with the mean residual (bias, x and y): the
+# part of the error that is the same on every image (`bias_px` in the metrics: the length of
+# each keypoint's bias, averaged).
+
+# %%
+names = ks.load_manifest(data["panda"])["keypoint_names"]
+pd.concat({c: km.keypoint_table(km.pixel_errors(preds["panda", c], truth["panda"][1], truth["panda"][2]), names,
+                                km.keypoint_bias(preds["panda", c], truth["panda"][1], truth["panda"][2]))
+           for c in conditions["panda"]}, names=["condition"]).round(3)
+
+# %% [markdown]
+# ## Seed 000's 20 configurations (its Fig. 5)
+#
+# The evaluation split: 20 configurations spread over the planar workspace, clean images; green
+# circles are the true keypoints, red dots the `learned` detector's predictions.
+
+# %%
+best = "learned" if ("panda", "learned") in models else conditions["panda"][-1]
+e_imgs, e_uv, e_vis, e_wh, e_ids, e_recs = ks.load_truth(data["panda"], "eval")
+e_pred = evaluated["panda", best].predict_batch(e_imgs)
+e_err = km.error_summary(km.pixel_errors(e_pred, e_uv, e_vis))
+shown = [ks.draw_predictions(e_imgs[i], e_pred[i], e_uv[i], e_vis[i]) for i in range(min(P.n_show, len(e_imgs)))]
+stage.figure(report.image_grid(shown, [f"eval {i}" for i in e_ids[:len(shown)]], cols=4), "eval20")
+pd.Series(e_err).round(3)
+
+# %% [markdown]
+# ## Detection along a continuous motion (its Fig. 6)
+
+# %%
+t_imgs, t_uv, t_vis, *_ = ks.load_truth(data["panda"], "trajectory")
+t_pred = evaluated["panda", best].predict_batch(t_imgs)
+stage.figure(ks.track_figure(t_pred, t_uv, names), "trajectory")
+t_err = km.error_summary(km.pixel_errors(t_pred, t_uv, t_vis))
+pd.Series(t_err).round(3)
+
+# %% [markdown]
+# ## Failure cases
+#
+# The test images where each condition's worst keypoint error is largest.
+
+# %%
+fails, titles = [], []
+for cond in conditions["panda"]:
+    err = km.pixel_errors(preds["panda", cond], truth["panda"][1], truth["panda"][2])
+    worst = np.argsort(-np.nan_to_num(np.nanmax(err, axis=1), nan=-1))[:2]
+    for i in worst:
+        fails.append(ks.draw_predictions(truth["panda"][0][i], preds["panda", cond][i], truth["panda"][1][i], truth["panda"][2][i]))
+        titles.append(f"{cond}: image {truth['panda'][4][i]}, worst {np.nanmax(err[i]):.1f} px")
+stage.figure(report.image_grid(fails, titles, cols=4), "failures")
+
+# %% [markdown]
+# ## Inference speed
+#
+# Median over `infer_frames` frames at batch 1, 640×480 RGB in, (K, 3) out: downscaling, the
+# networks of the `passes` schedule, decoding, all on this CPU.
+
+# %%
+det = evaluated["panda", best]
+torch.set_num_threads(max(1, torch.get_num_threads()))
+imgs = truth["panda"][0]
+times = det.frame_ms(imgs, P.infer_frames)
+infer_ms = float(np.median(times[1:] if len(times) > 1 else times))
+print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} ms")
+
+# %% [markdown]
+# ## Which stage buys what: pass schedules
+#
+# Hole mode's passes can change without retraining (training drew the estimate error over each
+# schedule's range). The `learned` and `clean` Panda models on the validation images (this
+# study chooses the `passes` param, so it never reads the test split): the coarse net
+# alone, each context stage alone after it, the configured passes, and passes halving rho over
+# each stage's trained range (more passes, more time); the time is the batch-1 median over 50
+# frames.
+
+# %%
+abl_rows = []
+with ds.sealed("test"):  # a choice (the passes param): on the validation split
+    val_truth = ks.load_truth(data["panda"], "val")
+    for cond in ("learned", "clean"):
+        det_c = models.get(("panda", cond))
+        if det_c is None or not det_c.cfg.hole:
+            continue
+        for r in ks.pass_ablation(det_c, *val_truth[:3], ks.pass_schedules(det_c)):
+            abl_rows.append({"condition": cond, **r})
+ablation = pd.DataFrame(abl_rows)
+ablation.set_index(["condition", "schedule"])[["wide_rho_px", "refine_rho_px", "err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "ms_per_frame"]].round(3) if len(ablation) else ablation
+
+# %% [markdown]
+# ## Metrics
+
+# %%
+metrics = {}
+for (robot, cond), r in table.iterrows():
+    suffix = cond if robot == "panda" else f"{cond}_{robot}"
+    metrics.update({f"{k}_{suffix}": float(v) for k, v in r.items()})
+for (robot, cond), det in models.items():
+    suffix = cond if robot == "panda" else f"{cond}_{robot}"
+    metrics[f"train_s_{suffix}"] = det.timing.get("train_s", float("nan"))
+    metrics[f"steps_planned_{suffix}"] = det.meta["steps_planned"]
+    metrics[f"steps_done_{suffix}"] = det.meta["steps_done"]
+for (robot, cond), r in gaps.iterrows():
+    suffix = cond if robot == "panda" else f"{cond}_{robot}"
+    metrics[f"train_err_own_px_{suffix}"] = float(r.train_err_own_images_px)
+    metrics[f"train_err_clean_px_{suffix}"] = float(r.train_err_clean_renders_px)
+metrics["train_s_per_condition"] = float(max(d.timing.get("train_s", float("nan")) for d in models.values()))
+metrics["train_wall_s"] = train_wall_s  # every training, train_workers at a time
+metrics["infer_ms_per_frame"] = infer_ms
+for r in abl_rows:
+    key = r["schedule"].replace(" + ", "_").replace(" ", "_")
+    metrics[f"passes_val_err_mean_px_{r['condition']}_{key}"] = r["err_mean_px"]
+    metrics[f"passes_val_err_median_px_{r['condition']}_{key}"] = r["err_median_px"]
+    metrics[f"passes_ms_{r['condition']}_{key}"] = r["ms_per_frame"]
+metrics.update({f"eval20_{k}": v for k, v in e_err.items()})
+metrics.update({f"trajectory_{k}": v for k, v in t_err.items()})
+if "err_mean_px_clean" in metrics and "err_mean_px_learned" in metrics:
+    metrics["learned_over_clean_err_ratio"] = metrics["err_mean_px_learned"] / metrics["err_mean_px_clean"]
+doc = stage.finish(metrics)
+report.comparison_table(doc)

@@ -1,0 +1,380 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 06 · Why solvePnP failed the docking study
+#
+# Seed 004 docked a mobile robot on a board of three logos seen by a Logitech C920 at 960×720. A
+# Faster R-CNN returned each logo's axis-aligned box; the upper-left and lower-right box corners
+# (six image points) and the measured 3D logo corners went to OpenCV `solvePnP` (ITERATIVE, P3P,
+# EPnP), 15 images at each of six locations. y and z came out right, lateral x was wrong by
+# 10–50 cm, systematically, and ITERATIVE flipped the signs of all three axes. The authors could
+# not find the cause and the robot never docked.
+#
+# This notebook rebuilds the scene in pybullet (boxes from real segmentation masks), reproduces
+# their Fig. 2, tests each candidate cause on its own, and ends with a verdict, a remedies table
+# and the estimator `kpwork.pose.solve_pnp_recommended` that notebook 07's docking will use.
+
+# %% tags=["parameters"]
+# Parameters (papermill overrides these from params/<profile>/06_solvepnp_failure.yaml)
+seed = 0
+image_width_px = 960
+image_height_px = 720
+fx_px = 935.0
+fy_px = 933.0
+cx_px = 482.0
+cy_px = 357.5
+k1 = 0.08
+k2 = -0.2
+p1 = 0.001
+p2 = -0.0005
+k3 = 0.0
+board_w_m = 0.2
+board_h_m = 0.15
+logo_w_m = 0.09
+logo_h_m = 0.03
+board_top_m = 0.47
+raised_logo = 1
+raise_m = 0.02
+cam_height_m = 0.45
+cam_pitch_deg = 0.0
+loc_lateral_m = '0.0, 0.05, -0.2, -0.45, 0.2, 0.45'
+loc_range_m = '0.5, 1.5, 0.7, 1.3, 0.7, 1.3'
+loc_yaw_offset_deg = '0, 0, 0, 0, 0, 0'
+images_per_location = 15
+jitter_m = 0.002
+jitter_deg = 0.2
+detector_noise_px = 2.0
+draws_per_image = 4
+raise_ladder_m = '0, 0.002, 0.005, 0.01, 0.02, 0.05'
+study_draws = 100
+distance_ladder_m = '0.5, 0.75, 1.0, 1.5, 2.0'
+noise_ladder_px = '1, 2, 4'
+scale_ladder = '0.5, 1, 2'
+autofocus_focal_rel = 0.03
+recal_focal_rel = 0.01
+recal_k1_delta = 0.05
+pp_offset_px = 10.0
+colmap_max_error_px = 12.0
+mc_trials = 1000
+mc_noise_min_px = 1.0
+mc_noise_max_px = 4.0
+mc_range_min_m = 0.4
+mc_range_max_m = 1.6
+mc_lateral_frac = 0.4
+mc_yaw_jitter_deg = 5.0
+crlb_trials = 500
+rec_target = 'raised'
+rec_points = 'corners'
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from kpwork import docking as dk
+from kpwork import params, report
+from kpwork import pnp_study as study
+from kpwork.params import parse_list
+
+STEM = "06_solvepnp_failure"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+S = study.setup(P)
+stage = report.Stage(STEM, P)
+rng = np.random.default_rng(P.seed)
+pd.set_option("display.precision", 2)
+print(stage.describe())
+
+# %% [markdown]
+# ## 1. The scene
+#
+# The board (origin at its upper-left corner, seed 004's `K_logo`: x right, y down, z into the
+# board) carries three logos; in seed 004's second experiment, the one Fig. 2 shows, the
+# upper-right logo was raised off the board. The camera rides on a husky, just below the board's
+# top edge (seed 004's ground-truth y offsets were small), at the six locations, each facing the
+# board centre. Every image jitters the parked base by a few millimetres; each logo's box is the
+# axis-aligned box of its segmentation mask. The table checks the rendered boxes against the
+# boxes of the projected logo outlines, which the Monte-Carlo studies use instead of renders.
+
+# %%
+shots = dk.render_shots(S.raised, S.camera, S.T_base_cam, S.locations, P.images_per_location, P.jitter_m, P.jitter_deg, rng)
+shots_coplanar = dk.render_shots(S.coplanar, S.camera, S.T_base_cam, S.locations, P.images_per_location, P.jitter_m, P.jitter_deg, rng)
+first = [s for s in shots if s.rgb is not None]
+fig = report.image_grid([s.rgb for s in first], [s.location for s in first], [s.boxes.reshape(-1, 2) for s in first], cols=3)
+stage.figure(fig, "views")
+box_check = pd.DataFrame([dict(location=s.location, max_box_diff_px=np.abs(dk.projected_boxes(S.camera, s.T_cam_board, S.raised) - s.boxes).max()) for s in shots])
+box_check.groupby("location", sort=False).max()
+
+# %% [markdown]
+# ## 2. Seed 004's Fig. 2 in simulation
+#
+# Its pipeline exactly: raised logo, the six box corners with detector noise of
+# `detector_noise_px`, ITERATIVE, P3P (OpenCV's P3P takes exactly four points, so it can only
+# have been given four of the six; we pass the first four) and EPnP, and `tvec` read as the
+# robot's position in `K_logo`. Ground truth (black) is the camera's position in the board frame.
+# Seed 004 saw: every estimate on the negative-x side, lateral x off by 10–50 cm, y right,
+# ITERATIVE point-reflected about the origin in almost all estimates, compact clusters.
+
+# %%
+box_views = dk.views_from_shots(shots, "box", S.camera, S.raised)
+fig2 = dk.estimate_views(box_views, study.FIG2_METHODS, S.camera, S.raised, S.T_base_cam, P.detector_noise_px, 1, rng, reading="tvec", progress=True)
+fig = study.plot_fig2(fig2, "seed 004's pipeline in simulation: tvec read as the robot position")
+stage.figure(fig, "fig2_reproduction")
+repro = study.repro_metrics(fig2)
+pd.Series(repro).to_frame("value")
+
+# %%
+study.table({"seed 004 pipeline": fig2}, ["method", "location"])
+
+# %% [markdown]
+# ## 3. The candidate causes, one at a time
+#
+# Each table holds lateral, range and yaw error (RMSE, and the lateral bias), and the flip rate
+# (fraction of poses that put the board behind the camera, i.e. point-reflected). Errors are
+# against the camera's true position in the board frame.
+#
+# ### 3a. How the result was read: `tvec` or −Rᵀt
+#
+# `tvec` is the board origin in camera coordinates; the camera's position in the board frame is
+# −Rᵀt. With exact image points (the true projections of the six corners), no noise and every
+# method, only the reading differs.
+
+# %%
+exact = dk.views_from_shots(shots, "true_box_corners", S.camera, S.raised)
+methods = ["iterative", "epnp", "p3p", "sqpnp", "colmap"]
+read_tvec = dk.estimate_views(exact, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng, reading="tvec")
+read_cam = dk.estimate_views(exact, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng, reading="camera")
+t_read = study.table({"tvec as position": read_tvec, "-R^T t": read_cam})
+t_read
+
+# %%
+by_loc = study.table({"tvec as position": read_tvec[read_tvec.method == "epnp"]}, ["location"])
+a, b = t_read.groupby("case").lateral_rmse_cm.median()[["tvec as position", "-R^T t"]]
+print(f"Verdict: reading tvec as the robot's position gives {a:.1f} cm lateral RMSE from perfect points "
+      f"(per location {by_loc.lateral_mae_cm.min():.0f}-{by_loc.lateral_mae_cm.max():.0f} cm, "
+      f"bias {by_loc.lateral_bias_cm.mean():+.0f} cm); -R^T t gives {b:.2g} cm. "
+      "This alone reproduces the systematic 10-50 cm lateral error.")
+by_loc
+
+# %% [markdown]
+# ### 3b. Box corners against true corners
+#
+# A logo seen obliquely projects to a trapezoid; its axis-aligned box's corners are not the
+# projections of any 3D corner. Read correctly (−Rᵀt), no noise: the true projections of the
+# same six corners, the six box corners from the segmentation masks, and all twelve true
+# corners.
+
+# %%
+corner_views = dk.views_from_shots(shots, "corners", S.camera, S.raised)
+methods = ["epnp", "sqpnp", "colmap", "recommended"]
+t_box = study.table({
+    "true 6 corners": dk.estimate_views(exact, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng),
+    "box corners (masks)": dk.estimate_views(box_views, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng),
+    "true 12 corners": dk.estimate_views(corner_views, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng)})
+t_box
+
+# %%
+box_by_loc = study.table({"box corners, epnp": dk.estimate_views(box_views, ["epnp"], S.camera, S.raised, S.T_base_cam, 0.0, 1, rng)}, ["location"])
+print(f"Verdict: box corners alone bias the lateral estimate by {box_by_loc.lateral_bias_cm.abs().min():.1f}-"
+      f"{box_by_loc.lateral_bias_cm.abs().max():.1f} cm per location (RMSE {t_box[t_box.case == 'box corners (masks)'].lateral_rmse_cm.median():.1f} cm): "
+      "real, but an order of magnitude below seed 004's error.")
+box_by_loc
+
+# %% [markdown]
+# ### 3c. Coplanar or raised logo, and which initialisation ITERATIVE uses
+#
+# OpenCV's ITERATIVE calls points planar when the smallest eigenvalue of their scatter is below
+# 1e-3 of the middle one; planar points start from a homography, others from a DLT. Raising one
+# logo switches the six points to the DLT, which for nearly coplanar points is ill-conditioned and
+# fixes the pose's sign by det(R) of a noise-dominated 3×3 block. Projected points at the six
+# locations, detector noise `detector_noise_px`; `iterative_guess` starts at the true pose (the
+# best case: tracking from the previous frame).
+
+# %%
+t_raise = study.coplanarity_study(S, parse_list(P.raise_ladder_m), ["box", "corners"], ["iterative", "iterative_guess", "epnp", "sqpnp", "recommended"], P.detector_noise_px, P.study_draws, rng)
+t_raise.pivot_table(index=["raise_cm", "points", "iterative_init"], columns="method", values="flip_rate", sort=False)
+
+# %%
+t_raise.pivot_table(index=["raise_cm", "points"], columns="method", values="lateral_rmse_cm", sort=False)
+
+# %%
+it = t_raise[t_raise.method == "iterative"]
+flat, dlt = it[it.iterative_init == "homography"].flip_rate.max(), it[it.iterative_init == "dlt"].flip_rate
+others = t_raise[t_raise.method.isin(["epnp", "sqpnp", "recommended", "iterative_guess"])].flip_rate.max()
+print(f"Verdict: with coplanar points (homography start) ITERATIVE flips at most {flat:.0%}; once a logo is raised "
+      f"(DLT start) it flips {dlt.min():.0%}-{dlt.max():.0%} of poses. EPnP, SQPnP, the recommended estimator "
+      f"and ITERATIVE started at a good guess flip at most {others:.0%}. The raise caused the sign flips.")
+
+# %% [markdown]
+# ### 3d. Solutions behind the camera and the planar two-fold ambiguity
+#
+# For coplanar points (z = 0), the pose `R diag(−1, −1, 1), −t` maps every point to minus itself
+# in the camera frame, so it reprojects exactly like the truth from behind the camera: OpenCV's
+# reprojection cost cannot tell them apart, and only a cheirality check can. A raised logo makes
+# the twin's error non-zero but small. The second table is the planar two-fold ambiguity (IPPE's
+# two solutions): how often the lower-error solution is the wrong one.
+
+# %%
+study.twin_table(S, ["box", "corners"])
+
+# %%
+t_ippe = study.ippe_branch_study(S, "corners", parse_list(P.noise_ladder_px), P.study_draws, rng)
+t_ippe.pivot_table(index="noise_px", columns="location", values="wrong_branch_rate", sort=False)[list(dk.LOCATIONS)]
+
+# %%
+twins = study.twin_table(S, ["corners"])
+worst_ippe = t_ippe.loc[t_ippe.wrong_branch_rate.idxmax()]
+print(f"Verdict: the point-reflected twin of a coplanar pose reprojects with {twins.iloc[0, 2:].max():.1e} px error (as the truth), "
+      f"a raised logo's twin with {twins.iloc[1, 2:].min():.2g}-{twins.iloc[1, 2:].max():.2g} px, comparable with detector noise: "
+      f"ITERATIVE's flips are such twins behind the camera, which a cheirality check rejects. The planar two-fold ambiguity "
+      f"picks the wrong branch in up to {worst_ippe.wrong_branch_rate:.0%} of coplanar solves ({worst_ippe.location}, {worst_ippe.noise_px:g} px).")
+
+# %% [markdown]
+# ### 3e. Pixel noise, target size and distance, against the Cramér–Rao bound
+#
+# The bound on the docking pose (lateral x, range, yaw) follows from the projection's Jacobian
+# for i.i.d. Gaussian pixel noise. Frontal poses, all twelve corners, the recommended estimator.
+
+# %%
+t_cond = study.conditioning_study(S, parse_list(P.distance_ladder_m), parse_list(P.noise_ladder_px), parse_list(P.scale_ladder), "corners", "recommended", P.study_draws, rng)
+fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+for sc, g in t_cond[t_cond.noise_px == t_cond.noise_px.max()].groupby("scale"):
+    axes[0].plot(g.distance_m, g.lateral_rmse_cm, "o-", label=f"RMSE, target x{sc:g}")
+    axes[0].plot(g.distance_m, g.lateral_crlb_cm, "k--", lw=0.8)
+axes[0].set(xlabel="distance (m)", ylabel="lateral error (cm)", yscale="log", title=f"{t_cond.noise_px.max():g} px noise; dashed: Cramér–Rao")
+axes[0].legend(fontsize=8)
+report.line_plot(t_cond, "noise_px", ["lateral_rmse_over_crlb"], "pixel noise (px)", "lateral RMSE / bound", "efficiency of the recommended estimator", ax=axes[1])
+stage.figure(fig, "conditioning")
+t_cond
+
+# %%
+t1 = t_cond[(t_cond.scale == 1.0)]
+worst = t1.loc[t1.lateral_rmse_cm.idxmax()]
+near = t1[t1.distance_m == t1.distance_m.min()]
+halved = t_cond[(t_cond.scale == t_cond.scale.min()) & (t_cond.distance_m == worst.distance_m) & (t_cond.noise_px == worst.noise_px)]
+print(f"Verdict: at seed 004's target size the lateral bound grows from {near.lateral_crlb_cm.min():.2g} cm ({near.distance_m.iloc[0]:g} m, "
+      f"{near.noise_px.min():g} px) to {worst.lateral_crlb_cm:.2g} cm ({worst.distance_m:g} m, {worst.noise_px:g} px): the yaw "
+      f"uncertainty of a small target times the range. A target x{t_cond.scale.min():g} there: {halved.lateral_crlb_cm.iloc[0]:.2g} cm. "
+      "Zero-mean noise scatters the estimates; it shifts a whole cluster only where the detector's error repeats from image to image.")
+
+# %% [markdown]
+# ### 3f. Intrinsics, distortion, autofocus and point ordering
+#
+# Seed 004 recalibrated and switched off autofocus. The rendered box corners *without* noise (so
+# only the systematic effect shows; noise adds the scatter of 3e on top), solved with intrinsics a
+# calibration might have handed over; then the boxes in a wrong order (a detector's boxes sorted
+# by confidence, not by logo; the two upper logos exchanged).
+
+# %%
+cams = study.solver_cameras(S, P)
+methods = ["epnp", "recommended"]
+t_intr = study.table({name: dk.estimate_views(box_views, methods, cam, S.raised, S.T_base_cam, 0.0, 1, rng) for name, cam in cams.items()})
+t_intr
+
+# %%
+t_order = study.table({f"boxes: {p}": dk.estimate_views(box_views, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng, permute=p) for p in ["none", "confidence", "swap_upper"]})
+ref = t_intr[t_intr.case == "true intrinsics"].lateral_rmse_cm.max()
+worst_cam = t_intr.loc[t_intr.lateral_rmse_cm.idxmax()]
+bad_order = t_order[t_order.case != "boxes: none"]
+print(f"Verdict: with the true intrinsics the box corners give {ref:.1f} cm lateral RMSE; the intrinsics errors give at most "
+      f"{worst_cam.lateral_rmse_cm:.1f} cm ({worst_cam.case}, {worst_cam.method}). A wrong logo order gives "
+      f"{bad_order.lateral_rmse_cm.min():.0f}-{bad_order.lateral_rmse_cm.max():.0f} cm, with range errors of "
+      f"{bad_order.range_rmse_cm.min():.0f}-{bad_order.range_rmse_cm.max():.0f} cm and yaw errors of {bad_order.yaw_rmse_deg.min():.0f}-"
+      f"{bad_order.yaw_rmse_deg.max():.0f} deg: it would have spoiled z as well, which seed 004 found right.")
+t_order
+
+# %% [markdown]
+# ## 4. Verdict
+#
+# Which cause produces which symptom, measured above (the numbers in this table are the ones the
+# cells computed):
+
+# %%
+verdict = pd.DataFrame([
+    dict(symptom="lateral x off by 10-50 cm, all estimates on one side", cause="tvec read as the robot position", measured_cm=t_read[t_read.case == "tvec as position"].lateral_rmse_cm.median(), remaining_when_fixed_cm=t_read[t_read.case == "-R^T t"].lateral_rmse_cm.median()),
+    dict(symptom="lateral bias of a few cm", cause="box corners are not projected 3D corners", measured_cm=t_box[t_box.case == "box corners (masks)"].lateral_rmse_cm.median(), remaining_when_fixed_cm=t_box[t_box.case == "true 12 corners"].lateral_rmse_cm.median()),
+    dict(symptom="ITERATIVE flips all three signs", cause="raised logo -> DLT start -> twin behind the camera", measured_cm=np.nan, remaining_when_fixed_cm=np.nan, flip_rate=dlt.max(), flip_rate_when_fixed=others),
+    dict(symptom="scatter growing with distance", cause="pixel noise on a small target", measured_cm=worst.lateral_rmse_cm, remaining_when_fixed_cm=worst.lateral_crlb_cm),
+])
+verdict
+
+# %% [markdown]
+# ## 5. Remedies
+#
+# Each fix added to seed 004's pipeline on the rendered images with detector noise of
+# `detector_noise_px`: its lateral RMSE and flip rate.
+
+# %%
+corner_views_c = dk.views_from_shots(shots_coplanar, "corners", S.camera, S.coplanar)
+box_views_c = dk.views_from_shots(shots_coplanar, "box", S.camera, S.coplanar)
+n = P.draws_per_image
+remedies = study.table({
+    "seed 004: EPnP, boxes, tvec": dk.estimate_views(box_views, ["epnp"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng, reading="tvec"),
+    "seed 004: ITERATIVE, boxes, tvec": dk.estimate_views(box_views, ["iterative"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng, reading="tvec"),
+    "+ read -R^T t (ITERATIVE)": dk.estimate_views(box_views, ["iterative"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
+    "+ read -R^T t (EPnP)": dk.estimate_views(box_views, ["epnp"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
+    "+ recommended estimator (boxes)": dk.estimate_views(box_views, ["recommended"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
+    "+ coplanar board, ITERATIVE (boxes)": dk.estimate_views(box_views_c, ["iterative"], S.camera, S.coplanar, S.T_base_cam, P.detector_noise_px, n, rng),
+    "+ 12 true corners (keypoints), recommended": dk.estimate_views(corner_views, ["recommended"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
+    "+ 12 corners, coplanar board, recommended": dk.estimate_views(corner_views_c, ["recommended"], S.camera, S.coplanar, S.T_base_cam, P.detector_noise_px, n, rng),
+}, ["method"])
+remedies[["case", "method", "lateral_rmse_cm", "lateral_bias_cm", "range_rmse_cm", "yaw_rmse_deg", "flip_rate", "fail_rate"]]
+
+# %% [markdown]
+# ## 6. The recommended estimator
+#
+# `kpwork.pose.solve_pnp_recommended`: SQPnP and EPnP candidates (and both IPPE solutions for
+# coplanar points), each refined by Levenberg–Marquardt, any pose with a point behind the camera
+# rejected, the least reprojection error kept. Checked by Monte Carlo over random docking poses
+# (range `mc_range_min_m`–`mc_range_max_m`, lateral up to `mc_lateral_frac` of the range, yaw
+# facing the board ± `mc_yaw_jitter_deg`) with noise uniform in 1–4 px, on seed 004's six box
+# corners and on all twelve corners, beside ITERATIVE; then its efficiency at 1 px noise at the
+# six locations, and its lateral RMSE at 0.5 m and 1.5 m.
+
+# %%
+noise = (P.mc_noise_min_px, P.mc_noise_max_px)
+mc = pd.concat([study.flip_monte_carlo(S, P.rec_target, kind, ["iterative", "recommended"], P.mc_trials, noise, (P.mc_range_min_m, P.mc_range_max_m), P.mc_lateral_frac, P.mc_yaw_jitter_deg, rng) for kind in ["box", "corners"]])
+study.table({"Monte Carlo": mc}, ["points", "method"])
+
+# %%
+eff = study.efficiency_at_locations(S, P.rec_target, P.rec_points, ["recommended", "sqpnp", "epnp", "iterative", "colmap"], 1.0, P.crlb_trials, rng)
+eff.pivot_table(index="location", columns="method", values="lateral_rmse_over_crlb", sort=False)
+
+# %%
+frontal = [(f"{d:g} m", dk.T_world_base(0.0, d, 0.0)) for d in (0.5, 1.5)]
+at_range = study.efficiency_at_locations(S, P.rec_target, P.rec_points, ["recommended"], 1.0, P.crlb_trials, rng, poses=frontal)
+at_range
+
+# %% [markdown]
+# ## Metrics
+#
+# Targets and paper anchors: `src/kpwork/assets/anchors.yaml`.
+
+# %%
+rec = mc[mc.method == "recommended"]
+rec_eff = eff[eff.method == "recommended"]
+metrics = {
+    **repro,
+    "repro_lateral_err_cm_exact_points_tvec": t_read[t_read.case == "tvec as position"].lateral_rmse_cm.median(),
+    "lateral_rmse_cm_exact_points_camera_reading": t_read[t_read.case == "-R^T t"].lateral_rmse_cm.median(),
+    "box_corner_lateral_rmse_cm": t_box[t_box.case == "box corners (masks)"].lateral_rmse_cm.median(),
+    "iterative_flip_rate_raised_dlt": float(dlt.max()),
+    "iterative_flip_rate_coplanar": float(flat),
+    "recommended_flip_rate": float(rec.flipped.mean()),
+    "recommended_fail_rate": float(rec.failed.mean()),
+    "recommended_mc_trials": float(rec.trial.nunique() * rec.points.nunique()),
+    "iterative_flip_rate_mc": float(mc[mc.method == "iterative"].flipped.mean()),
+    "recommended_lateral_rmse_over_crlb": float(rec_eff.lateral_rmse_over_crlb.max()),
+    "recommended_lateral_rmse_over_crlb_mean": float(rec_eff.lateral_rmse_over_crlb.mean()),
+    "recommended_lateral_rmse_cm_1px_0p5m": float(at_range.lateral_rmse_cm.iloc[0]),
+    "recommended_lateral_rmse_cm_1px_1p5m": float(at_range.lateral_rmse_cm.iloc[1]),
+    "remedy_lateral_rmse_cm_corners_recommended": float(remedies[remedies.case == "+ 12 true corners (keypoints), recommended"].lateral_rmse_cm.iloc[0]),
+    "remedy_flip_rate_corners_recommended": float(remedies[remedies.case == "+ 12 true corners (keypoints), recommended"].flip_rate.iloc[0]),
+}
+doc = stage.finish(metrics)
+report.comparison_table(doc)

@@ -1,0 +1,438 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 07 · Control simulation: markerless visual servoing, vision-based PID, docking
+#
+# Each study ends in a closed loop; here the loops are closed in simulation with rendered frames
+# in and control out:
+#
+# * **Seed 000**: adaptive (model-free) image-based visual servoing of the planar Panda from its
+#   four keypoints, 20 reference configurations, rise / settling / overshoot (Table I: rise
+#   5.85 s, settling 8.31 s, overshoot 3.43 %, gains tuned for the lowest rise time with overshoot
+#   ≤ 5 %) and a 5-run repeatability test (Table II).
+# * **Seed 002**: joint-angle PID of the excavator from vision estimates, 1.33 s latency, PWM
+#   ±200, motor deadband below 50 with Algorithm 2, 0.7 Hz Butterworth (eq. 5.2): success 88.6 %,
+#   1.78 cm, 6.5 s (Table 5.2; CRAVES 59.3 %, 2.66 cm); oscillation of ±4–5° from the latency
+#   (Fig. 5.9).
+# * **Seed 004**: the robot never docked because its pose estimates were wrong (notebook 06 found
+#   why); here it docks with the recommended estimator, and the paper's pipeline is run beside it.
+#
+# **Perception is pluggable.** Each loop's keypoints come from the trained detector when its
+# checkpoint exists (issue 5), otherwise from the true keypoints projected through the camera
+# plus Gaussian pixel noise. The setup cell prints which was used; the metrics carry
+# `perception_*` keys (1 = detector, 0 = projected truth + noise) and the noise level.
+# `detector_passes: coarse_only` runs a hole-mode detector's coarse net alone: notebook 04's
+# pass ablation measured the context passes buying little accuracy at three times the time.
+# Every frame the detector reads carries the camera's sensor noise (`camera_noise_dn`, 8-bit
+# levels, its own random stream): without it a rendered pose is the same frame every time, so
+# frames averaged at rest would be one frame and repeated runs one run.
+#
+# **Each move draws from a stream of its own.** The moves of a study are independent; each is
+# one task of `kpwork.parallel` (`workers` processes) and draws its perception noise (and in
+# docking its wheel slip) from a generator spawned from the study's seed and the move's key
+# (`control_sim.spawn_rng`), so no figure depends on `workers` or on the order the moves ran.
+# One stream used to run through the studies in turn, and the camera noise was a rounded float
+# draw; it is now the same rounded Gaussian drawn by table from one 16-bit uniform per pixel
+# (`control_sim.add_sensor_noise`, 4x faster; it was a quarter of a servo frame's time). The
+# figures moved once with the change of draws; the method is the same. A robot at rest is
+# rendered once for all the frames read of it (section 1's rest frames, the PID's frames while
+# the arm stands still): a render is the same at the same pose, the camera's noise, drawn per
+# frame, is what differs. Docking renders only the segmentation its pipelines read.
+
+# %% tags=["parameters"]
+# Parameters (papermill overrides these from params/<profile>/07_control_simulation.yaml)
+seed = 0
+calibration_dir = 'data/calibration/default'
+detector_panda_path = 'data/models/default/detector_panda_learned.pt'
+detector_excavator_path = 'data/models/default/detector_excavator_learned.pt'
+detector_min_score = 0.0
+detector_passes = 'coarse_only'
+camera_noise_dn = 2.0
+render_frames = True
+workers = 2
+margin_px = 20.0
+vs_targets = 20
+vs_offset_rad = 0.5
+vs_noise_px = 2.0
+vs_rate_hz = 10.0
+vs_horizon_s = 15.0
+vs_dq_max_rad_s = 0.5
+vs_joint_tau_s = 0.15
+vs_explore_rad = 0.08
+vs_update_step_rad = 0.1
+vs_estimator = 'broyden'
+vs_forgetting = 0.95
+vs_gain_ladder = '0.3, 0.5, 0.8, 1.2, 1.8, 2.5'
+vs_max_overshoot_pct = 5.0
+vs_tune_targets = 4
+vs_rest_frames = 10
+vs_success_px = 3.0
+vs_repeats = 5
+pid_targets = 20
+pid_offset_rad = 0.6
+pid_noise_px = 1.0
+pid_min_score = 0.3
+pid_error_model_frames = 60
+pid_latency_s = 1.33
+pid_fs_hz = 5.0
+pid_horizon_s = 30.0
+pid_limit_margin_rad = 0.2
+pid_stale_stop_s = 1.0
+pid_kp = '180, 180, 180, 180'
+pid_ki = '0.5, 0.5, 0.5, 0.8'
+pid_kd = '2, 2, 2, 2'
+pid_gain_unit = 'deg'
+pid_pwm_limit = 200.0
+pid_tol_rad = 0.05
+filter_order = 2
+filter_cutoff_hz = 0.7
+motor_rate_per_pwm = 0.0002
+motor_deadband_pwm = 45.0
+backlash_rad = 0.01
+model_rate_rel_err = 0.1
+la_tol_rad = 0.01
+la_deadband_pwm = 45.0
+la_resume_rad = 0.02
+la_resume_z = 2.0
+la_abandon_past = True
+la_resume_window_s = 4.0
+la_filter_cutoff_hz = 0.3
+pid_motor_rate_sweep = '0.0001, 0.0002, 0.0003, 0.0004, 0.0005'
+pid_success_ee_cm = 2.0
+pid_stationary_deg = 0.5
+pid_hold_s = 5.0
+dock_starts = 10
+dock_range_min_m = 0.9
+dock_range_max_m = 1.5
+dock_lateral_frac = 0.3
+dock_yaw_jitter_deg = 3.0
+dock_goal_range_m = 0.5
+k_rho = 0.5
+k_alpha = 1.5
+k_beta = -0.4
+dock_v_max_m_s = 0.25
+dock_omega_max_rad_s = 0.6
+dock_rho_align_m = 0.03
+dock_control_hz = 10.0
+dock_vision_hz = 5.0
+dock_horizon_s = 40.0
+dock_noise_px = 0.5
+dock_max_reproj_px = 3.0
+dock_odom_noise_rel = 0.05
+dock_success_cm = 1.0
+dock_success_deg = 1.0
+c920_fx_px = 935.0
+c920_fy_px = 933.0
+c920_cx_px = 482.0
+c920_cy_px = 357.5
+c920_k1 = 0.08
+c920_k2 = -0.2
+c920_height_m = 0.45
+
+# %%
+import numpy as np
+import pandas as pd
+
+from kpwork import control_sim as cs
+from kpwork import control_study as study
+from kpwork import parallel, params, report
+from kpwork.params import parse_list
+
+STEM = "07_control_simulation"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+S = study.setup(P)
+stage = report.Stage(STEM, P)
+rng = np.random.default_rng(P.seed)
+per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, np.random.default_rng(P.seed + 10),
+                       P.detector_passes, P.camera_noise_dn)
+per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.pid_min_score, np.random.default_rng(P.seed + 11),
+                        P.detector_passes, P.camera_noise_dn)
+per_gt = cs.Perception(None, 0.0, 0.0, rng)
+pd.set_option("display.precision", 3)
+print(stage.describe())
+print(f"perception, visual servoing: {per_vs.kind} ({per_vs.why})")
+print(f"perception, excavator PID:   {per_pid.kind} ({per_pid.why})")
+print(f"moves run: {parallel.describe(P.workers)}")
+
+# %% [markdown]
+# ## 1. Uncalibrated visual servoing of the planar Panda (seed 000)
+#
+# Features: the four keypoints (8 image coordinates) of the markerless Panda, three active joints.
+# The controller knows neither the camera nor the robot model: the image Jacobian starts from
+# one small exploratory motion per joint (`vs_explore_rad`) and is then updated online, by
+# **Broyden's rank-one secant update** (the main runs, `vs_estimator`) or by **exponentially
+# weighted recursive least squares** (the alternative, compared below). Each secant spans at
+# least `vs_update_step_rad` of joint motion, so pixel noise does not dominate it. Law:
+# `dq/dt = −λ J⁺ (s − s*)`, joints follow through a first-order velocity servo.
+#
+# The gain λ follows seed 000's rule: the lowest rise time with overshoot ≤ 5 %, tuned on
+# separate targets with ground-truth features. Step response: the progress of the true features
+# along the initial error, `y = e₀·(e₀ − e)/|e₀|²` (0 at the start, 1 at the goal, above 1 past
+# it), from python-control's `step_info` (10–90 % rise, 2 % and 5 % settling), always on the
+# *true* keypoints.
+#
+# **Noise handling (changed after the first default run, where 2 px noise gave 35 % success).**
+# (i) While the robot rests (reference image, start, each exploratory motion) `vs_rest_frames`
+# frames are averaged, so the reference image no longer carries a single frame's noise (2 px →
+# 2/√10 px; a detector's error on a static frame would not average out). (ii) Each Broyden
+# secant spans at least `vs_update_step_rad` = 0.1 rad of joint motion (was 0.05): over 0.1 rad
+# the features move tens of pixels against ≈3 px of noise in a difference of two frames, so a
+# secant is informative. With both, the final true RMS error dropped from ≈2.2 px to ≈0.6 px.
+# (iii) **Success** = RMS true feature error over the last second ≤ `vs_success_px`. Settling in
+# the 2 % band is no longer part of it and is reported apart (`vs_settled_2pct_rate`;
+# `vs_settling_s_mean` averages the runs that settled): the band is 2 % of the initial error,
+# 0.6 px for a 28 px step, below the ≈0.5–0.8 px jitter that 2 px frame noise induces through
+# the loop, so it measured the noise floor rather than the controller.
+#
+# **Missed keypoints (2026-12-16).** With a detector, a keypoint the detector scores below
+# `detector_min_score` counts as not seen. A keypoint missed in every frame of a rest (the start
+# or an exploratory motion) leaves its two Jacobian rows unknown (NaN); the loop read that as a
+# blown-up estimate and stopped the robot before it moved: 14 of 20 runs in an earlier
+# default run (`vs_success_rate` 0.30). Now such rows are left out of the control law and of the
+# updates, and Broyden and RLS update the rows of the features a frame did see. That alone did
+# not suffice: the Panda detector scores its end-effector keypoint below 0.3 on 34 % of the
+# clean test images (its error there is 6 px, not an outlier), and without that keypoint the
+# wrist joint is unobservable. A low-scored detection still serves a servo loop, whose fixed
+# point is the reference image's own detections: `detector_min_score` is 0 here (every
+# detection is used). In an experiment outside the notebook, four runs that failed at 0.3
+# ended at 2.4, 0.54 and 0.94 px with 0.1; the fourth, whose reference image scored the
+# end-effector keypoint below 0.1, ended at 0.06 px with 0 (the default run gave 0.90
+# success, against 0.30). The excavator's joint-angle solve has its own threshold,
+# `pid_min_score` (0.3): with every detection in it, the default run's mean end-effector error
+# rose from 1.56 to 2.87 cm, since the excavator detector scores its third keypoint below 0.3
+# on 56 % of the clean test images, at 10 px error.
+
+# %%
+tune_pairs = study.valid_pairs(S, "panda", P.vs_tune_targets, P.vs_offset_rad, P.margin_px, rng)
+gain, tune_rows = cs.tune_gain(S.models_true["panda"], tune_pairs, parse_list(P.vs_gain_ladder), S.vs_cfg, P.vs_max_overshoot_pct)
+S.vs_cfg.gain = gain
+print(f"tuned gain: {gain:g} 1/s")
+pd.DataFrame(tune_rows)
+
+# %%
+pairs = study.valid_pairs(S, "panda", P.vs_targets, P.vs_offset_rad, P.margin_px, rng)
+cfg_rls = cs.VSConfig(**{**S.vs_cfg.__dict__, "estimator": "rls"})
+# the repeatability runs (below) go with these, so that every move shares one pool of workers;
+# stream: each study's key for its moves' noise (a detector's runs need different draws)
+(df_vs, runs_vs, vs_hz), (df_rls, _, _), (df_rep, runs_rep, _), (df_gt, runs_gt, _) = study.vs_studies(S, [
+    study.VSJob(per_vs.kind, pairs, per_vs, S.vs_cfg, P.render_frames, stream=0),
+    study.VSJob(f"{per_vs.kind}, RLS", pairs, per_vs, cfg_rls, False, stream=1),
+    study.VSJob("repeat", [pairs[0]] * P.vs_repeats, per_vs, S.vs_cfg, P.render_frames, stream=2),
+    study.VSJob("ground truth", pairs, per_gt, S.vs_cfg, False)], P.workers)
+vs_table = study.vs_summary(pd.concat([df_vs, df_gt, df_rls]))
+vs_table
+
+# %%
+fig = study.plot_vs(runs_vs[0], f"target 1 ({per_vs.kind})")
+stage.figure(fig, "vs_target1")
+
+# %% [markdown]
+# Repeatability (seed 000 Table II): the same start and reference `vs_repeats` times, with
+# fresh perception noise each run (the camera's noise with the detector, the keypoint noise
+# without); run above with the other moves of this section.
+
+# %%
+df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_px", "success"]].agg(["mean", "std"])
+
+# %% [markdown]
+# ## 2. Excavator joint PID under 1.33 s latency (seed 002 ch. 5)
+#
+# Plant (our assumption where the thesis gives no number): each motor turns its joint at
+# `motor_rate_per_pwm` rad/s per PWM above its friction deadband (`motor_deadband_pwm`), after
+# saturation at 255, through `backlash_rad` of play. Every `1/pid_fs_hz` s a frame is taken,
+# its keypoints go to `kpwork.pose.joint_angles` (warm-started, the *calibrated* camera of stage
+# 01), and the estimate reaches the controller `pid_latency_s` later, through the causal
+# Butterworth of eq. 5.2. A solve that lands more than `pid_limit_margin_rad` past the joint
+# limits followed a misdetected keypoint (the robot cannot be there); it is solved again without
+# its worst keypoint, and when no such solve stays within, the last estimate is kept
+# (`kpwork.pose.track_joint_angles`).
+#
+# **A stale estimate must not drive the robot.** When `pid_stale_stop_s` of delivered estimates
+# in a row came from frames whose solve failed (raised, or was refused and the last estimate
+# kept), both variants send zero PWM until a fresh estimate arrives. The thesis's loop has no
+# such stop; without it, one move of an earlier run drove three joints at full PWM for 20 s on
+# an estimate frozen since t ≈ 7 s and ended 24 cm off. `blind_stop_s` in the table below is
+# the time each move spent stopped so.
+#
+# **Moves** start and end inside the excavator's `sample_range` (within its joint limits, and
+# the range its detector was trained on): the start is the reference plus a uniform offset of
+# up to `pid_offset_rad` per joint, on the part of that interval inside the range. The Panda's
+# servoing targets of section 1 are drawn the same way (`control_sim.vs_targets`).
+#
+# **Unit of the gains (`pid_gain_unit`).** The thesis gives kp 180, ki 0.5/0.8, kd 2 without a
+# unit, and Algorithm 2's tolerance as "0.05 rad". We read the gains as **PWM per degree of
+# error** (angles stay in rad inside; the gains are converted once, ×180/π). Evidence from the
+# text: (i) per radian, Algorithm 2 zeroes |PWM| < 30, i.e. |error| < 30/180 rad = 9.5°, so
+# line 22's 0.05 rad (2.9°) tolerance could never act and every joint would stall up to 9.5°
+# short, while Table 5.1 reports a mean steady-state error of the *measured* angle of 1.8°
+# (max 3.6°) — inside 0.05 rad, as the per-degree reading predicts (the joint runs until the
+# measurement enters the tolerance); (ii) per degree the PID saturates beyond ~1.1° of error, a
+# near bang-bang loop which, with 1.33 s of latency, overshoots and can fluctuate around the
+# reference — the ±4–5° of Fig. 5.9 — whereas per radian it creeps and stops short, never
+# oscillating. The default profile's earlier run with the per-radian reading gave 0 % success,
+# 5.2 cm and no oscillation.
+#
+# **Motor speed (`motor_rate_per_pwm`, an assumption).** The thesis gives no speed. Under the
+# per-degree reading the paper's algorithm depends steeply on it (table below, same targets,
+# fallback perception): a joint stops inside the tolerance only if speed × (latency + filter
+# delay) stays below about twice the tolerance; faster, it overshoots and limit-cycles. No single
+# speed reproduces all of the thesis's figures at once: ±4–5° oscillations need about
+# 0.0004–0.0005 rad/s/PWM (3.5–4.5 °/s at PWM 200), where *every* move oscillates, while 88.6 %
+# success needs 0.0002 or less. We set `motor_rate_per_pwm = 0.0002` (1.8 °/s at PWM 200), the
+# speed at which the paper's algorithm comes closest to its reported success rate, and report
+# the others beside it. This is a calibration of an unknown plant constant against the paper's
+# success rate, so `pid_success_rate` and `pid_ee_err_cm_mean` are not an independent
+# reproduction; the latency-aware variant's results hold over the whole range (sweep below).
+#
+# **paper**: `simple-pid` (its integral clamped to the output limits) with Algorithm 2 (|PWM| in
+# [30, 50) → ±50, below 30 → 0, |error| ≤ 0.05 rad → 0). **smith**: the same PID on a
+# Smith-predictor estimate (a motor model with a `model_rate_rel_err` gain error, delayed and
+# filtered like the measurement; its own filter cutoff `la_filter_cutoff_hz`, since the predictor
+# compensates the filter's delay), the deadband inverted continuously, and a finer stop
+# tolerance `la_tol_rad`. **Stop, wait, look, correct**: a joint that reached `la_tol_rad` is held;
+# it is judged again only on estimates made after the stop reached the camera and the filter
+# (latency plus filter delay), averaged over `la_resume_window_s`, and when that mean exceeds
+# `la_resume_rad` the joint is moved by it on the motor model, open loop, then held and judged
+# again. Single noisy estimates never restart a stopped joint: the 1 px keypoint noise (≈1–2° of
+# filtered bucket-angle noise, more than `la_tol_rad`) did, and 85 % of the moves failed the
+# stillness test, in an earlier version that restarted the PID on a single estimate.
+# **A correction that went past stops** (`la_abandon_past`): the window a correction was judged
+# on can be biased by a link moving beside the held joint. Once the Smith-predictor estimate, on
+# frames taken after the correction began (latency plus filter delay later), puts the joint past
+# the reference by more than the correction's own gate, the correction is abandoned and the joint
+# held and judged again. In the run before this rule, one move's bucket was judged 30° short
+# while the arm still drove, and then driven 29° the wrong way, open loop, while the fresh
+# estimates showed it passing the reference.
+#
+# **Success** (the thesis: "all the joints reach a final angle in close proximity to reach the
+# required end effector position and remain stationary thereafter"): final end-effector error
+# ≤ `pid_success_ee_cm` and every true joint angle moves less than `pid_stationary_deg` over the
+# last `pid_hold_s`. `ee_err_cm` is the true end-effector error at the end of the horizon;
+# `time_to_steady_s` the time after which every joint stays within `pid_stationary_deg` of its
+# final angle.
+
+# %% [markdown]
+# **The detector's errors lie along the links.** Each excavator keypoint sits mid-link on a
+# plain bar (it is a marker's centre), so the detector finds it well across the bar and poorly
+# along it. The joint solve therefore weights each keypoint by its errors along and across its
+# link (`pose.LinkErrorModel`), measured here on `pid_error_model_frames` rendered
+# configurations of their own (drawn like the moves, from seed + 2), and the latency-aware
+# variant corrects a held joint only by a mean error beyond `la_resume_z` standard deviations of
+# that solve (a smaller correction chases the detector, not the joint). Both variants get the
+# same weighted estimates. Along / across, px:
+
+# %%
+err_model = study.fit_error_model(S, per_pid, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 2))
+names = S.models_true["excavator"].chain.names
+pd.DataFrame(err_model.sigma_px, index=names, columns=["along_px", "across_px"]) if err_model else 'no error model (pid_error_model_frames = 0)'
+
+# %% [markdown]
+# **How far to trust one judgment.** On as many still configurations again, drawn from seed + 4
+# (not the error model's), the solve's error per joint against its own standard deviation. A
+# joint that stands at its reference is corrected away from it whenever its estimate errs beyond
+# `la_resume_z` sd (and `la_resume_rad`), so the `beyond_*` columns are the chance of such a
+# false correction at each judgment. The detector's errors at a pose repeat from frame to frame
+# (the camera's noise moves them little), so averaging the window does not shrink them.
+
+# %%
+calib = study.estimate_calibration(S, per_pid, err_model, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 4))
+calib if calib is not None else 'no error model (pid_error_model_frames = 0)'
+
+# %%
+pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, rng)
+df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, ["paper", "smith"], P.render_frames, err_model, workers=P.workers)
+pid_table = study.pid_summary(df_pid)
+pid_table
+
+# %%
+worst = int(df_pid[df_pid.variant == "paper"].tail_swing_deg.idxmax() % len(pid_pairs))
+fig = study.plot_pid(runs_pid, worst, 3, f"move {worst + 1}, bucket joint")
+stage.figure(fig, "pid_latency")
+df_pid
+
+# %% [markdown]
+# What to look for: with the paper's algorithm the loop acts on an estimate 1.33 s old (plus the
+# filter's delay), so whatever moves the joint near the reference is seen too late; the Smith
+# predictor acts on the model's present instead. Sensitivity to the assumed motor speed (paper's
+# algorithm and the Smith variant, the same targets, true keypoints + `pid_noise_px` noise,
+# nothing rendered; its own error model, fitted to that noise):
+
+# %%
+per_sweep = cs.Perception(None, P.pid_noise_px, 0.0, np.random.default_rng(P.seed + 1))
+em_sweep = study.fit_error_model(S, per_sweep, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 3))
+rates = parse_list(P.pid_motor_rate_sweep)
+sweep = study.pid_rate_sweep(S, pid_pairs, per_sweep, rates, ("paper", "smith"), em_sweep, workers=P.workers)
+sweep
+
+# %% [markdown]
+# ## 3. Docking with the polar controller (seed 004's board)
+#
+# A differential-drive base with the C920 of notebook 06 docks to `dock_goal_range_m` in front
+# of the board, centred and facing it. Controller (Siegwart & Nourbakhsh): `v = kρ ρ`,
+# `ω = kα α + kβ β` with `kρ > 0`, `kβ < 0`, `kα − kρ > 0` (checked), switching to final
+# alignment within `dock_rho_align_m`. Each rendered frame gives a pose: **recommended**: the
+# twelve logo corners from the rendered masks (`cs.quad_corners`, a stand-in for a corner
+# detector) plus `dock_noise_px`, `kpwork.pose.solve_pnp_recommended`; **paper**: the six
+# box corners plus the same noise, ITERATIVE, `tvec` read as the position. Odometry (with wheel
+# slip) bridges frames and the times the board is out of view.
+
+# %%
+starts = cs.dock_starts(P.dock_starts, (P.dock_range_min_m, P.dock_range_max_m), P.dock_lateral_frac, P.dock_yaw_jitter_deg, rng)
+df_dock, runs_dock, dock_hz = study.dock_study(S, starts, ["recommended", "paper"], rng, P.workers)
+fig = study.plot_dock(runs_dock, P.dock_goal_range_m)
+stage.figure(fig, "docking_paths")
+dock_table = study.dock_summary(df_dock)
+dock_table
+
+# %%
+df_dock
+
+# %% [markdown]
+# ## Metrics
+#
+# Targets and paper anchors: `src/kpwork/assets/anchors.yaml`. `vs_*` come from the perception
+# named by `perception_vs_detector`; `vs_*_gt` from ground-truth keypoints; `loop_hz` is the
+# visual-servoing loop's frames per second (render + perception + Jacobian update + control) in
+# one process on this CPU, over the frames of the loop (not the rests before it, several
+# readings of one render); `loop_hz_pid` likewise over the PID's frames that were rendered
+# (not those of an arm standing still), `loop_hz_dock` over the docking frames (a frame's
+# segmentation is all the pipelines read, so only it is rendered).
+
+# %%
+v, g = df_vs, df_gt
+pa, sm = df_pid[df_pid.variant == "paper"], df_pid[df_pid.variant == "smith"]
+rec, pap = df_dock[df_dock.pipeline == "recommended"], df_dock[df_dock.pipeline == "paper"]
+metrics = {
+    "vs_success_rate": v.success.mean(), "vs_overshoot_pct_mean": v.overshoot_pct.mean(),
+    "vs_rise_s_mean": v.rise_s.mean(), "vs_settling_s_mean": v.settling_s.mean(),
+    "vs_settling_5pct_s_mean": v.settling_5pct_s.mean(), "vs_ee_rise_s_mean": v.ee_rise_s.mean(),
+    "vs_ee_settling_s_mean": v.ee_settling_s.mean(), "vs_final_rms_px_mean": v.final_rms_px.mean(),
+    "vs_success_rate_gt": g.success.mean(), "vs_overshoot_pct_mean_gt": g.overshoot_pct.mean(),
+    "vs_rise_s_mean_gt": g.rise_s.mean(), "vs_settling_s_mean_gt": g.settling_s.mean(),
+    "vs_settling_5pct_s_mean_gt": g.settling_5pct_s.mean(),
+    "vs_success_rate_rls": df_rls.success.mean(), "vs_rise_s_mean_rls": df_rls.rise_s.mean(),
+    "vs_settling_s_mean_rls": df_rls.settling_s.mean(),
+    "vs_settled_2pct_rate": v.settled_2pct.mean(), "vs_settled_2pct_rate_gt": g.settled_2pct.mean(),
+    "vs_settling_s_std": df_rep.settling_s.std(), "vs_repeats_settled": df_rep.settling_s.notna().sum(), "vs_rise_s_std": df_rep.rise_s.std(),
+    "vs_overshoot_pct_std": df_rep.overshoot_pct.std(), "vs_gain": gain,
+    "pid_success_rate": pa.success.mean(), "pid_success_rate_latency_aware": sm.success.mean(),
+    "pid_ee_err_cm_mean": pa.ee_err_cm.mean(), "pid_ee_err_cm_mean_latency_aware": sm.ee_err_cm.mean(),
+    "pid_joint_err_deg_mean": pa.joint_err_deg_mean.mean(), "pid_joint_err_deg_mean_latency_aware": sm.joint_err_deg_mean.mean(),
+    "pid_tail_swing_deg_mean": pa.tail_swing_deg.mean(), "pid_tail_swing_deg_mean_latency_aware": sm.tail_swing_deg.mean(),
+    "pid_time_s_mean": pa.time_to_steady_s.mean(), "pid_time_s_mean_latency_aware": sm.time_to_steady_s.mean(),
+    "dock_success_rate_recommended": rec.success.mean(), "dock_pos_err_cm_mean": rec.pos_err_cm.mean(),
+    "dock_yaw_err_deg_mean": rec.yaw_err_deg.mean(), "dock_time_s_mean": rec.time_s.mean(),
+    "dock_success_rate_paper_pipeline": pap.success.mean(), "dock_pos_err_cm_median_paper_pipeline": pap.pos_err_cm.median(),
+    "loop_hz": vs_hz, "loop_hz_pid": pid_hz, "loop_hz_dock": dock_hz,
+    "perception_vs_detector": float(per_vs.kind == "detector"), "perception_vs_noise_px": 0.0 if per_vs.kind == "detector" else P.vs_noise_px,
+    "perception_pid_detector": float(per_pid.kind == "detector"), "perception_pid_noise_px": 0.0 if per_pid.kind == "detector" else P.pid_noise_px,
+    "perception_dock_noise_px": P.dock_noise_px,
+}
+doc = stage.finish(metrics)
+report.comparison_table(doc)
