@@ -1,4 +1,4 @@
-"""tools/fill_fidelity.py: the blend between a fill and its clean render."""
+"""experiments/fill_fidelity.py: the blend between a fill and its clean render."""
 import importlib.util
 from pathlib import Path
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 _spec = importlib.util.spec_from_file_location(
-    "fill_fidelity", Path(__file__).parents[1] / "tools" / "fill_fidelity.py")
+    "fill_fidelity", Path(__file__).parents[1] / "experiments" / "fill_fidelity.py")
 ff = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(ff)
 
@@ -49,7 +49,7 @@ def test_blend_rejects_alpha_outside_unit_interval():
 
 
 _spec2 = importlib.util.spec_from_file_location(
-    "inpaint_trial", Path(__file__).parents[1] / "tools" / "inpaint_trial.py")
+    "inpaint_trial", Path(__file__).parents[1] / "experiments" / "inpaint_trial.py")
 it = importlib.util.module_from_spec(_spec2)
 _spec2.loader.exec_module(it)
 

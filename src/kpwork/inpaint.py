@@ -653,7 +653,7 @@ class TrainConfig:
     real_mask_frac: float = 0.0  # share of samples masked by their own marker mask, if given
     # L1 of the fill's residual after a Gaussian low-pass of low_sigma_px (original pixels):
     # the residual's low frequencies, at the scale of notebook 04's quarter-size input, cost
-    # a detector trained on the fills most (tools/fill_fidelity.py, README)
+    # a detector trained on the fills most (experiments/fill_fidelity.py, docs/findings)
     low_weight: float = 0.0
     low_sigma_px: float = 4.0
 

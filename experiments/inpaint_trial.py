@@ -1,14 +1,15 @@
-"""Notebook 03's learned inpainter with other settings: train it the same way, fill a robot's splits.
+"""Notebook 03's learned inpainter with other settings: train it the same way, fill a robot's
+splits.
 
 An analysis script beside notebook 03 (it reads the datasets of stage 02 in a profile). The
 inpainter trains on notebook 03's patches, within notebook 03's time budget, with its
 ``NetConfig`` and ``TrainConfig`` fields overridden by ``--net`` and ``--train`` (JSON). It
 then fills the robot's train and test splits into ``OUT/<robot>`` (the folder that
-``tools/fill_fidelity.py --fills OUT/<robot>/train/images`` trains a detector on) and writes
-to ``OUT/result.json`` the test fill's scores (notebook 03's summary) and
+``experiments/fill_fidelity.py --fills OUT/<robot>/train/images`` trains a detector on) and
+writes to ``OUT/result.json`` the test fill's scores (notebook 03's summary) and
 :func:`low_band_rms`.
 
-    .venv/bin/python tools/inpaint_trial.py --net '{"scale": 0.25, "crop_px": 160}' --out q25
+    .venv/bin/python experiments/inpaint_trial.py --net '{"scale": 0.25, "crop_px": 160}' --out q25
 """
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Does a fill paint the joint where its mask is? Detectors read on clean renders refilled in moved masks.
+"""Does a fill paint the joint where its mask is? Detectors read on clean renders refilled in
+moved masks.
 
 An analysis script beside notebook 04 (it reads the datasets of stage 02 and the models of
 stages 03 and 04 in a profile). Each clean test render of the robot is inpainted again by
@@ -16,7 +17,7 @@ the dataset's ``mask_scale``) moved by ``--shift`` pixels along x, and notebook 
   there and read again, ``--rounds`` times. (The quads' shapes are the true markers', which
   a markerless image does not give: the most this could do.)
 
-    .venv/bin/python tools/fill_follows_mask.py --images 100 --out follows.json
+    .venv/bin/python experiments/fill_follows_mask.py --images 100 --out follows.json
 """
 from __future__ import annotations
 
@@ -54,7 +55,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3, help="test-time re-inpainting rounds")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--inpainter", default=None,
-                    help="another inpainter checkpoint (tools/inpaint_trial.py's model.pt)")
+                    help="another inpainter checkpoint (experiments/inpaint_trial.py's model.pt)")
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     import torch

@@ -10,7 +10,8 @@ what it leaves (see :func:`blend`).
 Each run trains the coarse net alone (notebook 04's params otherwise, the step cap instead
 of the time budget) and scores it on the clean test renders.
 
-    .venv/bin/python tools/fill_fidelity.py --alpha 0.5 --steps 2000 --threads 1 --out a05.json
+    .venv/bin/python experiments/fill_fidelity.py --alpha 0.5 --steps 2000 --threads 1 \\
+        --out a05.json
 """
 from __future__ import annotations
 
