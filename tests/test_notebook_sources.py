@@ -31,8 +31,13 @@ def pair_differences(py: Path, ipynb: Path) -> list[str]:
     out = [f"{py.name} has {len(a)} cells, {ipynb.name} {len(b)}"] if len(a) != len(b) else []
     for i, (ca, cb) in enumerate(zip(a, b, strict=False)):  # a count differs: above
         for what, x, y in zip(("type", "source", "tags"), ca, cb, strict=True):
-            if x != y:
-                out.append(f"cell {i}: {what} differs: {x!r:.80} against {y!r:.80}")
+            if x == y:
+                continue
+            if what == "source":  # the first line that differs
+                xs, ys = x.splitlines() + [""], y.splitlines() + [""]
+                n = next(k for k, (u, v) in enumerate(zip(xs, ys, strict=False)) if u != v)
+                x, y = f"line {n + 1}: {xs[n]!r:.80}", repr(ys[n])[:80]
+            out.append(f"cell {i}: {what} differs: {x} against {y}")
     return out
 
 
@@ -48,7 +53,8 @@ def test_every_notebook_is_a_pair():
 def test_py_and_ipynb_hold_the_same_cells(stem):
     py, ipynb = NB / f"{stem}.py", NB / f"{stem}.ipynb"
     diff = pair_differences(py, ipynb)
-    assert not diff, (f"notebooks/{stem}.py and .ipynb disagree ({HINT.format(ipynb=ipynb)}):\n"
+    hint = HINT.format(ipynb=ipynb.relative_to(ROOT))
+    assert not diff, (f"notebooks/{stem}.py and .ipynb disagree ({hint}):\n"
                       + "\n".join(diff[:10]))
 
 
