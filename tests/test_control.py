@@ -194,12 +194,10 @@ def test_step_metrics_reads_the_response_against_its_own_final_value():
         assert m["overshoot_pct"] == pytest.approx(ref["Overshoot"], rel=1e-3)
         assert m["settling_s"] == pytest.approx(ref["SettlingTime"], abs=2e-3)
     assert 5 < ref["Overshoot"] < 20
-    # read against 1.0 the same response looks like a huge overshoot: why 1.0 is never assumed
-    # silently
-    with pytest.warns(FutureWarning, match="yfinal"):
-        wrong = ctl.step_metrics(t, y)
-    assert wrong["overshoot_pct"] > 100
-    np.testing.assert_equal(wrong, ctl.step_metrics(t, y, yfinal=1.0))
+    # read against 1.0 the same response looks like a huge overshoot: why yfinal has no default
+    assert ctl.step_metrics(t, y, yfinal=1.0)["overshoot_pct"] > 100
+    with pytest.raises(TypeError, match="yfinal"):
+        ctl.step_metrics(t, y)
     with pytest.raises(ValueError, match="yfinal"):
         ctl.step_metrics(t, y, yfinal="last")
 

@@ -20,7 +20,6 @@ Units are SI inside (rad, m, s); PWM is the motor driver's unitless duty value (
 
 from __future__ import annotations
 
-import warnings
 from collections import deque
 from dataclasses import dataclass
 
@@ -359,8 +358,7 @@ def _wrap(a):
 # ----------------------------------------------------------------------------- metrics
 
 
-def step_metrics(t_s: np.ndarray, y: np.ndarray, yfinal: float | str | None = None
-                 ) -> dict[str, float]:
+def step_metrics(t_s: np.ndarray, y: np.ndarray, yfinal: float | str) -> dict[str, float]:
     """Step-response figures of a sampled response ``y`` (T,) at times ``t_s`` (T,) s.
 
     python-control's ``step_info``: 10-90 % rise time, settling time in the 2 % and 5 %
@@ -371,8 +369,7 @@ def step_metrics(t_s: np.ndarray, y: np.ndarray, yfinal: float | str | None = No
     progress signal, 0 at the start and 1 at the goal), or ``"final"`` for the response's own
     last sample (a response that has settled within the record). Every figure is relative to
     it, so a wrong one gives wrong figures (a system of DC gain 2.5 read against 1.0: 169 %
-    overshoot instead of 7.5 %). Omitted, it is 1.0 with a ``FutureWarning``: the callers
-    that still omit it pass progress signals, and will have to name it.
+    overshoot instead of 7.5 %), so it has no default.
 
     A response that never reaches 90 % of ``yfinal``, or is not finite, gives NaN for all of
     them (step_info has no answer there); settling times are NaN when the response is outside
@@ -382,12 +379,7 @@ def step_metrics(t_s: np.ndarray, y: np.ndarray, yfinal: float | str | None = No
     if t.shape != y.shape or t.ndim != 1 or len(t) < 3:
         raise ValueError(f"step_metrics needs two (T,) arrays with T >= 3, got {t.shape}, "
                          f"{y.shape}")
-    if yfinal is None:
-        warnings.warn("step_metrics without yfinal reads the response against 1.0; pass the "
-                      "value it steps to (yfinal=1.0 for a progress signal, or yfinal='final' "
-                      "for its last sample)", FutureWarning, stacklevel=2)
-        yfinal = 1.0
-    elif isinstance(yfinal, str):
+    if isinstance(yfinal, str):
         if yfinal != "final":
             raise ValueError(f"yfinal must be a number or 'final', got {yfinal!r}")
         yfinal = float(y[-1])

@@ -361,8 +361,8 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
     run = VSRun(t, np.array(Q), s_true, np.array(M), s_ref, _progress(e, e[0]),
                 _progress(e_ee, e_ee[0]), np.linalg.norm(e, axis=1), loop_s=timer.s,
                 frames=timer.n)
-    m = ctl.step_metrics(t, run.y)
-    m_ee = ctl.step_metrics(t, run.y_ee)
+    m = ctl.step_metrics(t, run.y, yfinal=1.0)  # progress signals: 0 at the start, 1 at the goal
+    m_ee = ctl.step_metrics(t, run.y_ee, yfinal=1.0)
     tail = t >= t[-1] - 1.0
     rms_end = float(np.sqrt(np.mean((s_true[tail] - s_ref) ** 2)))
     run.metrics = {**m, **{f"ee_{k}": v for k, v in m_ee.items()}, "final_rms_px": rms_end,
