@@ -224,8 +224,8 @@
   lr: {type: float, min: 0.000001, max: 1.0, doc: "peak learning rate (one-cycle)"}
   coord_weight: {type: float, min: 0.0, max: 100.0, doc: "weight of the soft-argmax coordinate L1 (px)"}
   train_threads: {type: int, min: 1, max: 256, doc: "torch threads while training (part of what the figures depend on: float sums' order)"}
-  time_limit_s: {type: float, min: 1.0, doc: "a condition's training still running after this many seconds stops the stage with an error and saves nothing (a guard; it never shortens a training)"}
   train_workers: {type: int, min: 1, max: 64, doc: "trainings run at once, each in its own process on train_threads threads (the checkpoints do not depend on it)"}
+  time_limit_s: {type: float, min: 1.0, doc: "a condition's training still running after this many seconds stops the stage with an error and saves nothing (a guard; it never shortens a training)"}
   verdict_conditions: {type: str_list, choices: [markers, telea, ns, learned, clean], doc: "conditions that only show a failure (markers, telea): trained for verdict_step_frac of the steps"}
   verdict_step_frac: {type: float, min: 0.01, max: 1.0, doc: "share of every stage's steps the verdict_conditions train"}
   oks_sigmas: {type: float_list, min: 0.0001, max: 1.0, doc: "per-keypoint COCO OKS sigmas (seed 002 edited them for its keypoints)"}
