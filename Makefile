@@ -109,7 +109,7 @@ verify: $(STAMP)
 # ---- tests ----
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests notebooks tools experiments
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=15
 
 unit: $(STAMP)
 	$(PY) -m pytest -q -m "not notebook"

@@ -338,15 +338,25 @@ def test_a_soft_mask_net_reads_where_inside_its_cells_the_mask_lies(rng):
     assert (fills[True][0] != fills[True][1]).any()
 
 
-def test_soft_mask_training_runs_on_real_masks(rng):
+def test_soft_mask_training_reads_the_real_masks_it_is_given(rng):
+    """With real_mask_frac 1 the patches' own masks decide what is trained (two placements
+    give two trainings); with 0 they are not read (the same training whatever they are)."""
     cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, soft_mask=True)
     P = rng.integers(0, 255, (12, 48, 48, 3)).astype(np.uint8)
-    pm = np.zeros((12, 48, 48), bool)
-    pm[:, 17:31, 18:29] = True
-    model, hist = ip.train(P[:8], P[8:], cfg, ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2,
-                                                             real_mask_frac=1.0),
-                           device="cpu", progress=False, patch_masks=pm[:8])
-    assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"]) and model.cfg.soft_mask
+    pm = np.zeros((2, 12, 48, 48), bool)
+    pm[0, :, 17:31, 18:29] = True
+    pm[1, :, 8:20, 26:40] = True
+    losses = {}
+    for frac in (1.0, 0.0):
+        for k in (0, 1):
+            model, hist = ip.train(P[:8], P[8:], cfg,
+                                   ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2,
+                                                  real_mask_frac=frac),
+                                   device="cpu", progress=False, patch_masks=pm[k, :8])
+            assert model.cfg.soft_mask and len(hist) == 3
+            losses[frac, k] = [h["loss"] for h in hist]
+    assert losses[1.0, 0] != losses[1.0, 1]
+    assert losses[0.0, 0] == losses[0.0, 1]
 
 
 def test_a_net_that_reads_markers_needs_their_map_and_its_fill_depends_on_it(rng):

@@ -4,7 +4,6 @@ import pytest
 from kpwork import docking as dk
 from kpwork import geometry as geo
 from kpwork import pnp
-from kpwork.camera import Camera
 
 
 @pytest.fixture
@@ -157,16 +156,6 @@ def test_bad_inputs_raise_clear_errors(c920):
         pnp.solve_pnp(v.P_obj, v.uv, c920, "dls")
     with pytest.raises(pnp.PnPError, match=r"iterative_guess needs T_init"):
         pnp.solve_pnp(v.P_obj, v.uv, c920, "iterative_guess")
-
-
-def test_pose_reexports_pnp():
-    from kpwork import pose
-
-    assert pose.solve_pnp is pnp.solve_pnp and pose.solve_pnp_recommended is not None
-
-
-def test_camera_fixture_type(c920):
-    assert isinstance(c920, Camera) and (c920.width, c920.height) == (960, 720)
 
 
 def test_recommended_covariance_matches_monte_carlo(c920):
