@@ -1,0 +1,185 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from kpwork import docking as dk
+from kpwork import pnp_study as st
+
+# true camera positions (x, range) per location, seed 004's order, left negative
+TRUTH = {"dock": (0.1, 0.5), "amcl": (0.15, 1.5), "left_close": (-0.1, 0.7),
+         "left_far": (-0.35, 1.3), "right_close": (0.3, 0.7), "right_far": (0.55, 1.3)}
+# estimates with seed 004's pattern: all at x < 0, |x| growing with |x_true| (left_far aside,
+# next to amcl), ranges short
+SEEDLIKE = {"dock": (-0.05, 0.45), "amcl": (-0.15, 1.40), "left_close": (-0.12, 0.62),
+            "left_far": (-0.17, 1.25), "right_close": (-0.20, 0.65), "right_far": (-0.45, 1.2)}
+
+
+def _set(est, truth=TRUTH, flip_share=0.9, n=10, y=0.02):
+    """An estimate set: ``n`` P3P and EPnP rows per location at ``est``, and ``n`` ITERATIVE
+    rows of which ``flip_share`` are point-reflected."""
+    rows = []
+    for loc in dk.LOCATIONS:
+        (x, r), (xt, rt) = est[loc], truth[loc]
+        for m in ("p3p", "epnp"):
+            for i in range(n):
+                rows.append(dict(location=loc, method=m, failed=False, flipped=False,
+                                 x_m=x + 1e-3 * i, y_m=y, range_m=r, x_true_m=xt,
+                                 range_true_m=rt))
+        for i in range(n):
+            f = i < round(flip_share * n)
+            s = -1 if f else 1
+            rows.append(dict(location=loc, method="iterative", failed=False, flipped=f,
+                             x_m=s * x, y_m=s * y, range_m=s * r, x_true_m=xt, range_true_m=rt))
+    return pd.DataFrame(rows)
+
+
+def test_seedlike_set_reproduces_every_item():
+    stats = st.fig2_item_stats(_set(SEEDLIKE))
+    assert stats["abs_x_grows"] > 0.9
+    assert stats["left_not_mirror"] == pytest.approx(1.0)
+    assert stats["x_negative"] == 1.0
+    assert stats["range_err_mean_m"] < 0
+    assert stats["left_far_nearest_is_amcl"] == 1.0
+    assert all(st.fig2_items(stats).values())
+    assert set(st.fig2_items(stats)) == set(st.FIG2_ITEMS)
+
+
+def test_perfect_estimates_reproduce_only_the_growth():
+    ok = st.fig2_items(st.fig2_item_stats(_set(TRUTH, flip_share=0.0)))
+    assert ok == dict(abs_x_grows=True, left_not_mirror=False, x_negative=False,
+                      range_under=False, left_far_near_amcl=False, iterative_flips_most=False)
+
+
+def test_mirrored_estimates_are_not_asymmetric():
+    # estimates mirrored about the truths' axis of each pair (0.1 and 0.1): asymmetry 0
+    est = dict(SEEDLIKE, left_close=(0.1 - 0.3, 0.62), right_close=(0.1 + 0.3, 0.65),
+               left_far=(0.1 - 0.5, 1.38), right_far=(0.1 + 0.5, 1.2))
+    stats = st.fig2_item_stats(_set(est))
+    assert stats["left_not_mirror"] == pytest.approx(0.0, abs=0.05)
+    assert not st.fig2_items(stats)["left_not_mirror"]
+
+
+def test_shrinking_abs_x_fails_the_growth():
+    # |x| falling as |x_true| rises (as tvec's x of a camera facing the board centre does)
+    est = {loc: (-0.1 + 0.05 * abs(xt), r - 0.05) for loc, (xt, r) in TRUTH.items()}
+    stats = st.fig2_item_stats(_set(est))
+    assert stats["abs_x_grows"] < 0
+    assert not st.fig2_items(stats)["abs_x_grows"]
+
+
+def test_one_overestimated_location_fails_the_underestimate():
+    est = dict(SEEDLIKE, dock=(-0.05, 0.55))
+    stats = st.fig2_item_stats(_set(est))
+    assert stats["range_under"] == pytest.approx(5 / 6)
+    assert not st.fig2_items(stats)["range_under"]
+
+
+def test_left_far_away_from_amcl_fails():
+    est = dict(SEEDLIKE, left_far=(-0.6, 0.9))
+    stats = st.fig2_item_stats(_set(est))
+    assert stats["left_far_nearest_is_amcl"] == 0.0
+    assert not st.fig2_items(stats)["left_far_near_amcl"]
+
+
+def test_some_estimates_on_the_positive_side_fail_the_side():
+    est = dict(SEEDLIKE, right_close=(0.2, 0.65))
+    stats = st.fig2_item_stats(_set(est))
+    assert stats["x_negative"] == pytest.approx(5 / 6)
+    assert not st.fig2_items(stats)["x_negative"]
+
+
+@pytest.mark.parametrize(("share", "holds"), [(0.9, True), (0.8, True), (0.5, False)])
+def test_flip_share(share, holds):
+    stats = st.fig2_item_stats(_set(SEEDLIKE, flip_share=share))
+    assert stats["iterative_flips_most"] == pytest.approx(share)
+    assert st.fig2_items(stats)["iterative_flips_most"] is holds
+
+
+def test_failed_solves_and_iterative_are_left_out_of_clusters():
+    df = _set(SEEDLIKE, flip_share=1.0)
+    bad = df.iloc[:3].assign(failed=True, x_m=np.nan)
+    c = st.fig2_clusters(pd.concat([df, bad]))
+    assert c.loc["dock", "x_m"] == pytest.approx(SEEDLIKE["dock"][0], abs=0.01)
+    assert list(c.index) == list(dk.LOCATIONS)
+    with pytest.raises(ValueError, match="dock"):
+        st.fig2_clusters(df[df.location != "dock"])
+
+
+def test_detector_boxes():
+    uv = np.array([[100.3, 50.2], [959.0, 719.0], [480.0, 360.0]])
+    assert np.array_equal(st.detector_boxes(uv, None, 960, 720), uv)
+    per_axis = st.detector_boxes(uv, "resize_per_axis", 960, 720)
+    assert np.all(np.abs(per_axis - uv) <= [960 / 1024, 720 / 1024])
+    one = st.detector_boxes(uv, "resize_one_factor", 960, 720)
+    assert np.allclose(one[:, 0], per_axis[:, 0])
+    assert np.allclose(one[:, 1], per_axis[:, 1] * 960 / 720)
+    raw = st.detector_boxes(uv, "resize_unmapped", 960, 720)
+    assert np.allclose(raw, np.round(uv / [960 / 512, 720 / 512]))
+    with pytest.raises(ValueError):
+        st.detector_boxes(uv, "bilinear", 960, 720)
+
+
+def test_base_truth_moves_the_truth_behind_the_camera():
+    cam = dk.c920(935.0, 933.0, 482.0, 357.5)
+    T_wb = dk.T_world_base(0.0, 0.8, 0.0)
+    v = dk.projected_views(dk.Target(), cam, dk.T_base_cam(0.45), [("dock", T_wb)], "box")[0]
+    df = pd.DataFrame([dict(view=0, x_true_m=0.1, range_true_m=0.8)])
+    out = st.base_truth(df, [v], 0.2)
+    assert out.range_true_m.iloc[0] == pytest.approx(1.0)
+    assert out.x_true_m.iloc[0] == pytest.approx(0.1)
+    # turned by 30 deg, the base lies 0.2 m behind along the heading, sideways too
+    T_wb = dk.T_world_base(0.0, 0.8, np.radians(30))
+    v = dk.projected_views(dk.Target(), cam, dk.T_base_cam(0.45), [("dock", T_wb)], "box")[0]
+    out = st.base_truth(df, [v], 0.2)
+    assert out.range_true_m.iloc[0] == pytest.approx(0.8 + 0.2 * np.cos(np.radians(30)))
+    assert abs(out.x_true_m.iloc[0] - 0.1) == pytest.approx(0.1)
+
+
+def test_cause_sets():
+    sets = st.fig2_cause_sets()
+    assert sets[0] == ()
+    assert len(sets) == 16 == len(set(sets))
+    assert all(sum(c.startswith("resize") for c in s) <= 1 for s in sets)
+    assert st.cause_set_name(()) == "none"
+
+
+def test_sampled_locations_stay_in_the_allowed_ranges():
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        lat, rng_, yaw = st.sample_locations(rng, 10.0)
+        for loc, x, r in zip(dk.LOCATIONS, lat, rng_, strict=True):
+            (x0, x1), (r0, r1) = st.FIG2_ALLOWED[loc]
+            assert x0 <= x <= x1 and r0 <= r <= r1
+        d = np.hypot(lat, rng_)
+        assert d[3] > d[2] and d[5] > d[4]
+        assert np.all(np.abs(yaw) <= 10.0)
+
+
+def test_verdict_prefers_more_items_then_fewer_causes():
+    rows = []
+    for k in range(4):
+        for name, n, ok in [("none", 0, [1, 0, 0, 0, 0, 0]), ("a", 1, [1, 1, 1, 0, 0, 0]),
+                            ("b", 1, [1, 1, 0, 1, 0, 0]), ("a + b", 2, [1, 1, 1, 0, 0, k < 3])]:
+            rows.append(dict(draw=k, causes=name, n_causes=n,
+                             **{f"ok_{i}": bool(v) for i, v in zip(st.FIG2_ITEMS, ok,
+                                                                    strict=True)}))
+    t, best = st.fig2_verdict(pd.DataFrame(rows))
+    assert best == "a + b"  # 4 items (the last at a rate of 3/4) against 3
+    assert t.set_index("causes").loc["a", "items_reproduced"] == 3
+    t, best = st.fig2_verdict(pd.DataFrame(rows), min_rate=0.8)
+    assert best == "a"  # a + b's fourth item is below 0.8: a tie at 3, fewer causes wins
+
+
+def test_sweep_runs_and_keeps_the_first_draws_coordinates():
+    from kpwork import params
+
+    S = st.setup(params.load("06_solvepnp_failure", profile="smoke"))
+    first = ([0.0, 0.05, -0.2, -0.45, 0.2, 0.45], [0.5, 1.5, 0.7, 1.3, 0.7, 1.3])
+    sw = st.fig2_sweep(S, 1, 1, 1.0, 0.0, 0.0, 0.18, 5.0, np.random.default_rng(0),
+                       first=first)
+    assert len(sw) == 16 and set(sw.causes) == {st.cause_set_name(c)
+                                                for c in st.fig2_cause_sets()}
+    # the base's truth moves only the truth: the same estimates, ranges shorter than truth
+    a = sw.set_index("causes")
+    assert a.loc["base_truth", "x_negative"] == a.loc["none", "x_negative"]
+    assert a.loc["base_truth", "range_err_mean_m"] < a.loc["none", "range_err_mean_m"]
