@@ -15,11 +15,15 @@ What a run leaves in the reports folder (``reports/``, ``reports/<profile>/`` or
   older run's report standing as its result. It also empties ``.partial/<stem>/`` and deletes
   the hidden ``.<stem>.*.ipynb`` that runners before this one left on a kill.
 - **While it runs**, papermill writes the executed notebook, cell by cell, to
-  ``.partial/<stem>/<stem>.ipynb``, a hidden folder no report or reader looks in.
+  ``.partial/<stem>/<stem>.ipynb``, a hidden folder no report or reader looks in. The
+  kernel's stderr (tqdm's progress bars, warnings) is echoed on the runner's stderr as it
+  comes; the executed notebook keeps it, the HTML leaves it out.
 - **A complete run** moves the metrics file that the notebook's last cell wrote into
-  ``.partial/<stem>/`` as soon as papermill returns, renders the HTML there, then moves into
-  place the HTML, the notebook and, last, the metrics file (files 0644). It deletes an older
-  ``<stem>.failed.ipynb``.
+  ``.partial/<stem>/`` as soon as papermill returns, renders the HTML there
+  (:mod:`kpwork.report_html`: the question, a results block from the metrics file, the params
+  as one table, code folded), then moves into place the HTML, the notebook and, last, the
+  metrics file (files 0644, the reports, figures and metrics folders 0755). It deletes an
+  older ``<stem>.failed.ipynb``.
 - **A failed run** (an error in a cell, ``KeyboardInterrupt``, ``SIGTERM`` or ``SIGHUP``,
   which the runner turns into ``KeyboardInterrupt`` while the notebook runs) moves the
   executed notebook, up to the failing cell, to ``<stem>.failed.ipynb`` for debugging (never
@@ -37,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import shutil
 import signal
@@ -101,7 +106,8 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
     """Run ``notebooks/<stem>.ipynb``; returns the path of the executed notebook."""
     import nbformat
     import papermill as pm
-    from nbconvert import HTMLExporter
+
+    from . import report_html
 
     P = params_mod.load(stem, params_file, profile=profile)  # raises ParamsError first
     root = repo_root()
@@ -119,12 +125,16 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
     failed = rdir / f"{stem}.failed.ipynb"
     try:
         with _signals_interrupt():
+            # the kernel's stderr (tqdm's bars, warnings) is echoed here as it comes: progress
+            # belongs on the terminal, and the report leaves it out (kpwork.report_html)
             pm.execute_notebook(str(nb_in), str(tmp), parameters=P.as_dict(), cwd=str(root),
-                                kernel_name="python3", progress_bar=False, log_output=False)
+                                kernel_name="python3", progress_bar=False, log_output=False,
+                                stderr_file=sys.stderr, extra_arguments=report_html.KERNEL_ARGS)
         with contextlib.suppress(FileNotFoundError):
             os.replace(metrics, tmp_metrics)
         nb = nbformat.read(tmp, as_version=4)
-        body, _ = HTMLExporter().from_notebook_node(nb)
+        doc = json.loads(tmp_metrics.read_text()) if tmp_metrics.exists() else None
+        body = report_html.to_html(nb, doc, P.as_dict(), _shown_path(P.source, root), stem)
     except BaseException:
         _unlink(metrics)
         with contextlib.suppress(FileNotFoundError):
@@ -142,7 +152,19 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
         os.replace(tmp_metrics, metrics)
     _unlink(failed)
     shutil.rmtree(part, ignore_errors=True)
+    for d in (rdir, rdir / "figures", rdir / "metrics"):  # readable by others, whatever the umask
+        with contextlib.suppress(OSError):
+            d.chmod(0o755)
     return out
+
+
+def _shown_path(source, root: Path) -> str:
+    """The params file as the report names it: relative to the checkout when inside it."""
+    p = Path(str(source))
+    try:
+        return str(p.resolve().relative_to(root))
+    except ValueError:
+        return str(p)
 
 
 def _left(a, t0: float) -> str:
