@@ -81,6 +81,13 @@ document.getElementById('kp-toggle-code').addEventListener('click', function () 
 });
 </script>
 {% endblock footer_js %}
+{% block rawcell scoped %}
+{%- if cell.metadata.get('kpwork') == 'blocks' -%}
+{{ cell.source }}
+{%- else -%}
+{{ super() }}
+{%- endif -%}
+{% endblock rawcell %}
 {% block input_group -%}
 <details class="kp-code"><summary>code</summary>
 {{ super() }}
@@ -217,7 +224,8 @@ def report_notebook(nb, doc: dict | None = None, params: dict | None = None,
             cell.outputs = _clean_outputs(cell.get("outputs", []))
         cells.append(cell)
     blocks = results_html(doc, stem) + "\n" + params_html(params, source, defaults)
-    head = nbformat.v4.new_raw_cell(blocks, metadata={"raw_mimetype": "text/html"})
+    # the blocks escape every value they show; the template passes them through unsanitised
+    head = nbformat.v4.new_raw_cell(blocks, metadata={"kpwork": "blocks"})
     at = 1 if cells and cells[0].cell_type == "markdown" else 0
     cells.insert(at, head)
     nb.cells = cells
