@@ -23,7 +23,7 @@ METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml \
 	$(shell $(PYTHON3) src/kpwork/deps.py notebooks/$(1).py) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab notebooks index clean venv calibration pairs inpaint keypoints pose solvepnp control verify
+.PHONY: all reproduce test unit smoke lab notebooks index check-reports clean venv calibration pairs inpaint keypoints pose solvepnp control verify
 
 all: reproduce
 
@@ -101,6 +101,13 @@ index: $(STAMP)
 
 smoke:
 	$(MAKE) reproduce PROFILE=smoke
+
+# loads index.html and every stage report of $(REPORTS) in headless chromium and checks each
+# page (src/kpwork/report_check.py: results block, no stderr, every image loads, modes);
+# skips with a message where no chromium is installed
+check-reports: $(STAMP)
+	$(PY) -m kpwork.report
+	$(PY) -m kpwork.report_check --reports $(REPORTS)
 
 # compares the last run's metrics ($(REPORTS)/metrics) with reference/$(PROFILE)/
 verify: $(STAMP)

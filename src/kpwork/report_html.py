@@ -55,7 +55,9 @@ details.kp-code > summary { cursor: pointer; color: #666; font-size: 0.85em;
 details.kp-code[open] > summary { margin-bottom: 0.4em; }
 .kp-toolbar { position: sticky; top: 0; z-index: 10; text-align: right; padding: 0.3em 1em; }
 .kp-toolbar button { font-size: 0.85em; }
-section.kp-block { margin: 0.5em 0 1.5em 0; padding: 0 1em; }
+section.kp-block { margin: 0.5em 0 1.5em 0; padding: 0 1em;
+  font-family: var(--jp-content-font-family); font-size: var(--jp-content-font-size1); }
+section.kp-block h2 { font-size: var(--jp-content-font-size4); font-weight: 500; }
 section.kp-block table { border-collapse: collapse; font-size: 0.9em; }
 section.kp-block td, section.kp-block th { border: 1px solid #ccc; padding: 2px 8px;
   text-align: left; vertical-align: top; }
