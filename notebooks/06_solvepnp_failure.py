@@ -71,6 +71,12 @@ mc_yaw_jitter_deg = 5.0
 crlb_trials = 500
 rec_target = 'raised'
 rec_points = 'corners'
+fig2_sweep_draws = 12
+fig2_sweep_images = 3
+fig2_input_px = 512
+fig2_base_offset_m = 0.18
+fig2_heading_max_deg = 10.0
+fig2_min_rate = 0.5
 
 # %%
 import matplotlib.pyplot as plt
@@ -351,6 +357,107 @@ at_range = study.efficiency_at_locations(S, P.rec_target, P.rec_points, ["recomm
 at_range
 
 # %% [markdown]
+# ## 7. Seed 004's whole Fig. 2 pattern
+#
+# Sections 2–4 explain the sign flips and the size of the lateral error, but §4 and Fig. 2
+# describe more than that. Each item below is a test on a set of simulated estimates
+# (`kpwork.pnp_study.fig2_item_stats`; the clusters are the per-location medians of P3P and EPnP):
+#
+# | item | statistic | holds when |
+# |---|---|---|
+# | `abs_x_grows` | Spearman ρ of \|x\| with true \|x\| over the five locations other than `left_far` | ρ ≥ 0.6 |
+# | `left_not_mirror` | asymmetry of the (left, right) close and far pairs about their truths' mid-point: 0 mirrored, 1 one side | > 0.5 |
+# | `x_negative` | share of P3P / EPnP solves at x < 0 ("all points lie on the negative (right) half plane") | ≥ 0.95 |
+# | `range_under` | share of locations whose median range error is negative ("consistently underestimated") | all six |
+# | `left_far_near_amcl` | `left_far`–`amcl` distance over the median distance between the six clusters | amcl nearest, < 0.5 |
+# | `iterative_flips_most` | ITERATIVE's flip share ("flipped the signs … in almost all estimates") | ≥ 0.8 |
+#
+# The candidate causes, each a switch on top of section 2's pipeline (raised logo, six box
+# corners with `detector_noise_px` of noise, `tvec` read as the position):
+#
+# * the detector's `fig2_input_px`² input (§3: images resized to 512×512), its boxes in whole
+#   pixels of that input and mapped back to 960×720 in one of three ways, exclusive:
+#   `resize_per_axis` (960/512 and 720/512: rounding only), `resize_one_factor` (960/512 for both
+#   axes), `resize_unmapped` (the 512×512 coordinates used as they are);
+# * `base_truth`: the truth noted at the robot's base, `fig2_base_offset_m` behind the camera
+#   (§3 relates the camera to the base link; Fig. 2's coordinate systems "give the pose of the
+#   robot"); it changes the truth, not the estimates;
+# * `heading`: each location's heading off the board centre by up to ±`fig2_heading_max_deg`.
+#
+# No coordinate of the six locations is given. Read from §1, §4 and Fig. 2's description, the
+# sweep draws each within (lateral x, left negative; range; m): `dock` |x| ≤ 0.05, 0.3–0.6 (the
+# target "on the ground in front"); `amcl` |x| ≤ 0.2 (AMCL's 10–20 cm arrival error), 1.0–2.0 (where
+# vision takes over); `left_close` −0.4 to −0.1, 0.5–1.0; `left_far` −0.7 to −0.2, 1.0–2.0; the
+# right ones mirrored, drawn independently; a far location farther from the board centre than its
+# side's close one, and every box inside the image. The first draw is the notebook's own
+# (`loc_lateral_m`, `loc_range_m`). All 16 sets of causes see the same poses and detector noise
+# within a draw; an item counts as reproduced by a set when it holds in at least `fig2_min_rate`
+# of the `fig2_sweep_draws` draws.
+
+# %%
+rng_fig2 = np.random.default_rng([P.seed, 7])  # its own draws: sections 1-6 are unchanged
+first = (parse_list(P.loc_lateral_m), parse_list(P.loc_range_m))
+sweep = study.fig2_sweep(S, P.fig2_sweep_draws, P.fig2_sweep_images, P.detector_noise_px, P.jitter_m, P.jitter_deg, P.fig2_base_offset_m, P.fig2_heading_max_deg, rng_fig2, first=first, input_px=P.fig2_input_px)
+fig2_rates, fig2_best = study.fig2_verdict(sweep, P.fig2_min_rate)
+fig2_rates
+
+# %% [markdown]
+# The statistics at the notebook's own coordinates (draw 0), every set of causes:
+
+# %%
+sweep[sweep.draw == 0].set_index("causes")[list(study.FIG2_ITEMS) + ["range_err_mean_m", "left_far_nearest_is_amcl"]]
+
+# %%
+best_row = fig2_rates.set_index("causes").loc[fig2_best]
+held = [i for i in study.FIG2_ITEMS if best_row[i] >= P.fig2_min_rate]
+missed = [i for i in study.FIG2_ITEMS if i not in held]
+none_row = fig2_rates.set_index("causes").loc["none"]
+print(f"Verdict: section 2's pipeline alone reproduces {int(none_row.items_reproduced)} of {len(study.FIG2_ITEMS)} items; "
+      f"the smallest set of causes that reproduces the most is '{fig2_best}': {len(held)} of {len(study.FIG2_ITEMS)} "
+      f"({', '.join(f'{i} {best_row[i]:.0%}' for i in held)}). Unexplained: "
+      + (", ".join(f"{i} (best {fig2_rates[i].max():.0%} of draws, by '{fig2_rates.loc[fig2_rates[i].idxmax(), 'causes']}')" for i in missed) or "none"))
+
+# %% [markdown]
+# ### Conclusions on the whole pattern
+#
+# In the default profile (12 draws of the locations, 3 images per location and draw; rates below
+# are shares of the draws):
+#
+# * **`x_negative` and `left_not_mirror` follow from reading `tvec` alone.** With the camera facing
+#   the board, `tvec`'s x is the board's upper-left corner seen from the camera, about −w/2 at every
+#   location, so every cluster sits at x < 0 and the left ones cannot mirror the right ones
+#   (`left_not_mirror` in every draw of every set, `x_negative` in every draw of every set without
+#   heading offsets). Heading offsets of ±10° move x by about the range times the offset and break
+#   `x_negative` (it holds in 8 % of draws).
+# * **`range_under` needs the truth noted at the base** (75 % of draws alone, 83 % with the boxes'
+#   rounding at 512×512) **or boxes mapped back with one factor** (83 %: y stretched by 4/3, the board
+#   looks taller, so nearer). Without either, `tvec`'s z, the depth of the board's corner, is longer
+#   than the perpendicular range at oblique views and the distance is overestimated (mean error
+#   +4 cm, median over the draws).
+# * **`left_far_near_amcl` is a matter of where the locations were.** Since `tvec`'s x hardly
+#   changes between locations, the clusters differ mainly in range, and `left_far` lands next to
+#   `amcl` whenever their ranges are close: 58 % of draws with no cause at all, 33–67 % with any.
+# * **`abs_x_grows` stays unexplained.** Facing the board, `tvec`'s |x| = (w/2)·cos of the viewing
+#   angle shrinks as |x_true| grows (ρ median −0.4 with no cause). Only boxes left in the 512×512
+#   input's coordinates reverse it (50 % of draws, 67 % with heading offsets), because their points
+#   crowd towards the image's upper-left corner by an angle that moves x in proportion to range; but
+#   the same boxes look half as large and overestimate the distance by about 0.6 m, against
+#   `range_under`, so no set holds both.
+# * **`iterative_flips_most` stays unexplained.** ITERATIVE flips about half of the estimates
+#   (median shares 0.44–0.61) under every set of causes and never reaches 0.8 in any draw: section
+#   3c's raised-logo DLT start explains that it flips, not that it flips almost all.
+#
+# The smallest sets of causes that reproduce the most items are single causes, and two tie:
+# **`base_truth`** and **`resize_one_factor`** each reproduce 4 of the 6 items, the same four
+# (`left_not_mirror`, `x_negative`, `range_under`, `left_far_near_amcl`). The metrics name
+# `base_truth` by its higher mean rate (0.57 against 0.56: a tie within the sweep's noise, and
+# `resize_one_factor`'s `left_far_near_amcl` holds in exactly half the draws); no set of two or
+# three causes reproduces a fifth item. That is one short of the issue's bar of 5:
+# `abs_x_grows` and `iterative_flips_most` are reproduced by none of the candidate causes, alone or
+# combined, anywhere in the sweep's ranges, and the seed text supports no further cause. The
+# verdict printed above is recomputed on every run; `docs/findings/solvepnp.md` keeps the table.
+
+# %% [markdown]
 # ## Metrics
 #
 # Targets and paper anchors: `src/kpwork/assets/anchors.yaml`.
@@ -376,5 +483,14 @@ metrics = {
     "remedy_lateral_rmse_cm_corners_recommended": float(remedies[remedies.case == "+ 12 true corners (keypoints), recommended"].lateral_rmse_cm.iloc[0]),
     "remedy_flip_rate_corners_recommended": float(remedies[remedies.case == "+ 12 true corners (keypoints), recommended"].flip_rate.iloc[0]),
 }
+# seed 004's whole pattern (section 7): the best set of causes, its index in study.fig2_cause_sets()
+metrics.update({
+    "fig2_items_total": float(len(study.FIG2_ITEMS)),
+    "fig2_items_reproduced": float(best_row.items_reproduced),
+    "fig2_items_reproduced_no_cause": float(none_row.items_reproduced),
+    "fig2_best_causes_index": float([study.cause_set_name(c) for c in study.fig2_cause_sets()].index(fig2_best)),
+    **{f"fig2_item_{i}": float(best_row[i] >= P.fig2_min_rate) for i in study.FIG2_ITEMS},
+    **{f"fig2_rate_{i}": float(best_row[i]) for i in study.FIG2_ITEMS},
+})
 doc = stage.finish(metrics)
 report.comparison_table(doc)

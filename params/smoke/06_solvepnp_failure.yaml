@@ -52,3 +52,11 @@ mc_yaw_jitter_deg: 5.0
 crlb_trials: 20
 rec_target: raised
 rec_points: corners
+# seed 004's whole Fig. 2 pattern: location draws within what §4 allows, each cause as a switch
+fig2_sweep_draws: 1
+fig2_sweep_images: 1
+fig2_input_px: 512
+# a Robotino is about 0.37-0.45 m across: a camera at its front edge, the base link at its centre
+fig2_base_offset_m: 0.18
+fig2_heading_max_deg: 10.0
+fig2_min_rate: 0.5

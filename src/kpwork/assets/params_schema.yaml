@@ -112,6 +112,12 @@
   crlb_trials: {type: int, min: 2, max: 100000, doc: "noise draws per pose for RMSE / Cramer-Rao"}
   rec_target: {type: str, choices: [raised, coplanar], doc: "target of the recommended pipeline"}
   rec_points: {type: str, choices: [corners, box], doc: "image points of the recommended pipeline"}
+  fig2_sweep_draws: {type: int, min: 1, max: 10000, doc: "draws of the six locations in the Fig. 2 pattern sweep (the first at loc_lateral_m / loc_range_m)"}
+  fig2_sweep_images: {type: int, min: 1, max: 200, doc: "images per location and draw in the Fig. 2 pattern sweep"}
+  fig2_input_px: {type: int, min: 16, max: 8192, doc: "side of the detector's square input (seed 004 §3: 512)"}
+  fig2_base_offset_m: {type: float, min: 0.0, max: 1.0, doc: "camera ahead of the base origin where the truth was noted (the base-truth cause)"}
+  fig2_heading_max_deg: {type: float, min: 0.0, max: 25.0, doc: "heading offsets of the sweep, uniform within +- this (the heading cause)"}
+  fig2_min_rate: {type: float, min: 0.0, max: 1.0, doc: "share of the sweep's draws in which an item must hold to count as reproduced"}
 
 02_synthetic_pairs:
   seed: {type: int, min: 0, doc: "seed of every random draw (configurations, lights, noise)"}
