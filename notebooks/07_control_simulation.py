@@ -124,6 +124,7 @@ dock_vision_hz = 5.0
 dock_horizon_s = 40.0
 dock_noise_px = 0.5
 dock_max_reproj_px = 3.0
+dock_max_lateral_sd_cm = 1.0
 dock_odom_noise_rel = 0.05
 dock_success_cm = 1.0
 dock_success_deg = 1.0
@@ -378,7 +379,9 @@ sweep
 # `ω = kα α + kβ β` with `kρ > 0`, `kβ < 0`, `kα − kρ > 0` (checked), switching to final
 # alignment within `dock_rho_align_m`. Each rendered frame gives a pose: **recommended**: the
 # twelve logo corners from the rendered masks (`cs.quad_corners`, a stand-in for a corner
-# detector) plus `dock_noise_px`, `kpwork.pose.solve_pnp_recommended`; **paper**: the six
+# detector) plus `dock_noise_px`, `kpwork.pose.solve_pnp_recommended`, refusing a pose whose
+# lateral standard deviation (from the solve's covariance at the solution,
+# `cs.lateral_sd_m`) exceeds `dock_max_lateral_sd_cm`, the docking tolerance; **paper**: the six
 # box corners plus the same noise, ITERATIVE, `tvec` read as the position. Odometry (with wheel
 # slip) bridges frames and the times the board is out of view.
 
@@ -428,6 +431,7 @@ metrics = {
     "pid_time_s_mean": pa.time_to_steady_s.mean(), "pid_time_s_mean_latency_aware": sm.time_to_steady_s.mean(),
     "dock_success_rate_recommended": rec.success.mean(), "dock_pos_err_cm_mean": rec.pos_err_cm.mean(),
     "dock_yaw_err_deg_mean": rec.yaw_err_deg.mean(), "dock_time_s_mean": rec.time_s.mean(),
+    "dock_refused_sd_per_run": rec.refused_sd.mean(), "dock_lateral_sd_cm_median": rec.lateral_sd_cm_median.median(),
     "dock_success_rate_paper_pipeline": pap.success.mean(), "dock_pos_err_cm_median_paper_pipeline": pap.pos_err_cm.median(),
     "loop_hz": vs_hz, "loop_hz_pid": pid_hz, "loop_hz_dock": dock_hz,
     "perception_vs_detector": float(per_vs.kind == "detector"), "perception_vs_noise_px": 0.0 if per_vs.kind == "detector" else P.vs_noise_px,

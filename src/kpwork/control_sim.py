@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -761,6 +762,9 @@ class DockConfig:
     stop_rad: float = 0.005
     noise_px: float = 0.5  # added to the image points of both pipelines
     max_reproj_px: float = 3.0  # a pose that explains its points worse is discarded
+    # a recommended pose whose lateral standard deviation (its covariance, first order) is
+    # larger is discarded: the docking tolerance is about a centimetre
+    max_lateral_sd_m: float = math.inf
     odom_noise_rel: float = 0.05  # wheel slip: the base moves (1 + N(0, this)) x the command
     success_cm: float = 1.0
     success_deg: float = 1.0
@@ -786,13 +790,24 @@ def _docking(p: np.ndarray) -> np.ndarray:
     return np.array([p[0], -p[1], float(ctl._wrap(p[2] - np.pi / 2))])
 
 
+def lateral_sd_m(result: pnp.PnPResult, target: dk.Target, T_base_cam: np.ndarray) -> float:
+    """First-order standard deviation (m) of the docking pose's lateral coordinate implied by
+    a PnP result's covariance (``result.cov_xi``, from the residuals at the solution)."""
+    return float(result.std_of(lambda T: dk.docking_from_estimate(T, target, T_base_cam)[:1])[0])
+
+
 def estimate_docking(pipeline: str, frame, scene: dk.DockScene, camera: Camera,
                      target: dk.Target, T_base_cam: np.ndarray, noise_px: float,
-                     rng: np.random.Generator, max_reproj_px: float = 3.0) -> np.ndarray | None:
+                     rng: np.random.Generator, max_reproj_px: float = 3.0,
+                     max_lateral_sd_m: float = math.inf, stats: dict | None = None
+                     ) -> np.ndarray | None:
     """Docking pose (3,) from one rendered frame, or None when the pipeline cannot see.
 
     ``"recommended"``: the twelve logo corners from the masks (:func:`quad_corners`) plus
-    ``noise_px``, :func:`kpwork.pnp.solve_pnp_recommended`, the pose read as ``-R^T t``.
+    ``noise_px``, :func:`kpwork.pnp.solve_pnp_recommended`, the pose read as ``-R^T t``;
+    a pose whose lateral standard deviation (:func:`lateral_sd_m`) exceeds
+    ``max_lateral_sd_m`` is refused (counted in ``stats["refused_sd"]``, and every
+    standard deviation appended to ``stats["lateral_sd_m"]``, when ``stats`` is given).
     ``"paper"``: seed 004's pipeline: the six box corners of the masks plus noise,
     ``solvePnP`` ITERATIVE, ``tvec`` read as the robot's position in the board frame.
     Either returns None when a logo is clipped by the image border, the solver fails, or the
@@ -808,6 +823,13 @@ def estimate_docking(pipeline: str, frame, scene: dk.DockScene, camera: Camera,
         except pnp.PnPError:
             return None
         if r.reproj_rms_px > max_reproj_px:
+            return None
+        sd = lateral_sd_m(r, target, T_base_cam)
+        if stats is not None:
+            stats.setdefault("lateral_sd_m", []).append(sd)
+        if not sd <= max_lateral_sd_m:
+            if stats is not None:
+                stats["refused_sd"] = stats.get("refused_sd", 0) + 1
             return None
         return dk.docking_from_estimate(r.T_cam_obj, target, T_base_cam)
     if pipeline == "paper":
@@ -884,6 +906,7 @@ def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockSc
     p = _world_pose(np.asarray(start, float))
     p_est = None
     T, E, V = [], [], []
+    stats: dict = {}
     n_steps = int(round(cfg.horizon_s * cfg.control_hz))
     for k in range(n_steps):
         got = False
@@ -893,7 +916,7 @@ def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockSc
             fr = Frame(rgb=None, depth=None, seg=dock_segmentation(scene, camera,
                                                                    T_wb @ T_base_cam))
             d = estimate_docking(pipeline, fr, scene, camera, target, T_base_cam, cfg.noise_px,
-                                 rng, cfg.max_reproj_px)
+                                 rng, cfg.max_reproj_px, cfg.max_lateral_sd_m, stats)
             timer.s += time.perf_counter() - t0
             timer.n += 1
             if d is not None:
@@ -923,6 +946,9 @@ def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockSc
     yaw_deg = float(np.degrees(abs(ctl._wrap(err[2]))))
     run.metrics = {"pos_err_cm": pos_cm, "yaw_err_deg": yaw_deg, "time_s": float(run.t_s[-1]),
                    "vision_rate": float(np.mean(V)),
+                   "refused_sd": int(stats.get("refused_sd", 0)),
+                   "lateral_sd_cm_median": 100 * float(np.median(stats["lateral_sd_m"]))
+                   if stats.get("lateral_sd_m") else float("nan"),
                    "success": bool(pos_cm <= cfg.success_cm and yaw_deg <= cfg.success_deg)}
     return run
 

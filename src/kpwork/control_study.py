@@ -83,7 +83,9 @@ def setup(P) -> Setup:
                          rho_align_m=P.dock_rho_align_m, control_hz=P.dock_control_hz,
                          vision_hz=P.dock_vision_hz, horizon_s=P.dock_horizon_s,
                          goal_range_m=P.dock_goal_range_m, noise_px=P.dock_noise_px,
-                         max_reproj_px=P.dock_max_reproj_px, odom_noise_rel=P.dock_odom_noise_rel,
+                         max_reproj_px=P.dock_max_reproj_px,
+                         max_lateral_sd_m=P.dock_max_lateral_sd_cm / 100,
+                         odom_noise_rel=P.dock_odom_noise_rel,
                          success_cm=P.dock_success_cm, success_deg=P.dock_success_deg)
     cam_dock = dk.c920(P.c920_fx_px, P.c920_fy_px, P.c920_cx_px, P.c920_cy_px,
                        (P.c920_k1, P.c920_k2, 0.0, 0.0, 0.0))
@@ -409,7 +411,8 @@ def dock_study(S: Setup, starts, pipelines: list[str], rng: np.random.Generator,
 
 def dock_summary(df: pd.DataFrame) -> pd.DataFrame:
     g = df.groupby("pipeline", sort=False)
-    out = g[["pos_err_cm", "yaw_err_deg", "time_s", "vision_rate"]].mean()
+    out = g[["pos_err_cm", "yaw_err_deg", "time_s", "vision_rate", "refused_sd",
+             "lateral_sd_cm_median"]].mean()
     out["pos_err_cm_median"] = g["pos_err_cm"].median()
     out["success_rate"] = g["success"].mean()
     return out
