@@ -117,6 +117,16 @@ def test_the_executed_notebook_is_not_changed(executed):
     assert executed == before
 
 
+def test_many_metrics_show_the_anchored_ones_first(executed):
+    doc = dict(DOC, metrics={**DOC["metrics"], **{f"m{i}": float(i) for i in range(30)}})
+    soup = BeautifulSoup(rh.results_html(doc), "html.parser")
+    first, full = soup.find_all("table")
+    assert first.find_parent("details") is None and full.find_parent("details") is not None
+    assert [r.td.get_text() for r in first.find_all("tr")[1:]] == ["fx_rel_err", "fy_rel_err"]
+    assert len(full.find_all("tr")) == 1 + 33
+    assert "all 33 metrics" in soup.find("summary").get_text()
+
+
 def test_no_metrics_file_says_so(executed):
     soup = BeautifulSoup(rh.to_html(executed, None, PARAMS), "html.parser")
     assert "wrote no metrics file" in soup.select_one("#kp-results").get_text()

@@ -46,6 +46,9 @@ _WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
 
 _TAGS_HIDDEN = {"parameters", "injected-parameters"}
 
+#: a stage with more metrics than this shows its anchored ones first and folds the full list
+MAX_SHOWN = 20
+
 TEMPLATE = r"""{%- extends 'lab/index.html.j2' -%}
 {% block extra_css %}
 {{ super() }}
@@ -144,28 +147,41 @@ def results_html(doc: dict | None, stem: str = "") -> str:
     from . import report
 
     spec_of = report.anchors().get(doc.get("stage", stem), {})
-    rows = []
-    for k, v in doc.get("metrics", {}).items():
-        spec = spec_of.get(k, {})
-        ok = report.judge(v, spec)
-        cls = {True: "ok", False: "bad", None: ""}[ok]
-        meets = {True: "yes", False: "no", None: ""}[ok]
-        rows.append(
-            f"<tr><td>{html.escape(k)}</td><td class='num {cls}'>{_fmt_metric(v)}</td>"
-            f"<td>{html.escape(str(spec.get('target') or ''))}</td><td class='{cls}'>{meets}</td>"
-            f"<td>{html.escape(str(spec.get('paper') or ''))}</td>"
-            f"<td>{html.escape(report.anchor_source(spec))}</td>"
-            f"<td>{html.escape(str(spec.get('kind') or ''))}</td></tr>")
+    metrics = doc.get("metrics", {})
+
+    def table(names) -> str:
+        rows = []
+        for k in names:
+            v, spec = metrics[k], spec_of.get(k, {})
+            ok = report.judge(v, spec)
+            cls = {True: "ok", False: "bad", None: ""}[ok]
+            meets = {True: "yes", False: "no", None: ""}[ok]
+            rows.append(
+                f"<tr><td>{html.escape(k)}</td><td class='num {cls}'>{_fmt_metric(v)}</td>"
+                f"<td>{html.escape(str(spec.get('target') or ''))}</td>"
+                f"<td class='{cls}'>{meets}</td>"
+                f"<td>{html.escape(str(spec.get('paper') or ''))}</td>"
+                f"<td>{html.escape(report.anchor_source(spec))}</td>"
+                f"<td>{html.escape(str(spec.get('kind') or ''))}</td></tr>")
+        return ("<table><tr><th>metric</th><th>value</th><th>target</th><th>meets</th>"
+                "<th>paper</th><th>source</th><th>kind</th></tr>" + "".join(rows) + "</table>")
+
+    anchored = [k for k in metrics if k in spec_of]
+    if anchored and len(metrics) > MAX_SHOWN:  # the anchored ones first, every one folded
+        tables = (table(anchored) + f"<details class='kp-all-metrics'><summary>all "
+                  f"{len(metrics)} metrics</summary>{table(metrics)}</details>")
+        which = "The metrics with a paper anchor or target; all of them below"
+    else:
+        tables, which = table(metrics), "Each metric"
     commit = str(doc.get("git_commit", ""))[:12]
     return (
         "<section id='kp-results' class='kp-block'><h2>Results</h2>"
         f"<p>Profile <b>{html.escape(str(doc.get('profile', '')))}</b>, commit "
-        f"<code>{html.escape(commit)}</code>, {doc.get('elapsed_s', 0):.0f} s. Each metric "
+        f"<code>{html.escape(commit)}</code>, {doc.get('elapsed_s', 0):.0f} s. {which}, "
         "beside its target and the paper's figure (src/kpwork/assets/anchors.yaml; green: "
         "meets the target, red: does not; context rows are not judged). The comparison "
         "with the committed reference run is in the <a href='index.html'>index</a>.</p>"
-        "<table><tr><th>metric</th><th>value</th><th>target</th><th>meets</th><th>paper</th>"
-        "<th>source</th><th>kind</th></tr>" + "".join(rows) + "</table></section>")
+        + tables + "</section>")
 
 
 def params_html(params: dict, source: str = "", defaults: dict | None = None,
