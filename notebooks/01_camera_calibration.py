@@ -79,6 +79,14 @@ ext_square_m = 0.05
 ext_marker_m = 0.03
 ext_distance_min_m = 0.7
 ext_distance_max_m = 1.3
+photo_n_views = 40
+photo_blur_sigma_px = 0.8
+photo_vignette = 0.35
+photo_noise_dn = 3.0
+photo_jpeg_quality = 75
+photo_detector = "classic"
+images_dir = ""
+photo_board = "checkerboard:9x6:0.025"
 
 # %%
 import matplotlib.pyplot as plt
@@ -87,6 +95,8 @@ import numpy as np
 from kpwork import calibration as cal
 from kpwork import geometry as geo
 from kpwork import params, report
+from kpwork import photo_calibration as pcal
+from kpwork import photo_fidelity as pfid
 from kpwork.io import atomic_dir, resolve
 
 STEM = "01_camera_calibration"
@@ -126,6 +136,34 @@ views_cb = cal.render_board_views(checker, [true], poses_cb, P.supersample, P.im
 det_cb = cal.detect_views(checker, views_cb)
 mono_cb = cal.calibrate_mono(checker, det_cb, (true.width, true.height), P.min_views, P.fix_k3, name="cam0")
 print(f"checkerboard: board found in {len(det_cb)} of {len(views_cb)} views; skipped: {det_cb.skipped or 'none'}")
+
+# %% [markdown]
+# ### Photo-like views: the checkerboard detectors a real camera's photos would meet
+#
+# The same board rendered through the same camera in `photo_n_views` new poses (a generator of
+# its own, so no later draw moves), each degraded as a photograph is (defocus blur
+# `photo_blur_sigma_px`, vignetting, sensor noise, JPEG, greyscale: `kpwork.photo_fidelity`),
+# then calibrated with each corner detector: OpenCV's classic pipeline (`findChessboardCorners`
+# and `cornerSubPix`, its window fitted to the corner spacing), the same with OpenCV's fixed
+# 11 px window, `findChessboardCornersSB`, and OpenCV's tutorial as written.
+# `fx_rel_diff_vs_opencv` compares kpwork's calibration with plain `cv2.calibrateCamera` on the
+# same corners. With `images_dir` set, the user's own photos of `photo_board` are calibrated
+# the same way (`kpwork.photo_calibration`, also `kpwork calibrate` on the command line).
+
+# %%
+deg = pfid.Degradation(P.photo_blur_sigma_px, P.photo_vignette, P.photo_noise_dn, P.photo_jpeg_quality, gray=True)
+photo_m = pfid.photo_fidelity(true, checker, P.photo_n_views, np.random.default_rng([P.seed, 36]), deg,
+                              default=P.photo_detector, fix_k3=P.fix_k3, distance_m=distances,
+                              max_tilt_deg=P.max_tilt_deg, supersample=P.supersample)
+pfid.fidelity_table(photo_m).round(6)
+
+# %%
+if P.images_dir:
+    how, win = pfid.VARIANTS[P.photo_detector]
+    photo = pcal.calibrate_photos(P.images_dir, P.photo_board, how, fix_k3=P.fix_k3, min_views=P.min_views, subpix_win=win)
+    photo.camera.save(resolve(P.out_dir) / "photo_camera.json")
+    print(f"{P.images_dir}: board in {len(photo.used)} views, none in {photo.skipped or 'none'}; RMS {photo.rms_px:.3f} px")
+    print(photo.camera.K)
 
 # %% [markdown]
 # Recovered against true intrinsics. `lens_max_disp_px` is the largest distance between where
@@ -228,6 +266,7 @@ metrics = {
     **cal.triangulation_metrics(df_tri),
     **ext_err,
     "extrinsic_rms_px": ext_rms_px,
+    **{k: v for k, v in photo_m.items() if k.startswith(("photo_fx_rel_err", "photo_detect_rate")) or k == "fx_rel_diff_vs_opencv"},
 }
 doc = stage.finish(metrics)
 report.comparison_table(doc)

@@ -16,7 +16,8 @@ REQUIRED = {
     "01_camera_calibration": [
         "fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err", "rms_reproj_px",
         "stereo_baseline_err_mm", "stereo_rot_err_deg", "extrinsic_trans_err_mm",
-        "extrinsic_rot_err_deg", "elapsed_s"],
+        "extrinsic_rot_err_deg", "photo_fx_rel_err", "photo_detect_rate",
+        "photo_fx_rel_err_classic11", "photo_fx_rel_err_sb", "fx_rel_diff_vs_opencv", "elapsed_s"],
     "02_synthetic_pairs": [
         "label_err_mean_px", "label_err_p99_px", "marker_detect_rate", "marker_detect_rate_all",
         "pairs_per_s", "render_only_per_s", "corner_mean_offset_mean_px", "elapsed_s"],

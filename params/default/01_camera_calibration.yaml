@@ -55,3 +55,11 @@ ext_square_m: 0.05
 ext_marker_m: 0.03
 ext_distance_min_m: 0.7
 ext_distance_max_m: 1.3
+photo_n_views: 40
+photo_blur_sigma_px: 0.8
+photo_vignette: 0.35
+photo_noise_dn: 3.0
+photo_jpeg_quality: 75
+photo_detector: classic
+images_dir: ""  # e.g. "photos/*.png": calibrate your own camera's board photos
+photo_board: "checkerboard:9x6:0.025"

@@ -58,6 +58,29 @@
     reason: "checkerboard calibration described, no reprojection error (seed 001 §3.1 gives none either)"
     paper: "not reported"
     target: "<= 0.3"
+  photo_fx_rel_err:
+    seed: "001"
+    source: "§3.1"
+    kind: workbook
+    reason: "seed 001 calibrates real cameras from chessboard photos and reports no calibration error; ours: photo-like renders of a known camera, the default detector"
+    paper: "not reported"
+    target: "<= 0.001"
+    target_from: "issue 36 (default profile, notebook 01)"
+  photo_detect_rate:
+    seed: "001"
+    source: "§3.1"
+    kind: workbook
+    reason: "no detection rate reported for its chessboard photos"
+    paper: "not reported"
+    target: ">= 0.95"
+    target_from: "issue 36 (default profile, notebook 01)"
+  fx_rel_diff_vs_opencv:
+    seed: "none"
+    source: "issue 36"
+    kind: workbook
+    reason: "kpwork's calibration against plain cv2.calibrateCamera on the same corners"
+    paper: "not reported"
+    target: "<= 0.001"
   lens_max_disp_px:
     seed: "002"
     source: "§4.1.1.1"
