@@ -127,6 +127,6 @@ lab: $(STAMP) notebooks
 	OMP_WAIT_POLICY=PASSIVE $(VENV)/bin/jupyter lab notebooks/
 
 clean:
-	rm -rf reports/*.ipynb reports/*.html reports/figures reports/metrics reports/smoke reports/paper
+	rm -rf reports/*.ipynb reports/*.html reports/figures reports/metrics reports/smoke reports/paper reports/.partial reports/interactive reports/run.json
 	rm -rf data/calibration data/models data/inpainted
 	find data/synthetic -mindepth 1 -maxdepth 1 ! -name README.md -exec rm -rf {} +
