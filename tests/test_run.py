@@ -26,10 +26,15 @@ _CELLS = [
     "if mode == 'sleep':\n"
     "    Path(os.environ['KPWORK_TEST_MARK']).write_text(str(os.getpid()))\n"
     "    time.sleep(300)",
-    "from kpwork.io import atomic_write_text, reports_dir\n"
-    f"atomic_write_text(reports_dir() / 'metrics' / '{STEM}.json', '{{\"metrics\": {{}}}}')\n"
+    "from kpwork.io import atomic_write_text, reports_dir\n"  # where Stage.finish writes
+    "mdir = os.environ.get('KPWORK_METRICS_DIR')\n"
+    f"atomic_write_text((Path(mdir) if mdir else reports_dir() / 'metrics') / '{STEM}.json',"
+    " '{\"metrics\": {}}')\n"
     "print('metrics written')",
     "if mode == 'fail':\n    raise RuntimeError('the cell after the metrics failed')",
+    "if mode == 'sleep_after':\n"
+    "    Path(os.environ['KPWORK_TEST_MARK']).write_text(str(os.getpid()))\n"
+    "    time.sleep(300)",
 ]
 
 
@@ -133,14 +138,17 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
-def test_a_killed_run_leaves_no_report_and_no_kernel(notebook, tmp_path, sig):
+@pytest.mark.parametrize(("sig", "mode"), [(signal.SIGTERM, "sleep"), (signal.SIGKILL, "sleep"),
+                                         (signal.SIGKILL, "sleep_after")])
+def test_a_killed_run_leaves_no_report_and_no_kernel(notebook, tmp_path, sig, mode):
+    """Killed before its metrics cell or after it (sleep_after): nothing make would take for
+    a finished stage."""
     rdir = tmp_path / "reports"
     _old_report(rdir)
     mark = tmp_path / "kernel_pid"
     driver = tmp_path / "driver.py"
     driver.write_text(_DRIVER.format(nb=str(notebook), stem=STEM))
-    env = dict(os.environ, KPWORK_TEST_MODE="sleep", KPWORK_TEST_MARK=str(mark))
+    env = dict(os.environ, KPWORK_TEST_MODE=mode, KPWORK_TEST_MARK=str(mark))
     child = subprocess.Popen([sys.executable, str(driver)], env=env, stderr=subprocess.PIPE,
                              text=True)
     kernel = None
@@ -170,6 +178,9 @@ def test_a_killed_run_leaves_no_report_and_no_kernel(notebook, tmp_path, sig):
         else:  # no cleanup ran: the notebook stays hidden until the next run
             assert child.returncode == -signal.SIGKILL
             assert (rdir / run.PARTIAL / STEM / f"{STEM}.ipynb").read_text() != "old"
+            # the metrics file, written or not, is not where make looks
+            assert not (rdir / "metrics" / f"{STEM}.json").exists()
+            assert (rdir / run.PARTIAL / STEM / f"{STEM}.json").exists() == (mode == "sleep_after")
     finally:
         child.kill()
         child.wait()

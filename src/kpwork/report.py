@@ -92,7 +92,10 @@ class Stage:
             "metrics": clean,
         }
         doc["metrics"]["elapsed_s"] = doc["elapsed_s"]
-        atomic_write_text(reports_dir() / "metrics" / f"{self.stem}.json",
+        # kpwork.run names a folder of its own (the run in progress): the metrics file,
+        # what make takes for the stage being done, appears only when the whole run has
+        mdir = os.environ.get("KPWORK_METRICS_DIR")
+        atomic_write_text((Path(mdir) if mdir else reports_dir() / "metrics") / f"{self.stem}.json",
                           json.dumps(doc, indent=2))
         return doc
 

@@ -18,8 +18,9 @@ What a run leaves in the reports folder (``reports/``, ``reports/<profile>/`` or
   ``.partial/<stem>/<stem>.ipynb``, a hidden folder no report or reader looks in. The
   kernel's stderr (tqdm's progress bars, warnings) is echoed on the runner's stderr as it
   comes; the executed notebook keeps it, the HTML leaves it out.
-- **A complete run** moves the metrics file that the notebook's last cell wrote into
-  ``.partial/<stem>/`` as soon as papermill returns, renders the HTML there
+- **A complete run**: the notebook's last cell writes its metrics file into
+  ``.partial/<stem>/`` (``KPWORK_METRICS_DIR``, set for the kernel); the runner renders the
+  HTML there
   (:mod:`kpwork.report_html`: the question, a results block from the metrics file, the params
   as one table, code folded), then moves into place the HTML, the notebook and, last, the
   metrics file (files 0644, the reports, figures and metrics folders 0755). It deletes an
@@ -32,9 +33,8 @@ What a run leaves in the reports folder (``reports/``, ``reports/<profile>/`` or
 - **A run killed outright** (``SIGKILL``) cleans nothing: its notebook stays in
   ``.partial/<stem>/`` until the stage's next run, its kernel exits within a second of losing
   its parent (ipykernel's parent poller) and the kernel's workers with the kernel
-  (:mod:`kpwork.parallel`). Only a kill in the moment between the notebook's last cell and
-  papermill's return (the kernel's shutdown) can leave ``metrics/<stem>.json`` behind; the
-  stage's next run withdraws it.
+  (:mod:`kpwork.parallel`). Its metrics file, if the last cell ran, is in ``.partial/``
+  too, so ``make`` never takes a killed run for a finished stage.
 """
 
 from __future__ import annotations
@@ -121,8 +121,10 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
     part = _withdraw(rdir, stem)
     tmp = part / f"{stem}.ipynb"
     metrics = rdir / "metrics" / f"{stem}.json"
-    tmp_metrics = part / "metrics.json"
+    tmp_metrics = part / f"{stem}.json"  # the notebook's last cell writes it here
     failed = rdir / f"{stem}.failed.ipynb"
+    old_mdir = os.environ.get("KPWORK_METRICS_DIR")
+    os.environ["KPWORK_METRICS_DIR"] = str(part)
     try:
         with _signals_interrupt():
             # the kernel's stderr (tqdm's bars, warnings) is echoed here as it comes: progress
@@ -130,8 +132,6 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
             pm.execute_notebook(str(nb_in), str(tmp), parameters=P.as_dict(), cwd=str(root),
                                 kernel_name="python3", progress_bar=False, log_output=False,
                                 stderr_file=sys.stderr, extra_arguments=report_html.KERNEL_ARGS)
-        with contextlib.suppress(FileNotFoundError):
-            os.replace(metrics, tmp_metrics)
         nb = nbformat.read(tmp, as_version=4)
         doc = json.loads(tmp_metrics.read_text()) if tmp_metrics.exists() else None
         body = report_html.to_html(nb, doc, P.as_dict(), _shown_path(P.source, root), stem)
@@ -142,6 +142,11 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
             os.replace(tmp, failed)
         shutil.rmtree(part, ignore_errors=True)
         raise
+    finally:
+        if old_mdir is None:
+            os.environ.pop("KPWORK_METRICS_DIR", None)
+        else:
+            os.environ["KPWORK_METRICS_DIR"] = old_mdir
     html = atomic_write_text(part / f"{stem}.html", body)
     os.replace(html, rdir / f"{stem}.html")
     out = rdir / f"{stem}.ipynb"
