@@ -71,7 +71,7 @@ mc_yaw_jitter_deg = 5.0
 crlb_trials = 500
 rec_target = 'raised'
 rec_points = 'corners'
-fig2_sweep_draws = 12
+fig2_sweep_draws = 60
 fig2_sweep_images = 3
 fig2_input_px = 512
 fig2_base_offset_m = 0.18
@@ -420,41 +420,43 @@ print(f"Verdict: section 2's pipeline alone reproduces {int(none_row.items_repro
 # %% [markdown]
 # ### Conclusions on the whole pattern
 #
-# In the default profile (12 draws of the locations, 3 images per location and draw; rates below
-# are shares of the draws):
+# In the default profile (60 draws of the locations, 3 images per location and draw; rates are
+# shares of the draws):
 #
 # * **`x_negative` and `left_not_mirror` follow from reading `tvec` alone.** With the camera facing
 #   the board, `tvec`'s x is the board's upper-left corner seen from the camera, about −w/2 at every
 #   location, so every cluster sits at x < 0 and the left ones cannot mirror the right ones
-#   (`left_not_mirror` in every draw of every set, `x_negative` in every draw of every set without
-#   heading offsets). Heading offsets of ±10° move x by about the range times the offset and break
-#   `x_negative` (it holds in 8 % of draws).
-# * **`range_under` needs the truth noted at the base** (75 % of draws alone, 83 % with the boxes'
-#   rounding at 512×512) **or boxes mapped back with one factor** (83 %: y stretched by 4/3, the board
-#   looks taller, so nearer). Without either, `tvec`'s z, the depth of the board's corner, is longer
-#   than the perpendicular range at oblique views and the distance is overestimated (mean error
-#   +4 cm, median over the draws).
-# * **`left_far_near_amcl` is a matter of where the locations were.** Since `tvec`'s x hardly
-#   changes between locations, the clusters differ mainly in range, and `left_far` lands next to
-#   `amcl` whenever their ranges are close: 58 % of draws with no cause at all, 33–67 % with any.
+#   (`left_not_mirror` in 98–100 % of draws of every set, `x_negative` in every draw of every set
+#   without heading offsets). Heading offsets of ±10° move x by about the range times the offset
+#   and break `x_negative` (it holds in 10 % of draws).
+# * **`range_under` needs the truth noted at the base** (77 % of draws alone, 80–85 % with the
+#   boxes' rounding at 512×512) **or boxes mapped back with one factor** (75 %: y stretched by 4/3,
+#   the board looks taller, so nearer; 100 % with both). Without either, `tvec`'s z, the depth of
+#   the board's corner, is longer than the perpendicular range at oblique views and the distance is
+#   overestimated (mean error +3 cm, median over the draws).
+# * **`left_far_near_amcl` stays unexplained.** Since `tvec`'s x hardly changes between locations,
+#   the clusters differ mainly in range, and `left_far` lands next to `amcl` when their ranges happen
+#   to be close: in 30–42 % of draws whatever the causes, so it depends on where the locations were,
+#   and none of the candidate causes makes it hold in most of the allowed placements.
 # * **`abs_x_grows` stays unexplained.** Facing the board, `tvec`'s |x| = (w/2)·cos of the viewing
-#   angle shrinks as |x_true| grows (ρ median −0.4 with no cause). Only boxes left in the 512×512
-#   input's coordinates reverse it (50 % of draws, 67 % with heading offsets), because their points
-#   crowd towards the image's upper-left corner by an angle that moves x in proportion to range; but
-#   the same boxes look half as large and overestimate the distance by about 0.6 m, against
-#   `range_under`, so no set holds both.
-# * **`iterative_flips_most` stays unexplained.** ITERATIVE flips about half of the estimates
-#   (median shares 0.44–0.61) under every set of causes and never reaches 0.8 in any draw: section
-#   3c's raised-logo DLT start explains that it flips, not that it flips almost all.
+#   angle shrinks as |x_true| grows (ρ median −0.45 with no cause). Only boxes left in the 512×512
+#   input's coordinates reverse the trend (ρ median +0.4, the item in 28–37 % of draws), because
+#   their points crowd towards the image's upper-left corner by an angle that moves x in proportion
+#   to range; but the same boxes look half as large and overestimate the distance by about 0.5–0.65 m,
+#   against `range_under`, so no set holds both.
+# * **`iterative_flips_most` stays unexplained.** ITERATIVE flips about half of the estimates (median
+#   shares 0.50–0.56, 0.17–0.89 per draw) under every set of causes, 0.8 or more in at most 5 % of
+#   draws: section 3c's raised-logo DLT start explains that it flips, not that it flips almost all.
 #
 # The smallest sets of causes that reproduce the most items are single causes, and two tie:
-# **`base_truth`** and **`resize_one_factor`** each reproduce 4 of the 6 items, the same four
-# (`left_not_mirror`, `x_negative`, `range_under`, `left_far_near_amcl`). The metrics name
-# `base_truth` by its higher mean rate (0.57 against 0.56: a tie within the sweep's noise, and
-# `resize_one_factor`'s `left_far_near_amcl` holds in exactly half the draws); no set of two or
-# three causes reproduces a fifth item. That is one short of the issue's bar of 5:
-# `abs_x_grows` and `iterative_flips_most` are reproduced by none of the candidate causes, alone or
-# combined, anywhere in the sweep's ranges, and the seed text supports no further cause. The
+# **`base_truth`** and **`resize_one_factor`** each reproduce 3 of the 6 items, the same three
+# (`left_not_mirror`, `x_negative`, `range_under`). The metrics name `base_truth` by its higher mean
+# rate (0.54 against 0.52, a tie within the sweep's noise); no set of two or three causes adds an
+# item. That is two short of the issue's bar of 5: `abs_x_grows`, `left_far_near_amcl` and
+# `iterative_flips_most` are reproduced by none of the candidate causes, alone or combined, in most
+# of the sweep's placements, and the seed text supports no further cause. With 12 draws instead of
+# 60, `left_far_near_amcl` reached 50–67 % for most sets and the count read 4: the item's verdict
+# hinges on the placement, which is why the sweep is this long. The
 # verdict printed above is recomputed on every run; `docs/findings/solvepnp.md` keeps the table.
 
 # %% [markdown]

@@ -53,7 +53,7 @@ crlb_trials: 3000
 rec_target: raised
 rec_points: corners
 # seed 004's whole Fig. 2 pattern: location draws within what §4 allows, each cause as a switch
-fig2_sweep_draws: 100
+fig2_sweep_draws: 200
 fig2_sweep_images: 15
 fig2_input_px: 512
 # a Robotino is about 0.37-0.45 m across: a camera at its front edge, the base link at its centre
