@@ -124,7 +124,7 @@ dock_vision_hz = 5.0
 dock_horizon_s = 40.0
 dock_noise_px = 0.5
 dock_max_reproj_px = 3.0
-dock_max_lateral_sd_cm = 1.0
+dock_max_lateral_sd_cm = 5.0
 dock_odom_noise_rel = 0.05
 dock_success_cm = 1.0
 dock_success_deg = 1.0
@@ -381,7 +381,10 @@ sweep
 # twelve logo corners from the rendered masks (`cs.quad_corners`, a stand-in for a corner
 # detector) plus `dock_noise_px`, `kpwork.pose.solve_pnp_recommended`, refusing a pose whose
 # lateral standard deviation (from the solve's covariance at the solution,
-# `cs.lateral_sd_m`) exceeds `dock_max_lateral_sd_cm`, the docking tolerance; **paper**: the six
+# `cs.lateral_sd_m`) exceeds `dock_max_lateral_sd_cm` (a gate against outliers: a single frame
+# at the starts, 0.9-1.5 m away, has a lateral sd of about 2 cm, and a gate at the 1 cm docking
+# tolerance stalled 9 of 10 runs there; the precision at the goal comes from the frames near it,
+# and `dock_lateral_sd_cm_median` reports what the runs saw); **paper**: the six
 # box corners plus the same noise, ITERATIVE, `tvec` read as the position. Odometry (with wheel
 # slip) bridges frames and the times the board is out of view.
 

@@ -81,7 +81,7 @@ dock_vision_hz: 5.0
 dock_horizon_s: 20.0
 dock_noise_px: 0.5
 dock_max_reproj_px: 3.0
-dock_max_lateral_sd_cm: 1.0  # refuse a pose whose 1-sigma lateral uncertainty exceeds the docking tolerance (the median along a run: 0.45-0.6 cm)
+dock_max_lateral_sd_cm: 5.0  # against outliers: a 1.0 cm gate (the docking tolerance) stalled docking at its starts, whose single-frame lateral sd is about 2 cm (0.1 success, 2026-12-18)
 dock_odom_noise_rel: 0.05
 dock_success_cm: 1.0
 dock_success_deg: 1.0

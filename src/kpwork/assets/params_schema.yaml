@@ -339,7 +339,7 @@
   dock_horizon_s: {type: float, min: 1.0, max: 600.0, doc: "time limit of a docking run"}
   dock_noise_px: {type: float, min: 0.0, max: 20.0, doc: "noise added to both pipelines' image points"}
   dock_max_reproj_px: {type: float, min: 0.1, max: 100.0, doc: "a pose reprojecting worse than this (RMS) is discarded"}
-  dock_max_lateral_sd_cm: {type: float, min: 0.01, max: 1000.0, doc: "a recommended pose whose lateral standard deviation (its covariance, first order) is larger is discarded (the docking tolerance, dock_success_cm)"}
+  dock_max_lateral_sd_cm: {type: float, min: 0.01, max: 1000.0, doc: "a recommended pose whose lateral standard deviation (its covariance, first order) is larger is discarded (a gate against outliers; single frames at the docking starts have about 2 cm)"}
   dock_odom_noise_rel: {type: float, min: 0.0, max: 1.0, doc: "wheel slip (relative std) between vision frames"}
   dock_success_cm: {type: float, min: 0.01, max: 100.0, doc: "success: final position error at most this (issue: 1 cm)"}
   dock_success_deg: {type: float, min: 0.01, max: 90.0, doc: "success: final heading error at most this (issue: 1 deg)"}
