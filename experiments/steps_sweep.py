@@ -13,6 +13,7 @@ Needs notebooks 02 and 03's default outputs (``make inpaint``). Usage::
 """
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import pandas as pd
 from kpwork import datasets as ds
 from kpwork import detector as dt
 from kpwork import keypoint_stage as ks
+from kpwork import keypoint_train as kt
 from kpwork import params
 from kpwork.io import resolve
 
@@ -50,36 +52,16 @@ def main() -> None:
     )
     val = ks.load_labelled(data, data / "val" / "clean", "val")
     masks = ks.load_masks(data, "train", P.max_train_images) if P.fill_jitter > 0 else None
-    cfg = dt.DetectorConfig(
-        n_keypoints=uv.shape[1],
-        image_hw=imgs.shape[1:3],
-        coarse_scale=P.coarse_scale,
-        coarse_width=P.coarse_width,
-        refine_width=P.refine_width,
-        crop_px=P.crop_px,
-        hole=True,
-        hole_radius_px=tuple(ks.footprint_radius(data)),
-        hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
-        refine_scale=P.refine_scale,
-        refine_head=P.refine_head,
-    )
+    cfg = kt.detector_config(kt.net_kwargs(P), data, uv.shape, imgs.shape[1:3])  # notebook 04's
     rows = []
     for n in a.steps:
-        tc = dt.TrainConfig(
+        tc = dataclasses.replace(
+            kt.train_config(P),
             coarse_steps=n,
             refine_steps=1,
-            batch_coarse=P.batch_coarse,
-            batch_refine=P.batch_refine,
-            lr=P.lr,
-            coord_weight=P.coord_weight,
-            seed=P.seed,
+            wide_steps=0,
             val_every=10**9,
             threads=a.threads,
-            distractors=P.distractors,
-            fill_jitter=P.fill_jitter,
-            fill_blur_px=P.fill_blur_px,
-            fill_sharpen=P.fill_sharpen,
-            coarse_coord_weight=P.coarse_coord_weight,
         )
         t = time.perf_counter()
         det, _ = dt.train(

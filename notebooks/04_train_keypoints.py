@@ -149,19 +149,10 @@ print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available()
 # many run beside it.
 
 # %%
-tcfg = dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps, wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
-                      batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight, seed=P.seed,
-                      val_every=max(1, P.coarse_steps // 10), threads=P.train_threads,
-                      distractors=P.distractors, fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
-                      fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
+tcfg = kt.train_config(P)
 ds.seal("test")  # training and every choice read the training and validation splits only
 verdict = params.parse_list(P.verdict_conditions, str)
-hole = P.refine_mode == "hole"
-cfg_kw = dict(coarse_scale=P.coarse_scale, coarse_width=P.coarse_width, refine_width=P.refine_width, crop_px=P.crop_px,
-              hole=hole, hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
-              refine_scale=P.refine_scale if hole else 1.0, refine_head=P.refine_head if hole else "heatmap",
-              wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
-              wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if hole and P.wide_crop_px else ())
+cfg_kw = kt.net_kwargs(P)
 jobs = [kt.Job(robot, cond, str(data[robot]), str(ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train")),
                str(model_dir / f"detector_{robot}_{cond}.pt"), cfg_kw, ks.condition_train_config(tcfg, cond in verdict, P.verdict_step_frac),
                P.max_train_images, P.max_val_images, fill_masks=P.fill_jitter > 0, reuse=P.reuse_models, time_limit_s=P.time_limit_s)
