@@ -23,7 +23,7 @@ METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml \
 	$(shell $(PYTHON3) src/kpwork/deps.py notebooks/$(1).py) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab notebooks index check-reports clean venv calibration pairs inpaint keypoints pose solvepnp control verify
+.PHONY: all reproduce test unit smoke lab notebooks index check-reports clean venv calibration pairs inpaint keypoints pose solvepnp control operator discovery verify
 
 all: reproduce
 
@@ -87,7 +87,24 @@ $(call METRICS,07_control_simulation): $(call STAGE_DEPS,07_control_simulation) 
 
 control: $(call METRICS,07_control_simulation)
 
-STAGES := calibration pairs inpaint keypoints pose solvepnp control
+# 08 and 09 render their own scenes and train their own models: they read no file of 01-07
+ifneq ($(wildcard notebooks/08_operator_localisation.py),)
+$(call METRICS,08_operator_localisation): $(call STAGE_DEPS,08_operator_localisation)
+	$(call RUN,08_operator_localisation)
+NEW_STAGES += operator
+endif
+
+operator: $(call METRICS,08_operator_localisation)
+
+ifneq ($(wildcard notebooks/09_keypoint_discovery.py),)
+$(call METRICS,09_keypoint_discovery): $(call STAGE_DEPS,09_keypoint_discovery)
+	$(call RUN,09_keypoint_discovery)
+NEW_STAGES += discovery
+endif
+
+discovery: $(call METRICS,09_keypoint_discovery)
+
+STAGES := calibration pairs inpaint keypoints pose solvepnp control $(NEW_STAGES)
 
 # the wall time of the whole run goes to $(REPORTS)/run.json and the index
 reproduce:

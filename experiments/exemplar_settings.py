@@ -23,7 +23,7 @@ from kpwork import datasets as ds
 from kpwork import exemplar as ex
 from kpwork import inpaint_stage as st
 from kpwork import params
-from kpwork.io import resolve
+from kpwork.fileio import resolve
 
 
 def score(bank, data: Path, recs: list[dict]) -> dict:

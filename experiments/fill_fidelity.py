@@ -77,7 +77,7 @@ def main(argv=None) -> int:
     from kpwork import keypoint_stage as ks
     from kpwork import metrics as km
     from kpwork import params
-    from kpwork.io import resolve
+    from kpwork.fileio import resolve
 
     P = params.load("04_train_keypoints", profile=a.profile)
     data = resolve(P.dataset_root) / a.robot

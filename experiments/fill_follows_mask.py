@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     from kpwork import metrics as km
     from kpwork import params
     from kpwork.datasets import load_manifest
-    from kpwork.io import resolve
+    from kpwork.fileio import resolve
 
     P3, P4 = params.load("03_inpainting", profile=a.profile), params.load("04_train_keypoints",
                                                                             profile=a.profile)

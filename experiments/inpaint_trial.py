@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     from kpwork import inpaint_stage as st
     from kpwork import params
     from kpwork.datasets import load_manifest, read_rgb
-    from kpwork.io import resolve
+    from kpwork.fileio import resolve
 
     P = params.load("03_inpainting", profile=a.profile)
     robots = params.parse_list(P.robots, str)

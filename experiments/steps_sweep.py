@@ -25,7 +25,7 @@ from kpwork import detector as dt
 from kpwork import keypoint_stage as ks
 from kpwork import keypoint_train as kt
 from kpwork import params
-from kpwork.io import resolve
+from kpwork.fileio import resolve
 
 STEM = "04_train_keypoints"
 

@@ -97,7 +97,7 @@ from kpwork import geometry as geo
 from kpwork import params, report
 from kpwork import photo_calibration as pcal
 from kpwork import photo_fidelity as pfid
-from kpwork.io import atomic_dir, resolve
+from kpwork.fileio import atomic_dir, resolve
 
 STEM = "01_camera_calibration"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})

@@ -67,7 +67,7 @@ from kpwork import datasets as ds
 from kpwork import pairs_report as pr
 from kpwork import params, report
 from kpwork.camera import Camera
-from kpwork.io import resolve
+from kpwork.fileio import resolve
 from kpwork.robots import load_spec
 
 STEM = "02_synthetic_pairs"

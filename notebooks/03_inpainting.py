@@ -63,9 +63,9 @@ import torch
 from kpwork import datasets as ds
 from kpwork import inpaint as ip
 from kpwork import inpaint_stage as st
-from kpwork import nn as knn
 from kpwork import params, report
-from kpwork.io import resolve
+from kpwork import torchkit as knn
+from kpwork.fileio import resolve
 
 STEM = "03_inpainting"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})

@@ -111,7 +111,7 @@ from kpwork import keypoint_stage as ks
 from kpwork import keypoint_train as kt
 from kpwork import metrics as km
 from kpwork import params, report
-from kpwork.io import resolve
+from kpwork.fileio import resolve
 
 STEM = "04_train_keypoints"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})

@@ -70,7 +70,7 @@ from kpwork import filters, params, report, robots
 from kpwork import kinematics as kin
 from kpwork import recovery as rc
 from kpwork.camera import Camera
-from kpwork.io import resolve
+from kpwork.fileio import resolve
 
 STEM = "05_pose_recovery"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})

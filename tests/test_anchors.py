@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from kpwork import report
-from kpwork.io import repo_root
+from kpwork.fileio import repo_root
 
 RAW = yaml.safe_load(report._ANCHORS.read_text())
 

@@ -41,7 +41,8 @@ def test_the_stages_depend_on_what_they_import_and_not_on_the_rest():
     nb = ROOT / "notebooks"
     s06 = {p.name for p in deps.stage_files(nb / "06_solvepnp_failure.ipynb", ROOT)}
     s04 = {p.name for p in deps.stage_files(nb / "04_train_keypoints.ipynb", ROOT)}
-    assert {"pnp.py", "docking.py", "params_schema.yaml"} <= s06
-    assert not {"detector.py", "inpaint.py", "nn.py", "control_sim.py"} & s06
-    assert {"detector.py", "nn.py", "keypoint_stage.py"} <= s04  # nn through detector
+    assert {"pnp.py", "docking.py", "06_solvepnp_failure.yaml"} <= s06
+    assert not {"detector.py", "inpaint.py", "torchkit.py", "control_sim.py"} & s06
+    assert {"detector.py", "torchkit.py", "keypoint_stage.py"} <= s04  # torchkit through detector
     assert "control_sim.py" not in s04
+    assert "04_train_keypoints.yaml" in s04 and "04_train_keypoints.yaml" not in s06  # own schema

@@ -66,7 +66,7 @@ def test_the_coarse_coordinate_loss_trains_and_is_recorded(rng):
 def test_the_same_training_gives_the_same_checkpoint_bytes_and_a_limit_saves_nothing(tmp_path):
     import hashlib
 
-    from kpwork import nn as knn
+    from kpwork import torchkit as knn
     imgs, uv, vis, cfg = _tiny_hole_training_set(np.random.default_rng(5), 4)
     tcfg = dt.TrainConfig(coarse_steps=3, refine_steps=2, batch_coarse=2, batch_refine=2,
                           val_every=2, threads=2)

@@ -315,7 +315,7 @@ def test_checkpoint_bytes_do_not_depend_on_the_clock(tmp_path, monkeypatch):
 
     from kpwork import detector as dt
     from kpwork import inpaint as ip
-    from kpwork import nn as knn
+    from kpwork import torchkit as knn
 
     sums, timings = [], []
     real = time.perf_counter
@@ -343,7 +343,7 @@ def test_checkpoint_bytes_do_not_depend_on_the_clock(tmp_path, monkeypatch):
 def test_make_targets_agree_with_the_makefile():
     from pathlib import Path
 
-    from kpwork.io import MAKE_TARGETS
+    from kpwork.fileio import MAKE_TARGETS
 
     text = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
     for stem, target in MAKE_TARGETS.items():

@@ -53,6 +53,13 @@ REQUIRED = {
         "pid_success_rate_latency_aware", "pid_ee_err_cm_mean", "dock_success_rate_recommended",
         "dock_pos_err_cm_mean", "dock_yaw_err_deg_mean", "dock_success_rate_paper_pipeline",
         "loop_hz", "perception_vs_detector", "perception_pid_detector", "elapsed_s"],
+    "08_operator_localisation": [
+        "oks_ap_2d", "pdj_005", "pckh_05", "mpjpe_mm_4cams", "mpjpe_mm_2cams",
+        "mpjpe_mm_occluded", "safety_missed_alarms", "safety_false_alarm_rate",
+        "safety_latency_frames_mean", "pipeline_fps", "elapsed_s"],
+    "09_keypoint_discovery": [
+        "segm_ap", "bbox_ap", "rel_rot_err_deg_median", "rel_rot_err_deg_median_baseline",
+        "distinct_keypoints", "depth_loss_final_without", "depth_loss_final_with", "elapsed_s"],
 }
 
 

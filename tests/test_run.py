@@ -26,7 +26,7 @@ _CELLS = [
     "if mode == 'sleep':\n"
     "    Path(os.environ['KPWORK_TEST_MARK']).write_text(str(os.getpid()))\n"
     "    time.sleep(300)",
-    "from kpwork.io import atomic_write_text, reports_dir\n"  # where Stage.finish writes
+    "from kpwork.fileio import atomic_write_text, reports_dir\n"  # where Stage.finish writes
     "mdir = os.environ.get('KPWORK_METRICS_DIR')\n"
     f"atomic_write_text((Path(mdir) if mdir else reports_dir() / 'metrics') / '{STEM}.json',"
     " '{\"metrics\": {}}')\n"

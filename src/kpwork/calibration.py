@@ -23,7 +23,7 @@ from tqdm.auto import tqdm
 
 from . import geometry as geo
 from .camera import Camera
-from .io import atomic_write_text
+from .fileio import atomic_write_text
 from .pose import triangulate_colmap, triangulate_cv2
 from .render import Light, Scene
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import geometry as geo
-from .io import atomic_write_text
+from .fileio import atomic_write_text
 
 # OpenGL eye frame (x right, y up, z backward) from the OpenCV camera frame.
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])

@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 
 from .camera import DISTORTION_MODELS, Camera, CameraError
-from .io import atomic_write_text
+from .fileio import atomic_write_text
 
 FORMATS = ("json", "opencv", "ros", "colmap")
 

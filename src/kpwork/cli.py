@@ -138,7 +138,7 @@ def cmd_detect(a) -> int:
     files = list_images(a.images)
     det = load_with_passes(a.checkpoint, a.passes)
     if a.robot:
-        from .nn import check_robot
+        from .torchkit import check_robot
 
         check_robot(a.checkpoint, det.meta, a.robot, DetectorError)
     ids = [_image_id(f, i) for i, f in enumerate(files)]
@@ -164,7 +164,7 @@ def cmd_detect(a) -> int:
                 "score": float(np.mean(kp[:, 2])),
             }
         )
-    from .io import atomic_write_text
+    from .fileio import atomic_write_text
 
     atomic_write_text(a.output, json.dumps(results, indent=1))
     print(f"wrote {a.output}: {len(results)} image(s), {det.cfg.n_keypoints} keypoints each")
@@ -192,7 +192,7 @@ def _read_keypoints(path: Path) -> list[dict]:
 def cmd_joints(a) -> int:
     from . import kinematics as kin
     from . import pose
-    from .io import atomic_write_text
+    from .fileio import atomic_write_text
     from .robots import load_spec
 
     spec = load_spec(a.robot)

@@ -34,7 +34,7 @@ from . import geometry as geo
 from . import kinematics as kin
 from . import pnp, pose
 from .camera import Camera
-from .io import resolve
+from .fileio import resolve
 from .render import Frame
 
 # ----------------------------------------------------------------------------- perception
@@ -104,7 +104,7 @@ class Perception:
         if self.detector is None:
             return
         from .detector import DetectorError
-        from .nn import check_robot
+        from .torchkit import check_robot
 
         try:
             check_robot(self._recipe[0] or "the detector",

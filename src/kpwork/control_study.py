@@ -22,7 +22,7 @@ from . import docking as dk
 from . import kinematics as kin
 from . import parallel as par
 from .camera import Camera
-from .io import resolve
+from .fileio import resolve
 from .params import ParamsError, parse_list
 from .render import PairRenderer
 

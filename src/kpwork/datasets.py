@@ -39,7 +39,7 @@ from . import geometry as geo
 from . import markers as mk
 from . import parallel as par
 from .camera import Camera
-from .io import atomic_write_bytes, atomic_write_text, remake_hint
+from .fileio import atomic_write_bytes, atomic_write_text, remake_hint
 from .params import parse_list
 from .robots import PybulletRobot, RobotSpec, marker_points_world
 

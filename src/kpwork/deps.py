@@ -91,11 +91,14 @@ def module_files(code: str, src: Path) -> list[Path]:
 
 
 def stage_files(notebook: Path, root: Path) -> list[Path]:
-    """Module files (:func:`module_files`) and every asset of the package, relative to
-    ``root``."""
+    """Module files (:func:`module_files`) and the package's assets, relative to ``root``: of
+    the parameter schemas (``assets/schema/<stem>.yaml``) only the notebook's own, so that a
+    key added to one stage does not rerun the others."""
     src = root / "src"
     mods = module_files(notebook_code(notebook), src)
-    assets = sorted(p for p in (src / PACKAGE / "assets").rglob("*") if p.is_file())
+    schema_dir = src / PACKAGE / "assets" / "schema"
+    assets = sorted(p for p in (src / PACKAGE / "assets").rglob("*") if p.is_file()
+                    and (p.parent != schema_dir or p.stem == Path(notebook).stem))
     return [p.relative_to(root) for p in mods + assets]
 
 

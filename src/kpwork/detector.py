@@ -28,7 +28,7 @@ from torch import nn
 from torch.nn import functional as F
 from tqdm.auto import tqdm
 
-from . import nn as knn
+from . import torchkit as knn
 
 
 class DetectorError(ValueError):
@@ -62,7 +62,7 @@ class DetectorConfig:
     wide_scale: float = 0.25
     wide_rho_px: tuple = ()
     # stride-2 kernel of the coarse and refine nets, whose pyramids upsample (see
-    # kpwork.nn.down_conv): 4 keeps each level's features where the finer levels see them;
+    # kpwork.torchkit.down_conv): 4 keeps each level's features where the finer levels see them;
     # 3, the checkpoints before 2026-12-17, displaced the coarse net's 1/16 level by 7 of
     # its input pixels against its 1/2 level. The context nets only flatten: they keep 3.
     down_kernel: int = 4
@@ -391,8 +391,8 @@ class Detector:
         self.refine = refine.to(self.device).eval()
         self.wide = wide.to(self.device).eval() if wide is not None else None
         self.meta = meta or {}
-        self.timing: dict = {}  # seconds the training took (kpwork.nn.load_timing)
-        self._infer = knn.InferenceCache()  # BatchNorm folded, traced (kpwork.nn)
+        self.timing: dict = {}  # seconds the training took (kpwork.torchkit.load_timing)
+        self._infer = knn.InferenceCache()  # BatchNorm folded, traced (kpwork.torchkit)
 
     @classmethod
     def new(cls, cfg: DetectorConfig) -> Detector:
@@ -675,7 +675,7 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     """Train both stages, each for exactly its steps (``tcfg``), on ``tcfg.threads`` threads
     with torch's deterministic algorithms: the same inputs give the same checkpoint bytes.
     Past ``time_limit_s`` seconds (all stages together) it raises
-    :class:`kpwork.nn.TrainingTimeLimit` and saves nothing.
+    :class:`kpwork.torchkit.TrainingTimeLimit` and saves nothing.
 
     images : (N, H, W, 3) uint8 training images; uv : (N, K, 2) keypoints (original pixels);
     vis : (N, K) bool, False where the label has no position. The val_* arrays likewise.
@@ -783,7 +783,7 @@ def _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress, ch
 
 
 def _check_limit(history: list[dict], limit: tuple) -> None:
-    """The detector training's wall-clock guard after each step (:func:`kpwork.nn.
+    """The detector training's wall-clock guard after each step (:func:`kpwork.torchkit.
     check_time_limit`); ``limit`` is (t0, limit_s, steps planned over all stages)."""
     t0, limit_s, planned = limit
     knn.check_time_limit(f"detector training ({history[-1]['stage']} stage)", t0, limit_s,

@@ -25,7 +25,7 @@ from torch import nn
 from torch.nn import functional as F
 from tqdm.auto import tqdm
 
-from . import nn as knn
+from . import torchkit as knn
 
 METHODS = ("telea", "ns", "learned")
 # How the learned inpainter tiles an image into network windows; part of an inpainted
@@ -240,7 +240,7 @@ class FourierUnit(nn.Module):
         return torch.fft.irfft2(torch.complex(re, im), s=(H, W), norm="ortho")  # (B, C, H, W)
 
     def fold_bn(self) -> None:
-        """Inference only (:func:`kpwork.nn.fuse_conv_bn`): the BatchNorm into the conv."""
+        """Inference only (:func:`kpwork.torchkit.fuse_conv_bn`): the BatchNorm into the conv."""
         self.conv, self.bn = knn.scale_conv(self.conv, self.bn, True), nn.Identity()
 
 
@@ -269,7 +269,7 @@ class FFC(nn.Module):
         return F.gelu(torch.cat([self.bn_l(yl), self.bn_g(yg)], dim=1))
 
     def fold_bn(self) -> None:
-        """Inference only (:func:`kpwork.nn.fuse_conv_bn`): each output BatchNorm into the
+        """Inference only (:func:`kpwork.torchkit.fuse_conv_bn`): each output BatchNorm into the
         convolutions summed before it (its shift into one of them)."""
         self.ll, self.gl = (knn.scale_conv(self.ll, self.bn_l, True),
                             knn.scale_conv(self.gl, self.bn_l, False))
@@ -296,7 +296,7 @@ class NetConfig:
     # where the decoder's bilinear upsampling (align_corners=False) puts it back; 3, the
     # checkpoints before 2026-12-17, centres it on a pixel, so that each level's features
     # came back displaced by half a pixel of that level against the skip connection
-    # (kpwork.nn.down_conv). The half-pixel offset the fills still showed after that was the
+    # (kpwork.torchkit.down_conv). The half-pixel offset the fills still showed after that was the
     # old fill_offset's own bias (see fill_offset).
     down_kernel: int = 4
     # resolution the net works at, as a fraction of the image's (1, 1/2 or 1/4): windows and
@@ -491,7 +491,7 @@ class LearnedInpainter:
 
     The windows of one image run in parallel, one per thread, each on one intra-op thread:
     a window is too small for two threads to share its convolutions well on this 2-core CPU
-    (kpwork's passive OpenMP threads pay a wake-up per operation, see :mod:`kpwork.nn`), but
+    (kpwork's passive OpenMP threads pay a wake-up per operation, see :mod:`kpwork.torchkit`), but
     two windows at once use both cores (1.5x the images per second here). ``workers``
     defaults to torch's thread count, so a process pinned to one thread (the dataset
     workers of :mod:`kpwork.inpaint_stage`) runs its windows in turn.
@@ -503,9 +503,9 @@ class LearnedInpainter:
         self.net = net.to(self.device).eval()
         self.cfg = cfg
         self.meta = meta or {}
-        self.timing: dict = {}  # seconds the training took (kpwork.nn.load_timing)
+        self.timing: dict = {}  # seconds the training took (kpwork.torchkit.load_timing)
         self.workers = workers
-        self._infer = knn.InferenceCache()  # BatchNorm folded, traced (kpwork.nn)
+        self._infer = knn.InferenceCache()  # BatchNorm folded, traced (kpwork.torchkit)
         self._pool: ThreadPoolExecutor | None = None
         self._pool_size = 0
 
@@ -706,9 +706,9 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     (:func:`downscale_masked`), and the losses and L1 figures are at the net's resolution.
     The training takes exactly ``cfg.steps`` steps on ``cfg.threads`` threads with torch's
     deterministic algorithms: the same inputs give the same checkpoint bytes. Past
-    ``time_limit_s`` seconds it raises :class:`kpwork.nn.TrainingTimeLimit` and saves nothing.
+    ``time_limit_s`` seconds it raises :class:`kpwork.torchkit.TrainingTimeLimit` and saves nothing.
     Returns (LearnedInpainter, history list of dicts); the seconds it took are in the
-    model's ``timing`` (and beside the checkpoint, :func:`kpwork.nn.timing_path`).
+    model's ``timing`` (and beside the checkpoint, :func:`kpwork.torchkit.timing_path`).
     """
     with knn.reproducible(cfg.seed, cfg.threads):
         return _train(patches, val_patches, net_cfg, cfg, device, progress, checkpoint,

@@ -24,7 +24,7 @@ from . import inpaint as ip
 from . import markers as mk
 from . import parallel as par
 from .datasets import DatasetError, load_manifest, read_gray, read_rgb
-from .io import atomic_write_bytes, atomic_write_text
+from .fileio import atomic_write_bytes, atomic_write_text
 
 
 def read_mask(path: Path) -> np.ndarray:

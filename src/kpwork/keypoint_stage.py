@@ -21,7 +21,7 @@ import numpy as np
 
 from . import metrics as km
 from .datasets import DatasetError, load_manifest, read_rgb
-from .io import remake_hint
+from .fileio import remake_hint
 
 CONDITIONS = ("markers", "telea", "ns", "learned", "clean")
 

@@ -24,9 +24,9 @@ from pathlib import Path
 from . import datasets as ds
 from . import detector as dt
 from . import keypoint_stage as ks
-from . import nn as knn
 from . import parallel as par
 from . import params
+from . import torchkit as knn
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Load and validate a notebook's parameters before any work is done.
 
-The schema of every stage is data: ``assets/params_schema.yaml`` lists, per notebook stem,
+The schema of every stage is data: ``assets/schema/<stem>.yaml`` lists, for its notebook,
 each key with its type (``int``, ``float``, ``bool``, ``str``, ``path``, ``int_list``,
 ``float_list``, ``str_list``; lists are comma-separated strings so that the parameters
 cell holds scalars only), an optional range (``min``/``max``) or set of ``choices``, and a
@@ -32,9 +32,9 @@ from typing import Any
 
 import yaml
 
-from .io import resolve
+from .fileio import resolve
 
-_SCHEMA_FILE = Path(__file__).parent / "assets" / "params_schema.yaml"
+_SCHEMA_DIR = Path(__file__).parent / "assets" / "schema"
 PROFILES = ("smoke", "default", "paper")
 
 
@@ -106,8 +106,8 @@ class Params:
 
 @functools.lru_cache(maxsize=1)
 def schemas() -> dict[str, dict[str, dict]]:
-    """All stage schemas: ``{stem: {key: spec}}``."""
-    return read_yaml(_SCHEMA_FILE)
+    """All stage schemas: ``{stem: {key: spec}}``, one file per stem in ``assets/schema/``."""
+    return {f.stem: read_yaml(f) or {} for f in sorted(_SCHEMA_DIR.glob("*.yaml"))}
 
 
 def keys(stem: str) -> list[str]:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .io import atomic_write_bytes, atomic_write_text, repo_root, reports_dir
+from .fileio import atomic_write_bytes, atomic_write_text, repo_root, reports_dir
 from .params import Params
 
 _ANCHORS = Path(__file__).parent / "assets" / "anchors.yaml"

@@ -209,7 +209,7 @@ def check_permissions(folder: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .io import reports_dir
+    from .fileio import reports_dir
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reports", default=None,

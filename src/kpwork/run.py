@@ -51,7 +51,7 @@ import time
 from pathlib import Path
 
 from . import params as params_mod
-from .io import atomic_write_text, repo_root, reports_dir
+from .fileio import atomic_write_text, repo_root, reports_dir
 
 #: the folder, inside the reports folder, that holds each stage's run in progress
 PARTIAL = ".partial"

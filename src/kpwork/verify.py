@@ -36,7 +36,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from .io import atomic_write_text, repo_root, resolve
+from .fileio import atomic_write_text, repo_root, resolve
 
 DEFAULT_TOL_ABS = 1e-9
 DEFAULT_TOL_REL = 1e-6

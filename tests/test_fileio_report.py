@@ -2,16 +2,16 @@ import json
 
 import pytest
 
-from kpwork import io, params, report
+from kpwork import fileio, params, report
 
 
 def test_atomic_dir_replaces_whole_or_leaves_old(tmp_path):
     target = tmp_path / "out"
-    with io.atomic_dir(target) as d:
+    with fileio.atomic_dir(target) as d:
         (d / "a.txt").write_text("1")
     assert (target / "a.txt").read_text() == "1"
     with pytest.raises(RuntimeError):
-        with io.atomic_dir(target) as d:
+        with fileio.atomic_dir(target) as d:
             (d / "b.txt").write_text("half")
             raise RuntimeError("crash")
     assert sorted(p.name for p in target.iterdir()) == ["a.txt"]
@@ -72,7 +72,7 @@ def test_a_reproduce_run_is_recorded_with_the_stages_it_ran(tmp_path, monkeypatc
 def test_reports_go_where_the_profile_says_and_are_readable_by_others(tmp_path, monkeypatch):
     import stat
 
-    from kpwork import io as kio
+    from kpwork import fileio as kio
     monkeypatch.delenv("KPWORK_REPORTS", raising=False)
     root = kio.repo_root()
     assert kio.reports_dir("default") == root / "reports"

@@ -24,6 +24,8 @@ MAKE_TARGETS = {
     "05_pose_recovery": "pose",
     "06_solvepnp_failure": "solvepnp",
     "07_control_simulation": "control",
+    "08_operator_localisation": "operator",
+    "09_keypoint_discovery": "discovery",
 }
 
 

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-from .io import atomic_write_bytes, atomic_write_text, remake_hint
+from .fileio import atomic_write_bytes, atomic_write_text, remake_hint
 
 
 def device(name: str = "auto") -> torch.device:

@@ -6,7 +6,7 @@ import pytest
 import torch
 from torch import nn
 
-from kpwork import nn as knn
+from kpwork import torchkit as knn
 from kpwork.detector import CoarseNet, ContextNet, RefineNet
 from kpwork.inpaint import InpaintNet, NetConfig
 
