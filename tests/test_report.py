@@ -1,21 +1,12 @@
+"""kpwork.report: the metrics contract of a stage, the index beside the anchors, targets, and
+the record of a reproduce run."""
 import json
+import os
+import time
 
 import pytest
 
-from kpwork import fileio, params, report
-
-
-def test_atomic_dir_replaces_whole_or_leaves_old(tmp_path):
-    target = tmp_path / "out"
-    with fileio.atomic_dir(target) as d:
-        (d / "a.txt").write_text("1")
-    assert (target / "a.txt").read_text() == "1"
-    with pytest.raises(RuntimeError):
-        with fileio.atomic_dir(target) as d:
-            (d / "b.txt").write_text("half")
-            raise RuntimeError("crash")
-    assert sorted(p.name for p in target.iterdir()) == ["a.txt"]
-    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary left behind
+from kpwork import params, report
 
 
 def test_metrics_contract_and_index(tmp_path, monkeypatch):
@@ -48,16 +39,11 @@ def test_check_target(value, target, ok):
 
 
 def test_a_reproduce_run_is_recorded_with_the_stages_it_ran(tmp_path, monkeypatch):
-    import json
-    import time
-
-    from kpwork import report
     monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path))
     (tmp_path / "metrics").mkdir()
     old = tmp_path / "metrics" / "01_camera_calibration.json"
     old.write_text(json.dumps({"stage": "01_camera_calibration", "elapsed_s": 5.0,
                                "metrics": {"elapsed_s": 5.0}}))
-    import os
     os.utime(old, (time.time() - 100, time.time() - 100))  # from an earlier run
     started = time.time() - 50
     (tmp_path / "metrics" / "02_synthetic_pairs.json").write_text(json.dumps(
@@ -67,21 +53,3 @@ def test_a_reproduce_run_is_recorded_with_the_stages_it_ran(tmp_path, monkeypatc
     assert 49 < doc["wall_s"] < 120
     page = report.build_index().read_text()
     assert "took <b>" in page and "02_synthetic_pairs</td><td>40</td>" in page
-
-
-def test_reports_go_where_the_profile_says_and_are_readable_by_others(tmp_path, monkeypatch):
-    import stat
-
-    from kpwork import fileio as kio
-    monkeypatch.delenv("KPWORK_REPORTS", raising=False)
-    root = kio.repo_root()
-    assert kio.reports_dir("default") == root / "reports"
-    assert kio.reports_dir("smoke") == root / "reports" / "smoke"
-    assert kio.reports_dir() == root / "reports" / "interactive"  # a notebook run by hand
-    monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path / "r"))
-    assert kio.reports_dir("smoke") == tmp_path / "r"
-    p = kio.atomic_write_text(tmp_path / "a" / "x.json", "{}")
-    assert stat.S_IMODE(p.stat().st_mode) == 0o644
-    with kio.atomic_dir(tmp_path / "d") as d:
-        (d / "f").write_text("x")
-    assert stat.S_IMODE((tmp_path / "d").stat().st_mode) == 0o755
