@@ -59,9 +59,12 @@ def test_excavator_chain_structure():
     chain = kin.chain_from_spec(robots.load_spec("excavator"))
     np.testing.assert_array_equal(chain.last_joint, [0, 1, 2, 3])  # body, boom, stick, bucket
     np.testing.assert_allclose(chain.Slist[:3, 0], [0, 0, 1], atol=1e-12)  # swing about z
-    for j in (1, 2, 3):  # boom, stick, bucket about -y of the body at home
-        # pybullet keeps link poses to about 1e-8 (float32 quaternions)
-        np.testing.assert_allclose(chain.Slist[:3, j], [0, -1, 0], atol=1e-6)
+    # seed 002 Appendix A: boom about the listing body's +y (the base's -y: our body frame is
+    # the listing's turned by pi), the stick about -y of the boom frame (+y of the base), the
+    # bucket about -y of the stick frame (-y of the base); the listing's 3.1416 for pi and
+    # -1.5708 for -pi/2 tilt the stick's and bucket's axes by up to 1.5e-5 rad
+    for j, ax in ((1, [0, -1, 0]), (2, [0, 1, 0]), (3, [0, -1, 0])):
+        np.testing.assert_allclose(chain.Slist[:3, j], ax, atol=3e-5)
 
 
 def test_analytic_jacobians_match_finite_differences(robot):

@@ -210,7 +210,10 @@ def test_whitening_by_the_identity_or_a_scale_changes_only_the_covariance(setup)
             np.testing.assert_allclose(b.theta, a.theta, atol=1e-9)
             np.testing.assert_allclose(c.theta, a.theta, atol=1e-7)
             np.testing.assert_allclose(b.cov, a.cov, rtol=1e-9)
-            np.testing.assert_allclose(c.cov, 9.0 * a.cov, rtol=1e-6)  # sigma 3 px everywhere
+            # sigma 3 px everywhere; relative to the largest entry (c's solve stops 1e-7 rad
+            # from a's, which moves a small off-diagonal entry by about 1e-6 of itself)
+            np.testing.assert_allclose(c.cov, 9.0 * a.cov, rtol=1e-6,
+                                       atol=1e-6 * np.abs(9.0 * a.cov).max())
 
 
 def test_weighted_numpy_lm_agrees_with_scipy_and_bad_weights_are_refused(setup):

@@ -50,12 +50,12 @@ def test_excavator_joint_structure(client):
     axes = []
     for j in spec.active_joints:
         info = pb.getJointInfo(robot.body, robot.joint_index[j], physicsClientId=client)
-        parent = info[16]
-        T_wp = robot.T_world_link(next(k for k, v in robot.link_index.items() if v == parent))
-        axes.append(T_wp[:3, :3] @ np.asarray(info[13]))
+        # pybullet gives the axis in the child link's frame (the URDF joint frame)
+        T_wc = robot.T_world_link(info[12].decode())
+        axes.append(T_wc[:3, :3] @ np.asarray(info[13]))
     np.testing.assert_allclose(np.abs(axes[0]), [0, 0, 1], atol=1e-9)
-    for a in axes[1:]:
-        np.testing.assert_allclose(np.abs(a), [0, 1, 0], atol=1e-9)
+    for a in axes[1:]:  # the appendix's 3.1416 for pi, -1.5708 for -pi/2: 1.5e-5 rad of tilt
+        np.testing.assert_allclose(np.abs(a), [0, 1, 0], atol=3e-5)
     # appendix A limits of boom, stick and bucket
     lims = [pb.getJointInfo(robot.body, robot.joint_index[j], physicsClientId=client)[8:10]
             for j in spec.active_joints[1:]]

@@ -29,16 +29,24 @@ CHOICES = {
         ("forearm_kp", "panda_link5", (0.44, 0.52)),
         ("ee_kp", "panda_hand", (0.622, 0.36)),
     ]),
-    "excavator": dict(q_ref=[0.0, 0.0, 0.7, 1.3], side_m=0.04, ids=[10, 11, 12, 13], markers=[
+    "excavator": dict(q_ref=[0.0, 0.0, 0.9, 1.7], side_m=0.04, ids=[10, 11, 12, 13], markers=[
         ("body_kp", "body_link", None),
         ("boom_kp", "arm_link", None),
         ("stick_kp", "wrist_link", None),
         ("bucket_kp", "bucket_link", None),
     ]),
 }
-# excavator points in link frames (x along the link, z up in the link's plane), on the -y face
-EXCAVATOR_LINK_POINTS = {"body_link": (0.0, 0.04), "arm_link": (0.17, 0.0),
-                         "wrist_link": (0.09, 0.0), "bucket_link": (0.045, 0.025)}
+# excavator points in link frames (seed 002 Appendix A's frames: see excavator.urdf), on the
+# link's camera-side face: 4 cm above the swing axis on the body; 0.17 m from joint_2 along the
+# boom's line (towards joint_3 at -0.27107 0 0.13011); 0.09 m from joint_3 along the stick's
+# (towards joint_4 at -0.0027179 0 -0.17083); on the bucket 4.5 cm out along its plate (x) and
+# 2.5 cm towards its walls (y)
+_BOOM = np.array([-0.27107, 0.0, 0.13011])
+_STICK = np.array([-0.0027179, 0.0, -0.17083])
+EXCAVATOR_LINK_POINTS = {"body_link": (0.0, 0.0, 0.04),
+                         "arm_link": tuple(0.17 * _BOOM / np.linalg.norm(_BOOM)),
+                         "wrist_link": tuple(0.09 * _STICK / np.linalg.norm(_STICK)),
+                         "bucket_link": (0.045, 0.025, 0.0)}
 
 
 def place(name: str, c: dict) -> dict:
@@ -51,8 +59,7 @@ def place(name: str, c: dict) -> dict:
         for (mname, link, xz), mid in zip(c["markers"], c["ids"], strict=True):
             T_wl = robot.T_world_link(link)
             if xz is None:  # a point given in the link frame: take its world x, z
-                lx, lz = EXCAVATOR_LINK_POINTS[link]
-                p = geo.transform_points(T_wl, np.array([[lx, 0.0, lz]]))[0]
+                p = geo.transform_points(T_wl, np.array([EXCAVATOR_LINK_POINTS[link]]))[0]
                 xz = (p[0], p[2])
             hit = pb.rayTest([xz[0], -1.0, xz[1]], [xz[0], 1.0, xz[1]], physicsClientId=client)[0]
             if hit[0] != robot.body or hit[1] != robot.link_index[link]:
