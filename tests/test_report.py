@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from kpwork import params, report
+from kpwork import params, report, verify
 
 
 def test_metrics_contract_and_index(tmp_path, monkeypatch):
@@ -17,7 +17,9 @@ def test_metrics_contract_and_index(tmp_path, monkeypatch):
     doc = st.finish({"fx_rel_err": 0.001, "rms_reproj_px": 0.5, "nan_metric": float("nan")})
     on_disk = json.loads((tmp_path / "metrics" / "01_camera_calibration.json").read_text())
     assert on_disk == doc
-    assert set(doc) == {"stage", "profile", "git_commit", "params", "elapsed_s", "metrics"}
+    assert set(doc) == {"stage", "profile", "git_commit", "machine", "params", "elapsed_s",
+                        "metrics"}
+    assert doc["machine"] == verify.machine()
     assert doc["profile"] == "smoke" and doc["params"]["seed"] == P.seed
     assert doc["metrics"]["nan_metric"] is None
     page = report.build_index().read_text()

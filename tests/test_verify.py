@@ -75,6 +75,52 @@ def test_a_moved_figure_fails_and_a_timing_never_does():
         "01_camera_calibration", metrics_doc(rms_reproj_px=None), ref))
 
 
+def test_another_machine_is_held_to_the_cross_machine_tolerance():
+    ref = verify.reference_from(metrics_doc(), None, "initial")
+    assert ref["machine"] == verify.machine()
+    ref["machine"] = "x86_64 avx512f avx2 fma avx sse4_2"  # made on another CPU
+    ref["metrics"]["n_views_used"]["check_xm"] = False  # a figure that jumps across machines
+    # 1e-4 relative: fails on the reference's machine, passes on another
+    doc = metrics_doc(fx_rel_err=0.0012 * (1 + 1e-4), n_views_used=17.0)
+    rows = {r.metric: r for r in verify.compare_stage("01_camera_calibration", doc, ref)}
+    assert rows["fx_rel_err"].ok and rows["fx_rel_err"].status == "pass, other machine"
+    assert rows["fx_rel_err"].tol_rel == verify.DEFAULT_TOL_REL_XM
+    assert rows["n_views_used"].ok and rows["n_views_used"].status == (
+        "not compared (other machine)")
+    assert "ok, other machine" in verify.format_table(list(rows.values()))
+    # beyond the cross-machine tolerance it still fails
+    far = metrics_doc(fx_rel_err=0.0012 * (1 + 1e-2))
+    bad = [r for r in verify.compare_stage("01_camera_calibration", far, ref) if not r.ok]
+    assert [(r.metric, r.status) for r in bad] == [("fx_rel_err", "moved, other machine")]
+    # the same machine: the exact policy, and check_xm does not apply
+    ref["machine"] = verify.machine()
+    rows = {r.metric: r for r in verify.compare_stage("01_camera_calibration", doc, ref)}
+    assert not rows["fx_rel_err"].ok and not rows["n_views_used"].ok
+    # an entry's own cross-machine tolerance wins over the default
+    ref["machine"] = "elsewhere"
+    ref["metrics"]["fx_rel_err"]["tol_rel_xm"] = 1e-5
+    assert not verify.compare_stage("01_camera_calibration", doc, ref)[0].ok
+
+
+def test_machine_names_the_architecture_and_vector_instructions():
+    import platform
+
+    m = verify.machine()
+    assert m.split()[0] == (platform.machine() or "unknown")
+    assert all(f in verify._ISA_FLAGS for f in m.split()[1:])
+
+
+def test_a_string_metric_passes_only_when_equal():
+    ref = verify.reference_from(metrics_doc(source="thesis Table 5.2"), None, "initial")
+    assert ref["metrics"]["source"]["value"] == "thesis Table 5.2"
+    same = verify.compare_stage("01_camera_calibration", metrics_doc(source="thesis Table 5.2"),
+                                ref)
+    assert all(r.ok for r in same)
+    other = verify.compare_stage("01_camera_calibration", metrics_doc(source="fitted"), ref)
+    assert [r.metric for r in other if not r.ok] == ["source"]
+    assert "thesis Table 5.2" in verify.format_table(other)
+
+
 def test_missing_metric_new_metric_and_missing_stage_fail():
     ref = verify.reference_from(metrics_doc(), None, "initial")
     doc = metrics_doc()

@@ -78,15 +78,26 @@ class Stage:
         return path
 
     def finish(self, metrics: dict[str, float]) -> dict:
-        """Write the metrics file atomically and return its content."""
+        """Write the metrics file atomically and return its content.
+
+        A metric is a number (a non-finite one is written as ``None``) or a short string that
+        names a choice (``motor_rate_source``); the doc records the machine that measured them
+        (:func:`kpwork.verify.machine`: float figures may differ in their last digits on a CPU
+        with other vector instructions)."""
+        from .verify import machine
+
         clean = {}
         for k, v in metrics.items():
+            if isinstance(v, str):
+                clean[k] = v
+                continue
             v = float(v)
             clean[k] = v if math.isfinite(v) else None
         doc = {
             "stage": self.stem,
             "profile": profile(),
             "git_commit": self.commit,
+            "machine": machine(),
             "params": self.params.as_dict(),
             "elapsed_s": round(time.perf_counter() - self.t0, 3),
             "metrics": clean,

@@ -16,12 +16,23 @@ A reference file::
                                "note": "timing: reported, not compared"}}}
 
 A metric passes when ``|now - ref| <= tol_abs + tol_rel * |ref|``; ``None`` (a non-finite
-figure, see :meth:`kpwork.report.Stage.finish`) and NaN equal only ``None`` and NaN. Timing
-metrics (:func:`is_timing`) measure the machine, not the method: they are shown, never
-compared. Tolerance policy: a new metric gets ``DEFAULT_TOL_ABS`` and ``DEFAULT_TOL_REL``,
-which ask for the same figure up to float round-off; a metric known to move between runs of
-the same code gets a wider tolerance by editing its entry, and ``--update`` keeps each entry's
-``tol_abs``, ``tol_rel``, ``check`` and ``note``. A metric of the reference absent from the run,
+figure, see :meth:`kpwork.report.Stage.finish`) and NaN equal only ``None`` and NaN. A string
+metric (a named choice) passes when it is equal. Timing metrics (:func:`is_timing`) measure
+the machine, not the method: they are shown, never compared. Tolerance policy: a new metric
+gets ``DEFAULT_TOL_ABS`` and ``DEFAULT_TOL_REL``, which ask for the same figure up to float
+round-off; a metric known to move between runs of the same code gets a wider tolerance by
+editing its entry, and ``--update`` keeps each entry's ``tol_abs``, ``tol_rel``, ``check``,
+``tol_rel_xm``, ``check_xm`` and ``note``.
+
+Another machine: the reference and each metrics doc record the machine that made them
+(:func:`machine`: architecture and the vector instructions that numpy, OpenCV and torch
+dispatch their kernels on). Where the run's machine is not the reference's, a figure is held
+to ``tol_abs_xm`` + ``tol_rel_xm`` x |ref| (per entry; ``DEFAULT_TOL_ABS_XM`` and
+``DEFAULT_TOL_REL_XM`` otherwise), and an entry with ``check_xm: false`` (a figure that a
+last-digit change upstream sends elsewhere, such as a detector retrained on inpainted images
+that moved by 1e-4) is shown, not compared. The defaults come from a measurement: the smoke
+and default references, made on an AVX-512 CPU, against the same commit on an AVX2 CPU
+(docs/findings/reproducibility.md). A metric of the reference absent from the run,
 a metric of the run absent from the reference, and a stage present on one side only fail.
 """
 
@@ -32,6 +43,7 @@ import datetime as dt
 import json
 import math
 import os
+import platform
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +52,13 @@ from .fileio import atomic_write_text, repo_root, resolve
 
 DEFAULT_TOL_ABS = 1e-9
 DEFAULT_TOL_REL = 1e-6
+# on another machine (docstring): the largest relative move measured between an AVX-512 and an
+# AVX2 CPU was 3.2e-4 (03's learned fills), for every figure not downstream of a retraining
+DEFAULT_TOL_ABS_XM = 1e-9
+DEFAULT_TOL_REL_XM = 1e-3
+# the vector instruction sets that decide which float kernels numpy, OpenCV and torch run
+_ISA_FLAGS = ("avx512f", "avx512_bf16", "avx512_vnni", "amx_tile", "avx2", "fma", "avx",
+              "sse4_2", "asimd", "sve")
 TIMING_NOTE = "timing: reported, not compared"
 # a metric that the reference lists and the run does not (or the other way round)
 _ABSENT = object()
@@ -71,6 +90,23 @@ def is_timing(name: str) -> bool:
             or bool(pairs & {("per", "s"), ("per", "frame"), ("loop", "hz"), ("train", "s")}))
 
 
+def machine() -> str:
+    """The machine as the figures see it: ``"x86_64 avx2 fma avx sse4_2"``, the architecture
+    and which of the vector instruction sets that numpy, OpenCV and torch dispatch on it has
+    (from ``/proc/cpuinfo``; ``platform.processor()`` where there is none)."""
+    arch = platform.machine() or "unknown"
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return f"{arch} {platform.processor()}".strip()
+    flags: set[str] = set()
+    for line in text.splitlines():
+        key, _, val = line.partition(":")
+        if key.strip() in ("flags", "Features"):
+            flags |= set(val.split())
+    return " ".join([arch, *(f for f in _ISA_FLAGS if f in flags)])
+
+
 def _num(v) -> float | None:
     """A metric value as float, ``None`` for None and NaN."""
     if v is None or isinstance(v, bool):
@@ -80,7 +116,10 @@ def _num(v) -> float | None:
 
 
 def passes(ref, now, tol_abs: float = DEFAULT_TOL_ABS, tol_rel: float = DEFAULT_TOL_REL) -> bool:
-    """``|now - ref| <= tol_abs + tol_rel * |ref|``; None/NaN equal only None/NaN."""
+    """``|now - ref| <= tol_abs + tol_rel * |ref|``; None/NaN equal only None/NaN; a string
+    equals only itself."""
+    if isinstance(ref, str) or isinstance(now, str):
+        return ref == now
     ref, now = _num(ref), _num(now)
     if ref is None or now is None:
         return ref is None and now is None
@@ -107,7 +146,8 @@ class Row:
         """The allowed difference as text: ``±2.1e-06`` or ``not compared``."""
         if self.tol_abs is None:
             return "not compared"
-        ref = _num(self.reference) if self.reference is not _ABSENT else None
+        ref = (_num(self.reference) if self.reference is not _ABSENT
+               and not isinstance(self.reference, str) else None)
         return f"±{self.tol_abs + self.tol_rel * abs(ref or 0.0):.3g}"
 
 
@@ -115,6 +155,8 @@ def fmt(v) -> str:
     """A value for the table: ``-`` when absent, ``n/a`` for None/NaN, else 6 digits."""
     if v is _ABSENT:
         return "-"
+    if isinstance(v, str):
+        return v
     v = _num(v)
     return "n/a" if v is None else f"{v:.6g}"
 
@@ -174,14 +216,15 @@ def check_reference(doc: dict, source: str) -> dict:
     for name, e in doc["metrics"].items():
         if not isinstance(e, dict) or "value" not in e:
             raise VerifyError(f"{source}: metric {name!r} needs an object with a 'value'")
-        for k in ("tol_abs", "tol_rel"):
+        for k in ("tol_abs", "tol_rel", "tol_abs_xm", "tol_rel_xm"):
             t = e.get(k, 0.0)
             if isinstance(t, bool) or not isinstance(t, int | float) or not t >= 0:
                 raise VerifyError(f"{source}: metric {name!r} has {k}={t!r}; "
                                   "a tolerance is a number >= 0")
-        if not isinstance(e.get("check", True), bool):
-            raise VerifyError(f"{source}: metric {name!r} has check={e['check']!r}; "
-                              "true or false")
+        for k in ("check", "check_xm"):
+            if not isinstance(e.get(k, True), bool):
+                raise VerifyError(f"{source}: metric {name!r} has {k}={e[k]!r}; "
+                                  "true or false")
     return doc
 
 
@@ -208,27 +251,40 @@ def compare_stage(stage: str, doc: dict | None, ref: dict | None) -> list[Row]:
 
     ``doc`` is the run's metrics doc (``None``: the stage did not run), ``ref`` the reference
     doc (``None``: no reference for it). A missing side fails every row it would have had,
-    timing rows excepted.
+    timing rows excepted. A run on another machine than the reference's is held to the
+    cross-machine tolerances (module docstring); its rows say "other machine".
     """
     if doc is None and ref is None:
         return []
     now = doc["metrics"] if doc is not None else {}
     refm = ref["metrics"] if ref is not None else {}
+    other = (doc is not None and ref is not None
+             and doc.get("machine", machine()) != ref.get("machine"))
     rows = []
     for name, e in refm.items():
-        if not _checked(name, e):
+        if not _checked(name, e) or (other and not e.get("check_xm", True)):
             v = now.get(name, _ABSENT)
-            status = "timing" if is_timing(name) else "not compared"
+            if _checked(name, e):
+                status = "not compared (other machine)"
+            else:
+                status = "timing" if is_timing(name) else "not compared"
             rows.append(Row(stage, name, e["value"], v, None, None, True,
                             status if doc is not None else "stage not run"))
             continue
-        ta, tr = float(e.get("tol_abs", DEFAULT_TOL_ABS)), float(e.get("tol_rel", DEFAULT_TOL_REL))
+        if other:
+            ta = float(e.get("tol_abs_xm", max(DEFAULT_TOL_ABS_XM, e.get("tol_abs", 0.0))))
+            tr = float(e.get("tol_rel_xm", max(DEFAULT_TOL_REL_XM, e.get("tol_rel", 0.0))))
+        else:
+            ta = float(e.get("tol_abs", DEFAULT_TOL_ABS))
+            tr = float(e.get("tol_rel", DEFAULT_TOL_REL))
         if name not in now:
             rows.append(Row(stage, name, e["value"], _ABSENT, ta, tr, False,
                             "missing" if doc is not None else "stage not run"))
             continue
         ok = passes(e["value"], now[name], ta, tr)
-        rows.append(Row(stage, name, e["value"], now[name], ta, tr, ok, "pass" if ok else "moved"))
+        status = "pass" if ok else "moved"
+        rows.append(Row(stage, name, e["value"], now[name], ta, tr, ok,
+                        f"{status}, other machine" if other else status))
     for name, v in now.items():
         if name in refm:
             continue
@@ -252,7 +308,8 @@ def format_table(rows: list[Row], failures_only: bool = False) -> str:
     shown = [r for r in rows if not (failures_only and r.ok)]
     head = ("stage", "metric", "reference", "now", "tolerance", "pass")
     cells = [head] + [(r.stage, r.metric, fmt(r.reference), fmt(r.now), r.tolerance,
-                       ("ok" if r.status == "pass" else r.status) if r.ok
+                       ("ok" if r.status == "pass" else r.status.replace("pass, ", "ok, "))
+                       if r.ok
                        else f"FAIL ({r.status})") for r in shown]
     w = [max(len(c[i]) for c in cells) for i in range(len(head))]
     lines = ["  ".join(c[i].ljust(w[i]) for i in range(len(head))).rstrip() for c in cells]
@@ -274,7 +331,7 @@ def reference_from(doc: dict, old: dict | None, why: str, date: str | None = Non
     metrics = {}
     for name, v in doc["metrics"].items():
         prev = oldm.get(name)
-        v = _num(v)
+        v = v if isinstance(v, str) else _num(v)
         if prev is not None:
             entry = {k: x for k, x in prev.items() if k != "value"}
             metrics[name] = {"value": v, **entry}
@@ -284,6 +341,7 @@ def reference_from(doc: dict, old: dict | None, why: str, date: str | None = Non
             metrics[name] = {"value": v, "tol_abs": DEFAULT_TOL_ABS, "tol_rel": DEFAULT_TOL_REL}
     return {"stage": doc["stage"], "profile": doc.get("profile"),
             "git_commit": doc.get("git_commit", "unknown"),
+            "machine": doc.get("machine", machine()),
             "date": date or dt.datetime.now(dt.timezone.utc).date().isoformat(),
             "why": why.strip(), "metrics": metrics}
 
