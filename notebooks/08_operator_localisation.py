@@ -1,0 +1,273 @@
+# ---
+# jupyter:
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 08 · Locating an operator in the robot's workspace from several cameras
+#
+# Seed 001 calibrates surveillance cameras with a chessboard, detects an operator's COCO
+# keypoints in each camera with an OpenPifPaf-based network, maps them into the robot's frame
+# and scores the detector with OKS AP (AP50, AP75), PDJ and PCK / PCKh@0.5. It claims the pose
+# is restored when only a subset of keypoints is visible or bodies overlap, and reports no
+# number. Its next step, detecting hazardous situations between operator and robot, is built
+# here as an extension (section 5).
+#
+# The cell: pybullet's humanoid driven by its motion clips beside a moving Panda, sometimes a
+# second person, four distorted cameras calibrated from board views. Everything is scored
+# against exact truth; person boxes come from the render's segmentation (a stand-in for a
+# person detector, COCO's ground-truth-box protocol), every keypoint, 3D point and distance
+# after them is estimated.
+
+# %% tags=["parameters"]
+# Parameters (papermill overrides these from params/<profile>/08_operator_localisation.yaml)
+seed = 0
+workers = 2
+image_width_px = 320
+image_height_px = 240
+fx_px = 250.0
+k1 = -0.12
+k2 = 0.02
+intrinsics_spread = 0.03
+n_cams = 4
+cam_azimuths_deg = '25, 115, 205, 295'
+cam_radius_m = 3.0
+cam_height_m = 2.2
+cell_cx_m = 0.9
+target_z_m = 0.8
+train_azimuth_gap_deg = 20.0
+person_x_min_m = 0.6
+person_x_max_m = 1.9
+person_y_min_m = -1.2
+person_y_max_m = 1.2
+p_second = 0.4
+train_clips = 'walk, run, jump, punch, dance_a, spin, cartwheel'
+val_clips = 'kick'
+test_clips = 'dance_b, spinkick'
+calib_views = 20
+calib_square_m = 0.06
+calib_near_m = 0.45
+calib_far_m = 0.9
+calib_base_views = 5
+base_near_m = 1.5
+base_far_m = 3.0
+base_square_m = 0.2
+n_train_frames = 500
+n_val_frames = 30
+n_test_frames = 60
+crop_px = 64
+net_width = 16
+train_steps = 800
+batch_size = 32
+lr = 0.003
+sigma_cells = 1.0
+train_threads = 2
+train_time_limit_s = 1500.0
+min_score = 0.2
+reproj_ladder_px = '3, 6, 12, 1000'
+noise_ladder_px = '0, 0.5, 1, 2, 4'
+iso_v_h_mps = 1.6
+iso_v_r_mps = 0.5
+iso_t_r_s = 0.1
+iso_t_s_s = 0.3
+iso_stop_m = 0.1
+iso_intrusion_m = 0.0
+iso_z_r_m = 0.01
+z_d_quantile = 0.99
+z_d_near_m = 1.5
+monitor_limb_radius_m = 0.07
+monitor_torso_radius_m = 0.15
+monitor_head_radius_m = 0.12
+n_approaches = 56
+approach_fps = 10.0
+approach_start_m = 2.2
+approach_speed_mps = 1.2
+approach_hold_frames = 3
+approach_band_m = 0.15
+timing_frames = 20
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from kpwork import operator_cell as oc
+from kpwork import params, report
+from kpwork import posenet as pn
+from kpwork import safety as sf
+from kpwork.stages import operator_localisation as ol
+
+STEM = "08_operator_localisation"
+P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
+S = ol.setup(P)
+stage = report.Stage(STEM, P)
+pd.set_option("display.precision", 3)
+print(stage.describe())
+
+# %% [markdown]
+# ## 1. The cameras, calibrated from board views
+#
+# Each camera's intrinsics come from ChArUco views rendered through its own lens (OpenCV
+# `calibrateCamera`, k3 held at zero); its pose in the robot base frame from views of a large
+# board at surveyed base-frame poses (`calibration.camera_to_base`, notebook 01's method). The
+# true cameras only score the result; every 3D figure below uses the calibrated ones.
+
+# %%
+cams, calib = ol.calibrate_rig(P, S)
+calib
+
+# %% [markdown]
+# ## 2. Renders and the 2D keypoint net
+#
+# Training people come from renders of the training clips through random cameras around the
+# cell, none within `train_azimuth_gap_deg` of a rig camera; validation and test frames are the
+# rig's views of other clips. The net is a compact top-down heatmap U-net on person crops
+# (`kpwork.posenet`): several people of free poses need one crop per person, which the
+# whole-frame detector of notebook 04 (fixed keypoints of one rigid robot) does not do.
+
+# %%
+data = ol.render_sets(P, S)
+net, log = pn.train(data.patches, S.cfg, S.tc)
+det = pn.PoseDetector(net, S.cfg)
+fig, ax = plt.subplots(figsize=(5, 3))
+ax.semilogy(log["step"], log["loss"])
+ax.set_xlabel("step")
+ax.set_ylabel("heatmap loss (smoothed)")
+stage.figure(fig, "loss")
+print(f"{len(data.patches.images)} training people, rendered in {data.train_render_s:.0f} s; "
+      f"{log['steps_done']} of {log['steps_planned']} steps in {log['train_s']:.0f} s")
+
+# %% [markdown]
+# ## 3. 2D keypoints on held-out clips and camera poses
+#
+# OKS AP with pycocotools and the COCO sigmas, PDJ@0.05 of the box diagonal, PCK@0.5 of each
+# keypoint's limb segment and PCKh@0.5 of the head segment (neck to head top), over every
+# keypoint COCO labels (flag > 0: seen, or hidden but inside the image).
+
+# %%
+rec = ol.records(data.test.views)
+pred = ol.detect(det, rec)
+cam_tab = ol.per_camera(rec, pred, [c.name for c in cams])
+cam_tab
+
+# %%
+ol.per_keypoint(rec, pred)
+
+# %%
+frame = int(rec.groupby("frame").size().idxmax())
+stage.figure(ol.fig_detections(data.test.views, rec, pred, frame), "detections")
+
+# %% [markdown]
+# ## 4. Triangulation into the robot base frame
+#
+# Linear: every camera's detection, equal weights (N-view DLT on undistorted coordinates).
+# Robust: weighted by the heatmap peak, detections below `min_score` left out, and per
+# keypoint the camera with the largest reprojection error dropped while it exceeds a
+# threshold chosen on the validation frames. MPJPE is averaged over every subset of 2, 3 and
+# 4 cameras.
+
+# %%
+val_rec = ol.records(data.val.views)
+val_people = ol.people_3d(val_rec, ol.detect(det, val_rec), len(cams))
+reproj_px, reproj_tab = ol.choose_reproj(P, cams, val_people)
+print(f"robust threshold chosen on validation: {reproj_px:g} px")
+reproj_tab
+
+# %%
+people = ol.people_3d(rec, pred, len(cams))
+tabs = [ol.mpjpe_table(cams, people, m, reproj_px, P.min_score).assign(method=m) for m in ("linear", "robust")]
+mp = pd.concat(tabs)
+mp.groupby(["method", "cams"]).mpjpe_mm.mean().unstack()
+
+# %%
+noise = ol.noise_table(P, cams, people, np.random.default_rng(P.seed + 3))
+occ = ol.occluded_mpjpe(cams, people, reproj_px, P.min_score)
+stage.figure(ol.fig_mpjpe(mp, noise), "mpjpe")
+print(occ)
+noise
+
+# %%
+best = people[0]
+X0 = ol.triangulate(cams, best, range(len(cams)), "robust", reproj_px, P.min_score)
+stage.figure(ol.fig_skeleton_3d(X0, best.P), "skeleton")
+stage.figure(ol.fig_cell(S, cams, [p.P for p in people if p.frame == frame]), "cell")
+
+# %% [markdown]
+# ## 5. Safety monitor (an extension beyond seed 001)
+#
+# The operator's body is capsules between triangulated keypoints; its distance to the Panda's
+# collision shapes comes from pybullet `getClosestPoints`. ISO/TS 15066 sets the protective
+# separation distance S_p = S_h + S_r + S_s + C + Z_d + Z_r; the terms below come from params,
+# except Z_d, the monitor's own sensing uncertainty, measured on the validation frames (the
+# `z_d_quantile` quantile of how far the monitor's distance exceeds the true one). The truth is
+# the distance between the humanoid's and the robot's collision shapes; an approach is
+# hazardous when it falls below S_p without Z_d, and the monitor alarms below S_p.
+
+# %%
+cell = oc.Cell()
+zd, zd_tab = ol.z_d_validation(P, S, cell, det, cams, data.val, reproj_px)
+iso = pd.Series({**S.iso, "Z_d": zd["z_d_m"], "S_p with Z_d": S.iso["S_p"] + zd["z_d_m"]}, name="m")
+print(zd)
+iso.to_frame()
+
+# %%
+apps = ol.plan_approaches(P, S, cell, np.random.default_rng(P.seed + 4))
+ol.run_approaches(P, S, cell, det, cams, apps, reproj_px)
+safety = pd.DataFrame({
+    "detector": sf.score_approaches([a.d_est for a in apps], [a.d_true for a in apps], S.iso["S_p"], zd["z_d_m"]),
+    "true keypoints": sf.score_approaches([a.d_truth_kp for a in apps], [a.d_true for a in apps], S.iso["S_p"], zd["z_d_truth_kp_m"]),
+})
+stage.figure(ol.fig_distances(apps, S.iso["S_p"], zd["z_d_m"]), "distances")
+safety
+
+# %% [markdown]
+# ## 6. Speed
+#
+# One frame after the render: every camera's person crops through the net in one batch,
+# robust triangulation and the capsule distances, timed on `timing_frames` test frames.
+
+# %%
+fps = ol.pipeline_fps(det, cams, cell, P, data.test.views, data.test.states, reproj_px)
+print(f"pipeline: {fps:.1f} frames/s")
+
+# %% [markdown]
+# ## Metrics
+#
+# Targets and paper anchors: `src/kpwork/assets/anchors.yaml`.
+
+# %%
+g = mp.groupby(["method", "cams"]).mpjpe_mm.mean()
+allc = ol.scores_2d(rec, pred)
+sd, st = safety["detector"], safety["true keypoints"]
+metrics = {
+    "oks_ap_2d": float(cam_tab.oks_ap.mean()), "oks_ap50_2d": float(cam_tab.oks_ap50.mean()),
+    "oks_ap75_2d": float(cam_tab.oks_ap75.mean()), "oks_ap_2d_min_cam": float(cam_tab.oks_ap.min()),
+    "oks_ap_2d_pooled": allc["oks_ap"], "pdj_005": allc["pdj_005"], "pck_seg_05": allc["pck_seg_05"],
+    "pckh_05": allc["pckh_05"], "err_median_px": allc["err_median_px"], "err_mean_px": allc["err_mean_px"],
+    **{f"oks_ap_{c}": float(v) for c, v in cam_tab.oks_ap.items()},
+    **{f"mpjpe_mm_{n}cams": float(g["robust", n]) for n in range(2, len(cams) + 1)},
+    **{f"mpjpe_mm_{n}cams_linear": float(g["linear", n]) for n in range(2, len(cams) + 1)},
+    **occ, "robust_reproj_px": reproj_px,
+    **{f"mpjpe_mm_noise{s:g}px".replace(".", "p"): float(m) for s, m in zip(noise.noise_px, noise.mpjpe_mm, strict=True)},
+    "safety_missed_alarms": sd.missed_alarms, "safety_false_alarm_rate": sd.false_alarm_rate,
+    "safety_latency_frames_mean": sd.latency_frames_mean, "safety_approaches": float(len(apps)),
+    "safety_hazardous": sd.n_hazardous, "safety_missed_alarms_truth_kp": st.missed_alarms,
+    "safety_false_alarm_rate_truth_kp": st.false_alarm_rate,
+    "safety_latency_frames_mean_truth_kp": st.latency_frames_mean,
+    "safety_s_p_m": S.iso["S_p"], "safety_z_d_m": zd["z_d_m"], "safety_z_d_truth_kp_m": zd["z_d_truth_kp_m"],
+    "pipeline_fps": fps, "train_s": log["train_s"], "steps_planned": float(log["steps_planned"]),
+    "steps_done": float(log["steps_done"]), "train_people": float(len(data.patches.images)),
+    "calib_fx_rel_err_max": float(calib.fx_rel_err.max()), "calib_trans_err_mm_max": float(calib.trans_err_mm.max()),
+    "calib_rot_err_deg_max": float(calib.rot_err_deg.max()),
+}
+cell.close()
+doc = stage.finish(metrics)
+report.comparison_table(doc)
+
+# %% [markdown]
+# ## Conclusions
+#
+# (written from the default profile's run)

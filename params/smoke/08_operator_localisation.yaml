@@ -1,0 +1,65 @@
+# Notebook 08, smoke profile (make test: seconds, not accuracy). Keys and ranges: src/kpwork/assets/schema/08_operator_localisation.yaml
+seed: 0
+workers: 1
+image_width_px: 320
+image_height_px: 240
+fx_px: 250.0
+k1: -0.12
+k2: 0.02
+intrinsics_spread: 0.03
+n_cams: 4
+cam_azimuths_deg: '25, 115, 205, 295'
+cam_radius_m: 3.0
+cam_height_m: 2.2
+cell_cx_m: 0.9
+target_z_m: 0.8
+train_azimuth_gap_deg: 20.0
+person_x_min_m: 0.6
+person_x_max_m: 1.9
+person_y_min_m: -1.2
+person_y_max_m: 1.2
+p_second: 0.4
+train_clips: 'walk, run, jump, punch, dance_a, spin, cartwheel'
+val_clips: 'kick'
+test_clips: 'dance_b, spinkick'
+calib_views: 6
+calib_square_m: 0.06
+calib_near_m: 0.45
+calib_far_m: 0.9
+calib_base_views: 3
+base_near_m: 1.5
+base_far_m: 3.0
+base_square_m: 0.2
+n_train_frames: 40
+n_val_frames: 6
+n_test_frames: 8
+crop_px: 32
+net_width: 8
+train_steps: 20
+batch_size: 8
+lr: 0.003
+sigma_cells: 1.0
+train_threads: 2
+train_time_limit_s: 1500.0
+min_score: 0.2
+reproj_ladder_px: '3, 6, 12, 1000'
+noise_ladder_px: '0, 0.5, 1, 2, 4'
+iso_v_h_mps: 1.6
+iso_v_r_mps: 0.5
+iso_t_r_s: 0.1
+iso_t_s_s: 0.3
+iso_stop_m: 0.1
+iso_intrusion_m: 0.0
+iso_z_r_m: 0.01
+z_d_quantile: 0.99
+z_d_near_m: 1.5
+monitor_limb_radius_m: 0.07
+monitor_torso_radius_m: 0.15
+monitor_head_radius_m: 0.12
+n_approaches: 4
+approach_fps: 10.0
+approach_start_m: 1.6
+approach_speed_mps: 1.5
+approach_hold_frames: 1
+approach_band_m: 0.15
+timing_frames: 4

@@ -1,0 +1,116 @@
+"""Multi-view triangulation of keypoints: linear (weighted DLT) and a robust variant.
+
+Every function takes calibrated :class:`~kpwork.camera.Camera` s whose ``T_cam_world`` maps the
+common frame (here the robot base) into each camera, and distorted pixels as the images have
+them; pixels are undistorted into normalised coordinates first, so the lens and the
+pixel-centre convention never enter the linear system.
+
+OpenCV's ``triangulatePoints`` and ``kpwork.pose.triangulate_cv2`` take two views; the
+N-view DLT here is the same linear system stacked over all cameras and solved for every
+keypoint at once (one batched SVD), which is what a per-frame monitor needs; the tests check it
+against OpenCV on two views.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import geometry as geo
+from .camera import Camera
+
+
+def _normalised(cameras: list[Camera], uv: np.ndarray) -> np.ndarray:
+    """(C, N, 2) undistorted normalised coordinates of (C, N, 2) pixels (NaN stays NaN)."""
+    out = np.full(uv.shape, np.nan)
+    for c, cam in enumerate(cameras):
+        ok = np.isfinite(uv[c]).all(1)
+        if ok.any():
+            out[c, ok] = cam.normalize(uv[c, ok])
+    return out
+
+
+def triangulate_dlt(cameras: list[Camera], uv: np.ndarray, weights: np.ndarray | None = None
+                    ) -> np.ndarray:
+    """Linear triangulation of N points seen by C cameras.
+
+    Parameters
+    ----------
+    cameras : C calibrated cameras (``T_cam_world``: world into camera).
+    uv : (C, N, 2) pixels, NaN where a camera has no observation.
+    weights : (C, N) >= 0 row weights (detector scores), 0 or NaN drops the observation.
+
+    Returns
+    -------
+    (N, 3) points in the world frame; NaN where fewer than two cameras observe a point.
+    """
+    uv = np.asarray(uv, float)
+    C, N = uv.shape[:2]
+    if len(cameras) != C:
+        raise ValueError(f"{len(cameras)} cameras but observations for {C}")
+    w = np.ones((C, N)) if weights is None else np.nan_to_num(np.asarray(weights, float))
+    xn = _normalised(cameras, uv)
+    w = np.where(np.isfinite(xn).all(-1), w, 0.0)
+    xn = np.nan_to_num(xn)
+    P = np.stack([cam.T_cam_world[:3] for cam in cameras])  # (C, 3, 4)
+    # rows x * P3 - P1 and y * P3 - P2 per camera: (N, 2C, 4)
+    A = np.concatenate([xn[..., 0:1] * P[:, None, 2] - P[:, None, 0],
+                        xn[..., 1:2] * P[:, None, 2] - P[:, None, 1]], axis=0)  # (2C, N, 4)
+    A = A * np.concatenate([w, w])[..., None]
+    A = A.transpose(1, 0, 2)
+    _, _, Vt = np.linalg.svd(A)
+    X = Vt[:, -1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = X[:, :3] / X[:, 3:4]
+    out[(w > 0).sum(0) < 2] = np.nan
+    return out
+
+
+def reprojection_errors(cameras: list[Camera], X: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """(C, N) pixel distance between ``uv`` (C, N, 2) and the projections of ``X`` (N, 3);
+    NaN where either is missing or the point is behind a camera."""
+    out = np.full(uv.shape[:2], np.nan)
+    ok = np.isfinite(X).all(1)
+    for c, cam in enumerate(cameras):
+        z = geo.transform_points(cam.T_cam_world, np.nan_to_num(X))[:, 2]
+        good = ok & (z > 0)
+        if good.any():
+            out[c, good] = np.linalg.norm(cam.project(X[good]) - uv[c, good], axis=1)
+    return out
+
+
+def triangulate_robust(cameras: list[Camera], uv: np.ndarray, scores: np.ndarray,
+                       min_score: float = 0.1, max_reproj_px: float = 8.0
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Score-weighted DLT that drops, point by point, the camera whose reprojection error is
+    largest while it exceeds ``max_reproj_px`` and more than two cameras remain.
+
+    Parameters
+    ----------
+    uv : (C, N, 2) pixels; scores : (C, N) detector scores (observations below
+    ``min_score`` are not used).
+
+    Returns
+    -------
+    X : (N, 3) world points (NaN where fewer than two usable cameras).
+    used : (C, N) bool, the observations the final solve used.
+    """
+    uv = np.asarray(uv, float)
+    s = np.nan_to_num(np.asarray(scores, float))
+    used = (s >= min_score) & np.isfinite(uv).all(-1)
+    for _ in range(len(cameras) - 2):
+        X = triangulate_dlt(cameras, uv, np.where(used, s, 0.0))
+        e = np.where(used, reprojection_errors(cameras, X, uv), -np.inf)
+        e = np.nan_to_num(e, nan=np.inf)  # a used view behind the camera is the worst
+        worst = np.argmax(e, axis=0)
+        bad = (e[worst, np.arange(e.shape[1])] > max_reproj_px) & (used.sum(0) > 2)
+        if not bad.any():
+            return X, used
+        used[worst[bad], np.flatnonzero(bad)] = False
+    return triangulate_dlt(cameras, uv, np.where(used, s, 0.0)), used
+
+
+def mpjpe_mm(X: np.ndarray, X_true: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Mean per-joint position error in mm over finite estimates (and ``mask``)."""
+    e = np.linalg.norm(np.asarray(X, float) - np.asarray(X_true, float), axis=-1)
+    ok = np.isfinite(e) if mask is None else np.isfinite(e) & np.asarray(mask, bool)
+    return float(1000.0 * e[ok].mean()) if ok.any() else float("nan")
