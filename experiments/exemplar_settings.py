@@ -21,9 +21,9 @@ import pandas as pd
 
 from kpwork import datasets as ds
 from kpwork import exemplar as ex
-from kpwork import inpaint_stage as st
 from kpwork import params
 from kpwork.fileio import resolve
+from kpwork.stages import inpainting as st
 
 
 def score(bank, data: Path, recs: list[dict]) -> dict:
@@ -32,7 +32,7 @@ def score(bank, data: Path, recs: list[dict]) -> dict:
     for r in recs:
         img = ds.read_rgb(data / "val" / "markers" / f"{r['id']:06d}.png")
         clean = ds.read_rgb(data / "val" / "clean" / f"{r['id']:06d}.png")
-        mask = st.read_mask(data / "val" / "mask" / f"{r['id']:06d}.png") > 0
+        mask = ds.read_mask(data / "val" / "mask" / f"{r['id']:06d}.png") > 0
         fill = bank.fill(img, mask, st.record_markers(r))
         d = fill[mask].astype(np.float64) - clean[mask]
         err += np.abs(d).sum()

@@ -73,30 +73,30 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     # detector.train uses every core it is told of; two runs side by side take one each
     os.cpu_count = lambda: a.threads  # noqa: E731 - read by detector.train
+    from kpwork import datasets as ds
     from kpwork import detector as dt
-    from kpwork import keypoint_stage as ks
     from kpwork import metrics as km
     from kpwork import params
     from kpwork.fileio import resolve
 
     P = params.load("04_train_keypoints", profile=a.profile)
     data = resolve(P.dataset_root) / a.robot
-    fill_dir = Path(a.fills) if a.fills else ks.image_dir(data, resolve(P.inpainted_root),
+    fill_dir = Path(a.fills) if a.fills else ds.image_dir(data, resolve(P.inpainted_root),
                                                            a.robot, "learned", "train")
-    fills, uv, vis = ks.load_labelled(data, fill_dir, "train", P.max_train_images)
-    clean, uv_c, _ = ks.load_labelled(data, data / "train" / "clean", "train", P.max_train_images)
+    fills, uv, vis = ds.load_labelled(data, fill_dir, "train", P.max_train_images)
+    clean, uv_c, _ = ds.load_labelled(data, data / "train" / "clean", "train", P.max_train_images)
     if not np.array_equal(uv, uv_c):
         raise SystemExit("the fills and the clean renders carry different labels")
-    masks = ks.load_masks(data, "train", P.max_train_images)
+    masks = ds.load_masks(data, "train", P.max_train_images)
     psnr_fill = mask_psnr(fills, clean, masks)
     imgs = blend(fills, clean, a.alpha, a.band, a.sigma)
     psnr_blend = mask_psnr(imgs, clean, masks)
     del fills, clean
-    val = ks.load_labelled(data, data / "val" / "clean", "val", P.max_val_images)
+    val = ds.load_labelled(data, data / "val" / "clean", "val", P.max_val_images)
     cfg = dt.DetectorConfig(n_keypoints=uv.shape[1], image_hw=imgs.shape[1:3],
                             coarse_scale=P.coarse_scale, coarse_width=P.coarse_width,
                             refine_width=P.refine_width, crop_px=P.crop_px, hole=True,
-                            hole_radius_px=tuple(ks.footprint_radius(data)),
+                            hole_radius_px=tuple(ds.footprint_radius(data)),
                             hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
                             refine_scale=P.refine_scale, refine_head=P.refine_head)
     tcfg = dt.TrainConfig(coarse_steps=a.steps, refine_steps=1, wide_steps=0,
@@ -109,7 +109,7 @@ def main(argv=None) -> int:
     det, _ = dt.train(imgs, uv, vis, *val, cfg, tcfg, masks=masks, progress=False)
     train_s = time.perf_counter() - t0
     det = dt.apply_passes(det, "coarse_only")
-    t_imgs, t_uv, t_vis, *_ = ks.load_truth(data, "test")
+    t_imgs, t_uv, t_vis, *_ = ds.load_truth(data, "test")
     err = km.pixel_errors(det.predict_all(t_imgs), t_uv, t_vis)
     res = {"alpha": a.alpha, "coarse_steps": a.steps, "threads": a.threads, "seed": tcfg.seed,
            "fills": str(fill_dir),

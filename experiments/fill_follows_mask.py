@@ -61,9 +61,9 @@ def main(argv=None) -> int:
     import torch
 
     torch.set_num_threads(a.threads)
+    from kpwork import datasets as ds
     from kpwork import detector as dt
     from kpwork import inpaint as ip
-    from kpwork import keypoint_stage as ks
     from kpwork import metrics as km
     from kpwork import params
     from kpwork.datasets import load_manifest
@@ -73,7 +73,7 @@ def main(argv=None) -> int:
                                                                             profile=a.profile)
     data = resolve(P4.dataset_root) / a.robot
     scale = float(load_manifest(data)["identity"]["config"]["mask_scale"])
-    imgs, uv, vis, _, _, recs = ks.load_truth(data, "test", a.images)
+    imgs, uv, vis, _, _, recs = ds.load_truth(data, "test", a.images)
     Q = quads(recs, vis)
     uv_det = np.array([[m["uv"] if m["detected"] else m["uv_true"] for m in r["markers"]]
                        for r in recs], float)

@@ -45,10 +45,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, help="folder for the model, fills and result.json")
     a = ap.parse_args(argv)
     from kpwork import inpaint as ip
-    from kpwork import inpaint_stage as st
     from kpwork import params
     from kpwork.datasets import load_manifest, read_rgb
     from kpwork.fileio import resolve
+    from kpwork.stages import inpainting as st
 
     P = params.load("03_inpainting", profile=a.profile)
     robots = params.parse_list(P.robots, str)

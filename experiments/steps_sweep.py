@@ -22,10 +22,10 @@ import pandas as pd
 
 from kpwork import datasets as ds
 from kpwork import detector as dt
-from kpwork import keypoint_stage as ks
 from kpwork import keypoint_train as kt
 from kpwork import params
 from kpwork.fileio import resolve
+from kpwork.stages import train_keypoints as tk
 
 STEM = "04_train_keypoints"
 
@@ -44,19 +44,19 @@ def main() -> None:
     P = params.load(STEM, profile=a.profile)
     data = resolve(P.dataset_root) / a.robot
     ds.seal("test")
-    imgs, uv, vis = ks.load_labelled(
+    imgs, uv, vis = ds.load_labelled(
         data,
-        ks.image_dir(data, resolve(P.inpainted_root), a.robot, a.condition, "train"),
+        ds.image_dir(data, resolve(P.inpainted_root), a.robot, a.condition, "train"),
         "train",
         P.max_train_images,
     )
-    val = ks.load_labelled(data, data / "val" / "clean", "val")
-    masks = ks.load_masks(data, "train", P.max_train_images) if P.fill_jitter > 0 else None
-    cfg = kt.detector_config(kt.net_kwargs(P), data, uv.shape, imgs.shape[1:3])  # notebook 04's
+    val = ds.load_labelled(data, data / "val" / "clean", "val")
+    masks = ds.load_masks(data, "train", P.max_train_images) if P.fill_jitter > 0 else None
+    cfg = kt.detector_config(tk.net_kwargs(P), data, uv.shape, imgs.shape[1:3])  # notebook 04's
     rows = []
     for n in a.steps:
         tc = dataclasses.replace(
-            kt.train_config(P),
+            tk.train_config(P),
             coarse_steps=n,
             refine_steps=1,
             wide_steps=0,

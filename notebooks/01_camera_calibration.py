@@ -89,19 +89,15 @@ images_dir = ""
 photo_board = "checkerboard:9x6:0.025"
 
 # %%
-import matplotlib.pyplot as plt
 import numpy as np
 
-from kpwork import calibration as cal
-from kpwork import geometry as geo
 from kpwork import params, report
-from kpwork import photo_calibration as pcal
 from kpwork import photo_fidelity as pfid
-from kpwork.fileio import atomic_dir, resolve
+from kpwork.stages import camera_calibration as st
 
 STEM = "01_camera_calibration"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
-cal.check_stage_params(P)
+st.check_stage_params(P)
 stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
 print(stage.describe())
@@ -114,28 +110,17 @@ print(stage.describe())
 # render of a wider field, supersampled, resampled through the distortion model).
 
 # %%
-true = cal.true_camera(P)
-charuco = cal.CharucoBoard(P.charuco_squares_x, P.charuco_squares_y, P.charuco_square_m, P.charuco_marker_m)
-checker = cal.Checkerboard(P.checker_cols, P.checker_rows, P.checker_square_m)
-distances = (P.view_distance_min_m, P.view_distance_max_m)
-poses = cal.sample_board_poses(charuco, true, P.n_views, rng, distances, P.max_tilt_deg)
-views = cal.render_board_views(charuco, [true], poses, P.supersample, P.image_noise_std, rng)[0]
-det = cal.detect_views(charuco, views)
-mono = cal.calibrate_mono(charuco, det, (true.width, true.height), P.min_views, P.fix_k3, name="cam0")
-print(f"ChArUco: board found in {len(det)} of {len(views)} views; skipped: {det.skipped or 'none'}")
+true = st.true_camera(P)
+charuco, checker = st.boards(P)
+mono = st.calibrate_board(charuco, true, P, rng)
+print(mono.summary("ChArUco"))
 
 # %%
-shown = [v for v in views if v.name in det.names][:8]
-fig = report.image_grid([v.rgb for v in shown], [v.name for v in shown],
-                        [det.uv[det.names.index(v.name)] for v in shown])
-stage.figure(fig, "charuco_views")
+stage.figure(st.views_figure(mono), "charuco_views")
 
 # %%
-poses_cb = cal.sample_board_poses(checker, true, P.n_views, rng, distances, P.max_tilt_deg)
-views_cb = cal.render_board_views(checker, [true], poses_cb, P.supersample, P.image_noise_std, rng)[0]
-det_cb = cal.detect_views(checker, views_cb)
-mono_cb = cal.calibrate_mono(checker, det_cb, (true.width, true.height), P.min_views, P.fix_k3, name="cam0")
-print(f"checkerboard: board found in {len(det_cb)} of {len(views_cb)} views; skipped: {det_cb.skipped or 'none'}")
+mono_cb = st.calibrate_board(checker, true, P, rng)
+print(mono_cb.summary("checkerboard"))
 
 # %% [markdown]
 # ### Photo-like views: the checkerboard detectors a real camera's photos would meet
@@ -151,19 +136,12 @@ print(f"checkerboard: board found in {len(det_cb)} of {len(views_cb)} views; ski
 # the same way (`kpwork.photo_calibration`, also `kpwork calibrate` on the command line).
 
 # %%
-deg = pfid.Degradation(P.photo_blur_sigma_px, P.photo_vignette, P.photo_noise_dn, P.photo_jpeg_quality, gray=True)
-photo_m = pfid.photo_fidelity(true, checker, P.photo_n_views, np.random.default_rng([P.seed, 36]), deg,
-                              default=P.photo_detector, fix_k3=P.fix_k3, distance_m=distances,
-                              max_tilt_deg=P.max_tilt_deg, supersample=P.supersample)
+photo_m = st.photo_study(P, true, checker)
 pfid.fidelity_table(photo_m).round(6)
 
 # %%
-if P.images_dir:
-    how, win = pfid.VARIANTS[P.photo_detector]
-    photo = pcal.calibrate_photos(P.images_dir, P.photo_board, how, fix_k3=P.fix_k3, min_views=P.min_views, subpix_win=win)
-    photo.camera.save(resolve(P.out_dir) / "photo_camera.json")
-    print(f"{P.images_dir}: board in {len(photo.used)} views, none in {photo.skipped or 'none'}; RMS {photo.rms_px:.3f} px")
-    print(photo.camera.K)
+photo = st.calibrate_user_photos(P)
+photo.camera.K if photo else None
 
 # %% [markdown]
 # Recovered against true intrinsics. `lens_max_disp_px` is the largest distance between where
@@ -171,7 +149,7 @@ if P.images_dir:
 # correlated, so this says more than the terms one by one.
 
 # %%
-cal.intrinsics_table({"ChArUco": mono, "checkerboard": mono_cb}, true)
+st.intrinsics_table({"ChArUco": mono.result, "checkerboard": mono_cb.result}, true)
 
 # %% [markdown]
 # ### Intrinsic error against the number of views and against corner noise
@@ -181,11 +159,7 @@ cal.intrinsics_table({"ChArUco": mono, "checkerboard": mono_cb}, true)
 # beyond that minimum).
 
 # %%
-df_views = cal.views_study(charuco, det, true, params.parse_list(P.views_ladder, int), P.study_repeats, rng, P.fix_k3)
-df_noise = cal.noise_study(charuco, det, true, params.parse_list(P.noise_ladder_px), P.study_repeats, rng, P.fix_k3)
-fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-report.line_plot(df_views, "n_views", ["fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err"], "views", "relative error", "against the number of views", logy=True, ax=axes[0])
-report.line_plot(df_noise, "noise_px", ["fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err"], "added corner noise (px)", "relative error", "against corner noise", logy=True, ax=axes[1])
+df_views, df_noise, fig = st.intrinsic_studies(P, mono, true, rng)
 stage.figure(fig, "intrinsics_studies")
 df_views.groupby("n_views").mean(numeric_only=True)
 
@@ -198,23 +172,12 @@ df_views.groupby("n_views").mean(numeric_only=True)
 # uses the *estimated* calibration on points projected by the *true* cameras.
 
 # %%
-cam1_true = cal.stereo_rig(true, P.stereo_baseline_m, P.stereo_toe_in_deg, P.stereo_focal_scale)
-stereo_distances = (P.stereo_distance_min_m, P.stereo_distance_max_m)
-poses_st = cal.sample_board_poses(charuco, [true, cam1_true], P.stereo_n_views, rng, stereo_distances, P.max_tilt_deg)
-views0, views1 = cal.render_board_views(charuco, [true, cam1_true], poses_st, P.supersample, P.image_noise_std, rng)
-det0, det1 = cal.detect_views(charuco, views0), cal.detect_views(charuco, views1)
-mono1 = cal.calibrate_mono(charuco, det1, (true.width, true.height), P.min_views, P.fix_k3, name="cam1")
-stereo = cal.calibrate_stereo(charuco, det0, det1, mono.camera, mono1.camera, P.min_views)
-T_cam1_cam0_true = cam1_true.T_cam_world @ true.T_world_cam
-stereo_err = cal.stereo_errors(stereo.T_cam1_cam0, T_cam1_cam0_true)
-stereo_err
+stereo = st.stereo_section(P, charuco, true, mono.result.camera, rng)
+stereo.errors
 
 # %%
-est0 = mono.camera
-est1 = mono1.camera.copy(T_cam_world=stereo.T_cam1_cam0)
-df_tri = cal.triangulation_study(true, cam1_true, est0, est1, P.triang_n_points, (P.triang_depth_min_m, P.triang_depth_max_m), params.parse_list(P.triang_noise_ladder_px), rng)
-ax = report.line_plot(df_tri, "noise_px", ["mean_mm_cv2", "mean_mm_colmap"], "pixel noise (px)", "mean 3D error (mm)", "cv2.triangulatePoints vs pycolmap.triangulate_point")
-stage.figure(ax.figure, "triangulation")
+df_tri, fig = st.triangulation(P, true, stereo, rng)
+stage.figure(fig, "triangulation")
 df_tri
 
 # %% [markdown]
@@ -226,17 +189,9 @@ df_tri
 # base frame, form one PnP problem solved with the *calibrated* intrinsics.
 
 # %%
-T_base_cam = geo.look_at([P.cam_eye_x_m, P.cam_eye_y_m, P.cam_eye_z_m], [P.cam_target_x_m, P.cam_target_y_m, P.cam_target_z_m])
-cam_base_true = true.copy(T_cam_world=geo.inverse(T_base_cam))
-ext_board = cal.CharucoBoard(P.ext_squares_x, P.ext_squares_y, P.ext_square_m, P.ext_marker_m)
-poses_ext = cal.sample_board_poses(ext_board, cam_base_true, P.ext_n_placements, rng, (P.ext_distance_min_m, P.ext_distance_max_m), P.max_tilt_deg)
-views_ext = cal.render_board_views(ext_board, [cam_base_true], poses_ext, P.supersample, P.image_noise_std, rng)[0]
-T_base_boards = {v.name: T_base_cam @ v.T_cam_board for v in views_ext}
-det_ext = cal.detect_views(ext_board, views_ext)
-T_cam_base, ext_rms_px = cal.camera_to_base(ext_board, det_ext, T_base_boards, mono.camera)
-ext_err = cal.extrinsic_errors(T_cam_base, cam_base_true.T_cam_world)
-print(f"board found in {len(det_ext)} of {len(views_ext)} placements; PnP RMS {ext_rms_px:.3f} px")
-ext_err
+ext = st.extrinsics(P, true, mono.result.camera, rng)
+print(ext.summary())
+ext.errors
 
 # %% [markdown]
 # ## Save the calibrated cameras
@@ -246,11 +201,7 @@ ext_err
 # analysis only), `stereo.json` the calibrated pair.
 
 # %%
-with atomic_dir(resolve(P.out_dir)) as tmp:
-    mono.camera.copy(T_cam_world=T_cam_base).save(tmp / "camera.json")
-    cam_base_true.save(tmp / "camera_true.json")
-    cal.save_stereo(tmp / "stereo.json", est0, est1)
-print("wrote", resolve(P.out_dir))
+print("wrote", st.save_cameras(P.out_dir, mono.result.camera, ext, stereo))
 
 # %% [markdown]
 # ## Metrics
@@ -259,14 +210,6 @@ print("wrote", resolve(P.out_dir))
 # suffix `_checkerboard`. Targets and paper anchors: `src/kpwork/assets/anchors.yaml`.
 
 # %%
-metrics = {
-    **cal.mono_metrics(mono, true),
-    **cal.mono_metrics(mono_cb, true, suffix="_checkerboard"),
-    **stereo_err,
-    **cal.triangulation_metrics(df_tri),
-    **ext_err,
-    "extrinsic_rms_px": ext_rms_px,
-    **{k: v for k, v in photo_m.items() if k.startswith(("photo_fx_rel_err", "photo_detect_rate")) or k == "fx_rel_diff_vs_opencv"},
-}
+metrics = st.stage_metrics(mono.result, mono_cb.result, true, stereo, df_tri, ext, photo_m)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

@@ -60,23 +60,16 @@ n_show = 6
 bench_pairs = 240
 
 # %%
-import numpy as np
 import pandas as pd
 
 from kpwork import datasets as ds
-from kpwork import pairs_report as pr
 from kpwork import params, report
-from kpwork.camera import Camera
-from kpwork.fileio import resolve
-from kpwork.robots import load_spec
+from kpwork.stages import synthetic_pairs as st
 
 STEM = "02_synthetic_pairs"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
 stage = report.Stage(STEM, P)
-cam_true = Camera.load(resolve(P.camera_dir) / "camera_true.json")
-cam_cal = Camera.load(resolve(P.camera_dir) / "camera.json")
-robots = params.parse_list(P.robots, str)
-specs = {r: load_spec(r) for r in robots}
+cam_true, cam_cal, specs = st.setup(P)
 print(stage.describe())
 
 # %% [markdown]
@@ -91,9 +84,7 @@ print(stage.describe())
 # does not average out.
 
 # %%
-pd.DataFrame([{"robot": r, "marker": m.name, "link": m.link, "aruco_id": m.aruco_id,
-               "side_mm": 1e3 * m.side_m, "offset_in_link_mm": np.round(1e3 * m.T_link_marker[:3, 3], 1)}
-              for r, s in specs.items() for m in s.markers])
+st.marker_placements(specs)
 
 # %% [markdown]
 # ## Generate
@@ -108,15 +99,7 @@ pd.DataFrame([{"robot": r, "marker": m.name, "link": m.link, "aruco_id": m.aruco
 # control).
 
 # %%
-gens, mans = {}, {}
-for r in robots:
-    gens[r] = ds.generate(specs[r], ds.config_from_params(P, r), cam_true, cam_cal,
-                          resolve(P.out_root) / r, workers=P.workers, overwrite=P.overwrite)
-    mans[r] = ds.load_manifest(gens[r].path)
-    t = gens[r].timing
-    print(f"{r}: {gens[r].n_pairs} pairs in {gens[r].path}",
-          "(reused; timing of the run that made it)" if gens[r].reused else "",
-          f"{t.get('pairs', 0)} rendered in {t.get('wall_s', 0):.1f} s on {t.get('workers')} workers")
+gens, mans = st.generate_all(P, specs, cam_true, cam_cal)
 df = ds.marker_tables(mans)
 
 # %% [markdown]
@@ -128,12 +111,8 @@ df = ds.marker_tables(mans)
 # clean image of the same configuration.
 
 # %%
-for r in robots:
-    recs = mans[r]["images"]["train"][:P.n_show // 2] + mans[r]["images"]["test"][:P.n_show - P.n_show // 2]
-    imgs, titles = [], []
-    for rec in recs:
-        imgs += pr.annotated_pair(gens[r].path, rec["split"], rec)
-        titles += [f"{r} {rec['split']} {rec['id']}: labels", "mask", "clean"]
+for r in specs:
+    imgs, titles = st.pair_panels(gens[r].path, mans[r], r, P.n_show)
     stage.figure(report.image_grid(imgs, titles, cols=3, width_in=13), f"pairs_{r}")
 
 # %% [markdown]
@@ -148,8 +127,8 @@ for r in robots:
 # mean is the wrong centre under perspective.
 
 # %%
-stage.figure(pr.label_error_figure(df), "label_error")
-pr.summary_table(df)
+stage.figure(st.label_error_figure(df), "label_error")
+st.summary_table(df)
 
 # %% [markdown]
 # ## Which markers are found
@@ -159,7 +138,7 @@ pr.summary_table(df)
 # `max_normal_deg` of the camera axis; `marker_detect_rate_all` counts every marker.
 
 # %%
-stage.figure(pr.detection_figure(df, P.min_side_px, P.max_normal_deg), "detection")
+stage.figure(st.detection_figure(df, P.min_side_px, P.max_normal_deg), "detection")
 df.groupby("robot")[["eligible", "detected"]].mean().round(4)
 
 # %% [markdown]
@@ -169,7 +148,7 @@ df.groupby("robot")[["eligible", "detected"]].mean().round(4)
 # configurations, and the continuous trajectory.
 
 # %%
-stage.figure(pr.coverage_figure(mans, cam_true.width, cam_true.height), "coverage")
+stage.figure(st.coverage_figure(mans, cam_true.width, cam_true.height), "coverage")
 
 # %% [markdown]
 # ## Speed
@@ -181,8 +160,7 @@ stage.figure(pr.coverage_figure(mans, cam_true.width, cam_true.height), "coverag
 # time alone (summed over pairs, divided by the number of workers).
 
 # %%
-timings = {r: ds.benchmark(specs[r], ds.config_from_params(P, r), cam_true, cam_cal, P.bench_pairs, P.workers)
-           for r in robots}
+timings = st.benchmarks(P, specs, cam_true, cam_cal)
 pd.DataFrame(timings).T
 
 # %% [markdown]
@@ -191,8 +169,7 @@ pd.DataFrame(timings).T
 # Every file's checksum is in the manifest; `verify` re-reads them all.
 
 # %%
-bad = {r: ds.verify(gens[r].path) for r in robots}
-assert not any(bad.values()), f"files differ from their manifest: {bad}"
-metrics = ds.generation_metrics(timings, mans)
+st.check_integrity(gens)
+metrics = st.generation_metrics(timings, mans)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

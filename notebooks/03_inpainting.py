@@ -61,11 +61,9 @@ import pandas as pd
 import torch
 
 from kpwork import datasets as ds
-from kpwork import inpaint as ip
-from kpwork import inpaint_stage as st
 from kpwork import params, report
-from kpwork import torchkit as knn
 from kpwork.fileio import resolve
+from kpwork.stages import inpainting as st
 
 STEM = "03_inpainting"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
@@ -102,24 +100,10 @@ print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available()
 # starts (`exemplar_s`).
 
 # %%
-import time
-
 ds.seal("test")  # the training and its choices read the training and validation splits only
-net_cfg = ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px, scale=P.net_scale, exemplar=P.exemplar)
-size = P.crop_px + 16
-t0 = time.perf_counter()
-banks = {r: st.exemplar_bank(src[r]) for r in robots} if P.exemplar else {}  # the whole split, as the fills read
-tp = [st.training_patches(src[r], "train", size, rng, P.random_patches_per_image, P.max_train_images, with_masks=True,
-                          map_scale=P.net_scale, bank=banks.get(r)) for r in robots]
-patches, patch_masks = np.concatenate([t[0] for t in tp]), np.concatenate([t[1] for t in tp])
-patch_maps = np.concatenate([t[2] for t in tp]) if P.exemplar else None
-exemplar_s = time.perf_counter() - t0 if P.exemplar else 0.0
-print({r: f"{len(b)} training markers" for r, b in banks.items()}, f"patches and maps in {exemplar_s:.0f} s")
-del tp, banks
-val_patches = np.concatenate([st.training_patches(src[r], "val", size, rng, 0, 64) for r in robots])
-show_masks = [ip.random_mask(rng, size) for _ in range(8)]
-shown = [np.where(m[..., None], 255, p).astype(np.uint8) for p, m in zip(patches[rng.integers(0, len(patches), 8)], show_masks, strict=True)]
-print(f"{len(patches)} training patches, {len(val_patches)} validation patches of {size}x{size}")
+net_cfg = st.net_config(P)
+data = st.training_data(P, src, rng)  # the exemplar banks hold the whole split, as the fills read
+shown = st.mask_examples(data, st.patch_size(P), rng)
 stage.figure(report.image_grid(shown, cols=8, width_in=14), "training_masks")
 
 # %% [markdown]
@@ -134,25 +118,9 @@ stage.figure(report.image_grid(shown, cols=8, width_in=14), "training_masks")
 # validation patches.
 
 # %%
-tcfg = ip.TrainConfig(steps=P.train_steps, batch=P.batch, lr=P.lr, grad_weight=P.grad_weight,
-                     seed=P.seed, threads=P.train_threads, val_every=max(1, P.train_steps // 12),
-                     real_mask_frac=P.real_mask_frac)
-model_path = resolve(P.model_path)
-if P.reuse_model:  # re-measure a trained model: the checkpoint must match these params
-    model = ip.load_trained(model_path, net_cfg, tcfg, len(patches))
-    history = model.meta.get("history", [])
-    print(f"reusing {model_path} (trained with these params; not retrained; rate: {knn.trained_schedule(model.meta)})")
-else:
-    model, history = ip.train(patches, val_patches, net_cfg, tcfg, checkpoint=model_path, patch_masks=patch_masks,
-                              patch_maps=patch_maps, time_limit_s=P.time_limit_s)
-hist = pd.DataFrame(history) if history else pd.DataFrame({"step": [], "l1_mask": []})
-print(f"{model.meta['steps_done']} of {model.meta['steps_planned']} steps in {model.timing.get('train_s', float('nan')):.0f} s; checkpoint {model_path}")
-ax = report.line_plot(hist.assign(step=hist.step // 50 * 50), "step", ["l1_mask"], "step", "L1 in mask (grey levels)", "training loss (batch) and validation")
-val = (hist.dropna(subset=["val_l1_mask"]) if "val_l1_mask" in hist  # none in a reused
-       else pd.DataFrame({"step": [], "val_l1_mask": []}))  # checkpoint older than its history
-ax.plot(val.step, val.val_l1_mask, "ks-", label="validation")
-ax.legend(fontsize=8)
-stage.figure(ax.figure, "training")
+model, history = st.train_or_reuse(P, net_cfg, data)  # reuse_model: the checkpoint must match these params
+fig, val = st.training_figure(history)
+stage.figure(fig, "training")
 
 # %% [markdown]
 # Validation L1 against steps, what `train_steps` was chosen from (along one run the rate is
@@ -170,11 +138,7 @@ val.assign(steps=val.step + 1).set_index("steps")[["val_l1_mask"]].round(3).T
 
 # %%
 ds.unseal("test")  # every split is inpainted; the test split is scored once, below
-out = {r: {m: resolve(P.out_root) / r / m for m in methods} for r in robots}
-for r in robots:
-    for m in methods:
-        st.inpaint_dataset(src[r], out[r][m], m, model_path if m == "learned" else None,
-                           P.telea_radius_px, P.workers, P.overwrite)
+out = st.inpaint_all(P, src, methods, resolve(P.model_path))
 print({r: [str(p) for p in out[r].values()] for r in robots})
 
 # %% [markdown]
@@ -205,12 +169,11 @@ scores.groupby(["robot", "method"])[["psnr_mask_db", "ssim_mask", "l1_mask", "ps
 # %%
 learned_out = {r: {m: d for m, d in out[r].items() if m == "learned"} for r in robots}  # a smooth fill matches no displacement best
 offsets = {r: st.fill_offsets(src[r], learned_out[r], P.eval_split) for r in robots}
-pd.DataFrame([{"robot": r, "method": m, "dx_px": d[0], "dy_px": d[1]} for r, o in offsets.items() for m, d in o.items()]).round(3)
+st.offsets_table(offsets).round(3)
 
 # %%
 for r in robots:
-    ids = [rec["id"] for rec in st.load_manifest(src[r])["images"][P.eval_split][:P.n_show]]
-    imgs, titles = st.comparison_crops(src[r], out[r], P.eval_split, ids)
+    imgs, titles = st.comparison_panels(src[r], out[r], P.eval_split, P.n_show)
     stage.figure(report.image_grid(imgs, titles, cols=len(methods) + 4, width_in=14), f"comparison_{r}")
 
 # %% [markdown]
@@ -231,13 +194,6 @@ pd.Series(ips, name="images_per_s").round(1)
 # ## Metrics
 
 # %%
-metrics = st.summarize(scores)
-metrics.update({f"inpaint_images_per_s_{m}": v for m, v in ips.items()})
-for r, o in offsets.items():
-    for m, (dx, dy) in o.items():
-        metrics.update({f"fill_offset_x_px_{m}_{r}": dx, f"fill_offset_y_px_{m}_{r}": dy})
-metrics.update(train_s=model.timing.get("train_s", float("nan")), steps_planned=model.meta["steps_planned"],
-               steps_done=model.meta["steps_done"], exemplar_s=exemplar_s,
-               n_train_patches=len(patches), n_scored_images=len(scores) // len(methods))
+metrics = st.stage_metrics(scores, ips, offsets, model, data.exemplar_s, len(data.patches), len(methods))
 doc = stage.finish(metrics)
 report.comparison_table(doc)

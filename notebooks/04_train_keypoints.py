@@ -99,28 +99,22 @@ infer_frames = 200
 n_show = 8
 
 # %%
-import time
-
 import numpy as np
 import pandas as pd
 import torch
 
 from kpwork import datasets as ds
 from kpwork import detector as dt
-from kpwork import keypoint_stage as ks
-from kpwork import keypoint_train as kt
-from kpwork import metrics as km
 from kpwork import params, report
 from kpwork.fileio import resolve
+from kpwork.stages import train_keypoints as st
 
 STEM = "04_train_keypoints"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
 stage = report.Stage(STEM, P)
-conditions = {"panda": params.parse_list(P.conditions, str),
-              "excavator": params.parse_list(P.excavator_conditions, str)}
+conditions = st.conditions(P)
 sigmas = params.parse_list(P.oks_sigmas, float)
 data = {r: resolve(P.dataset_root) / r for r in conditions}
-model_dir = resolve(P.model_dir)
 print(stage.describe())
 print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available() else "cpu", "threads:", torch.get_num_threads())
 
@@ -149,21 +143,11 @@ print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available()
 # many run beside it.
 
 # %%
-tcfg = kt.train_config(P)
 ds.seal("test")  # training and every choice read the training and validation splits only
-verdict = params.parse_list(P.verdict_conditions, str)
-cfg_kw = kt.net_kwargs(P)
-jobs = [kt.Job(robot, cond, str(data[robot]), str(ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train")),
-               str(model_dir / f"detector_{robot}_{cond}.pt"), cfg_kw, ks.condition_train_config(tcfg, cond in verdict, P.verdict_step_frac),
-               P.max_train_images, P.max_val_images, fill_masks=P.fill_jitter > 0, reuse=P.reuse_models, time_limit_s=P.time_limit_s)
-        for robot, conds in conditions.items() for cond in conds]
+jobs = st.jobs(P, conditions, data)
 print(f"{len(jobs)} trainings, {P.train_workers} at a time, {P.train_threads} torch thread(s) each")
-t_train = time.perf_counter()
-results = kt.run_jobs(jobs, P.train_workers)
-train_wall_s = time.perf_counter() - t_train
-models = {(r["robot"], r["condition"]): dt.Detector.load(r["checkpoint"], robot=r["robot"]) for r in results}
-histories = {(r["robot"], r["condition"]): r["history"] for r in results}
-stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")
+models, histories, train_wall_s = st.train_all(jobs, P.train_workers)
+stage.figure(st.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}), "training")
 
 # %% [markdown]
 # ### Validation error against steps
@@ -174,7 +158,7 @@ stage.figure(ks.loss_figure({f"{r}/{c}": h for (r, c), h in histories.items()}),
 # bound on what a training of that many steps reaches.
 
 # %%
-ks.steps_table(histories)
+st.steps_table(histories)
 
 # %% [markdown]
 # ## The ablation: every condition on the same markerless test images
@@ -188,15 +172,9 @@ ks.steps_table(histories)
 ds.unseal("test")  # the final evaluation: the one reading of the test split
 evaluated = {key: dt.apply_passes(det, P.passes) for key, det in models.items()}
 print(f"passes: {P.passes}")
-rows, preds = [], {}
-truth = {r: ks.load_truth(data[r], "test") for r in conditions}
-for (robot, cond), det in evaluated.items():
-    imgs, uv, vis, wh, ids, recs = truth[robot]
-    pred = det.predict_all(imgs)
-    preds[robot, cond] = pred
-    rows.append({"robot": robot, "condition": cond, **ks.evaluate(pred, uv, vis, wh, ks.truth_coco(data[robot], "test", recs), ids, sigmas)})
-table = pd.DataFrame(rows).set_index(["robot", "condition"])
-table[["err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "pck02", "pdj005", "oks_ap", "oks_ap50", "oks_ap75"]].round(4)
+truth = {r: ds.load_truth(data[r], "test") for r in conditions}
+table, preds = st.evaluate_all(evaluated, truth, data, sigmas)
+table[st.TABLE_COLUMNS].round(4)
 
 # %% [markdown]
 # ### Does the detector read the robot, or the marks on its training images?
@@ -206,11 +184,7 @@ table[["err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "pck
 # robot does not show.
 
 # %%
-gap_rows = []
-for (robot, cond), det in evaluated.items():
-    e_own, e_cln = ks.own_vs_clean_error(det, data[robot], ks.image_dir(data[robot], resolve(P.inpainted_root), robot, cond, "train"))
-    gap_rows.append({"robot": robot, "condition": cond, "train_err_own_images_px": e_own, "train_err_clean_renders_px": e_cln})
-gaps = pd.DataFrame(gap_rows).set_index(["robot", "condition"])
+gaps = st.training_gaps(evaluated, data, P.inpainted_root)
 gaps.round(3)
 
 # %% [markdown]
@@ -219,10 +193,8 @@ gaps.round(3)
 # each keypoint's bias, averaged).
 
 # %%
-names = ks.load_manifest(data["panda"])["keypoint_names"]
-pd.concat({c: km.keypoint_table(km.pixel_errors(preds["panda", c], truth["panda"][1], truth["panda"][2]), names,
-                                km.keypoint_bias(preds["panda", c], truth["panda"][1], truth["panda"][2]))
-           for c in conditions["panda"]}, names=["condition"]).round(3)
+names = ds.load_manifest(data["panda"])["keypoint_names"]
+st.keypoint_tables(preds, truth["panda"], names, "panda", conditions["panda"]).round(3)
 
 # %% [markdown]
 # ## Seed 000's 20 configurations (its Fig. 5)
@@ -231,22 +203,17 @@ pd.concat({c: km.keypoint_table(km.pixel_errors(preds["panda", c], truth["panda"
 # circles are the true keypoints, red dots the `learned` detector's predictions.
 
 # %%
-best = "learned" if ("panda", "learned") in models else conditions["panda"][-1]
-e_imgs, e_uv, e_vis, e_wh, e_ids, e_recs = ks.load_truth(data["panda"], "eval")
-e_pred = evaluated["panda", best].predict_batch(e_imgs)
-e_err = km.error_summary(km.pixel_errors(e_pred, e_uv, e_vis))
-shown = [ks.draw_predictions(e_imgs[i], e_pred[i], e_uv[i], e_vis[i]) for i in range(min(P.n_show, len(e_imgs)))]
-stage.figure(report.image_grid(shown, [f"eval {i}" for i in e_ids[:len(shown)]], cols=4), "eval20")
+best = st.best_condition(models, conditions["panda"])
+shown, titles, e_err = st.eval_panels(evaluated["panda", best], data["panda"], P.n_show)
+stage.figure(report.image_grid(shown, titles, cols=4), "eval20")
 pd.Series(e_err).round(3)
 
 # %% [markdown]
 # ## Detection along a continuous motion (its Fig. 6)
 
 # %%
-t_imgs, t_uv, t_vis, *_ = ks.load_truth(data["panda"], "trajectory")
-t_pred = evaluated["panda", best].predict_batch(t_imgs)
-stage.figure(ks.track_figure(t_pred, t_uv, names), "trajectory")
-t_err = km.error_summary(km.pixel_errors(t_pred, t_uv, t_vis))
+fig, t_err = st.trajectory(evaluated["panda", best], data["panda"], names)
+stage.figure(fig, "trajectory")
 pd.Series(t_err).round(3)
 
 # %% [markdown]
@@ -255,13 +222,7 @@ pd.Series(t_err).round(3)
 # The test images where each condition's worst keypoint error is largest.
 
 # %%
-fails, titles = [], []
-for cond in conditions["panda"]:
-    err = km.pixel_errors(preds["panda", cond], truth["panda"][1], truth["panda"][2])
-    worst = np.argsort(-np.nan_to_num(np.nanmax(err, axis=1), nan=-1))[:2]
-    for i in worst:
-        fails.append(ks.draw_predictions(truth["panda"][0][i], preds["panda", cond][i], truth["panda"][1][i], truth["panda"][2][i]))
-        titles.append(f"{cond}: image {truth['panda'][4][i]}, worst {np.nanmax(err[i]):.1f} px")
+fails, titles = st.failure_panels(preds, truth["panda"], conditions["panda"])
 stage.figure(report.image_grid(fails, titles, cols=4), "failures")
 
 # %% [markdown]
@@ -273,9 +234,7 @@ stage.figure(report.image_grid(fails, titles, cols=4), "failures")
 # %%
 det = evaluated["panda", best]
 torch.set_num_threads(max(1, torch.get_num_threads()))
-imgs = truth["panda"][0]
-times = det.frame_ms(imgs, P.infer_frames)
-infer_ms = float(np.median(times[1:] if len(times) > 1 else times))
+infer_ms, times = st.infer_ms(det, truth["panda"][0], P.infer_frames)
 print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} ms")
 
 # %% [markdown]
@@ -289,46 +248,14 @@ print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} m
 # frames.
 
 # %%
-abl_rows = []
-with ds.sealed("test"):  # a choice (the passes param): on the validation split
-    val_truth = ks.load_truth(data["panda"], "val")
-    for cond in ("learned", "clean"):
-        det_c = models.get(("panda", cond))
-        if det_c is None or not det_c.cfg.hole:
-            continue
-        for r in ks.pass_ablation(det_c, *val_truth[:3], ks.pass_schedules(det_c)):
-            abl_rows.append({"condition": cond, **r})
+abl_rows = st.passes_study(models, data["panda"])  # a choice (the passes param): validation only
 ablation = pd.DataFrame(abl_rows)
-ablation.set_index(["condition", "schedule"])[["wide_rho_px", "refine_rho_px", "err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "ms_per_frame"]].round(3) if len(ablation) else ablation
+ablation.set_index(["condition", "schedule"])[st.ABLATION_COLUMNS].round(3) if len(ablation) else ablation
 
 # %% [markdown]
 # ## Metrics
 
 # %%
-metrics = {}
-for (robot, cond), r in table.iterrows():
-    suffix = cond if robot == "panda" else f"{cond}_{robot}"
-    metrics.update({f"{k}_{suffix}": float(v) for k, v in r.items()})
-for (robot, cond), det in models.items():
-    suffix = cond if robot == "panda" else f"{cond}_{robot}"
-    metrics[f"train_s_{suffix}"] = det.timing.get("train_s", float("nan"))
-    metrics[f"steps_planned_{suffix}"] = det.meta["steps_planned"]
-    metrics[f"steps_done_{suffix}"] = det.meta["steps_done"]
-for (robot, cond), r in gaps.iterrows():
-    suffix = cond if robot == "panda" else f"{cond}_{robot}"
-    metrics[f"train_err_own_px_{suffix}"] = float(r.train_err_own_images_px)
-    metrics[f"train_err_clean_px_{suffix}"] = float(r.train_err_clean_renders_px)
-metrics["train_s_per_condition"] = float(max(d.timing.get("train_s", float("nan")) for d in models.values()))
-metrics["train_wall_s"] = train_wall_s  # every training, train_workers at a time
-metrics["infer_ms_per_frame"] = infer_ms
-for r in abl_rows:
-    key = r["schedule"].replace(" + ", "_").replace(" ", "_")
-    metrics[f"passes_val_err_mean_px_{r['condition']}_{key}"] = r["err_mean_px"]
-    metrics[f"passes_val_err_median_px_{r['condition']}_{key}"] = r["err_median_px"]
-    metrics[f"passes_ms_{r['condition']}_{key}"] = r["ms_per_frame"]
-metrics.update({f"eval20_{k}": v for k, v in e_err.items()})
-metrics.update({f"trajectory_{k}": v for k, v in t_err.items()})
-if "err_mean_px_clean" in metrics and "err_mean_px_learned" in metrics:
-    metrics["learned_over_clean_err_ratio"] = metrics["err_mean_px_learned"] / metrics["err_mean_px_clean"]
+metrics = st.stage_metrics(table, models, gaps, train_wall_s, infer_ms, abl_rows, e_err, t_err)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

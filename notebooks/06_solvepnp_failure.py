@@ -79,14 +79,13 @@ fig2_heading_max_deg = 10.0
 fig2_min_rate = 0.5
 
 # %%
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
 from kpwork import docking as dk
 from kpwork import params, report
-from kpwork import pnp_study as study
 from kpwork.params import parse_list
+from kpwork.stages import solvepnp_failure as study
 
 STEM = "06_solvepnp_failure"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
@@ -113,8 +112,7 @@ shots_coplanar = dk.render_shots(S.coplanar, S.camera, S.T_base_cam, S.locations
 first = [s for s in shots if s.rgb is not None]
 fig = report.image_grid([s.rgb for s in first], [s.location for s in first], [s.boxes.reshape(-1, 2) for s in first], cols=3)
 stage.figure(fig, "views")
-box_check = pd.DataFrame([dict(location=s.location, max_box_diff_px=np.abs(dk.projected_boxes(S.camera, s.T_cam_board, S.raised) - s.boxes).max()) for s in shots])
-box_check.groupby("location", sort=False).max()
+study.box_check(S, shots)
 
 # %% [markdown]
 # ## 2. Seed 004's Fig. 2 in simulation
@@ -152,19 +150,12 @@ study.table({"seed 004 pipeline": fig2}, ["method", "location"])
 
 # %%
 exact = dk.views_from_shots(shots, "true_box_corners", S.camera, S.raised)
-methods = ["iterative", "epnp", "p3p", "sqpnp", "colmap"]
-read_tvec = dk.estimate_views(exact, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng, reading="tvec")
-read_cam = dk.estimate_views(exact, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng, reading="camera")
-t_read = study.table({"tvec as position": read_tvec, "-R^T t": read_cam})
+read_tvec, t_read = study.exact_readings(S, exact, rng)
 t_read
 
 # %%
-by_loc = study.table({"tvec as position": read_tvec[read_tvec.method == "epnp"]}, ["location"])
-a, b = t_read.groupby("case").lateral_rmse_cm.median()[["tvec as position", "-R^T t"]]
-print(f"Verdict: reading tvec as the robot's position gives {a:.1f} cm lateral RMSE from perfect points "
-      f"(per location {by_loc.lateral_mae_cm.min():.0f}-{by_loc.lateral_mae_cm.max():.0f} cm, "
-      f"bias {by_loc.lateral_bias_cm.mean():+.0f} cm); -R^T t gives {b:.2g} cm. "
-      "This alone reproduces the systematic 10-50 cm lateral error.")
+text, by_loc = study.reading_verdict(read_tvec, t_read)
+print(text)
 by_loc
 
 # %% [markdown]
@@ -177,18 +168,12 @@ by_loc
 
 # %%
 corner_views = dk.views_from_shots(shots, "corners", S.camera, S.raised)
-methods = ["epnp", "sqpnp", "colmap", "recommended"]
-t_box = study.table({
-    "true 6 corners": dk.estimate_views(exact, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng),
-    "box corners (masks)": dk.estimate_views(box_views, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng),
-    "true 12 corners": dk.estimate_views(corner_views, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng)})
+t_box = study.corner_tables(S, exact, box_views, corner_views, rng)
 t_box
 
 # %%
-box_by_loc = study.table({"box corners, epnp": dk.estimate_views(box_views, ["epnp"], S.camera, S.raised, S.T_base_cam, 0.0, 1, rng)}, ["location"])
-print(f"Verdict: box corners alone bias the lateral estimate by {box_by_loc.lateral_bias_cm.abs().min():.1f}-"
-      f"{box_by_loc.lateral_bias_cm.abs().max():.1f} cm per location (RMSE {t_box[t_box.case == 'box corners (masks)'].lateral_rmse_cm.median():.1f} cm): "
-      "real, but an order of magnitude below seed 004's error.")
+text, box_by_loc = study.box_verdict(S, box_views, t_box, rng)
+print(text)
 box_by_loc
 
 # %% [markdown]
@@ -202,19 +187,15 @@ box_by_loc
 # best case: tracking from the previous frame).
 
 # %%
-t_raise = study.coplanarity_study(S, parse_list(P.raise_ladder_m), ["box", "corners"], ["iterative", "iterative_guess", "epnp", "sqpnp", "recommended"], P.detector_noise_px, P.study_draws, rng)
+t_raise = study.raise_study(S, P, rng)
 t_raise.pivot_table(index=["raise_cm", "points", "iterative_init"], columns="method", values="flip_rate", sort=False)
 
 # %%
 t_raise.pivot_table(index=["raise_cm", "points"], columns="method", values="lateral_rmse_cm", sort=False)
 
 # %%
-it = t_raise[t_raise.method == "iterative"]
-flat, dlt = it[it.iterative_init == "homography"].flip_rate.max(), it[it.iterative_init == "dlt"].flip_rate
-others = t_raise[t_raise.method.isin(["epnp", "sqpnp", "recommended", "iterative_guess"])].flip_rate.max()
-print(f"Verdict: with coplanar points (homography start) ITERATIVE flips at most {flat:.0%}; once a logo is raised "
-      f"(DLT start) it flips {dlt.min():.0%}-{dlt.max():.0%} of poses. EPnP, SQPnP, the recommended estimator "
-      f"and ITERATIVE started at a good guess flip at most {others:.0%}. The raise caused the sign flips.")
+raised = study.raise_verdict(t_raise)
+print(raised.text)
 
 # %% [markdown]
 # ### 3d. Solutions behind the camera and the planar two-fold ambiguity
@@ -233,12 +214,7 @@ t_ippe = study.ippe_branch_study(S, "corners", parse_list(P.noise_ladder_px), P.
 t_ippe.pivot_table(index="noise_px", columns="location", values="wrong_branch_rate", sort=False)[list(dk.LOCATIONS)]
 
 # %%
-twins = study.twin_table(S, ["corners"])
-worst_ippe = t_ippe.loc[t_ippe.wrong_branch_rate.idxmax()]
-print(f"Verdict: the point-reflected twin of a coplanar pose reprojects with {twins.iloc[0, 2:].max():.1e} px error (as the truth), "
-      f"a raised logo's twin with {twins.iloc[1, 2:].min():.2g}-{twins.iloc[1, 2:].max():.2g} px, comparable with detector noise: "
-      f"ITERATIVE's flips are such twins behind the camera, which a cheirality check rejects. The planar two-fold ambiguity "
-      f"picks the wrong branch in up to {worst_ippe.wrong_branch_rate:.0%} of coplanar solves ({worst_ippe.location}, {worst_ippe.noise_px:g} px).")
+print(study.ippe_verdict(S, t_ippe))
 
 # %% [markdown]
 # ### 3e. Pixel noise, target size and distance, against the Cramér–Rao bound
@@ -247,26 +223,13 @@ print(f"Verdict: the point-reflected twin of a coplanar pose reprojects with {tw
 # for i.i.d. Gaussian pixel noise. Frontal poses, all twelve corners, the recommended estimator.
 
 # %%
-t_cond = study.conditioning_study(S, parse_list(P.distance_ladder_m), parse_list(P.noise_ladder_px), parse_list(P.scale_ladder), "corners", "recommended", P.study_draws, rng)
-fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-for sc, g in t_cond[t_cond.noise_px == t_cond.noise_px.max()].groupby("scale"):
-    axes[0].plot(g.distance_m, g.lateral_rmse_cm, "o-", label=f"RMSE, target x{sc:g}")
-    axes[0].plot(g.distance_m, g.lateral_crlb_cm, "k--", lw=0.8)
-axes[0].set(xlabel="distance (m)", ylabel="lateral error (cm)", yscale="log", title=f"{t_cond.noise_px.max():g} px noise; dashed: Cramér–Rao")
-axes[0].legend(fontsize=8)
-report.line_plot(t_cond, "noise_px", ["lateral_rmse_over_crlb"], "pixel noise (px)", "lateral RMSE / bound", "efficiency of the recommended estimator", ax=axes[1])
-stage.figure(fig, "conditioning")
+t_cond = study.conditioning(S, P, rng)
+stage.figure(study.conditioning_figure(t_cond), "conditioning")
 t_cond
 
 # %%
-t1 = t_cond[(t_cond.scale == 1.0)]
-worst = t1.loc[t1.lateral_rmse_cm.idxmax()]
-near = t1[t1.distance_m == t1.distance_m.min()]
-halved = t_cond[(t_cond.scale == t_cond.scale.min()) & (t_cond.distance_m == worst.distance_m) & (t_cond.noise_px == worst.noise_px)]
-print(f"Verdict: at seed 004's target size the lateral bound grows from {near.lateral_crlb_cm.min():.2g} cm ({near.distance_m.iloc[0]:g} m, "
-      f"{near.noise_px.min():g} px) to {worst.lateral_crlb_cm:.2g} cm ({worst.distance_m:g} m, {worst.noise_px:g} px): the yaw "
-      f"uncertainty of a small target times the range. A target x{t_cond.scale.min():g} there: {halved.lateral_crlb_cm.iloc[0]:.2g} cm. "
-      "Zero-mean noise scatters the estimates; it shifts a whole cluster only where the detector's error repeats from image to image.")
+text, worst = study.conditioning_verdict(t_cond)
+print(text)
 
 # %% [markdown]
 # ### 3f. Intrinsics, distortion, autofocus and point ordering
@@ -277,21 +240,12 @@ print(f"Verdict: at seed 004's target size the lateral bound grows from {near.la
 # by confidence, not by logo; the two upper logos exchanged).
 
 # %%
-cams = study.solver_cameras(S, P)
-methods = ["epnp", "recommended"]
-t_intr = study.table({name: dk.estimate_views(box_views, methods, cam, S.raised, S.T_base_cam, 0.0, 1, rng) for name, cam in cams.items()})
+t_intr = study.intrinsics_table(S, P, box_views, rng)
 t_intr
 
 # %%
-t_order = study.table({f"boxes: {p}": dk.estimate_views(box_views, methods, S.camera, S.raised, S.T_base_cam, 0.0, 1, rng, permute=p) for p in ["none", "confidence", "swap_upper"]})
-ref = t_intr[t_intr.case == "true intrinsics"].lateral_rmse_cm.max()
-worst_cam = t_intr.loc[t_intr.lateral_rmse_cm.idxmax()]
-bad_order = t_order[t_order.case != "boxes: none"]
-print(f"Verdict: with the true intrinsics the box corners give {ref:.1f} cm lateral RMSE; the intrinsics errors give at most "
-      f"{worst_cam.lateral_rmse_cm:.1f} cm ({worst_cam.case}, {worst_cam.method}). A wrong logo order gives "
-      f"{bad_order.lateral_rmse_cm.min():.0f}-{bad_order.lateral_rmse_cm.max():.0f} cm, with range errors of "
-      f"{bad_order.range_rmse_cm.min():.0f}-{bad_order.range_rmse_cm.max():.0f} cm and yaw errors of {bad_order.yaw_rmse_deg.min():.0f}-"
-      f"{bad_order.yaw_rmse_deg.max():.0f} deg: it would have spoiled z as well, which seed 004 found right.")
+t_order = study.order_table(S, box_views, rng)
+print(study.intrinsics_verdict(t_intr, t_order))
 t_order
 
 # %% [markdown]
@@ -301,12 +255,7 @@ t_order
 # cells computed):
 
 # %%
-verdict = pd.DataFrame([
-    dict(symptom="lateral x off by 10-50 cm, all estimates on one side", cause="tvec read as the robot position", measured_cm=t_read[t_read.case == "tvec as position"].lateral_rmse_cm.median(), remaining_when_fixed_cm=t_read[t_read.case == "-R^T t"].lateral_rmse_cm.median()),
-    dict(symptom="lateral bias of a few cm", cause="box corners are not projected 3D corners", measured_cm=t_box[t_box.case == "box corners (masks)"].lateral_rmse_cm.median(), remaining_when_fixed_cm=t_box[t_box.case == "true 12 corners"].lateral_rmse_cm.median()),
-    dict(symptom="ITERATIVE flips all three signs", cause="raised logo -> DLT start -> twin behind the camera", measured_cm=np.nan, remaining_when_fixed_cm=np.nan, flip_rate=dlt.max(), flip_rate_when_fixed=others),
-    dict(symptom="scatter growing with distance", cause="pixel noise on a small target", measured_cm=worst.lateral_rmse_cm, remaining_when_fixed_cm=worst.lateral_crlb_cm),
-])
+verdict = study.verdict_table(t_read, t_box, raised, worst)
 verdict
 
 # %% [markdown]
@@ -316,20 +265,8 @@ verdict
 # `detector_noise_px`: its lateral RMSE and flip rate.
 
 # %%
-corner_views_c = dk.views_from_shots(shots_coplanar, "corners", S.camera, S.coplanar)
-box_views_c = dk.views_from_shots(shots_coplanar, "box", S.camera, S.coplanar)
-n = P.draws_per_image
-remedies = study.table({
-    "seed 004: EPnP, boxes, tvec": dk.estimate_views(box_views, ["epnp"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng, reading="tvec"),
-    "seed 004: ITERATIVE, boxes, tvec": dk.estimate_views(box_views, ["iterative"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng, reading="tvec"),
-    "+ read -R^T t (ITERATIVE)": dk.estimate_views(box_views, ["iterative"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
-    "+ read -R^T t (EPnP)": dk.estimate_views(box_views, ["epnp"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
-    "+ recommended estimator (boxes)": dk.estimate_views(box_views, ["recommended"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
-    "+ coplanar board, ITERATIVE (boxes)": dk.estimate_views(box_views_c, ["iterative"], S.camera, S.coplanar, S.T_base_cam, P.detector_noise_px, n, rng),
-    "+ 12 true corners (keypoints), recommended": dk.estimate_views(corner_views, ["recommended"], S.camera, S.raised, S.T_base_cam, P.detector_noise_px, n, rng),
-    "+ 12 corners, coplanar board, recommended": dk.estimate_views(corner_views_c, ["recommended"], S.camera, S.coplanar, S.T_base_cam, P.detector_noise_px, n, rng),
-}, ["method"])
-remedies[["case", "method", "lateral_rmse_cm", "lateral_bias_cm", "range_rmse_cm", "yaw_rmse_deg", "flip_rate", "fail_rate"]]
+remedies = study.remedies(S, P, shots_coplanar, box_views, corner_views, rng)
+remedies[study.REMEDY_COLUMNS]
 
 # %% [markdown]
 # ## 6. The recommended estimator
@@ -343,17 +280,14 @@ remedies[["case", "method", "lateral_rmse_cm", "lateral_bias_cm", "range_rmse_cm
 # six locations, and its lateral RMSE at 0.5 m and 1.5 m.
 
 # %%
-noise = (P.mc_noise_min_px, P.mc_noise_max_px)
-mc = pd.concat([study.flip_monte_carlo(S, P.rec_target, kind, ["iterative", "recommended"], P.mc_trials, noise, (P.mc_range_min_m, P.mc_range_max_m), P.mc_lateral_frac, P.mc_yaw_jitter_deg, rng) for kind in ["box", "corners"]])
+mc = study.monte_carlo(S, P, rng)
 study.table({"Monte Carlo": mc}, ["points", "method"])
 
 # %%
-eff = study.efficiency_at_locations(S, P.rec_target, P.rec_points, ["recommended", "sqpnp", "epnp", "iterative", "colmap"], 1.0, P.crlb_trials, rng)
+eff, at_range = study.efficiency(S, P, rng)
 eff.pivot_table(index="location", columns="method", values="lateral_rmse_over_crlb", sort=False)
 
 # %%
-frontal = [(f"{d:g} m", dk.T_world_base(0.0, d, 0.0)) for d in (0.5, 1.5)]
-at_range = study.efficiency_at_locations(S, P.rec_target, P.rec_points, ["recommended"], 1.0, P.crlb_trials, rng, poses=frontal)
 at_range
 
 # %% [markdown]
@@ -361,7 +295,7 @@ at_range
 #
 # Sections 2–4 explain the sign flips and the size of the lateral error, but §4 and Fig. 2
 # describe more than that. Each item below is a test on a set of simulated estimates
-# (`kpwork.pnp_study.fig2_item_stats`; the clusters are the per-location medians of P3P and EPnP):
+# (`kpwork.stages.solvepnp_failure.fig2_item_stats`; the clusters are the per-location medians of P3P and EPnP):
 #
 # | item | statistic | holds when |
 # |---|---|---|
@@ -408,14 +342,7 @@ fig2_rates
 sweep[sweep.draw == 0].set_index("causes")[list(study.FIG2_ITEMS) + ["range_err_mean_m", "left_far_nearest_is_amcl"]]
 
 # %%
-best_row = fig2_rates.set_index("causes").loc[fig2_best]
-held = [i for i in study.FIG2_ITEMS if best_row[i] >= P.fig2_min_rate]
-missed = [i for i in study.FIG2_ITEMS if i not in held]
-none_row = fig2_rates.set_index("causes").loc["none"]
-print(f"Verdict: section 2's pipeline alone reproduces {int(none_row.items_reproduced)} of {len(study.FIG2_ITEMS)} items; "
-      f"the smallest set of causes that reproduces the most is '{fig2_best}': {len(held)} of {len(study.FIG2_ITEMS)} "
-      f"({', '.join(f'{i} {best_row[i]:.0%}' for i in held)}). Unexplained: "
-      + (", ".join(f"{i} (best {fig2_rates[i].max():.0%} of draws, by '{fig2_rates.loc[fig2_rates[i].idxmax(), 'causes']}')" for i in missed) or "none"))
+print(study.fig2_sentence(fig2_rates, fig2_best, P.fig2_min_rate))
 
 # %% [markdown]
 # ### Conclusions on the whole pattern
@@ -465,34 +392,6 @@ print(f"Verdict: section 2's pipeline alone reproduces {int(none_row.items_repro
 # Targets and paper anchors: `src/kpwork/assets/anchors.yaml`.
 
 # %%
-rec = mc[mc.method == "recommended"]
-rec_eff = eff[eff.method == "recommended"]
-metrics = {
-    **repro,
-    "repro_lateral_err_cm_exact_points_tvec": t_read[t_read.case == "tvec as position"].lateral_rmse_cm.median(),
-    "lateral_rmse_cm_exact_points_camera_reading": t_read[t_read.case == "-R^T t"].lateral_rmse_cm.median(),
-    "box_corner_lateral_rmse_cm": t_box[t_box.case == "box corners (masks)"].lateral_rmse_cm.median(),
-    "iterative_flip_rate_raised_dlt": float(dlt.max()),
-    "iterative_flip_rate_coplanar": float(flat),
-    "recommended_flip_rate": float(rec.flipped.mean()),
-    "recommended_fail_rate": float(rec.failed.mean()),
-    "recommended_mc_trials": float(rec.trial.nunique() * rec.points.nunique()),
-    "iterative_flip_rate_mc": float(mc[mc.method == "iterative"].flipped.mean()),
-    "recommended_lateral_rmse_over_crlb": float(rec_eff.lateral_rmse_over_crlb.max()),
-    "recommended_lateral_rmse_over_crlb_mean": float(rec_eff.lateral_rmse_over_crlb.mean()),
-    "recommended_lateral_rmse_cm_1px_0p5m": float(at_range.lateral_rmse_cm.iloc[0]),
-    "recommended_lateral_rmse_cm_1px_1p5m": float(at_range.lateral_rmse_cm.iloc[1]),
-    "remedy_lateral_rmse_cm_corners_recommended": float(remedies[remedies.case == "+ 12 true corners (keypoints), recommended"].lateral_rmse_cm.iloc[0]),
-    "remedy_flip_rate_corners_recommended": float(remedies[remedies.case == "+ 12 true corners (keypoints), recommended"].flip_rate.iloc[0]),
-}
-# seed 004's whole pattern (section 7): the best set of causes, its index in study.fig2_cause_sets()
-metrics.update({
-    "fig2_items_total": float(len(study.FIG2_ITEMS)),
-    "fig2_items_reproduced": float(best_row.items_reproduced),
-    "fig2_items_reproduced_no_cause": float(none_row.items_reproduced),
-    "fig2_best_causes_index": float([study.cause_set_name(c) for c in study.fig2_cause_sets()].index(fig2_best)),
-    **{f"fig2_item_{i}": float(best_row[i] >= P.fig2_min_rate) for i in study.FIG2_ITEMS},
-    **{f"fig2_rate_{i}": float(best_row[i]) for i in study.FIG2_ITEMS},
-})
+metrics = study.stage_metrics(repro, t_read, t_box, raised, mc, eff, at_range, remedies, fig2_rates, fig2_best, P.fig2_min_rate)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

@@ -84,8 +84,8 @@ def test_stereo_recovers_synthetic_truth(board, camera, rng):
     det1 = _synthetic_detections(board, cam1.copy(T_cam_world=np.eye(4)),
                                  [T_cam1_cam0 @ T for T in poses], rng)
     st = cal.calibrate_stereo(board, det0, det1, cam0, cam1)
-    e = cal.stereo_errors(st.T_cam1_cam0, T_cam1_cam0)
-    assert e["stereo_trans_err_mm"] < 1e-3 and e["stereo_rot_err_deg"] < 1e-4
+    t_err_m, r_err_deg = cal.pose_errors(st.T_cam1_cam0, T_cam1_cam0)
+    assert t_err_m < 1e-6 and r_err_deg < 1e-4
     assert np.isclose(np.linalg.norm(T_cam1_cam0[:3, 3]), 0.12)
 
 
@@ -97,16 +97,8 @@ def test_camera_to_base_recovers_synthetic_truth(camera, rng):
     det = _synthetic_detections(board, cam.copy(T_cam_world=np.eye(4)), poses, rng)
     T_base_boards = {n: T_base_cam @ T for n, T in zip(det.names, poses, strict=True)}
     T, rms = cal.camera_to_base(board, det, T_base_boards, cam)
-    e = cal.extrinsic_errors(T, cam.T_cam_world)
-    assert rms < 1e-6 and e["extrinsic_trans_err_mm"] < 1e-4 and e["extrinsic_rot_err_deg"] < 1e-5
-
-
-def test_triangulation_exact_without_noise_and_libraries_agree(camera, rng):
-    cam1 = cal.stereo_rig(camera, 0.12, 4.0, 1.0)
-    df = cal.triangulation_study(camera, cam1, camera, cam1, 100, (0.5, 1.5), [0.0, 1.0], rng)
-    assert df.mean_mm_cv2[0] < 1e-6 and df.mean_mm_colmap[0] < 1e-6
-    assert np.isclose(df.mean_mm_cv2[1], df.mean_mm_colmap[1], rtol=0.05)
-    assert df.failed_cv2.sum() == 0 and df.failed_colmap.sum() == 0
+    t_err_m, r_err_deg = cal.pose_errors(T, cam.T_cam_world)
+    assert rms < 1e-6 and t_err_m < 1e-7 and r_err_deg < 1e-5
 
 
 def test_max_distortion_displacement(camera):

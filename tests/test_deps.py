@@ -39,10 +39,40 @@ def test_imports_are_followed_through_relative_and_function_level_imports(tmp_pa
 
 def test_the_stages_depend_on_what_they_import_and_not_on_the_rest():
     nb = ROOT / "notebooks"
-    s06 = {p.name for p in deps.stage_files(nb / "06_solvepnp_failure.ipynb", ROOT)}
-    s04 = {p.name for p in deps.stage_files(nb / "04_train_keypoints.ipynb", ROOT)}
-    assert {"pnp.py", "docking.py", "06_solvepnp_failure.yaml"} <= s06
-    assert not {"detector.py", "inpaint.py", "torchkit.py", "control_sim.py"} & s06
-    assert {"detector.py", "torchkit.py", "keypoint_stage.py"} <= s04  # torchkit through detector
-    assert "control_sim.py" not in s04
-    assert "04_train_keypoints.yaml" in s04 and "04_train_keypoints.yaml" not in s06  # own schema
+    src = ROOT / "src" / "kpwork"
+
+    def files(stem):
+        return {str(p.relative_to("src/kpwork")) for p in deps.stage_files(nb / f"{stem}.ipynb",
+                                                                          ROOT)
+                if p.parts[:2] == ("src", "kpwork")}
+
+    s06, s04 = files("06_solvepnp_failure"), files("04_train_keypoints")
+    assert {"pnp.py", "docking.py", "stages/solvepnp_failure.py", "stages/__init__.py",
+            "assets/schema/06_solvepnp_failure.yaml"} <= s06
+    assert not {p for p in s06 if p.startswith(("detector/", "inpaint/"))}
+    assert not {"torchkit.py", "control_sim.py"} & s06
+    # a split module: its package's __init__ and, through it, every submodule
+    detector = {str(p.relative_to(src)) for p in (src / "detector").glob("*.py")}
+    datasets = {str(p.relative_to(src)) for p in (src / "datasets").glob("*.py")}
+    assert len(detector) > 1 and detector <= s04 and datasets <= s04
+    assert {"torchkit.py", "stages/train_keypoints.py", "keypoint_train.py"} <= s04
+    assert "control_sim.py" not in s04 and "stages/inpainting.py" not in s04  # not another stage's
+    assert "assets/schema/04_train_keypoints.yaml" in s04
+    assert "assets/schema/04_train_keypoints.yaml" not in s06  # its own schema only
+
+
+def test_a_stage_module_imports_the_library_and_no_other_stage():
+    import ast
+
+    pkg = ROOT / "src" / "kpwork"
+    for f in pkg.rglob("*.py"):
+        in_stages = f.parent.name == "stages"
+        for node in ast.walk(ast.parse(f.read_text())):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            mod, names = node.module or "", {a.name for a in node.names}
+            if in_stages:  # from .. import x (the library), never from .x or from . import x
+                assert node.level != 1, f"{f.name} imports another stage"
+            else:
+                assert "stages" not in mod.split(".") and not (
+                    "stages" in names and mod in ("", "kpwork")), f"{f} imports a stage"

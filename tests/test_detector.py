@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from kpwork import detector as dt
-from kpwork import keypoint_stage as ks
+from kpwork.stages import train_keypoints as tk
 
 
 def test_coarse_cell_and_pixel_coordinates_round_trip(rng):
@@ -82,15 +82,6 @@ def test_the_same_training_gives_the_same_checkpoint_bytes_and_a_limit_saves_not
         dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
                  device="cpu", checkpoint=tmp_path / "c.pt", time_limit_s=1e-9)
     assert not (tmp_path / "c.pt").exists()
-
-
-def test_a_verdict_condition_trains_its_share_of_every_stage():
-    tcfg = dt.TrainConfig(coarse_steps=100, refine_steps=10, wide_steps=0, val_every=10)
-    assert ks.condition_train_config(tcfg, False, 0.2) is tcfg
-    short = ks.condition_train_config(tcfg, True, 0.2)
-    assert (short.coarse_steps, short.refine_steps, short.wide_steps) == (20, 2, 0)
-    with pytest.raises(ValueError, match="verdict_step_frac"):
-        ks.condition_train_config(tcfg, True, 0.0)
 
 
 def test_augmentation_moves_keypoints_with_the_image(rng):
@@ -269,11 +260,11 @@ def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
         dt.apply_passes(det, "fast")
     with pytest.raises(dt.DetectorError, match="coarse_only.*hole-mode"):
         dt.apply_passes(dt.Detector.new(dt.DetectorConfig()), "coarse_only")
-    sch = ks.pass_schedules(det)
+    sch = tk.pass_schedules(det)
     assert sch["configured"] == (None, None) and sch["coarse only"] == ((), ())
     assert "halving passes" not in sch  # (16, 8) and (4,) already halve
-    assert ks._halving((32.0, 8.0)) == (32.0, 16.0, 8.0)
-    assert ks._halving((24.0, 3.0)) == (24.0, 12.0, 6.0, 3.0)
+    assert tk._halving((32.0, 8.0)) == (32.0, 16.0, 8.0)
+    assert tk._halving((24.0, 3.0)) == (24.0, 12.0, 6.0, 3.0)
 
 
 def test_fill_jitter_blurs_or_sharpens_only_under_its_weight(rng):
@@ -343,4 +334,4 @@ def test_a_trained_detector_is_reused_only_for_the_same_params_and_images(tmp_pa
     with pytest.raises(dt.DetectorError, match="train_data"):
         dt.load_trained(tmp_path / "d.pt", cfg, tcfg, other, uv, vis)
     # the notebook's loss figure takes a reused model's history, or none (older checkpoints)
-    assert len(ks.loss_figure({"new": hist, "old": []}).axes) == 3
+    assert len(tk.loss_figure({"new": hist, "old": []}).axes) == 3

@@ -438,7 +438,6 @@ def _copy(src, tmp_path):
 def test_a_changed_dataset_is_refused_naming_file_stage_and_target(pairs, tmp_path, fault,
                                                                    pattern, monkeypatch):
     from kpwork import datasets as ds
-    from kpwork import keypoint_stage as ks
 
     d = _copy(pairs, tmp_path)
     ds.load_manifest(d)  # intact: a clean check, which writes the stamp
@@ -454,7 +453,7 @@ def test_a_changed_dataset_is_refused_naming_file_stage_and_target(pairs, tmp_pa
         (d / "val" / "mask" / "000000.png").unlink()
     monkeypatch.setenv("KPWORK_PROFILE", "smoke")
     for call in (lambda: ds.load_manifest(d),
-                 lambda: ks.load_labelled(d, d / "train" / "markers", "train")):
+                 lambda: ds.load_labelled(d, d / "train" / "markers", "train")):
         with pytest.raises(ds.DatasetError, match=pattern) as e:
             call()
         msg = str(e.value)
@@ -471,7 +470,8 @@ def test_a_second_check_hashes_only_what_changed(pairs, tmp_path, monkeypatch):
     assert ds.stamp_path(d).exists() and not (d / ds.stamp_path(d).name).exists()
     hashed = []
     real = ds._file_sha
-    monkeypatch.setattr(ds, "_file_sha", lambda p: hashed.append(p) or real(p))
+    # where the check reads it: kpwork.datasets is a package, its name there is a re-export
+    monkeypatch.setattr(ds.reading, "_file_sha", lambda p: hashed.append(p) or real(p))
     ds.load_manifest(d)
     assert hashed == []  # size, mtime and inode as stamped: nothing hashed
     f = d / "train" / "seg" / "000001.png"
@@ -495,21 +495,20 @@ def test_a_truncated_manifest_names_its_path(pairs, tmp_path):
 
 def test_missing_or_changed_inpainted_images_name_stage_03(pairs, tmp_path):
     from kpwork import datasets as ds
-    from kpwork import inpaint_stage as st
-    from kpwork import keypoint_stage as ks
+    from kpwork.stages import inpainting as st
 
     d = _copy(pairs, tmp_path)
     root = tmp_path / "inpainted"
-    images = ks.image_dir(d, root, "panda", "telea", "train")
+    images = ds.image_dir(d, root, "panda", "telea", "train")
     with pytest.raises(ds.DatasetError, match=r"no images at .*telea/train/images: stage "
                                               r"03_inpainting \(`make inpaint"):
-        ks.load_labelled(d, images, "train")
+        ds.load_labelled(d, images, "train")
     st.inpaint_dataset(d, root / "panda" / "telea", "telea", workers=1, progress=False)
-    assert len(ks.load_labelled(d, images, "train")[0]) == 2
+    assert len(ds.load_labelled(d, images, "train")[0]) == 2
     (images / "000001.png").write_bytes((images / "000000.png").read_bytes())
     with pytest.raises(ds.DatasetError, match=r"telea: 1 changed since it was made "
                                               r"\(train/images/000001.png\).*03_inpainting"):
-        ks.load_labelled(d, images, "train")
+        ds.load_labelled(d, images, "train")
 
 
 def test_a_label_that_is_not_a_finite_pixel_is_never_written(tmp_path, cams, monkeypatch):

@@ -4,10 +4,10 @@ import pytest
 
 from kpwork import datasets as ds
 from kpwork import detector as dt
-from kpwork import keypoint_stage as ks
 from kpwork import keypoint_train as kt
 from kpwork import parallel as par
 from kpwork.robots import load_spec
+from kpwork.stages import train_keypoints as tk
 
 
 @pytest.fixture(scope="module")
@@ -39,13 +39,13 @@ def _jobs(data, model_dir, **kw):
     )
     jobs = []
     for cond, frac in (("markers", 0.5), ("clean", 1.0)):
-        tc = ks.condition_train_config(tcfg, frac < 1, frac)
+        tc = tk.condition_train_config(tcfg, frac < 1, frac)
         jobs.append(
             kt.Job(
                 "panda",
                 cond,
                 str(data),
-                str(ks.image_dir(data, data, "panda", cond, "train")),
+                str(ds.image_dir(data, data, "panda", cond, "train")),
                 str(model_dir / f"detector_panda_{cond}.pt"),
                 cfg_kw,
                 tc,
@@ -70,7 +70,7 @@ def test_checkpoints_do_not_depend_on_how_many_train_at_once(panda, tmp_path):
         assert all(not r["reused"] and r["train_s"] > 0 for r in res)
         sums[workers] = [_sha(r["checkpoint"]) for r in res]
         det = dt.Detector.load(res[1]["checkpoint"], robot="panda")
-        assert det.cfg.n_keypoints == len(ks.load_manifest(panda)["keypoint_names"])
+        assert det.cfg.n_keypoints == len(ds.load_manifest(panda)["keypoint_names"])
         assert det.cfg.image_hw == (240, 320)
     assert sums[1] == sums[2]
     assert sums[1][0] != sums[1][1]  # the two conditions did train differently

@@ -24,7 +24,6 @@ from tqdm.auto import tqdm
 from . import geometry as geo
 from .camera import Camera
 from .fileio import atomic_write_text
-from .pose import triangulate_colmap, triangulate_cv2
 from .render import Light, Scene
 
 
@@ -425,14 +424,6 @@ def pose_errors(T_est: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
             geo.rotation_angle_deg(T_est[:3, :3], T_true[:3, :3]))
 
 
-# ====================================================================== studies (notebook 01)
-def true_camera(P) -> Camera:
-    """The ground-truth camera of notebook 01's params (pose: identity)."""
-    K = np.array([[P.fx_px, 0.0, P.cx_px], [0.0, P.fy_px, P.cy_px], [0.0, 0.0, 1.0]])
-    return Camera(K=K, dist=[P.k1, P.k2, P.p1, P.p2, P.k3], width=P.image_width_px,
-                  height=P.image_height_px, name="cam0")
-
-
 def stereo_rig(cam0: Camera, baseline_m: float, toe_in_deg: float,
                focal_scale: float) -> Camera:
     """Camera 1 of a stereo pair: ``baseline_m`` to the right of camera 0 (its x axis),
@@ -445,158 +436,6 @@ def stereo_rig(cam0: Camera, baseline_m: float, toe_in_deg: float,
     T_cam0_cam1 = geo.make_transform(R, [baseline_m, 0.0, 0.0])
     T_cam1_world = geo.inverse(T_cam0_cam1) @ cam0.T_cam_world
     return cam0.copy(K=K, T_cam_world=T_cam1_world, name="cam1")
-
-
-def _f_err(est: Camera, true: Camera) -> dict[str, float]:
-    e = intrinsics_errors(est, true)
-    return {k: e[k] for k in INTRINSIC_ERRORS}
-
-
-def views_study(board: Board, det: Detections, true: Camera, ladder: list[int], repeats: int,
-                rng: np.random.Generator, fix_k3: bool = True):
-    """Intrinsic error against the number of views: random subsets of the detected views.
-
-    Returns a DataFrame with one row per (n_views, repeat).
-    """
-    import pandas as pd
-
-    rows = []
-    size = (true.width, true.height)
-    for n in ladder:
-        if n > len(det):
-            continue
-        for r in range(repeats if n < len(det) else 1):
-            idx = rng.choice(len(det), size=n, replace=False)
-            res = calibrate_mono(board, det.subset(sorted(idx)), size, fix_k3=fix_k3)
-            rows.append({"n_views": n, "repeat": r, "rms_px": res.rms_px,
-                         **_f_err(res.camera, true)})
-    return pd.DataFrame(rows)
-
-
-def noise_study(board: Board, det: Detections, true: Camera, ladder: list[float],
-                repeats: int, rng: np.random.Generator, fix_k3: bool = True):
-    """Intrinsic error against extra Gaussian corner noise added to the detected corners."""
-    import pandas as pd
-
-    rows = []
-    size = (true.width, true.height)
-    for s in ladder:
-        for r in range(repeats if s > 0 else 1):
-            res = calibrate_mono(board, noisy_detections(det, s, rng), size, fix_k3=fix_k3)
-            rows.append({"noise_px": s, "repeat": r, "rms_px": res.rms_px,
-                         **_f_err(res.camera, true)})
-    return pd.DataFrame(rows)
-
-
-def triangulation_study(true0: Camera, true1: Camera, est0: Camera, est1: Camera,
-                        n_points: int, depth_m: tuple[float, float], ladder: list[float],
-                        rng: np.random.Generator):
-    """3D error of two-view triangulation against pixel noise, OpenCV and pycolmap.
-
-    Points are drawn in camera 0's view frustum at depths ``depth_m``, projected through the
-    *true* cameras, perturbed, and triangulated through the *estimated* calibration, so the
-    error includes what calibration got wrong. Returns a DataFrame with one row per noise
-    level: mean / median / p95 error in mm per method.
-    """
-    import pandas as pd
-
-    uv = rng.uniform([0, 0], [true0.width - 1, true0.height - 1], size=(n_points, 2))
-    depth = rng.uniform(*depth_m, size=n_points)
-    P_world = true0.unproject(uv, depth)
-    uv0, uv1 = true0.project(P_world), true1.project(P_world)
-    inside = (np.isfinite(uv1).all(1) & (uv1[:, 0] >= 0) & (uv1[:, 0] <= true1.width - 1)
-              & (uv1[:, 1] >= 0) & (uv1[:, 1] <= true1.height - 1))
-    P_world, uv0, uv1 = P_world[inside], uv0[inside], uv1[inside]
-    rows = []
-    for s in ladder:
-        n0 = uv0 + rng.normal(0, s, uv0.shape)
-        n1 = uv1 + rng.normal(0, s, uv1.shape)
-        row = {"noise_px": s, "n_points": len(P_world)}
-        for name, fn in (("cv2", triangulate_cv2), ("colmap", triangulate_colmap)):
-            err = np.linalg.norm(fn(est0, est1, n0, n1) - P_world, axis=1) * 1000.0
-            row[f"mean_mm_{name}"] = float(np.nanmean(err))
-            row[f"median_mm_{name}"] = float(np.nanmedian(err))
-            row[f"p95_mm_{name}"] = float(np.nanpercentile(err, 95))
-            row[f"failed_{name}"] = int(np.isnan(err).sum())
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def check_stage_params(P) -> None:
-    """Cross-key checks of notebook 01's params that a per-key schema cannot express."""
-    from .params import ParamsError
-
-    for lo, hi in (("view_distance_min_m", "view_distance_max_m"),
-                   ("stereo_distance_min_m", "stereo_distance_max_m"),
-                   ("triang_depth_min_m", "triang_depth_max_m"),
-                   ("ext_distance_min_m", "ext_distance_max_m")):
-        if getattr(P, lo) >= getattr(P, hi):
-            raise ParamsError(f"{P.source}: {lo} = {getattr(P, lo)} must be below "
-                              f"{hi} = {getattr(P, hi)}")
-    for pre in ("charuco", "ext"):
-        sq, mk = getattr(P, f"{pre}_square_m"), getattr(P, f"{pre}_marker_m")
-        if mk >= sq:
-            raise ParamsError(f"{P.source}: {pre}_marker_m = {mk} must be smaller than "
-                              f"{pre}_square_m = {sq}")
-    if P.min_views > P.n_views:
-        raise ParamsError(f"{P.source}: min_views = {P.min_views} exceeds n_views = {P.n_views}")
-
-
-def intrinsics_table(results: dict[str, MonoResult], true: Camera):
-    """DataFrame: true value and each calibration's estimate of fx, fy, cx, cy, k1..k3."""
-    import pandas as pd
-
-    names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"]
-
-    def vals(c: Camera) -> list[float]:
-        return [c.fx, c.fy, c.cx, c.cy, *c.dist]
-
-    df = pd.DataFrame({"true": vals(true)}, index=names)
-    for label, r in results.items():
-        df[label] = vals(r.camera)
-        df[f"{label} error"] = df[label] - df["true"]
-    return df
-
-
-def mono_metrics(res: MonoResult, true: Camera, suffix: str = "") -> dict[str, float]:
-    out = {f"{k}{suffix}": v for k, v in _f_err(res.camera, true).items()}
-    out[f"rms_reproj_px{suffix}"] = res.rms_px
-    out[f"lens_max_disp_px{suffix}"] = max_distortion_displacement_px(res.camera, true)
-    out[f"n_views_used{suffix}"] = len(res.used)
-    out[f"n_views_skipped{suffix}"] = len(res.skipped)
-    return out
-
-
-def stereo_errors(T_est: np.ndarray, T_true: np.ndarray) -> dict[str, float]:
-    """Baseline length error (mm), translation vector error (mm), rotation error (deg)."""
-    t_err, r_err = pose_errors(T_est, T_true)
-    return {
-        "stereo_baseline_err_mm": 1000.0 * abs(np.linalg.norm(T_est[:3, 3])
-                                               - np.linalg.norm(T_true[:3, 3])),
-        "stereo_trans_err_mm": 1000.0 * t_err,
-        "stereo_rot_err_deg": r_err,
-    }
-
-
-def extrinsic_errors(T_cam_base_est: np.ndarray, T_cam_base_true: np.ndarray) -> dict[str, float]:
-    """Errors of ``T_cam_base``: its translation (mm), rotation (deg), camera centre (mm)."""
-    t_err, r_err = pose_errors(T_cam_base_est, T_cam_base_true)
-    c_est = geo.inverse(T_cam_base_est)[:3, 3]
-    c_true = geo.inverse(T_cam_base_true)[:3, 3]
-    return {"extrinsic_trans_err_mm": 1000.0 * t_err, "extrinsic_rot_err_deg": r_err,
-            "extrinsic_cam_centre_err_mm": 1000.0 * float(np.linalg.norm(c_est - c_true))}
-
-
-def triangulation_metrics(df) -> dict[str, float]:
-    """Mean triangulation error at the noise level nearest 1 px, and at the largest level."""
-    i1 = int((df.noise_px - 1.0).abs().idxmin())
-    imax = int(df.noise_px.idxmax())
-    out = {}
-    for m in ("cv2", "colmap"):
-        for i in (i1, imax):
-            key = f"triang_err_mm_{m}_at_{df.noise_px[i]:g}px".replace(".", "p")
-            out[key] = df[f"mean_mm_{m}"][i]
-    return out
 
 
 def save_stereo(path, cam0: Camera, cam1: Camera) -> None:

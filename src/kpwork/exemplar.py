@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 _MID = 128.0
-# the bank's settings wherever the workbook builds one (inpaint_stage.exemplar_bank); an
+# the bank's settings wherever the workbook builds one (stages.inpainting.exemplar_bank); an
 # inpainted dataset's identity names them, since they shape every exemplar a net reads
 SETTINGS = {"side_px": 8, "ring_px": 4, "k": 4}
 

@@ -1,5 +1,5 @@
-"""Notebook 04's trainings as jobs: every (robot, condition) detector trained in its own
-process, several at once.
+"""Detector trainings as jobs: every (robot, condition) detector trained in its own process,
+several at once (notebook 04's trainings, and the experiments beside it).
 
 Each job loads its own training and validation images, trains with
 :func:`kpwork.detector.train` on ``tcfg.threads`` torch threads and saves its checkpoint;
@@ -9,6 +9,10 @@ it or in which process (``tests/test_keypoint_train.py`` compares the checkpoint
 On this workbook's 2-core machine two one-thread trainings side by side did about 1.5 times
 the steps per second of one two-thread training (``docs/findings/training-time.md``): the
 small convolutions of these nets do not keep two threads busy.
+
+Library, not stage glue: it reads no params and trains on any dataset folders (the
+experiments beside notebook 04 run it too); notebook 04's settings from its params are
+``net_kwargs`` and ``train_config`` of :mod:`kpwork.stages.train_keypoints`.
 
 Why not torch.multiprocessing or a trainer library: :mod:`kpwork.parallel` already gives
 ordered results, error reports naming the job, and the Dask path; a job here is one call of
@@ -23,9 +27,7 @@ from pathlib import Path
 
 from . import datasets as ds
 from . import detector as dt
-from . import keypoint_stage as ks
 from . import parallel as par
-from . import params
 from . import torchkit as knn
 
 
@@ -56,37 +58,12 @@ class Job:
         return self.robot, self.condition
 
 
-def net_kwargs(P) -> dict:
-    """Notebook 04's network settings from its params ``P``: the :class:`Job` ``cfg_kw``."""
-    hole = P.refine_mode == "hole"
-    wide = hole and P.wide_crop_px
-    return dict(coarse_scale=P.coarse_scale, coarse_width=P.coarse_width,
-                refine_width=P.refine_width, crop_px=P.crop_px, hole=hole,
-                hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
-                refine_scale=P.refine_scale if hole else 1.0,
-                refine_head=P.refine_head if hole else "heatmap",
-                wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
-                wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if wide else ())
-
-
-def train_config(P) -> dt.TrainConfig:
-    """Notebook 04's training settings from its params ``P`` (every condition's, before
-    :func:`kpwork.keypoint_stage.condition_train_config` shortens the verdict conditions)."""
-    return dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps,
-                          wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
-                          batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight,
-                          seed=P.seed, val_every=max(1, P.coarse_steps // 10),
-                          threads=P.train_threads, distractors=P.distractors,
-                          fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
-                          fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
-
-
 def detector_config(cfg_kw: dict, dataset, uv_shape, image_hw) -> dt.DetectorConfig:
     """The network config for a dataset's images of ``image_hw`` with ``uv_shape[1]``
     keypoints (a hole-mode net's hole radii from the dataset's marker footprints)."""
     kw = dict(cfg_kw)
     if kw.get("hole"):
-        kw["hole_radius_px"] = tuple(ks.footprint_radius(Path(dataset)))
+        kw["hole_radius_px"] = tuple(ds.footprint_radius(Path(dataset)))
     return dt.DetectorConfig(n_keypoints=int(uv_shape[1]), image_hw=tuple(image_hw), **kw)
 
 
@@ -97,14 +74,14 @@ def run_job(job: Job) -> dict:
     train_s and the training history."""
     with ds.sealed("test"):  # a job reads the training and validation splits only, in any process
         data = Path(job.dataset)
-        imgs, uv, vis = ks.load_labelled(data, Path(job.images), "train", job.max_train_images)
-        val = ks.load_labelled(data, data / "val" / "clean", "val", job.max_val_images)
+        imgs, uv, vis = ds.load_labelled(data, Path(job.images), "train", job.max_train_images)
+        val = ds.load_labelled(data, data / "val" / "clean", "val", job.max_val_images)
         cfg = detector_config(job.cfg_kw, job.dataset, uv.shape, imgs.shape[1:3])
         if job.reuse and Path(job.checkpoint).exists():
             det = dt.load_trained(job.checkpoint, cfg, job.tcfg, imgs, uv, vis, robot=job.robot)
             history, reused = det.meta.get("history", []), True
         else:
-            masks = ks.load_masks(data, "train", job.max_train_images) if job.fill_masks else None
+            masks = ds.load_masks(data, "train", job.max_train_images) if job.fill_masks else None
             det, history = dt.train(
                 imgs,
                 uv,

@@ -3,7 +3,7 @@ import pandas as pd
 import pytest
 
 from kpwork import docking as dk
-from kpwork import pnp_study as st
+from kpwork.stages import solvepnp_failure as st
 
 # true camera positions (x, range) per location, seed 004's order, left negative
 TRUTH = {"dock": (0.1, 0.5), "amcl": (0.15, 1.5), "left_close": (-0.1, 0.7),
@@ -183,3 +183,102 @@ def test_sweep_runs_and_keeps_the_first_draws_coordinates():
     a = sw.set_index("causes")
     assert a.loc["base_truth", "x_negative"] == a.loc["none", "x_negative"]
     assert a.loc["base_truth", "range_err_mean_m"] < a.loc["none", "range_err_mean_m"]
+
+
+# ---------------------------------------------------------------- the notebook's sections
+@pytest.fixture(scope="module")
+def smoke():
+    from kpwork import params
+
+    P = params.load("06_solvepnp_failure", profile="smoke")
+    S = st.setup(P)
+    rng = np.random.default_rng(P.seed)
+    shots = dk.render_shots(S.raised, S.camera, S.T_base_cam, S.locations,
+                            P.images_per_location, P.jitter_m, P.jitter_deg, rng)
+    return P, S, shots
+
+
+def test_reading_tvec_as_the_position_is_the_lateral_error_and_minus_rt_t_is_none(smoke):
+    P, S, shots = smoke
+    assert (st.box_check(S, shots).max_box_diff_px < 3.0).all()  # the boxes hold the corners
+    exact = dk.views_from_shots(shots, "true_box_corners", S.camera, S.raised)
+    read_tvec, t_read = st.exact_readings(S, exact, np.random.default_rng(0))
+    med = t_read.groupby("case").lateral_rmse_cm.median()
+    assert med["-R^T t"] < 0.1 and med["tvec as position"] > 5.0
+    text, by_loc = st.reading_verdict(read_tvec, t_read)
+    assert f"{med['tvec as position']:.1f} cm lateral RMSE" in text
+    assert list(by_loc.location) == list(dk.LOCATIONS)
+
+
+def test_remedies_read_every_case_once_per_method(smoke):
+    P, S, shots = smoke
+    box = dk.views_from_shots(shots, "box", S.camera, S.raised)
+    corners = dk.views_from_shots(shots, "corners", S.camera, S.raised)
+    rem = st.remedies(S, P, shots, box, corners, np.random.default_rng(0))
+    assert len(rem) == 8 and rem.case.is_unique
+    fixed = rem[rem.case == st.REMEDY_CORNERS].iloc[0]
+    seed = rem[rem.case == "seed 004: EPnP, boxes, tvec"].iloc[0]
+    assert fixed.lateral_rmse_cm < seed.lateral_rmse_cm and fixed.flip_rate == 0
+
+
+def _raise_frame():
+    rows = [dict(method="iterative", iterative_init="homography", flip_rate=0.05),
+            dict(method="iterative", iterative_init="dlt", flip_rate=0.4),
+            dict(method="iterative", iterative_init="dlt", flip_rate=0.9),
+            dict(method="epnp", iterative_init="", flip_rate=0.01),
+            dict(method="recommended", iterative_init="", flip_rate=0.0)]
+    return pd.DataFrame(rows)
+
+
+def test_the_raise_verdict_and_the_summary_table():
+    rv = st.raise_verdict(_raise_frame())
+    assert rv.flat == 0.05 and list(rv.dlt) == [0.4, 0.9] and rv.others == 0.01
+    assert "flips at most 5%" in rv.text and "flips 40%-90% of poses" in rv.text
+    t_read = pd.DataFrame({"case": ["tvec as position", "-R^T t"], "lateral_rmse_cm": [30.0, 0.0]})
+    t_box = pd.DataFrame({"case": ["box corners (masks)", "true 12 corners"],
+                          "lateral_rmse_cm": [3.0, 0.1]})
+    worst = pd.Series({"lateral_rmse_cm": 2.0, "lateral_crlb_cm": 1.9})
+    v = st.verdict_table(t_read, t_box, rv, worst)
+    assert list(v.measured_cm.fillna(-1)) == [30.0, 3.0, -1, 2.0]
+    assert list(v.remaining_when_fixed_cm.fillna(-1)) == [0.0, 0.1, -1, 1.9]
+    assert v.flip_rate.iloc[2] == 0.9 and v.flip_rate_when_fixed.iloc[2] == 0.01
+
+
+def test_the_conditioning_verdict_reads_the_worst_case_at_the_papers_size():
+    rows = [dict(scale=s, distance_m=d, noise_px=n, lateral_rmse_cm=s * d * n,
+                 lateral_crlb_cm=0.9 * d * n / s, lateral_rmse_over_crlb=1.1)
+            for s in (1.0, 2.0) for d in (0.5, 2.0) for n in (0.5, 2.0)]
+    t = pd.DataFrame(rows)
+    text, worst = st.conditioning_verdict(t)
+    assert (worst.scale, worst.distance_m, worst.noise_px) == (1.0, 2.0, 2.0)
+    assert "grows from 0.23 cm (0.5 m, 0.5 px) to 3.6 cm (2 m, 2 px)" in text
+    assert "A target x1 there" in text  # the smallest scale at the worst case
+    assert len(st.conditioning_figure(t).axes) == 2
+
+
+def test_fig2_sentence_and_metrics_name_the_best_set_and_what_it_misses():
+    items = list(st.FIG2_ITEMS)
+    rates = pd.DataFrame([
+        {"causes": "none", "items_reproduced": 1,
+         **{i: float(k == 0) for k, i in enumerate(items)}},
+        {"causes": "base_truth", "items_reproduced": 4,
+         **{i: (0.9 if k < 4 else 0.2) for k, i in enumerate(items)}}])
+    text = st.fig2_sentence(rates, "base_truth", 0.5)
+    assert "alone reproduces 1 of 6 items" in text and "'base_truth': 4 of 6" in text
+    assert f"Unexplained: {items[4]} (best 20% of draws, by 'none')" not in text
+    assert f"{items[4]} (best 20% of draws, by 'base_truth')" in text
+    mc = pd.DataFrame({"method": ["recommended", "iterative"], "flipped": [False, True],
+                       "failed": [False, False], "trial": [0, 0], "points": ["box", "box"]})
+    eff = pd.DataFrame({"method": ["recommended"], "lateral_rmse_over_crlb": [1.05]})
+    at_range = pd.DataFrame({"lateral_rmse_cm": [0.1, 0.5]})
+    rem = pd.DataFrame({"case": [st.REMEDY_CORNERS], "lateral_rmse_cm": [0.4], "flip_rate": [0.0]})
+    t_read = pd.DataFrame({"case": ["tvec as position", "-R^T t"], "lateral_rmse_cm": [30.0, 0.0]})
+    t_box = pd.DataFrame({"case": ["box corners (masks)"], "lateral_rmse_cm": [3.0]})
+    m = st.stage_metrics({"repro_x": 1.0}, t_read, t_box, st.raise_verdict(_raise_frame()), mc,
+                         eff, at_range, rem, rates, "base_truth", 0.5)
+    assert m["repro_x"] == 1.0 and m["iterative_flip_rate_mc"] == 1.0
+    assert m["recommended_lateral_rmse_cm_1px_1p5m"] == 0.5
+    assert m["fig2_items_reproduced"] == 4 and m["fig2_items_reproduced_no_cause"] == 1
+    assert m[f"fig2_item_{items[0]}"] == 1.0 and m[f"fig2_item_{items[5]}"] == 0.0
+    names = [st.cause_set_name(c) for c in st.fig2_cause_sets()]
+    assert m["fig2_best_causes_index"] == names.index("base_truth")

@@ -1,0 +1,95 @@
+"""Notebook 06 (solvePnP failure): seed 004's Fig. 2, one table per candidate cause, the
+Cramer-Rao comparison, the Monte-Carlo checks of the recommended estimator (``studies``),
+seed 004's whole Fig. 2 pattern (``pattern``), and each section's estimates in the notebook's
+order of draws, verdicts and metrics (``sections``). A package, split along its sections, to
+keep each file under 600 lines.
+
+Each study returns a DataFrame (errors in cm and deg, at the report edge) built from
+:func:`kpwork.docking.estimate_views`; the notebook only calls them and shows the result.
+"""
+
+from .pattern import (
+    FIG2_ALLOWED,
+    FIG2_CAUSES,
+    FIG2_FLIP_MIN_SHARE,
+    FIG2_GROWTH_MIN_RHO,
+    FIG2_ITEM_TEXT,
+    FIG2_ITEMS,
+    FIG2_MIRROR_MIN_ASYM,
+    FIG2_NEAR_MAX_RATIO,
+    FIG2_NEGATIVE_MIN_SHARE,
+    base_truth,
+    boxes_in_view,
+    cause_set_name,
+    detector_boxes,
+    fig2_cause_sets,
+    fig2_clusters,
+    fig2_estimates,
+    fig2_item_stats,
+    fig2_items,
+    fig2_sweep,
+    fig2_verdict,
+    fig2_views,
+    sample_locations,
+)
+from .sections import (
+    CORNER_METHODS,
+    EFFICIENCY_METHODS,
+    RAISE_METHODS,
+    READING_METHODS,
+    REMEDY_COLUMNS,
+    REMEDY_CORNERS,
+    SOLVER_METHODS,
+    RaiseVerdict,
+    box_check,
+    box_verdict,
+    conditioning,
+    conditioning_figure,
+    conditioning_verdict,
+    corner_tables,
+    efficiency,
+    exact_readings,
+    fig2_sentence,
+    intrinsics_table,
+    intrinsics_verdict,
+    ippe_verdict,
+    monte_carlo,
+    order_table,
+    raise_study,
+    raise_verdict,
+    reading_verdict,
+    remedies,
+    stage_metrics,
+    verdict_table,
+)
+from .studies import (
+    FIG2_METHODS,
+    Setup,
+    conditioning_study,
+    coplanarity_study,
+    efficiency_at_locations,
+    flip_monte_carlo,
+    ippe_branch_study,
+    plot_fig2,
+    repro_metrics,
+    setup,
+    solver_cameras,
+    table,
+    twin_table,
+)
+
+__all__ = [
+    "base_truth", "box_check", "box_verdict", "boxes_in_view", "cause_set_name", "conditioning",
+    "conditioning_figure", "conditioning_study", "conditioning_verdict", "coplanarity_study",
+    "CORNER_METHODS", "corner_tables", "detector_boxes", "efficiency", "efficiency_at_locations",
+    "EFFICIENCY_METHODS", "exact_readings", "FIG2_ALLOWED", "fig2_cause_sets", "FIG2_CAUSES",
+    "fig2_clusters", "fig2_estimates", "FIG2_FLIP_MIN_SHARE", "FIG2_GROWTH_MIN_RHO",
+    "fig2_item_stats", "FIG2_ITEM_TEXT", "FIG2_ITEMS", "fig2_items", "FIG2_METHODS",
+    "FIG2_MIRROR_MIN_ASYM", "FIG2_NEAR_MAX_RATIO", "FIG2_NEGATIVE_MIN_SHARE", "fig2_sentence",
+    "fig2_sweep", "fig2_verdict", "fig2_views", "flip_monte_carlo", "intrinsics_table",
+    "intrinsics_verdict", "ippe_branch_study", "ippe_verdict", "monte_carlo", "order_table",
+    "plot_fig2", "RAISE_METHODS", "raise_study", "raise_verdict", "RaiseVerdict",
+    "READING_METHODS", "reading_verdict", "remedies", "REMEDY_COLUMNS", "REMEDY_CORNERS",
+    "repro_metrics", "sample_locations", "Setup", "setup", "solver_cameras", "SOLVER_METHODS",
+    "stage_metrics", "table", "twin_table", "verdict_table",
+]
