@@ -55,12 +55,12 @@ calib_base_views = 5
 base_near_m = 1.5
 base_far_m = 3.0
 base_square_m = 0.2
-n_train_frames = 500
+n_train_frames = 800
 n_val_frames = 30
 n_test_frames = 60
 crop_px = 64
 net_width = 16
-train_steps = 800
+train_steps = 1000
 batch_size = 32
 lr = 0.003
 sigma_cells = 1.0
@@ -263,6 +263,7 @@ metrics = {
     "calib_fx_rel_err_max": float(calib.fx_rel_err.max()), "calib_trans_err_mm_max": float(calib.trans_err_mm.max()),
     "calib_rot_err_deg_max": float(calib.rot_err_deg.max()),
 }
+metrics["cpu_s"] = ol.cpu_seconds()  # this kernel and its finished workers: the work, whatever else the machine ran
 cell.close()
 doc = stage.finish(metrics)
 report.comparison_table(doc)

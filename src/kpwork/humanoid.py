@@ -228,7 +228,7 @@ def visibility(P_world: np.ndarray, camera, depth: np.ndarray, seg: np.ndarray,
     uv = camera.project(P_world)
     z = geo.transform_points(camera.T_cam_world, P_world)[:, 2]
     H, W = seg.shape
-    px = np.round(uv).astype(int)
+    px = np.round(np.nan_to_num(uv, nan=-1.0, posinf=-1.0, neginf=-1.0)).astype(int)
     inside = (z > 0) & np.isfinite(uv).all(1) & (px[:, 0] >= 0) & (px[:, 0] < W) \
         & (px[:, 1] >= 0) & (px[:, 1] < H)
     v = np.zeros(len(P_world), int)

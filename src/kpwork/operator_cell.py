@@ -10,7 +10,9 @@ processes through :func:`render_states` (``kpwork.parallel``: each worker builds
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pybullet as pb
@@ -28,6 +30,19 @@ PANDA_MID = np.array([0.0, 0.1, 0.0, -1.9, 0.0, 1.9, 0.8])
 PANDA_AMP = np.array([1.2, 0.6, 0.6, 0.6, 1.0, 0.5, 1.0])
 BACKGROUND = (118, 122, 126)
 TORSO_RGBA = ((0.35, 0.45, 0.62, 1.0), (0.62, 0.52, 0.25, 1.0))
+
+
+def hull_urdf(urdf: Path, folder: Path) -> Path:
+    """A copy of the Panda's URDF in ``folder`` that draws each link as its convex collision
+    mesh: the robot looks like the shapes the safety distances are computed on, and a
+    render costs about half (the detailed visual meshes took 25 of 45 ms of CPU per frame)."""
+    text = urdf.read_text()
+    mesh = urdf.parent / "meshes"
+    text = text.replace("package://meshes/visual/", f"{mesh}/collision/")
+    text = text.replace("package://meshes/", f"{mesh}/")
+    out = Path(folder) / "panda_hulls.urdf"
+    out.write_text(text)
+    return out
 
 
 def panda_q(t_s: float, phase: np.ndarray, period_s: float = 6.0) -> np.ndarray:
@@ -86,7 +101,12 @@ class Cell:
     def __init__(self) -> None:
         self.scene = Scene(background_rgb=BACKGROUND)
         c = self.client = self.scene.client
-        self.robot = robots.PybulletRobot(robots.load_spec("panda"), c)
+        spec = robots.load_spec("panda")
+        self.robot = robots.PybulletRobot(
+            dataclasses.replace(spec, urdf=hull_urdf(spec.urdf, self.scene._tmp)), c)
+        for j in range(-1, pb.getNumJoints(self.robot.body, physicsClientId=c)):
+            rgba = (0.25, 0.25, 0.27, 1) if j in (0, 8, 9, 10) else (0.88, 0.88, 0.9, 1)
+            pb.changeVisualShape(self.robot.body, j, rgbaColor=list(rgba), physicsClientId=c)
         self._arm = [self.robot.joint_index[n] for n in PANDA_JOINTS]
         self.people = [hu.Person(c, torso_rgba=t) for t in TORSO_RGBA]
         floor = np.eye(4)

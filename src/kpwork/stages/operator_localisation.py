@@ -345,7 +345,7 @@ def plan_approaches(P, S, cell, rng) -> list[SimpleNamespace]:
         if not any(want.values()):
             break
         bearing = rng.uniform(-np.radians(70), np.radians(70))
-        r_stop = rng.uniform(0.35, s_p + 1.0)
+        r_stop = rng.uniform(0.35, min(s_p + 1.0, P.approach_start_m - 0.3))
         phase, t0, c0 = rng.uniform(0, 1, 7), rng.uniform(0, 6), rng.uniform(0, clip.duration_s)
         states, d = [], []
         n_move = int(np.ceil(max(P.approach_start_m - r_stop, 0) / P.approach_speed_mps
@@ -418,6 +418,14 @@ def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px) -> float:
             mon.distance(X)
         t_total += time.perf_counter() - t0
     return n / t_total
+
+
+def cpu_seconds() -> float:
+    """CPU seconds (user + system) of this process and of its finished worker processes."""
+    import resource
+
+    return float(sum(r.ru_utime + r.ru_stime for r in (
+        resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN))))
 
 
 # ------------------------------------------------------------------ figures
