@@ -164,8 +164,8 @@ def test_notebook_02_pairs_and_03_fills_are_the_same_bytes_on_a_dask_cluster(
     import torch
 
     from kpwork import datasets as ds
-    from kpwork import inpaint_stage as st
     from kpwork.robots import load_spec
+    from kpwork.stages import inpainting as st
 
     cfg = ds.GenConfig(robot="panda", splits={"train": 3}, seed=5)
     threads = torch.get_num_threads(), cv2.getNumThreads()  # an in-process worker sets both
@@ -186,7 +186,7 @@ def test_notebook_02_pairs_and_03_fills_are_the_same_bytes_on_a_dask_cluster(
     monkeypatch.setenv(par.SCHEDULER_ENV, cluster)
     with _tasks_run_by(cluster) as ran:
         made["dask"] = make("dask")
-    assert _ran(ran, "datasets._run_pair") == 3 and _ran(ran, "inpaint_stage._run_item") == 1
+    assert _ran(ran, "datasets.image._run_pair") == 3 and _ran(ran, "inpainting._run_item") == 1
     local, dask = _tree(made["local"] / "panda"), _tree(made["dask"] / "panda")
     assert len([f for f in local if f.startswith("train/markers/")]) == 3
     assert local == dask
@@ -209,8 +209,8 @@ def test_notebook_02s_speed_figure_is_measured_here_even_with_a_cluster_named(
 
 def _flip_monte_carlo_serial(S, which, kind, methods, trials, noise_px, range_m, lateral_frac,
                              yaw_jitter_deg, rng):
-    """pnp_study.flip_monte_carlo as it was at 08cdf59 (one estimate_views per trial, its
-    noise drawn between the solves): the figures notebook 06 made before the batch."""
+    """stages.solvepnp_failure.flip_monte_carlo as it was at 08cdf59 (one estimate_views per
+    trial, its noise drawn between the solves): the figures notebook 06 made before the batch."""
     import pandas as pd
 
     from kpwork import docking as dk
@@ -238,7 +238,7 @@ def test_notebook_06_monte_carlo_is_the_same_bytes_before_the_batch_and_on_dask(
     import pandas as pd
 
     from kpwork import params
-    from kpwork import pnp_study as study
+    from kpwork.stages import solvepnp_failure as study
 
     monkeypatch.delenv(par.SCHEDULER_ENV, raising=False)
     S = study.setup(params.load("06_solvepnp_failure", profile="smoke"))

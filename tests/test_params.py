@@ -101,7 +101,7 @@ def test_params_are_read_only_and_lists_parse():
 
 def test_cross_key_checks():
     # the schema's rule stops it before a kernel starts; the stage's own check agrees
-    from kpwork.calibration import check_stage_params
+    from kpwork.stages.camera_calibration import check_stage_params
 
     values = _good()
     values["view_distance_min_m"] = 0.9
