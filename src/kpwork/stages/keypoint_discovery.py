@@ -1,0 +1,255 @@
+"""Stage glue of notebook 09_keypoint_discovery: seed 003's SparKey on rendered objects.
+
+Setup from params, the data (object views, copy-paste composites, view pairs), the segmenter's
+training and COCO scores, the keypoint trainings (Table 8's run and the ablations of Tables 4-6
+and occlusion), the classical baseline, the figures and the metrics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+
+from .. import copypaste as cp
+from .. import keypointnet as kn
+from .. import segmenter as sg
+from ..kp_baseline import BaselineConfig, relative_pose
+from ..params import parse_list
+
+# the keypoint trainings: name -> changes to Table 8's run (seed 003 Tables 4-6, section 4.5)
+ABLATIONS = {
+    "table8": {},
+    "no_depth": {"depth": 0.0},
+    "no_sep": {"sep": 0.0},
+    "pose2": {"pose": 2.0},
+    "noise_small": {"noise": "noise_small"},
+    "occlusion_aug": {"occlusion": True},
+}
+
+
+@dataclass
+class Setup:
+    P: object
+    seg_names: list[str]
+    kp_names: list[str]
+    kp_cls: list[int]  # index of each keypoint class among seg_names
+    renderer: cp.ObjectRenderer
+    rng: np.random.Generator
+
+
+def setup(P) -> Setup:
+    """Object lists from params and one renderer for every object (keypoint classes must be
+    among the segmentation classes)."""
+    seg = parse_list(P.seg_classes, str)
+    kp = parse_list(P.kp_classes, str)
+    missing = [k for k in kp if k not in seg]
+    if missing:
+        raise ValueError(f"kp_classes {missing} are not in seg_classes {seg}")
+    r = cp.ObjectRenderer(seg, P.diameter_m, P.image_px, P.fov_deg)
+    return Setup(P, seg, kp, [seg.index(k) for k in kp], r, np.random.default_rng(P.seed))
+
+
+def _pose(S: Setup, rng) -> tuple[np.ndarray, np.ndarray]:
+    P = S.P
+    return cp.sample_pair(rng, P.camera_radius_m, (P.elevation_min_deg, P.elevation_max_deg),
+                          P.max_dazimuth_deg)
+
+
+def render_views(S: Setup, per_class: int, rng) -> list[cp.View]:
+    """``per_class`` single-object views of every segmentation class."""
+    return [S.renderer.render(c, _pose(S, rng)[0], rng) for c in range(len(S.seg_names))
+            for _ in range(per_class)]
+
+
+def render_pairs(S: Setup, per_class: int, rng) -> list[tuple[cp.View, cp.View]]:
+    """``per_class`` (L, R) pairs of every keypoint class; each view has its own backdrop."""
+    out = []
+    for c in S.kp_cls:
+        for _ in range(per_class):
+            T_l, T_r = _pose(S, rng)
+            out.append((S.renderer.render(c, T_l, rng), S.renderer.render(c, T_r, rng)))
+    return out
+
+
+def copy_paste(S: Setup, views: list[cp.View], n_images: int, rng) -> list[cp.Composite]:
+    """``n_images`` composites of 1 to ``cp_max_instances`` views drawn from ``views``."""
+    P = S.P
+    out = []
+    for _ in range(n_images):
+        k = int(rng.integers(1, P.cp_max_instances + 1))
+        idx = rng.choice(len(views), size=k, replace=False)
+        out.append(cp.composite([views[i] for i in idx], rng, (P.cp_scale_min, P.cp_scale_max),
+                                P.cp_min_area_px))
+    return out
+
+
+def train_segmenter(S: Setup, comps: list[cp.Composite]) -> sg.TrainResult:
+    P = S.P
+    T = [sg.targets(c.masks, c.classes, c.rgb.shape[:2], P.seg_sigma_px) for c in comps]
+    arrays = (np.stack([c.rgb for c in comps]), *(np.stack([t[i] for t in T]) for i in range(3)))
+    return sg.train(*arrays, n_classes=len(S.seg_names), steps=P.seg_steps, batch=P.seg_batch,
+                    lr=P.seg_lr, seed=P.seed, threads=P.train_threads, w_heat=P.seg_heat_weight,
+                    w_offset=1.0, widths=tuple(parse_list(P.seg_widths, int)))
+
+
+def segment(S: Setup, net: sg.SegNet, images: np.ndarray) -> list[sg.Instances]:
+    P = S.P
+    return sg.predict(net, images, P.seg_peak_thresh, P.seg_nms_px, P.cp_min_area_px)
+
+
+def coco_scores(S: Setup, masks: list[np.ndarray], classes: list[np.ndarray],
+                pred: list[sg.Instances]) -> dict[str, dict[str, float]]:
+    """COCOeval's summary for ``segm`` and ``bbox`` of predictions against the truth."""
+    gt = cp.coco_ground_truth(masks, classes, S.seg_names, (S.P.image_px, S.P.image_px))
+    res = [r for i, p in enumerate(pred) for r in cp.coco_results(i, p.masks, p.classes,
+                                                                   p.scores)]
+    return {k: cp.coco_evaluate(gt, res, k) for k in ("segm", "bbox")}
+
+
+def coco_table(scores: dict[str, dict[str, float]], seed_tables: dict[str, list[float]]
+               ) -> pd.DataFrame:
+    """COCO summary rows beside seed 003's Tables 2 (bbox) and 3 (segm)."""
+    rows = []
+    for i, name in enumerate(cp.COCO_STAT_NAMES):
+        rows.append({"metric": name, "bbox": scores["bbox"][name],
+                     "bbox seed 003": seed_tables["bbox"][i], "segm": scores["segm"][name],
+                     "segm seed 003": seed_tables["segm"][i]})
+    return pd.DataFrame(rows).set_index("metric")
+
+
+# seed 003 Tables 2 and 3, in COCO_STAT_NAMES order
+SEED_COCO = {"bbox": [0.844, 0.977, 0.916, 0.256, 0.726, 0.901, 0.239, 0.864, 0.866, 0.307,
+                      0.733, 0.925],
+             "segm": [0.846, 0.966, 0.907, 0.145, 0.678, 0.909, 0.239, 0.867, 0.868, 0.227,
+                      0.720, 0.929]}
+
+
+def pair_set(S: Setup, pairs, masks=None) -> kn.PairSet:
+    """The keypoint net's pairs; ``masks`` (per pair, two (H, W) bool) replaces the renders'
+    object masks (the segmenter's, at run time)."""
+    if masks is not None:
+        pairs = [tuple(replace(v, mask=m) for v, m in zip(p, ms, strict=True))
+                 for p, ms in zip(pairs, masks, strict=True)]
+    ps = kn.pair_set(pairs, S.P.kp_input_px, S.P.diameter_m / 2)
+    ps.cls = np.array([S.kp_cls.index(int(c)) for c in ps.cls], np.int64)
+    return ps
+
+
+def loss_config(P, changes: dict) -> kn.LossConfig:
+    cfg = kn.LossConfig(pose=P.loss_pose, con=P.loss_con, sep=P.loss_sep, sill=P.loss_sill,
+                        variance=P.loss_variance, depth=P.loss_depth, sep_delta=P.sep_delta,
+                        noise=P.pose_noise)
+    ch = {k: v for k, v in changes.items() if k != "occlusion"}
+    if ch.get("noise") == "noise_small":
+        ch["noise"] = P.pose_noise_small
+    return replace(cfg, **ch)
+
+
+def train_keypoints(S: Setup, ps: kn.PairSet, name: str) -> kn.TrainResult:
+    """One keypoint training: Table 8's run with the changes of ``ABLATIONS[name]``."""
+    P = S.P
+    ch = ABLATIONS[name]
+    cfg = kn.TrainConfig(steps=P.kp_steps, batch=P.kp_batch, lr=P.kp_lr, seed=P.seed,
+                         threads=P.train_threads, width=P.kp_width,
+                         occlusion_rate=P.occlusion_rate if ch.get("occlusion") else 0.0,
+                         loss=loss_config(P, ch))
+    return kn.train(ps, S.renderer.K, P.image_px, P.n_kp, len(S.kp_names), cfg)
+
+
+def occluded(ps: kn.PairSet, seed: int) -> kn.PairSet:
+    """``ps`` with a quarter of every object blanked (the augmentation at rate 1, fixed seed):
+    the occluded evaluation pairs."""
+    import torch
+
+    x = torch.from_numpy(ps.images).float()  # (N, 2, S, S, 3)
+    N, _, Sz = x.shape[:3]
+    flat = x.reshape(N * 2, Sz, Sz, 3).permute(0, 3, 1, 2)
+    blank = kn.occlude(flat, flat.amax(1) > 0, np.random.default_rng(seed), 1.0)
+    imgs = blank.permute(0, 2, 3, 1).reshape(ps.images.shape).numpy().astype(np.uint8)
+    return replace(ps, images=imgs)
+
+
+def summarise(name: str, res: kn.TrainResult, ev: dict, tol_m: float) -> dict:
+    """One row of the ablation table: validation figures and the last training losses."""
+    last = pd.DataFrame(res.history).tail(3).mean()
+    return {"run": name, "rot_err_deg_median": float(np.median(ev["rot_err_deg"])),
+            "consistency_px_median": float(np.median(ev["consistency_px"])),
+            "distinct_keypoints": float(np.median([kn.distinct_count(x, tol_m)
+                                                   for x in ev["X_l"]])),
+            "val_con": float(ev["loss_con"].mean()), "val_pose": float(ev["loss_pose"].mean()),
+            "val_sep": float(ev["loss_sep"].mean()), "train_depth_final": float(last["depth"]),
+            "train_sep_final": float(last["sep"]), "nonfinite_steps": res.nonfinite_steps,
+            "train_s": res.train_s}
+
+
+def baseline(S: Setup, pairs) -> np.ndarray:
+    """Rotation error (deg) of the ORB + depth + RANSAC baseline per pair; NaN where it finds
+    no transform."""
+    P = S.P
+    cfg = BaselineConfig(patch_px=P.orb_patch_px, ransac_max_error_m=P.ransac_max_error_m,
+                         seed=P.seed)
+    out = []
+    for vl, vr in pairs:
+        R, _ = relative_pose(vl.rgb, vl.depth, vl.mask, vr.rgb, vr.depth, vr.mask,
+                             S.renderer.K, cfg)
+        T_r_l = np.linalg.inv(vr.T_world_cam) @ vl.T_world_cam
+        if R is None:
+            out.append(np.nan)
+            continue
+        c = np.clip((np.trace(R.T @ T_r_l[:3, :3]) - 1) / 2, -1, 1)
+        out.append(float(np.degrees(np.arccos(c))))
+    return np.array(out)
+
+
+def pair_masks_from_segmenter(pred_l: list[sg.Instances], pred_r: list[sg.Instances],
+                              shape: tuple[int, int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per pair, each view's best-scoring predicted mask (an empty one where none)."""
+    def best(p):
+        return p.masks[int(np.argmax(p.scores))] if len(p.masks) else np.zeros(shape, bool)
+    return [(best(a), best(b)) for a, b in zip(pred_l, pred_r, strict=True)]
+
+
+# ---------------------------------------------------------------------- figures
+def overlay(rgb: np.ndarray, masks: np.ndarray, seed: int = 0) -> np.ndarray:
+    """``rgb`` with each of the (n, H, W) masks tinted in its own colour."""
+    colours = np.random.default_rng(seed).uniform(0, 255, (max(len(masks), 1), 3))
+    out = rgb.astype(float)
+    for m, c in zip(masks, colours, strict=False):
+        out[m] = 0.45 * out[m] + 0.55 * c
+    return out.astype(np.uint8)
+
+
+def keypoint_figure(pairs, uv_l: np.ndarray, uv_r: np.ndarray, names: list[str], n: int):
+    """The first ``n`` pairs with their keypoints, one colour per keypoint index."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, n, figsize=(2 * n, 4.2), squeeze=False)
+    K = uv_l.shape[1]
+    col = plt.cm.tab10(np.arange(K) % 10)
+    for j in range(n):
+        for i, (v, uv) in enumerate(((pairs[j][0], uv_l[j]), (pairs[j][1], uv_r[j]))):
+            ax = axes[i, j]
+            ax.imshow(v.rgb)
+            ax.scatter(uv[:, 0], uv[:, 1], c=col, s=18, edgecolors="k", linewidths=0.5)
+            ax.axis("off")
+        axes[0, j].set_title(names[j], fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def loss_curves(histories: dict[str, list[dict]], terms: list[str]):
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(terms), figsize=(3.2 * len(terms), 3), squeeze=False)
+    for ax, t in zip(axes[0], terms, strict=True):
+        for name, h in histories.items():
+            df = pd.DataFrame(h)
+            ax.plot(df.step, df[t], label=name)
+        ax.set_yscale("log")
+        ax.set_title(t, fontsize=9)
+        ax.set_xlabel("step")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
