@@ -67,17 +67,22 @@ def camera_at(P, az_rad: float, radius_m: float, height_m: float, rng, name: str
                           P.image_width_px, P.image_height_px, name)
 
 
-def train_cameras(P, S, n: int, rng) -> list:
+def train_cameras(P, S, n: int, rng, units: int = 8) -> list:
     """``n`` training cameras around the cell, none within ``train_azimuth_gap_deg`` of a rig
-    camera's azimuth (the test views are held out), radius and height varied."""
+    camera's azimuth (the test views are held out), radius and height varied. Their lenses
+    are ``units`` draws of the rig's spread, each reused at many poses (a render caches its
+    distortion maps per lens: a new lens per view cost more than the render)."""
+    lenses = [camera_at(P, 0.0, P.cam_radius_m, P.cam_height_m, rng, "unit") for _ in range(units)]
     out = []
     while len(out) < n:
         a = rng.uniform(0, 360)
         gap = min(abs((a - b + 180) % 360 - 180) for b in S.az_deg)
         if gap < P.train_azimuth_gap_deg:
             continue
-        out.append(camera_at(P, np.radians(a), P.cam_radius_m * rng.uniform(0.75, 1.2),
-                             P.cam_height_m * rng.uniform(0.6, 1.2), rng, f"train{len(out)}"))
+        pose = camera_at(P, np.radians(a), P.cam_radius_m * rng.uniform(0.75, 1.2),
+                         P.cam_height_m * rng.uniform(0.6, 1.2), rng, f"train{len(out)}")
+        lens = lenses[len(out) % units]
+        out.append(pose.copy(K=lens.K, dist=lens.dist))
     return out
 
 
