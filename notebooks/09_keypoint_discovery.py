@@ -42,7 +42,7 @@ cp_scale_min = 0.35
 cp_scale_max = 0.8
 cp_min_area_px = 20
 seg_widths = '12, 24, 48, 96'
-seg_steps = 600
+seg_steps = 500
 seg_batch = 6
 seg_lr = 0.003
 seg_heat_weight = 10.0
@@ -57,7 +57,7 @@ kp_input_px = 64
 n_kp = 10
 kp_width = 32
 kp_steps = 500
-kp_batch = 8
+kp_batch = 4
 kp_lr = 0.003
 loss_pose = 1.0
 loss_con = 10.0
@@ -72,7 +72,7 @@ occlusion_rate = 0.25
 distinct_tol_m = 0.01
 orb_patch_px = 15
 ransac_max_error_m = 0.01
-train_threads = 2
+train_threads = 1
 
 # %%
 import matplotlib.pyplot as plt
