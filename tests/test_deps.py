@@ -47,8 +47,8 @@ def test_the_stages_depend_on_what_they_import_and_not_on_the_rest():
                 if p.parts[:2] == ("src", "kpwork")}
 
     s06, s04 = files("06_solvepnp_failure"), files("04_train_keypoints")
-    assert {"pnp.py", "docking.py", "stages/solvepnp_failure.py", "stages/__init__.py",
-            "assets/schema/06_solvepnp_failure.yaml"} <= s06
+    assert {"pnp.py", "docking.py", "stages/__init__.py", "stages/solvepnp_failure/__init__.py",
+            "stages/solvepnp_failure/sections.py", "assets/schema/06_solvepnp_failure.yaml"} <= s06
     assert not {p for p in s06 if p.startswith(("detector/", "inpaint/"))}
     assert not {"torchkit.py", "control_sim.py"} & s06
     # a split module: its package's __init__ and, through it, every submodule

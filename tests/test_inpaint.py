@@ -395,6 +395,10 @@ def test_training_a_net_that_reads_markers_needs_and_takes_their_maps(rng):
     model, hist = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False,
                            patch_masks=pm[:8], patch_maps=maps)
     assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])
+    # the maps are read: the same training with blank maps takes other steps
+    _, blank = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False,
+                        patch_masks=pm[:8], patch_maps=np.zeros_like(maps))
+    assert [h["loss"] for h in blank] != [h["loss"] for h in hist]
 
 
 def test_an_exemplar_reading_net_needs_its_map_and_its_fill_depends_on_it(rng):

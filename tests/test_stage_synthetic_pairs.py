@@ -1,6 +1,5 @@
 """kpwork.stages.synthetic_pairs: notebook 02's setup, panels, tables and metrics."""
 import numpy as np
-import pandas as pd
 import pytest
 
 from kpwork import datasets as ds
@@ -113,4 +112,3 @@ def test_figures_have_their_panels(small):
     assert len(st.label_error_figure(df).axes) >= 3
     assert len(st.detection_figure(df, 15.0, 60.0).axes) >= 1
     assert len(st.coverage_figure({"panda": man}, 320, 240).axes) >= 1
-    assert isinstance(df, pd.DataFrame)

@@ -128,7 +128,6 @@ def test_small_helpers():
     tab = tk.keypoint_tables({("panda", "a"): pred}, (None, uv, vis), ["k0", "k1"], "panda",
                              ["a"])
     assert list(tab.loc["a"].mean_px) == [2.0, 3.0]
-    assert isinstance(dt.TrainConfig(), dt.TrainConfig)
 
 
 def test_a_verdict_condition_trains_its_share_of_every_stage():
