@@ -13,8 +13,9 @@
 # image: four 2D keypoints, a calibrated camera and the arm's geometry, solved by
 # Levenberg–Marquardt over product-of-exponentials (POE) forward kinematics (§4.3, eqs.
 # 4.12–4.23). It reports 3.28° mean joint error (CRAVES 4.18°, RoboPose 5.4°; Table 4.6), a
-# ≈1.33 s processing latency that made its controller oscillate (§5.4), and a 0.7 Hz
-# Butterworth filter that smooths but delays (eq. 5.2).
+# latency of ≈1.33 s in the joint computation that made its controller oscillate (§5.5.1;
+# estimates at 5 Hz, the rate of eq. 5.2's filter), and a 0.7 Hz Butterworth filter that
+# smooths but delays (eq. 5.2).
 #
 # Here the truth is exact, so we can ask how good the solver is, not only how large its error:
 #
@@ -25,7 +26,8 @@
 # * **d.** the alternatives the thesis discusses (3D distance, OKS-weighted) and robust losses;
 # * **e.** where it breaks: hidden keypoints, cold starts, the calibrated camera;
 # * **f.** keypoints found in rendered images (ArUco centres, the trained detector when it exists);
-# * **g.** trajectories with one to four joints moving (Tables 4.2–4.5), filtered and not;
+# * **g.** trajectories with one to four joints moving (Tables 4.2–4.5), filtered and not, and
+#   as the estimates arrive 1.33 s late;
 # * **h.** solve time per frame.
 
 # %% tags=["parameters"]
@@ -51,6 +53,7 @@ traj_fs_hz = 5.0
 traj_segment_s = 3.0
 traj_hold_s = 1.0
 traj_noise_px = 1.0
+traj_latency_s = 1.33
 filter_order = 2
 filter_cutoff_hz = 0.7
 dataset_dir = 'data/synthetic/default/excavator'
@@ -68,9 +71,9 @@ import pandas as pd
 
 from kpwork import filters, params, report, robots
 from kpwork import kinematics as kin
-from kpwork import recovery as rc
 from kpwork.camera import Camera
 from kpwork.fileio import resolve
+from kpwork.stages import pose_recovery as rc
 
 STEM = "05_pose_recovery"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
@@ -270,6 +273,17 @@ else:
 # solved by the numpy LM warm-started from the previous frame through the *calibrated* camera,
 # then filtered by the seed's causal Butterworth. The filter's coefficients are checked against
 # eq. 5.2 first.
+#
+# **Latency as the thesis has it** (§5.5.1: "the latency (≈ 1.33 sec) in the joint
+# computation"; eq. 5.2's coefficients are those of a filter at 5 Hz, so estimates came at 5 Hz):
+# every estimate arrives `traj_latency_s` after its frame, and a real-time consumer holds, at
+# each frame time, the newest estimate that has arrived (`rc.delivered`: at 5 Hz, 1.33 s is
+# 7 frames, 1.4 s). Seed 002's tables set its real-time estimates against the motion capture's
+# truth at the same instant, so they contain that lag; the "late" rows here do the same
+# (`traj_mae_deg_latency_<n>joints`), the others score each estimate against its own frame's
+# truth (the estimator alone). The lag costs in proportion to how fast the joints move: our
+# segments (`traj_segment_s` between random targets of the sampling range) are a choice, and the
+# thesis gives no joint speeds for its trajectories.
 
 # %%
 b52, a52 = filters.butterworth(2, 0.7, 5.0)
@@ -282,8 +296,15 @@ runs = {}
 for m in range(1, chains["excavator"].dof + 1):
     truth = kin.joint_trajectory(ex.sample_range[:, 0], ex.sample_range[:, 1], m, P.traj_frames, P.traj_fs_hz, P.traj_segment_s, P.traj_hold_s, rng)
     runs[m] = rc.track(m_true["excavator"], m_cal["excavator"], truth, P.traj_fs_hz, P.traj_noise_px, rng, b, a)
-df_track = rc.tracking_table(runs, P.traj_fs_hz)
+df_track = rc.tracking_table(runs, P.traj_fs_hz, P.traj_latency_s)
 df_track.round(3)
+
+# %% [markdown]
+# As the estimates arrive, `traj_latency_s` late (the "unfiltered, late" rows), per joint
+# beside seed 002's unfiltered rows of Tables 4.2–4.5:
+
+# %%
+rc.latency_beside_thesis(df_track).round(2)
 
 # %%
 for m in (1, chains["excavator"].dof):
@@ -301,8 +322,8 @@ for m in (1, chains["excavator"].dof):
 # Wall time of each warm-started solve along the four-joint trajectory, on this CPU (2 shared
 # cores: another engineer's rendering may slow it; medians are robust to that). The numpy LM is
 # the real-time path; scipy's `least_squares` (the reference it is tested against) solves the
-# same frames from the same starts. Seed 002 reported ≈1.33 s per frame for detection plus
-# solve.
+# same frames from the same starts. Seed 002 gives no solve time; its ≈1.33 s is a latency of
+# the whole joint computation (§5.5.1), with estimates at 5 Hz, not a time per frame.
 
 # %%
 r4 = runs[chains["excavator"].dof]
@@ -317,31 +338,7 @@ timing.round(3)
 # `src/kpwork/assets/anchors.yaml`.
 
 # %%
-metrics = {"fk_max_err_m": max(c["fk_max_err_m"] for c in checks.values()),
-           "fk_max_rot_err_deg": max(c["fk_max_rot_err_deg"] for c in checks.values()),
-           "jacobian_max_rel_err": max(c["jacobian_max_rel_err"] for c in checks.values())}
-for k in specs:
-    n, t = chains[k].dof, tables[k].loc["lm"]
-    metrics[f"{k}_mae_deg_noise1px"] = t.loc[1.0, "mean"]
-    metrics.update({f"{k}_mae_deg_noise1px_j{j + 1}": t.loc[1.0, f"err_deg_j{j + 1}"] for j in range(n)})
-    metrics[f"{k}_mae_over_crlb_noise1px"] = ratios[k]
-    metrics[f"{k}_mae_deg_noise0px"] = t.loc[0.0, "mean"] if 0.0 in t.index else float("nan")
-    metrics[f"{k}_mae_deg_noise{ladder[-1]:g}px"] = t.loc[ladder[-1], "mean"]
-    metrics[f"{k}_mae_deg_noise1px_calibrated"] = calib[k].loc[("lm", 1.0), "mean"]
-    for meth in ("dist3d", "oks", "huber", "trf_limits"):
-        metrics[f"{k}_mae_deg_{meth}"] = cmp_tables[k].loc[(meth, P.compare_noise_px), "mean"]
-    metrics[f"{k}_cold_start_fail_rate"] = cold[k]["fail_rate"]
-for m in runs:
-    rows = df_track[df_track.moving == m].set_index("signal")
-    metrics[f"excavator_traj{m}_mae_deg_unfiltered"] = rows.loc["unfiltered", "mae_deg_mean"]
-    metrics[f"excavator_traj{m}_mae_deg_filtered"] = rows.loc["filtered", "mae_deg_mean"]
-metrics["filter_delay_s"] = float(np.nanmedian(df_track["delay_s"]))
-metrics["filter_group_delay_s"] = filters.group_delay_s(b, a, P.traj_fs_hz)
-metrics["butterworth_coeff_max_abs_err"] = coeff_err
-metrics["solve_ms_median"] = float(np.median(r4.solve_ms))
-metrics["solve_ms_p99"] = float(np.percentile(r4.solve_ms, 99))
-metrics["solve_ms_median_scipy"] = float(np.median(r4.solve_ms_scipy))
-metrics["solve_ms_p99_scipy"] = float(np.percentile(r4.solve_ms_scipy, 99))
-metrics.update(image_metrics)
+metrics = rc.stage_metrics(checks, chains, tables, ratios, calib, cmp_tables, cold, P.compare_noise_px, ladder, df_track,
+                           filters.group_delay_s(b, a, P.traj_fs_hz), coeff_err, r4, image_metrics)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

@@ -74,7 +74,7 @@ vs_tune_targets = 4
 vs_rest_frames = 10
 vs_success_px = 3.0
 vs_repeats = 5
-pid_targets = 20
+pid_targets = 40
 pid_offset_rad = 0.6
 pid_noise_px = 1.0
 pid_min_score = 0.3
@@ -92,7 +92,8 @@ pid_pwm_limit = 200.0
 pid_tol_rad = 0.05
 filter_order = 2
 filter_cutoff_hz = 0.7
-motor_rate_per_pwm = 0.0002
+motor_rate_per_pwm = 0.0019048
+motor_rate_source = 'urdf_velocity'
 motor_deadband_pwm = 45.0
 backlash_rad = 0.01
 model_rate_rel_err = 0.1
@@ -103,7 +104,9 @@ la_resume_z = 2.0
 la_abandon_past = True
 la_resume_window_s = 4.0
 la_filter_cutoff_hz = 0.3
-pid_motor_rate_sweep = '0.0001, 0.0002, 0.0003, 0.0004, 0.0005'
+la_gain_unit = 'rad'
+pid_motor_rate_sweep = '0.0002, 0.0005, 0.001, 0.0019048, 0.0026'
+pid_sweep_targets = 10
 pid_success_ee_cm = 2.0
 pid_stationary_deg = 0.5
 pid_hold_s = 5.0
@@ -141,9 +144,9 @@ import numpy as np
 import pandas as pd
 
 from kpwork import control_sim as cs
-from kpwork import control_study as study
 from kpwork import parallel, params, report
 from kpwork.params import parse_list
+from kpwork.stages import control_simulation as study
 
 STEM = "07_control_simulation"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
@@ -244,79 +247,81 @@ df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_p
 # %% [markdown]
 # ## 2. Excavator joint PID under 1.33 s latency (seed 002 ch. 5)
 #
-# Plant (our assumption where the thesis gives no number): each motor turns its joint at
-# `motor_rate_per_pwm` rad/s per PWM above its friction deadband (`motor_deadband_pwm`), after
-# saturation at 255, through `backlash_rad` of play. Every `1/pid_fs_hz` s a frame is taken,
-# its keypoints go to `kpwork.pose.joint_angles` (warm-started, the *calibrated* camera of stage
-# 01), and the estimate reaches the controller `pid_latency_s` later, through the causal
-# Butterworth of eq. 5.2. A solve that lands more than `pid_limit_margin_rad` past the joint
-# limits followed a misdetected keypoint (the robot cannot be there); it is solved again without
-# its worst keypoint, and when no such solve stays within, the last estimate is kept
-# (`kpwork.pose.track_joint_angles`).
+# **Loop.** Every `1/pid_fs_hz` s (5 Hz: eq. 5.2's Butterworth is `butter(2, 0.7, fs=5)`) a
+# frame is taken, its keypoints go to `kpwork.pose.joint_angles` (warm-started, the
+# *calibrated* camera of stage 01), and the estimate reaches the controller `pid_latency_s`
+# (1.33 s, "the latency (≈ 1.33 sec) in the joint computation", §5.5.1) after its frame, on the
+# first plant tick at or after that time, through the causal Butterworth of eq. 5.2; the
+# controller acts at its next 5 Hz tick on the newest estimate that has arrived. A solve that
+# lands more than `pid_limit_margin_rad` past the joint limits followed a misdetected keypoint;
+# it is solved again without its worst keypoint, and when no such solve stays within, the last
+# estimate is kept (`kpwork.pose.track_joint_angles`). Once `pid_stale_stop_s` of delivered
+# estimates in a row came from frames whose solve failed, both variants send zero PWM until a
+# fresh estimate arrives (the thesis's loop has no such stop; without it, one move of an
+# earlier run drove three joints at full PWM for 20 s on a frozen estimate).
 #
-# **A stale estimate must not drive the robot.** When `pid_stale_stop_s` of delivered estimates
-# in a row came from frames whose solve failed (raised, or was refused and the last estimate
-# kept), both variants send zero PWM until a fresh estimate arrives. The thesis's loop has no
-# such stop; without it, one move of an earlier run drove three joints at full PWM for 20 s on
-# an estimate frozen since t ≈ 7 s and ended 24 cm off. `blind_stop_s` in the table below is
-# the time each move spent stopped so.
+# **Plant (ours where the thesis gives no number).** Each motor turns its joint at
+# `motor_rate_per_pwm` rad/s per PWM above its friction deadband (`motor_deadband_pwm`; the
+# thesis: "a deadband at low PWM values (< ±50)"), after saturation at 255, through
+# `backlash_rad` of play.
 #
-# **Moves** start and end inside the excavator's `sample_range` (within its joint limits, and
-# the range its detector was trained on): the start is the reference plus a uniform offset of
-# up to `pid_offset_rad` per joint, on the part of that interval inside the range. The Panda's
-# servoing targets of section 1 are drawn the same way (`control_sim.vs_targets`).
-#
-# **Unit of the gains (`pid_gain_unit`).** The thesis gives kp 180, ki 0.5/0.8, kd 2 without a
-# unit, and Algorithm 2's tolerance as "0.05 rad". We read the gains as **PWM per degree of
-# error** (angles stay in rad inside; the gains are converted once, ×180/π). Evidence from the
-# text: (i) per radian, Algorithm 2 zeroes |PWM| < 30, i.e. |error| < 30/180 rad = 9.5°, so
-# line 22's 0.05 rad (2.9°) tolerance could never act and every joint would stall up to 9.5°
-# short, while Table 5.1 reports a mean steady-state error of the *measured* angle of 1.8°
-# (max 3.6°) — inside 0.05 rad, as the per-degree reading predicts (the joint runs until the
-# measurement enters the tolerance); (ii) per degree the PID saturates beyond ~1.1° of error, a
-# near bang-bang loop which, with 1.33 s of latency, overshoots and can fluctuate around the
-# reference — the ±4–5° of Fig. 5.9 — whereas per radian it creeps and stops short, never
-# oscillating. The default profile's earlier run with the per-radian reading gave 0 % success,
-# 5.2 cm and no oscillation.
-#
-# **Motor speed (`motor_rate_per_pwm`, an assumption).** The thesis gives no speed. Under the
-# per-degree reading the paper's algorithm depends steeply on it (table below, same targets,
-# fallback perception): a joint stops inside the tolerance only if speed × (latency + filter
-# delay) stays below about twice the tolerance; faster, it overshoots and limit-cycles. No single
-# speed reproduces all of the thesis's figures at once: ±4–5° oscillations need about
-# 0.0004–0.0005 rad/s/PWM (3.5–4.5 °/s at PWM 200), where *every* move oscillates, while 88.6 %
-# success needs 0.0002 or less. We set `motor_rate_per_pwm = 0.0002` (1.8 °/s at PWM 200), the
-# speed at which the paper's algorithm comes closest to its reported success rate, and report
-# the others beside it. This is a calibration of an unknown plant constant against the paper's
-# success rate, so `pid_success_rate` and `pid_ee_err_cm_mean` are not an independent
-# reproduction; the latency-aware variant's results hold over the whole range (sweep below).
+# **The motor's speed is fixed before any move is run** (`motor_rate_source`). The thesis
+# gives one number for it: Appendix A's URDF limits every joint to 0.4 rad/s. We read that as
+# the joint's speed at full drive (PWM 255, the "maximum operation PWM limit"): 0.4 / (255 −
+# 45) = 0.0019048 rad/s per PWM, 16.9 °/s at the controller's cap of 200. Why this evidence and
+# not the others the thesis offers: Table 5.2's 6.5 s mean time and Fig. 5.9's ±4–5°
+# oscillation are outcomes of the very loop whose two readings of the gains are compared below,
+# and both depend on the reading (and on moves whose sizes the thesis does not give), so fitting
+# the motor to either would decide the comparison before it is run; the success rate is the
+# figure to be reproduced. The velocity limit is a property of the arm alone. It is an upper
+# reading (a URDF limit is what the joint may do, and MoveIt plans its references within it);
+# the sensitivity table below reruns held-out moves from 0.0002 to 0.0026 rad/s per PWM. An
+# earlier version of this notebook chose 0.0002, the speed at which the paper's loop matched
+# the thesis's 88.6 % success: that made the success rate a fitted figure.
+
+# %%
+rate_urdf = study.check_motor_rate(P, S.specs["excavator"])
+print(f"motor: {P.motor_rate_per_pwm:g} rad/s per PWM from {P.motor_rate_source} "
+      f"(URDF: {rate_urdf:.6g}); {np.degrees(P.motor_rate_per_pwm * (P.pid_pwm_limit - P.motor_deadband_pwm)):.1f} deg/s at PWM {P.pid_pwm_limit:g}")
+
+# %% [markdown]
+# **Two readings of the gains.** The thesis gives kp 180, ki 0.5 (0.8 for θ4), kd 2 without a
+# unit, and Algorithm 2's tolerance as "0.05 rad". **Per degree** (PWM per degree of error):
+# the PID saturates beyond about 1.1° of error, a near bang-bang loop which, acting on an
+# estimate 1.33 s old, runs past the reference and can swing about it (Fig. 5.9's ±4–5°). At 5
+# Hz it is also unstable without any latency once rate × kp × 180/π × 0.2 s exceeds 2 (a motor
+# rate above about 0.001 rad/s per PWM). **Per radian**: Algorithm 2 zeroes |PWM| < 30, i.e.
+# errors below 30/180 rad = 9.5°, and drives 30–50 at 50 PWM, just above the deadband, so a
+# joint creeps and can stop several degrees short, inside 9.5° but outside the 0.05 rad
+# (2.9°) tolerance, which then never acts. (An earlier version of this notebook argued for
+# per degree from Table 5.1's 3.6° measured error for θ4 lying inside 0.05 rad: it does not,
+# 3.63° > 2.86°.) Both readings run the same held-out moves below; which one the evidence
+# favours is read from all of seed 002's figures at once (success, end-effector error, time,
+# and Table 5.1's eight per-joint errors).
 #
 # **paper**: `simple-pid` (its integral clamped to the output limits) with Algorithm 2 (|PWM| in
-# [30, 50) → ±50, below 30 → 0, |error| ≤ 0.05 rad → 0). **smith**: the same PID on a
-# Smith-predictor estimate (a motor model with a `model_rate_rel_err` gain error, delayed and
-# filtered like the measurement; its own filter cutoff `la_filter_cutoff_hz`, since the predictor
-# compensates the filter's delay), the deadband inverted continuously, and a finer stop
-# tolerance `la_tol_rad`. **Stop, wait, look, correct**: a joint that reached `la_tol_rad` is held;
-# it is judged again only on estimates made after the stop reached the camera and the filter
-# (latency plus filter delay), averaged over `la_resume_window_s`, and when that mean exceeds
-# `la_resume_rad` the joint is moved by it on the motor model, open loop, then held and judged
-# again. Single noisy estimates never restart a stopped joint: the 1 px keypoint noise (≈1–2° of
-# filtered bucket-angle noise, more than `la_tol_rad`) did, and 85 % of the moves failed the
-# stillness test, in an earlier version that restarted the PID on a single estimate.
-# **A correction that went past stops** (`la_abandon_past`): the window a correction was judged
-# on can be biased by a link moving beside the held joint. Once the Smith-predictor estimate, on
-# frames taken after the correction began (latency plus filter delay later), puts the joint past
-# the reference by more than the correction's own gate, the correction is abandoned and the joint
-# held and judged again. In the run before this rule, one move's bucket was judged 30° short
-# while the arm still drove, and then driven 29° the wrong way, open loop, while the fresh
-# estimates showed it passing the reference.
+# [30, 50) → ±50, below 30 → 0, |error| ≤ 0.05 rad → 0). **latency-aware** (ours): the same PID
+# on a Smith-predictor estimate (a motor model with a `model_rate_rel_err` gain error, delayed
+# and filtered like the measurement, its own filter cutoff `la_filter_cutoff_hz`), the deadband
+# inverted continuously, a finer stop tolerance `la_tol_rad`, gains read per `la_gain_unit`
+# (per radian: at the frozen motor speed the per-degree gains are unstable at 5 Hz, above; chosen
+# on moves of their own, not the held-out draw); **stop, wait, look, correct**: a joint that
+# reached `la_tol_rad` is held and judged again only on estimates made after the stop reached
+# the camera and the filter, averaged over `la_resume_window_s`; a mean beyond `la_resume_rad`
+# and `la_resume_z` standard deviations of the estimate moves it by that mean on the motor
+# model, open loop, abandoned once fresh estimates put it past the reference
+# (`la_abandon_past`).
 #
 # **Success** (the thesis: "all the joints reach a final angle in close proximity to reach the
-# required end effector position and remain stationary thereafter"): final end-effector error
-# ≤ `pid_success_ee_cm` and every true joint angle moves less than `pid_stationary_deg` over the
-# last `pid_hold_s`. `ee_err_cm` is the true end-effector error at the end of the horizon;
-# `time_to_steady_s` the time after which every joint stays within `pid_stationary_deg` of its
-# final angle.
+# required end effector position and remain stationary thereafter"; it gives no threshold):
+# final end-effector error ≤ `pid_success_ee_cm` and every true joint angle moves less than
+# `pid_stationary_deg` over the last `pid_hold_s`. The **end effector** is the bucket's tip
+# (the URDF's `bucket_tip_link`; the thesis's "end effector position" of the arm), not its
+# marker. `time_to_steady_s` is the time after which every joint stays within
+# `pid_stationary_deg` of its final angle ("the time taken to achieve steady state conditions
+# after a new orientation is broadcasted"). Table 5.1's steady-state errors are the final true
+# angle against the reference (`err_gt_deg_j*`, its |θgt − θr|) and the last estimate the
+# controller saw (`err_meas_deg_j*`, its |θm − θr|).
 
 # %% [markdown]
 # **The detector's errors lie along the links.** Each excavator keypoint sits mid-link on a
@@ -325,8 +330,7 @@ df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_p
 # link (`pose.LinkErrorModel`), measured here on `pid_error_model_frames` rendered
 # configurations of their own (drawn like the moves, from seed + 2), and the latency-aware
 # variant corrects a held joint only by a mean error beyond `la_resume_z` standard deviations of
-# that solve (a smaller correction chases the detector, not the joint). Both variants get the
-# same weighted estimates. Along / across, px:
+# that solve. Both variants get the same weighted estimates. Along / across, px:
 
 # %%
 err_model = study.fit_error_model(S, per_pid, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 2))
@@ -335,40 +339,52 @@ pd.DataFrame(err_model.sigma_px, index=names, columns=["along_px", "across_px"])
 
 # %% [markdown]
 # **How far to trust one judgment.** On as many still configurations again, drawn from seed + 4
-# (not the error model's), the solve's error per joint against its own standard deviation. A
-# joint that stands at its reference is corrected away from it whenever its estimate errs beyond
-# `la_resume_z` sd (and `la_resume_rad`), so the `beyond_*` columns are the chance of such a
-# false correction at each judgment. The detector's errors at a pose repeat from frame to frame
-# (the camera's noise moves them little), so averaging the window does not shrink them.
+# (not the error model's), the solve's error per joint against its own standard deviation: the
+# `beyond_*` columns are the chance that one judgment corrects a joint standing at its
+# reference away from it.
 
 # %%
 calib = study.estimate_calibration(S, per_pid, err_model, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 4))
 calib if calib is not None else 'no error model (pid_error_model_frames = 0)'
 
-# %%
-pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, rng)
-df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, ["paper", "smith"], P.render_frames, err_model, workers=P.workers)
-pid_table = study.pid_summary(df_pid)
-pid_table
+# %% [markdown]
+# **Held-out moves.** Drawn now, after the motor and every rule above are fixed, from a stream
+# of their own (`[seed, 20]`): `pid_targets` moves, each run by the paper's loop under both
+# readings and by the latency-aware variant (the same start and reference for all three).
+# Moves start and end inside the excavator's `sample_range`: the start is the reference plus a
+# uniform offset of up to `pid_offset_rad` per joint, on the part of that interval inside the
+# range. The last row is seed 002 (Tables 5.1, 5.2).
 
 # %%
-worst = int(df_pid[df_pid.variant == "paper"].tail_swing_deg.idxmax() % len(pid_pairs))
+pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, np.random.default_rng([P.seed, 20]))
+df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, study.pid_readings(P), P.render_frames, err_model, workers=P.workers)
+pid_table = study.pid_summary(df_pid)
+pid_table.T
+
+# %% [markdown]
+# Each reading's distance from seed 002 per figure, and which reading comes closer:
+
+# %%
+verdict = study.reading_verdict(pid_table)
+print({lb: int((verdict.closer == lb).sum()) for lb in study.READINGS}, "of", len(verdict), "figures closer")
+verdict
+
+# %%
+worst = int(df_pid[df_pid.variant == "paper per degree"].tail_swing_deg.idxmax() % len(pid_pairs))
 fig = study.plot_pid(runs_pid, worst, 3, f"move {worst + 1}, bucket joint")
 stage.figure(fig, "pid_latency")
 df_pid
 
 # %% [markdown]
-# What to look for: with the paper's algorithm the loop acts on an estimate 1.33 s old (plus the
-# filter's delay), so whatever moves the joint near the reference is seen too late; the Smith
-# predictor acts on the model's present instead. Sensitivity to the assumed motor speed (paper's
-# algorithm and the Smith variant, the same targets, true keypoints + `pid_noise_px` noise,
-# nothing rendered; its own error model, fitted to that noise):
+# **Sensitivity to the motor's speed.** The first `pid_sweep_targets` held-out moves again at
+# each rate of `pid_motor_rate_sweep`, every reading, true keypoints + `pid_noise_px` noise,
+# nothing rendered (its own error model, fitted to that noise). The frozen rate is one row;
+# this table was not used to choose it.
 
 # %%
 per_sweep = cs.Perception(None, P.pid_noise_px, 0.0, np.random.default_rng(P.seed + 1))
 em_sweep = study.fit_error_model(S, per_sweep, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 3))
-rates = parse_list(P.pid_motor_rate_sweep)
-sweep = study.pid_rate_sweep(S, pid_pairs, per_sweep, rates, ("paper", "smith"), em_sweep, workers=P.workers)
+sweep = study.pid_rate_sweep(S, pid_pairs[:P.pid_sweep_targets], per_sweep, parse_list(P.pid_motor_rate_sweep), study.pid_readings(P), em_sweep, workers=P.workers)
 sweep
 
 # %% [markdown]
@@ -411,35 +427,8 @@ df_dock
 # segmentation is all the pipelines read, so only it is rendered).
 
 # %%
-v, g = df_vs, df_gt
-pa, sm = df_pid[df_pid.variant == "paper"], df_pid[df_pid.variant == "smith"]
-rec, pap = df_dock[df_dock.pipeline == "recommended"], df_dock[df_dock.pipeline == "paper"]
-metrics = {
-    "vs_success_rate": v.success.mean(), "vs_overshoot_pct_mean": v.overshoot_pct.mean(),
-    "vs_rise_s_mean": v.rise_s.mean(), "vs_settling_s_mean": v.settling_s.mean(),
-    "vs_settling_5pct_s_mean": v.settling_5pct_s.mean(), "vs_ee_rise_s_mean": v.ee_rise_s.mean(),
-    "vs_ee_settling_s_mean": v.ee_settling_s.mean(), "vs_final_rms_px_mean": v.final_rms_px.mean(),
-    "vs_success_rate_gt": g.success.mean(), "vs_overshoot_pct_mean_gt": g.overshoot_pct.mean(),
-    "vs_rise_s_mean_gt": g.rise_s.mean(), "vs_settling_s_mean_gt": g.settling_s.mean(),
-    "vs_settling_5pct_s_mean_gt": g.settling_5pct_s.mean(),
-    "vs_success_rate_rls": df_rls.success.mean(), "vs_rise_s_mean_rls": df_rls.rise_s.mean(),
-    "vs_settling_s_mean_rls": df_rls.settling_s.mean(),
-    "vs_settled_2pct_rate": v.settled_2pct.mean(), "vs_settled_2pct_rate_gt": g.settled_2pct.mean(),
-    "vs_settling_s_std": df_rep.settling_s.std(), "vs_repeats_settled": df_rep.settling_s.notna().sum(), "vs_rise_s_std": df_rep.rise_s.std(),
-    "vs_overshoot_pct_std": df_rep.overshoot_pct.std(), "vs_gain": gain,
-    "pid_success_rate": pa.success.mean(), "pid_success_rate_latency_aware": sm.success.mean(),
-    "pid_ee_err_cm_mean": pa.ee_err_cm.mean(), "pid_ee_err_cm_mean_latency_aware": sm.ee_err_cm.mean(),
-    "pid_joint_err_deg_mean": pa.joint_err_deg_mean.mean(), "pid_joint_err_deg_mean_latency_aware": sm.joint_err_deg_mean.mean(),
-    "pid_tail_swing_deg_mean": pa.tail_swing_deg.mean(), "pid_tail_swing_deg_mean_latency_aware": sm.tail_swing_deg.mean(),
-    "pid_time_s_mean": pa.time_to_steady_s.mean(), "pid_time_s_mean_latency_aware": sm.time_to_steady_s.mean(),
-    "dock_success_rate_recommended": rec.success.mean(), "dock_pos_err_cm_mean": rec.pos_err_cm.mean(),
-    "dock_yaw_err_deg_mean": rec.yaw_err_deg.mean(), "dock_time_s_mean": rec.time_s.mean(),
-    "dock_refused_sd_per_run": rec.refused_sd.mean(), "dock_lateral_sd_cm_median": rec.lateral_sd_cm_median.median(),
-    "dock_success_rate_paper_pipeline": pap.success.mean(), "dock_pos_err_cm_median_paper_pipeline": pap.pos_err_cm.median(),
-    "loop_hz": vs_hz, "loop_hz_pid": pid_hz, "loop_hz_dock": dock_hz,
-    "perception_vs_detector": float(per_vs.kind == "detector"), "perception_vs_noise_px": 0.0 if per_vs.kind == "detector" else P.vs_noise_px,
-    "perception_pid_detector": float(per_pid.kind == "detector"), "perception_pid_noise_px": 0.0 if per_pid.kind == "detector" else P.pid_noise_px,
-    "perception_dock_noise_px": P.dock_noise_px,
-}
+metrics = {**study.vs_metrics(df_vs, df_gt, df_rls, df_rep, gain), **study.pid_metrics(P, df_pid, verdict),
+           **study.dock_metrics(df_dock), "loop_hz": vs_hz, "loop_hz_pid": pid_hz, "loop_hz_dock": dock_hz,
+           **study.perception_metrics(P, per_vs, per_pid)}
 doc = stage.finish(metrics)
 report.comparison_table(doc)

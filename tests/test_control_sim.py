@@ -46,3 +46,28 @@ def test_a_pose_more_uncertain_than_the_gate_is_refused_and_counted(dock_view):
     assert stats["refused_sd"] == 1 and stats["lateral_sd_m"][1] == pytest.approx(sd)
     again = cs.estimate_docking(*args, np.random.default_rng(0), 3.0, 1.01 * sd, stats)
     np.testing.assert_array_equal(again, d)
+
+
+# every name of the single module control_sim was, before it became a package along its own
+# sections (perception, servo, pid, dock): `from kpwork.control_sim import X` keeps working
+_PUBLIC = ["Perception", "spawn_rng", "add_sensor_noise", "VSConfig", "VSRun", "vs_run",
+           "vs_targets", "tune_gain", "PIDConfig", "PIDRun", "pid_run", "quad_corners",
+           "DockConfig", "DockRun", "lateral_sd_m", "estimate_docking", "dock_segmentation",
+           "dock_run", "dock_starts", "T_cam_base", "Frame", "_noise_table", "_Timer",
+           "_load_detector", "end_effector"]
+
+
+def test_every_name_importers_use_is_in_the_package():
+    import importlib
+
+    import kpwork.control_sim as pkg
+
+    missing = [n for n in _PUBLIC if not hasattr(pkg, n)]
+    assert not missing, f"kpwork.control_sim lacks {missing}"
+    assert sorted(pkg.__all__) == sorted(_PUBLIC)
+    # each name is the section module's own object, not a copy
+    for sub in ("perception", "servo", "pid", "dock"):
+        m = importlib.import_module(f"kpwork.control_sim.{sub}")
+        for n in _PUBLIC:
+            if n in vars(m) and getattr(m, n).__module__ == m.__name__:
+                assert getattr(pkg, n) is getattr(m, n)

@@ -22,6 +22,7 @@ traj_fs_hz: 5.0
 traj_segment_s: 3.0
 traj_hold_s: 1.0
 traj_noise_px: 1.0
+traj_latency_s: 1.33  # seed 002 §5.5.1: latency of the joint computation, estimates at 5 Hz
 filter_order: 2
 filter_cutoff_hz: 0.7
 dataset_dir: data/synthetic/default/excavator

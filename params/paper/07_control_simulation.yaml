@@ -30,7 +30,7 @@ vs_success_px: 3.0
 vs_repeats: 5
 # seed 002 ch. 5: kp 180, ki 0.5 (0.8 for theta_4), kd 2, PWM +-200, deadband < 50,
 # Algorithm 2, 1.33 s latency, 0.7 Hz Butterworth at 5 Hz (eq. 5.2)
-pid_targets: 35
+pid_targets: 80  # held-out moves, drawn after the motor is frozen (issue 34: at least 40)
 pid_offset_rad: 0.6
 pid_noise_px: 1.0
 pid_min_score: 0.3
@@ -48,7 +48,8 @@ pid_pwm_limit: 200.0
 pid_tol_rad: 0.05
 filter_order: 2
 filter_cutoff_hz: 0.7
-motor_rate_per_pwm: 0.0002  # see notebook 07 section 2: chosen against seed 002's reported behaviour
+motor_rate_per_pwm: 0.0019048  # 0.4 rad/s (the URDF velocity limit) at PWM 255, above the 45 deadband
+motor_rate_source: urdf_velocity  # seed 002 Appendix A; not the success rate (notebook 07, section 2)
 motor_deadband_pwm: 45.0
 backlash_rad: 0.01
 model_rate_rel_err: 0.1
@@ -59,7 +60,9 @@ la_resume_z: 2.0  # and beyond 2 sd of the estimate (notebook 07, section 2: 24-
 la_abandon_past: true  # a correction that fresh estimates say went past the reference stops
 la_resume_window_s: 4.0
 la_filter_cutoff_hz: 0.3
-pid_motor_rate_sweep: "0.0001, 0.0002, 0.0003, 0.0004, 0.0005"
+la_gain_unit: rad
+pid_motor_rate_sweep: "0.0002, 0.0005, 0.001, 0.0019048, 0.0026"
+pid_sweep_targets: 20
 pid_success_ee_cm: 2.0
 pid_stationary_deg: 0.5
 pid_hold_s: 5.0

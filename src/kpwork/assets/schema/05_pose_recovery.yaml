@@ -20,6 +20,7 @@ traj_fs_hz: {type: float, min: 0.1, max: 1000.0, doc: "frame rate (seed 002: 5 H
 traj_segment_s: {type: float, min: 0.1, max: 100.0, doc: "duration of one joint move"}
 traj_hold_s: {type: float, min: 0.0, max: 100.0, doc: "rest after each move"}
 traj_noise_px: {type: float, min: 0.0, max: 50.0, doc: "keypoint noise along trajectories"}
+traj_latency_s: {type: float, min: 0.0, max: 10.0, doc: "seed 002 §5.5.1: each estimate arrives this late (the thesis: 1.33 s in the joint computation); the late rows of the trajectory table"}
 filter_order: {type: int, min: 1, max: 8, doc: "Butterworth order (seed 002: 2)"}
 filter_cutoff_hz: {type: float, min: 0.01, max: 500.0, doc: "Butterworth cut-off (seed 002: 0.7 Hz)"}
 dataset_dir: {type: path, doc: "excavator dataset of stage 02 (its images' keypoints are used when it exists)"}

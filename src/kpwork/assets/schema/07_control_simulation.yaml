@@ -26,7 +26,7 @@ vs_tune_targets: {type: int, min: 1, max: 100, doc: "targets the gain is tuned o
 vs_rest_frames: {type: int, min: 1, max: 100, doc: "frames averaged while the robot rests (reference, start, explorations)"}
 vs_success_px: {type: float, min: 0.1, max: 50.0, doc: "success: RMS true feature error over the last second below this"}
 vs_repeats: {type: int, min: 2, max: 100, doc: "repeatability runs of one target (seed 000 Table II: 5)"}
-pid_targets: {type: int, min: 1, max: 1000, doc: "excavator point-to-point moves (seed 002: more than 20)"}
+pid_targets: {type: int, min: 1, max: 1000, doc: "held-out excavator point-to-point moves, drawn after the motor is frozen, each run under both readings of the gains and by the latency-aware variant (seed 002: more than 20; issue 34: at least 40)"}
 pid_offset_rad: {type: float, min: 0.05, max: 2.0, doc: "start within this of the reference, per joint"}
 pid_noise_px: {type: float, min: 0.0, max: 20.0, doc: "keypoint noise of the fallback perception"}
 pid_min_score: {type: float, min: 0.0, max: 1.0, doc: "excavator PID: detector keypoints below this score are left out of the joint-angle solve"}
@@ -44,7 +44,8 @@ pid_pwm_limit: {type: float, min: 1.0, max: 255.0, doc: "PID output limit (seed 
 pid_tol_rad: {type: float, min: 0.0, max: 0.5, doc: "Algorithm 2's stop tolerance (0.05 rad)"}
 filter_order: {type: int, min: 1, max: 8, doc: "Butterworth order (eq. 5.2: 2)"}
 filter_cutoff_hz: {type: float, min: 0.01, max: 50.0, doc: "Butterworth cutoff (eq. 5.2: 0.7 Hz)"}
-motor_rate_per_pwm: {type: float, min: 1.0e-5, max: 1.0, doc: "plant: joint rate (rad/s) per PWM above the deadband (our assumption)"}
+motor_rate_per_pwm: {type: float, min: 1.0e-5, max: 1.0, doc: "plant: joint rate (rad/s) per PWM above the deadband, frozen from motor_rate_source"}
+motor_rate_source: {type: str, choices: [urdf_velocity, assumed], doc: "the evidence motor_rate_per_pwm comes from: urdf_velocity (seed 002 Appendix A, 0.4 rad/s at full drive, PWM 255; the param must equal it) or assumed (any value)"}
 motor_deadband_pwm: {type: float, min: 0.0, max: 200.0, doc: "plant: PWM below which a motor does not move (seed 002: below 50)"}
 backlash_rad: {type: float, min: 0.0, max: 0.5, doc: "plant: play between motor and joint (our assumption)"}
 model_rate_rel_err: {type: float, min: -0.9, max: 2.0, doc: "Smith predictor: relative error of its motor gain"}
@@ -55,7 +56,9 @@ la_resume_z: {type: float, min: 0.0, max: 10.0, doc: "latency-aware variant: a h
 la_abandon_past: {type: bool, doc: "latency-aware variant: a correction (open loop on the motor model) is abandoned, the joint held and judged again, once the Smith-predictor estimate on frames taken after it began puts the joint past the reference by more than the correction gate"}
 la_resume_window_s: {type: float, min: 0.0, max: 30.0, doc: "latency-aware variant: window of the correction test"}
 la_filter_cutoff_hz: {type: float, min: 0.0, max: 100.0, doc: "latency-aware variant: its own Butterworth cutoff (the Smith predictor compensates the filter's delay); 0 keeps filter_cutoff_hz"}
-pid_motor_rate_sweep: {type: float_list, min: 1.0e-5, max: 1.0, doc: "motor rates (rad/s per PWM) of the paper-algorithm sensitivity table"}
+la_gain_unit: {type: str, choices: [deg, rad], doc: "the latency-aware variant's reading of the gains (ours: chosen on moves of their own, not the held-out draw)"}
+pid_motor_rate_sweep: {type: float_list, min: 1.0e-5, max: 1.0, doc: "motor rates (rad/s per PWM) of the sensitivity table"}
+pid_sweep_targets: {type: int, min: 0, max: 1000, doc: "held-out moves the sensitivity table reruns at each rate (the first ones; projected keypoints, nothing rendered)"}
 pid_success_ee_cm: {type: float, min: 0.01, max: 100.0, doc: "success: final end-effector error at most this"}
 pid_stationary_deg: {type: float, min: 0.0, max: 90.0, doc: "success: every joint moves less than this over the last pid_hold_s"}
 pid_hold_s: {type: float, min: 0.1, max: 100.0, doc: "window of the stationarity test"}

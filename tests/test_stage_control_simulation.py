@@ -23,8 +23,8 @@ CAMERA = {
 @pytest.fixture(scope="module")
 def setup_smoke(tmp_path_factory):
     """Notebook 07's setup from the smoke params, with a camera of its own."""
-    from kpwork import control_study as study
     from kpwork import params
+    from kpwork.stages import control_simulation as study
 
     d = tmp_path_factory.mktemp("calibration")
     for name in ("camera.json", "camera_true.json"):
@@ -202,7 +202,7 @@ def test_dock_segmentation_is_the_full_renders():
 
 def test_the_studies_do_not_depend_on_the_workers(setup_smoke):
     # every move seeded by its own key: one process or two, the same rows to the last bit
-    from kpwork import control_study as study
+    from kpwork.stages import control_simulation as study
 
     P, S = setup_smoke
     rng = np.random.default_rng(0)
@@ -232,7 +232,7 @@ def test_the_studies_do_not_depend_on_the_workers(setup_smoke):
 
 
 def test_an_error_model_without_detections_names_the_threshold(setup_smoke):
-    from kpwork import control_study as study
+    from kpwork.stages import control_simulation as study
 
     P, S = setup_smoke
 
@@ -262,3 +262,138 @@ def test_boxes_from_segmentation_are_the_masks_pixel_extremes():
             np.testing.assert_array_equal(got[i], [[u.min() - 0.5, v.min() - 0.5],
                                                    [u.max() + 0.5, v.max() + 0.5]])
         assert np.isnan(got[3]).all()  # no pixel of logo 6
+
+
+# ----------------------------------------------------------------------------- issue 34
+
+
+def _with(P, **kw):
+    """Notebook 07's params with some values changed (as the functions read them)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(**{**P.as_dict(), **kw})
+
+
+def test_the_motor_rate_is_the_urdf_velocity_at_full_drive(setup_smoke):
+    from kpwork import robots
+    from kpwork.params import ParamsError
+    from kpwork.stages import control_simulation as study
+
+    P, _ = setup_smoke
+    spec = robots.load_spec("excavator")
+    r = study.motor_rate_from_velocity(spec, 45.0)
+    assert r == pytest.approx(0.4 / (255.0 - 45.0), rel=1e-12)
+    # full drive turns the motor model's joint at the URDF's 0.4 rad/s
+    from kpwork import control as ctl
+    assert ctl.MotorModel(r, 45.0, 255.0).rate(np.array([255.0]))[0] == pytest.approx(0.4)
+    assert study.check_motor_rate(P, spec) == pytest.approx(r)
+    with pytest.raises(ParamsError, match=r"motor_rate_per_pwm 0.0002 is not the rate"):
+        study.check_motor_rate(_with(P, motor_rate_per_pwm=0.0002), spec)
+    assert np.isnan(study.check_motor_rate(
+        _with(P, motor_rate_per_pwm=0.0002, motor_rate_source="assumed"), spec))
+
+
+def test_the_end_effector_is_the_bucket_tip(setup_smoke):
+    import pybullet as pb
+
+    from kpwork import kinematics as kin
+    from kpwork import robots
+    from kpwork.robots import PybulletRobot
+    from kpwork.stages import control_simulation as study
+
+    _, S = setup_smoke
+    spec = S.specs["excavator"]
+    chain = S.models_true["excavator"].chain
+    off = study.ee_offset_m(spec)
+    assert S.pid_cfg.ee_offset_m == pytest.approx(tuple(off))
+    c = pb.connect(pb.DIRECT)
+    try:
+        rb = PybulletRobot(spec, c)
+        T_base_world = np.linalg.inv(spec.T_world_base)
+        for q in spec.sample_q(np.random.default_rng(0), 5):
+            rb.set_q(q)
+            tip = (T_base_world @ rb.T_world_link("bucket_tip_link"))[:3, 3]
+            np.testing.assert_allclose(cs.end_effector(chain, q, off), tip, atol=1e-6)
+            # 9 cm from the bucket's joint, as the URDF puts it
+            j4 = (T_base_world @ rb.T_world_link("bucket_link"))[:3, 3]
+            assert np.linalg.norm(tip - j4) == pytest.approx(0.09, abs=1e-6)
+    finally:
+        pb.disconnect(c)
+    # no offset: the last keypoint itself
+    q = spec.sample_range.mean(axis=1)
+    np.testing.assert_allclose(cs.end_effector(chain, q), kin.keypoints(chain, q)[-1],
+                               atol=1e-12)
+    assert robots  # imported for the spec's module
+
+
+def test_a_move_reports_table_5_1_errors_per_joint(setup_smoke):
+    from dataclasses import replace
+
+    _, S = setup_smoke
+    m = S.models_true["excavator"]
+    q0 = S.specs["excavator"].sample_range.mean(axis=1)
+    qr = q0 + np.array([0.35, -0.2, 0.3, 0.4])  # per radian: 63, 36, 54, 72 PWM
+    cfg = replace(S.pid_cfg, horizon_s=8.0, gain_unit="rad")
+    r = cs.pid_run(m, m, q0, qr, cfg, "paper", cs.Perception(None, 0.0, 0.0,
+                                                              np.random.default_rng(0)))
+    for j in range(4):
+        assert r.metrics[f"err_gt_deg_j{j + 1}"] == pytest.approx(
+            np.degrees(abs(r.theta[-1, j] - qr[j])))
+        assert r.metrics[f"err_meas_deg_j{j + 1}"] == pytest.approx(
+            np.degrees(abs(r.meas[-1, j] - qr[j])))
+    # an estimate is delivered 1.33 s after its frame, never earlier: with exact keypoints the
+    # estimate the controller uses at time t is the true angle of a frame at or before t - 1.33
+    moving = np.abs(np.diff(r.theta[:, 0])) > 0
+    t_first = r.t_s[1:][moving][0]  # the arm starts at its first tick
+    seen = np.abs(r.meas[:, 0] - q0[0]) > 1e-9
+    assert r.t_meas_s[seen][0] >= t_first + 1.33 - 1e-9
+
+
+def test_pid_summary_and_the_readings_verdict():
+    from kpwork.stages import control_simulation as study
+
+    rows = []
+    for lb, ee, gt in (("paper per degree", 10.0, 9.0), ("paper per radian", 2.0, 3.0)):
+        for i in range(3):
+            rows.append({"variant": lb, "target": i, "ee_err_cm": ee, "joint_err_deg_mean": gt,
+                         "tail_swing_deg": 0.0, "time_to_steady_s": 6.5, "success": i == 0,
+                         **{f"err_gt_deg_j{j}": gt for j in range(1, 5)},
+                         **{f"err_meas_deg_j{j}": gt / 2 for j in range(1, 5)}})
+    t = study.pid_summary(pd.DataFrame(rows))
+    assert list(t.index) == ["paper per degree", "paper per radian", "seed 002"]
+    assert t.loc["seed 002", "err_gt_deg_j4"] == 7.367 and t.loc["seed 002", "moves"] != 3
+    assert t.loc["paper per radian", "success_rate"] == pytest.approx(1 / 3)
+    v = study.reading_verdict(t)
+    # the thesis's eleven figures (success, error, time and Table 5.1's eight); a tie on time;
+    # per radian closer on the error, per degree on theta_4's 7.37 deg (nearer 9 than 3)
+    assert v.loc["time_to_steady_s", "paper per degree"] == 0.0
+    assert v.loc["ee_err_cm", "closer"] == "paper per radian"
+    assert v.loc["err_gt_deg_j4", "closer"] == "paper per degree"
+    assert len(v) == 11
+
+
+def test_pid_metrics_name_each_reading_and_keep_the_earlier_keys(setup_smoke):
+    from kpwork.stages import control_simulation as study
+
+    P, _ = setup_smoke
+    rows = []
+    for k, lb in enumerate(["paper per degree", "paper per radian", "latency-aware"]):
+        for i in range(2):
+            rows.append({"variant": lb, "target": i, "ee_err_cm": float(k), "success": k == 2,
+                         "joint_err_deg_mean": 1.0, "tail_swing_deg": 0.0,
+                         "time_to_steady_s": 5.0 + k,
+                         **{f"err_gt_deg_j{j}": j for j in range(1, 5)},
+                         **{f"err_meas_deg_j{j}": 0.5 for j in range(1, 5)}})
+    df = pd.DataFrame(rows)
+    m = study.pid_metrics(P, df, study.reading_verdict(study.pid_summary(df)))
+    assert m["pid_success_rate_latency_aware_heldout"] == 1.0 and m["pid_heldout_moves"] == 2
+    assert m["pid_ee_err_cm_mean_heldout_per_radian"] == 1.0
+    assert m["pid_time_s_mean_heldout_per_degree"] == 5.0
+    assert m["pid_ss_err_gt_deg_j3_heldout_per_radian"] == 3.0
+    assert m["motor_rate_source_urdf_velocity"] == 1.0
+    # the earlier names follow pid_gain_unit
+    assert m["pid_ee_err_cm_mean"] == 0.0 and m["pid_success_rate_latency_aware"] == 1.0
+    m_rad = study.pid_metrics(_with(P, pid_gain_unit="rad"), df,
+                              study.reading_verdict(study.pid_summary(df)))
+    assert m_rad["pid_ee_err_cm_mean"] == 1.0
+    assert study.pid_readings(P)["latency-aware"] == ("smith", P.la_gain_unit)

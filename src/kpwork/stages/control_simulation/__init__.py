@@ -1,0 +1,41 @@
+"""Notebook 07's stage module: the loops' studies (:mod:`.loops`: setup from params, the
+three experiments, their tables and plots) and the seed's figures and the metrics
+(:mod:`.tables`)."""
+
+from .loops import (  # noqa: F401
+    _FOR,
+    MOTOR_RATE_SOURCES,
+    PWM_FULL,
+    Setup,
+    VSJob,
+    check_motor_rate,
+    dock_study,
+    dock_summary,
+    ee_offset_m,
+    estimate_calibration,
+    fit_error_model,
+    motor_rate_from_velocity,
+    pid_rate_sweep,
+    pid_study,
+    plot_dock,
+    plot_pid,
+    plot_vs,
+    setup,
+    valid_pairs,
+    vs_studies,
+    vs_study,
+    vs_summary,
+)
+from .tables import (  # noqa: F401
+    READINGS,
+    TABLE_5_1_GT_DEG,
+    TABLE_5_1_MEAS_DEG,
+    TABLE_5_2,
+    dock_metrics,
+    perception_metrics,
+    pid_metrics,
+    pid_readings,
+    pid_summary,
+    reading_verdict,
+    vs_metrics,
+)
