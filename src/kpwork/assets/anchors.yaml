@@ -495,7 +495,7 @@
     seed: "000"
     source: "§IV-A"
     kind: context
-    reason: "real photographs of 20 configurations; ours synthetic renders, and our `learned` fills each marker from clean renders of the labelled configurations (paired exemplars): an upper bound no real rig has, which seed 000 does not use (issue 33)"
+    reason: "real photographs of 20 configurations; ours synthetic renders, and our `learned` fills each marker from clean renders of the labelled configurations (paired exemplars): an upper bound no real rig has, and seed 000 does not use"
     paper: "2.19 pixels"
     target: "<= 1.5"
   within5_learned:
