@@ -57,8 +57,8 @@ monitor_limb_radius_m: 0.07
 monitor_torso_radius_m: 0.15
 monitor_head_radius_m: 0.12
 n_approaches: 4
-approach_fps: 10.0
-approach_start_m: 1.6
+approach_fps: 5.0
+approach_start_m: 2.2
 approach_speed_mps: 1.5
 approach_hold_frames: 1
 approach_band_m: 0.15
