@@ -23,7 +23,7 @@ seg_batch: 6
 seg_lr: 0.003
 seg_heat_weight: 10.0
 seg_sigma_px: 3.0
-seg_peak_thresh: 0.3
+seg_peak_thresh: 0.1
 seg_nms_px: 7
 kp_classes: "duck, teddy, bunny"
 kp_train_pairs: 150
@@ -32,7 +32,7 @@ kp_test_pairs: 40
 kp_input_px: 64
 n_kp: 10
 kp_width: 32
-kp_steps: 500
+kp_steps: 1000
 kp_batch: 4
 kp_lr: 0.003
 loss_pose: 1.0
