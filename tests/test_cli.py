@@ -245,8 +245,8 @@ def test_detect_writes_coco_results_with_the_detectors_predictions(tiny_detector
 def test_joints_recovers_the_angles_that_made_the_keypoints(tmp_path, capsys):
     from kpwork import geometry as geo
     from kpwork import kinematics as kin
-    from kpwork.recovery import sample_in_view
     from kpwork.robots import load_spec
+    from kpwork.stages.pose_recovery import sample_in_view
 
     spec = load_spec("excavator")
     T_world_cam = geo.look_at(

@@ -254,8 +254,8 @@ def test_notebook_07_refuses_a_detector_of_another_robot(tmp_path):
     import pickle
 
     from kpwork import control_sim as cs
-    from kpwork import control_study as study
     from kpwork import detector as dt
+    from kpwork.stages import control_simulation as study
 
     panda = _tiny_detector(tmp_path, robot="panda")
     rng = np.random.default_rng(0)
@@ -289,7 +289,7 @@ def test_notebook_05_refuses_a_detector_of_another_robot_than_the_datasets(pairs
     import types
 
     from kpwork import detector as dt
-    from kpwork import recovery as rc
+    from kpwork.stages import pose_recovery as rc
 
     model = types.SimpleNamespace(chain=None)  # no image is solved: max_images 0
     rng = np.random.default_rng(0)

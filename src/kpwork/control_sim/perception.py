@@ -115,7 +115,7 @@ class Perception:
         """``n`` readings of one frame, as ``n`` calls of the perception would give them
         (the same draws in the same order): with a detector, the ``n`` noisy copies of the
         frame go through it as one batch (``predict_batch``; the same numbers as one at a
-        time, tests/test_control_study.py)."""
+        time, tests/test_stage_control_simulation.py)."""
         if self.detector is None or type(self).__call__ is not Perception.__call__:
             return [self(rgb, uv_true) for _ in range(n)]
         imgs = [add_sensor_noise(rgb, self.image_noise_dn, self.rng)
