@@ -129,6 +129,27 @@ def heatmap_targets(uv_cells: np.ndarray, w: np.ndarray, n: int, sigma: float) -
     return (np.exp(-(dx + dy) / (2 * sigma**2)) * (w[..., None, None] > 0)).astype(np.float32)
 
 
+#: share of a sampled Gaussian (sigma 1 cell) in the 3 x 3 cells about its peak
+_MASS3 = 0.75
+
+
+def decode_logits(logits: np.ndarray) -> np.ndarray:
+    """(B, K, 3) from the net's (B, K, n, n) logits: the spatial softmax's peak (sub-cell, see
+    :func:`decode`) and a score, the probability within the 3 x 3 cells about the peak over
+    that of a sampled Gaussian of one cell (clipped to 1)."""
+    z = logits - logits.max(axis=(-2, -1), keepdims=True)
+    p = np.exp(z)
+    p /= p.sum(axis=(-2, -1), keepdims=True)
+    out = decode(p)
+    B, Kp, n, _ = p.shape
+    x, y = np.clip(np.round(out[..., 0]).astype(int), 1, n - 2), \
+        np.clip(np.round(out[..., 1]).astype(int), 1, n - 2)
+    bi, ki = np.meshgrid(np.arange(B), np.arange(Kp), indexing="ij")
+    mass = sum(p[bi, ki, y + dy, x + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1))
+    out[..., 2] = np.clip(mass / _MASS3, 0, 1)
+    return out
+
+
 def decode(hm: np.ndarray) -> np.ndarray:
     """(B, K, 3) peak x, y in heatmap cells (sub-cell: a parabola through the log-heatmap at
     the peak and its neighbours, exact for a sampled Gaussian) and the peak value."""
@@ -210,7 +231,8 @@ def _sample_batch(pt: Patches, idx: np.ndarray, cfg: NetConfig, tc: TrainConfig,
 def train(pt: Patches, cfg: NetConfig, tc: TrainConfig, log_every: int = 50
           ) -> tuple[PoseNet, dict]:
     """Train a :class:`PoseNet` for exactly ``tc.steps`` steps (AdamW, one-cycle rate) on
-    heatmap MSE; returns the net (eval mode) and a log (loss curve, steps, seconds)."""
+    the spatial-softmax cross-entropy against Gaussian targets; returns the net (eval mode)
+    and a log (loss curve, steps, seconds)."""
     if len(pt.images) == 0:
         raise ValueError("no training people")
     rng = np.random.default_rng(tc.seed)
@@ -226,9 +248,14 @@ def train(pt: Patches, cfg: NetConfig, tc: TrainConfig, log_every: int = 50
             idx = rng.integers(0, len(pt.images), tc.batch)
             crops, uv, w = _sample_batch(pt, idx, cfg, tc, rng)
             tgt = torch.from_numpy(heatmap_targets(crop_to_cells(uv), w, n, tc.sigma_cells))
-            out = net(_to_tensor(crops))
-            wt = torch.from_numpy(w)[..., None, None]
-            loss = 100.0 * (((out - tgt) ** 2) * wt).mean()
+            out = net(_to_tensor(crops))  # (B, K, n, n) logits
+            # cross-entropy of each keypoint's spatial softmax against its normalised Gaussian:
+            # a mean-squared loss on mostly-zero maps settled at the all-zero output here
+            tgt = tgt.flatten(2)
+            tgt = tgt / tgt.sum(-1, keepdim=True).clamp_min(1e-12)
+            ce = -(tgt * F.log_softmax(out.flatten(2), -1)).sum(-1)  # (B, K)
+            wt = torch.from_numpy(w)
+            loss = (ce * wt).sum() / wt.sum().clamp_min(1.0)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -257,8 +284,7 @@ class PoseDetector:
         """(B, K, 3) crop-pixel x, y and score of (B, S, S, 3) uint8 crops."""
         if len(crops) == 0:
             return np.zeros((0, self.cfg.keypoints, 3))
-        hm = self._cache(self.net, _to_tensor(crops)).numpy()
-        out = decode(hm)
+        out = decode_logits(self._cache(self.net, _to_tensor(crops)).numpy())
         out[..., :2] = cells_to_crop(out[..., :2])
         return out
 
