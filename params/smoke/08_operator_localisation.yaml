@@ -41,7 +41,7 @@ lr: 0.003
 sigma_cells: 1.0
 train_threads: 2
 train_time_limit_s: 1500.0
-min_score: 0.2
+min_score: 0.0
 reproj_ladder_px: '3, 6, 12, 1000'
 noise_ladder_px: '0, 0.5, 1, 2, 4'
 iso_v_h_mps: 1.6

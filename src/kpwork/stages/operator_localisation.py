@@ -272,6 +272,9 @@ def choose_reproj(P, cams, people) -> tuple[float, pd.DataFrame]:
     t = pd.DataFrame([dict(max_reproj_px=r, mpjpe_mm=mpjpe_table(cams, people, "robust", r,
                                                                   P.min_score).query(
         f"cams == {len(cams)}").mpjpe_mm.mean()) for r in ladder])
+    if not t.mpjpe_mm.notna().any():
+        raise ValueError("no validation keypoint was triangulated: every detection scored below "
+                         f"min_score = {P.min_score}")
     return float(t.loc[t.mpjpe_mm.idxmin(), "max_reproj_px"]), t
 
 
