@@ -214,18 +214,23 @@ stage.figure(fig, "rotation_error")
 # %% [markdown]
 # ## Conclusions
 #
-# The figures this run measured are in the results block at the top; what they rest on, and
-# the default profile's numbers at a recorded commit, are in
-# `docs/findings/keypoint-discovery.md`.
+# The results block at the top holds this run's figures; `docs/findings/keypoint-discovery.md`
+# keeps the default profile's at a recorded commit (81bbd3d: segm AP 0.055, bbox AP 0.104;
+# test rotation error median 29.8° against the ORB baseline's 16.5°; 9 distinct keypoints, 8
+# without the separation loss; training depth loss 0 with and without its term).
 #
-# - The copy-paste set and the bottom-up segmenter: COCO AP on held-out composites in the
-#   table of section 2, beside seed 003's Mask R-CNN (its objects are real shoes, its images
-#   larger; the comparison is of the method's kind, not of the numbers' conditions).
-# - Keypoints discovered without labels recover the relative rotation of held-out pairs from
-#   two single-view predictions (section 5); the classical ORB baseline on the same pairs,
-#   masks and depth is the bar they must beat.
-# - The ablations are short trainings, one seed each: a difference between rows is a
-#   measured difference of one draw, not a spread.
+# - The pipeline runs end to end on a CPU: Algorithm 1's composites in COCO RLE, a segmenter
+#   trained from scratch and scored by COCOeval, keypoints discovered from pairs of known pose
+#   alone and scored against exact rotations, the seed's ablations beside them.
+# - At the default profile's step counts neither learned part is trained: the segmenter is far
+#   below seed 003's Mask R-CNN (which started from ImageNet weights and 10000 images), and the
+#   keypoints recover the relative rotation worse than ORB matches lifted with the depth image.
+#   Both are bound by their step counts, not by a measured limit of the method.
+# - Table 4's contrast did not appear: without the depth term, consistency through `T_R_L`
+#   (whose translation fixes the scale) brought the depths into the object's sphere as fast
+#   as with it.
+# - The ablation rows are one training each and differ by a few degrees, within what a longer
+#   training moves them: no ablation effect is shown.
 
 # %% [markdown]
 # ## Metrics
