@@ -720,3 +720,61 @@
     kind: workbook
     reason: "no loop rate given; seed 002's latency (§5.5.1) belongs to another system"
     paper: "not reported (detector used 'in real time')"
+
+09_keypoint_discovery:
+  segm_ap:
+    seed: "003"
+    source: "Table 3"
+    kind: context
+    reason: "the same COCOeval quantity, but real shoe photos, larger images and a Mask R-CNN fine-tuned from ImageNet weights; ours rendered objects and a segmenter trained from scratch for a fixed step count"
+    paper: "0.846"
+    target: ">= 0.85"
+    target_from: "issue 38"
+  bbox_ap:
+    seed: "003"
+    source: "Table 2"
+    kind: context
+    reason: "as segm_ap"
+    paper: "0.844"
+    target: ">= 0.85"
+    target_from: "issue 38"
+  rel_rot_err_deg_median:
+    seed: "003"
+    source: "Table 6"
+    kind: context
+    reason: "the seed's figure is a mean pose loss on its validation pairs (0.2084, about 12 deg); ours the median rotation error on held-out rendered pairs"
+    paper: "pose loss 0.2084"
+    target: "<= 10"
+    target_from: "issue 38"
+  rel_rot_err_deg_median_baseline:
+    seed: "003"
+    source: "§4"
+    kind: workbook
+    reason: "the seed has no classical baseline; ours ORB + depth + RANSAC on the same pairs"
+    paper: "not reported"
+  distinct_keypoints:
+    seed: "003"
+    source: "§4.3, Fig. 13, Table 5"
+    kind: context
+    reason: "the seed judged distinctness by eye; ours counts keypoints more than a distance apart"
+    paper: "10 with the separation loss"
+    target: "== 10"
+    target_from: "issue 38"
+  distinct_keypoints_without_sep:
+    seed: "003"
+    source: "§4.3, Fig. 13"
+    kind: context
+    reason: "judged by eye in the seed"
+    paper: "3 without the separation loss"
+  depth_loss_final_with:
+    seed: "003"
+    source: "Table 4"
+    kind: context
+    reason: "the seed's units are its own world units"
+    paper: "0 at 5K iterations"
+  depth_loss_final_without:
+    seed: "003"
+    source: "Table 4"
+    kind: context
+    reason: "the seed's units are its own world units"
+    paper: "1.89E+08 at 5K iterations"
