@@ -50,6 +50,7 @@ def test_passes(ref, now, ta, tr, ok):
     ("loop_hz", True), ("inpaint_images_per_s_learned", True),
     ("train_s_per_condition", True), ("train_s_markers", True), ("exemplar_s", True),
     ("pairs_per_s_panda", True), ("loop_hz_pid", True), ("passes_ms_clean_configured", True),
+    ("pipeline_fps", True),
     ("filter_delay_s", False), ("filter_group_delay_s", False), ("speed_at_200_deg_s", False),
     ("rms_reproj_px", False), ("pid_time_s_mean", False),
     ("fx_rel_err", False), ("oks_ap_learned", False), ("vs_rise_s_mean", False),

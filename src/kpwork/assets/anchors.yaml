@@ -721,6 +721,80 @@
     reason: "no loop rate given; seed 002's latency (§5.5.1) belongs to another system"
     paper: "not reported (detector used 'in real time')"
 
+08_operator_localisation:
+  oks_ap_2d:
+    seed: "001"
+    source: "§2"
+    kind: workbook
+    reason: "defines OKS AP and gives no figure"
+    paper: "not reported"
+    target: ">= 0.90"
+    target_from: "issue 37"
+  pdj_005:
+    seed: "001"
+    source: "§2"
+    kind: workbook
+    reason: "defines PDJ and gives no figure"
+    paper: "not reported"
+  pckh_05:
+    seed: "001"
+    source: "§2"
+    kind: workbook
+    reason: "defines PCK and PCKh and gives no figure"
+    paper: "not reported"
+  mpjpe_mm_4cams:
+    seed: "001"
+    source: "§3.3"
+    kind: workbook
+    reason: "describes the mapping into the robot frame, no 3D error"
+    paper: "not reported"
+    target: "<= 30"
+    target_from: "issue 37"
+  mpjpe_mm_2cams:
+    seed: "001"
+    source: "§3.3"
+    kind: workbook
+    reason: "no 3D error"
+    paper: "not reported"
+    target: "<= 50"
+    target_from: "issue 37"
+  mpjpe_mm_occluded:
+    seed: "001"
+    source: "§4"
+    kind: workbook
+    reason: "claims the pose is restored from a subset of keypoints or overlapping bodies, without a figure"
+    paper: "not reported"
+  safety_missed_alarms:
+    seed: "001"
+    source: "§5"
+    kind: workbook
+    reason: "hazard detection is the seed's stated next step; ours an extension"
+    paper: "not reported"
+    target: "== 0"
+    target_from: "issue 37"
+  safety_false_alarm_rate:
+    seed: "001"
+    source: "§5"
+    kind: workbook
+    reason: "an extension beyond the seed"
+    paper: "not reported"
+    target: "<= 0.05"
+    target_from: "issue 37"
+  safety_latency_frames_mean:
+    seed: "001"
+    source: "§5"
+    kind: workbook
+    reason: "an extension beyond the seed"
+    paper: "not reported"
+  pipeline_fps:
+    seed: "001"
+    source: "§4"
+    kind: workbook
+    reason: "no processing rate given"
+    paper: "not reported"
+    target: ">= 10"
+    target_from: "issue 37"
+
 09_keypoint_discovery:
   segm_ap:
     seed: "003"
