@@ -369,6 +369,7 @@ def test_pid_summary_and_the_readings_verdict():
     assert v.loc["time_to_steady_s", "paper per degree"] == 0.0
     assert v.loc["ee_err_cm", "closer"] == "paper per radian"
     assert v.loc["err_gt_deg_j4", "closer"] == "paper per degree"
+    assert v.loc["time_to_steady_s", "closer"] == "tie"  # both 6.5 s: neither is closer
     assert len(v) == 11
 
 

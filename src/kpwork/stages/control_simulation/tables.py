@@ -45,7 +45,12 @@ def reading_verdict(summary: pd.DataFrame, labels=("paper per degree", "paper pe
     ref = summary.loc["seed 002"]
     figs = [c for c in summary.columns if np.isfinite(ref[c])]
     d = pd.DataFrame({lb: (summary.loc[lb, figs] - ref[figs]).abs() for lb in labels})
-    d["closer"] = [labels[int(np.nanargmin(r))] if np.isfinite(r).any() else "" for r in d.values]
+    def closer(r):  # a tie (both as far from the thesis) favours neither reading
+        if not np.isfinite(r).any():
+            return ""
+        best = np.flatnonzero(r == np.nanmin(r))
+        return labels[best[0]] if len(best) == 1 else "tie"
+    d["closer"] = [closer(r) for r in d.values]
     return d
 
 
