@@ -45,6 +45,7 @@ REQUIRED = {
         "excavator_mae_over_crlb_noise1px", "panda_mae_deg_noise1px",
         "panda_mae_over_crlb_noise1px", "excavator_traj4_mae_deg_unfiltered",
         "excavator_traj4_mae_deg_filtered", "filter_delay_s", "solve_ms_median",
+        *(f"traj_mae_deg_latency_{n}joints" for n in range(1, 5)),
         "solve_ms_p99", "butterworth_coeff_max_abs_err", "elapsed_s"],
     "07_control_simulation": [
         "vs_success_rate", "vs_overshoot_pct_mean", "vs_rise_s_mean", "vs_settling_s_mean",
@@ -52,7 +53,11 @@ REQUIRED = {
         "vs_settling_s_mean_gt", "vs_settling_s_std", "pid_success_rate",
         "pid_success_rate_latency_aware", "pid_ee_err_cm_mean", "dock_success_rate_recommended",
         "dock_pos_err_cm_mean", "dock_yaw_err_deg_mean", "dock_success_rate_paper_pipeline",
-        "loop_hz", "perception_vs_detector", "perception_pid_detector", "elapsed_s"],
+        "loop_hz", "perception_vs_detector", "perception_pid_detector", "motor_rate_source",
+        "pid_success_rate_heldout_per_degree", "pid_success_rate_heldout_per_radian",
+        "pid_ee_err_cm_mean_heldout_per_degree", "pid_ee_err_cm_mean_heldout_per_radian",
+        "pid_time_s_mean_heldout_per_degree", "pid_time_s_mean_heldout_per_radian",
+        "pid_success_rate_latency_aware_heldout", "elapsed_s"],
     "08_operator_localisation": [
         "oks_ap_2d", "pdj_005", "pckh_05", "mpjpe_mm_4cams", "mpjpe_mm_2cams",
         "mpjpe_mm_occluded", "safety_missed_alarms", "safety_false_alarm_rate",

@@ -55,3 +55,15 @@ def test_a_reproduce_run_is_recorded_with_the_stages_it_ran(tmp_path, monkeypatc
     assert 49 < doc["wall_s"] < 120
     page = report.build_index().read_text()
     assert "took <b>" in page and "02_synthetic_pairs</td><td>40</td>" in page
+
+
+def test_a_string_metric_is_kept_and_shown(tmp_path, monkeypatch):
+    from kpwork import report_html
+
+    monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path))
+    P = params.load("07_control_simulation", profile="smoke")
+    doc = report.Stage("07_control_simulation", P).finish(
+        {"motor_rate_source": "urdf_velocity", "vs_success_rate": 1.0})
+    assert doc["metrics"]["motor_rate_source"] == "urdf_velocity"
+    assert "urdf_velocity" in report.build_index().read_text()
+    assert "urdf_velocity" in report_html.results_html(doc, "07_control_simulation")

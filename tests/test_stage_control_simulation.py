@@ -392,6 +392,7 @@ def test_pid_metrics_name_each_reading_and_keep_the_earlier_keys(setup_smoke):
     assert m["pid_time_s_mean_heldout_per_degree"] == 5.0
     assert m["pid_ss_err_gt_deg_j3_heldout_per_radian"] == 3.0
     assert m["motor_rate_source_urdf_velocity"] == 1.0
+    assert m["motor_rate_source"] == "urdf_velocity"
     # the earlier names follow pid_gain_unit
     assert m["pid_ee_err_cm_mean"] == 0.0 and m["pid_success_rate_latency_aware"] == 1.0
     m_rad = study.pid_metrics(_with(P, pid_gain_unit="rad"), df,

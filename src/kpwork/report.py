@@ -297,7 +297,8 @@ def build_index(out: Path | None = None) -> Path:
             kind = spec.get("kind", "")
             ok = judge(v, spec)
             cls = {True: "ok", False: "bad", None: "context" if kind == "context" else ""}[ok]
-            val = ("missing" if k not in d["metrics"] else "n/a") if v is None else f"{v:.6g}"
+            val = (("missing" if k not in d["metrics"] else "n/a") if v is None
+                   else v if isinstance(v, str) else f"{v:.6g}")
             rows.append(
                 f"<tr><td>{link}</td><td>{html.escape(k)}</td><td class='{cls}'>{val}</td>"
                 f"{_verify_cells(vrows.get(k), verr or 'no reference')}"

@@ -135,7 +135,7 @@ def _fmt(v) -> str:
 
 
 def _fmt_metric(v) -> str:
-    return "n/a" if v is None else f"{v:.6g}"
+    return "n/a" if v is None else v if isinstance(v, str) else f"{v:.6g}"
 
 
 def results_html(doc: dict | None, stem: str = "") -> str:

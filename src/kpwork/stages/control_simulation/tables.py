@@ -84,6 +84,7 @@ def pid_metrics(P, df_pid: pd.DataFrame, verdict: pd.DataFrame) -> dict:
     reading comes closer to, and the earlier names (``pid_success_rate``, ...: the paper's
     loop under ``pid_gain_unit``, and the latency-aware variant)."""
     out = {"motor_rate_per_pwm": P.motor_rate_per_pwm,
+           "motor_rate_source": P.motor_rate_source,  # a string metric: the named choice
            "motor_rate_source_urdf_velocity": float(P.motor_rate_source == "urdf_velocity"),
            "pid_heldout_moves": float((df_pid.variant == "latency-aware").sum())}
     for label, suffix in (("paper per degree", "heldout_per_degree"),
