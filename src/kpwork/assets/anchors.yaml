@@ -338,6 +338,30 @@
     kind: context
     reason: "as traj4 unfiltered"
     paper: "θ1-θ4 4.861 / 1.656 / 2.897 / 5.724 deg"
+  traj_mae_deg_latency_1joints:
+    seed: "002"
+    source: "Table 4.2 (successive motor actuation), §5.5.1"
+    kind: context
+    reason: "estimates 1.33 s late at 5 Hz as the thesis has them, but on our simulated trajectories, whose joint speeds the thesis does not give"
+    paper: "θ1-θ4 2.270 / 0.836 / 2.405 / 5.192 deg"
+  traj_mae_deg_latency_2joints:
+    seed: "002"
+    source: "Table 4.3 (2 motors simultaneously), §5.5.1"
+    kind: context
+    reason: "estimates 1.33 s late at 5 Hz as the thesis has them, but on our simulated trajectories, whose joint speeds the thesis does not give"
+    paper: "θ1-θ4 3.020 / 1.437 / 2.411 / 4.316 deg"
+  traj_mae_deg_latency_3joints:
+    seed: "002"
+    source: "Table 4.4 (3 motors simultaneously), §5.5.1"
+    kind: context
+    reason: "estimates 1.33 s late at 5 Hz as the thesis has them, but on our simulated trajectories, whose joint speeds the thesis does not give"
+    paper: "θ1-θ4 4.832 / 1.072 / 3.276 / 5.188 deg"
+  traj_mae_deg_latency_4joints:
+    seed: "002"
+    source: "Table 4.5 (all motors simultaneously), §5.5.1"
+    kind: context
+    reason: "estimates 1.33 s late at 5 Hz as the thesis has them, but on our simulated trajectories, whose joint speeds the thesis does not give"
+    paper: "θ1-θ4 4.552 / 1.346 / 2.353 / 4.899 deg"
   filter_delay_s:
     seed: "002"
     source: "§5.2, Figure 5.5"
@@ -639,7 +663,7 @@
     seed: "002"
     source: "Table 5.2, Table 5.3"
     kind: context
-    reason: "real excavator; ours simulated, with a motor speed chosen to match this figure; CRAVES is another arm and task"
+    reason: "real excavator; ours simulated, the paper's loop with gains per degree on the held-out moves at the motor speed frozen from the URDF before any move ran; CRAVES is another arm and task"
     paper: "88.6% (CRAVES 59.3%)"
     target: ">= 0.95"
     target_from: "issue 8"
@@ -682,8 +706,100 @@
     seed: "002"
     source: "Table 5.2, Table 5.3"
     kind: context
-    reason: "real excavator; ours simulated at the chosen motor speed"
+    reason: "real excavator; ours simulated at the motor speed frozen from the URDF"
     paper: "6.5 s (CRAVES 21.2 s)"
+  pid_success_rate_heldout_per_degree:
+    seed: "002"
+    source: "Table 5.2"
+    kind: context
+    reason: "real excavator; ours the paper's loop with its gains read per degree, 40 held-out moves at the motor speed frozen from the URDF"
+    paper: "88.6%"
+  pid_ee_err_cm_mean_heldout_per_degree:
+    seed: "002"
+    source: "Table 5.2"
+    kind: context
+    reason: "real excavator; ours simulated, the bucket tip"
+    paper: "1.78 cm"
+  pid_time_s_mean_heldout_per_degree:
+    seed: "002"
+    source: "Table 5.2"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "6.5 s"
+  pid_ss_err_gt_deg_j1_heldout_per_degree:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "2.393 deg"
+  pid_ss_err_gt_deg_j2_heldout_per_degree:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "0.716 deg"
+  pid_ss_err_gt_deg_j3_heldout_per_degree:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "4.308 deg"
+  pid_ss_err_gt_deg_j4_heldout_per_degree:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "7.367 deg"
+  pid_success_rate_heldout_per_radian:
+    seed: "002"
+    source: "Table 5.2"
+    kind: context
+    reason: "real excavator; ours the paper's loop with its gains read per radian, 40 held-out moves at the motor speed frozen from the URDF"
+    paper: "88.6%"
+  pid_ee_err_cm_mean_heldout_per_radian:
+    seed: "002"
+    source: "Table 5.2"
+    kind: context
+    reason: "real excavator; ours simulated, the bucket tip"
+    paper: "1.78 cm"
+  pid_time_s_mean_heldout_per_radian:
+    seed: "002"
+    source: "Table 5.2"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "6.5 s"
+  pid_ss_err_gt_deg_j1_heldout_per_radian:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "2.393 deg"
+  pid_ss_err_gt_deg_j2_heldout_per_radian:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "0.716 deg"
+  pid_ss_err_gt_deg_j3_heldout_per_radian:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "4.308 deg"
+  pid_ss_err_gt_deg_j4_heldout_per_radian:
+    seed: "002"
+    source: "Table 5.1"
+    kind: context
+    reason: "real excavator; ours simulated"
+    paper: "7.367 deg"
+  pid_success_rate_latency_aware_heldout:
+    seed: "002"
+    source: "§5.5.1"
+    kind: workbook
+    reason: "the workbook's variant for the thesis's latency; the thesis has no such controller"
+    paper: "not reported"
+    target: ">= 0.95"
+    target_from: "issue 34"
   dock_success_rate_recommended:
     seed: "004"
     source: "§5"
