@@ -76,8 +76,8 @@ print(stage.describe())
 # ## The robots and their markers
 #
 # The Panda moves in a vertical plane as in seed 000 (joints 2, 4 and 6, whose axes are parallel;
-# the others held); the camera faces that plane. The excavator is our 1:14 URDF after seed 002's
-# Appendix A (swing, boom, stick, bucket), turned 0.45 rad towards the camera so that swinging
+# the others held); the camera faces that plane. The excavator is our URDF of seed 002's
+# Appendix A at 1:10 (swing, boom, stick, bucket), turned 0.45 rad towards the camera so that swinging
 # moves its keypoints across the image rather than only along the line of sight. Marker
 # placements are data (`src/kpwork/assets/markers.yaml`); each marker is turned 20° in its plane,
 # because a marker whose edges stay parallel to the image axes has aliased edges whose error
