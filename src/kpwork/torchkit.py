@@ -320,3 +320,19 @@ def trained_otherwise(asked: dict, checkpoint: dict) -> dict:
         return list(v) if isinstance(v, tuple) else v
     return {k: (checkpoint.get(k), v) for k, v in asked.items()
             if listed(checkpoint.get(k)) != listed(v)}
+
+
+def settings_otherwise(model, net_cfg, train_cfg, data: dict) -> dict:
+    """:func:`trained_otherwise` of a loaded model (its ``cfg`` dataclass and the ``train``
+    settings and ``data`` keys of its ``meta``) against the asked net and training configs
+    and the asked values of the ``data`` keys (the training set's identity): the one check
+    behind every ``load_trained``."""
+    from dataclasses import asdict
+
+    asked = {"net." + k: v for k, v in asdict(net_cfg).items()}
+    asked.update({"train." + k: v for k, v in asdict(train_cfg).items()})
+    asked.update(data)
+    have = {"net." + k: v for k, v in asdict(model.cfg).items()}
+    have.update({"train." + k: v for k, v in model.meta.get("train", {}).items()})
+    have.update({k: model.meta.get(k) for k in data})
+    return trained_otherwise(asked, have)

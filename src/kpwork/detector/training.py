@@ -46,13 +46,8 @@ def load_trained(path: str | Path, cfg: DetectorConfig, tcfg: TrainConfig, image
     exactly these training images and labels (a notebook rerun that only re-measures), for
     ``robot`` when given; else DetectorError naming each value that differs."""
     det = Detector.load(path, device, robot)
-    want = {"net." + k: v for k, v in asdict(cfg).items()}
-    want.update({"train." + k: v for k, v in asdict(tcfg).items()})
-    want["train_data"] = training_fingerprint(images, uv, vis)
-    have = {"net." + k: v for k, v in asdict(det.cfg).items()}
-    have.update({"train." + k: v for k, v in det.meta.get("train", {}).items()})
-    have["train_data"] = det.meta.get("train_data")
-    diff = knn.trained_otherwise(want, have)
+    diff = knn.settings_otherwise(det, cfg, tcfg,
+                                  {"train_data": training_fingerprint(images, uv, vis)})
     if diff:
         raise DetectorError(f"{path} was trained otherwise; (checkpoint, asked): {diff}")
     return det

@@ -250,13 +250,7 @@ def load_trained(path: str | Path, net_cfg: NetConfig, cfg: TrainConfig, n_patch
     ``n_patches`` patches (a notebook rerun that only re-measures); else InpaintError
     naming each value that differs."""
     model = LearnedInpainter.load(path, device)
-    want = {"net." + k: v for k, v in asdict(net_cfg).items()}
-    want.update({"train." + k: v for k, v in asdict(cfg).items()})
-    want["n_patches"] = int(n_patches)
-    have = {"net." + k: v for k, v in asdict(model.cfg).items()}
-    have.update({"train." + k: v for k, v in model.meta.get("train", {}).items()})
-    have["n_patches"] = model.meta.get("n_patches")
-    diff = knn.trained_otherwise(want, have)
+    diff = knn.settings_otherwise(model, net_cfg, cfg, {"n_patches": int(n_patches)})
     if diff:
         raise InpaintError(f"{path} was trained otherwise; (checkpoint, asked): {diff}")
     return model
