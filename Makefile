@@ -133,6 +133,7 @@ verify: $(STAMP)
 # ---- tests ----
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests notebooks tools experiments
+	$(VENV)/bin/ruff format --check src tests notebooks tools experiments
 	$(PY) -m pytest -q --durations=15
 
 unit: $(STAMP)

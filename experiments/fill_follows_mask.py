@@ -19,6 +19,7 @@ the dataset's ``mask_scale``) moved by ``--shift`` pixels along x, and notebook 
 
     .venv/bin/python experiments/fill_follows_mask.py --images 100 --out follows.json
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,12 +33,18 @@ import numpy as np
 def quads(recs: list[dict], vis: np.ndarray) -> list[list[np.ndarray]]:
     """Per image, the (4, 2) detected corners of each visible keypoint's marker (K entries;
     None where the keypoint is not visible)."""
-    return [[np.asarray(m["corners_px"], float) if vis[n, k] else None
-             for k, m in enumerate(r["markers"])] for n, r in enumerate(recs)]
+    return [
+        [
+            np.asarray(m["corners_px"], float) if vis[n, k] else None
+            for k, m in enumerate(r["markers"])
+        ]
+        for n, r in enumerate(recs)
+    ]
 
 
-def moved_masks(shape_hw: tuple[int, int], corner_sets: list, offsets: np.ndarray,
-                scale: float) -> np.ndarray:
+def moved_masks(
+    shape_hw: tuple[int, int], corner_sets: list, offsets: np.ndarray, scale: float
+) -> np.ndarray:
     """(H, W) bool: each marker quad (``None`` skipped) moved by its (2,) offset, scaled by
     ``scale`` about its centre and filled (:func:`kpwork.markers.mask`)."""
     from kpwork import markers as mk
@@ -54,8 +61,11 @@ def main(argv=None) -> int:
     ap.add_argument("--shift", type=float, default=3.0, help="mask shift d (px), +d and -d")
     ap.add_argument("--rounds", type=int, default=3, help="test-time re-inpainting rounds")
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--inpainter", default=None,
-                    help="another inpainter checkpoint (experiments/inpaint_trial.py's model.pt)")
+    ap.add_argument(
+        "--inpainter",
+        default=None,
+        help="another inpainter checkpoint (experiments/inpaint_trial.py's model.pt)",
+    )
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     import torch
@@ -69,19 +79,26 @@ def main(argv=None) -> int:
     from kpwork.datasets import load_manifest
     from kpwork.fileio import resolve
 
-    P3, P4 = params.load("03_inpainting", profile=a.profile), params.load("04_train_keypoints",
-                                                                            profile=a.profile)
+    P3, P4 = (
+        params.load("03_inpainting", profile=a.profile),
+        params.load("04_train_keypoints", profile=a.profile),
+    )
     data = resolve(P4.dataset_root) / a.robot
     scale = float(load_manifest(data)["identity"]["config"]["mask_scale"])
     imgs, uv, vis, _, _, recs = ds.load_truth(data, "test", a.images)
     Q = quads(recs, vis)
-    uv_det = np.array([[m["uv"] if m["detected"] else m["uv_true"] for m in r["markers"]]
-                       for r in recs], float)
+    uv_det = np.array(
+        [[m["uv"] if m["detected"] else m["uv_true"] for m in r["markers"]] for r in recs], float
+    )
     inp = ip.LearnedInpainter.load(resolve(a.inpainter or P3.model_path))
 
     def refill(offsets: np.ndarray) -> np.ndarray:  # offsets (N, K, 2)
-        return np.stack([ip.inpaint(img, moved_masks(img.shape[:2], Q[n], offsets[n], scale),
-                                    "learned", inp) for n, img in enumerate(imgs)])
+        return np.stack(
+            [
+                ip.inpaint(img, moved_masks(img.shape[:2], Q[n], offsets[n], scale), "learned", inp)
+                for n, img in enumerate(imgs)
+            ]
+        )
 
     def err(pred: np.ndarray) -> float:
         return float(np.nanmean(km.pixel_errors(pred, uv, vis)))
@@ -90,16 +107,23 @@ def main(argv=None) -> int:
     dx = np.zeros(uv.shape)
     dx[..., 0] = a.shift
     fills = {d: refill(zero + s * dx) for d, s in (("-", -1), ("0", 0), ("+", 1))}
-    out = {"profile": a.profile, "robot": a.robot, "images": len(imgs), "shift_px": a.shift,
-           "inpainter": str(a.inpainter or P3.model_path)}
+    out = {
+        "profile": a.profile,
+        "robot": a.robot,
+        "images": len(imgs),
+        "shift_px": a.shift,
+        "inpainter": str(a.inpainter or P3.model_path),
+    }
     for cond in ("learned", "clean"):
-        det = dt.apply_passes(dt.Detector.load(
-            resolve(P4.model_dir) / f"detector_{a.robot}_{cond}.pt"), "coarse_only")
+        det = dt.apply_passes(
+            dt.Detector.load(resolve(P4.model_dir) / f"detector_{a.robot}_{cond}.pt"), "coarse_only"
+        )
         pred = {d: det.predict_all(f) for d, f in fills.items()}
         g = (pred["+"][..., 0] - pred["-"][..., 0]) / (2 * a.shift)
         out[f"gain_x_{cond}"] = float(g[vis].mean())
-        out[f"gain_x_{cond}_per_keypoint"] = [float(g[:, k][vis[:, k]].mean())
-                                              for k in range(vis.shape[1])]
+        out[f"gain_x_{cond}_per_keypoint"] = [
+            float(g[:, k][vis[:, k]].mean()) for k in range(vis.shape[1])
+        ]
         p = det.predict_all(imgs)
         out[f"err_mean_px_{cond}_renders"] = err(p)
         out[f"err_mean_px_{cond}_refilled"] = err(pred["0"])

@@ -31,9 +31,9 @@
 # %% tags=["parameters"]
 # Parameters (papermill overrides these from params/<profile>/02_synthetic_pairs.yaml)
 seed = 0
-camera_dir = 'data/calibration/default'
-out_root = 'data/synthetic/default'
-robots = 'panda, excavator'
+camera_dir = "data/calibration/default"
+out_root = "data/synthetic/default"
+robots = "panda, excavator"
 workers = 2
 overwrite = False
 panda_n_train = 1600
@@ -53,7 +53,7 @@ bb_size_px = 40.0
 image_noise_std = 0.0
 randomize_light = True
 randomize_background = False
-background_rgb = '96, 104, 112'
+background_rgb = "96, 104, 112"
 min_side_px = 15.0
 max_normal_deg = 60.0
 n_show = 6

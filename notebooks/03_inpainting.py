@@ -25,11 +25,11 @@
 # %% tags=["parameters"]
 # Parameters (papermill overrides these from params/<profile>/03_inpainting.yaml)
 seed = 0
-dataset_root = 'data/synthetic/default'
-robots = 'panda, excavator'
-out_root = 'data/inpainted/default'
-model_path = 'data/models/default/inpainter.pt'
-methods = 'telea, ns, learned'
+dataset_root = "data/synthetic/default"
+robots = "panda, excavator"
+out_root = "data/inpainted/default"
+model_path = "data/models/default/inpainter.pt"
+methods = "telea, ns, learned"
 net_width = 16
 net_blocks = 4
 net_scale = 0.25
@@ -47,7 +47,7 @@ exemplar = True
 max_train_images = 3000
 telea_radius_px = 3.0
 ring_px = 4
-eval_split = 'test'
+eval_split = "test"
 workers = 2
 overwrite = True
 bench_images = 40
@@ -73,7 +73,14 @@ methods = params.parse_list(P.methods, str)
 src = {r: resolve(P.dataset_root) / r for r in robots}
 rng = np.random.default_rng(P.seed)
 print(stage.describe())
-print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available() else "cpu", "threads:", torch.get_num_threads())
+print(
+    "torch",
+    torch.__version__,
+    "device:",
+    "cuda" if torch.cuda.is_available() else "cpu",
+    "threads:",
+    torch.get_num_threads(),
+)
 
 # %% [markdown]
 # ## Training data: clean patches and random masks
@@ -118,7 +125,9 @@ stage.figure(report.image_grid(shown, cols=8, width_in=14), "training_masks")
 # validation patches.
 
 # %%
-model, history = st.train_or_reuse(P, net_cfg, data)  # reuse_model: the checkpoint must match these params
+model, history = st.train_or_reuse(
+    P, net_cfg, data
+)  # reuse_model: the checkpoint must match these params
 fig, val = st.training_figure(history)
 stage.figure(fig, "training")
 
@@ -149,8 +158,13 @@ print({r: [str(p) for p in out[r].values()] for r in robots})
 # ring measures only how the fill meets its surroundings in SSIM's window).
 
 # %%
-scores = pd.concat([st.score_split(src[r], out[r], P.eval_split, P.ring_px).assign(robot=r) for r in robots], ignore_index=True)
-scores.groupby(["robot", "method"])[["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]].mean().round(3)
+scores = pd.concat(
+    [st.score_split(src[r], out[r], P.eval_split, P.ring_px).assign(robot=r) for r in robots],
+    ignore_index=True,
+)
+scores.groupby(["robot", "method"])[
+    ["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]
+].mean().round(3)
 
 # %% [markdown]
 # Where each fill sits: the displacement (x, y) of the clean render that best matches
@@ -167,14 +181,18 @@ scores.groupby(["robot", "method"])[["psnr_mask_db", "ssim_mask", "l1_mask", "ps
 # range).
 
 # %%
-learned_out = {r: {m: d for m, d in out[r].items() if m == "learned"} for r in robots}  # a smooth fill matches no displacement best
+learned_out = {
+    r: {m: d for m, d in out[r].items() if m == "learned"} for r in robots
+}  # a smooth fill matches no displacement best
 offsets = {r: st.fill_offsets(src[r], learned_out[r], P.eval_split) for r in robots}
 st.offsets_table(offsets).round(3)
 
 # %%
 for r in robots:
     imgs, titles = st.comparison_panels(src[r], out[r], P.eval_split, P.n_show)
-    stage.figure(report.image_grid(imgs, titles, cols=len(methods) + 4, width_in=14), f"comparison_{r}")
+    stage.figure(
+        report.image_grid(imgs, titles, cols=len(methods) + 4, width_in=14), f"comparison_{r}"
+    )
 
 # %% [markdown]
 # ## Speed
@@ -187,13 +205,25 @@ for r in robots:
 
 # %%
 torch.set_num_threads(max(1, os.cpu_count()))
-ips = {m: st.speed(src[robots[0]], P.eval_split, m, model if m == "learned" else None, P.bench_images, P.telea_radius_px) for m in methods}
+ips = {
+    m: st.speed(
+        src[robots[0]],
+        P.eval_split,
+        m,
+        model if m == "learned" else None,
+        P.bench_images,
+        P.telea_radius_px,
+    )
+    for m in methods
+}
 pd.Series(ips, name="images_per_s").round(1)
 
 # %% [markdown]
 # ## Metrics
 
 # %%
-metrics = st.stage_metrics(scores, ips, offsets, model, data.exemplar_s, len(data.patches), len(methods))
+metrics = st.stage_metrics(
+    scores, ips, offsets, model, data.exemplar_s, len(data.patches), len(methods)
+)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

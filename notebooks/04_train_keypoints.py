@@ -57,11 +57,11 @@
 # %% tags=["parameters"]
 # Parameters (papermill overrides these from params/<profile>/04_train_keypoints.yaml)
 seed = 0
-dataset_root = 'data/synthetic/default'
-inpainted_root = 'data/inpainted/default'
-model_dir = 'data/models/default'
-conditions = 'markers, telea, learned, clean'
-excavator_conditions = 'learned'
+dataset_root = "data/synthetic/default"
+inpainted_root = "data/inpainted/default"
+model_dir = "data/models/default"
+conditions = "markers, telea, learned, clean"
+excavator_conditions = "learned"
 max_train_images = 2000
 max_val_images = 60
 coarse_scale = 0.25
@@ -77,23 +77,23 @@ coord_weight = 0.2
 train_threads = 1
 train_workers = 2
 time_limit_s = 1800.0
-verdict_conditions = 'markers, telea'
+verdict_conditions = "markers, telea"
 verdict_step_frac = 0.5
-oks_sigmas = '0.025, 0.025, 0.025, 0.025'
+oks_sigmas = "0.025, 0.025, 0.025, 0.025"
 distractors = 0
 fill_jitter = 1.0
 fill_blur_px = 0.3
 fill_sharpen = 4.0
 coarse_coord_weight = 0.2
-refine_mode = 'hole'
-refine_head = 'regress'
+refine_mode = "hole"
+refine_head = "regress"
 refine_scale = 0.375
-hole_rho_px = '8, 2'
+hole_rho_px = "8, 2"
 wide_crop_px = 0
 wide_scale = 0.25
-wide_rho_px = '32, 8'
+wide_rho_px = "32, 8"
 wide_steps = 600
-passes = 'coarse_only'
+passes = "coarse_only"
 reuse_models = False
 infer_frames = 200
 n_show = 8
@@ -116,7 +116,14 @@ conditions = st.conditions(P)
 sigmas = params.parse_list(P.oks_sigmas, float)
 data = {r: resolve(P.dataset_root) / r for r in conditions}
 print(stage.describe())
-print("torch", torch.__version__, "device:", "cuda" if torch.cuda.is_available() else "cpu", "threads:", torch.get_num_threads())
+print(
+    "torch",
+    torch.__version__,
+    "device:",
+    "cuda" if torch.cuda.is_available() else "cpu",
+    "threads:",
+    torch.get_num_threads(),
+)
 
 # %% [markdown]
 # ## Train every condition
@@ -250,7 +257,9 @@ print(f"median {infer_ms:.1f} ms per frame, p95 {np.percentile(times, 95):.1f} m
 # %%
 abl_rows = st.passes_study(models, data["panda"])  # a choice (the passes param): validation only
 ablation = pd.DataFrame(abl_rows)
-ablation.set_index(["condition", "schedule"])[st.ABLATION_COLUMNS].round(3) if len(ablation) else ablation
+ablation.set_index(["condition", "schedule"])[st.ABLATION_COLUMNS].round(3) if len(
+    ablation
+) else ablation
 
 # %% [markdown]
 # ## Metrics

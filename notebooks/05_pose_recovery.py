@@ -33,12 +33,12 @@
 # %% tags=["parameters"]
 # Parameters (papermill overrides these from params/<profile>/05_pose_recovery.yaml)
 seed = 0
-calibration_dir = 'data/calibration/default'
+calibration_dir = "data/calibration/default"
 fk_configs = 200
 jacobian_configs = 50
 n_configs = 150
 margin_px = 10.0
-noise_ladder_px = '0, 0.5, 1, 2, 3, 4, 5'
+noise_ladder_px = "0, 0.5, 1, 2, 3, 4, 5"
 compare_noise_px = 1.0
 init_perturb_deg = 5.0
 oks_k_px = 5.0
@@ -46,7 +46,7 @@ huber_px = 2.0
 cold_fail_deg = 10.0
 occlusion_configs = 60
 excavator_base_yaw_rad = -0.45
-placement_yaws_rad = '0.0, -0.225, -0.45, -0.675, -0.9'
+placement_yaws_rad = "0.0, -0.225, -0.45, -0.675, -0.9"
 placement_configs = 60
 traj_frames = 400
 traj_fs_hz = 5.0
@@ -56,12 +56,12 @@ traj_noise_px = 1.0
 traj_latency_s = 1.33
 filter_order = 2
 filter_cutoff_hz = 0.7
-dataset_dir = 'data/synthetic/default/excavator'
-dataset_split = 'test'
-detector_path = 'data/models/default/detector_excavator_learned.pt'
-detector_image_kind = 'clean'
+dataset_dir = "data/synthetic/default/excavator"
+dataset_split = "test"
+detector_path = "data/models/default/detector_excavator_learned.pt"
+detector_image_kind = "clean"
 detector_min_score = 0.5
-detector_passes = 'no_wide'
+detector_passes = "no_wide"
 max_images = 200
 
 # %%
@@ -83,13 +83,21 @@ rng = np.random.default_rng(P.seed)
 cam_true = Camera.load(resolve(P.calibration_dir) / "camera_true.json")
 cam_cal = Camera.load(resolve(P.calibration_dir) / "camera.json")
 ladder = params.parse_list(P.noise_ladder_px)
-specs = {"excavator": robots.load_spec("excavator", base_rpy=[0.0, 0.0, P.excavator_base_yaw_rad]),
-         "panda": robots.load_spec("panda")}
+specs = {
+    "excavator": robots.load_spec("excavator", base_rpy=[0.0, 0.0, P.excavator_base_yaw_rad]),
+    "panda": robots.load_spec("panda"),
+}
 chains = {k: kin.chain_from_spec(s) for k, s in specs.items()}
 # the truth projects through the true camera; the solver sees the true one (estimator alone)
 # or the calibrated one (the deployed pipeline); T_cam_base = T_cam_world @ T_world_base
-m_true = {k: kin.ProjectionModel(cam_true, cam_true.T_cam_world @ s.T_world_base, chains[k]) for k, s in specs.items()}
-m_cal = {k: kin.ProjectionModel(cam_cal, cam_cal.T_cam_world @ s.T_world_base, chains[k]) for k, s in specs.items()}
+m_true = {
+    k: kin.ProjectionModel(cam_true, cam_true.T_cam_world @ s.T_world_base, chains[k])
+    for k, s in specs.items()
+}
+m_cal = {
+    k: kin.ProjectionModel(cam_cal, cam_cal.T_cam_world @ s.T_world_base, chains[k])
+    for k, s in specs.items()
+}
 print(stage.describe())
 
 # %% [markdown]
@@ -103,8 +111,19 @@ print(stage.describe())
 # (keypoint positions and their projections) against central differences.
 
 # %%
-pd.DataFrame([{"robot": k, "joint": j, **dict(zip(["wx", "wy", "wz", "vx", "vy", "vz"], np.round(c.Slist[:, i], 4), strict=True))}
-              for k, c in chains.items() for i, j in enumerate(c.joint_names)])
+pd.DataFrame(
+    [
+        {
+            "robot": k,
+            "joint": j,
+            **dict(
+                zip(["wx", "wy", "wz", "vx", "vy", "vz"], np.round(c.Slist[:, i], 4), strict=True)
+            ),
+        }
+        for k, c in chains.items()
+        for i, j in enumerate(c.joint_names)
+    ]
+)
 
 # %%
 checks = {}
@@ -127,13 +146,27 @@ pd.DataFrame(checks).T
 
 # %%
 yaws = params.parse_list(P.placement_yaws_rad)
-df_place = rc.placement_study("excavator", yaws, cam_true, cam_true.T_cam_world, P.placement_configs, rng, 1.0, P.margin_px)
-ax = report.line_plot(df_place, "yaw_deg", [c for c in df_place.columns if c.startswith("crlb_deg_j")], "excavator base yaw (deg)", "CRLB std at 1 px (deg)", "Cramér–Rao bound per joint against the base yaw")
+df_place = rc.placement_study(
+    "excavator", yaws, cam_true, cam_true.T_cam_world, P.placement_configs, rng, 1.0, P.margin_px
+)
+ax = report.line_plot(
+    df_place,
+    "yaw_deg",
+    [c for c in df_place.columns if c.startswith("crlb_deg_j")],
+    "excavator base yaw (deg)",
+    "CRLB std at 1 px (deg)",
+    "Cramér–Rao bound per joint against the base yaw",
+)
 stage.figure(ax.figure, "placement_crlb")
-best_mean, best_worst = df_place.loc[df_place.crlb_deg_mean.idxmin()], df_place.loc[df_place.crlb_deg_max.idxmin()]
-print(f"lowest mean bound at yaw {best_mean.yaw_deg:.1f} deg ({best_mean.crlb_deg_mean:.3f} deg); "
-      f"lowest worst case at yaw {best_worst.yaw_deg:.1f} deg ({best_worst.crlb_deg_max:.3f} deg); "
-      f"used here: {np.degrees(P.excavator_base_yaw_rad):.1f} deg")
+best_mean, best_worst = (
+    df_place.loc[df_place.crlb_deg_mean.idxmin()],
+    df_place.loc[df_place.crlb_deg_max.idxmin()],
+)
+print(
+    f"lowest mean bound at yaw {best_mean.yaw_deg:.1f} deg ({best_mean.crlb_deg_mean:.3f} deg); "
+    f"lowest worst case at yaw {best_worst.yaw_deg:.1f} deg ({best_worst.crlb_deg_max:.3f} deg); "
+    f"used here: {np.degrees(P.excavator_base_yaw_rad):.1f} deg"
+)
 df_place
 
 # %% [markdown]
@@ -160,9 +193,18 @@ for k, s in specs.items():
     noise[k] = rc.noise_study(m_true[k], m_true[k], thetas, ladder, ["lm"], rng, P.init_perturb_deg)
 fig, axes = plt.subplots(1, 2, figsize=(12, 4))
 for ax, (k, df) in zip(axes, noise.items(), strict=True):
-    abs_err = df.assign(**{f"|err| {j}": df[f"err_deg_j{i + 1}"].abs() for i, j in enumerate(chains[k].joint_names)})
-    report.line_plot(abs_err, "noise_px", [f"|err| {j}" for j in chains[k].joint_names], "pixel noise σ (px)",
-                     "absolute joint error (deg)", f"{k}: error against noise", ax=ax)
+    abs_err = df.assign(
+        **{f"|err| {j}": df[f"err_deg_j{i + 1}"].abs() for i, j in enumerate(chains[k].joint_names)}
+    )
+    report.line_plot(
+        abs_err,
+        "noise_px",
+        [f"|err| {j}" for j in chains[k].joint_names],
+        "pixel noise σ (px)",
+        "absolute joint error (deg)",
+        f"{k}: error against noise",
+        ax=ax,
+    )
 stage.figure(fig, "noise_sweep")
 tables = {k: rc.mae_table(df, chains[k].dof) for k, df in noise.items()}
 pd.concat(tables, names=["robot"]).round(3)
@@ -187,8 +229,17 @@ print("MAE / efficient MAE at 1 px:", {k: round(v, 3) for k, v in ratios.items()
 compare = {}
 for k, s in specs.items():
     thetas = rc.sample_in_view(s, m_true[k], P.n_configs, rng, P.margin_px)
-    compare[k] = rc.noise_study(m_true[k], m_true[k], thetas, [0.0, P.compare_noise_px], list(rc.METHODS), rng,
-                                P.init_perturb_deg, P.oks_k_px, P.huber_px)
+    compare[k] = rc.noise_study(
+        m_true[k],
+        m_true[k],
+        thetas,
+        [0.0, P.compare_noise_px],
+        list(rc.METHODS),
+        rng,
+        P.init_perturb_deg,
+        P.oks_k_px,
+        P.huber_px,
+    )
 cmp_tables = {k: rc.mae_table(df, chains[k].dof) for k, df in compare.items()}
 pd.concat(cmp_tables, names=["robot"]).round(3)
 
@@ -212,8 +263,20 @@ pd.concat(cmp_tables, names=["robot"]).round(3)
 # (the bound grows), and near-singular cases are flagged `underdetermined`.
 
 # %%
-occl = pd.concat({k: rc.occlusion_study(m_true[k], m_true[k], rc.sample_in_view(s, m_true[k], P.occlusion_configs, rng, P.margin_px),
-                                        P.compare_noise_px, rng, P.init_perturb_deg) for k, s in specs.items()}, names=["robot"])
+occl = pd.concat(
+    {
+        k: rc.occlusion_study(
+            m_true[k],
+            m_true[k],
+            rc.sample_in_view(s, m_true[k], P.occlusion_configs, rng, P.margin_px),
+            P.compare_noise_px,
+            rng,
+            P.init_perturb_deg,
+        )
+        for k, s in specs.items()
+    },
+    names=["robot"],
+)
 occl
 
 # %% [markdown]
@@ -221,8 +284,18 @@ occl
 # problem is not convex, and a start far from the truth can end in another minimum.
 
 # %%
-cold = {k: rc.cold_start_study(m_true[k], m_true[k], rc.sample_in_view(s, m_true[k], P.n_configs, rng, P.margin_px),
-                               s.sample_range.mean(axis=1), P.compare_noise_px, rng, P.cold_fail_deg) for k, s in specs.items()}
+cold = {
+    k: rc.cold_start_study(
+        m_true[k],
+        m_true[k],
+        rc.sample_in_view(s, m_true[k], P.n_configs, rng, P.margin_px),
+        s.sample_range.mean(axis=1),
+        P.compare_noise_px,
+        rng,
+        P.cold_fail_deg,
+    )
+    for k, s in specs.items()
+}
 pd.DataFrame(cold).T
 
 # %% [markdown]
@@ -233,7 +306,10 @@ pd.DataFrame(cold).T
 calib = {}
 for k, s in specs.items():
     thetas = rc.sample_in_view(s, m_true[k], P.n_configs, rng, P.margin_px)
-    calib[k] = rc.mae_table(rc.noise_study(m_true[k], m_cal[k], thetas, [0.0, 1.0], ["lm"], rng, P.init_perturb_deg), chains[k].dof)
+    calib[k] = rc.mae_table(
+        rc.noise_study(m_true[k], m_cal[k], thetas, [0.0, 1.0], ["lm"], rng, P.init_perturb_deg),
+        chains[k].dof,
+    )
 pd.concat(calib, names=["robot"]).round(3)
 
 # %% [markdown]
@@ -250,17 +326,40 @@ pd.concat(calib, names=["robot"]).round(3)
 image_metrics = {}
 ds, det_path = resolve(P.dataset_dir), resolve(P.detector_path)
 spec_ds = robots.load_spec("excavator")
-m_ds = kin.ProjectionModel(cam_cal, cam_cal.T_cam_world @ spec_ds.T_world_base, kin.chain_from_spec(spec_ds))
+m_ds = kin.ProjectionModel(
+    cam_cal, cam_cal.T_cam_world @ spec_ds.T_world_base, kin.chain_from_spec(spec_ds)
+)
 if (ds / "manifest.json").exists():
-    df_aruco = rc.image_keypoints_study(ds, P.dataset_split, m_ds, "aruco", P.init_perturb_deg, rng, max_images=P.max_images)
+    df_aruco = rc.image_keypoints_study(
+        ds, P.dataset_split, m_ds, "aruco", P.init_perturb_deg, rng, max_images=P.max_images
+    )
     image_metrics["excavator_mae_deg_aruco"] = df_aruco.filter(like="err_deg").abs().mean().mean()
-    print(f"ArUco centres: {len(df_aruco)} images, {int((df_aruco.error != '').sum())} refused; MAE {image_metrics['excavator_mae_deg_aruco']:.3f} deg")
+    print(
+        f"ArUco centres: {len(df_aruco)} images, {int((df_aruco.error != '').sum())} refused; MAE {image_metrics['excavator_mae_deg_aruco']:.3f} deg"
+    )
 else:
     print(f"skipped: no dataset at {ds} (run stage 02 for the excavator)")
 if det_path.exists() and (ds / "manifest.json").exists():
-    df_det = rc.image_keypoints_study(ds, P.dataset_split, m_ds, "detector", P.init_perturb_deg, rng, det_path, P.detector_image_kind, P.detector_min_score, P.max_images, P.detector_passes)
+    df_det = rc.image_keypoints_study(
+        ds,
+        P.dataset_split,
+        m_ds,
+        "detector",
+        P.init_perturb_deg,
+        rng,
+        det_path,
+        P.detector_image_kind,
+        P.detector_min_score,
+        P.max_images,
+        P.detector_passes,
+    )
     image_metrics["excavator_mae_deg_detector"] = df_det.filter(like="err_deg").abs().mean().mean()
-    image_metrics.update({f"excavator_mae_deg_detector_j{j + 1}": v for j, v in enumerate(df_det.filter(like="err_deg").abs().mean())})
+    image_metrics.update(
+        {
+            f"excavator_mae_deg_detector_j{j + 1}": v
+            for j, v in enumerate(df_det.filter(like="err_deg").abs().mean())
+        }
+    )
     print(df_det.filter(like="err_deg").abs().mean())
 else:
     print(f"skipped: no detector at {det_path} (stage 04 trains it) or no dataset at {ds}")
@@ -289,13 +388,26 @@ else:
 b52, a52 = filters.butterworth(2, 0.7, 5.0)
 coeff_err = float(max(np.abs(b52 - filters.EQ_5_2_B).max(), np.abs(a52 - filters.EQ_5_2_A).max()))
 b, a = filters.butterworth(P.filter_order, P.filter_cutoff_hz, P.traj_fs_hz)
-print(f"butter(2, 0.7, fs=5): b = {np.round(b52, 5)}, a = {np.round(a52, 5)}; max |diff| to eq. 5.2: {coeff_err:.2e}")
+print(
+    f"butter(2, 0.7, fs=5): b = {np.round(b52, 5)}, a = {np.round(a52, 5)}; max |diff| to eq. 5.2: {coeff_err:.2e}"
+)
 print(f"group delay at DC of the filter used: {filters.group_delay_s(b, a, P.traj_fs_hz):.3f} s")
 ex = specs["excavator"]
 runs = {}
 for m in range(1, chains["excavator"].dof + 1):
-    truth = kin.joint_trajectory(ex.sample_range[:, 0], ex.sample_range[:, 1], m, P.traj_frames, P.traj_fs_hz, P.traj_segment_s, P.traj_hold_s, rng)
-    runs[m] = rc.track(m_true["excavator"], m_cal["excavator"], truth, P.traj_fs_hz, P.traj_noise_px, rng, b, a)
+    truth = kin.joint_trajectory(
+        ex.sample_range[:, 0],
+        ex.sample_range[:, 1],
+        m,
+        P.traj_frames,
+        P.traj_fs_hz,
+        P.traj_segment_s,
+        P.traj_hold_s,
+        rng,
+    )
+    runs[m] = rc.track(
+        m_true["excavator"], m_cal["excavator"], truth, P.traj_fs_hz, P.traj_noise_px, rng, b, a
+    )
 df_track = rc.tracking_table(runs, P.traj_fs_hz, P.traj_latency_s)
 df_track.round(3)
 
@@ -308,7 +420,12 @@ rc.latency_beside_thesis(df_track).round(2)
 
 # %%
 for m in (1, chains["excavator"].dof):
-    stage.figure(rc.plot_tracking(runs[m], chains["excavator"].joint_names, f"excavator, {m} joint(s) moving at once"), f"trajectory_{m}")
+    stage.figure(
+        rc.plot_tracking(
+            runs[m], chains["excavator"].joint_names, f"excavator, {m} joint(s) moving at once"
+        ),
+        f"trajectory_{m}",
+    )
 
 # %% [markdown]
 # Seed 002 (Tables 4.2–4.5, real excavator, detected keypoints) found the error growing with
@@ -327,7 +444,11 @@ for m in (1, chains["excavator"].dof):
 
 # %%
 r4 = runs[chains["excavator"].dof]
-timing = pd.DataFrame({"numpy LM": r4.solve_ms, "scipy least_squares": r4.solve_ms_scipy}).describe(percentiles=[0.5, 0.9, 0.99]).T
+timing = (
+    pd.DataFrame({"numpy LM": r4.solve_ms, "scipy least_squares": r4.solve_ms_scipy})
+    .describe(percentiles=[0.5, 0.9, 0.99])
+    .T
+)
 timing.round(3)
 
 # %% [markdown]
@@ -338,7 +459,21 @@ timing.round(3)
 # `src/kpwork/assets/anchors.yaml`.
 
 # %%
-metrics = rc.stage_metrics(checks, chains, tables, ratios, calib, cmp_tables, cold, P.compare_noise_px, ladder, df_track,
-                           filters.group_delay_s(b, a, P.traj_fs_hz), coeff_err, r4, image_metrics)
+metrics = rc.stage_metrics(
+    checks,
+    chains,
+    tables,
+    ratios,
+    calib,
+    cmp_tables,
+    cold,
+    P.compare_noise_px,
+    ladder,
+    df_track,
+    filters.group_delay_s(b, a, P.traj_fs_hz),
+    coeff_err,
+    r4,
+    image_metrics,
+)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

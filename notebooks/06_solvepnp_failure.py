@@ -43,19 +43,19 @@ raised_logo = 1
 raise_m = 0.02
 cam_height_m = 0.45
 cam_pitch_deg = 0.0
-loc_lateral_m = '0.0, 0.05, -0.2, -0.45, 0.2, 0.45'
-loc_range_m = '0.5, 1.5, 0.7, 1.3, 0.7, 1.3'
-loc_yaw_offset_deg = '0, 0, 0, 0, 0, 0'
+loc_lateral_m = "0.0, 0.05, -0.2, -0.45, 0.2, 0.45"
+loc_range_m = "0.5, 1.5, 0.7, 1.3, 0.7, 1.3"
+loc_yaw_offset_deg = "0, 0, 0, 0, 0, 0"
 images_per_location = 15
 jitter_m = 0.002
 jitter_deg = 0.2
 detector_noise_px = 2.0
 draws_per_image = 4
-raise_ladder_m = '0, 0.002, 0.005, 0.01, 0.02, 0.05'
+raise_ladder_m = "0, 0.002, 0.005, 0.01, 0.02, 0.05"
 study_draws = 100
-distance_ladder_m = '0.5, 0.75, 1.0, 1.5, 2.0'
-noise_ladder_px = '1, 2, 4'
-scale_ladder = '0.5, 1, 2'
+distance_ladder_m = "0.5, 0.75, 1.0, 1.5, 2.0"
+noise_ladder_px = "1, 2, 4"
+scale_ladder = "0.5, 1, 2"
 autofocus_focal_rel = 0.03
 recal_focal_rel = 0.01
 recal_k1_delta = 0.05
@@ -69,8 +69,8 @@ mc_range_max_m = 1.6
 mc_lateral_frac = 0.4
 mc_yaw_jitter_deg = 5.0
 crlb_trials = 500
-rec_target = 'raised'
-rec_points = 'corners'
+rec_target = "raised"
+rec_points = "corners"
 fig2_sweep_draws = 60
 fig2_sweep_images = 3
 fig2_input_px = 512
@@ -107,10 +107,33 @@ print(stage.describe())
 # boxes of the projected logo outlines, which the Monte-Carlo studies use instead of renders.
 
 # %%
-shots = dk.render_shots(S.raised, S.camera, S.T_base_cam, S.locations, P.images_per_location, P.jitter_m, P.jitter_deg, rng)
-shots_coplanar = dk.render_shots(S.coplanar, S.camera, S.T_base_cam, S.locations, P.images_per_location, P.jitter_m, P.jitter_deg, rng)
+shots = dk.render_shots(
+    S.raised,
+    S.camera,
+    S.T_base_cam,
+    S.locations,
+    P.images_per_location,
+    P.jitter_m,
+    P.jitter_deg,
+    rng,
+)
+shots_coplanar = dk.render_shots(
+    S.coplanar,
+    S.camera,
+    S.T_base_cam,
+    S.locations,
+    P.images_per_location,
+    P.jitter_m,
+    P.jitter_deg,
+    rng,
+)
 first = [s for s in shots if s.rgb is not None]
-fig = report.image_grid([s.rgb for s in first], [s.location for s in first], [s.boxes.reshape(-1, 2) for s in first], cols=3)
+fig = report.image_grid(
+    [s.rgb for s in first],
+    [s.location for s in first],
+    [s.boxes.reshape(-1, 2) for s in first],
+    cols=3,
+)
 stage.figure(fig, "views")
 study.box_check(S, shots)
 
@@ -126,7 +149,18 @@ study.box_check(S, shots)
 
 # %%
 box_views = dk.views_from_shots(shots, "box", S.camera, S.raised)
-fig2 = dk.estimate_views(box_views, study.FIG2_METHODS, S.camera, S.raised, S.T_base_cam, P.detector_noise_px, 1, rng, reading="tvec", progress=True)
+fig2 = dk.estimate_views(
+    box_views,
+    study.FIG2_METHODS,
+    S.camera,
+    S.raised,
+    S.T_base_cam,
+    P.detector_noise_px,
+    1,
+    rng,
+    reading="tvec",
+    progress=True,
+)
 fig = study.plot_fig2(fig2, "seed 004's pipeline in simulation: tvec read as the robot position")
 stage.figure(fig, "fig2_reproduction")
 repro = study.repro_metrics(fig2)
@@ -188,10 +222,14 @@ box_by_loc
 
 # %%
 t_raise = study.raise_study(S, P, rng)
-t_raise.pivot_table(index=["raise_cm", "points", "iterative_init"], columns="method", values="flip_rate", sort=False)
+t_raise.pivot_table(
+    index=["raise_cm", "points", "iterative_init"], columns="method", values="flip_rate", sort=False
+)
 
 # %%
-t_raise.pivot_table(index=["raise_cm", "points"], columns="method", values="lateral_rmse_cm", sort=False)
+t_raise.pivot_table(
+    index=["raise_cm", "points"], columns="method", values="lateral_rmse_cm", sort=False
+)
 
 # %%
 raised = study.raise_verdict(t_raise)
@@ -211,7 +249,9 @@ study.twin_table(S, ["box", "corners"])
 
 # %%
 t_ippe = study.ippe_branch_study(S, "corners", parse_list(P.noise_ladder_px), P.study_draws, rng)
-t_ippe.pivot_table(index="noise_px", columns="location", values="wrong_branch_rate", sort=False)[list(dk.LOCATIONS)]
+t_ippe.pivot_table(index="noise_px", columns="location", values="wrong_branch_rate", sort=False)[
+    list(dk.LOCATIONS)
+]
 
 # %%
 print(study.ippe_verdict(S, t_ippe))
@@ -331,7 +371,19 @@ at_range
 # %%
 rng_fig2 = np.random.default_rng([P.seed, 7])  # its own draws: sections 1-6 are unchanged
 first = (parse_list(P.loc_lateral_m), parse_list(P.loc_range_m))
-sweep = study.fig2_sweep(S, P.fig2_sweep_draws, P.fig2_sweep_images, P.detector_noise_px, P.jitter_m, P.jitter_deg, P.fig2_base_offset_m, P.fig2_heading_max_deg, rng_fig2, first=first, input_px=P.fig2_input_px)
+sweep = study.fig2_sweep(
+    S,
+    P.fig2_sweep_draws,
+    P.fig2_sweep_images,
+    P.detector_noise_px,
+    P.jitter_m,
+    P.jitter_deg,
+    P.fig2_base_offset_m,
+    P.fig2_heading_max_deg,
+    rng_fig2,
+    first=first,
+    input_px=P.fig2_input_px,
+)
 fig2_rates, fig2_best = study.fig2_verdict(sweep, P.fig2_min_rate)
 fig2_rates
 
@@ -339,7 +391,9 @@ fig2_rates
 # The statistics at the notebook's own coordinates (draw 0), every set of causes:
 
 # %%
-sweep[sweep.draw == 0].set_index("causes")[list(study.FIG2_ITEMS) + ["range_err_mean_m", "left_far_nearest_is_amcl"]]
+sweep[sweep.draw == 0].set_index("causes")[
+    list(study.FIG2_ITEMS) + ["range_err_mean_m", "left_far_nearest_is_amcl"]
+]
 
 # %%
 print(study.fig2_sentence(fig2_rates, fig2_best, P.fig2_min_rate))
@@ -392,6 +446,18 @@ print(study.fig2_sentence(fig2_rates, fig2_best, P.fig2_min_rate))
 # Targets and paper anchors: `src/kpwork/assets/anchors.yaml`.
 
 # %%
-metrics = study.stage_metrics(repro, t_read, t_box, raised, mc, eff, at_range, remedies, fig2_rates, fig2_best, P.fig2_min_rate)
+metrics = study.stage_metrics(
+    repro,
+    t_read,
+    t_box,
+    raised,
+    mc,
+    eff,
+    at_range,
+    remedies,
+    fig2_rates,
+    fig2_best,
+    P.fig2_min_rate,
+)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

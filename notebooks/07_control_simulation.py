@@ -48,11 +48,11 @@
 # %% tags=["parameters"]
 # Parameters (papermill overrides these from params/<profile>/07_control_simulation.yaml)
 seed = 0
-calibration_dir = 'data/calibration/default'
-detector_panda_path = 'data/models/default/detector_panda_learned.pt'
-detector_excavator_path = 'data/models/default/detector_excavator_learned.pt'
+calibration_dir = "data/calibration/default"
+detector_panda_path = "data/models/default/detector_panda_learned.pt"
+detector_excavator_path = "data/models/default/detector_excavator_learned.pt"
 detector_min_score = 0.0
-detector_passes = 'coarse_only'
+detector_passes = "coarse_only"
 camera_noise_dn = 2.0
 render_frames = True
 workers = 2
@@ -66,9 +66,9 @@ vs_dq_max_rad_s = 0.5
 vs_joint_tau_s = 0.15
 vs_explore_rad = 0.08
 vs_update_step_rad = 0.1
-vs_estimator = 'broyden'
+vs_estimator = "broyden"
 vs_forgetting = 0.95
-vs_gain_ladder = '0.3, 0.5, 0.8, 1.2, 1.8, 2.5'
+vs_gain_ladder = "0.3, 0.5, 0.8, 1.2, 1.8, 2.5"
 vs_max_overshoot_pct = 5.0
 vs_tune_targets = 4
 vs_rest_frames = 10
@@ -84,16 +84,16 @@ pid_fs_hz = 5.0
 pid_horizon_s = 30.0
 pid_limit_margin_rad = 0.2
 pid_stale_stop_s = 1.0
-pid_kp = '180, 180, 180, 180'
-pid_ki = '0.5, 0.5, 0.5, 0.8'
-pid_kd = '2, 2, 2, 2'
-pid_gain_unit = 'deg'
+pid_kp = "180, 180, 180, 180"
+pid_ki = "0.5, 0.5, 0.5, 0.8"
+pid_kd = "2, 2, 2, 2"
+pid_gain_unit = "deg"
 pid_pwm_limit = 200.0
 pid_tol_rad = 0.05
 filter_order = 2
 filter_cutoff_hz = 0.7
 motor_rate_per_pwm = 0.0019048
-motor_rate_source = 'urdf_velocity'
+motor_rate_source = "urdf_velocity"
 motor_deadband_pwm = 45.0
 backlash_rad = 0.01
 model_rate_rel_err = 0.1
@@ -104,8 +104,8 @@ la_resume_z = 2.0
 la_abandon_past = True
 la_resume_window_s = 4.0
 la_filter_cutoff_hz = 0.3
-la_gain_unit = 'rad'
-pid_motor_rate_sweep = '0.0002, 0.0005, 0.001, 0.0019048, 0.0026'
+la_gain_unit = "rad"
+pid_motor_rate_sweep = "0.0002, 0.0005, 0.001, 0.0019048, 0.0026"
 pid_sweep_targets = 10
 pid_success_ee_cm = 2.0
 pid_stationary_deg = 0.5
@@ -153,10 +153,22 @@ P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
 S = study.setup(P)
 stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
-per_vs = cs.Perception(P.detector_panda_path, P.vs_noise_px, P.detector_min_score, np.random.default_rng(P.seed + 10),
-                       P.detector_passes, P.camera_noise_dn)
-per_pid = cs.Perception(P.detector_excavator_path, P.pid_noise_px, P.pid_min_score, np.random.default_rng(P.seed + 11),
-                        P.detector_passes, P.camera_noise_dn)
+per_vs = cs.Perception(
+    P.detector_panda_path,
+    P.vs_noise_px,
+    P.detector_min_score,
+    np.random.default_rng(P.seed + 10),
+    P.detector_passes,
+    P.camera_noise_dn,
+)
+per_pid = cs.Perception(
+    P.detector_excavator_path,
+    P.pid_noise_px,
+    P.pid_min_score,
+    np.random.default_rng(P.seed + 11),
+    P.detector_passes,
+    P.camera_noise_dn,
+)
 per_gt = cs.Perception(None, 0.0, 0.0, rng)
 pd.set_option("display.precision", 3)
 print(stage.describe())
@@ -214,7 +226,13 @@ print(f"moves run: {parallel.describe(P.workers)}")
 
 # %%
 tune_pairs = study.valid_pairs(S, "panda", P.vs_tune_targets, P.vs_offset_rad, P.margin_px, rng)
-gain, tune_rows = cs.tune_gain(S.models_true["panda"], tune_pairs, parse_list(P.vs_gain_ladder), S.vs_cfg, P.vs_max_overshoot_pct)
+gain, tune_rows = cs.tune_gain(
+    S.models_true["panda"],
+    tune_pairs,
+    parse_list(P.vs_gain_ladder),
+    S.vs_cfg,
+    P.vs_max_overshoot_pct,
+)
 S.vs_cfg.gain = gain
 print(f"tuned gain: {gain:g} 1/s")
 pd.DataFrame(tune_rows)
@@ -224,11 +242,20 @@ pairs = study.valid_pairs(S, "panda", P.vs_targets, P.vs_offset_rad, P.margin_px
 cfg_rls = cs.VSConfig(**{**S.vs_cfg.__dict__, "estimator": "rls"})
 # the repeatability runs (below) go with these, so that every move shares one pool of workers;
 # stream: each study's key for its moves' noise (a detector's runs need different draws)
-(df_vs, runs_vs, vs_hz), (df_rls, _, _), (df_rep, runs_rep, _), (df_gt, runs_gt, _) = study.vs_studies(S, [
-    study.VSJob(per_vs.kind, pairs, per_vs, S.vs_cfg, P.render_frames, stream=0),
-    study.VSJob(f"{per_vs.kind}, RLS", pairs, per_vs, cfg_rls, False, stream=1),
-    study.VSJob("repeat", [pairs[0]] * P.vs_repeats, per_vs, S.vs_cfg, P.render_frames, stream=2),
-    study.VSJob("ground truth", pairs, per_gt, S.vs_cfg, False)], P.workers)
+(df_vs, runs_vs, vs_hz), (df_rls, _, _), (df_rep, runs_rep, _), (df_gt, runs_gt, _) = (
+    study.vs_studies(
+        S,
+        [
+            study.VSJob(per_vs.kind, pairs, per_vs, S.vs_cfg, P.render_frames, stream=0),
+            study.VSJob(f"{per_vs.kind}, RLS", pairs, per_vs, cfg_rls, False, stream=1),
+            study.VSJob(
+                "repeat", [pairs[0]] * P.vs_repeats, per_vs, S.vs_cfg, P.render_frames, stream=2
+            ),
+            study.VSJob("ground truth", pairs, per_gt, S.vs_cfg, False),
+        ],
+        P.workers,
+    )
+)
 vs_table = study.vs_summary(pd.concat([df_vs, df_gt, df_rls]))
 vs_table
 
@@ -242,7 +269,9 @@ stage.figure(fig, "vs_target1")
 # without); run above with the other moves of this section.
 
 # %%
-df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_px", "success"]].agg(["mean", "std"])
+df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_px", "success"]].agg(
+    ["mean", "std"]
+)
 
 # %% [markdown]
 # ## 2. Excavator joint PID under 1.33 s latency (seed 002 ch. 5)
@@ -281,8 +310,10 @@ df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_p
 
 # %%
 rate_urdf = study.check_motor_rate(P, S.specs["excavator"])
-print(f"motor: {P.motor_rate_per_pwm:g} rad/s per PWM from {P.motor_rate_source} "
-      f"(URDF: {rate_urdf:.6g}); {np.degrees(P.motor_rate_per_pwm * (P.pid_pwm_limit - P.motor_deadband_pwm)):.1f} deg/s at PWM {P.pid_pwm_limit:g}")
+print(
+    f"motor: {P.motor_rate_per_pwm:g} rad/s per PWM from {P.motor_rate_source} "
+    f"(URDF: {rate_urdf:.6g}); {np.degrees(P.motor_rate_per_pwm * (P.pid_pwm_limit - P.motor_deadband_pwm)):.1f} deg/s at PWM {P.pid_pwm_limit:g}"
+)
 
 # %% [markdown]
 # **Two readings of the gains.** The thesis gives kp 180, ki 0.5 (0.8 for θ4), kd 2 without a
@@ -333,9 +364,18 @@ print(f"motor: {P.motor_rate_per_pwm:g} rad/s per PWM from {P.motor_rate_source}
 # that solve. Both variants get the same weighted estimates. Along / across, px:
 
 # %%
-err_model = study.fit_error_model(S, per_pid, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 2))
+err_model = study.fit_error_model(
+    S,
+    per_pid,
+    P.pid_error_model_frames,
+    P.pid_offset_rad,
+    P.margin_px,
+    np.random.default_rng(P.seed + 2),
+)
 names = S.models_true["excavator"].chain.names
-pd.DataFrame(err_model.sigma_px, index=names, columns=["along_px", "across_px"]) if err_model else 'no error model (pid_error_model_frames = 0)'
+pd.DataFrame(
+    err_model.sigma_px, index=names, columns=["along_px", "across_px"]
+) if err_model else "no error model (pid_error_model_frames = 0)"
 
 # %% [markdown]
 # **How far to trust one judgment.** On as many still configurations again, drawn from seed + 4
@@ -344,8 +384,16 @@ pd.DataFrame(err_model.sigma_px, index=names, columns=["along_px", "across_px"])
 # reference away from it.
 
 # %%
-calib = study.estimate_calibration(S, per_pid, err_model, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 4))
-calib if calib is not None else 'no error model (pid_error_model_frames = 0)'
+calib = study.estimate_calibration(
+    S,
+    per_pid,
+    err_model,
+    P.pid_error_model_frames,
+    P.pid_offset_rad,
+    P.margin_px,
+    np.random.default_rng(P.seed + 4),
+)
+calib if calib is not None else "no error model (pid_error_model_frames = 0)"
 
 # %% [markdown]
 # **Held-out moves.** Drawn now, after the motor and every rule above are fixed, from a stream
@@ -356,8 +404,17 @@ calib if calib is not None else 'no error model (pid_error_model_frames = 0)'
 # range. The last row is seed 002 (Tables 5.1, 5.2).
 
 # %%
-pid_pairs = study.valid_pairs(S, "excavator", P.pid_targets, P.pid_offset_rad, P.margin_px, np.random.default_rng([P.seed, 20]))
-df_pid, runs_pid, pid_hz = study.pid_study(S, pid_pairs, per_pid, study.pid_readings(P), P.render_frames, err_model, workers=P.workers)
+pid_pairs = study.valid_pairs(
+    S,
+    "excavator",
+    P.pid_targets,
+    P.pid_offset_rad,
+    P.margin_px,
+    np.random.default_rng([P.seed, 20]),
+)
+df_pid, runs_pid, pid_hz = study.pid_study(
+    S, pid_pairs, per_pid, study.pid_readings(P), P.render_frames, err_model, workers=P.workers
+)
 pid_table = study.pid_summary(df_pid)
 pid_table.T
 
@@ -366,7 +423,12 @@ pid_table.T
 
 # %%
 verdict = study.reading_verdict(pid_table)
-print({lb: int((verdict.closer == lb).sum()) for lb in study.READINGS}, "of", len(verdict), "figures closer")
+print(
+    {lb: int((verdict.closer == lb).sum()) for lb in study.READINGS},
+    "of",
+    len(verdict),
+    "figures closer",
+)
 verdict
 
 # %%
@@ -383,8 +445,23 @@ df_pid
 
 # %%
 per_sweep = cs.Perception(None, P.pid_noise_px, 0.0, np.random.default_rng(P.seed + 1))
-em_sweep = study.fit_error_model(S, per_sweep, P.pid_error_model_frames, P.pid_offset_rad, P.margin_px, np.random.default_rng(P.seed + 3))
-sweep = study.pid_rate_sweep(S, pid_pairs[:P.pid_sweep_targets], per_sweep, parse_list(P.pid_motor_rate_sweep), study.pid_readings(P), em_sweep, workers=P.workers)
+em_sweep = study.fit_error_model(
+    S,
+    per_sweep,
+    P.pid_error_model_frames,
+    P.pid_offset_rad,
+    P.margin_px,
+    np.random.default_rng(P.seed + 3),
+)
+sweep = study.pid_rate_sweep(
+    S,
+    pid_pairs[: P.pid_sweep_targets],
+    per_sweep,
+    parse_list(P.pid_motor_rate_sweep),
+    study.pid_readings(P),
+    em_sweep,
+    workers=P.workers,
+)
 sweep
 
 # %% [markdown]
@@ -405,7 +482,13 @@ sweep
 # slip) bridges frames and the times the board is out of view.
 
 # %%
-starts = cs.dock_starts(P.dock_starts, (P.dock_range_min_m, P.dock_range_max_m), P.dock_lateral_frac, P.dock_yaw_jitter_deg, rng)
+starts = cs.dock_starts(
+    P.dock_starts,
+    (P.dock_range_min_m, P.dock_range_max_m),
+    P.dock_lateral_frac,
+    P.dock_yaw_jitter_deg,
+    rng,
+)
 df_dock, runs_dock, dock_hz = study.dock_study(S, starts, ["recommended", "paper"], rng, P.workers)
 fig = study.plot_dock(runs_dock, P.dock_goal_range_m)
 stage.figure(fig, "docking_paths")
@@ -427,8 +510,14 @@ df_dock
 # segmentation is all the pipelines read, so only it is rendered).
 
 # %%
-metrics = {**study.vs_metrics(df_vs, df_gt, df_rls, df_rep, gain), **study.pid_metrics(P, df_pid, verdict),
-           **study.dock_metrics(df_dock), "loop_hz": vs_hz, "loop_hz_pid": pid_hz, "loop_hz_dock": dock_hz,
-           **study.perception_metrics(P, per_vs, per_pid)}
+metrics = {
+    **study.vs_metrics(df_vs, df_gt, df_rls, df_rep, gain),
+    **study.pid_metrics(P, df_pid, verdict),
+    **study.dock_metrics(df_dock),
+    "loop_hz": vs_hz,
+    "loop_hz_pid": pid_hz,
+    "loop_hz_dock": dock_hz,
+    **study.perception_metrics(P, per_vs, per_pid),
+}
 doc = stage.finish(metrics)
 report.comparison_table(doc)

@@ -33,7 +33,7 @@ k1 = -0.12
 k2 = 0.02
 intrinsics_spread = 0.03
 n_cams = 4
-cam_azimuths_deg = '25, 115, 205, 295'
+cam_azimuths_deg = "25, 115, 205, 295"
 cam_radius_m = 3.0
 cam_height_m = 2.2
 cell_cx_m = 0.9
@@ -44,9 +44,9 @@ person_x_max_m = 1.9
 person_y_min_m = -1.2
 person_y_max_m = 1.2
 p_second = 0.4
-train_clips = 'walk, run, jump, punch, dance_a, spin, cartwheel'
-val_clips = 'kick'
-test_clips = 'dance_b, spinkick'
+train_clips = "walk, run, jump, punch, dance_a, spin, cartwheel"
+val_clips = "kick"
+test_clips = "dance_b, spinkick"
 calib_views = 20
 calib_square_m = 0.06
 calib_near_m = 0.45
@@ -67,8 +67,8 @@ sigma_cells = 1.0
 train_threads = 2
 train_time_limit_s = 1500.0
 min_score = 0.2
-reproj_ladder_px = '3, 6, 12, 1000'
-noise_ladder_px = '0, 0.5, 1, 2, 4'
+reproj_ladder_px = "3, 6, 12, 1000"
+noise_ladder_px = "0, 0.5, 1, 2, 4"
 iso_v_h_mps = 1.6
 iso_v_r_mps = 0.5
 iso_t_r_s = 0.1
@@ -137,8 +137,10 @@ ax.semilogy(log["step"], log["loss"])
 ax.set_xlabel("step")
 ax.set_ylabel("heatmap loss (smoothed)")
 stage.figure(fig, "loss")
-print(f"{len(data.patches.images)} training people, rendered in {data.train_render_s:.0f} s; "
-      f"{log['steps_done']} of {log['steps_planned']} steps in {log['train_s']:.0f} s")
+print(
+    f"{len(data.patches.images)} training people, rendered in {data.train_render_s:.0f} s; "
+    f"{log['steps_done']} of {log['steps_planned']} steps in {log['train_s']:.0f} s"
+)
 
 # %% [markdown]
 # ## 3. 2D keypoints on held-out clips and camera poses
@@ -178,7 +180,10 @@ reproj_tab
 
 # %%
 people = ol.people_3d(rec, pred, len(cams))
-tabs = [ol.mpjpe_table(cams, people, m, reproj_px, P.min_score).assign(method=m) for m in ("linear", "robust")]
+tabs = [
+    ol.mpjpe_table(cams, people, m, reproj_px, P.min_score).assign(method=m)
+    for m in ("linear", "robust")
+]
 mp = pd.concat(tabs)
 mp.groupby(["method", "cams"]).mpjpe_mm.mean().unstack()
 
@@ -216,10 +221,19 @@ iso.to_frame()
 # %%
 apps = ol.plan_approaches(P, S, cell, np.random.default_rng(P.seed + 4))
 ol.run_approaches(P, S, cell, det, cams, apps, reproj_px)
-safety = pd.DataFrame({
-    "detector": sf.score_approaches([a.d_est for a in apps], [a.d_true for a in apps], S.iso["S_p"], zd["z_d_m"]),
-    "true keypoints": sf.score_approaches([a.d_truth_kp for a in apps], [a.d_true for a in apps], S.iso["S_p"], zd["z_d_truth_kp_m"]),
-})
+safety = pd.DataFrame(
+    {
+        "detector": sf.score_approaches(
+            [a.d_est for a in apps], [a.d_true for a in apps], S.iso["S_p"], zd["z_d_m"]
+        ),
+        "true keypoints": sf.score_approaches(
+            [a.d_truth_kp for a in apps],
+            [a.d_true for a in apps],
+            S.iso["S_p"],
+            zd["z_d_truth_kp_m"],
+        ),
+    }
+)
 stage.figure(ol.fig_distances(apps, S.iso["S_p"], zd["z_d_m"]), "distances")
 safety
 
@@ -243,27 +257,48 @@ g = mp.groupby(["method", "cams"]).mpjpe_mm.mean()
 allc = ol.scores_2d(rec, pred)
 sd, st = safety["detector"], safety["true keypoints"]
 metrics = {
-    "oks_ap_2d": float(cam_tab.oks_ap.mean()), "oks_ap50_2d": float(cam_tab.oks_ap50.mean()),
-    "oks_ap75_2d": float(cam_tab.oks_ap75.mean()), "oks_ap_2d_min_cam": float(cam_tab.oks_ap.min()),
-    "oks_ap_2d_pooled": allc["oks_ap"], "pdj_005": allc["pdj_005"], "pck_seg_05": allc["pck_seg_05"],
-    "pckh_05": allc["pckh_05"], "err_median_px": allc["err_median_px"], "err_mean_px": allc["err_mean_px"],
+    "oks_ap_2d": float(cam_tab.oks_ap.mean()),
+    "oks_ap50_2d": float(cam_tab.oks_ap50.mean()),
+    "oks_ap75_2d": float(cam_tab.oks_ap75.mean()),
+    "oks_ap_2d_min_cam": float(cam_tab.oks_ap.min()),
+    "oks_ap_2d_pooled": allc["oks_ap"],
+    "pdj_005": allc["pdj_005"],
+    "pck_seg_05": allc["pck_seg_05"],
+    "pckh_05": allc["pckh_05"],
+    "err_median_px": allc["err_median_px"],
+    "err_mean_px": allc["err_mean_px"],
     **{f"oks_ap_{c}": float(v) for c, v in cam_tab.oks_ap.items()},
     **{f"mpjpe_mm_{n}cams": float(g["robust", n]) for n in range(2, len(cams) + 1)},
     **{f"mpjpe_mm_{n}cams_linear": float(g["linear", n]) for n in range(2, len(cams) + 1)},
-    **occ, "robust_reproj_px": reproj_px,
-    **{f"mpjpe_mm_noise{s:g}px".replace(".", "p"): float(m) for s, m in zip(noise.noise_px, noise.mpjpe_mm, strict=True)},
-    "safety_missed_alarms": sd.missed_alarms, "safety_false_alarm_rate": sd.false_alarm_rate,
-    "safety_latency_frames_mean": sd.latency_frames_mean, "safety_approaches": float(len(apps)),
-    "safety_hazardous": sd.n_hazardous, "safety_missed_alarms_truth_kp": st.missed_alarms,
+    **occ,
+    "robust_reproj_px": reproj_px,
+    **{
+        f"mpjpe_mm_noise{s:g}px".replace(".", "p"): float(m)
+        for s, m in zip(noise.noise_px, noise.mpjpe_mm, strict=True)
+    },
+    "safety_missed_alarms": sd.missed_alarms,
+    "safety_false_alarm_rate": sd.false_alarm_rate,
+    "safety_latency_frames_mean": sd.latency_frames_mean,
+    "safety_approaches": float(len(apps)),
+    "safety_hazardous": sd.n_hazardous,
+    "safety_missed_alarms_truth_kp": st.missed_alarms,
     "safety_false_alarm_rate_truth_kp": st.false_alarm_rate,
     "safety_latency_frames_mean_truth_kp": st.latency_frames_mean,
-    "safety_s_p_m": S.iso["S_p"], "safety_z_d_m": zd["z_d_m"], "safety_z_d_truth_kp_m": zd["z_d_truth_kp_m"],
-    "pipeline_fps": fps, "train_s": log["train_s"], "steps_planned": float(log["steps_planned"]),
-    "steps_done": float(log["steps_done"]), "train_people": float(len(data.patches.images)),
-    "calib_fx_rel_err_max": float(calib.fx_rel_err.max()), "calib_trans_err_mm_max": float(calib.trans_err_mm.max()),
+    "safety_s_p_m": S.iso["S_p"],
+    "safety_z_d_m": zd["z_d_m"],
+    "safety_z_d_truth_kp_m": zd["z_d_truth_kp_m"],
+    "pipeline_fps": fps,
+    "train_s": log["train_s"],
+    "steps_planned": float(log["steps_planned"]),
+    "steps_done": float(log["steps_done"]),
+    "train_people": float(len(data.patches.images)),
+    "calib_fx_rel_err_max": float(calib.fx_rel_err.max()),
+    "calib_trans_err_mm_max": float(calib.trans_err_mm.max()),
     "calib_rot_err_deg_max": float(calib.rot_err_deg.max()),
 }
-metrics["cpu_s"] = ol.cpu_seconds()  # this kernel and its finished workers: the work, whatever else the machine ran
+metrics["cpu_s"] = (
+    ol.cpu_seconds()
+)  # this kernel and its finished workers: the work, whatever else the machine ran
 cell.close()
 doc = stage.finish(metrics)
 report.comparison_table(doc)

@@ -32,7 +32,7 @@ camera_radius_m = 0.6
 elevation_min_deg = 10.0
 elevation_max_deg = 60.0
 max_dazimuth_deg = 60.0
-seg_classes = 'duck, teddy, lego, soccerball, bunny, random_000'
+seg_classes = "duck, teddy, lego, soccerball, bunny, random_000"
 views_per_class = 60
 test_views_per_class = 20
 cp_train_images = 600
@@ -41,7 +41,7 @@ cp_max_instances = 7
 cp_scale_min = 0.35
 cp_scale_max = 0.8
 cp_min_area_px = 20
-seg_widths = '12, 24, 48, 96'
+seg_widths = "12, 24, 48, 96"
 seg_steps = 500
 seg_batch = 6
 seg_lr = 0.003
@@ -49,7 +49,7 @@ seg_heat_weight = 10.0
 seg_sigma_px = 3.0
 seg_peak_thresh = 0.1
 seg_nms_px = 7
-kp_classes = 'duck, teddy, bunny'
+kp_classes = "duck, teddy, bunny"
 kp_train_pairs = 150
 kp_val_pairs = 30
 kp_test_pairs = 40
@@ -104,9 +104,20 @@ views = kd.render_views(S, P.views_per_class, S.rng)
 test_views = kd.render_views(S, P.test_views_per_class, S.rng)
 comps = kd.copy_paste(S, views, P.cp_train_images, S.rng)
 test_comps = kd.copy_paste(S, test_views, P.cp_test_images, S.rng)
-fig = report.image_grid([kd.overlay(c.rgb, c.masks) for c in comps[:8]], [f"{len(c.classes)} instances" for c in comps[:8]], cols=8)
+fig = report.image_grid(
+    [kd.overlay(c.rgb, c.masks) for c in comps[:8]],
+    [f"{len(c.classes)} instances" for c in comps[:8]],
+    cols=8,
+)
 stage.figure(fig, "copy_paste")
-pd.Series({"train images": len(comps), "train instances": sum(len(c.classes) for c in comps), "test images": len(test_comps), "test instances": sum(len(c.classes) for c in test_comps)})
+pd.Series(
+    {
+        "train images": len(comps),
+        "train instances": sum(len(c.classes) for c in comps),
+        "test images": len(test_comps),
+        "test instances": sum(len(c.classes) for c in test_comps),
+    }
+)
 
 # %% [markdown]
 # ## 2. Instance segmentation
@@ -121,7 +132,14 @@ pd.Series({"train images": len(comps), "train instances": sum(len(c.classes) for
 seg = kd.train_segmenter(S, comps)
 pred = kd.segment(S, seg.net, np.stack([c.rgb for c in test_comps]))
 scores = kd.coco_scores(S, [c.masks for c in test_comps], [c.classes for c in test_comps], pred)
-fig = report.image_grid([kd.overlay(c.rgb, p.masks) for c, p in zip(test_comps[:8], pred[:8], strict=False)], [f"{len(p.masks)} found / {len(c.classes)}" for c, p in zip(test_comps[:8], pred[:8], strict=False)], cols=8)
+fig = report.image_grid(
+    [kd.overlay(c.rgb, p.masks) for c, p in zip(test_comps[:8], pred[:8], strict=False)],
+    [
+        f"{len(p.masks)} found / {len(c.classes)}"
+        for c, p in zip(test_comps[:8], pred[:8], strict=False)
+    ],
+    cols=8,
+)
 stage.figure(fig, "segmentation")
 kd.coco_table(scores, kd.SEED_COCO)
 
@@ -141,7 +159,9 @@ test_pairs = kd.render_pairs(S, P.kp_test_pairs, S.rng)
 ps_train, ps_val = kd.pair_set(S, train_pairs), kd.pair_set(S, val_pairs)
 pred_l = kd.segment(S, seg.net, np.stack([p[0].rgb for p in test_pairs]))
 pred_r = kd.segment(S, seg.net, np.stack([p[1].rgb for p in test_pairs]))
-pair_scores = kd.coco_scores(S, [p[0].mask[None] for p in test_pairs], [np.array([p[0].cls]) for p in test_pairs], pred_l)
+pair_scores = kd.coco_scores(
+    S, [p[0].mask[None] for p in test_pairs], [np.array([p[0].cls]) for p in test_pairs], pred_l
+)
 pd.DataFrame(pair_scores).loc[["ap", "ap50", "ap75"]]
 
 # %% [markdown]
@@ -156,10 +176,27 @@ pd.DataFrame(pair_scores).loc[["ap", "ap50", "ap75"]]
 
 # %%
 runs = {name: kd.train_keypoints(S, ps_train, name) for name in kd.ABLATIONS}
-evals = {name: kd.kn.evaluate(r.net, ps_val, S.renderer.K, P.image_px, kd.loss_config(P, kd.ABLATIONS[name])) for name, r in runs.items()}
-ablation = pd.DataFrame([kd.summarise(n, runs[n], evals[n], P.distinct_tol_m) for n in runs]).set_index("run")
+evals = {
+    name: kd.kn.evaluate(
+        r.net, ps_val, S.renderer.K, P.image_px, kd.loss_config(P, kd.ABLATIONS[name])
+    )
+    for name, r in runs.items()
+}
+ablation = pd.DataFrame(
+    [kd.summarise(n, runs[n], evals[n], P.distinct_tol_m) for n in runs]
+).set_index("run")
 ps_occ = kd.occluded(ps_val, P.seed)
-occ = pd.Series({n: np.median(kd.kn.evaluate(runs[n].net, ps_occ, S.renderer.K, P.image_px, kd.loss_config(P, {}))["rot_err_deg"]) for n in ("table8", "occlusion_aug")}, name="rot_err_deg_median, occluded val")
+occ = pd.Series(
+    {
+        n: np.median(
+            kd.kn.evaluate(runs[n].net, ps_occ, S.renderer.K, P.image_px, kd.loss_config(P, {}))[
+                "rot_err_deg"
+            ]
+        )
+        for n in ("table8", "occlusion_aug")
+    },
+    name="rot_err_deg_median, occluded val",
+)
 fig = kd.loss_curves({n: r.history for n, r in runs.items()}, ["con", "pose", "sep", "depth"])
 stage.figure(fig, "loss_curves")
 ablation
@@ -178,8 +215,15 @@ occ
 
 # %%
 hist = {n: pd.DataFrame(runs[n].history).set_index("step")["depth"] for n in ("table8", "no_depth")}
-marks = sorted({min(hist["table8"].index, key=lambda s, f=f: abs(s - f * P.kp_steps)) for f in (0.05, 0.6, 1.0)})
-pd.DataFrame({"with depth loss": hist["table8"].loc[marks], "without": hist["no_depth"].loc[marks]}).rename_axis("step (train depth loss)")
+marks = sorted(
+    {
+        min(hist["table8"].index, key=lambda s, f=f: abs(s - f * P.kp_steps))
+        for f in (0.05, 0.6, 1.0)
+    }
+)
+pd.DataFrame(
+    {"with depth loss": hist["table8"].loc[marks], "without": hist["no_depth"].loc[marks]}
+).rename_axis("step (train depth loss)")
 
 # %% [markdown]
 # ## 5. Held-out test pairs: keypoints against the classical baseline
@@ -192,21 +236,38 @@ pd.DataFrame({"with depth loss": hist["table8"].loc[marks], "without": hist["no_
 
 # %%
 net = runs["table8"].net
-ev_test = kd.kn.evaluate(net, kd.pair_set(S, test_pairs), S.renderer.K, P.image_px, kd.loss_config(P, {}))
+ev_test = kd.kn.evaluate(
+    net, kd.pair_set(S, test_pairs), S.renderer.K, P.image_px, kd.loss_config(P, {})
+)
 seg_masks = kd.pair_masks_from_segmenter(pred_l, pred_r, (P.image_px, P.image_px))
-ev_seg = kd.kn.evaluate(net, kd.pair_set(S, test_pairs, seg_masks), S.renderer.K, P.image_px, kd.loss_config(P, {}))
+ev_seg = kd.kn.evaluate(
+    net, kd.pair_set(S, test_pairs, seg_masks), S.renderer.K, P.image_px, kd.loss_config(P, {})
+)
 base = kd.baseline(S, test_pairs)
 base_filled = np.where(np.isnan(base), 180.0, base)
 cls = np.array([p[0].cls for p in test_pairs])
-test_table = pd.DataFrame({"keypoints": ev_test["rot_err_deg"], "keypoints, segmenter masks": ev_seg["rot_err_deg"], "ORB + depth + RANSAC": base_filled, "class": [S.seg_names[c] for c in cls]})
+test_table = pd.DataFrame(
+    {
+        "keypoints": ev_test["rot_err_deg"],
+        "keypoints, segmenter masks": ev_seg["rot_err_deg"],
+        "ORB + depth + RANSAC": base_filled,
+        "class": [S.seg_names[c] for c in cls],
+    }
+)
 test_table.groupby("class").median()
 
 # %%
 n_show = min(6, len(test_pairs))
-fig = kd.keypoint_figure(test_pairs, ev_test["uv_l"], ev_test["uv_r"], [S.seg_names[c] for c in cls], n_show)
+fig = kd.keypoint_figure(
+    test_pairs, ev_test["uv_l"], ev_test["uv_r"], [S.seg_names[c] for c in cls], n_show
+)
 stage.figure(fig, "keypoints")
 fig, ax = plt.subplots(figsize=(5, 3.2))
-ax.hist([test_table["keypoints"], test_table["ORB + depth + RANSAC"]], bins=30, label=["keypoints", "ORB baseline"])
+ax.hist(
+    [test_table["keypoints"], test_table["ORB + depth + RANSAC"]],
+    bins=30,
+    label=["keypoints", "ORB baseline"],
+)
 ax.set_xlabel("relative rotation error (deg)")
 ax.legend()
 stage.figure(fig, "rotation_error")
@@ -250,7 +311,9 @@ metrics = {
     "rel_rot_err_deg_median_baseline": float(np.median(base_filled)),
     "baseline_fail_rate": float(np.isnan(base).mean()),
     "consistency_px_median": float(np.median(ev_test["consistency_px"])),
-    "distinct_keypoints": float(np.median([kd.kn.distinct_count(x, P.distinct_tol_m) for x in ev_test["X_l"]])),
+    "distinct_keypoints": float(
+        np.median([kd.kn.distinct_count(x, P.distinct_tol_m) for x in ev_test["X_l"]])
+    ),
     "distinct_keypoints_without_sep": float(tab.loc["no_sep", "distinct_keypoints"]),
     "depth_loss_final_with": float(tab.loc["table8", "train_depth_final"]),
     "depth_loss_final_without": float(tab.loc["no_depth", "train_depth_final"]),

@@ -25,10 +25,16 @@ def cams():
     from kpwork.camera import Camera
 
     K = np.array([[230.0, 0, 159.6], [0, 230.0, 119.8], [0, 0, 1]])
-    T_world_cam = geo.look_at(np.array([0.0, -1.3, 0.5]), np.array([0.0, 0.0, 0.45]),
-                              np.array([0.0, 0.0, 1.0]))
-    true = Camera(K=K, dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0], width=320, height=240,
-                  T_cam_world=geo.inverse(T_world_cam))
+    T_world_cam = geo.look_at(
+        np.array([0.0, -1.3, 0.5]), np.array([0.0, 0.0, 0.45]), np.array([0.0, 0.0, 1.0])
+    )
+    true = Camera(
+        K=K,
+        dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0],
+        width=320,
+        height=240,
+        T_cam_world=geo.inverse(T_world_cam),
+    )
     return true, true.copy(K=K * [[1.0005], [0.9995], [1]])
 
 

@@ -16,8 +16,9 @@ RAW = yaml.safe_load(report._ANCHORS.read_text())
 
 
 def entries():
-    return [(stage, metric, spec) for stage, metrics in RAW.items()
-            for metric, spec in metrics.items()]
+    return [
+        (stage, metric, spec) for stage, metrics in RAW.items() for metric, spec in metrics.items()
+    ]
 
 
 def test_every_anchor_names_its_seed_source_kind_and_reason():
@@ -50,8 +51,13 @@ def test_the_misquotes_of_issue_34_are_gone():
     dock = a["07_control_simulation"]["dock_success_rate_paper_pipeline"]
     assert dock["paper"].startswith("not reported") and dock["kind"] == "workbook"
     text = report._ANCHORS.read_text()
-    for wrong in ("3.23-6.52", "1.33 s per frame", "(detection and solve)", "20 of 20",
-                  "0 (never docked)"):
+    for wrong in (
+        "3.23-6.52",
+        "1.33 s per frame",
+        "(detection and solve)",
+        "20 of 20",
+        "0 (never docked)",
+    ):
         assert wrong not in text
 
 
@@ -79,9 +85,11 @@ def test_every_number_an_anchor_quotes_is_in_its_seed():
 def test_counts_of_each_kind():
     counts = report.anchor_counts()
     kinds = [spec["kind"] for _, _, spec in entries()]
-    assert counts == {"anchors_comparable": kinds.count("comparable"),
-                      "anchors_context": kinds.count("context"),
-                      "anchors_workbook": kinds.count("workbook")}
+    assert counts == {
+        "anchors_comparable": kinds.count("comparable"),
+        "anchors_context": kinds.count("context"),
+        "anchors_workbook": kinds.count("workbook"),
+    }
     assert sum(counts.values()) == len(entries())
     assert counts["anchors_comparable"] >= 1 and counts["anchors_context"] >= 1
 
@@ -90,8 +98,7 @@ def _row(page: str, metric: str) -> str:
     return next(r for r in page.split("<tr>") if f"<td>{metric}</td>" in r)
 
 
-def test_the_index_judges_comparable_and_workbook_rows_and_marks_context(tmp_path,
-                                                                       monkeypatch):
+def test_the_index_judges_comparable_and_workbook_rows_and_marks_context(tmp_path, monkeypatch):
     monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path))
     (tmp_path / "metrics").mkdir()
     for stage, metrics in {
@@ -99,8 +106,9 @@ def test_the_index_judges_comparable_and_workbook_rows_and_marks_context(tmp_pat
         "04_train_keypoints": {"err_mean_px_learned": 1.0, "learned_over_clean_err_ratio": 1.5},
         "05_pose_recovery": {"butterworth_coeff_max_abs_err": 1e-5, "solve_ms_median": 9.0},
     }.items():
-        (tmp_path / "metrics" / f"{stage}.json").write_text(json.dumps(
-            {"stage": stage, "profile": "smoke", "metrics": metrics}))
+        (tmp_path / "metrics" / f"{stage}.json").write_text(
+            json.dumps({"stage": stage, "profile": "smoke", "metrics": metrics})
+        )
     page = report.build_index().read_text()
     ctx = _row(page, "err_mean_px_learned")
     assert "class='context'>1<" in ctx and "class='ok'" not in ctx.split("</td>")[2]
@@ -113,27 +121,36 @@ def test_the_index_judges_comparable_and_workbook_rows_and_marks_context(tmp_pat
     for key, n in counts.items():
         assert f"<b id='{key}'>{n}</b>" in page and f"({key})" in page
 
-    table = report.comparison_table(json.loads(
-        (tmp_path / "metrics" / "04_train_keypoints.json").read_text())).set_index("metric")
+    table = report.comparison_table(
+        json.loads((tmp_path / "metrics" / "04_train_keypoints.json").read_text())
+    ).set_index("metric")
     assert table.loc["err_mean_px_learned", "meets"] is None
     assert table.loc["err_mean_px_learned", "kind"] == "context"
     assert table.loc["learned_over_clean_err_ratio", "meets"] is False
 
 
-GOOD = {"seed": "002", "source": "Table 4.1", "kind": "context", "reason": "real robot",
-        "paper": "3.997"}
+GOOD = {
+    "seed": "002",
+    "source": "Table 4.1",
+    "kind": "context",
+    "reason": "real robot",
+    "paper": "3.997",
+}
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"kind": "comparible"}, "unknown kind 'comparible'"),
-    ({"seed": None}, "missing seed"),
-    ({"seed": "007"}, "unknown seed '007'"),
-    ({"reason": ""}, "missing reason"),
-    ({"paper": ""}, "a context anchor needs the paper's figure"),
-    ({"seed": "none"}, "kind context needs a seed"),
-    ({"target": "about 2"}, "target 'about 2'"),
-    ({"sorce": "x"}, "unknown field(s) sorce"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"kind": "comparible"}, "unknown kind 'comparible'"),
+        ({"seed": None}, "missing seed"),
+        ({"seed": "007"}, "unknown seed '007'"),
+        ({"reason": ""}, "missing reason"),
+        ({"paper": ""}, "a context anchor needs the paper's figure"),
+        ({"seed": "none"}, "kind context needs a seed"),
+        ({"target": "about 2"}, "target 'about 2'"),
+        ({"sorce": "x"}, "unknown field(s) sorce"),
+    ],
+)
 def test_a_malformed_anchor_is_a_clear_error(tmp_path, monkeypatch, change, message):
     spec = {k: v for k, v in {**GOOD, **change}.items() if v is not None}
     bad = tmp_path / "anchors.yaml"

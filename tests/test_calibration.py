@@ -32,8 +32,9 @@ def test_mono_recovers_synthetic_truth(board, camera, rng):
     assert np.allclose(res.camera.dist, cam.dist, atol=1e-6)
     for T_est, T in zip(res.T_cam_boards, poses, strict=True):
         assert np.allclose(T_est, T, atol=1e-6)
-    noisy = cal.calibrate_mono(board, _synthetic_detections(board, cam, poses, rng, 0.2),
-                               (640, 480))
+    noisy = cal.calibrate_mono(
+        board, _synthetic_detections(board, cam, poses, rng, 0.2), (640, 480)
+    )
     assert cal.intrinsics_errors(noisy.camera, cam)["fx_rel_err"] < 0.003
 
 
@@ -50,16 +51,19 @@ def test_rendered_board_detection_accuracy_and_skipped_view(board, camera, rng):
     """Rendered, distorted ChArUco views: corners within 0.3 px mean of the true projection;
     a view without the board is listed by name and skipped."""
     poses = cal.sample_board_poses(board, camera, 3, rng)
-    views = cal.render_board_views(board, [camera], poses, supersample=3, noise_std=2.0,
-                                   rng=rng)[0]
+    views = cal.render_board_views(board, [camera], poses, supersample=3, noise_std=2.0, rng=rng)[0]
     views.append(cal.BoardView("cam0_blank", np.full_like(views[0].rgb, 128), np.eye(4)))
     det = cal.detect_views(board, views)
     assert det.skipped == ["cam0_blank"] and len(det) == 3
     obj = board.object_points()
-    errs = np.concatenate([
-        np.linalg.norm(uv - camera.project_cam(geo.transform_points(v.T_cam_board, obj[ids])),
-                       axis=1)
-        for v, uv, ids in zip(views, det.uv, det.ids, strict=False)])
+    errs = np.concatenate(
+        [
+            np.linalg.norm(
+                uv - camera.project_cam(geo.transform_points(v.T_cam_board, obj[ids])), axis=1
+            )
+            for v, uv, ids in zip(views, det.uv, det.ids, strict=False)
+        ]
+    )
     assert errs.mean() < 0.3 and np.percentile(errs, 95) < 0.6, (errs.mean(), errs.max())
 
 
@@ -81,8 +85,9 @@ def test_stereo_recovers_synthetic_truth(board, camera, rng):
     poses = cal.sample_board_poses(board, [cam0, cam1], 8, rng, distance_m=(0.35, 0.6))
     det0 = _synthetic_detections(board, cam0, poses, rng)
     T_cam1_cam0 = cam1.T_cam_world @ cam0.T_world_cam
-    det1 = _synthetic_detections(board, cam1.copy(T_cam_world=np.eye(4)),
-                                 [T_cam1_cam0 @ T for T in poses], rng)
+    det1 = _synthetic_detections(
+        board, cam1.copy(T_cam_world=np.eye(4)), [T_cam1_cam0 @ T for T in poses], rng
+    )
     st = cal.calibrate_stereo(board, det0, det1, cam0, cam1)
     t_err_m, r_err_deg = cal.pose_errors(st.T_cam1_cam0, T_cam1_cam0)
     assert t_err_m < 1e-6 and r_err_deg < 1e-4
@@ -115,5 +120,6 @@ def test_make_board_rejects_unknown_kind():
 def test_sample_board_poses_gives_up_with_a_clear_error(rng):
     cam = Camera(K=[[100, 0, 32], [0, 100, 24], [0, 0, 1]], width=64, height=48)
     with pytest.raises(cal.CalibrationError, match="could place only 0 of 3"):
-        cal.sample_board_poses(cal.CharucoBoard(), cam, 3, rng, distance_m=(0.05, 0.06),
-                               max_tries=200)
+        cal.sample_board_poses(
+            cal.CharucoBoard(), cam, 3, rng, distance_m=(0.05, 0.06), max_tries=200
+        )

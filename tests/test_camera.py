@@ -27,8 +27,9 @@ def test_undistort_agrees_with_opencv_and_round_trips(camera, rng):
     uv = rng.uniform([0, 0], [639, 479], size=(300, 2))
     ideal = camera.undistort(uv)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
-    ref = cv2.undistortPoints(uv.reshape(-1, 1, 2), camera.K, camera.dist, P=camera.K,
-                              criteria=crit)
+    ref = cv2.undistortPoints(
+        uv.reshape(-1, 1, 2), camera.K, camera.dist, P=camera.K, criteria=crit
+    )
     assert np.allclose(ideal, ref.reshape(-1, 2), atol=1e-4)
     assert np.allclose(camera.distort(ideal), uv, atol=1e-8)
 
@@ -59,8 +60,9 @@ def test_json_round_trip(camera, rng, tmp_path):
 
 def test_pybullet_matrices_round_trip(camera, rng):
     cam = camera.copy(dist=np.zeros(5), T_cam_world=random_transform(rng))
-    back = Camera.from_pybullet(cam.pybullet_view_matrix(), cam.pybullet_projection_matrix(),
-                                cam.width, cam.height)
+    back = Camera.from_pybullet(
+        cam.pybullet_view_matrix(), cam.pybullet_projection_matrix(), cam.width, cam.height
+    )
     assert np.allclose(back.K, cam.K, atol=1e-9)
     assert np.allclose(back.T_cam_world, cam.T_cam_world, atol=1e-9)
 

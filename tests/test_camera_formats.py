@@ -1,5 +1,6 @@
 """kpwork.camera_formats: every format round-trips a camera exactly; COLMAP's pixel convention;
 ROS's CameraInfo layout; bad files name the file and the problem."""
+
 import numpy as np
 import pytest
 
@@ -9,17 +10,18 @@ from kpwork import camera_formats as cf
 # a rational (8-term) distortion, as in tests/test_camera.py
 RATIONAL = [-0.2, 0.05, 0.0008, -0.0005, 0.01, 0.1, 0.02, 0.003]
 
+
 @pytest.mark.parametrize("fmt", ["json", "opencv", "ros", "colmap"])
 @pytest.mark.parametrize("dist", ["plumb_bob", "plumb_bob_k3_0", "rational"])
 def test_every_format_round_trips_exactly(camera, rng, tmp_path, fmt, dist):
-    d = {"plumb_bob": camera.dist, "plumb_bob_k3_0": [*camera.dist[:4], 0.0],
-         "rational": RATIONAL}[dist]
+    d = {"plumb_bob": camera.dist, "plumb_bob_k3_0": [*camera.dist[:4], 0.0], "rational": RATIONAL}[
+        dist
+    ]
     K = camera.K.copy()
     K[:2] += rng.normal(0, 1e-3, (2, 3)) * [[1, 0, 1], [0, 1, 1]]  # digits to the last bit
     pose = random_transform(rng)
     cam = camera.copy(K=K, dist=d, T_cam_world=pose, name="cam_x")
-    path = cf.save(cam, tmp_path / f"c.{ {'colmap': 'txt', 'json': 'json'}.get(fmt, 'yaml')}",
-                   fmt)
+    path = cf.save(cam, tmp_path / f"c.{ {'colmap': 'txt', 'json': 'json'}.get(fmt, 'yaml') }", fmt)
     back = cf.load(path, fmt if fmt != "opencv" else None)  # opencv YAML is recognised
     np.testing.assert_allclose(back.K, cam.K, rtol=0, atol=1e-9)
     np.testing.assert_allclose(back.dist, cam.dist, rtol=0, atol=1e-9)

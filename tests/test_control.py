@@ -1,4 +1,5 @@
 """Controllers of notebook 07: properties that could fail."""
+
 import control as ct
 import numpy as np
 import pytest
@@ -48,8 +49,11 @@ def test_servoing_goes_on_without_a_keypoint_missed_from_the_start():
     from kpwork.camera import Camera
 
     spec = robots.load_spec("panda")
-    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
-                 T_cam_world=geo.inverse(geo.look_at([0.0, -1.3, 0.5], [0.0, 0.0, 0.45])))
+    cam = Camera(
+        K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
+        dist=[0.0] * 5,
+        T_cam_world=geo.inverse(geo.look_at([0.0, -1.3, 0.5], [0.0, 0.0, 0.45])),
+    )
     model = kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
 
     class Blind(cs.Perception):
@@ -104,8 +108,9 @@ def test_algorithm2_as_written_in_the_thesis():
     err = np.array([0.1, 0.2, -0.2, 0.5, 0.01, -0.04])
     np.testing.assert_allclose(ctl.algorithm2(pwm, err), [0, 50, -50, 120, 0, 0])
     # line 22 taken literally also stops any joint with a negative error
-    np.testing.assert_allclose(ctl.algorithm2(pwm, err, literal_tolerance=True),
-                               [0, 50, 0, 120, 0, 0])
+    np.testing.assert_allclose(
+        ctl.algorithm2(pwm, err, literal_tolerance=True), [0, 50, 0, 120, 0, 0]
+    )
 
 
 def test_pid_integral_is_clamped():
@@ -152,8 +157,9 @@ def test_polar_gains_condition_is_enforced():
         ctl.PolarController(1.0, 0.8, -0.5)
 
 
-@pytest.mark.parametrize("start", [(-0.8, 0.2, 0.1), (-0.6, -0.3, -0.2), (0.5, 0.2, 0.0),
-                                   (-1.0, 0.0, 0.0)])
+@pytest.mark.parametrize(
+    "start", [(-0.8, 0.2, 0.1), (-0.6, -0.3, -0.2), (0.5, 0.2, 0.0), (-1.0, 0.0, 0.0)]
+)
 def test_polar_docking_converges_from_noise_free_poses(start):
     c = ctl.PolarController(0.5, 1.5, -0.4, v_max=0.3, omega_max=1.0)
     p = np.array(start, float)
@@ -213,8 +219,9 @@ def test_quad_corners_of_a_rendered_logo_match_the_projected_corners():
     with dk.DockScene(tgt, husky=False) as sc:
         fr = sc.render(cam, T_wb @ Tbc)
         est = np.concatenate([cs.quad_corners(fr.seg, b) for b in sc.logo_ids])
-    true = cam.project_cam(geo.transform_points(dk.T_cam_board_at(T_wb, tgt, Tbc),
-                                                tgt.object_points("corners")))
+    true = cam.project_cam(
+        geo.transform_points(dk.T_cam_board_at(T_wb, tgt, Tbc), tgt.object_points("corners"))
+    )
     assert np.abs(est - true).mean() < 0.5 and np.abs(est - true).max() < 1.5
 
 
@@ -289,9 +296,16 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
     _, model = _excavator_setup()
     q0 = np.zeros(4)
     q_ref = np.array([0.25, -0.2, 0.3, -0.25])
-    cfg = cs.PIDConfig(motor_rate_per_pwm=2e-4, la_tol_rad=0.01, la_resume_rad=0.02,
-                       la_resume_window_s=2.0, la_filter_cutoff_hz=0.3, horizon_s=45.0,
-                       model_rate_rel_err=0.4, backlash_rad=0.0)
+    cfg = cs.PIDConfig(
+        motor_rate_per_pwm=2e-4,
+        la_tol_rad=0.01,
+        la_resume_rad=0.02,
+        la_resume_window_s=2.0,
+        la_filter_cutoff_hz=0.3,
+        horizon_s=45.0,
+        model_rate_rel_err=0.4,
+        backlash_rad=0.0,
+    )
     truth = cs.Perception(None, 0.0, 0.0, np.random.default_rng(0))
     fixed = cs.pid_run(model, model, q0, q_ref, cfg, "smith", truth)
     once = cs.pid_run(model, model, q0, q_ref, replace(cfg, la_resume_rad=0.5), "smith", truth)
@@ -303,12 +317,29 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
     # the same correction is gated by the estimate's own uncertainty (la_resume_z): an error
     # model that trusts the keypoints to 0.05 px lets it through, one of 50 px holds it
     from kpwork import pose
+
     z = replace(cfg, la_resume_z=2.0)
     K = model.chain.n_keypoints
-    sharp = cs.pid_run(model, model, q0, q_ref, z, "smith", truth,
-                       error_model=pose.LinkErrorModel(np.full((K, 2), 0.05)))
-    blunt = cs.pid_run(model, model, q0, q_ref, z, "smith", truth,
-                       error_model=pose.LinkErrorModel(np.full((K, 2), 50.0)))
+    sharp = cs.pid_run(
+        model,
+        model,
+        q0,
+        q_ref,
+        z,
+        "smith",
+        truth,
+        error_model=pose.LinkErrorModel(np.full((K, 2), 0.05)),
+    )
+    blunt = cs.pid_run(
+        model,
+        model,
+        q0,
+        q_ref,
+        z,
+        "smith",
+        truth,
+        error_model=pose.LinkErrorModel(np.full((K, 2), 50.0)),
+    )
     np.testing.assert_allclose(sharp.theta[-1], fixed.theta[-1], atol=1e-3)
     np.testing.assert_allclose(blunt.theta[-1], once.theta[-1], atol=1e-3)
 
@@ -340,12 +371,20 @@ def test_latency_aware_pid_abandons_a_correction_that_went_past():
             q = pose.track_joint_angles(uv_true, vis, model, q_ref).theta  # exact keypoints
             return model(q + np.array([0.0, 0.0, 0.0, 0.3]))[0], vis
 
-    cfg = cs.PIDConfig(motor_rate_per_pwm=2e-4, la_tol_rad=0.01, la_resume_rad=0.02,
-                       la_resume_window_s=2.0, la_filter_cutoff_hz=0.3, horizon_s=30.0,
-                       backlash_rad=0.0, la_abandon_past=True)
+    cfg = cs.PIDConfig(
+        motor_rate_per_pwm=2e-4,
+        la_tol_rad=0.01,
+        la_resume_rad=0.02,
+        la_resume_window_s=2.0,
+        la_filter_cutoff_hz=0.3,
+        horizon_s=30.0,
+        backlash_rad=0.0,
+        la_abandon_past=True,
+    )
     stops = cs.pid_run(model, model, q_ref, q_ref, cfg, "smith", BiasedAtFirst())
-    runs = cs.pid_run(model, model, q_ref, q_ref, replace(cfg, la_abandon_past=False), "smith",
-                      BiasedAtFirst())
+    runs = cs.pid_run(
+        model, model, q_ref, q_ref, replace(cfg, la_abandon_past=False), "smith", BiasedAtFirst()
+    )
     far = [np.abs(r.theta[:, 3] - q_ref[3]).max() for r in (stops, runs)]
     assert far[1] > 0.25  # the full correction, the wrong way
     assert far[0] < 0.6 * far[1]
@@ -361,8 +400,11 @@ def _excavator_setup():
     from kpwork.camera import Camera
 
     spec = robots.load_spec("excavator")
-    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
-                 T_cam_world=geo.inverse(geo.look_at([0.0, -2.0, 0.4], [0.0, 0.0, 0.4])))
+    cam = Camera(
+        K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
+        dist=[0.0] * 5,
+        T_cam_world=geo.inverse(geo.look_at([0.0, -2.0, 0.4], [0.0, 0.0, 0.4])),
+    )
     return spec, kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
 
 
@@ -391,8 +433,9 @@ def test_pid_stops_the_arm_when_its_estimate_goes_stale(variant):
     q0, q_ref = np.zeros(4), np.array([0.3, 0.3, -0.3, 0.3])
     cfg = cs.PIDConfig(motor_rate_per_pwm=4e-4, horizon_s=20.0, stale_stop_s=1.0)
     stop = cs.pid_run(model, model, q0, q_ref, cfg, variant, GoesBlind())
-    drive = cs.pid_run(model, model, q0, q_ref, replace(cfg, stale_stop_s=0.0), variant,
-                       GoesBlind())
+    drive = cs.pid_run(
+        model, model, q0, q_ref, replace(cfg, stale_stop_s=0.0), variant, GoesBlind()
+    )
     # blind from the 11th frame (t = 2 s); seen by the controller a latency later; stopped
     # after 5 stale deliveries: by t = 2 + 1.33 + 1 s, within a tick
     t_stop = 2.0 + cfg.latency_s + cfg.stale_stop_s + 1.0 / cfg.fs_hz

@@ -50,11 +50,33 @@ def test_a_pose_more_uncertain_than_the_gate_is_refused_and_counted(dock_view):
 
 # every name of the single module control_sim was, before it became a package along its own
 # sections (perception, servo, pid, dock): `from kpwork.control_sim import X` keeps working
-_PUBLIC = ["Perception", "spawn_rng", "add_sensor_noise", "VSConfig", "VSRun", "vs_run",
-           "vs_targets", "tune_gain", "PIDConfig", "PIDRun", "pid_run", "quad_corners",
-           "DockConfig", "DockRun", "lateral_sd_m", "estimate_docking", "dock_segmentation",
-           "dock_run", "dock_starts", "T_cam_base", "Frame", "_noise_table", "_Timer",
-           "_load_detector", "end_effector"]
+_PUBLIC = [
+    "Perception",
+    "spawn_rng",
+    "add_sensor_noise",
+    "VSConfig",
+    "VSRun",
+    "vs_run",
+    "vs_targets",
+    "tune_gain",
+    "PIDConfig",
+    "PIDRun",
+    "pid_run",
+    "quad_corners",
+    "DockConfig",
+    "DockRun",
+    "lateral_sd_m",
+    "estimate_docking",
+    "dock_segmentation",
+    "dock_run",
+    "dock_starts",
+    "T_cam_base",
+    "Frame",
+    "_noise_table",
+    "_Timer",
+    "_load_detector",
+    "end_effector",
+]
 
 
 def test_every_name_importers_use_is_in_the_package():

@@ -1,4 +1,5 @@
 """kpwork.copypaste: object renders, Algorithm 1's compositing and the COCO round trip."""
+
 import numpy as np
 import pytest
 
@@ -52,16 +53,19 @@ def test_render_point_projects_where_depth_says(renderer):
     P_w = cam.unproject(uv, v.depth[ys, xs][::37])
     assert np.linalg.norm(P_w, axis=1).max() < 0.125 + 1e-3
     np.testing.assert_allclose(cam.project(P_w), uv, atol=1e-6)
-    np.testing.assert_allclose(geo.transform_points(geo.inverse(T), P_w) @ renderer.K.T,
-                               np.c_[uv, np.ones(len(uv))] * v.depth[ys, xs][::37, None],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        geo.transform_points(geo.inverse(T), P_w) @ renderer.K.T,
+        np.c_[uv, np.ones(len(uv))] * v.depth[ys, xs][::37, None],
+        atol=1e-9,
+    )
 
 
 def _view(mask, cls, value):
     rgb = np.zeros(mask.shape + (3,), np.uint8)
     rgb[mask] = value
-    return cp.View(rgb=rgb, depth=np.zeros(mask.shape, np.float32), mask=mask,
-                   T_world_cam=np.eye(4), cls=cls)
+    return cp.View(
+        rgb=rgb, depth=np.zeros(mask.shape, np.float32), mask=mask, T_world_cam=np.eye(4), cls=cls
+    )
 
 
 def test_paste_occludes_earlier_masks():
@@ -104,7 +108,7 @@ def test_rle_round_trip_and_coco_perfect_score():
         ms = np.zeros((3, 40, 40), bool)
         for k in range(3):
             y, x = rng.integers(0, 30, 2)
-            ms[k, y:y + 9, x:x + 7] = True
+            ms[k, y : y + 9, x : x + 7] = True
         ms[1] &= ~ms[2]
         ms[0] &= ~(ms[1] | ms[2])
         masks.append(ms)
@@ -116,8 +120,11 @@ def test_rle_round_trip_and_coco_perfect_score():
     assert ann["area"] == masks[0][0].sum()
     ys, xs = np.nonzero(masks[0][0])
     assert ann["bbox"] == [xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1]
-    res = [r for i, (m, c) in enumerate(zip(masks, classes, strict=True))
-           for r in cp.coco_results(i, m, c, np.ones(len(c)))]
+    res = [
+        r
+        for i, (m, c) in enumerate(zip(masks, classes, strict=True))
+        for r in cp.coco_results(i, m, c, np.ones(len(c)))
+    ]
     for kind in ("segm", "bbox"):
         assert cp.coco_evaluate(gt, res, kind)["ap"] == pytest.approx(1.0)
     # one instance's mask shifted by 3 px: segm AP drops below 1, the others hold

@@ -71,8 +71,9 @@ def test_coco_file_loads_in_pycocotools(small):
 
 
 def test_same_params_same_files_whatever_the_workers(small, tmp_path, cams):
-    g2 = ds.generate(load_spec("panda"), _cfg(), *cams, tmp_path / "panda", workers=2,
-                     progress=False, chunk=2)
+    g2 = ds.generate(
+        load_spec("panda"), _cfg(), *cams, tmp_path / "panda", workers=2, progress=False, chunk=2
+    )
     a, b = ds.load_manifest(small.path), ds.load_manifest(g2.path)
     assert a == b  # the manifest holds every file's checksum
     assert (small.path / "manifest.json").read_bytes() == (g2.path / "manifest.json").read_bytes()
@@ -132,7 +133,7 @@ def test_render_window_matches_the_full_render(cams):
         win = (140, 80, 50, 40)
         part = scene.render_window(cam, win, supersample=3)
     x0, y0, w, h = win
-    d = np.abs(part.astype(int) - full[y0:y0 + h, x0:x0 + w].astype(int))
+    d = np.abs(part.astype(int) - full[y0 : y0 + h, x0 : x0 + w].astype(int))
     assert d.max() <= 2 and d.mean() < 0.05
 
 
@@ -140,6 +141,7 @@ def test_a_sealed_split_cannot_be_read_and_the_seal_lifts(tmp_path):
     import cv2
 
     from kpwork import datasets as ds
+
     for split in ("val", "test"):
         (tmp_path / split / "clean").mkdir(parents=True)
         cv2.imwrite(str(tmp_path / split / "clean" / "000000.png"), np.zeros((4, 4, 3), np.uint8))
@@ -161,3 +163,25 @@ def test_a_sealed_split_cannot_be_read_and_the_seal_lifts(tmp_path):
         ds.unseal("test")
     with pytest.raises(ds.DatasetError, match="unknown splits"):
         ds.seal("tset")
+
+
+def test_recording_lists_every_image_read_and_unpaired_paths_refuses_an_empty_split(tmp_path):
+    import cv2
+
+    from kpwork import datasets as ds
+
+    (tmp_path / "unpaired" / "images").mkdir(parents=True)
+    with pytest.raises(ds.DatasetError, match="no unpaired split"):
+        ds.unpaired_paths(tmp_path)
+    for i in (1, 0):
+        cv2.imwrite(
+            str(tmp_path / "unpaired" / "images" / f"{i:06d}.png"), np.full((4, 5), i, np.uint8)
+        )
+    paths = ds.unpaired_paths(tmp_path)
+    assert [p.name for p in paths] == ["000000.png", "000001.png"]
+    with ds.recording() as seen:
+        ds.read_gray(paths[1])
+        with ds.recording() as inner:
+            ds.read_rgb(paths[0])
+    ds.read_gray(paths[0])  # outside: not recorded
+    assert seen == [str(paths[1]), str(paths[0])] and inner == [str(paths[0])]

@@ -1,4 +1,5 @@
 """The files a stage depends on (kpwork.deps): what the Makefile reruns a stage for."""
+
 import json
 from pathlib import Path
 
@@ -8,8 +9,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _notebook(tmp_path: Path, code: str) -> Path:
-    nb = {"cells": [{"cell_type": "markdown", "source": "import kpwork.detector"},
-                    {"cell_type": "code", "source": ["%matplotlib inline\n", code]}]}
+    nb = {
+        "cells": [
+            {"cell_type": "markdown", "source": "import kpwork.detector"},
+            {"cell_type": "code", "source": ["%matplotlib inline\n", code]},
+        ]
+    }
     p = tmp_path / "nb.ipynb"
     p.write_text(json.dumps(nb))
     return p
@@ -33,8 +38,14 @@ def test_imports_are_followed_through_relative_and_function_level_imports(tmp_pa
     src = _package(tmp_path)
     files = deps.module_files(deps.notebook_code(_notebook(tmp_path, "from kpwork import a")), src)
     names = sorted(str(f.relative_to(src)) for f in files)
-    assert names == ["kpwork/__init__.py", "kpwork/a.py", "kpwork/b.py", "kpwork/d.py",
-                     "kpwork/sub/__init__.py", "kpwork/sub/c.py"]  # not unused.py
+    assert names == [
+        "kpwork/__init__.py",
+        "kpwork/a.py",
+        "kpwork/b.py",
+        "kpwork/d.py",
+        "kpwork/sub/__init__.py",
+        "kpwork/sub/c.py",
+    ]  # not unused.py
 
 
 def test_the_stages_depend_on_what_they_import_and_not_on_the_rest():
@@ -42,13 +53,22 @@ def test_the_stages_depend_on_what_they_import_and_not_on_the_rest():
     src = ROOT / "src" / "kpwork"
 
     def files(stem):
-        return {str(p.relative_to("src/kpwork")) for p in deps.stage_files(nb / f"{stem}.ipynb",
-                                                                          ROOT)
-                if p.parts[:2] == ("src", "kpwork")}
+        return {
+            str(p.relative_to("src/kpwork"))
+            for p in deps.stage_files(nb / f"{stem}.ipynb", ROOT)
+            if p.parts[:2] == ("src", "kpwork")
+        }
 
     s06, s04 = files("06_solvepnp_failure"), files("04_train_keypoints")
-    assert {"pnp.py", "docking.py", "stages/__init__.py", "stages/solvepnp_failure/__init__.py",
-            "stages/solvepnp_failure/sections.py", "assets/schema/06_solvepnp_failure.yaml"} <= s06
+    assert {
+        "pnp.py",
+        "docking/__init__.py",
+        "docking/trials.py",
+        "stages/__init__.py",
+        "stages/solvepnp_failure/__init__.py",
+        "stages/solvepnp_failure/sections.py",
+        "assets/schema/06_solvepnp_failure.yaml",
+    } <= s06
     assert not {p for p in s06 if p.startswith(("detector/", "inpaint/"))}
     assert not {"torchkit.py", "control_sim.py"} & s06
     # a split module: its package's __init__ and, through it, every submodule
@@ -75,4 +95,5 @@ def test_a_stage_module_imports_the_library_and_no_other_stage():
                 assert node.level != 1, f"{f.name} imports another stage"
             else:
                 assert "stages" not in mod.split(".") and not (
-                    "stages" in names and mod in ("", "kpwork")), f"{f} imports a stage"
+                    "stages" in names and mod in ("", "kpwork")
+                ), f"{f} imports a stage"

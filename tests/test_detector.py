@@ -21,7 +21,7 @@ def test_soft_argmax_and_local_peak_find_a_subpixel_gaussian():
     H, W = 30, 40
     yy, xx = np.mgrid[0:H, 0:W]
     c = np.array([17.3, 11.6])
-    g = np.exp(-((xx - c[0]) ** 2 + (yy - c[1]) ** 2) / (2 * 1.5 ** 2))
+    g = np.exp(-((xx - c[0]) ** 2 + (yy - c[1]) ** 2) / (2 * 1.5**2))
     logits = np.log(g + 1e-12)  # softmax(log g) = g / sum(g)
     xy = dt.soft_argmax(torch.tensor(logits)[None, None]).numpy()[0, 0]
     np.testing.assert_allclose(xy, c, atol=1e-3)
@@ -55,10 +55,17 @@ def test_peak_centroid_is_local_peaks_estimate_and_differentiable(rng):
 
 def test_the_coarse_coordinate_loss_trains_and_is_recorded(rng):
     imgs, uv, vis, cfg = _tiny_hole_training_set(rng, 4)
-    tcfg = dt.TrainConfig(coarse_steps=3, refine_steps=1, batch_coarse=2, batch_refine=2,
-                          val_every=1, coarse_coord_weight=0.5)
-    det, hist = dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
-                         device="cpu")
+    tcfg = dt.TrainConfig(
+        coarse_steps=3,
+        refine_steps=1,
+        batch_coarse=2,
+        batch_refine=2,
+        val_every=1,
+        coarse_coord_weight=0.5,
+    )
+    det, hist = dt.train(
+        imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False, device="cpu"
+    )
     assert det.meta["train"]["coarse_coord_weight"] == 0.5
     assert all(np.isfinite(h["loss"]) for h in hist if h["stage"] == "coarse")
 
@@ -67,20 +74,45 @@ def test_the_same_training_gives_the_same_checkpoint_bytes_and_a_limit_saves_not
     import hashlib
 
     from kpwork import torchkit as knn
+
     imgs, uv, vis, cfg = _tiny_hole_training_set(np.random.default_rng(5), 4)
-    tcfg = dt.TrainConfig(coarse_steps=3, refine_steps=2, batch_coarse=2, batch_refine=2,
-                          val_every=2, threads=2)
+    tcfg = dt.TrainConfig(
+        coarse_steps=3, refine_steps=2, batch_coarse=2, batch_refine=2, val_every=2, threads=2
+    )
     sums = []
     for name in ("a.pt", "b.pt"):
-        det, _ = dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
-                          device="cpu", checkpoint=tmp_path / name)
+        det, _ = dt.train(
+            imgs,
+            uv,
+            vis,
+            imgs[:1],
+            uv[:1],
+            vis[:1],
+            cfg,
+            tcfg,
+            progress=False,
+            device="cpu",
+            checkpoint=tmp_path / name,
+        )
         sums.append(hashlib.sha256((tmp_path / name).read_bytes()).hexdigest())
         assert det.meta["steps_done"] == det.meta["steps_planned"] == 5
         assert knn.load_timing(tmp_path / name)["train_s"] > 0  # beside it, not inside
     assert sums[0] == sums[1]
     with pytest.raises(knn.TrainingTimeLimit, match=r"coarse stage.*1 of 5 steps"):
-        dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
-                 device="cpu", checkpoint=tmp_path / "c.pt", time_limit_s=1e-9)
+        dt.train(
+            imgs,
+            uv,
+            vis,
+            imgs[:1],
+            uv[:1],
+            vis[:1],
+            cfg,
+            tcfg,
+            progress=False,
+            device="cpu",
+            checkpoint=tmp_path / "c.pt",
+            time_limit_s=1e-9,
+        )
     assert not (tmp_path / "c.pt").exists()
 
 
@@ -89,20 +121,21 @@ def test_augmentation_moves_keypoints_with_the_image(rng):
     uv = np.array([[50.0, 40.0], [110.0, 90.0]])
     for u, v in uv:
         cv2.circle(img, (int(u), int(v)), 3, (255, 255, 255), -1)
-    out, uv2 = dt.augment(img, uv, rng, max_rot_deg=8, max_scale=0.1, max_shift_px=6,
-                          noise_std=0.0)
+    out, uv2 = dt.augment(img, uv, rng, max_rot_deg=8, max_scale=0.1, max_shift_px=6, noise_std=0.0)
     g = out.astype(float).sum(-1)
     for u, v in uv2:
         y0, x0 = int(round(v)) - 6, int(round(u)) - 6
-        w = g[y0:y0 + 13, x0:x0 + 13]
-        yy, xx = np.mgrid[y0:y0 + 13, x0:x0 + 13]
-        np.testing.assert_allclose([(w * xx).sum() / w.sum(), (w * yy).sum() / w.sum()],
-                                   [u, v], atol=0.5)
+        w = g[y0 : y0 + 13, x0 : x0 + 13]
+        yy, xx = np.mgrid[y0 : y0 + 13, x0 : x0 + 13]
+        np.testing.assert_allclose(
+            [(w * xx).sum() / w.sum(), (w * yy).sum() / w.sum()], [u, v], atol=0.5
+        )
 
 
 def test_predict_shapes_checkpoint_round_trip_and_bad_images(tmp_path, rng):
-    cfg = dt.DetectorConfig(n_keypoints=3, image_hw=(96, 128), coarse_width=8, refine_width=8,
-                            crop_px=32)
+    cfg = dt.DetectorConfig(
+        n_keypoints=3, image_hw=(96, 128), coarse_width=8, refine_width=8, crop_px=32
+    )
     det = dt.Detector.new(cfg)
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
     p = det.predict(img)
@@ -120,8 +153,9 @@ def test_predict_shapes_checkpoint_round_trip_and_bad_images(tmp_path, rng):
 
 
 def test_a_checkpoint_saved_before_down_kernel_existed_loads_with_kernel_three(tmp_path, rng):
-    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
-                            crop_px=32, down_kernel=3)
+    cfg = dt.DetectorConfig(
+        n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8, crop_px=32, down_kernel=3
+    )
     det = dt.Detector.new(cfg)
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
     det.save(tmp_path / "old.pt")
@@ -135,8 +169,12 @@ def test_a_checkpoint_saved_before_down_kernel_existed_loads_with_kernel_three(t
 
 
 def test_heatmap_targets_have_one_positive_per_visible_keypoint():
-    t = dt._gaussians((20, 30), np.array([[4.4, 7.6], [10.5, 3.5], [1.0, 1.0]]),
-                      np.array([True, True, False]), 1.5)
+    t = dt._gaussians(
+        (20, 30),
+        np.array([[4.4, 7.6], [10.5, 3.5], [1.0, 1.0]]),
+        np.array([True, True, False]),
+        1.5,
+    )
     assert [(t[k] == 1.0).sum() for k in range(3)] == [1, 1, 0]
     assert t[0, 8, 4] == 1.0 and t[2].max() == 0.0
     logits = torch.full((1, 3, 20, 30), -5.0)
@@ -158,9 +196,15 @@ def test_distractor_blobs_stay_away_from_the_keypoints(rng):
 def test_hole_crop_hides_a_footprint_wherever_the_point_lies_within_rho(rng):
     """The property hole mode rests on: two images that differ only inside a marker's
     footprint give the refinement identical inputs, for any estimate within rho."""
-    cfg = dt.DetectorConfig(n_keypoints=1, image_hw=(160, 200), hole=True,
-                            hole_radius_px=(14.0,), crop_px=96, refine_scale=0.5,
-                            refine_head="regress")
+    cfg = dt.DetectorConfig(
+        n_keypoints=1,
+        image_hw=(160, 200),
+        hole=True,
+        hole_radius_px=(14.0,),
+        crop_px=96,
+        refine_scale=0.5,
+        refine_head="regress",
+    )
     det = dt.Detector.new(cfg)
     clean = rng.integers(0, 255, (160, 200, 3)).astype(np.uint8)
     marked = clean.copy()
@@ -194,18 +238,38 @@ def test_hole_crop_cell_coordinates():
 def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
     for head in ("regress", "heatmap"):
-        cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8,
-                                refine_width=8, crop_px=64, hole=True, hole_radius_px=(6.0, 7.0),
-                                hole_rho_px=(8.0, 2.0), refine_scale=0.5, refine_head=head)
+        cfg = dt.DetectorConfig(
+            n_keypoints=2,
+            image_hw=(96, 128),
+            coarse_width=8,
+            refine_width=8,
+            crop_px=64,
+            hole=True,
+            hole_radius_px=(6.0, 7.0),
+            hole_rho_px=(8.0, 2.0),
+            refine_scale=0.5,
+            refine_head=head,
+        )
         det = dt.Detector.new(cfg)
         p = det.predict(img)
         assert p.shape == (2, 3) and np.isfinite(p).all()
         det.save(tmp_path / f"{head}.pt")
         np.testing.assert_allclose(dt.Detector.load(tmp_path / f"{head}.pt").predict(img), p)
-    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
-                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
-                            refine_scale=0.5, refine_head="regress", wide_crop_px=128,
-                            wide_scale=0.25, wide_rho_px=(16.0, 8.0))
+    cfg = dt.DetectorConfig(
+        n_keypoints=2,
+        image_hw=(96, 128),
+        coarse_width=8,
+        refine_width=8,
+        crop_px=64,
+        hole=True,
+        hole_radius_px=(6.0, 7.0),
+        hole_rho_px=(4.0,),
+        refine_scale=0.5,
+        refine_head="regress",
+        wide_crop_px=128,
+        wide_scale=0.25,
+        wide_rho_px=(16.0, 8.0),
+    )
     det = dt.Detector.new(cfg)
     assert [s[0] for s in det.hole_stages()] == ["wide", "refine"]
     p = det.predict(img)
@@ -221,10 +285,21 @@ def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
 
 def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
-    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
-                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
-                            refine_scale=0.5, refine_head="regress", wide_crop_px=128,
-                            wide_scale=0.25, wide_rho_px=(16.0, 8.0))
+    cfg = dt.DetectorConfig(
+        n_keypoints=2,
+        image_hw=(96, 128),
+        coarse_width=8,
+        refine_width=8,
+        crop_px=64,
+        hole=True,
+        hole_radius_px=(6.0, 7.0),
+        hole_rho_px=(4.0,),
+        refine_scale=0.5,
+        refine_head="regress",
+        wide_crop_px=128,
+        wide_scale=0.25,
+        wide_rho_px=(16.0, 8.0),
+    )
     det = dt.Detector.new(cfg)
     torch.manual_seed(0)
     for net in (det.wide, det.refine):  # regression heads start at "no offset": make them move
@@ -238,23 +313,34 @@ def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
     np.testing.assert_allclose(coarse_only[:, 2], full[:, 2])  # scores come from the coarse net
     # the refinement alone, run on the wide-only estimates, gives the full schedule's answer
     one = det.with_passes(None, ())
-    xy = det._refine_holes([img], one.predict_batch([img]), det.refine, cfg.crop_px,
-                           cfg.refine_scale, cfg.hole_rho_px, "regress")
+    xy = det._refine_holes(
+        [img],
+        one.predict_batch([img]),
+        det.refine,
+        cfg.crop_px,
+        cfg.refine_scale,
+        cfg.hole_rho_px,
+        "regress",
+    )
     np.testing.assert_allclose(xy[0], full)
     with pytest.raises(dt.DetectorError, match="plain"):
         dt.Detector.new(dt.DetectorConfig()).with_passes((), ())
     imgs = np.stack([img, img[::-1].copy(), img[:, ::-1].copy()])
-    np.testing.assert_allclose(det.predict_all(imgs, batch=2),
-                               np.stack([det.predict(i) for i in imgs]), atol=1e-9)
+    np.testing.assert_allclose(
+        det.predict_all(imgs, batch=2), np.stack([det.predict(i) for i in imgs]), atol=1e-9
+    )
     assert det.frame_ms(imgs, 4).shape == (4,)
     det.save(tmp_path / "d.pt")
     np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt").predict(img), full)
-    np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt", "no_wide").predict(img),
-                               det.with_passes((), None).predict(img))
+    np.testing.assert_allclose(
+        dt.load_with_passes(tmp_path / "d.pt", "no_wide").predict(img),
+        det.with_passes((), None).predict(img),
+    )
     with pytest.raises(dt.DetectorError, match="passes 'fast'"):
         dt.load_with_passes(tmp_path / "d.pt", "fast")
-    np.testing.assert_allclose(dt.load_with_passes(tmp_path / "d.pt", "coarse_only").predict(img),
-                               coarse_only)
+    np.testing.assert_allclose(
+        dt.load_with_passes(tmp_path / "d.pt", "coarse_only").predict(img), coarse_only
+    )
     assert dt.apply_passes(det, "checkpoint") is det
     with pytest.raises(dt.DetectorError, match="passes 'fast'"):
         dt.apply_passes(det, "fast")
@@ -293,42 +379,86 @@ def _tiny_hole_training_set(rng, n):
     """n random 128x96 images with two keypoints each, and a small hole-mode config."""
     imgs = rng.integers(0, 255, (n, 96, 128, 3)).astype(np.uint8)
     uv = rng.uniform(20, 80, (n, 2, 2))
-    cfg = dt.DetectorConfig(n_keypoints=2, image_hw=(96, 128), coarse_width=8, refine_width=8,
-                            crop_px=64, hole=True, hole_radius_px=(6.0, 7.0), hole_rho_px=(4.0,),
-                            refine_scale=0.5, refine_head="regress")
+    cfg = dt.DetectorConfig(
+        n_keypoints=2,
+        image_hw=(96, 128),
+        coarse_width=8,
+        refine_width=8,
+        crop_px=64,
+        hole=True,
+        hole_radius_px=(6.0, 7.0),
+        hole_rho_px=(4.0,),
+        refine_scale=0.5,
+        refine_head="regress",
+    )
     return imgs, uv, np.ones((n, 2), bool), cfg
 
 
 def test_fill_jitter_needs_the_masks_of_the_training_images(rng):
     imgs, uv, vis, cfg = _tiny_hole_training_set(rng, 4)
-    tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2,
-                          val_every=1, fill_jitter=1.0)
+    tcfg = dt.TrainConfig(
+        coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2, val_every=1, fill_jitter=1.0
+    )
     with pytest.raises(dt.DetectorError, match="fill_jitter 1.0 needs one mask per training"):
         dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False)
     with pytest.raises(dt.DetectorError, match=r"masks are \(48, 64\)"):
-        dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
-                 masks=np.zeros((4, 48, 64), bool))
+        dt.train(
+            imgs,
+            uv,
+            vis,
+            imgs[:1],
+            uv[:1],
+            vis[:1],
+            cfg,
+            tcfg,
+            progress=False,
+            masks=np.zeros((4, 48, 64), bool),
+        )
     masks = np.zeros((4, 96, 128), bool)
     masks[:, 30:60, 40:80] = True
-    det, _ = dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
-                      masks=masks, device="cpu")
+    det, _ = dt.train(
+        imgs,
+        uv,
+        vis,
+        imgs[:1],
+        uv[:1],
+        vis[:1],
+        cfg,
+        tcfg,
+        progress=False,
+        masks=masks,
+        device="cpu",
+    )
     assert det.meta["train"]["fill_jitter"] == 1.0
 
 
 def test_a_trained_detector_is_reused_only_for_the_same_params_and_images(tmp_path, rng):
     imgs, uv, vis, cfg = _tiny_hole_training_set(rng, 6)
-    tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=2, batch_coarse=2, batch_refine=2,
-                          val_every=1)
-    det, hist = dt.train(imgs, uv, vis, imgs[:2], uv[:2], vis[:2], cfg, tcfg, device="cpu",
-                         progress=False, checkpoint=tmp_path / "d.pt")
+    tcfg = dt.TrainConfig(
+        coarse_steps=2, refine_steps=2, batch_coarse=2, batch_refine=2, val_every=1
+    )
+    det, hist = dt.train(
+        imgs,
+        uv,
+        vis,
+        imgs[:2],
+        uv[:2],
+        vis[:2],
+        cfg,
+        tcfg,
+        device="cpu",
+        progress=False,
+        checkpoint=tmp_path / "d.pt",
+    )
     again = dt.load_trained(tmp_path / "d.pt", cfg, tcfg, imgs, uv, vis, "cpu")
     np.testing.assert_allclose(again.predict(imgs[0]), det.predict(imgs[0]))
     assert len(again.meta["history"]) == len(hist)
     with pytest.raises(dt.DetectorError, match=r"train\.refine_steps"):
         dt.load_trained(tmp_path / "d.pt", cfg, replace(tcfg, refine_steps=3), imgs, uv, vis)
     with pytest.raises(dt.DetectorError, match="net.hole_rho_px"):
-        dt.load_trained(tmp_path / "d.pt", replace(cfg, hole_rho_px=(8.0, 2.0)), tcfg, imgs,
-                        uv, vis)
+        dt.load_trained(
+            tmp_path / "d.pt", replace(cfg, hole_rho_px=(8.0, 2.0)), tcfg, imgs, uv, vis
+        )
     other = imgs.copy()
     other[0, 0, 0] ^= 1  # one pixel of one image
     with pytest.raises(dt.DetectorError, match="train_data"):

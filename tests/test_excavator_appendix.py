@@ -18,12 +18,30 @@ from kpwork.robots import PybulletRobot, load_spec
 SCALE = 0.1
 # (name, child link, origin xyz (CAD units), origin rpy, axis, (lower, upper)) from Listing A.1
 APPENDIX = [
-    ("joint_2", "arm_link", (-0.1942, -0.020757, 0.5673), (0.0, 0.076088, 0.0), (0, 1, 0),
-     (-0.17, 0.4)),
-    ("joint_3", "wrist_link", (-2.7107, 0.0, 1.3011), (0.0, -0.98702, 3.1416), (0, 1, 0),
-     (0.24, 1.24)),
-    ("joint_4", "bucket_link", (-0.027179, 0.0, -1.7083), (-1.5708, -0.060798, 3.1416), (0, 0, 1),
-     (0.30, 2.47)),
+    (
+        "joint_2",
+        "arm_link",
+        (-0.1942, -0.020757, 0.5673),
+        (0.0, 0.076088, 0.0),
+        (0, 1, 0),
+        (-0.17, 0.4),
+    ),
+    (
+        "joint_3",
+        "wrist_link",
+        (-2.7107, 0.0, 1.3011),
+        (0.0, -0.98702, 3.1416),
+        (0, 1, 0),
+        (0.24, 1.24),
+    ),
+    (
+        "joint_4",
+        "bucket_link",
+        (-0.027179, 0.0, -1.7083),
+        (-1.5708, -0.060798, 3.1416),
+        (0, 0, 1),
+        (0.30, 2.47),
+    ),
 ]
 
 
@@ -97,8 +115,12 @@ def test_poe_keypoints_follow_the_appendix_chain(robot):
     for q in spec.sample_q(rng, 25):
         T_base_body = _T(_rz(np.pi) @ _rz(q[0]), (0, 0, 0.055))
         T_bl = {"body_link": np.eye(4), **appendix_chain(q[1:])}
-        want = np.array([(T_base_body @ T_bl[lk] @ m.T_link_marker)[:3, 3]
-                         for lk, m in zip(links, spec.markers, strict=True)])
+        want = np.array(
+            [
+                (T_base_body @ T_bl[lk] @ m.T_link_marker)[:3, 3]
+                for lk, m in zip(links, spec.markers, strict=True)
+            ]
+        )
         np.testing.assert_allclose(kin.keypoints(chain, q), want, atol=2e-6)
 
 
@@ -140,6 +162,7 @@ def test_angles_mean_what_the_thesis_angles_mean(robot):
         a, b, c = _joint_points(rb, [0, 0.1, q3, 1.0])
         u, v = b - a, c - b
         return np.degrees(np.arccos(u @ v / np.linalg.norm(u) / np.linalg.norm(v)))
+
     assert off_boom(0.24) == pytest.approx(73.7, abs=0.1)
     assert off_boom(1.24) == pytest.approx(131.0, abs=0.1)
     reach = [_joint_points(rb, [0, 0.1, q3, 1.0])[2][0] for q3 in (0.24, 0.74, 1.24)]

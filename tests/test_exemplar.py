@@ -16,14 +16,21 @@ def texture(seed: int) -> np.ndarray:
     return np.clip(t, 0, 255).astype(np.uint8)
 
 
-def view(tex: np.ndarray, angle: float, centre=(64.0, 62.0), scale: float = 1.0,
-         gain: float = 1.0, offset: float = 0.0):
+def view(
+    tex: np.ndarray,
+    angle: float,
+    centre=(64.0, 62.0),
+    scale: float = 1.0,
+    gain: float = 1.0,
+    offset: float = 0.0,
+):
     """The texture turned by ``angle`` (rad) and scaled about its centre, placed at
     ``centre`` in a (128, 128) image: (image, the marker's (4, 2) corners)."""
     c, s = np.cos(angle) * scale, np.sin(angle) * scale
     A = np.array([[c, -s, centre[0] - 80 * c + 80 * s], [s, c, centre[1] - 80 * s - 80 * c]])
-    img = cv2.warpAffine(tex, A, (128, 128), flags=cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REFLECT).astype(np.float32)
+    img = cv2.warpAffine(
+        tex, A, (128, 128), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
+    ).astype(np.float32)
     sq = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float) * SIDE / 2 + 80
     corners = sq @ A[:, :2].T + A[:, 2]
     return np.clip(img * gain + offset, 0, 255).astype(np.uint8), corners

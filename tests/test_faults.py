@@ -33,31 +33,38 @@ def _K(**entries):
     return K.tolist()
 
 
-@pytest.mark.parametrize("edits, field", [
-    ({"dist": None}, "dist"),
-    ({"T_cam_world": None}, "T_cam_world"),
-    ({"K": None}, "K"),
-    ({"width": None}, "width"),
-    ({"K": _K(fx=float("nan"))}, "K"),
-    ({"K": _K(fx=-459.3)}, "K"),
-    ({"K": _K(fy=0.0)}, "K"),
-    ({"K": np.array(_K()).T.tolist()}, "K"),  # transposed: cx = cy = 0 and a bad last row
-    ({"K": _K(k21=0.5)}, "K"),
-    ({"K": _K(k22=2.0)}, "K"),
-    ({"K": _K(k10=1.0)}, "K"),
-    ({"K": [[459.3, 0.0], [0.0, 459.2]]}, "K"),
-    ({"dist": [0.1, float("inf"), 0, 0, 0]}, "dist"),
-    ({"dist": [0.0] * 9}, "dist"),  # more than the rational model's 8 terms
-    ({"width": 640.9}, "width"),
-    ({"height": -480}, "height"),
-    ({"height": "480px"}, "height"),
-    ({"T_cam_world": (2.0 * np.eye(4)).tolist()}, "T_cam_world"),  # scaled, not rigid
-    ({"T_cam_world": np.diag([1.0, 1.0, -1.0, 1.0]).tolist()}, "T_cam_world"),  # reflection
-    ({"T_cam_world": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0.1, 0, 1]]},
-     "T_cam_world"),
-    ({"T_cam_world": [[1, 0, 0, float("nan")], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]},
-     "T_cam_world"),
-])
+@pytest.mark.parametrize(
+    "edits, field",
+    [
+        ({"dist": None}, "dist"),
+        ({"T_cam_world": None}, "T_cam_world"),
+        ({"K": None}, "K"),
+        ({"width": None}, "width"),
+        ({"K": _K(fx=float("nan"))}, "K"),
+        ({"K": _K(fx=-459.3)}, "K"),
+        ({"K": _K(fy=0.0)}, "K"),
+        ({"K": np.array(_K()).T.tolist()}, "K"),  # transposed: cx = cy = 0 and a bad last row
+        ({"K": _K(k21=0.5)}, "K"),
+        ({"K": _K(k22=2.0)}, "K"),
+        ({"K": _K(k10=1.0)}, "K"),
+        ({"K": [[459.3, 0.0], [0.0, 459.2]]}, "K"),
+        ({"dist": [0.1, float("inf"), 0, 0, 0]}, "dist"),
+        ({"dist": [0.0] * 9}, "dist"),  # more than the rational model's 8 terms
+        ({"width": 640.9}, "width"),
+        ({"height": -480}, "height"),
+        ({"height": "480px"}, "height"),
+        ({"T_cam_world": (2.0 * np.eye(4)).tolist()}, "T_cam_world"),  # scaled, not rigid
+        ({"T_cam_world": np.diag([1.0, 1.0, -1.0, 1.0]).tolist()}, "T_cam_world"),  # reflection
+        (
+            {"T_cam_world": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0.1, 0, 1]]},
+            "T_cam_world",
+        ),
+        (
+            {"T_cam_world": [[1, 0, 0, float("nan")], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]},
+            "T_cam_world",
+        ),
+    ],
+)
 def test_bad_camera_file_names_file_and_field(tmp_path, camera, rng, edits, field):
     path = _camera_file(tmp_path, camera, rng, **edits)
     with pytest.raises(CameraError) as e:
@@ -108,31 +115,75 @@ def _params_file(tmp_path, stem, text_edits=(), **changes):
     return path
 
 
-@pytest.mark.parametrize("stem, text_edits, changes, pattern", [
-    ("01_camera_calibration", [("fx_px: 230.0", "fx_px: .nan")], {"fx_px": 230.0},
-     r"'fx_px' has value nan: expected a finite number"),
-    ("01_camera_calibration", [("fx_px: 230.0", "fx_px: .inf")], {"fx_px": 230.0},
-     r"'fx_px' has value inf: expected a finite number"),
-    ("01_camera_calibration", [], {"noise_ladder_px": "0, nan"},
-     r"'noise_ladder_px' has value '0, nan': expected a finite number in every item"),
-    ("01_camera_calibration", [("seed: 0\n", "seed: 0\nseed: 1\n")], {"seed": 0},
-     r"key 'seed' is written twice \(lines 1 and 2\)"),
-    ("04_train_keypoints", [], {"crop_px": 100}, r"'crop_px' has value 100: must be a multiple "
-                                                  r"of 8"),
-    ("04_train_keypoints", [], {"crop_px": 120}, r"'crop_px' has value 120: times refine_scale = "
-                                                  r"0.25 gives 30, which must be a whole "
-                                                  r"multiple of 32 \(with refine_mode = 'hole'\)"),
-    ("04_train_keypoints", [], {"wide_scale": 0.2}, r"'wide_crop_px' has value 256: times "
-                                                     r"wide_scale = 0.2 gives 51.2"),
-    ("06_solvepnp_failure", [], {"mc_noise_min_px": 5.0}, r"'mc_noise_min_px' has value 5.0: "
-                                                           r"must be at most mc_noise_max_px"),
-    ("06_solvepnp_failure", [], {"loc_range_m": "0.5, 1.5"}, r"expected 6 values, got 2"),
-    ("05_pose_recovery", [], {"noise_ladder_px": "0, 3"}, r"must contain 1.0"),
-    ("07_control_simulation", [], {"k_alpha": 0.4}, r"'k_alpha' has value 0.4: must be above "
-                                                     r"k_rho = 0.5"),
-    ("07_control_simulation", [], {"k_beta": 0.4}, r"'k_beta' has value 0.4: must be below 0"),
-    ("03_inpainting", [], {"net_scale": 0.3}, r"'net_scale' has value 0.3: expected one of"),
-])
+@pytest.mark.parametrize(
+    "stem, text_edits, changes, pattern",
+    [
+        (
+            "01_camera_calibration",
+            [("fx_px: 230.0", "fx_px: .nan")],
+            {"fx_px": 230.0},
+            r"'fx_px' has value nan: expected a finite number",
+        ),
+        (
+            "01_camera_calibration",
+            [("fx_px: 230.0", "fx_px: .inf")],
+            {"fx_px": 230.0},
+            r"'fx_px' has value inf: expected a finite number",
+        ),
+        (
+            "01_camera_calibration",
+            [],
+            {"noise_ladder_px": "0, nan"},
+            r"'noise_ladder_px' has value '0, nan': expected a finite number in every item",
+        ),
+        (
+            "01_camera_calibration",
+            [("seed: 0\n", "seed: 0\nseed: 1\n")],
+            {"seed": 0},
+            r"key 'seed' is written twice \(lines 1 and 2\)",
+        ),
+        (
+            "04_train_keypoints",
+            [],
+            {"crop_px": 100},
+            r"'crop_px' has value 100: must be a multiple "
+            r"of 8",
+        ),
+        (
+            "04_train_keypoints",
+            [],
+            {"crop_px": 120},
+            r"'crop_px' has value 120: times refine_scale = "
+            r"0.25 gives 30, which must be a whole "
+            r"multiple of 32 \(with refine_mode = 'hole'\)",
+        ),
+        (
+            "04_train_keypoints",
+            [],
+            {"wide_scale": 0.2},
+            r"'wide_crop_px' has value 256: times "
+            r"wide_scale = 0.2 gives 51.2",
+        ),
+        (
+            "06_solvepnp_failure",
+            [],
+            {"mc_noise_min_px": 5.0},
+            r"'mc_noise_min_px' has value 5.0: "
+            r"must be at most mc_noise_max_px",
+        ),
+        ("06_solvepnp_failure", [], {"loc_range_m": "0.5, 1.5"}, r"expected 6 values, got 2"),
+        ("05_pose_recovery", [], {"noise_ladder_px": "0, 3"}, r"must contain 1.0"),
+        (
+            "07_control_simulation",
+            [],
+            {"k_alpha": 0.4},
+            r"'k_alpha' has value 0.4: must be above "
+            r"k_rho = 0.5",
+        ),
+        ("07_control_simulation", [], {"k_beta": 0.4}, r"'k_beta' has value 0.4: must be below 0"),
+        ("03_inpainting", [], {"net_scale": 0.3}, r"'net_scale' has value 0.3: expected one of"),
+    ],
+)
 def test_bad_params_name_key_and_file(tmp_path, stem, text_edits, changes, pattern):
     from kpwork import params
 
@@ -145,9 +196,13 @@ def test_bad_params_name_key_and_file(tmp_path, stem, text_edits, changes, patte
 def test_yaml_12_numbers_are_numbers(tmp_path):
     from kpwork import params
 
-    path = _params_file(tmp_path, "01_camera_calibration",
-                        [("fx_px: 230.0", "fx_px: 4.6e2"), ("k1: -0.06", "k1: -1e-2")],
-                        fx_px=230.0, k1=-0.06)
+    path = _params_file(
+        tmp_path,
+        "01_camera_calibration",
+        [("fx_px: 230.0", "fx_px: 4.6e2"), ("k1: -0.06", "k1: -1e-2")],
+        fx_px=230.0,
+        k1=-0.06,
+    )
     P = params.load("01_camera_calibration", path)
     assert P.fx_px == 460.0 and isinstance(P.fx_px, float) and P.k1 == -0.01
     assert isinstance(P.seed, int)
@@ -171,11 +226,24 @@ def _tiny_detector(tmp_path, robot=None):
     from test_detector import _tiny_hole_training_set
 
     imgs, uv, vis, cfg = _tiny_hole_training_set(np.random.default_rng(5), 4)
-    tcfg = dt.TrainConfig(coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2,
-                          val_every=1)
+    tcfg = dt.TrainConfig(
+        coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2, val_every=1
+    )
     path = tmp_path / f"detector_{robot}.pt"
-    dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, tcfg, progress=False,
-             device="cpu", checkpoint=path, robot=robot)
+    dt.train(
+        imgs,
+        uv,
+        vis,
+        imgs[:1],
+        uv[:1],
+        vis[:1],
+        cfg,
+        tcfg,
+        progress=False,
+        device="cpu",
+        checkpoint=path,
+        robot=robot,
+    )
     return path
 
 
@@ -188,12 +256,15 @@ def _tiny_inpainter(tmp_path):
     return path
 
 
-@pytest.mark.parametrize("content, pattern", [
-    (b"", r"0 bytes: empty, truncated or not a torch checkpoint"),
-    ("truncate", r"empty, truncated or not a torch checkpoint"),
-    ("foreign", r"is not a kpwork checkpoint"),
-    ("pickle", r"empty, truncated or not a torch checkpoint"),
-])
+@pytest.mark.parametrize(
+    "content, pattern",
+    [
+        (b"", r"0 bytes: empty, truncated or not a torch checkpoint"),
+        ("truncate", r"empty, truncated or not a torch checkpoint"),
+        ("foreign", r"is not a kpwork checkpoint"),
+        ("pickle", r"empty, truncated or not a torch checkpoint"),
+    ],
+)
 def test_unreadable_checkpoints_name_the_file(tmp_path, content, pattern):
     import pickle
 
@@ -212,8 +283,10 @@ def test_unreadable_checkpoints_name_the_file(tmp_path, content, pattern):
         content = pickle.dumps([1, 2, 3])
     if isinstance(content, bytes):
         path.write_bytes(content)
-    for loader, err, stage in ((dt.Detector.load, dt.DetectorError, "04_train_keypoints"),
-                               (ip.LearnedInpainter.load, ip.InpaintError, "03_inpainting")):
+    for loader, err, stage in (
+        (dt.Detector.load, dt.DetectorError, "04_train_keypoints"),
+        (ip.LearnedInpainter.load, ip.InpaintError, "03_inpainting"),
+    ):
         with pytest.raises(err, match=pattern) as e:
             loader(path)
         assert str(path) in str(e.value) and stage in str(e.value)
@@ -224,12 +297,10 @@ def test_a_checkpoint_of_the_other_kind_is_refused_by_name(tmp_path):
     from kpwork import inpaint as ip
 
     inp, det = _tiny_inpainter(tmp_path), _tiny_detector(tmp_path)
-    with pytest.raises(dt.DetectorError, match=r"is an inpainter checkpoint, not a detector") \
-            as e:
+    with pytest.raises(dt.DetectorError, match=r"is an inpainter checkpoint, not a detector") as e:
         dt.load_with_passes(inp)
     assert str(inp) in str(e.value) and "make keypoints" in str(e.value)
-    with pytest.raises(ip.InpaintError, match=r"is a detector checkpoint, not an inpainter") \
-            as e:
+    with pytest.raises(ip.InpaintError, match=r"is a detector checkpoint, not an inpainter") as e:
         ip.LearnedInpainter.load(det)
     assert str(det) in str(e.value)
 
@@ -239,8 +310,11 @@ def test_a_detector_of_another_robot_is_refused(tmp_path):
 
     panda = _tiny_detector(tmp_path, robot="panda")
     assert dt.Detector.load(panda, robot="panda").meta["robot"] == "panda"
-    with pytest.raises(dt.DetectorError, match=r"of the 'panda' robot, asked for one of "
-                                               r"'excavator'") as e:
+    with pytest.raises(
+        dt.DetectorError,
+        match=r"of the 'panda' robot, asked for one of "
+        r"'excavator'",
+    ) as e:
         dt.load_with_passes(panda, robot="excavator")
     assert str(panda) in str(e.value)
     # a checkpoint trained before robots were recorded still loads (nothing to compare)
@@ -259,8 +333,11 @@ def test_notebook_07_refuses_a_detector_of_another_robot(tmp_path):
 
     panda = _tiny_detector(tmp_path, robot="panda")
     rng = np.random.default_rng(0)
-    with pytest.raises(dt.DetectorError, match=r"of the 'panda' robot, asked for one of "
-                                               r"'excavator'") as e:
+    with pytest.raises(
+        dt.DetectorError,
+        match=r"of the 'panda' robot, asked for one of "
+        r"'excavator'",
+    ) as e:
         cs.Perception(str(panda), 0.0, 0.3, rng, robot="excavator")
     assert str(panda) in str(e.value)
     per = cs.Perception(str(panda), 0.0, 0.3, rng, robot="panda")
@@ -268,18 +345,26 @@ def test_notebook_07_refuses_a_detector_of_another_robot(tmp_path):
     assert pickle.loads(pickle.dumps(per)).detector.meta["robot"] == "panda"  # as a worker
     per.require_robot("panda")
     unnamed = cs.Perception(str(panda), 0.0, 0.3, rng)  # as notebook 07 makes it
-    for call in (lambda: study.fit_error_model(None, unnamed, 2, 0.1, 10.0, rng),
-                 lambda: study.estimate_calibration(None, unnamed, object(), 2, 0.1, 10.0, rng),
-                 lambda: study.pid_study(None, [], unnamed, ["paper"], False)):
-        with pytest.raises(dt.DetectorError, match=r"of the 'panda' robot, asked for one of "
-                                                   r"'excavator' \(notebook 07's excavator "
-                                                   r"PID reads detector_excavator_path\)") as e:
+    for call in (
+        lambda: study.fit_error_model(None, unnamed, 2, 0.1, 10.0, rng),
+        lambda: study.estimate_calibration(None, unnamed, object(), 2, 0.1, 10.0, rng),
+        lambda: study.pid_study(None, [], unnamed, ["paper"], False),
+    ):
+        with pytest.raises(
+            dt.DetectorError,
+            match=r"of the 'panda' robot, asked for one of "
+            r"'excavator' \(notebook 07's excavator "
+            r"PID reads detector_excavator_path\)",
+        ) as e:
             call()
         assert str(panda) in str(e.value)
     excavator = _tiny_detector(tmp_path, robot="excavator")
     job = study.VSJob("servo", [], cs.Perception(str(excavator), 0.0, 0.3, rng), None, False)
-    with pytest.raises(dt.DetectorError, match=r"of the 'excavator' robot, asked for one of "
-                                               r"'panda' \(notebook 07's visual servoing"):
+    with pytest.raises(
+        dt.DetectorError,
+        match=r"of the 'excavator' robot, asked for one of "
+        r"'panda' \(notebook 07's visual servoing",
+    ):
         study.vs_studies(None, [job])
     # without a detector there is nothing to check
     cs.Perception(None, 1.0, 0.3, rng).require_robot("excavator")
@@ -294,17 +379,23 @@ def test_notebook_05_refuses_a_detector_of_another_robot_than_the_datasets(pairs
     model = types.SimpleNamespace(chain=None)  # no image is solved: max_images 0
     rng = np.random.default_rng(0)
     excavator = _tiny_detector(tmp_path, robot="excavator")
-    with pytest.raises(dt.DetectorError, match=r"of the 'excavator' robot, asked for one of "
-                                               r"'panda'") as e:  # the dataset's robot
-        rc.image_keypoints_study(pairs, "val", model, "detector", 0.0, rng, excavator,
-                                 max_images=0, passes="checkpoint")
+    with pytest.raises(
+        dt.DetectorError,
+        match=r"of the 'excavator' robot, asked for one of "
+        r"'panda'",
+    ) as e:  # the dataset's robot
+        rc.image_keypoints_study(
+            pairs, "val", model, "detector", 0.0, rng, excavator, max_images=0, passes="checkpoint"
+        )
     assert str(excavator) in str(e.value)
     panda = _tiny_detector(tmp_path, robot="panda")
-    assert rc.image_keypoints_study(pairs, "val", model, "detector", 0.0, rng, panda,
-                                    max_images=0).empty
+    assert rc.image_keypoints_study(
+        pairs, "val", model, "detector", 0.0, rng, panda, max_images=0
+    ).empty
     with pytest.raises(dt.DetectorError, match=r"asked for one of 'excavator'"):
-        rc.image_keypoints_study(pairs, "val", model, "detector", 0.0, rng, panda,
-                                 max_images=0, robot="excavator")
+        rc.image_keypoints_study(
+            pairs, "val", model, "detector", 0.0, rng, panda, max_images=0, robot="excavator"
+        )
 
 
 def test_checkpoint_bytes_do_not_depend_on_the_clock(tmp_path, monkeypatch):
@@ -321,17 +412,23 @@ def test_checkpoint_bytes_do_not_depend_on_the_clock(tmp_path, monkeypatch):
     real = time.perf_counter
     for run, rate in enumerate((1.0, 7.0)):
         start = real()
-        monkeypatch.setattr(time, "perf_counter",
-                            lambda r=rate, s=start: 1e5 * r + r * (real() - s))
+        monkeypatch.setattr(
+            time, "perf_counter", lambda r=rate, s=start: 1e5 * r + r * (real() - s)
+        )
         d = tmp_path / str(run)
         det = _tiny_detector(d, robot="panda")
         P = np.random.default_rng(2).integers(0, 255, (12, 40, 40, 3)).astype(np.uint8)
-        ip.train(P[:8], P[8:], ip.NetConfig(width=8, blocks=1, crop_px=32),
-                 ip.TrainConfig(steps=2, batch=4, seed=2, val_every=1), device="cpu",
-                 progress=False, checkpoint=d / "inpainter.pt")
+        ip.train(
+            P[:8],
+            P[8:],
+            ip.NetConfig(width=8, blocks=1, crop_px=32),
+            ip.TrainConfig(steps=2, batch=4, seed=2, val_every=1),
+            device="cpu",
+            progress=False,
+            checkpoint=d / "inpainter.pt",
+        )
         monkeypatch.setattr(time, "perf_counter", real)
-        sums.append([hashlib.sha256(p.read_bytes()).hexdigest()
-                     for p in (det, d / "inpainter.pt")])
+        sums.append([hashlib.sha256(p.read_bytes()).hexdigest() for p in (det, d / "inpainter.pt")])
         timings.append(knn.load_timing(det)["train_s"])
         meta = dt.Detector.load(det).meta
         keys = set(meta) | {k for h in meta["history"] for k in h}
@@ -382,13 +479,16 @@ def _degenerate(kind, cam, v, rng):
     raise ValueError(kind)
 
 
-@pytest.mark.parametrize("kind, pattern", [
-    ("three_twice", r"only 3 distinct object points among 6 correspondences"),
-    ("one_pixel", r"only 1 distinct image points among 12"),
-    ("near_line", r"the 8 object points lie nearly on a line"),
-    ("pixel_line", r"the 12 image points lie nearly on a line"),
-    ("scaled", r"12 of 12 image points lie more than 10 image sizes"),
-])
+@pytest.mark.parametrize(
+    "kind, pattern",
+    [
+        ("three_twice", r"only 3 distinct object points among 6 correspondences"),
+        ("one_pixel", r"only 1 distinct image points among 12"),
+        ("near_line", r"the 8 object points lie nearly on a line"),
+        ("pixel_line", r"the 12 image points lie nearly on a line"),
+        ("scaled", r"12 of 12 image points lie more than 10 image sizes"),
+    ],
+)
 def test_pnp_refuses_inputs_that_cannot_fix_a_pose(kind, pattern):
     from kpwork import pnp
 
@@ -430,13 +530,17 @@ def _copy(src, tmp_path):
     return dst
 
 
-@pytest.mark.parametrize("fault, pattern", [
-    ("moved_label", r"1 changed since it was made \(train/labels/000000.json\)"),
-    ("swapped_image", r"1 changed since it was made \(train/clean/000000.png\)"),
-    ("deleted_mask", r"1 missing \(val/mask/000000.png\)"),
-])
-def test_a_changed_dataset_is_refused_naming_file_stage_and_target(pairs, tmp_path, fault,
-                                                                   pattern, monkeypatch):
+@pytest.mark.parametrize(
+    "fault, pattern",
+    [
+        ("moved_label", r"1 changed since it was made \(train/labels/000000.json\)"),
+        ("swapped_image", r"1 changed since it was made \(train/clean/000000.png\)"),
+        ("deleted_mask", r"1 missing \(val/mask/000000.png\)"),
+    ],
+)
+def test_a_changed_dataset_is_refused_naming_file_stage_and_target(
+    pairs, tmp_path, fault, pattern, monkeypatch
+):
     from kpwork import datasets as ds
 
     d = _copy(pairs, tmp_path)
@@ -448,12 +552,15 @@ def test_a_changed_dataset_is_refused_naming_file_stage_and_target(pairs, tmp_pa
         f.write_text(json.dumps(lab, indent=1))
     elif fault == "swapped_image":
         (d / "train" / "clean" / "000000.png").write_bytes(
-            (d / "train" / "clean" / "000001.png").read_bytes())
+            (d / "train" / "clean" / "000001.png").read_bytes()
+        )
     else:
         (d / "val" / "mask" / "000000.png").unlink()
     monkeypatch.setenv("KPWORK_PROFILE", "smoke")
-    for call in (lambda: ds.load_manifest(d),
-                 lambda: ds.load_labelled(d, d / "train" / "markers", "train")):
+    for call in (
+        lambda: ds.load_manifest(d),
+        lambda: ds.load_labelled(d, d / "train" / "markers", "train"),
+    ):
         with pytest.raises(ds.DatasetError, match=pattern) as e:
             call()
         msg = str(e.value)
@@ -500,14 +607,20 @@ def test_missing_or_changed_inpainted_images_name_stage_03(pairs, tmp_path):
     d = _copy(pairs, tmp_path)
     root = tmp_path / "inpainted"
     images = ds.image_dir(d, root, "panda", "telea", "train")
-    with pytest.raises(ds.DatasetError, match=r"no images at .*telea/train/images: stage "
-                                              r"03_inpainting \(`make inpaint"):
+    with pytest.raises(
+        ds.DatasetError,
+        match=r"no images at .*telea/train/images: stage "
+        r"03_inpainting \(`make inpaint",
+    ):
         ds.load_labelled(d, images, "train")
     st.inpaint_dataset(d, root / "panda" / "telea", "telea", workers=1, progress=False)
     assert len(ds.load_labelled(d, images, "train")[0]) == 2
     (images / "000001.png").write_bytes((images / "000000.png").read_bytes())
-    with pytest.raises(ds.DatasetError, match=r"telea: 1 changed since it was made "
-                                              r"\(train/images/000001.png\).*03_inpainting"):
+    with pytest.raises(
+        ds.DatasetError,
+        match=r"telea: 1 changed since it was made "
+        r"\(train/images/000001.png\).*03_inpainting",
+    ):
         ds.load_labelled(d, images, "train")
 
 
@@ -520,10 +633,19 @@ def test_a_label_that_is_not_a_finite_pixel_is_never_written(tmp_path, cams, mon
     monkeypatch.setattr(mk, "centre", lambda c, cam: np.array([np.nan, np.nan]))
     out = tmp_path / "panda"
     # the worker's DatasetError, carried out of the worker by kpwork.parallel
-    with pytest.raises(par.TaskError, match=r"DatasetError: train pair 0: marker '.*' has a "
-                                            r"non-finite label \[nan, nan, 1\]"):
-        ds.generate(load_spec("panda"), ds.GenConfig(robot="panda", splits={"train": 1}),
-                    *cams, out, workers=1, progress=False)
+    with pytest.raises(
+        par.TaskError,
+        match=r"DatasetError: train pair 0: marker '.*' has a "
+        r"non-finite label \[nan, nan, 1\]",
+    ):
+        ds.generate(
+            load_spec("panda"),
+            ds.GenConfig(robot="panda", splits={"train": 1}),
+            *cams,
+            out,
+            workers=1,
+            progress=False,
+        )
     assert not out.exists()  # only the hidden partial folder, which no stage reads
     with pytest.raises(ds.DatasetError, match="not a finished dataset"):
         ds.load_manifest(out)

@@ -1,4 +1,5 @@
 """kpwork.fileio: atomic files and folders, where reports go, and who may read them."""
+
 import stat
 
 import pytest

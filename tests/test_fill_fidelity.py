@@ -1,4 +1,5 @@
 """experiments/fill_fidelity.py: the blend between a fill and its clean render."""
+
 import importlib.util
 from pathlib import Path
 
@@ -6,7 +7,8 @@ import numpy as np
 import pytest
 
 _spec = importlib.util.spec_from_file_location(
-    "fill_fidelity", Path(__file__).parents[1] / "experiments" / "fill_fidelity.py")
+    "fill_fidelity", Path(__file__).parents[1] / "experiments" / "fill_fidelity.py"
+)
 ff = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(ff)
 
@@ -35,8 +37,10 @@ def test_bands_add_up_to_the_residual():
     total = low.astype(int) + high.astype(int) - clean.astype(int)
     assert np.abs(total - fill.astype(int)).max() <= 1  # two roundings
     # the low band is smooth: its residual varies less from pixel to pixel than the fill's
-    assert np.abs(np.diff(low.astype(int) - clean, axis=1)).mean() < \
-        0.3 * np.abs(np.diff(fill.astype(int) - clean, axis=1)).mean()
+    assert (
+        np.abs(np.diff(low.astype(int) - clean, axis=1)).mean()
+        < 0.3 * np.abs(np.diff(fill.astype(int) - clean, axis=1)).mean()
+    )
     assert ff.mask_psnr(clean, clean, np.ones(clean.shape[:2], bool)) == float("inf")
 
 
@@ -49,7 +53,8 @@ def test_blend_rejects_alpha_outside_unit_interval():
 
 
 _spec2 = importlib.util.spec_from_file_location(
-    "inpaint_trial", Path(__file__).parents[1] / "experiments" / "inpaint_trial.py")
+    "inpaint_trial", Path(__file__).parents[1] / "experiments" / "inpaint_trial.py"
+)
 it = importlib.util.module_from_spec(_spec2)
 _spec2.loader.exec_module(it)
 
@@ -64,7 +69,7 @@ def test_low_band_rms_splits_a_checkerboard_from_an_offset():
     total, low, n = it.low_band_rms(fill, clean, mask)
     assert n == 8 * 8 and total == pytest.approx(3 * n * 400.0)
     assert 0.5 * total < low < total  # the blur spreads a little of it past the mask
-    cells = ((yy // 4 + xx // 4) % 2 == 0)  # a checkerboard of whole 4-pixel cells
+    cells = (yy // 4 + xx // 4) % 2 == 0  # a checkerboard of whole 4-pixel cells
     fill = clean.copy()
     fill[mask & cells], fill[mask & ~cells] = 120, 80
     total, low, n = it.low_band_rms(fill, clean, mask)

@@ -1,11 +1,13 @@
 """experiments/fill_follows_mask.py: marker quads moved and filled as masks."""
+
 import importlib.util
 from pathlib import Path
 
 import numpy as np
 
 _spec = importlib.util.spec_from_file_location(
-    "fill_follows_mask", Path(__file__).parents[1] / "experiments" / "fill_follows_mask.py")
+    "fill_follows_mask", Path(__file__).parents[1] / "experiments" / "fill_follows_mask.py"
+)
 fm = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(fm)
 

@@ -28,8 +28,9 @@ def test_causal_filter_has_unit_dc_gain_no_startup_transient_and_uses_only_the_p
     y = rng.normal(size=100)
     y2 = y.copy()
     y2[60:] += 5.0  # changing the future must not change the past
-    np.testing.assert_allclose(filters.filter_causal(y, b, a)[:60],
-                               filters.filter_causal(y2, b, a)[:60])
+    np.testing.assert_allclose(
+        filters.filter_causal(y, b, a)[:60], filters.filter_causal(y2, b, a)[:60]
+    )
 
 
 def test_measured_delay_matches_group_delay_on_a_slow_sine():

@@ -51,8 +51,10 @@ def test_inverse_compose_adjoint(rng):
         lhs = geo.hat_twist(geo.adjoint(A) @ xi)
         assert np.allclose(lhs, A @ geo.hat_twist(xi) @ geo.inverse(A), atol=1e-12)
         P = rng.normal(size=(5, 3))
-        assert np.allclose(geo.transform_points(geo.compose(A, B), P),
-                           geo.transform_points(A, geo.transform_points(B, P)))
+        assert np.allclose(
+            geo.transform_points(geo.compose(A, B), P),
+            geo.transform_points(A, geo.transform_points(B, P)),
+        )
 
 
 def test_rvec_tvec_round_trip(rng):

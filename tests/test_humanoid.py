@@ -17,8 +17,9 @@ def test_clips_load_and_interpolate():
     mid = clip.pose((clip.times[3] + clip.times[4]) / 2)
     np.testing.assert_allclose(mid[:3], (clip.frames[3, :3] + clip.frames[4, :3]) / 2)
     assert np.linalg.norm(mid[3:7]) == pytest.approx(1.0)
-    np.testing.assert_allclose(clip.pose(clip.times[2] + clip.duration_s), clip.frames[2],
-                               atol=1e-5)  # wraps (quaternions renormalised: 1e-5)
+    np.testing.assert_allclose(
+        clip.pose(clip.times[2] + clip.duration_s), clip.frames[2], atol=1e-5
+    )  # wraps (quaternions renormalised: 1e-5)
     with pytest.raises(hu.MotionError, match="no motion clip 'moonwalk'"):
         hu.MotionClip.load("moonwalk")
 
@@ -56,8 +57,9 @@ def test_visibility_from_depth_and_segmentation(scene):
     K = np.array([[250.0, 0, 159.5], [0, 250.0, 119.5], [0, 0, 1]])
 
     def cam(eye):
-        return Camera(K=K, width=320, height=240,
-                      T_cam_world=geo.inverse(geo.look_at(eye, [0, 0, 0.9])))
+        return Camera(
+            K=K, width=320, height=240, T_cam_world=geo.inverse(geo.look_at(eye, [0, 0, 0.9]))
+        )
 
     front, back = cam([3.0, 0.0, 1.0]), cam([-3.0, 0.0, 1.0])
     for c, face_seen in ((front, True), (back, False)):
@@ -75,8 +77,12 @@ def test_visibility_from_depth_and_segmentation(scene):
     assert hid[v > 0].all() and (v[5:] == 1).all()
     scene.remove(wall)
     # outside the image: flag 0
-    side = Camera(K=K, width=320, height=240,
-                  T_cam_world=geo.inverse(geo.look_at([3.0, 0.0, 1.0], [3.0, 3.0, 1.0])))
+    side = Camera(
+        K=K,
+        width=320,
+        height=240,
+        T_cam_world=geo.inverse(geo.look_at([3.0, 0.0, 1.0], [3.0, 3.0, 1.0])),
+    )
     f = scene.render(side)
     _, v, _ = hu.visibility(p.keypoints(), side, f.depth, f.seg, p.bodies)
     assert (v == 0).all()

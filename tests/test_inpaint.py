@@ -57,7 +57,7 @@ def test_region_metrics_against_hand_computed_values():
     pred[mask > 0] = 110  # error 10 everywhere in the mask
     m = ip.region_metrics(pred, gt, mask, ring_px=2)
     assert m["l1_mask"] == pytest.approx(10.0)
-    assert m["psnr_mask_db"] == pytest.approx(10 * np.log10(255 ** 2 / 100.0))
+    assert m["psnr_mask_db"] == pytest.approx(10 * np.log10(255**2 / 100.0))
     assert m["l1_ring"] == 0.0
     same = ip.region_metrics(gt, gt, mask)
     assert same["ssim_mask"] == pytest.approx(1.0)
@@ -72,7 +72,7 @@ def test_region_metrics_at_quarter_size_see_the_low_band_only():
     checker[(mask > 0) & ((yy + xx) % 2 == 0)] = 110
     checker[(mask > 0) & ((yy + xx) % 2 == 1)] = 90
     m = ip.region_metrics(checker, gt, mask)
-    assert m["psnr_mask_db"] == pytest.approx(10 * np.log10(255 ** 2 / 100.0))
+    assert m["psnr_mask_db"] == pytest.approx(10 * np.log10(255**2 / 100.0))
     assert m["psnr_mask_small_db"] > 100  # the area downscale averages it away
     offset = gt.copy()
     offset[mask > 0] = 110  # a uniform error is the same at both sizes
@@ -93,12 +93,12 @@ def test_crop_windows_cover_masks_at_the_border():
     for x, y, w, h in wins:
         assert 0 <= x and 0 <= y and x + w <= 150 and y + h <= 100
         assert w % 4 == 0 and h % 4 == 0 and w >= 32 and h >= 32
-        covered[y:y + h, x:x + w] = True
+        covered[y : y + h, x : x + w] = True
     assert covered[mask].all()
     # an elongated region gets a rectangle of its own extent plus context, not a square
     long = np.zeros((100, 150), bool)
     long[40:50, 20:120] = True
-    (x, y, w, h), = ip.crop_windows(long, 32, context_px=8)
+    ((x, y, w, h),) = ip.crop_windows(long, 32, context_px=8)
     assert (w, h) == (116, 32) and x <= 12 and y <= 37 and y + h >= 53
 
 
@@ -113,12 +113,20 @@ def test_network_shapes_and_fourier_unit():
 
 def test_the_same_inpainter_training_gives_the_same_checkpoint_bytes(tmp_path, rng):
     import hashlib
+
     P = rng.integers(0, 255, (12, 40, 40, 3)).astype(np.uint8)
     cfg = ip.TrainConfig(steps=4, batch=4, seed=2, val_every=2, threads=2)
     sums = []
     for name in ("a.pt", "b.pt"):
-        model, _ = ip.train(P[:8], P[8:], ip.NetConfig(width=8, blocks=1, crop_px=32), cfg,
-                            device="cpu", progress=False, checkpoint=tmp_path / name)
+        model, _ = ip.train(
+            P[:8],
+            P[8:],
+            ip.NetConfig(width=8, blocks=1, crop_px=32),
+            cfg,
+            device="cpu",
+            progress=False,
+            checkpoint=tmp_path / name,
+        )
         sums.append(hashlib.sha256((tmp_path / name).read_bytes()).hexdigest())
         assert model.meta["steps_done"] == model.meta["steps_planned"] == 4
     assert sums[0] == sums[1]
@@ -133,8 +141,15 @@ def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
         p[:, :c] = rng.integers(0, 255, 3)
         p[:, c:] = rng.integers(0, 255, 3)
     cfg = ip.TrainConfig(steps=200, batch=8, lr=3e-3, seed=1, val_every=199)
-    model, hist = ip.train(P[:48], P[48:], ip.NetConfig(width=8, blocks=1, crop_px=32), cfg,
-                           device="cpu", progress=False, checkpoint=tmp_path / "m.pt")
+    model, hist = ip.train(
+        P[:48],
+        P[48:],
+        ip.NetConfig(width=8, blocks=1, crop_px=32),
+        cfg,
+        device="cpu",
+        progress=False,
+        checkpoint=tmp_path / "m.pt",
+    )
     first = np.mean([h["l1_mask"] for h in hist[:5]])
     last = np.mean([h["l1_mask"] for h in hist[-5:]])
     assert last < 0.6 * first
@@ -143,8 +158,9 @@ def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
     img[:, 40:] = 200
     mask = np.zeros((60, 80), np.uint8)
     mask[20:35, 30:50] = 1
-    np.testing.assert_array_equal(ip.inpaint(img, mask, "learned", model),
-                                  ip.inpaint(img, mask, "learned", loaded))
+    np.testing.assert_array_equal(
+        ip.inpaint(img, mask, "learned", model), ip.inpaint(img, mask, "learned", loaded)
+    )
     # windows in parallel give exactly what they give one after another
     many = np.zeros((60, 80), np.uint8)
     many[5:12, 5:12] = many[40:50, 60:70] = many[45:55, 5:15] = 1
@@ -157,8 +173,9 @@ def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
     # a rerun that only re-measures gets the same model back, and only with the same params
     net_cfg = ip.NetConfig(width=8, blocks=1, crop_px=32)
     again = ip.load_trained(tmp_path / "m.pt", net_cfg, cfg, 48, "cpu")
-    np.testing.assert_array_equal(ip.inpaint(img, mask, "learned", again),
-                                  ip.inpaint(img, mask, "learned", model))
+    np.testing.assert_array_equal(
+        ip.inpaint(img, mask, "learned", again), ip.inpaint(img, mask, "learned", model)
+    )
     assert len(again.meta["history"]) == len(hist)
     with pytest.raises(ip.InpaintError, match=r"train\.lr"):
         ip.load_trained(tmp_path / "m.pt", net_cfg, replace(cfg, lr=1e-3), 48, "cpu")
@@ -177,12 +194,13 @@ def test_patches_and_their_mask_crops_stay_aligned(rng):
     yy, xx = np.mgrid[0:H, 0:W]
     img = np.stack([xx, yy, np.zeros_like(xx)], -1).astype(np.uint8)  # pixel = its position
     mask = ((xx - 150) ** 2 + (yy - 10) ** 2 < 64).astype(np.uint8) * 255  # near a corner
-    p, m = ip.extract_patches([img], [np.array([[150.0, 10.0], [40.0, 60.0]])], 32, rng,
-                              masks=[mask])
+    p, m = ip.extract_patches(
+        [img], [np.array([[150.0, 10.0], [40.0, 60.0]])], 32, rng, masks=[mask]
+    )
     assert p.shape == (2, 32, 32, 3) and m.shape == (2, 32, 32) and m.dtype == bool
     for pi, mi in zip(p, m, strict=True):
         x0, y0 = int(pi[0, 0, 0]), int(pi[0, 0, 1])
-        np.testing.assert_array_equal(mi, mask[y0:y0 + 32, x0:x0 + 32] > 0)
+        np.testing.assert_array_equal(mi, mask[y0 : y0 + 32, x0 : x0 + 32] > 0)
     assert m[0].any() and not m[1].any()
     # training takes them
     cfg = ip.TrainConfig(steps=2, batch=2, seed=0, val_every=10, real_mask_frac=1.0)
@@ -226,8 +244,9 @@ def test_fill_offset_recovers_a_known_displacement(rng, dx, dy):
     M = np.float32([[1, 0, dx], [0, 1, dy]])
     for blur in (0.0, 1.5):
         src = cv2.GaussianBlur(tex, (0, 0), blur) if blur else tex
-        moved = cv2.warpAffine(src, M, (96, 80), flags=cv2.INTER_CUBIC,
-                               borderMode=cv2.BORDER_REPLICATE)
+        moved = cv2.warpAffine(
+            src, M, (96, 80), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
+        )
         ox, oy = ip.fill_offset([ip.fill_window(*_filled(tex, moved))])
         assert abs(ox - dx) < 0.05 and abs(oy - dy) < 0.05, (blur, ox, oy)
 
@@ -276,8 +295,7 @@ def test_a_half_resolution_net_fills_inside_the_mask_only_and_trains(rng):
         assert w % 8 == 0 and h % 8 == 0
     P = rng.integers(0, 255, (24, 48, 48, 3)).astype(np.uint8)
     tcfg = ip.TrainConfig(steps=3, batch=2, seed=0, val_every=2)
-    model, hist = ip.train(P[:16], P[16:], cfg, tcfg,
-                           device="cpu", progress=False)
+    model, hist = ip.train(P[:16], P[16:], cfg, tcfg, device="cpu", progress=False)
     assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])
     img = rng.integers(0, 255, (100, 150, 3)).astype(np.uint8)
     out = ip.inpaint(img, mask, "learned", model)
@@ -332,8 +350,10 @@ def test_a_soft_mask_net_reads_where_inside_its_cells_the_mask_lies(rng):
         torch.manual_seed(0)
         cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=0.25, soft_mask=soft)
         model = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
-        fills[soft] = [ip.inpaint(img, a, "learned", model)[b],
-                       ip.inpaint(img, b, "learned", model)[b]]
+        fills[soft] = [
+            ip.inpaint(img, a, "learned", model)[b],
+            ip.inpaint(img, b, "learned", model)[b],
+        ]
     np.testing.assert_array_equal(*fills[False])
     assert (fills[True][0] != fills[True][1]).any()
 
@@ -349,10 +369,15 @@ def test_soft_mask_training_reads_the_real_masks_it_is_given(rng):
     losses = {}
     for frac in (1.0, 0.0):
         for k in (0, 1):
-            model, hist = ip.train(P[:8], P[8:], cfg,
-                                   ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2,
-                                                  real_mask_frac=frac),
-                                   device="cpu", progress=False, patch_masks=pm[k, :8])
+            model, hist = ip.train(
+                P[:8],
+                P[8:],
+                cfg,
+                ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2, real_mask_frac=frac),
+                device="cpu",
+                progress=False,
+                patch_masks=pm[k, :8],
+            )
             assert model.cfg.soft_mask and len(hist) == 3
             losses[frac, k] = [h["loss"] for h in hist]
     assert losses[1.0, 0] != losses[1.0, 1]
@@ -392,12 +417,21 @@ def test_training_a_net_that_reads_markers_needs_and_takes_their_maps(rng):
     tcfg = ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2, real_mask_frac=1.0)
     with pytest.raises(ip.InpaintError, match="patch_maps of shape"):
         ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False, patch_masks=pm[:8])
-    model, hist = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False,
-                           patch_masks=pm[:8], patch_maps=maps)
+    model, hist = ip.train(
+        P[:8], P[8:], cfg, tcfg, device="cpu", progress=False, patch_masks=pm[:8], patch_maps=maps
+    )
     assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])
     # the maps are read: the same training with blank maps takes other steps
-    _, blank = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False,
-                        patch_masks=pm[:8], patch_maps=np.zeros_like(maps))
+    _, blank = ip.train(
+        P[:8],
+        P[8:],
+        cfg,
+        tcfg,
+        device="cpu",
+        progress=False,
+        patch_masks=pm[:8],
+        patch_maps=np.zeros_like(maps),
+    )
     assert [h["loss"] for h in blank] != [h["loss"] for h in hist]
 
 
@@ -435,6 +469,7 @@ def test_an_exemplar_reading_net_needs_its_map_and_its_fill_depends_on_it(rng):
     pm[:, 17:31, 18:29] = True
     maps = np.stack([ip.downscale_map(ip.exemplar_map(p), 0.25) for p in P[:8]]).astype(np.float16)
     tcfg = ip.TrainConfig(steps=3, batch=4, seed=0, val_every=2, real_mask_frac=1.0)
-    _, hist = ip.train(P[:8], P[8:], cfg, tcfg, device="cpu", progress=False, patch_masks=pm[:8],
-                       patch_maps=maps)
+    _, hist = ip.train(
+        P[:8], P[8:], cfg, tcfg, device="cpu", progress=False, patch_masks=pm[:8], patch_maps=maps
+    )
     assert len(hist) == 3 and np.isfinite(hist[-1]["val_l1_mask"])

@@ -1,4 +1,5 @@
 """kpwork.keypointnet: Procrustes, the seed's losses on synthetic truth, keypoint read-out."""
+
 import numpy as np
 import pycolmap
 import pytest
@@ -35,8 +36,9 @@ def test_procrustes_gradient_matches_finite_differences():
     rng = np.random.default_rng(1)
     A = torch.from_numpy(rng.normal(size=(1, 6, 3))).requires_grad_()
     B = torch.from_numpy(rng.normal(size=(1, 6, 3))).requires_grad_()
-    assert torch.autograd.gradcheck(lambda a, b: kn.procrustes(a, b)[0], (A, B), eps=1e-6,
-                                    atol=1e-5)
+    assert torch.autograd.gradcheck(
+        lambda a, b: kn.procrustes(a, b)[0], (A, B), eps=1e-6, atol=1e-5
+    )
 
 
 def test_angular_distance_is_the_geodesic_angle():
@@ -51,14 +53,14 @@ def test_angular_distance_is_the_geodesic_angle():
 def _consistent_pair(rng, K, n=10):
     """Keypoints of two views of the same 3D points, and the pair's T_R_L."""
     X_l = np.c_[rng.uniform(-0.08, 0.08, (n, 2)), rng.uniform(0.5, 0.7, n)]
-    T = geo.make_transform(Rotation.from_rotvec([0.1, 0.5, -0.05]).as_matrix(),
-                           [-0.3, 0.02, 0.1])
+    T = geo.make_transform(Rotation.from_rotvec([0.1, 0.5, -0.05]).as_matrix(), [-0.3, 0.02, 0.1])
     X_r = geo.transform_points(T, X_l)
 
     def kp(X):
         X = torch.from_numpy(X).float()[None]
         uv = kn.project(X, torch.from_numpy(K).float())
         return kn.Keypoints(uv, X[..., 2], X, torch.full((1, n, 4, 4), 1 / 16), torch.zeros(1, n))
+
     return kp(X_l), kp(X_r), torch.from_numpy(T).float()[None]
 
 
@@ -67,8 +69,18 @@ def test_multiview_and_pose_losses_vanish_for_consistent_keypoints():
     kl, kr, T = _consistent_pair(np.random.default_rng(3), K)
     cfg = kn.LossConfig(noise=0.0)
     m = torch.ones(1, 4, 4)
-    terms = kn.losses(kl, kr, T, torch.from_numpy(K).float(), 96, m, m, torch.tensor([0.6]),
-                      torch.tensor([0.2]), cfg)
+    terms = kn.losses(
+        kl,
+        kr,
+        T,
+        torch.from_numpy(K).float(),
+        96,
+        m,
+        m,
+        torch.tensor([0.6]),
+        torch.tensor([0.2]),
+        cfg,
+    )
     assert float(terms["con"]) < 1e-10
     assert float(terms["pose"]) < 1e-3
     assert float(terms["depth"]) == 0.0  # every depth within 0.6 +- 0.2
@@ -76,8 +88,18 @@ def test_multiview_and_pose_losses_vanish_for_consistent_keypoints():
     # a keypoint moved by 5 px in R: L -> R sees it (R -> L reads R's 3D points), in
     # half-image units squared, averaged over the 10 keypoints and the two directions
     kr.uv[0, 0, 0] += 5.0
-    terms = kn.losses(kl, kr, T, torch.from_numpy(K).float(), 96, m, m, torch.tensor([0.6]),
-                      torch.tensor([0.2]), cfg)
+    terms = kn.losses(
+        kl,
+        kr,
+        T,
+        torch.from_numpy(K).float(),
+        96,
+        m,
+        m,
+        torch.tensor([0.6]),
+        torch.tensor([0.2]),
+        cfg,
+    )
     assert float(terms["con"]) == pytest.approx((5 / 48) ** 2 / 10 / 2, rel=1e-4)
 
 
@@ -88,7 +110,7 @@ def test_separation_and_depth_loss_values():
     assert float(kn.separation(X, 0.0001)) == 0.0
     z = torch.tensor([[0.6, 0.95, 0.2]])
     got = kn.depth_loss(z, torch.tensor([0.6]), torch.tensor([0.25]))
-    assert float(got) == pytest.approx((0.35 ** 2 - 0.0625) + (0.4 ** 2 - 0.0625), rel=1e-5)
+    assert float(got) == pytest.approx((0.35**2 - 0.0625) + (0.4**2 - 0.0625), rel=1e-5)
 
 
 def test_keypoints_read_the_peak_cell_and_its_depth():

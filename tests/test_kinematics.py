@@ -18,8 +18,11 @@ def robot(request):
 
 def _camera(spec):
     T_base_cam = geo.look_at([0.0, -1.3, 0.5], [0.0, 0.0, 0.45])
-    return Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
-                  dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0], T_cam_world=geo.inverse(T_base_cam))
+    return Camera(
+        K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
+        dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0],
+        T_cam_world=geo.inverse(T_base_cam),
+    )
 
 
 def test_fk_matches_pybullet_over_random_configurations(robot):
@@ -28,8 +31,12 @@ def test_fk_matches_pybullet_over_random_configurations(robot):
     try:
         r = robots.PybulletRobot(spec, client)
         rng = np.random.default_rng(0)
-        for th in np.vstack([spec.sample_q(rng, 30), chain.lower + (chain.upper - chain.lower)
-                             * rng.random((10, chain.dof))]):
+        for th in np.vstack(
+            [
+                spec.sample_q(rng, 30),
+                chain.lower + (chain.upper - chain.lower) * rng.random((10, chain.dof)),
+            ]
+        ):
             r.set_q(th)
             T_ref = geo.inverse(spec.T_world_base) @ r.T_world_markers()
             T = kin.fk(chain, th)
@@ -75,10 +82,17 @@ def test_analytic_jacobians_match_finite_differences(robot):
     for th in spec.sample_q(rng, 10):
         P, JP = kin.keypoint_jacobian(chain, th)
         uv, Z, Ju = model(th)
-        JP_fd = np.stack([(kin.keypoints(chain, th + h * e) - kin.keypoints(chain, th - h * e))
-                          / (2 * h) for e in np.eye(chain.dof)], axis=-1)
-        Ju_fd = np.stack([(model(th + h * e)[0] - model(th - h * e)[0]) / (2 * h)
-                          for e in np.eye(chain.dof)], axis=-1)
+        JP_fd = np.stack(
+            [
+                (kin.keypoints(chain, th + h * e) - kin.keypoints(chain, th - h * e)) / (2 * h)
+                for e in np.eye(chain.dof)
+            ],
+            axis=-1,
+        )
+        Ju_fd = np.stack(
+            [(model(th + h * e)[0] - model(th - h * e)[0]) / (2 * h) for e in np.eye(chain.dof)],
+            axis=-1,
+        )
         assert np.linalg.norm(JP - JP_fd) <= 1e-7 * np.linalg.norm(JP_fd)
         assert np.linalg.norm(Ju - Ju_fd) <= 1e-6 * np.linalg.norm(Ju_fd)
         # a joint that does not move a keypoint has an exactly zero column

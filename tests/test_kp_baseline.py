@@ -1,4 +1,5 @@
 """kpwork.kp_baseline: the ORB + depth + LO-RANSAC relative rotation on rendered pairs."""
+
 import numpy as np
 import pytest
 
@@ -30,8 +31,9 @@ def duck_pair():
 
 def test_baseline_recovers_a_small_rotation(duck_pair):
     K, vl, vr = duck_pair
-    R, n_in = relative_pose(vl.rgb, vl.depth, vl.mask, vr.rgb, vr.depth, vr.mask, K,
-                            BaselineConfig())
+    R, n_in = relative_pose(
+        vl.rgb, vl.depth, vl.mask, vr.rgb, vr.depth, vr.mask, K, BaselineConfig()
+    )
     T_r_l = geo.inverse(vr.T_world_cam) @ vl.T_world_cam
     assert R is not None and n_in >= 3
     assert geo.rotation_angle_deg(R, T_r_l[:3, :3]) < 5.0

@@ -1,5 +1,6 @@
 """The package's layout rules (docs/design.md, "Layout"): no module above 600 lines, every
 module with a test file, stage modules imported by nothing in the library."""
+
 import ast
 from pathlib import Path
 
@@ -32,8 +33,11 @@ def _test_names(name: str) -> set[str]:
     return {f"test_{parts[-1]}", *(f"test_{p}" for p in parts[:-1])}
 
 
-@pytest.mark.parametrize("path", [p for p in MODULES if p.name != "__init__.py"
-                                  or p.parent != PKG], ids=lambda p: _dotted(p))
+@pytest.mark.parametrize(
+    "path",
+    [p for p in MODULES if p.name != "__init__.py" or p.parent != PKG],
+    ids=lambda p: _dotted(p),
+)
 def test_every_module_has_a_test_file(path):
     name = _dotted(path)
     if path.name == "__init__.py" and not (path.read_text().strip().count("\n") > 30):
@@ -58,4 +62,5 @@ def test_the_library_does_not_import_stage_modules():
             elif isinstance(node, ast.Import):
                 mods = [a.name for a in node.names]
             assert not any("stages" in m.split(".") for m in mods), (
-                f"{name} imports a stage module: the library must not depend on a stage")
+                f"{name} imports a stage module: the library must not depend on a stage"
+            )

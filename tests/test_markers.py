@@ -83,8 +83,9 @@ def test_marker_map_gives_plane_coordinates_ids_and_nothing_beyond_its_reach():
     M = mk.marker_map((300, 300), [(7, c)], ids=[3, 7], scale=1.5)
     assert M.shape == (300, 300, 4) and M.dtype == np.float32
     # the plane's points land where the homography of the corners puts them
-    Hm = cv2.getPerspectiveTransform(np.float32([[-1, -1], [1, -1], [1, 1], [-1, 1]]),
-                                     c.astype(np.float32))
+    Hm = cv2.getPerspectiveTransform(
+        np.float32([[-1, -1], [1, -1], [1, 1], [-1, 1]]), c.astype(np.float32)
+    )
     for a, b in [(0, 0), (0.5, -0.25), (-0.9, 0.8), (1.2, 0)]:
         p = Hm @ [a, b, 1]
         x, y = np.round(p[:2] / p[2]).astype(int)  # the nearest pixel centre

@@ -28,10 +28,19 @@ def test_pck_and_pdj_thresholds():
 
 def _coco(area, K=3, n=4):
     imgs = [{"id": i, "file_name": f"{i}.png", "width": 640, "height": 480} for i in range(n)]
-    anns = [{"id": i + 1, "image_id": i, "category_id": 1, "iscrowd": 0, "area": area,
-             "bbox": [0, 0, 100, 100], "num_keypoints": K,
-             "keypoints": sum([[100.0 + 10 * k, 200.0, 2] for k in range(K)], [])}
-            for i in range(n)]
+    anns = [
+        {
+            "id": i + 1,
+            "image_id": i,
+            "category_id": 1,
+            "iscrowd": 0,
+            "area": area,
+            "bbox": [0, 0, 100, 100],
+            "num_keypoints": K,
+            "keypoints": sum([[100.0 + 10 * k, 200.0, 2] for k in range(K)], []),
+        }
+        for i in range(n)
+    ]
     cats = [{"id": 1, "name": "r", "keypoints": [str(k) for k in range(K)], "skeleton": []}]
     return {"images": imgs, "annotations": anns, "categories": cats}
 
@@ -56,8 +65,9 @@ def test_oks_ap_against_hand_computed_similarities():
 
 def test_keypoint_bias_and_table_by_hand():
     true = np.zeros((3, 2, 2))
-    pred = np.array([[[1, 2, 0.9], [5, 5, 0.1]], [[3, -2, 0.8], [9, 9, 0.2]],
-                     [[2, 3, 0.5], [7, 1, 0.3]]], float)  # x, y, score
+    pred = np.array(
+        [[[1, 2, 0.9], [5, 5, 0.1]], [[3, -2, 0.8], [9, 9, 0.2]], [[2, 3, 0.5], [7, 1, 0.3]]], float
+    )  # x, y, score
     vis = np.array([[True, False], [True, False], [True, True]])
     b = km.keypoint_bias(pred, true, vis)
     np.testing.assert_allclose(b, [[2, 1], [7, 1]])  # keypoint 1 only on image 2

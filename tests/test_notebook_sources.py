@@ -3,6 +3,7 @@ notebooks/NN_<name>.ipynb (what papermill runs): the two hold the same cells, th
 parameters cell holds the default profile's values, and deps.py reads the same imports from
 either form. (test_params.py checks that the .ipynb holds no outputs and that the parameters
 cell's names are the params' keys.)"""
+
 import ast
 from pathlib import Path
 
@@ -15,10 +16,13 @@ from kpwork import deps
 
 ROOT = Path(__file__).resolve().parents[1]
 NB = ROOT / "notebooks"
-STEMS = sorted({p.stem for p in NB.glob("[0-9][0-9]_*.py")}
-               | {p.stem for p in NB.glob("[0-9][0-9]_*.ipynb")})
-HINT = ("after editing the .py: `make notebooks`; after editing the .ipynb outside JupyterLab's "
-        "jupytext: `.venv/bin/jupytext --to py:percent {ipynb}`")
+STEMS = sorted(
+    {p.stem for p in NB.glob("[0-9][0-9]_*.py")} | {p.stem for p in NB.glob("[0-9][0-9]_*.ipynb")}
+)
+HINT = (
+    "after editing the .py: `make notebooks`; after editing the .ipynb outside JupyterLab's "
+    "jupytext: `.venv/bin/jupytext --to py:percent {ipynb}`"
+)
 
 
 def _cells(nb) -> list[tuple[str, str, list]]:
@@ -45,8 +49,9 @@ def test_every_notebook_is_a_pair():
     assert STEMS, "no notebooks found"
     for stem in STEMS:
         assert (NB / f"{stem}.py").is_file(), f"notebooks/{stem}.ipynb has no .py source"
-        assert (NB / f"{stem}.ipynb").is_file(), \
+        assert (NB / f"{stem}.ipynb").is_file(), (
             f"notebooks/{stem}.py has no .ipynb: `make notebooks` writes it"
+        )
 
 
 @pytest.mark.parametrize("stem", STEMS)
@@ -54,8 +59,7 @@ def test_py_and_ipynb_hold_the_same_cells(stem):
     py, ipynb = NB / f"{stem}.py", NB / f"{stem}.ipynb"
     diff = pair_differences(py, ipynb)
     hint = HINT.format(ipynb=ipynb.relative_to(ROOT))
-    assert not diff, (f"notebooks/{stem}.py and .ipynb disagree ({hint}):\n"
-                      + "\n".join(diff[:10]))
+    assert not diff, f"notebooks/{stem}.py and .ipynb disagree ({hint}):\n" + "\n".join(diff[:10])
 
 
 @pytest.mark.parametrize("stem", STEMS)
@@ -68,8 +72,9 @@ def test_parameters_cell_holds_the_default_profile(stem):
     assert len(cells) == 1 and cells[0].cell_type == "code", f"{stem}: one tagged parameters cell"
     values = {}
     for node in ast.parse(cells[0].source).body:
-        assert isinstance(node, ast.Assign) and len(node.targets) == 1, \
+        assert isinstance(node, ast.Assign) and len(node.targets) == 1, (
             f"{stem}: the parameters cell holds only assignments"
+        )
         values[node.targets[0].id] = ast.literal_eval(node.value)
     defaults = yaml.safe_load((ROOT / "params" / "default" / f"{stem}.yaml").read_text())
     assert list(values) == list(defaults)

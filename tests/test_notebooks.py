@@ -1,4 +1,5 @@
 """Smoke execution of every notebook in the smoke profile, through the same runner as make."""
+
 import json
 import os
 from pathlib import Path
@@ -14,57 +15,158 @@ NOTEBOOKS = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
 # the metric keys each stage's issue requires (a stage that forgets one fails here)
 REQUIRED = {
     "01_camera_calibration": [
-        "fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err", "rms_reproj_px",
-        "stereo_baseline_err_mm", "stereo_rot_err_deg", "extrinsic_trans_err_mm",
-        "extrinsic_rot_err_deg", "photo_fx_rel_err", "photo_detect_rate",
-        "photo_fx_rel_err_classic11", "photo_fx_rel_err_sb", "fx_rel_diff_vs_opencv", "elapsed_s"],
+        "fx_rel_err",
+        "fy_rel_err",
+        "cx_rel_err",
+        "cy_rel_err",
+        "rms_reproj_px",
+        "stereo_baseline_err_mm",
+        "stereo_rot_err_deg",
+        "extrinsic_trans_err_mm",
+        "extrinsic_rot_err_deg",
+        "photo_fx_rel_err",
+        "photo_detect_rate",
+        "photo_fx_rel_err_classic11",
+        "photo_fx_rel_err_sb",
+        "fx_rel_diff_vs_opencv",
+        "elapsed_s",
+    ],
     "02_synthetic_pairs": [
-        "label_err_mean_px", "label_err_p99_px", "marker_detect_rate", "marker_detect_rate_all",
-        "pairs_per_s", "render_only_per_s", "corner_mean_offset_mean_px", "elapsed_s"],
+        "label_err_mean_px",
+        "label_err_p99_px",
+        "marker_detect_rate",
+        "marker_detect_rate_all",
+        "pairs_per_s",
+        "render_only_per_s",
+        "corner_mean_offset_mean_px",
+        "elapsed_s",
+    ],
     "03_inpainting": [
-        *(f"{m}_{k}" for k in ("telea", "ns", "learned")
-          for m in ("psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring",
-                    "inpaint_images_per_s")),
-        "train_s", "steps_planned", "steps_done", "elapsed_s"],
+        *(
+            f"{m}_{k}"
+            for k in ("telea", "ns", "learned")
+            for m in (
+                "psnr_mask_db",
+                "ssim_mask",
+                "l1_mask",
+                "psnr_ring_db",
+                "ssim_ring",
+                "l1_ring",
+                "inpaint_images_per_s",
+            )
+        ),
+        "train_s",
+        "steps_planned",
+        "steps_done",
+        "elapsed_s",
+    ],
     "04_train_keypoints": [
-        *(f"{m}_{c}" for c in ("markers", "telea", "learned", "clean")
-          for m in ("err_mean_px", "within5", "within10", "oks_ap", "pck02", "pdj005")),
-        *(f"steps_{k}_{c}" for c in ("markers", "telea", "learned", "clean", "learned_excavator")
-          for k in ("planned", "done")),
-        "err_mean_px_learned_excavator", "infer_ms_per_frame", "train_s_per_condition",
-        "elapsed_s"],
+        *(
+            f"{m}_{c}"
+            for c in ("markers", "telea", "learned", "clean")
+            for m in ("err_mean_px", "within5", "within10", "oks_ap", "pck02", "pdj005")
+        ),
+        *(
+            f"steps_{k}_{c}"
+            for c in ("markers", "telea", "learned", "clean", "learned_excavator")
+            for k in ("planned", "done")
+        ),
+        "err_mean_px_learned_excavator",
+        "infer_ms_per_frame",
+        "train_s_per_condition",
+        "elapsed_s",
+    ],
     "06_solvepnp_failure": [
-        *(f"repro_lateral_err_cm_paper_setup_{loc}" for loc in
-          ("dock", "amcl", "left_close", "left_far", "right_close", "right_far", "mean")),
-        "repro_flip_rate_iterative", "recommended_flip_rate", "recommended_lateral_rmse_over_crlb",
-        "recommended_lateral_rmse_cm_1px_0p5m", "recommended_lateral_rmse_cm_1px_1p5m",
-        "elapsed_s"],
+        *(
+            f"repro_lateral_err_cm_paper_setup_{loc}"
+            for loc in (
+                "dock",
+                "amcl",
+                "left_close",
+                "left_far",
+                "right_close",
+                "right_far",
+                "mean",
+            )
+        ),
+        "repro_flip_rate_iterative",
+        "recommended_flip_rate",
+        "recommended_lateral_rmse_over_crlb",
+        "recommended_lateral_rmse_cm_1px_0p5m",
+        "recommended_lateral_rmse_cm_1px_1p5m",
+        "elapsed_s",
+    ],
     "05_pose_recovery": [
-        "fk_max_err_m", "jacobian_max_rel_err", "excavator_mae_deg_noise1px",
-        "excavator_mae_deg_noise1px_j1", "excavator_mae_deg_noise1px_j4",
-        "excavator_mae_over_crlb_noise1px", "panda_mae_deg_noise1px",
-        "panda_mae_over_crlb_noise1px", "excavator_traj4_mae_deg_unfiltered",
-        "excavator_traj4_mae_deg_filtered", "filter_delay_s", "solve_ms_median",
+        "fk_max_err_m",
+        "jacobian_max_rel_err",
+        "excavator_mae_deg_noise1px",
+        "excavator_mae_deg_noise1px_j1",
+        "excavator_mae_deg_noise1px_j4",
+        "excavator_mae_over_crlb_noise1px",
+        "panda_mae_deg_noise1px",
+        "panda_mae_over_crlb_noise1px",
+        "excavator_traj4_mae_deg_unfiltered",
+        "excavator_traj4_mae_deg_filtered",
+        "filter_delay_s",
+        "solve_ms_median",
         *(f"traj_mae_deg_latency_{n}joints" for n in range(1, 5)),
-        "solve_ms_p99", "butterworth_coeff_max_abs_err", "elapsed_s"],
+        "solve_ms_p99",
+        "butterworth_coeff_max_abs_err",
+        "elapsed_s",
+    ],
     "07_control_simulation": [
-        "vs_success_rate", "vs_overshoot_pct_mean", "vs_rise_s_mean", "vs_settling_s_mean",
-        "vs_success_rate_gt", "vs_overshoot_pct_mean_gt", "vs_rise_s_mean_gt",
-        "vs_settling_s_mean_gt", "vs_settling_s_std", "pid_success_rate",
-        "pid_success_rate_latency_aware", "pid_ee_err_cm_mean", "dock_success_rate_recommended",
-        "dock_pos_err_cm_mean", "dock_yaw_err_deg_mean", "dock_success_rate_paper_pipeline",
-        "loop_hz", "perception_vs_detector", "perception_pid_detector", "motor_rate_source",
-        "pid_success_rate_heldout_per_degree", "pid_success_rate_heldout_per_radian",
-        "pid_ee_err_cm_mean_heldout_per_degree", "pid_ee_err_cm_mean_heldout_per_radian",
-        "pid_time_s_mean_heldout_per_degree", "pid_time_s_mean_heldout_per_radian",
-        "pid_success_rate_latency_aware_heldout", "elapsed_s"],
+        "vs_success_rate",
+        "vs_overshoot_pct_mean",
+        "vs_rise_s_mean",
+        "vs_settling_s_mean",
+        "vs_success_rate_gt",
+        "vs_overshoot_pct_mean_gt",
+        "vs_rise_s_mean_gt",
+        "vs_settling_s_mean_gt",
+        "vs_settling_s_std",
+        "pid_success_rate",
+        "pid_success_rate_latency_aware",
+        "pid_ee_err_cm_mean",
+        "dock_success_rate_recommended",
+        "dock_pos_err_cm_mean",
+        "dock_yaw_err_deg_mean",
+        "dock_success_rate_paper_pipeline",
+        "loop_hz",
+        "perception_vs_detector",
+        "perception_pid_detector",
+        "motor_rate_source",
+        "pid_success_rate_heldout_per_degree",
+        "pid_success_rate_heldout_per_radian",
+        "pid_ee_err_cm_mean_heldout_per_degree",
+        "pid_ee_err_cm_mean_heldout_per_radian",
+        "pid_time_s_mean_heldout_per_degree",
+        "pid_time_s_mean_heldout_per_radian",
+        "pid_success_rate_latency_aware_heldout",
+        "elapsed_s",
+    ],
     "08_operator_localisation": [
-        "oks_ap_2d", "pdj_005", "pckh_05", "mpjpe_mm_4cams", "mpjpe_mm_2cams",
-        "mpjpe_mm_occluded", "safety_missed_alarms", "safety_false_alarm_rate",
-        "safety_latency_frames_mean", "pipeline_fps", "elapsed_s"],
+        "oks_ap_2d",
+        "pdj_005",
+        "pckh_05",
+        "mpjpe_mm_4cams",
+        "mpjpe_mm_2cams",
+        "mpjpe_mm_occluded",
+        "safety_missed_alarms",
+        "safety_false_alarm_rate",
+        "safety_latency_frames_mean",
+        "pipeline_fps",
+        "elapsed_s",
+    ],
     "09_keypoint_discovery": [
-        "segm_ap", "bbox_ap", "rel_rot_err_deg_median", "rel_rot_err_deg_median_baseline",
-        "distinct_keypoints", "depth_loss_final_without", "depth_loss_final_with", "elapsed_s"],
+        "segm_ap",
+        "bbox_ap",
+        "rel_rot_err_deg_median",
+        "rel_rot_err_deg_median_baseline",
+        "distinct_keypoints",
+        "depth_loss_final_without",
+        "depth_loss_final_with",
+        "elapsed_s",
+    ],
 }
 
 
@@ -72,8 +174,10 @@ REQUIRED = {
 INPUTS = {
     "02_synthetic_pairs": {"camera_dir": ("01_camera_calibration", "out_dir")},
     "03_inpainting": {"dataset_root": ("02_synthetic_pairs", "out_root")},
-    "04_train_keypoints": {"dataset_root": ("02_synthetic_pairs", "out_root"),
-                           "inpainted_root": ("03_inpainting", "out_root")},
+    "04_train_keypoints": {
+        "dataset_root": ("02_synthetic_pairs", "out_root"),
+        "inpainted_root": ("03_inpainting", "out_root"),
+    },
     "05_pose_recovery": {"calibration_dir": ("01_camera_calibration", "out_dir")},
     "07_control_simulation": {"calibration_dir": ("01_camera_calibration", "out_dir")},
 }
@@ -119,8 +223,12 @@ def test_notebook_runs_in_smoke_profile(stem, smoke_run):
     assert doc["stage"] == stem and doc["profile"] == "smoke"
     missing = [k for k in REQUIRED.get(stem, []) if doc["metrics"].get(k) is None]
     assert not missing, f"metrics missing or not finite: {missing}"
-    short = {k: v for k, v in doc["metrics"].items() if k.startswith("steps_done")
-             and v != doc["metrics"][k.replace("steps_done", "steps_planned")]}
+    short = {
+        k: v
+        for k, v in doc["metrics"].items()
+        if k.startswith("steps_done")
+        and v != doc["metrics"][k.replace("steps_done", "steps_planned")]
+    }
     assert not short, f"trainings that stopped before their planned steps: {short}"
     if stem == "05_pose_recovery":
         m = doc["metrics"]
@@ -166,7 +274,8 @@ def test_smoke_run_reproduces_the_reference(stem, smoke_run):
             f"  python -m kpwork.verify --profile smoke --metrics {metrics_dir} "
             "--update --why '...'\n"
             "(the metrics of this run, whose 05 and 07 read no detector, unlike `make smoke`)",
-            pytrace=False)
+            pytrace=False,
+        )
 
 
 @pytest.mark.notebook

@@ -10,8 +10,10 @@ K = np.array([[250.0, 0, 159.5], [0, 250.0, 119.5], [0, 0, 1]])
 
 
 def test_panda_motion_stays_in_its_range(rng):
-    qs = np.stack([oc.panda_q(t, rng.uniform(0, 1, 7)) for t in np.linspace(0, 20, 50)]
-                  + [oc.random_q(rng) for _ in range(50)])
+    qs = np.stack(
+        [oc.panda_q(t, rng.uniform(0, 1, 7)) for t in np.linspace(0, 20, 50)]
+        + [oc.random_q(rng) for _ in range(50)]
+    )
     assert (np.abs(qs - oc.PANDA_MID) <= oc.PANDA_AMP + 1e-12).all()
 
 
@@ -22,8 +24,11 @@ def test_random_states_respect_the_area_and_the_gap(rng):
     assert (xy[:, 0] >= 0.6).all() and (xy[:, 0] <= 1.9).all() and (np.abs(xy[:, 1]) <= 1.2).all()
     two = [s for s in st if len(s["people"]) == 2]
     assert 15 < len(two) < 45
-    assert all(np.hypot(s["people"][0][2] - s["people"][1][2],
-                        s["people"][0][3] - s["people"][1][3]) >= 0.5 for s in two)
+    assert all(
+        np.hypot(s["people"][0][2] - s["people"][1][2], s["people"][0][3] - s["people"][1][3])
+        >= 0.5
+        for s in two
+    )
     assert {p[0] for s in st for p in s["people"]} <= {"walk", "kick"}
 
 
@@ -35,11 +40,12 @@ def cell():
 
 
 def test_views_carry_consistent_truth(cell):
-    state = {"q": oc.PANDA_MID, "people": [("walk", 0.3, 1.2, 0.3, 2.0),
-                                           ("punch", 0.5, 1.4, -0.6, -2.5)]}
+    state = {
+        "q": oc.PANDA_MID,
+        "people": [("walk", 0.3, 1.2, 0.3, 2.0), ("punch", 0.5, 1.4, -0.6, -2.5)],
+    }
     cell.set_state(state)
-    cam = oc.look_camera([3.5, 0.5, 2.0], [1.0, 0.0, 0.8], K, [-0.1, 0.02, 0, 0, 0], 320, 240,
-                         "c")
+    cam = oc.look_camera([3.5, 0.5, 2.0], [1.0, 0.0, 0.8], K, [-0.1, 0.02, 0, 0, 0], 320, 240, "c")
     cfg = NetConfig(size=32)
     v = cell.view(cam, 2, "test", cfg, keep_rgb=True)
     assert v.rgb.shape == (240, 320, 3) and [p.pid for p in v.people] == [0, 1]
@@ -61,10 +67,19 @@ def test_views_carry_consistent_truth(cell):
 
 
 def test_render_states_in_order(cell):
-    cams = [oc.look_camera(oc.ring_eye(a, 3.0, 2.0, [1.0, 0, 0.8]), [1.0, 0, 0.8], K,
-                           [0, 0, 0, 0, 0], 320, 240, f"c{i}") for i, a in enumerate((0.3, 2.0))]
-    st = [{"q": oc.PANDA_MID, "people": [("walk", t, 1.0 + 0.2 * t, 0.0, 0.0)]}
-          for t in (0.0, 1.0)]
+    cams = [
+        oc.look_camera(
+            oc.ring_eye(a, 3.0, 2.0, [1.0, 0, 0.8]),
+            [1.0, 0, 0.8],
+            K,
+            [0, 0, 0, 0, 0],
+            320,
+            240,
+            f"c{i}",
+        )
+        for i, a in enumerate((0.3, 2.0))
+    ]
+    st = [{"q": oc.PANDA_MID, "people": [("walk", t, 1.0 + 0.2 * t, 0.0, 0.0)]} for t in (0.0, 1.0)]
     views = oc.render_states(st, cams, "test", NetConfig(size=32), workers=1)
     assert [[v.camera for v in vs] for vs in views] == [["c0", "c1"], ["c0", "c1"]]
     assert views[1][0].people[0].P[0, 0] > views[0][0].people[0].P[0, 0] + 0.1

@@ -25,8 +25,13 @@ def _square_late_first(x):
 
 
 def _make_state(tag):
-    return {"tag": tag, "token": uuid.uuid4().hex, "pid": os.getpid(),
-            "thread": threading.get_ident(), "closed": False}
+    return {
+        "tag": tag,
+        "token": uuid.uuid4().hex,
+        "pid": os.getpid(),
+        "thread": threading.get_ident(),
+        "closed": False,
+    }
 
 
 def _use_state(state, x):
@@ -57,8 +62,13 @@ def cluster():
     # two run at once, and the fixture costs half the start-up of two worker processes
     # (measured on the 2-core machine under load: whole file 34 s against 51 s; 27 s with
     # processes=False, which would keep the tasks in this process).
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
-                                  dashboard_address=None, silence_logs=logging.ERROR) as c:
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    ) as c:
         yield c.scheduler_address
         par.close_client(c.scheduler_address)
     cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
@@ -79,8 +89,9 @@ def test_results_come_in_input_order(backend):
 
 
 def test_state_is_built_once_per_worker_and_handed_to_every_item(backend):
-    out = par.map_ordered(_use_state, range(12), init=_make_state, initargs=("t",),
-                          chunksize=2, **backend)
+    out = par.map_ordered(
+        _use_state, range(12), init=_make_state, initargs=("t",), chunksize=2, **backend
+    )
     assert [o[0] for o in out] == list(range(12))
     assert {o[1] for o in out} == {"t"}
     workers = {(pid, thread) for *_, pid, thread in out}
@@ -97,14 +108,18 @@ def test_in_process_state_is_torn_down():
         seen.append(state)
         return x
 
-    assert par.map_ordered(fn, [1, 2], init=_make_state, initargs=("t",),
-                           teardown=_close_state, scheduler="") == [1, 2]
+    assert par.map_ordered(
+        fn, [1, 2], init=_make_state, initargs=("t",), teardown=_close_state, scheduler=""
+    ) == [1, 2]
     assert seen[0] is seen[1] and seen[0]["closed"] and seen[0]["pid"] == os.getpid()
 
 
 def test_an_error_names_the_item_and_propagates(backend):
-    with pytest.raises(par.TaskError, match=r"_fail_on_three failed on item 3 \(3\): "
-                                            r"ValueError: no 3s here") as e:
+    with pytest.raises(
+        par.TaskError,
+        match=r"_fail_on_three failed on item 3 \(3\): "
+        r"ValueError: no 3s here",
+    ) as e:
         par.map_ordered(_fail_on_three, range(8), chunksize=2, **backend)
     assert e.value.index == 3
 
@@ -152,12 +167,16 @@ def _ran(stream, fn_name: str) -> int:
 def _tree(root: Path) -> dict[str, bytes]:
     """Every file under root, by relative path (timing.json: wall clock, kept out of the
     manifest for that reason)."""
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file() and p.name != "timing.json"}
+    return {
+        str(p.relative_to(root)): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.name != "timing.json"
+    }
 
 
 def test_notebook_02_pairs_and_03_fills_are_the_same_bytes_on_a_dask_cluster(
-        cluster, cams, tmp_path, monkeypatch):
+    cluster, cams, tmp_path, monkeypatch
+):
     """02's renders in a local pool of two, 03's TELEA fills in process (the smoke profile's
     way), then both on the cluster."""
     import cv2
@@ -171,11 +190,19 @@ def test_notebook_02_pairs_and_03_fills_are_the_same_bytes_on_a_dask_cluster(
     threads = torch.get_num_threads(), cv2.getNumThreads()  # an in-process worker sets both
 
     def make(where):
-        g = ds.generate(load_spec("panda"), cfg, *cams, tmp_path / where / "panda", workers=2,
-                        progress=False, chunk=1)  # three tasks: both workers render
+        g = ds.generate(
+            load_spec("panda"),
+            cfg,
+            *cams,
+            tmp_path / where / "panda",
+            workers=2,
+            progress=False,
+            chunk=1,
+        )  # three tasks: both workers render
         try:
-            st.inpaint_dataset(g.path, tmp_path / where / "telea", "telea", workers=1,
-                               progress=False)
+            st.inpaint_dataset(
+                g.path, tmp_path / where / "telea", "telea", workers=1, progress=False
+            )
         finally:
             torch.set_num_threads(threads[0])
             cv2.setNumThreads(threads[1])
@@ -186,7 +213,8 @@ def test_notebook_02_pairs_and_03_fills_are_the_same_bytes_on_a_dask_cluster(
     monkeypatch.setenv(par.SCHEDULER_ENV, cluster)
     with _tasks_run_by(cluster) as ran:
         made["dask"] = make("dask")
-    assert _ran(ran, "datasets.image._run_pair") == 3 and _ran(ran, "inpainting._run_item") == 1
+    assert _ran(ran, "datasets.image._run_pair") == 3
+    assert _ran(ran, "inpainting.fills._run_item") == 1
     local, dask = _tree(made["local"] / "panda"), _tree(made["dask"] / "panda")
     assert len([f for f in local if f.startswith("train/markers/")]) == 3
     assert local == dask
@@ -196,8 +224,7 @@ def test_notebook_02_pairs_and_03_fills_are_the_same_bytes_on_a_dask_cluster(
     assert local == dask
 
 
-def test_notebook_02s_speed_figure_is_measured_here_even_with_a_cluster_named(
-        cams, monkeypatch):
+def test_notebook_02s_speed_figure_is_measured_here_even_with_a_cluster_named(cams, monkeypatch):
     from kpwork import datasets as ds
     from kpwork.robots import load_spec
 
@@ -207,8 +234,9 @@ def test_notebook_02s_speed_figure_is_measured_here_even_with_a_cluster_named(
     assert t["pairs"] == 1 and t["wall_s"] > 0
 
 
-def _flip_monte_carlo_serial(S, which, kind, methods, trials, noise_px, range_m, lateral_frac,
-                             yaw_jitter_deg, rng):
+def _flip_monte_carlo_serial(
+    S, which, kind, methods, trials, noise_px, range_m, lateral_frac, yaw_jitter_deg, rng
+):
     """stages.solvepnp_failure.flip_monte_carlo as it was at 08cdf59 (one estimate_views per
     trial, its noise drawn between the solves): the figures notebook 06 made before the batch."""
     import pandas as pd
@@ -218,8 +246,9 @@ def _flip_monte_carlo_serial(S, which, kind, methods, trials, noise_px, range_m,
     tg = S.target(which)
     poses = dk.random_base_poses(trials, range_m, lateral_frac, yaw_jitter_deg, rng)
     sigmas = rng.uniform(*noise_px, size=trials)
-    views = dk.projected_views(tg, S.camera, S.T_base_cam,
-                               [(f"mc{i}", T) for i, T in enumerate(poses)], kind)
+    views = dk.projected_views(
+        tg, S.camera, S.T_base_cam, [(f"mc{i}", T) for i, T in enumerate(poses)], kind
+    )
     parts = []
     for i, (v, sigma) in enumerate(zip(views, sigmas, strict=True)):
         df = dk.estimate_views([v], methods, S.camera, tg, S.T_base_cam, float(sigma), 1, rng)
@@ -233,7 +262,8 @@ def _flip_monte_carlo_serial(S, which, kind, methods, trials, noise_px, range_m,
 
 
 def test_notebook_06_monte_carlo_is_the_same_bytes_before_the_batch_and_on_dask(
-        cluster, monkeypatch):
+    cluster, monkeypatch
+):
     import numpy as np
     import pandas as pd
 
@@ -242,14 +272,13 @@ def test_notebook_06_monte_carlo_is_the_same_bytes_before_the_batch_and_on_dask(
 
     monkeypatch.delenv(par.SCHEDULER_ENV, raising=False)
     S = study.setup(params.load("06_solvepnp_failure", profile="smoke"))
-    args = (S, "raised", "box", ["iterative", "recommended"], 150, (1.0, 4.0), (0.4, 1.6), 0.4,
-            5.0)
+    args = (S, "raised", "box", ["iterative", "recommended"], 150, (1.0, 4.0), (0.4, 1.6), 0.4, 5.0)
     ref = _flip_monte_carlo_serial(*args, np.random.default_rng(7))
     runs = {"in process": study.flip_monte_carlo(*args, np.random.default_rng(7))}
     monkeypatch.setenv(par.SCHEDULER_ENV, cluster)
     with _tasks_run_by(cluster) as ran:
         runs["dask"] = study.flip_monte_carlo(*args, np.random.default_rng(7))
-    assert _ran(ran, "docking._solve_one") == 3  # 150 trials, 64 a task
+    assert _ran(ran, "docking.trials._solve_one") == 3  # 150 trials, 64 a task
     assert len(ref) == 300 and ref.flipped.any()  # a study with something to show
     for name, df in runs.items():
         # every float written to its last bit (17 significant digits round-trip a double)

@@ -53,18 +53,21 @@ def _good():
     return yaml.safe_load(params.params_path(STEM, "smoke").read_text())
 
 
-@pytest.mark.parametrize("change, pattern", [
-    ({"n_veiws": 5}, r"unknown key 'n_veiws' \(value 5\)"),
-    ({"n_views": "ten"}, r"key 'n_views' has value 'ten': expected an integer"),
-    ({"n_views": 2.5}, r"'n_views' has value 2.5: expected an integer"),
-    ({"fix_k3": 1}, r"'fix_k3' has value 1: expected true or false"),
-    ({"n_views": True}, r"'n_views' has value True: expected an integer"),
-    ({"n_views": 1}, r"'n_views' has value 1: out of range \[3, 500\]"),
-    ({"k1": 3.0}, r"'k1' has value 3.0: out of range"),
-    ({"supersample": 2}, r"'supersample' has value 2: expected one of \[1, 3, 5\]"),
-    ({"views_ladder": "6, x"}, r"'views_ladder' has value '6, x': expected comma-separated"),
-    ({"views_ladder": "2, 6"}, r"'views_ladder' has value '2, 6': out of range"),
-])
+@pytest.mark.parametrize(
+    "change, pattern",
+    [
+        ({"n_veiws": 5}, r"unknown key 'n_veiws' \(value 5\)"),
+        ({"n_views": "ten"}, r"key 'n_views' has value 'ten': expected an integer"),
+        ({"n_views": 2.5}, r"'n_views' has value 2.5: expected an integer"),
+        ({"fix_k3": 1}, r"'fix_k3' has value 1: expected true or false"),
+        ({"n_views": True}, r"'n_views' has value True: expected an integer"),
+        ({"n_views": 1}, r"'n_views' has value 1: out of range \[3, 500\]"),
+        ({"k1": 3.0}, r"'k1' has value 3.0: out of range"),
+        ({"supersample": 2}, r"'supersample' has value 2: expected one of \[1, 3, 5\]"),
+        ({"views_ladder": "6, x"}, r"'views_ladder' has value '6, x': expected comma-separated"),
+        ({"views_ladder": "2, 6"}, r"'views_ladder' has value '2, 6': out of range"),
+    ],
+)
 def test_bad_values_name_key_value_and_file(tmp_path, change, pattern):
     values = _good()
     values.update(change)
@@ -105,8 +108,11 @@ def test_cross_key_checks():
 
     values = _good()
     values["view_distance_min_m"] = 0.9
-    with pytest.raises(params.ParamsError, match=r"'view_distance_min_m' has value 0.9: must be "
-                                                 r"below view_distance_max_m = 0.5"):
+    with pytest.raises(
+        params.ParamsError,
+        match=r"'view_distance_min_m' has value 0.9: must be "
+        r"below view_distance_max_m = 0.5",
+    ):
         params.validate(STEM, values)
     with pytest.raises(params.ParamsError, match="view_distance_min_m = 0.9 must be below"):
         check_stage_params(params.Params(STEM, values, "cell"))

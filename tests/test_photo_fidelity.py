@@ -1,5 +1,6 @@
 """kpwork.photo_fidelity's degradations do what their docstring says, each alone (the
 detectors' calibration error on them: tests/test_photo_calibration.py)."""
+
 import numpy as np
 import pytest
 

@@ -17,8 +17,20 @@ def _view(camera, target, kind, lateral=0.2, rng_m=0.8):
 
 
 @pytest.mark.parametrize("which", ["raised", "coplanar"])
-@pytest.mark.parametrize("method", ["iterative", "iterative_guess", "epnp", "p3p", "ap3p", "sqpnp",
-                                    "ippe", "colmap", "recommended"])
+@pytest.mark.parametrize(
+    "method",
+    [
+        "iterative",
+        "iterative_guess",
+        "epnp",
+        "p3p",
+        "ap3p",
+        "sqpnp",
+        "ippe",
+        "colmap",
+        "recommended",
+    ],
+)
 def test_every_method_recovers_noiseless_truth(c920, method, which):
     target = dk.Target() if which == "raised" else dk.Target().coplanar()
     if method == "ippe" and which == "raised":
@@ -61,12 +73,15 @@ def test_colmap_pixel_centre_convention(c920):
 def test_point_reflected_twin_reprojects_exactly_for_coplanar_points(c920):
     v = _view(c920, dk.Target().coplanar(), "corners")
     twin = pnp.point_reflected_twin(v.T_cam_board)
-    assert pnp.is_point_reflected(twin, v.P_obj) and not pnp.is_point_reflected(v.T_cam_board,
-                                                                                 v.P_obj)
+    assert pnp.is_point_reflected(twin, v.P_obj) and not pnp.is_point_reflected(
+        v.T_cam_board, v.P_obj
+    )
     assert pnp.reprojection_rms_px(c920, twin, v.P_obj, v.uv) < 1e-9
     vr = _view(c920, dk.Target(), "corners")  # raised logo: the twin no longer fits
-    assert pnp.reprojection_rms_px(c920, pnp.point_reflected_twin(vr.T_cam_board), vr.P_obj,
-                                   vr.uv) > 0.3
+    assert (
+        pnp.reprojection_rms_px(c920, pnp.point_reflected_twin(vr.T_cam_board), vr.P_obj, vr.uv)
+        > 0.3
+    )
 
 
 def test_nan_poses_from_opencv_become_an_error(c920):
@@ -89,8 +104,9 @@ def test_recommended_never_returns_a_pose_behind_the_camera(c920, rng):
         uv = v.uv + rng.normal(scale=2.0, size=v.uv.shape)
         r = pnp.solve_pnp(v.P_obj, uv, c920, "recommended")
         assert r.in_front and not pnp.is_point_reflected(r.T_cam_obj, v.P_obj)
-        flips_it += pnp.is_point_reflected(pnp.solve_pnp(v.P_obj, uv, c920, "iterative").T_cam_obj,
-                                           v.P_obj)
+        flips_it += pnp.is_point_reflected(
+            pnp.solve_pnp(v.P_obj, uv, c920, "iterative").T_cam_obj, v.P_obj
+        )
     assert flips_it > 0  # the failure the recommended estimator exists to avoid is real here
 
 
@@ -123,14 +139,17 @@ def test_crlb_matches_monte_carlo_of_an_efficient_estimator(c920):
     np.testing.assert_allclose(rmse / bound, 1.0, atol=0.1)
 
 
-@pytest.mark.parametrize("method, n, pattern", [
-    ("epnp", 3, r"epnp needs at least 4 points, got 3"),
-    ("p3p", 6, r"p3p needs exactly 4 points, got 6"),
-    ("ap3p", 5, r"ap3p needs exactly 4 points, got 5"),
-    ("sqpnp", 2, r"sqpnp needs at least 3 points, got 2"),
-    ("recommended", 3, r"recommended needs at least 4 points, got 3"),
-    ("colmap", 3, r"colmap needs at least 4 points, got 3"),
-])
+@pytest.mark.parametrize(
+    "method, n, pattern",
+    [
+        ("epnp", 3, r"epnp needs at least 4 points, got 3"),
+        ("p3p", 6, r"p3p needs exactly 4 points, got 6"),
+        ("ap3p", 5, r"ap3p needs exactly 4 points, got 5"),
+        ("sqpnp", 2, r"sqpnp needs at least 3 points, got 2"),
+        ("recommended", 3, r"recommended needs at least 4 points, got 3"),
+        ("colmap", 3, r"colmap needs at least 4 points, got 3"),
+    ],
+)
 def test_too_few_points_name_method_and_count(c920, method, n, pattern):
     v = _view(c920, dk.Target(), "corners")
     with pytest.raises(pnp.PnPError, match=pattern):
@@ -191,8 +210,7 @@ def test_recommended_std_of_is_the_bound_at_the_truth_and_poses_are_unchanged(c9
     def q(T):
         return dk.docking_from_estimate(T, target, Tbc)
 
-    np.testing.assert_allclose(r.std_of(q), dk.docking_crlb(c920, v, target, Tbc, 0.5),
-                               rtol=1e-5)
+    np.testing.assert_allclose(r.std_of(q), dk.docking_crlb(c920, v, target, Tbc, 0.5), rtol=1e-5)
     # the covariance is scaled by the caller's sigma, or else by the residual's (here ~0)
     assert r.sigma_px == 0.5
     assert pnp.solve_pnp_recommended(v.P_obj, v.uv, c920).sigma_px < 1e-6

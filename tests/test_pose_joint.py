@@ -1,4 +1,5 @@
 """Joint angles from keypoints: recover synthetic truth, bad input, the CRLB, the alternatives."""
+
 import numpy as np
 import pytest
 
@@ -12,8 +13,11 @@ def _setup(name):
     spec = robots.load_spec(name)
     chain = kin.chain_from_spec(spec)
     T_base_cam = geo.look_at([0.0, -1.3, 0.5], [0.0, 0.0, 0.45])
-    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
-                 dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0], T_cam_world=geo.inverse(T_base_cam))
+    cam = Camera(
+        K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
+        dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0],
+        T_cam_world=geo.inverse(T_base_cam),
+    )
     T = cam.T_cam_world @ spec.T_world_base
     return spec, chain, cam, T, kin.ProjectionModel(cam, T, chain)
 
@@ -23,8 +27,9 @@ def setup(request):
     return _setup(request.param)
 
 
-@pytest.mark.parametrize("kw", [dict(), dict(solver="numpy"), dict(bounds="limits"),
-                                dict(loss="huber", f_scale_px=2.0)])
+@pytest.mark.parametrize(
+    "kw", [dict(), dict(solver="numpy"), dict(bounds="limits"), dict(loss="huber", f_scale_px=2.0)]
+)
 def test_exact_keypoints_give_exact_angles(setup, kw):
     spec, chain, cam, T, model = setup
     rng = np.random.default_rng(0)
@@ -121,10 +126,13 @@ def test_keypoint_behind_the_camera_is_an_error():
         pose.joint_crlb(cam, T_flip, chain, th, 1.0)
 
 
-@pytest.mark.parametrize("uv_shape, init, pattern", [
-    ((3, 2), None, r"uv must be \(4, 2\)"),
-    ((4, 2), [0.0, 0.0], "init must be 4 finite angles"),
-])
+@pytest.mark.parametrize(
+    "uv_shape, init, pattern",
+    [
+        ((3, 2), None, r"uv must be \(4, 2\)"),
+        ((4, 2), [0.0, 0.0], "init must be 4 finite angles"),
+    ],
+)
 def test_bad_shapes_are_named(uv_shape, init, pattern):
     spec, chain, cam, T, model = _setup("excavator")
     init = spec.sample_range.mean(axis=1) if init is None else init
@@ -172,6 +180,7 @@ def test_tracking_solve_refuses_an_impossible_answer_and_drops_the_outlier():
 
 # ------------------------------------------------------------------ weighted solves, link errors
 
+
 def _link_noise(model, th, sigma, rng):
     """Keypoints at ``th`` with Gaussian errors of ``sigma`` (K, 2) along / across each link."""
     F = pose.link_frames(model, th)  # rows along, across: orthonormal, so F^T maps back
@@ -183,8 +192,9 @@ def test_link_frames_are_orthonormal_and_across_is_the_own_joints_motion(setup):
     spec, chain, cam, T, model = setup
     th = spec.sample_q(np.random.default_rng(4), 1)[0]
     F = pose.link_frames(model, th)
-    np.testing.assert_allclose(np.einsum("kab,kcb->kac", F, F), np.tile(np.eye(2), (len(F), 1, 1)),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        np.einsum("kab,kcb->kac", F, F), np.tile(np.eye(2), (len(F), 1, 1)), atol=1e-12
+    )
     for k, j in enumerate(chain.last_joint):
         if j < 0:
             continue
@@ -203,17 +213,27 @@ def test_whitening_by_the_identity_or_a_scale_changes_only_the_covariance(setup)
         uv = model(th)[0] + rng.normal(0, 2.0, (K, 2))
         for solver in ("scipy", "numpy"):
             a = pose.joint_angles(uv, None, cam, T, chain, th, solver=solver, sigma_px=1.0)
-            b = pose.joint_angles(uv, None, cam, T, chain, th, solver=solver,
-                                  sqrt_info=np.tile(np.eye(2), (K, 1, 1)))
-            c = pose.joint_angles(uv, None, cam, T, chain, th, solver=solver,
-                                  sqrt_info=np.tile(np.eye(2) / 3.0, (K, 1, 1)))
+            b = pose.joint_angles(
+                uv, None, cam, T, chain, th, solver=solver, sqrt_info=np.tile(np.eye(2), (K, 1, 1))
+            )
+            c = pose.joint_angles(
+                uv,
+                None,
+                cam,
+                T,
+                chain,
+                th,
+                solver=solver,
+                sqrt_info=np.tile(np.eye(2) / 3.0, (K, 1, 1)),
+            )
             np.testing.assert_allclose(b.theta, a.theta, atol=1e-9)
             np.testing.assert_allclose(c.theta, a.theta, atol=1e-7)
             np.testing.assert_allclose(b.cov, a.cov, rtol=1e-9)
             # sigma 3 px everywhere; relative to the largest entry (c's solve stops 1e-7 rad
             # from a's, which moves a small off-diagonal entry by about 1e-6 of itself)
-            np.testing.assert_allclose(c.cov, 9.0 * a.cov, rtol=1e-6,
-                                       atol=1e-6 * np.abs(9.0 * a.cov).max())
+            np.testing.assert_allclose(
+                c.cov, 9.0 * a.cov, rtol=1e-6, atol=1e-6 * np.abs(9.0 * a.cov).max()
+            )
 
 
 def test_weighted_numpy_lm_agrees_with_scipy_and_bad_weights_are_refused(setup):
@@ -243,8 +263,12 @@ def test_link_error_model_fits_its_sigmas_and_its_weights_beat_equal_weights(set
     e_eq, e_w = [], []
     for q, u in zip(qs[:80], uv[:80], strict=True):
         e_eq.append(np.abs(pose.joint_angles(u, None, cam, T, chain, q).theta - q))
-        e_w.append(np.abs(pose.joint_angles(u, None, cam, T, chain, q,
-                                            sqrt_info=em.sqrt_info(model, q)).theta - q))
+        e_w.append(
+            np.abs(
+                pose.joint_angles(u, None, cam, T, chain, q, sqrt_info=em.sqrt_info(model, q)).theta
+                - q
+            )
+        )
     assert np.mean(e_w) < 0.8 * np.mean(e_eq)
     with pytest.raises(ValueError, match="never visible"):
         pose.LinkErrorModel.fit(model, qs[:3], uv[:3], np.zeros((3, K), bool))

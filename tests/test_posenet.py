@@ -9,8 +9,9 @@ def test_crop_transform_round_trip_and_centre(rng):
     box = np.array([100.0, 40.0, 160.0, 200.0])
     A = pn.crop_transform(box, 64, 1.25, scale=1.1, shift=(0.05, -0.02), rot_rad=0.3)
     uv = rng.uniform(0, 300, (20, 2))
-    np.testing.assert_allclose(pn.apply_affine(pn.invert_affine(A), pn.apply_affine(A, uv)), uv,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        pn.apply_affine(pn.invert_affine(A), pn.apply_affine(A, uv)), uv, atol=1e-9
+    )
     A0 = pn.crop_transform(box, 64, 1.25)
     np.testing.assert_allclose(pn.apply_affine(A0, np.array([[130.0, 120.0]])), [[31.5, 31.5]])
     # the longer side (160 px) times pad spans the crop
@@ -24,8 +25,7 @@ def test_crop_follows_the_pixel_centre_convention():
     A = pn.crop_transform(box, 64, 64 / 63)
     c = pn.crop(img, A, 64, border=(0, 0, 0))
     y, x = np.unravel_index(c[..., 0].argmax(), c.shape[:2])
-    np.testing.assert_allclose(pn.apply_affine(A, np.array([[52.0, 37.0]]))[0], [x, y],
-                               atol=1e-6)
+    np.testing.assert_allclose(pn.apply_affine(A, np.array([[52.0, 37.0]]))[0], [x, y], atol=1e-6)
 
 
 def test_heatmap_decode_recovers_sub_cell_peaks(rng):
@@ -79,7 +79,7 @@ def test_training_learns_a_bright_dot(rng):
     uv = rng.uniform(P * 0.35, P * 0.65, (n, 1, 2))
     for i in range(n):
         x, y = np.round(uv[i, 0]).astype(int)
-        imgs[i, y - 1:y + 2, x - 1:x + 2] = 255
+        imgs[i, y - 1 : y + 2, x - 1 : x + 2] = 255
         uv[i, 0] = [x, y]
     cfg = pn.NetConfig(keypoints=1, size=S, width=8)
     pt = pn.Patches(imgs, uv, np.full((n, 1), 2))

@@ -1,6 +1,7 @@
 """kpwork.render's scene: depth, segmentation, poses, textures and light (the pair renderer,
 windows and canvases: test_render_pairs.py; the lens tables: test_render_maps.py; projection
 against Camera.project: test_camera.py)."""
+
 import numpy as np
 import pytest
 
@@ -66,9 +67,10 @@ def test_ambient_light_alone_shades_a_sphere_flat_and_diffuse_light_does_not(pin
     spread = {}
     with render.Scene() as scene:
         ball = scene.add_sphere(0.08, T, rgba=(0.8, 0.8, 0.8, 1))
-        for name, light in (("flat", render.Light(ambient=1.0, diffuse=0.0)),
-                            ("lit", render.Light(direction=(1.0, 0.0, -1.0), ambient=0.2,
-                                                 diffuse=0.8))):
+        for name, light in (
+            ("flat", render.Light(ambient=1.0, diffuse=0.0)),
+            ("lit", render.Light(direction=(1.0, 0.0, -1.0), ambient=0.2, diffuse=0.8)),
+        ):
             fr = scene.render(pinhole, light=light)
             spread[name] = fr.rgb[fr.seg == ball].astype(float).std()
     assert spread["flat"] < 2.0 and spread["lit"] > 10.0

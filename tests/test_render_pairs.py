@@ -17,10 +17,16 @@ from kpwork.robots import load_spec
 def cam():
     """A half-size camera (320x240) with lens distortion that sees both robots whole."""
     K = np.array([[230.0, 0, 159.6], [0, 230.0, 119.8], [0, 0, 1]])
-    T_world_cam = geo.look_at(np.array([0.0, -1.5, 0.5]), np.array([0.0, 0.0, 0.4]),
-                              np.array([0.0, 0.0, 1.0]))
-    return Camera(K=K, dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0], width=320, height=240,
-                  T_cam_world=geo.inverse(T_world_cam))
+    T_world_cam = geo.look_at(
+        np.array([0.0, -1.5, 0.5]), np.array([0.0, 0.0, 0.4]), np.array([0.0, 0.0, 1.0])
+    )
+    return Camera(
+        K=K,
+        dist=[-0.06, 0.08, 0.0008, -0.0005, 0.0],
+        width=320,
+        height=240,
+        T_cam_world=geo.inverse(T_world_cam),
+    )
 
 
 def _configs(robot: str, cam: Camera, n: int, seed: int = 5) -> np.ndarray:
@@ -47,9 +53,14 @@ def test_every_link_is_drawn_inside_its_visual_box(renderer, cam):
     for q in qs:
         pr.pose(q, markers=False)
         _, _, _, _, seg = pb.getCameraImage(
-            pin.width, pin.height, pin.pybullet_view_matrix(), pin.pybullet_projection_matrix(),
-            flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, renderer=pb.ER_TINY_RENDERER,
-            physicsClientId=c)
+            pin.width,
+            pin.height,
+            pin.pybullet_view_matrix(),
+            pin.pybullet_projection_matrix(),
+            flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+            renderer=pb.ER_TINY_RENDERER,
+            physicsClientId=c,
+        )
         seg = np.asarray(seg).reshape(pin.height, pin.width)
         T = pr.scene._link_poses(body, list(boxes))
         for (link, box), T_wl in zip(boxes.items(), T, strict=True):
@@ -61,8 +72,7 @@ def test_every_link_is_drawn_inside_its_visual_box(renderer, cam):
             assert ys.min() >= uv[:, 1].min() - 1 and ys.max() <= uv[:, 1].max() + 1, link
 
 
-def test_culled_window_renders_are_the_unculled_ones_and_leave_the_scene_as_it_was(renderer,
-                                                                                   cam):
+def test_culled_window_renders_are_the_unculled_ones_and_leave_the_scene_as_it_was(renderer, cam):
     pr, qs = renderer
     rng = np.random.default_rng(0)
     for q in qs:
@@ -70,8 +80,12 @@ def test_culled_window_renders_are_the_unculled_ones_and_leave_the_scene_as_it_w
         full = pr.render(cam)
         for _ in range(3):
             w, h = rng.integers(12, 70, 2)
-            win = (int(rng.integers(0, cam.width - w)), int(rng.integers(0, cam.height - h)),
-                   int(w), int(h))
+            win = (
+                int(rng.integers(0, cam.width - w)),
+                int(rng.integers(0, cam.height - h)),
+                int(w),
+                int(h),
+            )
             culled = pr.render_window(cam, win, 3)
             cullable, pr.scene._cullable = pr.scene._cullable, []
             try:
@@ -111,7 +125,7 @@ def test_the_marker_image_rendered_over_the_clean_one_is_the_full_render(rendere
         over, _ = pr.render_over(cam, clean, list(wins.values()))
         inside = np.zeros((cam.height, cam.width), bool)
         for x0, y0, w, h in wins.values():
-            inside[y0:y0 + h, x0:x0 + w] = True
+            inside[y0 : y0 + h, x0 : x0 + w] = True
         # outside the windows nothing was rendered again
         np.testing.assert_array_equal(over.rgb[~inside], clean.rgb[~inside])
         np.testing.assert_array_equal(over.seg[~inside], full.seg[~inside])
@@ -165,8 +179,9 @@ def test_a_window_frame_is_the_full_frame_inside_the_window(cam):
         from kpwork.markers import texture
 
         R = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # facing the camera (-y)
-        scene.add_textured_quad(texture(3, cell_px=8), (0.2, 0.2),
-                                geo.make_transform(R, [-0.1, 0.0, 0.5]), grid=(8, 8))
+        scene.add_textured_quad(
+            texture(3, cell_px=8), (0.2, 0.2), geo.make_transform(R, [-0.1, 0.0, 0.5]), grid=(8, 8)
+        )
         for c in (cam, cam.copy(dist=np.zeros(5))):
             full = scene.render(c)
             ys, xs = np.nonzero(full.seg >= 0)
@@ -195,13 +210,14 @@ def test_urdf_visual_boxes(tmp_path):
     boxes = render.urdf_visual_boxes(load_spec("excavator").urdf)
     # the base link's three boxes: x from -0.17 to 0.17 (tracks), z from 0 to 0.055
     lo, hi = boxes["base_link"].min(0), boxes["base_link"].max(0)
-    np.testing.assert_allclose([lo[0], hi[0], lo[2], hi[2]], [-0.17, 0.17, 0.0, 0.055],
-                               atol=1e-9)
+    np.testing.assert_allclose([lo[0], hi[0], lo[2], hi[2]], [-0.17, 0.17, 0.0, 0.055], atol=1e-9)
     panda = render.urdf_visual_boxes(load_spec("panda").urdf)
     assert all(b is not None and b.shape == (8, 3) for b in panda.values())
     bad = tmp_path / "bad.urdf"
-    bad.write_text("<robot><link name='a'><visual><geometry><mesh filename='x.stl'/>"
-                   "</geometry></visual></link></robot>")
+    bad.write_text(
+        "<robot><link name='a'><visual><geometry><mesh filename='x.stl'/>"
+        "</geometry></visual></link></robot>"
+    )
     assert render.urdf_visual_boxes(bad) == {"a": None}
     bad.write_text("<robot><link")
     with pytest.raises(ValueError, match="bad.urdf"):
@@ -210,7 +226,7 @@ def test_urdf_visual_boxes(tmp_path):
 
 def test_the_1x_tables_are_the_exact_undistortion_of_every_pixel(cam):
     pin, hi, lo = render._distortion_maps(render._camera_key(cam), 1)
-    v, u = np.mgrid[0:cam.height, 0:cam.width]
+    v, u = np.mgrid[0 : cam.height, 0 : cam.width]
     ex = cam.undistort(np.stack([u, v], -1).astype(float))
     d = np.stack(hi, -1) - ex
     # the tables are (undistorted - canvas origin) in the canvas' pixels: one offset per axis
@@ -261,7 +277,8 @@ def test_a_canvas_of_the_whole_image_is_the_full_render(cam):
         fr, _ = pr.scene.render_canvas(cam, whole, 3).frame(whole)
         assert (fr.seg != full.seg).mean() < 5e-4
         assert (fr.rgb != full.rgb).any(-1).mean() < 1e-3
-        np.testing.assert_array_equal(pr.scene.render_canvas(cam, whole, 3).rgb(whole),
-                                      pr.render(cam, supersample=3).rgb)
+        np.testing.assert_array_equal(
+            pr.scene.render_canvas(cam, whole, 3).rgb(whole), pr.render(cam, supersample=3).rgb
+        )
     finally:
         pr.close()

@@ -1,5 +1,6 @@
 """kpwork.report: the metrics contract of a stage, the index beside the anchors, targets, and
 the record of a reproduce run."""
+
 import json
 import os
 import time
@@ -17,8 +18,15 @@ def test_metrics_contract_and_index(tmp_path, monkeypatch):
     doc = st.finish({"fx_rel_err": 0.001, "rms_reproj_px": 0.5, "nan_metric": float("nan")})
     on_disk = json.loads((tmp_path / "metrics" / "01_camera_calibration.json").read_text())
     assert on_disk == doc
-    assert set(doc) == {"stage", "profile", "git_commit", "machine", "params", "elapsed_s",
-                        "metrics"}
+    assert set(doc) == {
+        "stage",
+        "profile",
+        "git_commit",
+        "machine",
+        "params",
+        "elapsed_s",
+        "metrics",
+    }
     assert doc["machine"] == verify.machine()
     assert doc["profile"] == "smoke" and doc["params"]["seed"] == P.seed
     assert doc["metrics"]["nan_metric"] is None
@@ -33,9 +41,16 @@ def test_metrics_contract_and_index(tmp_path, monkeypatch):
     assert table.loc["fx_rel_err", "source"] == "seed 002 eq. 4.7"
 
 
-@pytest.mark.parametrize("value, target, ok", [
-    (0.001, "<= 0.002", True), (0.003, "<= 0.002", False), (0.99, ">= 0.95", True),
-    (None, "<= 1", None), (1.0, None, None)])
+@pytest.mark.parametrize(
+    "value, target, ok",
+    [
+        (0.001, "<= 0.002", True),
+        (0.003, "<= 0.002", False),
+        (0.99, ">= 0.95", True),
+        (None, "<= 1", None),
+        (1.0, None, None),
+    ],
+)
 def test_check_target(value, target, ok):
     assert report.check_target(value, target) is ok
 
@@ -44,12 +59,18 @@ def test_a_reproduce_run_is_recorded_with_the_stages_it_ran(tmp_path, monkeypatc
     monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path))
     (tmp_path / "metrics").mkdir()
     old = tmp_path / "metrics" / "01_camera_calibration.json"
-    old.write_text(json.dumps({"stage": "01_camera_calibration", "elapsed_s": 5.0,
-                               "metrics": {"elapsed_s": 5.0}}))
+    old.write_text(
+        json.dumps(
+            {"stage": "01_camera_calibration", "elapsed_s": 5.0, "metrics": {"elapsed_s": 5.0}}
+        )
+    )
     os.utime(old, (time.time() - 100, time.time() - 100))  # from an earlier run
     started = time.time() - 50
-    (tmp_path / "metrics" / "02_synthetic_pairs.json").write_text(json.dumps(
-        {"stage": "02_synthetic_pairs", "elapsed_s": 40.0, "metrics": {"elapsed_s": 40.0}}))
+    (tmp_path / "metrics" / "02_synthetic_pairs.json").write_text(
+        json.dumps(
+            {"stage": "02_synthetic_pairs", "elapsed_s": 40.0, "metrics": {"elapsed_s": 40.0}}
+        )
+    )
     doc = report.record_run(started)
     assert doc["stages_run"] == {"02_synthetic_pairs": 40.0}
     assert 49 < doc["wall_s"] < 120
@@ -63,7 +84,8 @@ def test_a_string_metric_is_kept_and_shown(tmp_path, monkeypatch):
     monkeypatch.setenv("KPWORK_REPORTS", str(tmp_path))
     P = params.load("07_control_simulation", profile="smoke")
     doc = report.Stage("07_control_simulation", P).finish(
-        {"motor_rate_source": "urdf_velocity", "vs_success_rate": 1.0})
+        {"motor_rate_source": "urdf_velocity", "vs_success_rate": 1.0}
+    )
     assert doc["metrics"]["motor_rate_source"] == "urdf_velocity"
     assert "urdf_velocity" in report.build_index().read_text()
     assert "urdf_velocity" in report_html.results_html(doc, "07_control_simulation")

@@ -9,16 +9,23 @@ import pytest
 
 from kpwork import report_check as rc
 
-PNG = base64.b64encode(bytes.fromhex(
-    "89504e470d0a1a0a0000000d4948445200000001000000010806000000"
-    "1f15c4890000000d49444154789c6360f8cfc0000003010100c9fe92ef"
-    "0000000049454e44ae426082")).decode()
+PNG = base64.b64encode(
+    bytes.fromhex(
+        "89504e470d0a1a0a0000000d4948445200000001000000010806000000"
+        "1f15c4890000000d49444154789c6360f8cfc0000003010100c9fe92ef"
+        "0000000049454e44ae426082"
+    )
+).decode()
 
-RESULTS = ("<section id='kp-results'><table><tr><th>metric</th></tr><tr><td>fx</td></tr>"
-           "</table></section><section id='kp-params'><table><tr><td>seed</td></tr></table>"
-           "</section>")
-CODE = ("<div class='jp-Cell jp-CodeCell {tag}'><details class='kp-code'{open}><summary>code"
-        "</summary><div class='jp-InputArea'>x = 1</div></details>{out}</div>")
+RESULTS = (
+    "<section id='kp-results'><table><tr><th>metric</th></tr><tr><td>fx</td></tr>"
+    "</table></section><section id='kp-params'><table><tr><td>seed</td></tr></table>"
+    "</section>"
+)
+CODE = (
+    "<div class='jp-Cell jp-CodeCell {tag}'><details class='kp-code'{open}><summary>code"
+    "</summary><div class='jp-InputArea'>x = 1</div></details>{out}</div>"
+)
 IMG = f"<img src='data:image/png;base64,{PNG}' data-kp-loaded='1'>"
 PROBE = "<div id='kp-probe' data-images='1'></div>"
 
@@ -32,29 +39,64 @@ def test_a_good_page_passes():
     assert rc.check_report(_page()) == []
 
 
-@pytest.mark.parametrize("page, problem", [
-    (_page(head=""), "no results block"),
-    (_page(head="<section id='kp-results'><p>x</p></section><section id='kp-params'><table>"
-                 "</table></section>"), "no table of metrics"),
-    (_page(head="<section id='kp-params'><table></table></section>",
-           tail=RESULTS.split("<section id='kp-params'>")[0] + PROBE), "after a code cell"),
-    (_page(head=RESULTS.split("<section id='kp-params'>")[0]), "no parameters table"),
-    (_page(code=CODE.format(tag="", open="", out="<div data-mime-type="
-                            "'application/vnd.jupyter.stderr'>oops</div>")), "stderr block"),
-    (_page(code=CODE.format(tag="celltag_injected-parameters", open="", out="")),
-     "injected-parameters cell is shown"),
-    (_page(code="<div class='jp-CodeCell'><div class='jp-InputArea'>x</div></div>"),
-     "not folded"),
-    (_page(code=CODE.format(tag="", open=" open", out="")), "unfolded by default"),
-    (_page(code=CODE.format(tag="", open="", out=IMG.replace("'1'", "'0'"))), "did not load"),
-    (_page(tail=""), "never finished loading"),
-    (_page(code=CODE.format(tag="", open="", out="<pre>render:  50%|#####  | 3/6 [00:01<00:01"
-                                                 "</pre>")), "progress bar"),
-    (_page(code=CODE.format(tag="", open="", out="<pre>pybullet build time: Jan 1</pre>")),
-     "build banner"),
-    (_page(code=CODE.format(tag="", open="", out="<pre>x.py:3: UserWarning: y</pre>")),
-     "Python warning"),
-])
+@pytest.mark.parametrize(
+    "page, problem",
+    [
+        (_page(head=""), "no results block"),
+        (
+            _page(
+                head="<section id='kp-results'><p>x</p></section><section id='kp-params'><table>"
+                "</table></section>"
+            ),
+            "no table of metrics",
+        ),
+        (
+            _page(
+                head="<section id='kp-params'><table></table></section>",
+                tail=RESULTS.split("<section id='kp-params'>")[0] + PROBE,
+            ),
+            "after a code cell",
+        ),
+        (_page(head=RESULTS.split("<section id='kp-params'>")[0]), "no parameters table"),
+        (
+            _page(
+                code=CODE.format(
+                    tag="",
+                    open="",
+                    out="<div data-mime-type='application/vnd.jupyter.stderr'>oops</div>",
+                )
+            ),
+            "stderr block",
+        ),
+        (
+            _page(code=CODE.format(tag="celltag_injected-parameters", open="", out="")),
+            "injected-parameters cell is shown",
+        ),
+        (
+            _page(code="<div class='jp-CodeCell'><div class='jp-InputArea'>x</div></div>"),
+            "not folded",
+        ),
+        (_page(code=CODE.format(tag="", open=" open", out="")), "unfolded by default"),
+        (_page(code=CODE.format(tag="", open="", out=IMG.replace("'1'", "'0'"))), "did not load"),
+        (_page(tail=""), "never finished loading"),
+        (
+            _page(
+                code=CODE.format(
+                    tag="", open="", out="<pre>render:  50%|#####  | 3/6 [00:01<00:01</pre>"
+                )
+            ),
+            "progress bar",
+        ),
+        (
+            _page(code=CODE.format(tag="", open="", out="<pre>pybullet build time: Jan 1</pre>")),
+            "build banner",
+        ),
+        (
+            _page(code=CODE.format(tag="", open="", out="<pre>x.py:3: UserWarning: y</pre>")),
+            "Python warning",
+        ),
+    ],
+)
 def test_each_problem_is_named(page, problem):
     problems = rc.check_report(page)
     assert any(problem in p for p in problems), problems
@@ -74,10 +116,15 @@ def test_a_rendered_report_passes(tmp_path):
 
     nb = nbformat.v4.new_notebook()
     cell = nbformat.v4.new_code_cell("print(1)")
-    cell.outputs = [nbformat.v4.new_output("stream", name="stderr", text="50%|## | 1/2 [00:01"),
-                    nbformat.v4.new_output("display_data", data={"image/png": PNG})]
-    nb.cells = [nbformat.v4.new_markdown_cell("# 06 · Title"),
-                nbformat.v4.new_code_cell("seed = 1", metadata={"tags": ["parameters"]}), cell]
+    cell.outputs = [
+        nbformat.v4.new_output("stream", name="stderr", text="50%|## | 1/2 [00:01"),
+        nbformat.v4.new_output("display_data", data={"image/png": PNG}),
+    ]
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("# 06 · Title"),
+        nbformat.v4.new_code_cell("seed = 1", metadata={"tags": ["parameters"]}),
+        cell,
+    ]
     doc = {"stage": "06_solvepnp_failure", "profile": "smoke", "metrics": {"a": 1.0}}
     page = report_html.to_html(nb, doc, {"seed": 2})
     assert rc.check_report(page, probed=False) == []
@@ -85,12 +132,15 @@ def test_a_rendered_report_passes(tmp_path):
 
 def test_index_links_must_resolve(tmp_path):
     (tmp_path / "01_a.html").write_text("x")
-    page = ("<html><body><table><tr><th>stage</th></tr><tr><td><a href='01_a.html'>01</a>"
-            "</td><td><a href='02_b.html#x'>02</a></td><td><a href='https://e.org'>e</a></td>"
-            f"</tr></table>{PROBE}</body></html>")
+    page = (
+        "<html><body><table><tr><th>stage</th></tr><tr><td><a href='01_a.html'>01</a>"
+        "</td><td><a href='02_b.html#x'>02</a></td><td><a href='https://e.org'>e</a></td>"
+        f"</tr></table>{PROBE}</body></html>"
+    )
     assert rc.check_index(page, tmp_path) == ["link 02_b.html does not resolve"]
-    assert rc.check_index("<html><body><p>no metrics</p>" + PROBE + "</body></html>") == \
-        ["the index has no table of metrics"]
+    assert rc.check_index("<html><body><p>no metrics</p>" + PROBE + "</body></html>") == [
+        "the index has no table of metrics"
+    ]
 
 
 def test_permissions(tmp_path):
@@ -116,8 +166,9 @@ def test_permissions(tmp_path):
 def test_probe_copy_points_at_the_reports_folder(tmp_path):
     page = tmp_path / "r" / "01_a.html"
     page.parent.mkdir()
-    page.write_text("<html><head><title>t</title></head><body><img src='figures/x.png'>"
-                    "</body></html>")
+    page.write_text(
+        "<html><head><title>t</title></head><body><img src='figures/x.png'></body></html>"
+    )
     out = rc.probe_copy(page, tmp_path)
     text = out.read_text()
     assert out.parent == tmp_path
@@ -139,11 +190,14 @@ def test_in_the_browser_images_are_marked(tmp_path):
     folder = tmp_path / "reports"
     folder.mkdir()
     page = folder / "01_x.html"
-    page.write_text(f"<html><head></head><body><img src='data:image/png;base64,{PNG}'>"
-                    "<img src='figures/missing.png'></body></html>")
+    page.write_text(
+        f"<html><head></head><body><img src='data:image/png;base64,{PNG}'>"
+        "<img src='figures/missing.png'></body></html>"
+    )
     dom = rc.dump_dom(rc.find_browser(), page, timeout=120)
-    problems = rc.check_index(dom.replace("<body>", "<body><table><tr><td>x</td></tr></table>"),
-                              folder)
+    problems = rc.check_index(
+        dom.replace("<body>", "<body><table><tr><td>x</td></tr></table>"), folder
+    )
     assert problems == ["image 1 (figures/missing.png) did not load"], problems
     assert os.listdir(folder) == ["01_x.html"]  # the copy went elsewhere; the page is as it was
     assert page.read_text().count("kp-probe") == 0

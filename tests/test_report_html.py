@@ -14,10 +14,13 @@ from bs4 import BeautifulSoup
 from kpwork import report_html as rh
 
 # a 1x1 PNG
-PNG = base64.b64encode(bytes.fromhex(
-    "89504e470d0a1a0a0000000d4948445200000001000000010806000000"
-    "1f15c4890000000d49444154789c6360f8cfc0000003010100c9fe92ef"
-    "0000000049454e44ae426082")).decode()
+PNG = base64.b64encode(
+    bytes.fromhex(
+        "89504e470d0a1a0a0000000d4948445200000001000000010806000000"
+        "1f15c4890000000d49444154789c6360f8cfc0000003010100c9fe92ef"
+        "0000000049454e44ae426082"
+    )
+).decode()
 
 
 def _stream(name, text):
@@ -26,10 +29,12 @@ def _stream(name, text):
 
 def _executed():
     nb = nbformat.v4.new_notebook()
-    params_cell = nbformat.v4.new_code_cell("seed = 0\nn_views = 40\nladder = [1, 2]\nout = 'a'",
-                                            metadata={"tags": ["parameters"]})
-    injected = nbformat.v4.new_code_cell("# Parameters\nseed = 0\nn_views = 6\n",
-                                         metadata={"tags": ["injected-parameters"]})
+    params_cell = nbformat.v4.new_code_cell(
+        "seed = 0\nn_views = 40\nladder = [1, 2]\nout = 'a'", metadata={"tags": ["parameters"]}
+    )
+    injected = nbformat.v4.new_code_cell(
+        "# Parameters\nseed = 0\nn_views = 6\n", metadata={"tags": ["injected-parameters"]}
+    )
     work = nbformat.v4.new_code_cell("print('found 6 of 6 views')")
     work.outputs = [
         _stream("stderr", "/x/tqdm/auto.py:21: TqdmWarning: IProgress not found.\n"),
@@ -38,18 +43,31 @@ def _executed():
         _stream("stderr", "\rrender:  50%|#####     | 3/6 [00:01<00:01,  2.1it/s]"),
         _stream("stdout", "pybullet build time: Jan 29 2025 23:17:20\nfound 6 of 6 views\n"),
         nbformat.v4.new_output("display_data", data={"image/png": PNG, "text/plain": "fig"}),
-        nbformat.v4.new_output("display_data", data={
-            "application/vnd.jupyter.widget-view+json": {"model_id": "x"},
-            "text/plain": "  0%|          | 0/6"}),
+        nbformat.v4.new_output(
+            "display_data",
+            data={
+                "application/vnd.jupyter.widget-view+json": {"model_id": "x"},
+                "text/plain": "  0%|          | 0/6",
+            },
+        ),
     ]
-    nb.cells = [nbformat.v4.new_markdown_cell("# 01 · Camera calibration\n\nHow well?"),
-                params_cell, injected, work,
-                nbformat.v4.new_markdown_cell("## Metrics")]
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("# 01 · Camera calibration\n\nHow well?"),
+        params_cell,
+        injected,
+        work,
+        nbformat.v4.new_markdown_cell("## Metrics"),
+    ]
     return nb
 
 
-DOC = {"stage": "01_camera_calibration", "profile": "smoke", "git_commit": "abcdef1234567890",
-       "elapsed_s": 12.5, "metrics": {"fx_rel_err": 0.0001, "fy_rel_err": 0.5, "other": None}}
+DOC = {
+    "stage": "01_camera_calibration",
+    "profile": "smoke",
+    "git_commit": "abcdef1234567890",
+    "elapsed_s": 12.5,
+    "metrics": {"fx_rel_err": 0.0001, "fy_rel_err": 0.5, "other": None},
+}
 PARAMS = {"seed": 0, "n_views": 6, "ladder": [1, 2], "out": "a"}
 
 
@@ -70,8 +88,10 @@ def _page(text):
 
 def test_the_page_opens_with_the_question_then_results_then_params(page):
     soup = _page(page)
-    order = [el.name if el.name == "h1" else el.get("id") or "code" for el in
-             soup.select("h1, #kp-results, #kp-params, .jp-CodeCell")]
+    order = [
+        el.name if el.name == "h1" else el.get("id") or "code"
+        for el in soup.select("h1, #kp-results, #kp-params, .jp-CodeCell")
+    ]
     assert order[:3] == ["h1", "kp-results", "kp-params"], order
     assert soup.find("h1").get_text().startswith("01 · Camera calibration")
     rows = soup.select("#kp-results tr")[1:]
@@ -133,8 +153,12 @@ def test_no_metrics_file_says_so(executed):
 
 
 def test_notebook_defaults_reads_the_parameters_cell(executed):
-    assert rh.notebook_defaults(executed) == {"seed": 0, "n_views": 40, "ladder": [1, 2],
-                                              "out": "a"}
+    assert rh.notebook_defaults(executed) == {
+        "seed": 0,
+        "n_views": 40,
+        "ladder": [1, 2],
+        "out": "a",
+    }
 
 
 def test_kernel_args_give_tqdm_auto_the_terminal_bar():
@@ -142,7 +166,9 @@ def test_kernel_args_give_tqdm_auto_the_terminal_bar():
     not ipywidgets is installed)."""
     (arg,) = rh.KERNEL_ARGS
     line = arg.split("=", 1)[1]
-    code = (f"{line}\nimport tqdm.std, tqdm.auto\n"
-            "assert issubclass(tqdm.auto.tqdm, tqdm.std.tqdm)\n"
-            "assert 'notebook' not in [c.__module__ for c in tqdm.auto.tqdm.__mro__]\n")
+    code = (
+        f"{line}\nimport tqdm.std, tqdm.auto\n"
+        "assert issubclass(tqdm.auto.tqdm, tqdm.std.tqdm)\n"
+        "assert 'notebook' not in [c.__module__ for c in tqdm.auto.tqdm.__mro__]\n"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -57,8 +57,10 @@ def test_excavator_joint_structure(client):
     for a in axes[1:]:  # the appendix's 3.1416 for pi, -1.5708 for -pi/2: 1.5e-5 rad of tilt
         np.testing.assert_allclose(np.abs(a), [0, 1, 0], atol=3e-5)
     # appendix A limits of boom, stick and bucket
-    lims = [pb.getJointInfo(robot.body, robot.joint_index[j], physicsClientId=client)[8:10]
-            for j in spec.active_joints[1:]]
+    lims = [
+        pb.getJointInfo(robot.body, robot.joint_index[j], physicsClientId=client)[8:10]
+        for j in spec.active_joints[1:]
+    ]
     np.testing.assert_allclose(lims, [(-0.17, 0.40), (0.24, 1.24), (0.30, 2.47)])
     pb.removeBody(robot.body, physicsClientId=client)
 

@@ -40,9 +40,12 @@ _CELLS = [
 
 @pytest.fixture
 def notebook(tmp_path, monkeypatch):
-    nb = nbformat.v4.new_notebook(metadata={
-        "kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"},
-        "language_info": {"name": "python"}})
+    nb = nbformat.v4.new_notebook(
+        metadata={
+            "kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"},
+            "language_info": {"name": "python"},
+        }
+    )
     nb.cells = [nbformat.v4.new_code_cell("seed = 0", metadata={"tags": ["parameters"]})]
     nb.cells += [nbformat.v4.new_code_cell(c) for c in _CELLS]
     path = tmp_path / "stand_in.ipynb"
@@ -56,9 +59,16 @@ def _old_report(rdir: Path) -> None:
     """What an earlier complete run, an earlier failure and earlier runners left."""
     (rdir / "metrics").mkdir(parents=True)
     (rdir / "figures").mkdir()
-    for p in (f"{STEM}.ipynb", f"{STEM}.html", f"metrics/{STEM}.json", f"figures/{STEM}_a.png",
-              f"{STEM}.failed.ipynb", f".{STEM}.x1y2z3.ipynb", "figures/01_other_a.png",
-              "metrics/01_other.json"):
+    for p in (
+        f"{STEM}.ipynb",
+        f"{STEM}.html",
+        f"metrics/{STEM}.json",
+        f"figures/{STEM}_a.png",
+        f"{STEM}.failed.ipynb",
+        f".{STEM}.x1y2z3.ipynb",
+        "figures/01_other_a.png",
+        "metrics/01_other.json",
+    ):
         (rdir / p).write_text("old")
     (rdir / run.PARTIAL / STEM).mkdir(parents=True)
     (rdir / run.PARTIAL / STEM / f"{STEM}.ipynb").write_text("old")
@@ -70,17 +80,23 @@ def _report(rdir: Path) -> list[str]:
     return [n for n in names if (rdir / n).exists()]
 
 
-def test_a_complete_run_replaces_the_report_and_leaves_nothing_partial(notebook, tmp_path,
-                                                                      monkeypatch):
+def test_a_complete_run_replaces_the_report_and_leaves_nothing_partial(
+    notebook, tmp_path, monkeypatch
+):
     monkeypatch.setenv("KPWORK_TEST_MODE", "ok")
     rdir = tmp_path / "reports"
     _old_report(rdir)
     out = run.run_stage(STEM, "smoke")
     assert out == rdir / f"{STEM}.ipynb" and _report(rdir) == [
-        f"{STEM}.ipynb", f"{STEM}.html", f"metrics/{STEM}.json"]
+        f"{STEM}.ipynb",
+        f"{STEM}.html",
+        f"metrics/{STEM}.json",
+    ]
     assert json.loads((rdir / "metrics" / f"{STEM}.json").read_text()) == {"metrics": {}}
-    assert "metrics written" in out.read_text() and "metrics written" in (
-        rdir / f"{STEM}.html").read_text()
+    assert (
+        "metrics written" in out.read_text()
+        and "metrics written" in (rdir / f"{STEM}.html").read_text()
+    )
     for p in (out, rdir / f"{STEM}.html", rdir / "metrics" / f"{STEM}.json"):
         assert p.stat().st_mode & 0o777 == 0o644, p
     # the old run's figure, failure and leftovers are gone; other stages' files are not
@@ -91,8 +107,7 @@ def test_a_complete_run_replaces_the_report_and_leaves_nothing_partial(notebook,
     assert (rdir / "metrics" / "01_other.json").exists()
 
 
-def test_a_failed_run_leaves_its_notebook_as_failed_and_no_report(notebook, tmp_path,
-                                                                 monkeypatch):
+def test_a_failed_run_leaves_its_notebook_as_failed_and_no_report(notebook, tmp_path, monkeypatch):
     import papermill as pm
 
     monkeypatch.setenv("KPWORK_TEST_MODE", "fail")
@@ -138,8 +153,10 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-@pytest.mark.parametrize(("sig", "mode"), [(signal.SIGTERM, "sleep"), (signal.SIGKILL, "sleep"),
-                                         (signal.SIGKILL, "sleep_after")])
+@pytest.mark.parametrize(
+    ("sig", "mode"),
+    [(signal.SIGTERM, "sleep"), (signal.SIGKILL, "sleep"), (signal.SIGKILL, "sleep_after")],
+)
 def test_a_killed_run_leaves_no_report_and_no_kernel(notebook, tmp_path, sig, mode):
     """Killed before its metrics cell or after it (sleep_after): nothing make would take for
     a finished stage."""
@@ -149,8 +166,9 @@ def test_a_killed_run_leaves_no_report_and_no_kernel(notebook, tmp_path, sig, mo
     driver = tmp_path / "driver.py"
     driver.write_text(_DRIVER.format(nb=str(notebook), stem=STEM))
     env = dict(os.environ, KPWORK_TEST_MODE=mode, KPWORK_TEST_MARK=str(mark))
-    child = subprocess.Popen([sys.executable, str(driver)], env=env, stderr=subprocess.PIPE,
-                             text=True)
+    child = subprocess.Popen(
+        [sys.executable, str(driver)], env=env, stderr=subprocess.PIPE, text=True
+    )
     kernel = None
     try:
         t0 = time.monotonic()
@@ -202,7 +220,8 @@ def test_a_stage_whose_params_make_it_fail_leaves_no_report(tmp_path, monkeypatc
     with pytest.raises(pm.PapermillExecutionError, match="no_cameras"):
         run.run_stage(stem, "smoke", pfile)
     rdir = tmp_path / "reports"
-    assert not [p for p in (f"{stem}.ipynb", f"{stem}.html", f"metrics/{stem}.json")
-                if (rdir / p).exists()]
+    assert not [
+        p for p in (f"{stem}.ipynb", f"{stem}.html", f"metrics/{stem}.json") if (rdir / p).exists()
+    ]
     assert "no_cameras" in (rdir / f"{stem}.failed.ipynb").read_text()
     assert not (rdir / run.PARTIAL / stem).exists()

@@ -47,8 +47,11 @@ def test_capsule_distance_matches_closed_form(box_world):
 def test_body_distance_of_the_panda_and_a_sphere():
     c = pb.connect(pb.DIRECT)
     try:
-        panda = pb.loadURDF(pybullet_data.getDataPath() + "/franka_panda/panda.urdf",
-                            useFixedBase=True, physicsClientId=c)
+        panda = pb.loadURDF(
+            pybullet_data.getDataPath() + "/franka_panda/panda.urdf",
+            useFixedBase=True,
+            physicsClientId=c,
+        )
         col = pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.1, physicsClientId=c)
         far = pb.createMultiBody(0, col, -1, [2.0, 0, 0.3], physicsClientId=c)
         near = pb.createMultiBody(0, col, -1, [0.4, 0, 0.3], physicsClientId=c)
@@ -65,11 +68,16 @@ def test_body_distance_of_the_panda_and_a_sphere():
 
 def test_alarms_and_scores():
     assert sf.alarms([1.0, 0.5, np.nan], 0.8).tolist() == [False, True, True]
-    d_true = [np.array([2.0, 1.0, 0.5, 0.5]), np.array([2.0, 1.5, 1.2, 1.2]),
-              np.array([2.0, 1.0, 0.6, 0.6])]
-    d_est = [np.array([2.0, 0.7, 0.5, 0.5]),    # alarms one frame early
-             np.array([2.0, 1.5, 0.7, 1.2]),    # false alarm
-             np.array([2.0, 1.2, 1.1, 1.0])]    # missed
+    d_true = [
+        np.array([2.0, 1.0, 0.5, 0.5]),
+        np.array([2.0, 1.5, 1.2, 1.2]),
+        np.array([2.0, 1.0, 0.6, 0.6]),
+    ]
+    d_est = [
+        np.array([2.0, 0.7, 0.5, 0.5]),  # alarms one frame early
+        np.array([2.0, 1.5, 0.7, 1.2]),  # false alarm
+        np.array([2.0, 1.2, 1.1, 1.0]),
+    ]  # missed
     s = sf.score_approaches(d_est, d_true, 0.8)
     assert s["missed_alarms"] == 1 and s["false_alarms"] == 1 and s["n_hazardous"] == 2
     assert s["false_alarm_rate"] == 1.0 and s["latency_frames_mean"] == -1.0

@@ -1,4 +1,5 @@
 """kpwork.segmenter: targets, grouping back to instances, the net's shapes, a short training."""
+
 import numpy as np
 import pytest
 import torch
@@ -84,8 +85,18 @@ def test_training_lowers_the_loss_and_is_reproducible():
         s, h, o = sg.targets(masks, classes, (32, 32), 2.0)
         imgs.append(img), sems.append(s), heats.append(h), offs.append(o)
     arrays = [np.stack(a) for a in (imgs, sems, heats, offs)]
-    kw = dict(n_classes=3, steps=40, batch=4, lr=3e-3, seed=1, threads=1, w_heat=10.0,
-              w_offset=1.0, widths=(8, 16), log_every=10)
+    kw = dict(
+        n_classes=3,
+        steps=40,
+        batch=4,
+        lr=3e-3,
+        seed=1,
+        threads=1,
+        w_heat=10.0,
+        w_offset=1.0,
+        widths=(8, 16),
+        log_every=10,
+    )
     a = sg.train(*arrays, **kw)
     b = sg.train(*arrays, **kw)
     assert a.history[-1]["total"] < 0.5 * a.history[0]["total"]

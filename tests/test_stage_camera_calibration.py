@@ -1,4 +1,5 @@
 """kpwork.stages.camera_calibration: notebook 01's sections, studies and metrics."""
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -30,12 +31,18 @@ def test_the_true_camera_is_the_params_camera(P):
     np.testing.assert_array_equal(cam.T_cam_world, np.eye(4))
 
 
-@pytest.mark.parametrize("changes, pattern", [
-    ({"view_distance_min_m": 0.6}, "view_distance_min_m = 0.6 must be below view_distance_max_m"),
-    ({"triang_depth_max_m": 0.4}, "triang_depth_min_m = 0.5 must be below triang_depth_max_m"),
-    ({"ext_marker_m": 0.05}, "ext_marker_m = 0.05 must be smaller than ext_square_m = 0.05"),
-    ({"min_views": 11}, "min_views = 11 exceeds n_views = 10"),
-])
+@pytest.mark.parametrize(
+    "changes, pattern",
+    [
+        (
+            {"view_distance_min_m": 0.6},
+            "view_distance_min_m = 0.6 must be below view_distance_max_m",
+        ),
+        ({"triang_depth_max_m": 0.4}, "triang_depth_min_m = 0.5 must be below triang_depth_max_m"),
+        ({"ext_marker_m": 0.05}, "ext_marker_m = 0.05 must be smaller than ext_square_m = 0.05"),
+        ({"min_views": 11}, "min_views = 11 exceeds n_views = 10"),
+    ],
+)
 def test_cross_key_checks_name_both_keys(changes, pattern):
     st.check_stage_params(_params())  # the smoke profile passes
     with pytest.raises(params.ParamsError, match=pattern):
@@ -55,10 +62,10 @@ def test_a_board_calibration_recovers_the_true_camera_and_repeats_with_the_seed(
     assert "ChArUco: board found in" in a.summary("ChArUco")
     # the draws the notebook's section made inline (poses, then renders) in that order
     rng = np.random.default_rng(0)
-    poses = cal.sample_board_poses(charuco, true, P.n_views, rng, st.view_distances(P),
-                                   P.max_tilt_deg)
-    views = cal.render_board_views(charuco, [true], poses, P.supersample, P.image_noise_std,
-                                   rng)[0]
+    poses = cal.sample_board_poses(
+        charuco, true, P.n_views, rng, st.view_distances(P), P.max_tilt_deg
+    )
+    views = cal.render_board_views(charuco, [true], poses, P.supersample, P.image_noise_std, rng)[0]
     np.testing.assert_array_equal(views[0].rgb, a.views[0].rgb)
 
 
@@ -101,11 +108,19 @@ def test_triangulation_exact_without_noise_and_libraries_agree(camera, rng):
 
 
 def test_triangulation_metrics_read_the_level_nearest_1px_and_the_largest():
-    df = pd.DataFrame({"noise_px": [0.0, 0.5, 1.2, 3.0], "mean_mm_cv2": [0.0, 1.0, 2.0, 5.0],
-                       "mean_mm_colmap": [0.0, 1.1, 2.1, 5.1]})
+    df = pd.DataFrame(
+        {
+            "noise_px": [0.0, 0.5, 1.2, 3.0],
+            "mean_mm_cv2": [0.0, 1.0, 2.0, 5.0],
+            "mean_mm_colmap": [0.0, 1.1, 2.1, 5.1],
+        }
+    )
     assert st.triangulation_metrics(df) == {
-        "triang_err_mm_cv2_at_1p2px": 2.0, "triang_err_mm_cv2_at_3px": 5.0,
-        "triang_err_mm_colmap_at_1p2px": 2.1, "triang_err_mm_colmap_at_3px": 5.1}
+        "triang_err_mm_cv2_at_1p2px": 2.0,
+        "triang_err_mm_cv2_at_3px": 5.0,
+        "triang_err_mm_colmap_at_1p2px": 2.1,
+        "triang_err_mm_colmap_at_3px": 5.1,
+    }
 
 
 def test_the_views_study_subsamples_and_error_falls_with_views(camera, rng):
@@ -129,18 +144,30 @@ def test_the_views_study_subsamples_and_error_falls_with_views(camera, rng):
 def test_stage_metrics_keep_the_photo_study_headline_keys_only(P):
     true = st.true_camera(P)
     res = cal.MonoResult(true, 0.1, np.zeros(1), [np.eye(4)], ["a"], [])
-    stereo = st.Stereo(true, res, cal.StereoResult(np.eye(4), 0.1, 1),
-                       {"stereo_trans_err_mm": 0.5}, true, true)
+    stereo = st.Stereo(
+        true, res, cal.StereoResult(np.eye(4), 0.1, 1), {"stereo_trans_err_mm": 0.5}, true, true
+    )
     ext = st.Extrinsics(true, np.eye(4), 0.2, {"extrinsic_trans_err_mm": 0.3}, 2, 2)
-    df = pd.DataFrame({"noise_px": [0.0, 1.0], "mean_mm_cv2": [0.0, 1.0],
-                       "mean_mm_colmap": [0.0, 1.0]})
-    photo = {"photo_fx_rel_err": 1e-4, "photo_fx_rel_err_sb": 2e-3, "photo_detect_rate": 1.0,
-             "photo_rms_px": 0.2, "fx_rel_diff_vs_opencv": 0.0, "photo_fy_rel_err": 1e-4}
+    df = pd.DataFrame(
+        {"noise_px": [0.0, 1.0], "mean_mm_cv2": [0.0, 1.0], "mean_mm_colmap": [0.0, 1.0]}
+    )
+    photo = {
+        "photo_fx_rel_err": 1e-4,
+        "photo_fx_rel_err_sb": 2e-3,
+        "photo_detect_rate": 1.0,
+        "photo_rms_px": 0.2,
+        "fx_rel_diff_vs_opencv": 0.0,
+        "photo_fy_rel_err": 1e-4,
+    }
     m = st.stage_metrics(res, res, true, stereo, df, ext, photo)
     assert m["extrinsic_rms_px"] == 0.2 and m["stereo_trans_err_mm"] == 0.5
     assert "rms_reproj_px" in m and "rms_reproj_px_checkerboard" in m
-    assert {"photo_fx_rel_err", "photo_fx_rel_err_sb", "photo_detect_rate",
-            "fx_rel_diff_vs_opencv"} <= set(m)
+    assert {
+        "photo_fx_rel_err",
+        "photo_fx_rel_err_sb",
+        "photo_detect_rate",
+        "fx_rel_diff_vs_opencv",
+    } <= set(m)
     assert "photo_rms_px" not in m and "photo_fy_rel_err" not in m
 
 

@@ -1,5 +1,6 @@
 """Notebook 07's loops and studies: what the speed-ups must keep (the same numbers) and what
 the parallel studies promise (results that do not depend on the workers)."""
+
 import json
 import pickle
 
@@ -12,11 +13,17 @@ from kpwork import control_sim as cs
 
 # stage 01's true camera of the default profile (pose and intrinsics, rounded)
 CAMERA = {
-    "name": "cam0", "width": 640, "height": 480,
+    "name": "cam0",
+    "width": 640,
+    "height": 480,
     "K": [[459.3343, 0.0, 319.4449], [0.0, 459.2091, 240.2575], [0.0, 0.0, 1.0]],
     "dist": [-0.06, 0.08, 0.0008, -0.0005, 0.0],
-    "T_cam_world": [[1.0, 0.0, 0.0, 0.0], [0.0, -0.0384331, -0.9992612, 0.4496675],
-                    [0.0, 0.9992612, -0.0384331, 1.3182561], [0.0, 0.0, 0.0, 1.0]],
+    "T_cam_world": [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, -0.0384331, -0.9992612, 0.4496675],
+        [0.0, 0.9992612, -0.0384331, 1.3182561],
+        [0.0, 0.0, 0.0, 1.0],
+    ],
 }
 
 
@@ -30,8 +37,11 @@ def setup_smoke(tmp_path_factory):
     for name in ("camera.json", "camera_true.json"):
         (d / name).write_text(json.dumps(CAMERA))
     values = yaml.safe_load(params.params_path("07_control_simulation", "smoke").read_text())
-    values.update(calibration_dir=str(d), detector_panda_path=str(d / "none.pt"),
-                  detector_excavator_path=str(d / "none.pt"))
+    values.update(
+        calibration_dir=str(d),
+        detector_panda_path=str(d / "none.pt"),
+        detector_excavator_path=str(d / "none.pt"),
+    )
     P = params.validate("07_control_simulation", values)
     return P, study.setup(P)
 
@@ -43,8 +53,15 @@ def _tiny_detector():
     from kpwork import detector as det
 
     torch.manual_seed(0)
-    cfg = det.DetectorConfig(n_keypoints=3, image_hw=(64, 96), coarse_width=8, refine_width=8,
-                             crop_px=32, hole=True, hole_radius_px=(4.0, 4.0, 4.0))
+    cfg = det.DetectorConfig(
+        n_keypoints=3,
+        image_hw=(64, 96),
+        coarse_width=8,
+        refine_width=8,
+        crop_px=32,
+        hole=True,
+        hole_radius_px=(4.0, 4.0, 4.0),
+    )
     return det.apply_passes(det.Detector.new(cfg), "coarse_only")
 
 
@@ -56,7 +73,7 @@ def test_sensor_noise_is_a_rounded_gaussian():
         k = np.arange(table.min() - 1, table.max() + 2)
         p = ndtr((k + 0.5) / sigma) - ndtr((k - 0.5) / sigma)
         share = np.array([(table == kk).sum() for kk in k]) / 65536
-        assert len(table) == 65536 and np.abs(share - p).max() <= 2.0 ** -16 + 1e-12
+        assert len(table) == 65536 and np.abs(share - p).max() <= 2.0**-16 + 1e-12
     grey = np.full((300, 400, 3), 128, np.uint8)
     d = cs.add_sensor_noise(grey, 2.0, np.random.default_rng(0)).astype(int) - 128
     k = np.arange(-8, 9)
@@ -89,6 +106,7 @@ def test_frames_of_one_render_are_the_readings_one_at_a_time(tmp_path):
     for (a, va), (b, vb) in zip(batch, single, strict=True):
         assert np.array_equal(a, b) and np.array_equal(va, vb)
     assert not np.array_equal(batch[0][0], batch[1][0])  # the camera's noise differs
+
     # a perception that reads its keypoints another way keeps its own __call__
     class Shifted(cs.Perception):
         def __call__(self, rgb, uv_true):
@@ -132,6 +150,7 @@ class _CountingRenderer:
 
         class F:
             rgb = self.q.copy()
+
         return F()
 
 
@@ -142,8 +161,11 @@ def _model(robot: str, eye, target):
     from kpwork.camera import Camera
 
     spec = robots.load_spec(robot)
-    cam = Camera(K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]], dist=[0.0] * 5,
-                 T_cam_world=geo.inverse(geo.look_at(eye, target)))
+    cam = Camera(
+        K=[[459.3, 0, 319.4], [0, 459.2, 240.3], [0, 0, 1]],
+        dist=[0.0] * 5,
+        T_cam_world=geo.inverse(geo.look_at(eye, target)),
+    )
     return cam, kin.ProjectionModel(cam, cs.T_cam_base(cam, spec), kin.chain_from_spec(spec))
 
 
@@ -213,12 +235,16 @@ def test_the_studies_do_not_depend_on_the_workers(setup_smoke):
     per = cs.Perception(None, 1.0, 0.0, np.random.default_rng(10))
     out = {}
     for w in (1, 2):
-        (a, _, _), (b, _, _) = study.vs_studies(S, [
-            study.VSJob("noise", vs_pairs, per, S.vs_cfg, True, stream=0),
-            study.VSJob("again", vs_pairs, per, S.vs_cfg, False, stream=1)], w)
+        (a, _, _), (b, _, _) = study.vs_studies(
+            S,
+            [
+                study.VSJob("noise", vs_pairs, per, S.vs_cfg, True, stream=0),
+                study.VSJob("again", vs_pairs, per, S.vs_cfg, False, stream=1),
+            ],
+            w,
+        )
         c, _, _ = study.pid_study(S, pid_pairs, per, ["paper", "smith"], False, workers=w)
-        e, _, _ = study.dock_study(S, starts, ["recommended", "paper"],
-                                   np.random.default_rng(3), w)
+        e, _, _ = study.dock_study(S, starts, ["recommended", "paper"], np.random.default_rng(3), w)
         out[w] = (a, b, c, e)
     for x, y in zip(out[1], out[2], strict=True):
         pd.testing.assert_frame_equal(x, y, check_exact=True)
@@ -242,8 +268,7 @@ def test_an_error_model_without_detections_names_the_threshold(setup_smoke):
 
     per = Unsure(None, 1.0, 0.3, np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"pid_min_score.*Lower pid_min_score"):
-        study.fit_error_model(S, per, 4, P.pid_offset_rad, P.margin_px,
-                              np.random.default_rng(1))
+        study.fit_error_model(S, per, 4, P.pid_offset_rad, P.margin_px, np.random.default_rng(1))
 
 
 def test_boxes_from_segmentation_are_the_masks_pixel_extremes():
@@ -254,13 +279,14 @@ def test_boxes_from_segmentation_are_the_masks_pixel_extremes():
         seg = np.full((72, 96), -1, np.int32)
         for b in (3, 4):
             x0, y0 = rng.integers(0, 90), rng.integers(0, 70)
-            seg[y0:y0 + rng.integers(1, 20), x0:x0 + rng.integers(1, 30)] = b
+            seg[y0 : y0 + rng.integers(1, 20), x0 : x0 + rng.integers(1, 30)] = b
         seg[rng.integers(0, 72, 3), rng.integers(0, 96, 3)] = 5  # scattered pixels
         got = dk.boxes_from_segmentation(seg, [3, 4, 5, 6])
         for i, b in enumerate([3, 4, 5]):
             v, u = np.nonzero(seg == b)
-            np.testing.assert_array_equal(got[i], [[u.min() - 0.5, v.min() - 0.5],
-                                                   [u.max() + 0.5, v.max() + 0.5]])
+            np.testing.assert_array_equal(
+                got[i], [[u.min() - 0.5, v.min() - 0.5], [u.max() + 0.5, v.max() + 0.5]]
+            )
         assert np.isnan(got[3]).all()  # no pixel of logo 6
 
 
@@ -285,12 +311,16 @@ def test_the_motor_rate_is_the_urdf_velocity_at_full_drive(setup_smoke):
     assert r == pytest.approx(0.4 / (255.0 - 45.0), rel=1e-12)
     # full drive turns the motor model's joint at the URDF's 0.4 rad/s
     from kpwork import control as ctl
+
     assert ctl.MotorModel(r, 45.0, 255.0).rate(np.array([255.0]))[0] == pytest.approx(0.4)
     assert study.check_motor_rate(P, spec) == pytest.approx(r)
     with pytest.raises(ParamsError, match=r"motor_rate_per_pwm 0.0002 is not the rate"):
         study.check_motor_rate(_with(P, motor_rate_per_pwm=0.0002), spec)
-    assert np.isnan(study.check_motor_rate(
-        _with(P, motor_rate_per_pwm=0.0002, motor_rate_source="assumed"), spec))
+    assert np.isnan(
+        study.check_motor_rate(
+            _with(P, motor_rate_per_pwm=0.0002, motor_rate_source="assumed"), spec
+        )
+    )
 
 
 def test_the_end_effector_is_the_bucket_tip(setup_smoke):
@@ -321,8 +351,7 @@ def test_the_end_effector_is_the_bucket_tip(setup_smoke):
         pb.disconnect(c)
     # no offset: the last keypoint itself
     q = spec.sample_range.mean(axis=1)
-    np.testing.assert_allclose(cs.end_effector(chain, q), kin.keypoints(chain, q)[-1],
-                               atol=1e-12)
+    np.testing.assert_allclose(cs.end_effector(chain, q), kin.keypoints(chain, q)[-1], atol=1e-12)
     assert robots  # imported for the spec's module
 
 
@@ -334,13 +363,16 @@ def test_a_move_reports_table_5_1_errors_per_joint(setup_smoke):
     q0 = S.specs["excavator"].sample_range.mean(axis=1)
     qr = q0 + np.array([0.35, -0.2, 0.3, 0.4])  # per radian: 63, 36, 54, 72 PWM
     cfg = replace(S.pid_cfg, horizon_s=8.0, gain_unit="rad")
-    r = cs.pid_run(m, m, q0, qr, cfg, "paper", cs.Perception(None, 0.0, 0.0,
-                                                              np.random.default_rng(0)))
+    r = cs.pid_run(
+        m, m, q0, qr, cfg, "paper", cs.Perception(None, 0.0, 0.0, np.random.default_rng(0))
+    )
     for j in range(4):
         assert r.metrics[f"err_gt_deg_j{j + 1}"] == pytest.approx(
-            np.degrees(abs(r.theta[-1, j] - qr[j])))
+            np.degrees(abs(r.theta[-1, j] - qr[j]))
+        )
         assert r.metrics[f"err_meas_deg_j{j + 1}"] == pytest.approx(
-            np.degrees(abs(r.meas[-1, j] - qr[j])))
+            np.degrees(abs(r.meas[-1, j] - qr[j]))
+        )
     # an estimate is delivered 1.33 s after its frame, never earlier: with exact keypoints the
     # estimate the controller uses at time t is the true angle of a frame at or before t - 1.33
     moving = np.abs(np.diff(r.theta[:, 0])) > 0
@@ -355,10 +387,19 @@ def test_pid_summary_and_the_readings_verdict():
     rows = []
     for lb, ee, gt in (("paper per degree", 10.0, 9.0), ("paper per radian", 2.0, 3.0)):
         for i in range(3):
-            rows.append({"variant": lb, "target": i, "ee_err_cm": ee, "joint_err_deg_mean": gt,
-                         "tail_swing_deg": 0.0, "time_to_steady_s": 6.5, "success": i == 0,
-                         **{f"err_gt_deg_j{j}": gt for j in range(1, 5)},
-                         **{f"err_meas_deg_j{j}": gt / 2 for j in range(1, 5)}})
+            rows.append(
+                {
+                    "variant": lb,
+                    "target": i,
+                    "ee_err_cm": ee,
+                    "joint_err_deg_mean": gt,
+                    "tail_swing_deg": 0.0,
+                    "time_to_steady_s": 6.5,
+                    "success": i == 0,
+                    **{f"err_gt_deg_j{j}": gt for j in range(1, 5)},
+                    **{f"err_meas_deg_j{j}": gt / 2 for j in range(1, 5)},
+                }
+            )
     t = study.pid_summary(pd.DataFrame(rows))
     assert list(t.index) == ["paper per degree", "paper per radian", "seed 002"]
     assert t.loc["seed 002", "err_gt_deg_j4"] == 7.367 and t.loc["seed 002", "moves"] != 3
@@ -380,11 +421,19 @@ def test_pid_metrics_name_each_reading_and_keep_the_earlier_keys(setup_smoke):
     rows = []
     for k, lb in enumerate(["paper per degree", "paper per radian", "latency-aware"]):
         for i in range(2):
-            rows.append({"variant": lb, "target": i, "ee_err_cm": float(k), "success": k == 2,
-                         "joint_err_deg_mean": 1.0, "tail_swing_deg": 0.0,
-                         "time_to_steady_s": 5.0 + k,
-                         **{f"err_gt_deg_j{j}": j for j in range(1, 5)},
-                         **{f"err_meas_deg_j{j}": 0.5 for j in range(1, 5)}})
+            rows.append(
+                {
+                    "variant": lb,
+                    "target": i,
+                    "ee_err_cm": float(k),
+                    "success": k == 2,
+                    "joint_err_deg_mean": 1.0,
+                    "tail_swing_deg": 0.0,
+                    "time_to_steady_s": 5.0 + k,
+                    **{f"err_gt_deg_j{j}": j for j in range(1, 5)},
+                    **{f"err_meas_deg_j{j}": 0.5 for j in range(1, 5)},
+                }
+            )
     df = pd.DataFrame(rows)
     m = study.pid_metrics(P, df, study.reading_verdict(study.pid_summary(df)))
     assert m["pid_success_rate_latency_aware_heldout"] == 1.0 and m["pid_heldout_moves"] == 2
@@ -395,7 +444,8 @@ def test_pid_metrics_name_each_reading_and_keep_the_earlier_keys(setup_smoke):
     assert m["motor_rate_source"] == "urdf_velocity"
     # the earlier names follow pid_gain_unit
     assert m["pid_ee_err_cm_mean"] == 0.0 and m["pid_success_rate_latency_aware"] == 1.0
-    m_rad = study.pid_metrics(_with(P, pid_gain_unit="rad"), df,
-                              study.reading_verdict(study.pid_summary(df)))
+    m_rad = study.pid_metrics(
+        _with(P, pid_gain_unit="rad"), df, study.reading_verdict(study.pid_summary(df))
+    )
     assert m_rad["pid_ee_err_cm_mean"] == 1.0
     assert study.pid_readings(P)["latency-aware"] == ("smith", P.la_gain_unit)

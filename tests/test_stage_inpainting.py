@@ -1,4 +1,5 @@
 """kpwork.stages.inpainting: notebook 03's training data, inpainted datasets, scores, metrics."""
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -36,9 +37,18 @@ def test_the_net_and_its_training_come_from_the_params():
     P = _params()
     cfg, tcfg = st.net_config(P), st.train_config(P)
     assert (cfg.width, cfg.blocks, cfg.crop_px, cfg.scale, cfg.exemplar) == (
-        P.net_width, P.net_blocks, P.crop_px, P.net_scale, P.exemplar)
+        P.net_width,
+        P.net_blocks,
+        P.crop_px,
+        P.net_scale,
+        P.exemplar,
+    )
     assert (tcfg.steps, tcfg.batch, tcfg.seed, tcfg.threads) == (
-        P.train_steps, P.batch, P.seed, P.train_threads)
+        P.train_steps,
+        P.batch,
+        P.seed,
+        P.train_threads,
+    )
     assert tcfg.val_every == max(1, P.train_steps // 12)
     assert st.train_config(_params(train_steps=1200)).val_every == 100
     assert st.patch_size(P) == P.crop_px + 16
@@ -51,8 +61,17 @@ def test_training_data_draws_as_the_patches_and_masks_in_order(val_small, exempl
     data = st.training_data(P, {"panda": val_small}, np.random.default_rng(5), progress=False)
     rng = np.random.default_rng(5)
     bank = st.exemplar_bank(val_small) if exemplar else None
-    ref = st.training_patches(val_small, "train", size, rng, P.random_patches_per_image, 2,
-                              with_masks=True, map_scale=P.net_scale, bank=bank)
+    ref = st.training_patches(
+        val_small,
+        "train",
+        size,
+        rng,
+        P.random_patches_per_image,
+        2,
+        with_masks=True,
+        map_scale=P.net_scale,
+        bank=bank,
+    )
     ref_val = st.training_patches(val_small, "val", size, rng, 0, 64)
     np.testing.assert_array_equal(data.patches, ref[0])
     np.testing.assert_array_equal(data.masks, ref[1])
@@ -84,19 +103,40 @@ def test_the_training_figure_shows_validation_only_where_a_history_has_it():
 
 
 def test_stage_metrics_pool_the_scores_and_add_speed_offsets_and_training():
-    scores = pd.DataFrame([
-        {"robot": r, "method": m, "psnr_mask_db": p, "ssim_mask": 0.9, "l1_mask": 1.0,
-         "psnr_ring_db": 40.0, "ssim_ring": 0.99, "l1_ring": 0.5, "psnr_mask_small_db": p + 1}
-        for r, ps in (("panda", {"telea": 20.0, "learned": 30.0}),
-                      ("excavator", {"telea": 22.0, "learned": 36.0}))
-        for m, p in ps.items()])
+    scores = pd.DataFrame(
+        [
+            {
+                "robot": r,
+                "method": m,
+                "psnr_mask_db": p,
+                "ssim_mask": 0.9,
+                "l1_mask": 1.0,
+                "psnr_ring_db": 40.0,
+                "ssim_ring": 0.99,
+                "l1_ring": 0.5,
+                "psnr_mask_small_db": p + 1,
+            }
+            for r, ps in (
+                ("panda", {"telea": 20.0, "learned": 30.0}),
+                ("excavator", {"telea": 22.0, "learned": 36.0}),
+            )
+            for m, p in ps.items()
+        ]
+    )
 
     class Model:
         timing = {"train_s": 12.5}
         meta = {"steps_planned": 8, "steps_done": 8}
 
-    m = st.stage_metrics(scores, {"telea": 100.0, "learned": 20.0},
-                         {"panda": {"learned": (0.1, -0.2)}}, Model, 3.0, 40, 2)
+    m = st.stage_metrics(
+        scores,
+        {"telea": 100.0, "learned": 20.0},
+        {"panda": {"learned": (0.1, -0.2)}},
+        Model,
+        3.0,
+        40,
+        2,
+    )
     assert m["psnr_mask_db_learned"] == pytest.approx(33.0)
     assert m["psnr_mask_db_learned_excavator"] == 36.0
     assert m["psnr_gain_learned_over_telea_db"] == pytest.approx(12.0)
@@ -120,23 +160,39 @@ def test_telea_fills_score_and_the_comparison_shows_every_method(small, tmp_path
     assert len(imgs) == len(titles) > 1
 
 
-def test_inpainted_copy_is_reused_only_for_the_same_model_and_tiling(small, tmp_path,
-                                                                     monkeypatch):
+def test_inpainted_copy_is_reused_only_for_the_same_model_and_tiling(small, tmp_path, monkeypatch):
     src = small.path
-    model = ip.LearnedInpainter(ip.InpaintNet(ip.NetConfig(width=4, blocks=1, crop_px=32)),
-                                ip.NetConfig(width=4, blocks=1, crop_px=32), "cpu")
+    model = ip.LearnedInpainter(
+        ip.InpaintNet(ip.NetConfig(width=4, blocks=1, crop_px=32)),
+        ip.NetConfig(width=4, blocks=1, crop_px=32),
+        "cpu",
+    )
     model.save(tmp_path / "m.pt")
     out = tmp_path / "learned"
-    first = st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
-                               progress=False, splits=["eval"])
-    assert st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
-                              progress=False, splits=["eval"]) == first  # reused
+    first = st.inpaint_dataset(
+        src, out, "learned", tmp_path / "m.pt", workers=1, progress=False, splits=["eval"]
+    )
+    assert (
+        st.inpaint_dataset(
+            src, out, "learned", tmp_path / "m.pt", workers=1, progress=False, splits=["eval"]
+        )
+        == first
+    )  # reused
     monkeypatch.setattr(ip, "WINDOWS_VERSION", ip.WINDOWS_VERSION + 1)
     with pytest.raises(ds.DatasetError, match="windows_version"):
-        st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
-                           progress=False, splits=["eval"])
-    again = st.inpaint_dataset(src, out, "learned", tmp_path / "m.pt", workers=1,
-                               overwrite=True, progress=False, splits=["eval"])
+        st.inpaint_dataset(
+            src, out, "learned", tmp_path / "m.pt", workers=1, progress=False, splits=["eval"]
+        )
+    again = st.inpaint_dataset(
+        src,
+        out,
+        "learned",
+        tmp_path / "m.pt",
+        workers=1,
+        overwrite=True,
+        progress=False,
+        splits=["eval"],
+    )
     assert again["identity"]["windows_version"] == ip.WINDOWS_VERSION
 
 
@@ -144,8 +200,9 @@ def test_a_marker_reading_inpainter_gets_each_records_map(small, tmp_path):
     src = small.path
     ids = (0, 1, 2, 3)
     # the training patches' maps sit on their masks' grown cells, and only there
-    p, pm, maps = st.training_patches(src, "train", 48, np.random.default_rng(0), 1,
-                                      with_masks=True, map_ids=ids, map_scale=0.25)
+    p, pm, maps = st.training_patches(
+        src, "train", 48, np.random.default_rng(0), 1, with_masks=True, map_ids=ids, map_scale=0.25
+    )
     assert maps.shape == (len(p), 12, 12, 6) and maps.dtype == np.float16
     grown = np.stack([ip.downscale_masked(a, b, 0.25)[1] for a, b in zip(p, pm, strict=True)])
     assert grown.any()
@@ -153,8 +210,15 @@ def test_a_marker_reading_inpainter_gets_each_records_map(small, tmp_path):
     np.testing.assert_allclose(onehot[grown], 1, atol=1e-3)
     cfg = ip.NetConfig(width=4, blocks=1, crop_px=32, scale=0.25, marker_ids=ids)
     ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu").save(tmp_path / "m.pt")
-    man = st.inpaint_dataset(src, tmp_path / "learned", "learned", tmp_path / "m.pt",
-                             workers=1, progress=False, splits=["eval"])
+    man = st.inpaint_dataset(
+        src,
+        tmp_path / "learned",
+        "learned",
+        tmp_path / "m.pt",
+        workers=1,
+        progress=False,
+        splits=["eval"],
+    )
     assert any(k.startswith("eval/images/") for k in man["files"])
     assert st.speed(src, "eval", "learned", ip.LearnedInpainter.load(tmp_path / "m.pt"), n=2) > 0
 
@@ -175,21 +239,29 @@ def test_an_exemplar_reading_inpainter_gets_each_records_leave_one_out_fill(smal
     fill = np.rint((full[..., :3] + 0.5) * 255)
     assert np.abs(fill[mask] - clean[mask]).mean() > 0.5
     own = bank.fill(marked, mask, st.record_markers(r))  # its own render is in the bank
-    assert np.abs(own[mask].astype(float) - clean[mask]).mean() < \
-        np.abs(fill[mask] - clean[mask]).mean()
+    assert (
+        np.abs(own[mask].astype(float) - clean[mask]).mean()
+        < np.abs(fill[mask] - clean[mask]).mean()
+    )
     with pytest.raises(ds.DatasetError, match="exemplar bank"):
         st.record_map(cfg, r, "train", marked, mask)
-    p, pm, maps = st.training_patches(src, "train", 48, np.random.default_rng(0), 1,
-                                      with_masks=True, map_scale=0.25, bank=bank)
+    p, pm, maps = st.training_patches(
+        src, "train", 48, np.random.default_rng(0), 1, with_masks=True, map_scale=0.25, bank=bank
+    )
     assert maps.shape == (len(p), 12, 12, 4) and maps.dtype == np.float16
     # 1 where an exemplar filled, 0 where the tiny training split holds no other
     # configuration with that marker
     pres = maps[..., 3].astype(np.float32)
     assert (pres >= 0).all() and (pres <= 1).all() and (pres == 1).any()
     ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu").save(tmp_path / "m.pt")
-    out = st.inpaint_dataset(src, tmp_path / "learned", "learned", tmp_path / "m.pt",
-                             workers=1, progress=False, splits=["eval"])
+    out = st.inpaint_dataset(
+        src,
+        tmp_path / "learned",
+        "learned",
+        tmp_path / "m.pt",
+        workers=1,
+        progress=False,
+        splits=["eval"],
+    )
     assert any(k.startswith("eval/images/") for k in out["files"])
     assert st.speed(src, "eval", "learned", ip.LearnedInpainter.load(tmp_path / "m.pt"), n=2) > 0
-
-

@@ -1,4 +1,5 @@
 """kpwork.stages.keypoint_discovery: setup checks, pairs, ablation configs, occluded pairs."""
+
 import numpy as np
 import pytest
 
@@ -32,8 +33,9 @@ def test_pairs_know_their_relative_pose_and_class(S):
     for (vl, vr), T in zip(pairs, ps.T_R_L, strict=True):
         # a world point seen from L, moved by T_R_L, is the same point seen from R
         P_w = np.array([0.03, -0.02, 0.05, 1.0])
-        np.testing.assert_allclose(T @ np.linalg.inv(vl.T_world_cam) @ P_w,
-                                   np.linalg.inv(vr.T_world_cam) @ P_w, atol=1e-12)
+        np.testing.assert_allclose(
+            T @ np.linalg.inv(vl.T_world_cam) @ P_w, np.linalg.inv(vr.T_world_cam) @ P_w, atol=1e-12
+        )
     np.testing.assert_allclose(ps.centre_m, S.P.camera_radius_m, rtol=1e-6)
     # the masked input has no background left
     assert (ps.images[0, 0][ps.masks[0, 0].repeat(4, 0).repeat(4, 1) == 0] == 0).all()
@@ -49,8 +51,14 @@ def test_segmenter_masks_replace_the_renders(S):
 def test_ablations_change_one_thing_each(S):
     P = S.P
     base = kd.loss_config(P, {})
-    assert (base.pose, base.con, base.sep, base.sill, base.variance, base.depth) == \
-        (P.loss_pose, P.loss_con, P.loss_sep, P.loss_sill, P.loss_variance, P.loss_depth)
+    assert (base.pose, base.con, base.sep, base.sill, base.variance, base.depth) == (
+        P.loss_pose,
+        P.loss_con,
+        P.loss_sep,
+        P.loss_sill,
+        P.loss_variance,
+        P.loss_depth,
+    )
     assert kd.loss_config(P, kd.ABLATIONS["no_depth"]).depth == 0.0
     assert kd.loss_config(P, kd.ABLATIONS["no_sep"]).sep == 0.0
     assert kd.loss_config(P, kd.ABLATIONS["noise_small"]).noise == P.pose_noise_small

@@ -1,4 +1,3 @@
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -50,14 +49,23 @@ def test_rig_faces_the_cell_and_training_views_are_held_out(P, rng):
 def _records(rng, cams, n=6):
     rows = []
     for f in range(n):
-        P3 = np.array([1.0, 0.0, 0.0]) + rng.uniform([-0.3, -0.3, 0.1], [0.3, 0.3, 1.6],
-                                                       (hu.K, 3))
+        P3 = np.array([1.0, 0.0, 0.0]) + rng.uniform([-0.3, -0.3, 0.1], [0.3, 0.3, 1.6], (hu.K, 3))
         for c, cam in enumerate(cams):
             uv = cam.project(P3)
             box = np.r_[uv.min(0), uv.max(0)]
-            pv = oc.PersonView(0, box, float(np.prod(box[2:] - box[:2])), P3, uv,
-                               np.full(hu.K, 2), np.zeros(hu.K, bool), None, np.zeros((2, 3)),
-                               uv, uv[[5, 0]])
+            pv = oc.PersonView(
+                0,
+                box,
+                float(np.prod(box[2:] - box[:2])),
+                P3,
+                uv,
+                np.full(hu.K, 2),
+                np.zeros(hu.K, bool),
+                None,
+                np.zeros((2, 3)),
+                uv,
+                uv[[5, 0]],
+            )
             rows.append(dict(frame=f, cam=c, pid=0, pv=pv))
     return pd.DataFrame(rows)
 
@@ -85,8 +93,9 @@ def test_triangulation_study_recovers_exact_points(P, rng):
     for m in ("linear", "robust"):
         t = ol.mpjpe_table(S.rig, people, m, 5.0, 0.1)
         assert (t.mpjpe_mm < 1e-6).all() and set(t.cams) == set(range(2, len(S.rig) + 1))
-    noise = ol.noise_table(_with(P, noise_ladder_px="0, 2"), S.rig, people,
-                           np.random.default_rng(0))
+    noise = ol.noise_table(
+        _with(P, noise_ladder_px="0, 2"), S.rig, people, np.random.default_rng(0)
+    )
     assert noise.mpjpe_mm.iloc[0] < 1e-6 < noise.mpjpe_mm.iloc[1]
     assert np.isnan(ol.occluded_mpjpe(S.rig, people, 5.0, 0.1)["mpjpe_mm_occluded"])
 

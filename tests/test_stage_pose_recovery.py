@@ -1,5 +1,6 @@
 """Notebook 05's stage module: estimates that arrive late (seed 002 §5.5.1), the trajectory
 table and metrics beside Tables 4.2-4.5."""
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -20,8 +21,14 @@ def test_delivered_holds_the_newest_estimate_that_has_arrived():
 def _ramp_run(speed_rad_s, fs=5.0, n=60):
     t = np.arange(n) / fs
     truth = np.stack([speed_rad_s * t, np.zeros(n)], axis=1)
-    return rc.Tracked(t_s=t, truth=truth, estimate=truth.copy(), filtered=truth.copy(),
-                      solve_ms=np.ones(n), solve_ms_scipy=np.ones(n))
+    return rc.Tracked(
+        t_s=t,
+        truth=truth,
+        estimate=truth.copy(),
+        filtered=truth.copy(),
+        solve_ms=np.ones(n),
+        solve_ms_scipy=np.ones(n),
+    )
 
 
 def test_late_estimates_cost_the_speed_times_the_lag():

@@ -6,12 +6,24 @@ from kpwork import docking as dk
 from kpwork.stages import solvepnp_failure as st
 
 # true camera positions (x, range) per location, seed 004's order, left negative
-TRUTH = {"dock": (0.1, 0.5), "amcl": (0.15, 1.5), "left_close": (-0.1, 0.7),
-         "left_far": (-0.35, 1.3), "right_close": (0.3, 0.7), "right_far": (0.55, 1.3)}
+TRUTH = {
+    "dock": (0.1, 0.5),
+    "amcl": (0.15, 1.5),
+    "left_close": (-0.1, 0.7),
+    "left_far": (-0.35, 1.3),
+    "right_close": (0.3, 0.7),
+    "right_far": (0.55, 1.3),
+}
 # estimates with seed 004's pattern: all at x < 0, |x| growing with |x_true| (left_far aside,
 # next to amcl), ranges short
-SEEDLIKE = {"dock": (-0.05, 0.45), "amcl": (-0.15, 1.40), "left_close": (-0.12, 0.62),
-            "left_far": (-0.17, 1.25), "right_close": (-0.20, 0.65), "right_far": (-0.45, 1.2)}
+SEEDLIKE = {
+    "dock": (-0.05, 0.45),
+    "amcl": (-0.15, 1.40),
+    "left_close": (-0.12, 0.62),
+    "left_far": (-0.17, 1.25),
+    "right_close": (-0.20, 0.65),
+    "right_far": (-0.45, 1.2),
+}
 
 
 def _set(est, truth=TRUTH, flip_share=0.9, n=10, y=0.02):
@@ -22,14 +34,35 @@ def _set(est, truth=TRUTH, flip_share=0.9, n=10, y=0.02):
         (x, r), (xt, rt) = est[loc], truth[loc]
         for m in ("p3p", "epnp"):
             for i in range(n):
-                rows.append(dict(location=loc, method=m, failed=False, flipped=False,
-                                 x_m=x + 1e-3 * i, y_m=y, range_m=r, x_true_m=xt,
-                                 range_true_m=rt))
+                rows.append(
+                    dict(
+                        location=loc,
+                        method=m,
+                        failed=False,
+                        flipped=False,
+                        x_m=x + 1e-3 * i,
+                        y_m=y,
+                        range_m=r,
+                        x_true_m=xt,
+                        range_true_m=rt,
+                    )
+                )
         for i in range(n):
             f = i < round(flip_share * n)
             s = -1 if f else 1
-            rows.append(dict(location=loc, method="iterative", failed=False, flipped=f,
-                             x_m=s * x, y_m=s * y, range_m=s * r, x_true_m=xt, range_true_m=rt))
+            rows.append(
+                dict(
+                    location=loc,
+                    method="iterative",
+                    failed=False,
+                    flipped=f,
+                    x_m=s * x,
+                    y_m=s * y,
+                    range_m=s * r,
+                    x_true_m=xt,
+                    range_true_m=rt,
+                )
+            )
     return pd.DataFrame(rows)
 
 
@@ -46,14 +79,25 @@ def test_seedlike_set_reproduces_every_item():
 
 def test_perfect_estimates_reproduce_only_the_growth():
     ok = st.fig2_items(st.fig2_item_stats(_set(TRUTH, flip_share=0.0)))
-    assert ok == dict(abs_x_grows=True, left_not_mirror=False, x_negative=False,
-                      range_under=False, left_far_near_amcl=False, iterative_flips_most=False)
+    assert ok == dict(
+        abs_x_grows=True,
+        left_not_mirror=False,
+        x_negative=False,
+        range_under=False,
+        left_far_near_amcl=False,
+        iterative_flips_most=False,
+    )
 
 
 def test_mirrored_estimates_are_not_asymmetric():
     # estimates mirrored about the truths' axis of each pair (0.1 and 0.1): asymmetry 0
-    est = dict(SEEDLIKE, left_close=(0.1 - 0.3, 0.62), right_close=(0.1 + 0.3, 0.65),
-               left_far=(0.1 - 0.5, 1.38), right_far=(0.1 + 0.5, 1.2))
+    est = dict(
+        SEEDLIKE,
+        left_close=(0.1 - 0.3, 0.62),
+        right_close=(0.1 + 0.3, 0.65),
+        left_far=(0.1 - 0.5, 1.38),
+        right_far=(0.1 + 0.5, 1.2),
+    )
     stats = st.fig2_item_stats(_set(est))
     assert stats["left_not_mirror"] == pytest.approx(0.0, abs=0.05)
     assert not st.fig2_items(stats)["left_not_mirror"]
@@ -158,11 +202,20 @@ def test_sampled_locations_stay_in_the_allowed_ranges():
 def test_verdict_prefers_more_items_then_fewer_causes():
     rows = []
     for k in range(4):
-        for name, n, ok in [("none", 0, [1, 0, 0, 0, 0, 0]), ("a", 1, [1, 1, 1, 0, 0, 0]),
-                            ("b", 1, [1, 1, 0, 1, 0, 0]), ("a + b", 2, [1, 1, 1, 0, 0, k < 3])]:
-            rows.append(dict(draw=k, causes=name, n_causes=n,
-                             **{f"ok_{i}": bool(v) for i, v in zip(st.FIG2_ITEMS, ok,
-                                                                    strict=True)}))
+        for name, n, ok in [
+            ("none", 0, [1, 0, 0, 0, 0, 0]),
+            ("a", 1, [1, 1, 1, 0, 0, 0]),
+            ("b", 1, [1, 1, 0, 1, 0, 0]),
+            ("a + b", 2, [1, 1, 1, 0, 0, k < 3]),
+        ]:
+            rows.append(
+                dict(
+                    draw=k,
+                    causes=name,
+                    n_causes=n,
+                    **{f"ok_{i}": bool(v) for i, v in zip(st.FIG2_ITEMS, ok, strict=True)},
+                )
+            )
     t, best = st.fig2_verdict(pd.DataFrame(rows))
     assert best == "a + b"  # 4 items (the last at a rate of 3/4) against 3
     assert t.set_index("causes").loc["a", "items_reproduced"] == 3
@@ -175,10 +228,8 @@ def test_sweep_runs_and_keeps_the_first_draws_coordinates():
 
     S = st.setup(params.load("06_solvepnp_failure", profile="smoke"))
     first = ([0.0, 0.05, -0.2, -0.45, 0.2, 0.45], [0.5, 1.5, 0.7, 1.3, 0.7, 1.3])
-    sw = st.fig2_sweep(S, 1, 1, 1.0, 0.0, 0.0, 0.18, 5.0, np.random.default_rng(0),
-                       first=first)
-    assert len(sw) == 16 and set(sw.causes) == {st.cause_set_name(c)
-                                                for c in st.fig2_cause_sets()}
+    sw = st.fig2_sweep(S, 1, 1, 1.0, 0.0, 0.0, 0.18, 5.0, np.random.default_rng(0), first=first)
+    assert len(sw) == 16 and set(sw.causes) == {st.cause_set_name(c) for c in st.fig2_cause_sets()}
     # the base's truth moves only the truth: the same estimates, ranges shorter than truth
     a = sw.set_index("causes")
     assert a.loc["base_truth", "x_negative"] == a.loc["none", "x_negative"]
@@ -193,8 +244,16 @@ def smoke():
     P = params.load("06_solvepnp_failure", profile="smoke")
     S = st.setup(P)
     rng = np.random.default_rng(P.seed)
-    shots = dk.render_shots(S.raised, S.camera, S.T_base_cam, S.locations,
-                            P.images_per_location, P.jitter_m, P.jitter_deg, rng)
+    shots = dk.render_shots(
+        S.raised,
+        S.camera,
+        S.T_base_cam,
+        S.locations,
+        P.images_per_location,
+        P.jitter_m,
+        P.jitter_deg,
+        rng,
+    )
     return P, S, shots
 
 
@@ -222,11 +281,13 @@ def test_remedies_read_every_case_once_per_method(smoke):
 
 
 def _raise_frame():
-    rows = [dict(method="iterative", iterative_init="homography", flip_rate=0.05),
-            dict(method="iterative", iterative_init="dlt", flip_rate=0.4),
-            dict(method="iterative", iterative_init="dlt", flip_rate=0.9),
-            dict(method="epnp", iterative_init="", flip_rate=0.01),
-            dict(method="recommended", iterative_init="", flip_rate=0.0)]
+    rows = [
+        dict(method="iterative", iterative_init="homography", flip_rate=0.05),
+        dict(method="iterative", iterative_init="dlt", flip_rate=0.4),
+        dict(method="iterative", iterative_init="dlt", flip_rate=0.9),
+        dict(method="epnp", iterative_init="", flip_rate=0.01),
+        dict(method="recommended", iterative_init="", flip_rate=0.0),
+    ]
     return pd.DataFrame(rows)
 
 
@@ -235,8 +296,9 @@ def test_the_raise_verdict_and_the_summary_table():
     assert rv.flat == 0.05 and list(rv.dlt) == [0.4, 0.9] and rv.others == 0.01
     assert "flips at most 5%" in rv.text and "flips 40%-90% of poses" in rv.text
     t_read = pd.DataFrame({"case": ["tvec as position", "-R^T t"], "lateral_rmse_cm": [30.0, 0.0]})
-    t_box = pd.DataFrame({"case": ["box corners (masks)", "true 12 corners"],
-                          "lateral_rmse_cm": [3.0, 0.1]})
+    t_box = pd.DataFrame(
+        {"case": ["box corners (masks)", "true 12 corners"], "lateral_rmse_cm": [3.0, 0.1]}
+    )
     worst = pd.Series({"lateral_rmse_cm": 2.0, "lateral_crlb_cm": 1.9})
     v = st.verdict_table(t_read, t_box, rv, worst)
     assert list(v.measured_cm.fillna(-1)) == [30.0, 3.0, -1, 2.0]
@@ -245,9 +307,19 @@ def test_the_raise_verdict_and_the_summary_table():
 
 
 def test_the_conditioning_verdict_reads_the_worst_case_at_the_papers_size():
-    rows = [dict(scale=s, distance_m=d, noise_px=n, lateral_rmse_cm=s * d * n,
-                 lateral_crlb_cm=0.9 * d * n / s, lateral_rmse_over_crlb=1.1)
-            for s in (1.0, 2.0) for d in (0.5, 2.0) for n in (0.5, 2.0)]
+    rows = [
+        dict(
+            scale=s,
+            distance_m=d,
+            noise_px=n,
+            lateral_rmse_cm=s * d * n,
+            lateral_crlb_cm=0.9 * d * n / s,
+            lateral_rmse_over_crlb=1.1,
+        )
+        for s in (1.0, 2.0)
+        for d in (0.5, 2.0)
+        for n in (0.5, 2.0)
+    ]
     t = pd.DataFrame(rows)
     text, worst = st.conditioning_verdict(t)
     assert (worst.scale, worst.distance_m, worst.noise_px) == (1.0, 2.0, 2.0)
@@ -258,24 +330,51 @@ def test_the_conditioning_verdict_reads_the_worst_case_at_the_papers_size():
 
 def test_fig2_sentence_and_metrics_name_the_best_set_and_what_it_misses():
     items = list(st.FIG2_ITEMS)
-    rates = pd.DataFrame([
-        {"causes": "none", "items_reproduced": 1,
-         **{i: float(k == 0) for k, i in enumerate(items)}},
-        {"causes": "base_truth", "items_reproduced": 4,
-         **{i: (0.9 if k < 4 else 0.2) for k, i in enumerate(items)}}])
+    rates = pd.DataFrame(
+        [
+            {
+                "causes": "none",
+                "items_reproduced": 1,
+                **{i: float(k == 0) for k, i in enumerate(items)},
+            },
+            {
+                "causes": "base_truth",
+                "items_reproduced": 4,
+                **{i: (0.9 if k < 4 else 0.2) for k, i in enumerate(items)},
+            },
+        ]
+    )
     text = st.fig2_sentence(rates, "base_truth", 0.5)
     assert "alone reproduces 1 of 6 items" in text and "'base_truth': 4 of 6" in text
     assert f"Unexplained: {items[4]} (best 20% of draws, by 'none')" not in text
     assert f"{items[4]} (best 20% of draws, by 'base_truth')" in text
-    mc = pd.DataFrame({"method": ["recommended", "iterative"], "flipped": [False, True],
-                       "failed": [False, False], "trial": [0, 0], "points": ["box", "box"]})
+    mc = pd.DataFrame(
+        {
+            "method": ["recommended", "iterative"],
+            "flipped": [False, True],
+            "failed": [False, False],
+            "trial": [0, 0],
+            "points": ["box", "box"],
+        }
+    )
     eff = pd.DataFrame({"method": ["recommended"], "lateral_rmse_over_crlb": [1.05]})
     at_range = pd.DataFrame({"lateral_rmse_cm": [0.1, 0.5]})
     rem = pd.DataFrame({"case": [st.REMEDY_CORNERS], "lateral_rmse_cm": [0.4], "flip_rate": [0.0]})
     t_read = pd.DataFrame({"case": ["tvec as position", "-R^T t"], "lateral_rmse_cm": [30.0, 0.0]})
     t_box = pd.DataFrame({"case": ["box corners (masks)"], "lateral_rmse_cm": [3.0]})
-    m = st.stage_metrics({"repro_x": 1.0}, t_read, t_box, st.raise_verdict(_raise_frame()), mc,
-                         eff, at_range, rem, rates, "base_truth", 0.5)
+    m = st.stage_metrics(
+        {"repro_x": 1.0},
+        t_read,
+        t_box,
+        st.raise_verdict(_raise_frame()),
+        mc,
+        eff,
+        at_range,
+        rem,
+        rates,
+        "base_truth",
+        0.5,
+    )
     assert m["repro_x"] == 1.0 and m["iterative_flip_rate_mc"] == 1.0
     assert m["recommended_lateral_rmse_cm_1px_1p5m"] == 0.5
     assert m["fig2_items_reproduced"] == 4 and m["fig2_items_reproduced_no_cause"] == 1

@@ -1,4 +1,5 @@
 """kpwork.stages.synthetic_pairs: notebook 02's setup, panels, tables and metrics."""
+
 import numpy as np
 import pytest
 
@@ -11,10 +12,19 @@ STEM = "02_synthetic_pairs"
 
 
 def _marker(err, detected=True, eligible=True, refined=True, name="m0", err_1x=None):
-    return {"name": name, "detected": detected, "eligible": eligible, "refined": refined,
-            "err_px": err, "err_1x_px": err if err_1x is None else err_1x,
-            "corner_mean_offset_px": 0.1, "side_px": 30.0, "normal_deg": 20.0,
-            "visible_frac": 1.0, "uv_true": [10.0, 20.0]}
+    return {
+        "name": name,
+        "detected": detected,
+        "eligible": eligible,
+        "refined": refined,
+        "err_px": err,
+        "err_1x_px": err if err_1x is None else err_1x,
+        "corner_mean_offset_px": 0.1,
+        "side_px": 30.0,
+        "normal_deg": 20.0,
+        "visible_frac": 1.0,
+        "uv_true": [10.0, 20.0],
+    }
 
 
 @pytest.fixture(scope="module")
@@ -36,14 +46,28 @@ def test_a_robots_generation_config_comes_from_its_own_keys():
 
 def test_generation_metrics_pool_robots_and_count_only_eligible_markers_for_the_rate():
     mans = {
-        "a": {"images": {"train": [{"id": 0, "markers": [_marker(0.1), _marker(0.3)]}],
-                         "test": [{"id": 0, "markers": [_marker(None, detected=False)]}]}},
-        "b": {"images": {"train": [{"id": 0, "markers": [
-            _marker(0.2), _marker(None, detected=False, eligible=False)]}]}},
+        "a": {
+            "images": {
+                "train": [{"id": 0, "markers": [_marker(0.1), _marker(0.3)]}],
+                "test": [{"id": 0, "markers": [_marker(None, detected=False)]}],
+            }
+        },
+        "b": {
+            "images": {
+                "train": [
+                    {
+                        "id": 0,
+                        "markers": [_marker(0.2), _marker(None, detected=False, eligible=False)],
+                    }
+                ]
+            }
+        },
     }
-    timings = {"a": {"pairs": 10, "wall_s": 2.0, "render_s_sum": 2.0, "workers": 2},
-               "b": {"pairs": 30, "wall_s": 2.0, "render_s_sum": 3.0, "workers": 1},
-               "c": {}}  # a reused dataset: no timing
+    timings = {
+        "a": {"pairs": 10, "wall_s": 2.0, "render_s_sum": 2.0, "workers": 2},
+        "b": {"pairs": 30, "wall_s": 2.0, "render_s_sum": 3.0, "workers": 1},
+        "c": {},
+    }  # a reused dataset: no timing
     m = st.generation_metrics(timings, mans)
     assert m["label_err_mean_px"] == pytest.approx(0.2)  # detected markers of both robots
     assert m["label_err_mean_px_a"] == pytest.approx(0.2)
@@ -65,8 +89,9 @@ def test_the_marker_table_and_summary_agree(small):
     n_markers = len(load_spec("panda").markers)
     assert len(tab) == n_markers and (tab.markers == 3).all()
     det = df[df.detected]
-    assert tab.err_mean_px.mean() == pytest.approx(det.groupby("marker").err_px.mean().mean(),
-                                                   abs=1e-3)
+    assert tab.err_mean_px.mean() == pytest.approx(
+        det.groupby("marker").err_px.mean().mean(), abs=1e-3
+    )
     places = st.marker_placements({"panda": load_spec("panda")})
     assert sorted(places.marker) == sorted(tab.index.get_level_values("marker"))
 
@@ -81,8 +106,7 @@ def test_pair_panels_draw_labels_and_the_mask_on_copies(small):
     lab, over, clean = imgs[:3]
     np.testing.assert_array_equal(over[~mask], marked[~mask])  # the overlay is the mask only
     assert (over[mask] != marked[mask]).any()
-    np.testing.assert_array_equal(clean,
-                                  ds.read_rgb(small.path / "train" / "clean" / "000000.png"))
+    np.testing.assert_array_equal(clean, ds.read_rgb(small.path / "train" / "clean" / "000000.png"))
     m = next(m for m in rec["markers"] if m["detected"])
     u, v = (int(round(c)) for c in m["uv"])
     # the green label dot (radius 2), off the blue cross drawn over its centre at the truth

@@ -1,4 +1,5 @@
 """kpwork.stages.train_keypoints: notebook 04's jobs, evaluation, panels, tables and metrics."""
+
 from pathlib import Path
 
 import numpy as np
@@ -25,13 +26,18 @@ def test_jobs_one_per_robot_and_condition_with_the_verdict_conditions_shortened(
     data = {r: tmp_path / "syn" / r for r in conds}
     jobs = tk.jobs(P, conds, data)
     assert [j.key for j in jobs] == [("panda", c) for c in conds["panda"]] + [
-        ("excavator", "learned")]
+        ("excavator", "learned")
+    ]
     by = {j.key: j for j in jobs}
     assert Path(by["panda", "markers"].images) == data["panda"] / "train" / "markers"
-    assert Path(by["panda", "telea"].images) == tmp_path / "inp" / "panda" / "telea" / "train" / \
-        "images"
-    assert Path(by["excavator", "learned"].checkpoint) == \
-        tmp_path / "models" / "detector_excavator_learned.pt"
+    assert (
+        Path(by["panda", "telea"].images)
+        == tmp_path / "inp" / "panda" / "telea" / "train" / "images"
+    )
+    assert (
+        Path(by["excavator", "learned"].checkpoint)
+        == tmp_path / "models" / "detector_excavator_learned.pt"
+    )
     full, short = by["panda", "clean"].tcfg, by["panda", "markers"].tcfg
     assert (full.coarse_steps, full.refine_steps, full.wide_steps) == (4, 4, 3)
     assert (short.coarse_steps, short.refine_steps, short.wide_steps) == (2, 2, 2)  # half
@@ -46,14 +52,25 @@ def test_evaluation_of_exact_predictions_is_perfect_and_of_shifted_ones_is_their
     vis = np.ones((6, 4), bool)
     vis[0, 1] = False
     wh = np.full((6, 2), 200.0)
-    coco = {"images": [{"id": i, "width": 320, "height": 240} for i in range(6)],
-            "annotations": [{"id": i + 1, "image_id": i, "category_id": 1, "iscrowd": 0,
-                             "area": 200.0 * 200.0, "bbox": [40, 40, 200, 200], "num_keypoints": 4,
-                             "keypoints": [c for k in range(4) for c in
-                                           ([*uv[i, k], 2] if vis[i, k] else [0, 0, 0])]}
-                            for i in range(6)],
-            "categories": [{"id": 1, "name": "robot", "keypoints": list("abcd"),
-                            "skeleton": []}]}
+    coco = {
+        "images": [{"id": i, "width": 320, "height": 240} for i in range(6)],
+        "annotations": [
+            {
+                "id": i + 1,
+                "image_id": i,
+                "category_id": 1,
+                "iscrowd": 0,
+                "area": 200.0 * 200.0,
+                "bbox": [40, 40, 200, 200],
+                "num_keypoints": 4,
+                "keypoints": [
+                    c for k in range(4) for c in ([*uv[i, k], 2] if vis[i, k] else [0, 0, 0])
+                ],
+            }
+            for i in range(6)
+        ],
+        "categories": [{"id": 1, "name": "robot", "keypoints": list("abcd"), "skeleton": []}],
+    }
     pred = np.concatenate([uv, np.ones((6, 4, 1))], axis=-1)
     m = tk.evaluate(pred, uv, vis, wh, coco, list(range(6)), [0.025] * 4)
     assert m["err_mean_px"] == 0 and m["pck02"] == 1 and m["oks_ap"] == pytest.approx(1.0)
@@ -80,23 +97,41 @@ def test_failure_panels_show_each_conditions_worst_images():
 
 
 def test_stage_metrics_name_each_condition_and_robot():
-    table = pd.DataFrame([{"robot": "panda", "condition": "learned", "err_mean_px": 0.6},
-                          {"robot": "panda", "condition": "clean", "err_mean_px": 0.5},
-                          {"robot": "excavator", "condition": "learned", "err_mean_px": 0.7}]
-                         ).set_index(["robot", "condition"])
-    gaps = pd.DataFrame([{"robot": "excavator", "condition": "learned",
-                          "train_err_own_images_px": 0.4, "train_err_clean_renders_px": 0.9}]
-                        ).set_index(["robot", "condition"])
+    table = pd.DataFrame(
+        [
+            {"robot": "panda", "condition": "learned", "err_mean_px": 0.6},
+            {"robot": "panda", "condition": "clean", "err_mean_px": 0.5},
+            {"robot": "excavator", "condition": "learned", "err_mean_px": 0.7},
+        ]
+    ).set_index(["robot", "condition"])
+    gaps = pd.DataFrame(
+        [
+            {
+                "robot": "excavator",
+                "condition": "learned",
+                "train_err_own_images_px": 0.4,
+                "train_err_clean_renders_px": 0.9,
+            }
+        ]
+    ).set_index(["robot", "condition"])
 
     class Det:
         def __init__(self, s):
             self.timing, self.meta = {"train_s": s}, {"steps_planned": 8, "steps_done": 8}
 
     models = {("panda", "learned"): Det(10.0), ("excavator", "learned"): Det(30.0)}
-    abl = [{"condition": "learned", "schedule": "coarse + refine", "err_mean_px": 1.0,
-            "err_median_px": 0.9, "ms_per_frame": 20.0}]
-    m = tk.stage_metrics(table, models, gaps, 55.0, 12.0, abl, {"err_mean_px": 0.8},
-                         {"err_mean_px": 0.9})
+    abl = [
+        {
+            "condition": "learned",
+            "schedule": "coarse + refine",
+            "err_mean_px": 1.0,
+            "err_median_px": 0.9,
+            "ms_per_frame": 20.0,
+        }
+    ]
+    m = tk.stage_metrics(
+        table, models, gaps, 55.0, 12.0, abl, {"err_mean_px": 0.8}, {"err_mean_px": 0.9}
+    )
     assert m["err_mean_px_learned"] == 0.6 and m["err_mean_px_learned_excavator"] == 0.7
     assert m["train_s_learned_excavator"] == 30.0 and m["train_s_per_condition"] == 30.0
     assert m["train_err_clean_px_learned_excavator"] == 0.9
@@ -116,17 +151,20 @@ def test_small_helpers():
 
     assert tk.infer_ms(Det(), None, 4)[0] == 4.0  # the first (warm-up) frame left out
     assert tk.infer_ms(Det(), None, 1)[0] == 100.0
-    hist = {("panda", "a"): [{"stage": "coarse", "step": 9, "val_err_px": 2.0},
-                             {"stage": "coarse", "step": 19, "val_err_px": 1.5},
-                             {"stage": "refine", "step": 9, "val_err_px": 9.0}]}
+    hist = {
+        ("panda", "a"): [
+            {"stage": "coarse", "step": 9, "val_err_px": 2.0},
+            {"stage": "coarse", "step": 19, "val_err_px": 1.5},
+            {"stage": "refine", "step": 9, "val_err_px": 9.0},
+        ]
+    }
     steps = tk.steps_table(hist)
     assert list(steps.index) == [10, 20] and list(steps["panda/a"]) == [2.0, 1.5]
     err = np.array([[1.0, np.nan], [3.0, 2.0]])
     uv = np.zeros((2, 2, 2))
     pred = np.concatenate([uv + [[[1.0, 0.0]], [[3.0, 0.0]]], np.ones((2, 2, 1))], axis=-1)
     vis = np.isfinite(err)
-    tab = tk.keypoint_tables({("panda", "a"): pred}, (None, uv, vis), ["k0", "k1"], "panda",
-                             ["a"])
+    tab = tk.keypoint_tables({("panda", "a"): pred}, (None, uv, vis), ["k0", "k1"], "panda", ["a"])
     assert list(tab.loc["a"].mean_px) == [2.0, 3.0]
 
 
@@ -137,5 +175,3 @@ def test_a_verdict_condition_trains_its_share_of_every_stage():
     assert (short.coarse_steps, short.refine_steps, short.wide_steps) == (20, 2, 0)
     with pytest.raises(ValueError, match="verdict_step_frac"):
         tk.condition_train_config(tcfg, True, 0.0)
-
-

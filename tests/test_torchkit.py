@@ -25,12 +25,15 @@ def _with_bn_stats(net: nn.Module, x: torch.Tensor) -> nn.Module:
     return net.eval()
 
 
-@pytest.mark.parametrize("make, shape", [
-    (lambda: CoarseNet(4, 8), (2, 3, 64, 80)),
-    (lambda: RefineNet(4, 8, 4), (2, 4, 32, 32)),
-    (lambda: ContextNet(4, 8, 64), (2, 4, 64, 64)),
-    (lambda: InpaintNet(NetConfig(8, 2, 32)), (2, 4, 32, 32)),
-])
+@pytest.mark.parametrize(
+    "make, shape",
+    [
+        (lambda: CoarseNet(4, 8), (2, 3, 64, 80)),
+        (lambda: RefineNet(4, 8, 4), (2, 4, 32, 32)),
+        (lambda: ContextNet(4, 8, 64), (2, 4, 64, 64)),
+        (lambda: InpaintNet(NetConfig(8, 2, 32)), (2, 4, 32, 32)),
+    ],
+)
 def test_fused_net_computes_the_same_function(make, shape):
     torch.manual_seed(0)
     net = make()
@@ -50,7 +53,7 @@ def test_fused_net_computes_the_same_function(make, shape):
     assert isinstance(traced, torch.jit.ScriptModule)  # tracing worked: not the fallback
     others = [x, x[:1], torch.cat([x, x])]  # any batch size
     if not isinstance(net, ContextNet):  # fully convolutional: any image size too
-        others.append(x[..., :shape[-2] // 2, :])
+        others.append(x[..., : shape[-2] // 2, :])
     for xx in others:
         with torch.no_grad():
             torch.testing.assert_close(traced(xx), net(xx), rtol=1e-4, atol=1e-5)
@@ -79,8 +82,9 @@ def test_inference_cache_follows_weight_updates():
 def test_one_cycle_follows_torch_one_cycle_lr_and_depends_on_steps_only():
     opt = torch.optim.SGD(nn.Linear(2, 1).parameters(), lr=1.0)
     ref_opt = torch.optim.SGD(nn.Linear(2, 1).parameters(), lr=1.0)
-    ref = torch.optim.lr_scheduler.OneCycleLR(ref_opt, 0.1, total_steps=50, pct_start=0.1,
-                                              cycle_momentum=False)
+    ref = torch.optim.lr_scheduler.OneCycleLR(
+        ref_opt, 0.1, total_steps=50, pct_start=0.1, cycle_momentum=False
+    )
     s = knn.OneCycle(opt, 0.1, 50)
     for _ in range(49):  # torch's step-counted one-cycle curve
         assert opt.param_groups[0]["lr"] == pytest.approx(ref.get_last_lr()[0], rel=1e-6)
@@ -103,6 +107,7 @@ def test_one_cycle_follows_torch_one_cycle_lr_and_depends_on_steps_only():
 
 def test_the_time_limit_names_the_stage_the_steps_and_the_param():
     import time
+
     knn.check_time_limit("x", time.perf_counter(), 1e6, 1, 2, "time_limit_s")  # within
     with pytest.raises(knn.TrainingTimeLimit, match=r"inpainter.*3 of 10 steps.*time_limit_s"):
         knn.check_time_limit("inpainter", time.perf_counter() - 5, 1.0, 3, 10, "time_limit_s")
@@ -123,13 +128,14 @@ def test_reproducible_restores_threads_and_determinism():
 
 @pytest.mark.parametrize("kernel, shift", [(4, 0.0), (3, 0.5)])
 def test_down_conv_and_bilinear_upsampling_keep_a_ramp_in_place_only_with_an_even_kernel(
-        kernel, shift):
+    kernel, shift
+):
     """A box-filtered stride-2 level upsampled by torch's bilinear (align_corners=False)
     returns a linear ramp where it was for kernel 4; kernel 3 moves it half a pixel
     towards +x and +y (the inpainter and the detector before 2026-12-17)."""
     conv = knn.down_conv(1, 1, kernel, bias=False).double()
     with torch.no_grad():
-        conv.weight.fill_(1.0 / kernel ** 2)
+        conv.weight.fill_(1.0 / kernel**2)
     v, u = torch.meshgrid(torch.arange(32.0), torch.arange(32.0), indexing="ij")
     ramp = (u + 2 * v).double()[None, None]
     down = conv(ramp)

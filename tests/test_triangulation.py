@@ -13,8 +13,16 @@ def _rig(n=4, dist=(-0.1, 0.02, 0.0, 0.0, 0.0)):
     for i in range(n):
         a = 2 * np.pi * i / n + 0.3
         eye = np.array([3 * np.cos(a), 3 * np.sin(a), 2.0])
-        cams.append(Camera(K=K, dist=list(dist), width=320, height=240, name=f"c{i}",
-                           T_cam_world=geo.inverse(geo.look_at(eye, [0, 0, 0.8]))))
+        cams.append(
+            Camera(
+                K=K,
+                dist=list(dist),
+                width=320,
+                height=240,
+                name=f"c{i}",
+                T_cam_world=geo.inverse(geo.look_at(eye, [0, 0, 0.8])),
+            )
+        )
     return cams
 
 
@@ -40,10 +48,10 @@ def test_dlt_agrees_with_opencv_on_two_views(rng):
 def test_missing_views_and_weights(rng):
     cams, X = _rig(), _points(rng, 5)
     uv = np.stack([c.project(X) for c in cams])
-    uv[0, 0] = np.nan          # point 0 seen by three cameras
-    uv[1:, 1] = np.nan         # point 1 by one camera: not triangulable
+    uv[0, 0] = np.nan  # point 0 seen by three cameras
+    uv[1:, 1] = np.nan  # point 1 by one camera: not triangulable
     w = np.ones((4, 5))
-    w[2, 2] = 0.0              # a zero weight drops the view too
+    w[2, 2] = 0.0  # a zero weight drops the view too
     out = tri.triangulate_dlt(cams, uv, w)
     assert np.isnan(out[1]).all()
     np.testing.assert_allclose(out[[0, 2, 3, 4]], X[[0, 2, 3, 4]], atol=1e-9)

@@ -59,8 +59,10 @@ class Checkerboard:
         """Inner corners (N, 3) in the board frame, row-major as OpenCV returns them."""
         off = (self.margin_squares + 1.0) * self.square_m
         j, i = np.mgrid[0 : self.rows, 0 : self.cols]
-        P = np.stack([i.ravel() * self.square_m + off, j.ravel() * self.square_m + off,
-                      np.zeros(i.size)], axis=1)
+        P = np.stack(
+            [i.ravel() * self.square_m + off, j.ravel() * self.square_m + off, np.zeros(i.size)],
+            axis=1,
+        )
         return P
 
     def texture(self) -> np.ndarray:
@@ -118,8 +120,9 @@ class CharucoBoard:
 
     def texture(self) -> np.ndarray:
         s = self.px_per_square
-        img = self.cv_board().generateImage((self.squares_x * s, self.squares_y * s),
-                                            marginSize=0, borderBits=1)
+        img = self.cv_board().generateImage(
+            (self.squares_x * s, self.squares_y * s), marginSize=0, borderBits=1
+        )
         return np.dstack([img] * 3)
 
     def detect(self, gray: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -136,8 +139,9 @@ class CharucoBoard:
 @functools.lru_cache(maxsize=8)
 def _cv_charuco(board: CharucoBoard) -> cv2.aruco.CharucoBoard:
     d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, board.dictionary))
-    return cv2.aruco.CharucoBoard((board.squares_x, board.squares_y), board.square_m,
-                                  board.marker_m, d)
+    return cv2.aruco.CharucoBoard(
+        (board.squares_x, board.squares_y), board.square_m, board.marker_m, d
+    )
 
 
 @functools.lru_cache(maxsize=8)
@@ -166,10 +170,16 @@ class BoardView:
     T_cam_board: np.ndarray
 
 
-def sample_board_poses(board: Board, cameras: Camera | list[Camera], n: int,
-                       rng: np.random.Generator, distance_m: tuple[float, float] = (0.3, 0.5),
-                       max_tilt_deg: float = 50.0, margin_px: float = 8.0,
-                       max_tries: int = 20000) -> list[np.ndarray]:
+def sample_board_poses(
+    board: Board,
+    cameras: Camera | list[Camera],
+    n: int,
+    rng: np.random.Generator,
+    distance_m: tuple[float, float] = (0.3, 0.5),
+    max_tilt_deg: float = 50.0,
+    margin_px: float = 8.0,
+    max_tries: int = 20000,
+) -> list[np.ndarray]:
     """``n`` poses ``T_cam0_board`` (4, 4) with the whole board inside every camera's image.
 
     Poses are in the frame of ``cameras[0]``; the others are placed by their ``T_cam_world``
@@ -201,21 +211,32 @@ def sample_board_poses(board: Board, cameras: Camera | list[Camera], n: int,
         if all(_inside(c, c.project(P_world), margin_px) for c in cams):
             poses.append(T)
     if len(poses) < n:
-        raise CalibrationError(f"could place only {len(poses)} of {n} board views inside the "
-                               f"image(s) at distances {distance_m} m")
+        raise CalibrationError(
+            f"could place only {len(poses)} of {n} board views inside the "
+            f"image(s) at distances {distance_m} m"
+        )
     return poses
 
 
 def _inside(cam: Camera, px: np.ndarray, margin_px: float) -> bool:
-    return bool(np.all(np.isfinite(px)) and np.all(px >= margin_px)
-                and np.all(px[:, 0] <= cam.width - 1 - margin_px)
-                and np.all(px[:, 1] <= cam.height - 1 - margin_px))
+    return bool(
+        np.all(np.isfinite(px))
+        and np.all(px >= margin_px)
+        and np.all(px[:, 0] <= cam.width - 1 - margin_px)
+        and np.all(px[:, 1] <= cam.height - 1 - margin_px)
+    )
 
 
-def render_board_views(board: Board, cameras: list[Camera], T_cam0_boards: list[np.ndarray],
-                       supersample: int = 2, noise_std: float = 0.0,
-                       rng: np.random.Generator | None = None, light: Light | None = None,
-                       desc: str = "render") -> list[list[BoardView]]:
+def render_board_views(
+    board: Board,
+    cameras: list[Camera],
+    T_cam0_boards: list[np.ndarray],
+    supersample: int = 2,
+    noise_std: float = 0.0,
+    rng: np.random.Generator | None = None,
+    light: Light | None = None,
+    desc: str = "render",
+) -> list[list[BoardView]]:
     """Render each board pose through every camera of a rig.
 
     Poses are given in the first camera's frame; ``cameras[i].T_cam_world`` places camera i
@@ -237,8 +258,13 @@ def render_board_views(board: Board, cameras: list[Camera], T_cam0_boards: list[
                 if noise_std > 0:
                     rgb = np.clip(rgb + rng.normal(0, noise_std, rgb.shape), 0, 255)
                     rgb = rgb.astype(np.uint8)
-                out[i].append(BoardView(name=f"{cam.name}_view{k:03d}", rgb=rgb,
-                                        T_cam_board=cam.T_cam_world @ T_world_board))
+                out[i].append(
+                    BoardView(
+                        name=f"{cam.name}_view{k:03d}",
+                        rgb=rgb,
+                        T_cam_board=cam.T_cam_world @ T_world_board,
+                    )
+                )
     return out
 
 
@@ -256,8 +282,12 @@ class Detections:
         return len(self.names)
 
     def subset(self, idx) -> Detections:
-        return Detections([self.names[i] for i in idx], [self.uv[i] for i in idx],
-                          [self.ids[i] for i in idx], list(self.skipped))
+        return Detections(
+            [self.names[i] for i in idx],
+            [self.uv[i] for i in idx],
+            [self.ids[i] for i in idx],
+            list(self.skipped),
+        )
 
 
 def detect_views(board: Board, views: list[BoardView], desc: str = "detect") -> Detections:
@@ -286,8 +316,14 @@ class MonoResult:
     skipped: list[str]
 
 
-def calibrate_mono(board: Board, det: Detections, image_size: tuple[int, int],
-                   min_views: int = 3, fix_k3: bool = True, name: str = "camera") -> MonoResult:
+def calibrate_mono(
+    board: Board,
+    det: Detections,
+    image_size: tuple[int, int],
+    min_views: int = 3,
+    fix_k3: bool = True,
+    name: str = "camera",
+) -> MonoResult:
     """``cv2.calibrateCamera`` on the detected corners.
 
     Parameters
@@ -300,21 +336,33 @@ def calibrate_mono(board: Board, det: Detections, image_size: tuple[int, int],
     if len(det) < min_views:
         raise CalibrationError(
             f"the board was found in {len(det)} view(s) (skipped: {det.skipped}); "
-            f"calibration needs at least {min_views}")
+            f"calibration needs at least {min_views}"
+        )
     obj_all = board.object_points()
     obj = [obj_all[ids].astype(np.float32) for ids in det.ids]
     img = [uv.astype(np.float32).reshape(-1, 1, 2) for uv in det.uv]
     flags = cv2.CALIB_FIX_K3 if fix_k3 else 0
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12)
-    rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(obj, img, tuple(image_size), None, None,
-                                                     flags=flags, criteria=criteria)
-    cam = Camera(K=K, dist=np.asarray(dist).ravel()[:5], width=image_size[0],
-                 height=image_size[1], name=name)
+    rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
+        obj, img, tuple(image_size), None, None, flags=flags, criteria=criteria
+    )
+    cam = Camera(
+        K=K, dist=np.asarray(dist).ravel()[:5], width=image_size[0], height=image_size[1], name=name
+    )
     Ts = [geo.rvec_tvec_to_transform(r, t) for r, t in zip(rvecs, tvecs, strict=True)]
-    per_view = np.array([
-        np.sqrt(np.mean(np.sum((cam.project_cam(geo.transform_points(T, o)) - u.reshape(-1, 2))
-                               ** 2, axis=1)))
-        for T, o, u in zip(Ts, obj, img, strict=True)])
+    per_view = np.array(
+        [
+            np.sqrt(
+                np.mean(
+                    np.sum(
+                        (cam.project_cam(geo.transform_points(T, o)) - u.reshape(-1, 2)) ** 2,
+                        axis=1,
+                    )
+                )
+            )
+            for T, o, u in zip(Ts, obj, img, strict=True)
+        ]
+    )
     return MonoResult(cam, float(rms), per_view, Ts, list(det.names), list(det.skipped))
 
 
@@ -323,8 +371,10 @@ INTRINSIC_ERRORS = ("fx_rel_err", "fy_rel_err", "cx_rel_err", "cy_rel_err")
 
 def intrinsics_errors(est: Camera, true: Camera) -> dict[str, float]:
     """Relative errors of fx, fy, cx, cy and absolute errors of the distortion terms."""
-    out = {f"{k}_rel_err": abs(getattr(est, k) - getattr(true, k)) / abs(getattr(true, k))
-           for k in ("fx", "fy", "cx", "cy")}
+    out = {
+        f"{k}_rel_err": abs(getattr(est, k) - getattr(true, k)) / abs(getattr(true, k))
+        for k in ("fx", "fy", "cx", "cy")
+    }
     for i, k in enumerate(("k1", "k2", "p1", "p2", "k3")):
         out[f"{k}_abs_err"] = float(abs(est.dist[i] - true.dist[i]))
     return out
@@ -344,8 +394,12 @@ def max_distortion_displacement_px(est: Camera, true: Camera, step: int = 8) -> 
 
 def noisy_detections(det: Detections, noise_px: float, rng: np.random.Generator) -> Detections:
     """Copy of ``det`` with isotropic Gaussian noise of ``noise_px`` added to every corner."""
-    return Detections(list(det.names), [uv + rng.normal(0, noise_px, uv.shape) for uv in det.uv],
-                      [i.copy() for i in det.ids], list(det.skipped))
+    return Detections(
+        list(det.names),
+        [uv + rng.normal(0, noise_px, uv.shape) for uv in det.uv],
+        [i.copy() for i in det.ids],
+        list(det.skipped),
+    )
 
 
 # ====================================================================== stereo
@@ -356,13 +410,15 @@ class StereoResult:
     n_views: int
 
 
-def calibrate_stereo(board: Board, det0: Detections, det1: Detections, cam0: Camera,
-                     cam1: Camera, min_views: int = 3) -> StereoResult:
+def calibrate_stereo(
+    board: Board, det0: Detections, det1: Detections, cam0: Camera, cam1: Camera, min_views: int = 3
+) -> StereoResult:
     """``cv2.stereoCalibrate`` with both intrinsics held fixed; views paired by name suffix.
 
     Only corners seen in both images of a pair are used (ChArUco ids make that possible).
     Returns ``T_cam1_cam0`` (maps camera-0 coordinates into camera 1).
     """
+
     def key(n: str) -> str:
         return n.split("_")[-1]
 
@@ -380,18 +436,34 @@ def calibrate_stereo(board: Board, det0: Detections, det1: Detections, cam0: Cam
         img0.append(det0.uv[i][a].astype(np.float32).reshape(-1, 1, 2))
         img1.append(det1.uv[j][b].astype(np.float32).reshape(-1, 1, 2))
     if len(obj) < min_views:
-        raise CalibrationError(f"the board was found in both cameras in {len(obj)} view(s); "
-                               f"stereo calibration needs at least {min_views}")
+        raise CalibrationError(
+            f"the board was found in both cameras in {len(obj)} view(s); "
+            f"stereo calibration needs at least {min_views}"
+        )
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12)
     rms, *_, R, T, _, _ = cv2.stereoCalibrate(
-        obj, img0, img1, cam0.K, cam0.dist, cam1.K, cam1.dist, (cam0.width, cam0.height),
-        flags=cv2.CALIB_FIX_INTRINSIC, criteria=criteria)
+        obj,
+        img0,
+        img1,
+        cam0.K,
+        cam0.dist,
+        cam1.K,
+        cam1.dist,
+        (cam0.width, cam0.height),
+        flags=cv2.CALIB_FIX_INTRINSIC,
+        criteria=criteria,
+    )
     return StereoResult(geo.make_transform(R, T.ravel()), float(rms), len(obj))
 
 
 # ====================================================================== extrinsics
-def camera_to_base(board: Board, det: Detections, T_base_boards: dict[str, np.ndarray],
-                   camera: Camera, min_points: int = 6) -> tuple[np.ndarray, float]:
+def camera_to_base(
+    board: Board,
+    det: Detections,
+    T_base_boards: dict[str, np.ndarray],
+    camera: Camera,
+    min_points: int = 6,
+) -> tuple[np.ndarray, float]:
     """``T_cam_base`` from boards at known poses in the robot base frame (seed 002 g_cw).
 
     All detected corners of all placements are mapped into the base frame and solved as one
@@ -404,9 +476,11 @@ def camera_to_base(board: Board, det: Detections, T_base_boards: dict[str, np.nd
         P_base.append(geo.transform_points(T_base_boards[name], obj_all[ids]))
         uv.append(u)
     if not P_base or sum(len(p) for p in P_base) < min_points:
-        raise CalibrationError(f"camera-to-base needs at least {min_points} corners; found "
-                               f"{sum(len(p) for p in P_base)} in {len(det)} view(s) "
-                               f"(skipped: {det.skipped})")
+        raise CalibrationError(
+            f"camera-to-base needs at least {min_points} corners; found "
+            f"{sum(len(p) for p in P_base)} in {len(det)} view(s) "
+            f"(skipped: {det.skipped})"
+        )
     P = np.concatenate(P_base)
     U = np.concatenate(uv)
     ok, rvec, tvec = cv2.solvePnP(P, U, camera.K, camera.dist, flags=cv2.SOLVEPNP_SQPNP)
@@ -420,12 +494,13 @@ def camera_to_base(board: Board, det: Detections, T_base_boards: dict[str, np.nd
 
 def pose_errors(T_est: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
     """(translation error in m, rotation error in deg) between two transforms."""
-    return (float(np.linalg.norm(T_est[:3, 3] - T_true[:3, 3])),
-            geo.rotation_angle_deg(T_est[:3, :3], T_true[:3, :3]))
+    return (
+        float(np.linalg.norm(T_est[:3, 3] - T_true[:3, 3])),
+        geo.rotation_angle_deg(T_est[:3, :3], T_true[:3, :3]),
+    )
 
 
-def stereo_rig(cam0: Camera, baseline_m: float, toe_in_deg: float,
-               focal_scale: float) -> Camera:
+def stereo_rig(cam0: Camera, baseline_m: float, toe_in_deg: float, focal_scale: float) -> Camera:
     """Camera 1 of a stereo pair: ``baseline_m`` to the right of camera 0 (its x axis),
     turned ``toe_in_deg`` towards it about its y axis, focal lengths scaled by ``focal_scale``.
     """
@@ -440,8 +515,7 @@ def stereo_rig(cam0: Camera, baseline_m: float, toe_in_deg: float,
 
 def save_stereo(path, cam0: Camera, cam1: Camera) -> None:
     """Write a stereo pair (both cameras, camera 0 at the origin) as one JSON, atomically."""
-    atomic_write_text(path, json.dumps({"cam0": cam0.to_dict(), "cam1": cam1.to_dict()},
-                                       indent=2))
+    atomic_write_text(path, json.dumps({"cam0": cam0.to_dict(), "cam1": cam1.to_dict()}, indent=2))
 
 
 def load_stereo(path) -> tuple[Camera, Camera]:

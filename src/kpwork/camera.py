@@ -81,8 +81,10 @@ class Camera:
         self.K = _finite_array(self.name, "K", self.K, (3, 3))
         dist = _finite_array(self.name, "dist", self.dist, None).ravel()
         if dist.size > 8:
-            raise CameraError(f"Camera {self.name!r}: field 'dist': at most 8 distortion terms "
-                              f"(OpenCV's rational model), got {dist.size}")
+            raise CameraError(
+                f"Camera {self.name!r}: field 'dist': at most 8 distortion terms "
+                f"(OpenCV's rational model), got {dist.size}"
+            )
         d = np.zeros(5 if dist.size <= 5 else 8)
         d[: dist.size] = dist
         self.dist = d
@@ -91,19 +93,27 @@ class Camera:
         self.height = _pixel_count(self.name, "height", self.height)
         K = self.K
         if K[1, 0] != 0.0 or K[2, 0] != 0.0 or K[2, 1] != 0.0 or K[2, 2] != 1.0:
-            raise CameraError(f"Camera {self.name!r}: field 'K' must be upper triangular with "
-                              f"last row (0, 0, 1), got {K.tolist()}")
+            raise CameraError(
+                f"Camera {self.name!r}: field 'K' must be upper triangular with "
+                f"last row (0, 0, 1), got {K.tolist()}"
+            )
         if K[0, 0] <= 0 or K[1, 1] <= 0:
-            raise CameraError(f"Camera {self.name!r}: field 'K': focal lengths must be > 0, "
-                              f"got fx={K[0, 0]}, fy={K[1, 1]}")
+            raise CameraError(
+                f"Camera {self.name!r}: field 'K': focal lengths must be > 0, "
+                f"got fx={K[0, 0]}, fy={K[1, 1]}"
+            )
         T = self.T_cam_world
         R = T[:3, :3]
-        err = max(float(np.abs(R.T @ R - np.eye(3)).max()),
-                  float(np.abs(T[3] - [0.0, 0.0, 0.0, 1.0]).max()))
+        err = max(
+            float(np.abs(R.T @ R - np.eye(3)).max()),
+            float(np.abs(T[3] - [0.0, 0.0, 0.0, 1.0]).max()),
+        )
         if err > RIGID_TOL or np.linalg.det(R) <= 0:
-            raise CameraError(f"Camera {self.name!r}: field 'T_cam_world' is not a rigid "
-                              f"transform (|R^T R - I|, last row off (0, 0, 0, 1) by {err:.3g} "
-                              f"> {RIGID_TOL:g}, det R = {np.linalg.det(R):.6g})")
+            raise CameraError(
+                f"Camera {self.name!r}: field 'T_cam_world' is not a rigid "
+                f"transform (|R^T R - I|, last row off (0, 0, 0, 1) by {err:.3g} "
+                f"> {RIGID_TOL:g}, det R = {np.linalg.det(R):.6g})"
+            )
 
     # ------------------------------------------------------------------ basic properties
     @property
@@ -138,8 +148,12 @@ class Camera:
     def copy(self, **changes) -> Camera:
         """A deep copy with some attributes replaced."""
         kw = dict(
-            K=self.K.copy(), dist=self.dist.copy(), width=self.width, height=self.height,
-            T_cam_world=self.T_cam_world.copy(), name=self.name,
+            K=self.K.copy(),
+            dist=self.dist.copy(),
+            width=self.width,
+            height=self.height,
+            T_cam_world=self.T_cam_world.copy(),
+            name=self.name,
         )
         kw.update(changes)
         return Camera(**kw)
@@ -162,8 +176,9 @@ class Camera:
 
     def distort(self, uv_ideal: np.ndarray) -> np.ndarray:
         """Ideal (pinhole) pixels (..., 2) -> distorted pixels (..., 2) of this camera."""
-        return self._normalized_to_pixels(_distort_normalized(self._pixels_to_normalized(uv_ideal),
-                                                              self.dist))
+        return self._normalized_to_pixels(
+            _distort_normalized(self._pixels_to_normalized(uv_ideal), self.dist)
+        )
 
     def undistort(self, uv: np.ndarray, iterations: int = 20, tol_px: float = 1e-9) -> np.ndarray:
         """Distorted pixels (..., 2) -> ideal pinhole pixels (..., 2) of the same K.
@@ -171,8 +186,9 @@ class Camera:
         Gauss-Newton on the distortion model; converges to ``tol_px`` wherever the model is
         invertible (monotone over the image). Points where it did not converge come back NaN.
         """
-        xn = _undistort_normalized(self._pixels_to_normalized(uv), self.dist, iterations,
-                                   tol_px / max(self.fx, self.fy))
+        xn = _undistort_normalized(
+            self._pixels_to_normalized(uv), self.dist, iterations, tol_px / max(self.fx, self.fy)
+        )
         return self._normalized_to_pixels(xn)
 
     def normalize(self, uv: np.ndarray) -> np.ndarray:
@@ -225,17 +241,20 @@ class Camera:
             raise ValueError("pybullet projection cannot represent a skewed K (K[0, 1] != 0)")
         W, H = self.width, self.height
         fx, fy, cx, cy = self.fx, self.fy, self.cx, self.cy
-        P = np.array([
-            [2 * fx / W, 0.0, 1.0 - 2 * (cx + _SAMPLE_X) / W, 0.0],
-            [0.0, 2 * fy / H, 2 * (cy + _SAMPLE_Y_FROM_TOP) / H - 1.0, 0.0],
-            [0.0, 0.0, -(far + near) / (far - near), -2 * far * near / (far - near)],
-            [0.0, 0.0, -1.0, 0.0],
-        ])
+        P = np.array(
+            [
+                [2 * fx / W, 0.0, 1.0 - 2 * (cx + _SAMPLE_X) / W, 0.0],
+                [0.0, 2 * fy / H, 2 * (cy + _SAMPLE_Y_FROM_TOP) / H - 1.0, 0.0],
+                [0.0, 0.0, -(far + near) / (far - near), -2 * far * near / (far - near)],
+                [0.0, 0.0, -1.0, 0.0],
+            ]
+        )
         return P.flatten(order="F").tolist()
 
     @classmethod
-    def from_pybullet(cls, view_matrix, projection_matrix, width: int, height: int,
-                      name: str = "camera") -> Camera:
+    def from_pybullet(
+        cls, view_matrix, projection_matrix, width: int, height: int, name: str = "camera"
+    ) -> Camera:
         """Inverse of :meth:`pybullet_view_matrix` / :meth:`pybullet_projection_matrix`.
 
         Accepts any pybullet matrices (e.g. from ``computeViewMatrix`` and
@@ -296,8 +315,14 @@ class Camera:
         missing = [k for k in REQUIRED_FIELDS if k not in d]
         if missing:
             raise CameraError(f"camera lacks field(s) {missing}")
-        return cls(K=d["K"], dist=d["dist"], width=d["width"], height=d["height"],
-                   T_cam_world=d["T_cam_world"], name=d.get("name", "camera"))
+        return cls(
+            K=d["K"],
+            dist=d["dist"],
+            width=d["width"],
+            height=d["height"],
+            T_cam_world=d["T_cam_world"],
+            name=d.get("name", "camera"),
+        )
 
     def save(self, path: str | Path) -> None:
         """Write the camera JSON atomically."""
@@ -326,8 +351,9 @@ def _finite_array(name: str, field_name: str, value, shape) -> np.ndarray:
         want = "x".join(map(str, shape)) if shape else "numbers"
         raise CameraError(f"Camera {name!r}: field {field_name!r} is not {want}: {e}") from e
     if not np.all(np.isfinite(a)):
-        raise CameraError(f"Camera {name!r}: field {field_name!r} holds non-finite values: "
-                          f"{a.tolist()}")
+        raise CameraError(
+            f"Camera {name!r}: field {field_name!r} holds non-finite values: {a.tolist()}"
+        )
     return a
 
 
@@ -336,11 +362,14 @@ def _pixel_count(name: str, field_name: str, value) -> int:
     try:
         f = float(value)
     except (TypeError, ValueError) as e:
-        raise CameraError(f"Camera {name!r}: field {field_name!r} is not a number: "
-                          f"{value!r}") from e
+        raise CameraError(
+            f"Camera {name!r}: field {field_name!r} is not a number: {value!r}"
+        ) from e
     if isinstance(value, bool) or not np.isfinite(f) or f != int(f) or f <= 0:
-        raise CameraError(f"Camera {name!r}: field {field_name!r} must be a positive integer "
-                          f"pixel count, got {value!r}")
+        raise CameraError(
+            f"Camera {name!r}: field {field_name!r} must be a positive integer "
+            f"pixel count, got {value!r}"
+        )
     return int(f)
 
 
@@ -395,8 +424,9 @@ def _distort_jacobian(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
     return J
 
 
-def _undistort_normalized(xd: np.ndarray, dist: np.ndarray, iterations: int,
-                          tol: float) -> np.ndarray:
+def _undistort_normalized(
+    xd: np.ndarray, dist: np.ndarray, iterations: int, tol: float
+) -> np.ndarray:
     # Gauss-Newton rather than cv2.undistortPoints' fixed-point loop: it converges to machine
     # precision in a few steps even for strong distortion and batches over any shape.
     xd = np.asarray(xd, dtype=float)

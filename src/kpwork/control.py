@@ -98,8 +98,14 @@ class RLSJacobian:
 
     name = "rls"
 
-    def __init__(self, J0: np.ndarray, forgetting: float = 0.95, p0: float = 100.0,
-                 p_max: float = 1e4, min_step_rad: float = 1e-3) -> None:
+    def __init__(
+        self,
+        J0: np.ndarray,
+        forgetting: float = 0.95,
+        p0: float = 100.0,
+        p_max: float = 1e4,
+        min_step_rad: float = 1e-3,
+    ) -> None:
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f"RLSJacobian: forgetting must be in (0, 1], got {forgetting}")
         self.J = np.array(J0, dtype=float)
@@ -126,8 +132,7 @@ class RLSJacobian:
         return True
 
 
-def make_estimator(kind: str, J0: np.ndarray, forgetting: float = 0.95,
-                   min_step_rad: float = 1e-3):
+def make_estimator(kind: str, J0: np.ndarray, forgetting: float = 0.95, min_step_rad: float = 1e-3):
     """``"broyden"`` or ``"rls"`` estimator started at ``J0``."""
     if kind == "broyden":
         return BroydenJacobian(J0, min_step_rad=min_step_rad)
@@ -188,8 +193,14 @@ class Backlash:
         return self.y.copy()
 
 
-def algorithm2(pwm, err_rad, tol_rad: float = 0.05, lo: float = 30.0, bump: float = 50.0,
-               literal_tolerance: bool = False) -> np.ndarray:
+def algorithm2(
+    pwm,
+    err_rad,
+    tol_rad: float = 0.05,
+    lo: float = 30.0,
+    bump: float = 50.0,
+    literal_tolerance: bool = False,
+) -> np.ndarray:
     """Seed 002 Algorithm 2 applied to PID outputs ``pwm`` (n,) with errors ``err_rad`` (n,).
 
     ``|pwm| < bump`` becomes ``±bump`` when ``|pwm| >= lo``, else 0; then a joint within
@@ -212,10 +223,20 @@ class JointPID:
     def __init__(self, kp, ki, kd, limit: float) -> None:
         from simple_pid import PID
 
-        kp, ki, kd = (np.broadcast_to(np.asarray(g, float), np.shape(kp) or (1,)) for g in
-                      (kp, ki, kd))
-        self.pids = [PID(float(p), float(i), float(d), setpoint=0.0, sample_time=None,
-                         output_limits=(-limit, limit)) for p, i, d in zip(kp, ki, kd, strict=True)]
+        kp, ki, kd = (
+            np.broadcast_to(np.asarray(g, float), np.shape(kp) or (1,)) for g in (kp, ki, kd)
+        )
+        self.pids = [
+            PID(
+                float(p),
+                float(i),
+                float(d),
+                setpoint=0.0,
+                sample_time=None,
+                output_limits=(-limit, limit),
+            )
+            for p, i, d in zip(kp, ki, kd, strict=True)
+        ]
 
     def __call__(self, ref: np.ndarray, meas: np.ndarray, dt: float) -> np.ndarray:
         out = np.empty(len(self.pids))
@@ -298,8 +319,15 @@ class PolarController:
     ``omega = -k_alpha theta``. ``rho_align = 0`` keeps the textbook law everywhere.
     """
 
-    def __init__(self, k_rho: float, k_alpha: float, k_beta: float, v_max: float = 0.3,
-                 omega_max: float = 1.0, rho_align: float = 0.0) -> None:
+    def __init__(
+        self,
+        k_rho: float,
+        k_alpha: float,
+        k_beta: float,
+        v_max: float = 0.3,
+        omega_max: float = 1.0,
+        rho_align: float = 0.0,
+    ) -> None:
         bad = []
         if not k_rho > 0:
             bad.append(f"k_rho > 0 (got {k_rho})")
@@ -308,8 +336,9 @@ class PolarController:
         if not k_alpha - k_rho > 0:
             bad.append(f"k_alpha - k_rho > 0 (got {k_alpha} - {k_rho} = {k_alpha - k_rho})")
         if bad:
-            raise ValueError("polar docking gains violate the stability condition: "
-                             + "; ".join(bad))
+            raise ValueError(
+                "polar docking gains violate the stability condition: " + "; ".join(bad)
+            )
         self.k_rho, self.k_alpha, self.k_beta = k_rho, k_alpha, k_beta
         self.v_max, self.omega_max, self.rho_align = v_max, omega_max, rho_align
 
@@ -347,8 +376,9 @@ def unicycle_step(pose: np.ndarray, v: float, omega: float, dt: float) -> np.nda
         return np.array([x + v * dt * np.cos(th), y + v * dt * np.sin(th), th])
     r = v / omega
     th1 = th + omega * dt
-    return np.array([x + r * (np.sin(th1) - np.sin(th)), y - r * (np.cos(th1) - np.cos(th)),
-                     _wrap(th1)])
+    return np.array(
+        [x + r * (np.sin(th1) - np.sin(th)), y - r * (np.cos(th1) - np.cos(th)), _wrap(th1)]
+    )
 
 
 def _wrap(a):
@@ -377,24 +407,36 @@ def step_metrics(t_s: np.ndarray, y: np.ndarray, yfinal: float | str) -> dict[st
     """
     t, y = np.asarray(t_s, float), np.asarray(y, float)
     if t.shape != y.shape or t.ndim != 1 or len(t) < 3:
-        raise ValueError(f"step_metrics needs two (T,) arrays with T >= 3, got {t.shape}, "
-                         f"{y.shape}")
+        raise ValueError(
+            f"step_metrics needs two (T,) arrays with T >= 3, got {t.shape}, {y.shape}"
+        )
     if isinstance(yfinal, str):
         if yfinal != "final":
             raise ValueError(f"yfinal must be a number or 'final', got {yfinal!r}")
         yfinal = float(y[-1])
     yfinal = float(yfinal)
     keys = ("rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "peak_s")
-    if not np.isfinite(yfinal) or not np.all(np.isfinite(y)) or yfinal == y[0] or \
-            not ((y - y[0]) * np.sign(yfinal - y[0]) >= 0.9 * abs(yfinal - y[0])).any():
+    if (
+        not np.isfinite(yfinal)
+        or not np.all(np.isfinite(y))
+        or yfinal == y[0]
+        or not ((y - y[0]) * np.sign(yfinal - y[0]) >= 0.9 * abs(yfinal - y[0])).any()
+    ):
         return dict.fromkeys(keys, float("nan"))
     i2 = ct.step_info(y, t, final_output=yfinal, SettlingTimeThreshold=0.02)
     i5 = ct.step_info(y, t, final_output=yfinal, SettlingTimeThreshold=0.05)
 
     def settled(info, band):  # step_info reports the record's end for a response still out
-        return float(info["SettlingTime"]) if abs(y[-1] - yfinal) <= band * abs(
-            yfinal - y[0]) else float("nan")
+        return (
+            float(info["SettlingTime"])
+            if abs(y[-1] - yfinal) <= band * abs(yfinal - y[0])
+            else float("nan")
+        )
 
-    return {"rise_s": float(i2["RiseTime"]), "settling_s": settled(i2, 0.02),
-            "settling_5pct_s": settled(i5, 0.05),
-            "overshoot_pct": float(i2["Overshoot"]), "peak_s": float(i2["PeakTime"])}
+    return {
+        "rise_s": float(i2["RiseTime"]),
+        "settling_s": settled(i2, 0.02),
+        "settling_5pct_s": settled(i5, 0.05),
+        "overshoot_pct": float(i2["Overshoot"]),
+        "peak_s": float(i2["PeakTime"]),
+    }

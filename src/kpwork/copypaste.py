@@ -47,7 +47,7 @@ def object_file(name: str) -> Path:
     ``random_NNN`` (``random_urdfs/NNN/NNN.urdf``). Raises ``ValueError`` naming the object."""
     root = Path(pybullet_data.getDataPath())
     if name.startswith("random_"):
-        num = name[len("random_"):]
+        num = name[len("random_") :]
         path = root / "random_urdfs" / num / f"{num}.urdf"
     elif name in OBJECT_FILES:
         path = root / OBJECT_FILES[name]
@@ -89,8 +89,12 @@ def sphere_pose(radius_m: float, azimuth_deg: float, elevation_deg: float) -> np
     return geo.look_at(eye, np.zeros(3))
 
 
-def sample_pair(rng: np.random.Generator, radius_m: float, elevation_deg: tuple[float, float],
-                max_dazimuth_deg: float) -> tuple[np.ndarray, np.ndarray]:
+def sample_pair(
+    rng: np.random.Generator,
+    radius_m: float,
+    elevation_deg: tuple[float, float],
+    max_dazimuth_deg: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """(T_W_L, T_W_R): two cameras on the sphere, the first at a uniform azimuth, the second
     within ``max_dazimuth_deg`` of it; both elevations uniform in ``elevation_deg``."""
     az = rng.uniform(0, 360)
@@ -117,8 +121,14 @@ class ObjectRenderer:
     image_px, fov_deg : square image size and horizontal field of view.
     """
 
-    def __init__(self, names: list[str], diameter_m: float, image_px: int, fov_deg: float,
-                 light: Light | None = None) -> None:
+    def __init__(
+        self,
+        names: list[str],
+        diameter_m: float,
+        image_px: int,
+        fov_deg: float,
+        light: Light | None = None,
+    ) -> None:
         self.names = list(names)
         self.diameter_m = float(diameter_m)
         self.K = intrinsics(image_px, fov_deg)
@@ -153,8 +163,9 @@ class ObjectRenderer:
                 body = self._mesh_body(path, scale, c)
         lo, hi = self._visual_box(body, c)
         pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=c)
-        pb.resetBasePositionAndOrientation(body, list(np.asarray(pos) - (lo + hi) / 2), quat,
-                                           physicsClientId=c)
+        pb.resetBasePositionAndOrientation(
+            body, list(np.asarray(pos) - (lo + hi) / 2), quat, physicsClientId=c
+        )
         self.bodies.append(body)
 
     @staticmethod
@@ -164,8 +175,9 @@ class ObjectRenderer:
         kw = dict(fileName=str(path), meshScale=[scale] * 3, physicsClientId=client)
         vs = pb.createVisualShape(pb.GEOM_MESH, rgbaColor=_MESH_RGBA, **kw)
         cs = pb.createCollisionShape(pb.GEOM_MESH, **kw)
-        return pb.createMultiBody(baseMass=0, baseCollisionShapeIndex=cs,
-                                  baseVisualShapeIndex=vs, physicsClientId=client)
+        return pb.createMultiBody(
+            baseMass=0, baseCollisionShapeIndex=cs, baseVisualShapeIndex=vs, physicsClientId=client
+        )
 
     @staticmethod
     def _visual_box(body: int, client: int) -> tuple[np.ndarray, np.ndarray]:
@@ -189,15 +201,21 @@ class ObjectRenderer:
         self.scenes, self.bodies = [], []
 
     def camera(self, T_world_cam: np.ndarray) -> Camera:
-        return Camera(K=self.K, width=self.image_px, height=self.image_px,
-                      T_cam_world=geo.inverse(T_world_cam))
+        return Camera(
+            K=self.K,
+            width=self.image_px,
+            height=self.image_px,
+            T_cam_world=geo.inverse(T_world_cam),
+        )
 
-    def render(self, cls: int, T_world_cam: np.ndarray, rng: np.random.Generator,
-               far_m: float = 10.0) -> View:
+    def render(
+        self, cls: int, T_world_cam: np.ndarray, rng: np.random.Generator, far_m: float = 10.0
+    ) -> View:
         """Object ``cls`` seen from ``T_world_cam`` over a :func:`background` drawn from
         ``rng``."""
-        frame = self.scenes[cls].render_pinhole(self.camera(T_world_cam), near=0.02, far=far_m,
-                                                light=self.light)
+        frame = self.scenes[cls].render_pinhole(
+            self.camera(T_world_cam), near=0.02, far=far_m, light=self.light
+        )
         mask = frame.seg == self.bodies[cls]
         rgb = background(rng, self.image_px)
         rgb[mask] = frame.rgb[mask]
@@ -216,8 +234,15 @@ class Composite:
     classes: np.ndarray
 
 
-def paste(canvas: np.ndarray, masks: list[np.ndarray], rgb: np.ndarray, mask: np.ndarray,
-          scale: float, x0: int, y0: int) -> np.ndarray:
+def paste(
+    canvas: np.ndarray,
+    masks: list[np.ndarray],
+    rgb: np.ndarray,
+    mask: np.ndarray,
+    scale: float,
+    x0: int,
+    y0: int,
+) -> np.ndarray:
     """Paste the masked pixels of ``rgb`` (cut to the mask's box, resized by ``scale``) with
     their top-left corner at (x0, y0) of ``canvas`` (in place; parts off the canvas are cut),
     remove them from every mask in ``masks`` and return the pasted instance's (H, W) mask."""
@@ -236,15 +261,16 @@ def paste(canvas: np.ndarray, masks: list[np.ndarray], rgb: np.ndarray, mask: np
     yb, xb = min(y0 + h, H), min(x0 + w, W)
     if ya >= yb or xa >= xb:
         return out
-    out[ya:yb, xa:xb] = m[ya - y0:yb - y0, xa - x0:xb - x0]
-    canvas[out] = obj[ya - y0:yb - y0, xa - x0:xb - x0][out[ya:yb, xa:xb]]
+    out[ya:yb, xa:xb] = m[ya - y0 : yb - y0, xa - x0 : xb - x0]
+    canvas[out] = obj[ya - y0 : yb - y0, xa - x0 : xb - x0][out[ya:yb, xa:xb]]
     for k in masks:
         k &= ~out
     return out
 
 
-def composite(views: list[View], rng: np.random.Generator, scale_range: tuple[float, float],
-              min_area_px: int) -> Composite:
+def composite(
+    views: list[View], rng: np.random.Generator, scale_range: tuple[float, float], min_area_px: int
+) -> Composite:
     """Seed 003's Algorithm 1 over ``views``: ``views[0]`` is the background and first
     instance, each later view's object is pasted at a random scale in ``scale_range`` and a
     random place that keeps it inside the image; instances left with fewer than
@@ -281,8 +307,12 @@ def decode(rle: dict) -> np.ndarray:
     return mask_util.decode(decode_rle(rle)).astype(bool)
 
 
-def coco_ground_truth(masks_per_image: list[np.ndarray], classes_per_image: list[np.ndarray],
-                      class_names: list[str], size_px: tuple[int, int]) -> dict:
+def coco_ground_truth(
+    masks_per_image: list[np.ndarray],
+    classes_per_image: list[np.ndarray],
+    class_names: list[str],
+    size_px: tuple[int, int],
+) -> dict:
     """A COCO instances dataset: image i has the (n, H, W) masks and (n,) classes given; every
     annotation is an RLE with its area and box from ``pycocotools.mask``; category ids are
     class index + 1."""
@@ -292,10 +322,17 @@ def coco_ground_truth(masks_per_image: list[np.ndarray], classes_per_image: list
         images.append({"id": i + 1, "width": W, "height": H, "file_name": f"{i:06d}.png"})
         for m, c in zip(ms, cs, strict=True):
             rle = encode(m)
-            anns.append({"id": len(anns) + 1, "image_id": i + 1, "category_id": int(c) + 1,
-                         "segmentation": rle, "area": float(mask_util.area(decode_rle(rle))),
-                         "bbox": [float(b) for b in mask_util.toBbox(decode_rle(rle))],
-                         "iscrowd": 0})
+            anns.append(
+                {
+                    "id": len(anns) + 1,
+                    "image_id": i + 1,
+                    "category_id": int(c) + 1,
+                    "segmentation": rle,
+                    "area": float(mask_util.area(decode_rle(rle))),
+                    "bbox": [float(b) for b in mask_util.toBbox(decode_rle(rle))],
+                    "iscrowd": 0,
+                }
+            )
     cats = [{"id": k + 1, "name": n} for k, n in enumerate(class_names)]
     return {"images": images, "annotations": anns, "categories": cats}
 
@@ -308,21 +345,40 @@ def decode_rle(rle: dict) -> dict:
     return r
 
 
-def coco_results(image_index: int, masks: np.ndarray, classes: np.ndarray,
-                 scores: np.ndarray) -> list[dict]:
+def coco_results(
+    image_index: int, masks: np.ndarray, classes: np.ndarray, scores: np.ndarray
+) -> list[dict]:
     """COCO result entries (segmentation and box) of one image's predicted instances
     (0-based ``image_index``, as :func:`coco_ground_truth` numbers images)."""
     out = []
     for m, c, s in zip(masks, classes, scores, strict=True):
         rle = encode(m)
-        out.append({"image_id": image_index + 1, "category_id": int(c) + 1, "score": float(s),
-                    "segmentation": rle,
-                    "bbox": [float(b) for b in mask_util.toBbox(decode_rle(rle))]})
+        out.append(
+            {
+                "image_id": image_index + 1,
+                "category_id": int(c) + 1,
+                "score": float(s),
+                "segmentation": rle,
+                "bbox": [float(b) for b in mask_util.toBbox(decode_rle(rle))],
+            }
+        )
     return out
 
 
-COCO_STAT_NAMES = ("ap", "ap50", "ap75", "ap_small", "ap_medium", "ap_large",
-                   "ar1", "ar10", "ar100", "ar_small", "ar_medium", "ar_large")
+COCO_STAT_NAMES = (
+    "ap",
+    "ap50",
+    "ap75",
+    "ap_small",
+    "ap_medium",
+    "ap_large",
+    "ar1",
+    "ar10",
+    "ar100",
+    "ar_small",
+    "ar_medium",
+    "ar_large",
+)
 
 
 def coco_evaluate(gt: dict, results: list[dict], iou_type: str) -> dict[str, float]:

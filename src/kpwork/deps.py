@@ -35,7 +35,7 @@ def _imported(tree: ast.AST, current: str | None) -> set[str]:
             if node.level:
                 if current is None:
                     continue
-                parts = current.split(".")[:-node.level]
+                parts = current.split(".")[: -node.level]
                 base = ".".join(parts + ([node.module] if node.module else []))
             else:
                 base = node.module or ""
@@ -97,8 +97,11 @@ def stage_files(notebook: Path, root: Path) -> list[Path]:
     src = root / "src"
     mods = module_files(notebook_code(notebook), src)
     schema_dir = src / PACKAGE / "assets" / "schema"
-    assets = sorted(p for p in (src / PACKAGE / "assets").rglob("*") if p.is_file()
-                    and (p.parent != schema_dir or p.stem == Path(notebook).stem))
+    assets = sorted(
+        p
+        for p in (src / PACKAGE / "assets").rglob("*")
+        if p.is_file() and (p.parent != schema_dir or p.stem == Path(notebook).stem)
+    )
     return [p.relative_to(root) for p in mods + assets]
 
 

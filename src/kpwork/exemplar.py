@@ -45,15 +45,24 @@ class ExemplarBank:
         are processes of their own; every core where one process inpaints alone).
     """
 
-    def __init__(self, side_px: int = SETTINGS["side_px"], ring_px: int = SETTINGS["ring_px"],
-                 k: int = SETTINGS["k"], workers: int = 1) -> None:
+    def __init__(
+        self,
+        side_px: int = SETTINGS["side_px"],
+        ring_px: int = SETTINGS["ring_px"],
+        k: int = SETTINGS["k"],
+        workers: int = 1,
+    ) -> None:
         if side_px < 2 or ring_px < 1 or k < 1:
-            raise ExemplarError(f"side_px {side_px}, ring_px {ring_px}, k {k}: side_px must be "
-                                ">= 2, ring_px and k >= 1")
+            raise ExemplarError(
+                f"side_px {side_px}, ring_px {ring_px}, k {k}: side_px must be "
+                ">= 2, ring_px and k >= 1"
+            )
         self.side, self.ring, self.k = int(side_px), int(ring_px), int(k)
         self.canvas = int(round(3.5 * self.side))
-        self._square = (np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float32)
-                        * self.side / 2 + self.canvas / 2).astype(np.float32)
+        self._square = (
+            np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float32) * self.side / 2
+            + self.canvas / 2
+        ).astype(np.float32)
         self.images: list[np.ndarray] = []
         self.keys: list = []  # the configuration of each image (what ``exclude`` names)
         self._entries: dict[int, dict] = {}
@@ -64,8 +73,9 @@ class ExemplarBank:
     # ------------------------------------------------------------------ building
     def _to_frame(self, img: np.ndarray, corners: np.ndarray, flags=cv2.INTER_LINEAR):
         H = cv2.getPerspectiveTransform(corners, self._square)
-        return cv2.warpPerspective(img, H, (self.canvas, self.canvas), flags=flags,
-                                   borderMode=cv2.BORDER_REPLICATE)
+        return cv2.warpPerspective(
+            img, H, (self.canvas, self.canvas), flags=flags, borderMode=cv2.BORDER_REPLICATE
+        )
 
     def add(self, clean: np.ndarray, markers, key=None) -> None:
         """One training configuration: its clean render (H, W, 3) uint8 and its detected
@@ -73,8 +83,9 @@ class ExemplarBank:
         ``key`` names the configuration for :meth:`fill`'s ``exclude`` (default: its index)."""
         clean = np.asarray(clean)
         if clean.ndim != 3 or clean.shape[2] != 3 or clean.dtype != np.uint8:
-            raise ExemplarError(f"clean render must be (H, W, 3) uint8, got {clean.shape} "
-                                f"{clean.dtype}")
+            raise ExemplarError(
+                f"clean render must be (H, W, 3) uint8, got {clean.shape} {clean.dtype}"
+            )
         n = len(self.images)
         self.images.append(clean)
         self.keys.append(n if key is None else key)
@@ -108,16 +119,16 @@ class ExemplarBank:
         return sum(len(e["img"]) for e in self._entries.values())
 
     # ------------------------------------------------------------------ filling
-    def rank(self, image: np.ndarray, mask: np.ndarray, marker_id: int, corners,
-             exclude=None):
+    def rank(self, image: np.ndarray, mask: np.ndarray, marker_id: int, corners, exclude=None):
         """The best exemplars for one marker of ``image`` (masked by ``mask``): (entry
         indices (k,), per-channel gains (k, 3) and offsets (k, 3) that map each exemplar's
         ring onto the image's, ring RMS errors (k,) in grey levels), best first."""
         self._finish()
         e = self._entries.get(int(marker_id))
         if e is None:
-            raise ExemplarError(f"no training marker of id {marker_id} in the bank "
-                                f"(ids {self.ids})")
+            raise ExemplarError(
+                f"no training marker of id {marker_id} in the bank (ids {self.ids})"
+            )
         c = _corners(corners)
         q = self._to_frame(image, c).astype(np.float32)  # (S, S, 3)
         m = self._to_frame(np.asarray(mask, np.uint8) * 255, c, cv2.INTER_NEAREST) > 0
@@ -125,31 +136,33 @@ class ExemplarBank:
         idx = np.flatnonzero(ring & ~m)  # the ring's pixels in the frame
         N = float(len(idx))
         if N < 8:
-            raise ExemplarError(f"marker {marker_id}: only {N:.0f} unmasked ring pixels to "
-                                "compare (the mask covers its surroundings)")
+            raise ExemplarError(
+                f"marker {marker_id}: only {N:.0f} unmasked ring pixels to "
+                "compare (the mask covers its surroundings)"
+            )
         Y = q.reshape(-1, 3).T[:, idx] - _MID  # (3, R)
         X = np.ascontiguousarray(e["XT"][idx].transpose(1, 2, 0))  # (n, 3, R)
         # closed-form least squares of Y ~ a X + b per entry and channel, over the ring
         Sx, Sxx = X.sum(-1), np.einsum("ncr,ncr->nc", X, X)  # (n, 3)
         Sxy = np.einsum("ncr,cr->nc", X, Y)
-        Sy, Syy = Y.sum(-1), (Y ** 2).sum(-1)  # (3,)
-        var_x = np.maximum(Sxx - Sx ** 2 / N, 1e-3)
+        Sy, Syy = Y.sum(-1), (Y**2).sum(-1)  # (3,)
+        var_x = np.maximum(Sxx - Sx**2 / N, 1e-3)
         a = np.clip((Sxy - Sx * Sy / N) / var_x, 0.5, 2.0)  # a flat ring fits any gain
         b = (Sy - a * Sx) / N
-        sse = Syy - 2 * a * Sxy - 2 * b * Sy + a ** 2 * Sxx + 2 * a * b * Sx + N * b ** 2
+        sse = Syy - 2 * a * Sxy - 2 * b * Sy + a**2 * Sxx + 2 * a * b * Sx + N * b**2
         err = sse.sum(1) / (3 * N)
         b = b + _MID * (1 - a)  # the offset of the images themselves, not of their shift
         if exclude is not None:
             err = np.where(e["key_a"] == exclude, np.inf, err)
         k = min(self.k, int(np.isfinite(err).sum()))
         if k == 0:
-            raise ExemplarError(f"marker {marker_id}: no exemplar left after excluding "
-                                f"{exclude!r}")
+            raise ExemplarError(f"marker {marker_id}: no exemplar left after excluding {exclude!r}")
         best = np.argsort(err, kind="stable")[:k]
         return best, a[best], b[best], np.sqrt(np.maximum(err[best], 0.0))
 
-    def fill(self, image: np.ndarray, mask: np.ndarray, markers, exclude=None,
-             covered: bool = False):
+    def fill(
+        self, image: np.ndarray, mask: np.ndarray, markers, exclude=None, covered: bool = False
+    ):
         """``image`` (H, W, 3) uint8 with each marker's share of ``mask`` (H, W) replaced
         by its exemplars, and the rest as it was; a masked pixel belongs to the nearest
         marker's centre. ``markers``: [(id, (4, 2) corners px)], the detections the mask was
@@ -158,10 +171,16 @@ class ExemplarBank:
         with ``covered`` also returns the (H, W) bool of the pixels filled."""
         image = np.asarray(image)
         mask = np.asarray(mask, bool)
-        if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8 \
-                or image.shape[:2] != mask.shape:
-            raise ExemplarError(f"image {image.shape} {image.dtype} and mask {mask.shape} "
-                                "must be (H, W, 3) uint8 and (H, W)")
+        if (
+            image.ndim != 3
+            or image.shape[2] != 3
+            or image.dtype != np.uint8
+            or image.shape[:2] != mask.shape
+        ):
+            raise ExemplarError(
+                f"image {image.shape} {image.dtype} and mask {mask.shape} "
+                "must be (H, W, 3) uint8 and (H, W)"
+            )
         out = image.copy()
         done = np.zeros(mask.shape, bool)
         ms = [(int(i), _corners(c)) for i, c in markers]
@@ -172,8 +191,11 @@ class ExemplarBank:
             for j, (mid, c) in enumerate(ms):
                 sel = owner == j
                 e = self._entries.get(mid)
-                if not sel.any() or e is None or \
-                        (exclude is not None and (e["key_a"] != exclude).sum() == 0):
+                if (
+                    not sel.any()
+                    or e is None
+                    or (exclude is not None and (e["key_a"] != exclude).sum() == 0)
+                ):
                     continue
                 jobs.append((mid, c, yy[sel], xx[sel]))
 
@@ -184,8 +206,9 @@ class ExemplarBank:
 
             if self.workers > 1 and len(jobs) > 1:  # numpy and OpenCV release the GIL
                 if self._pool is None:
-                    self._pool = ThreadPoolExecutor(self.workers,
-                                                    thread_name_prefix="kpwork-exemplar")
+                    self._pool = ThreadPoolExecutor(
+                        self.workers, thread_name_prefix="kpwork-exemplar"
+                    )
                 fills = list(self._pool.map(one, jobs))
             else:
                 fills = [one(j) for j in jobs]
@@ -203,8 +226,13 @@ class ExemplarBank:
         acc = np.zeros((size[1], size[0], 3), np.float32)
         for i, g, o in zip(best, a, b, strict=True):
             Hm = cv2.getPerspectiveTransform(e["corners_a"][i], c)
-            wp = cv2.warpPerspective(self.images[e["img_a"][i]], T @ Hm, size,
-                                     flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            wp = cv2.warpPerspective(
+                self.images[e["img_a"][i]],
+                T @ Hm,
+                size,
+                flags=cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_REPLICATE,
+            )
             acc += wp.astype(np.float32) * g + o
         acc /= len(best)
         return np.clip(np.rint(acc[py - y0, px - x0]), 0, 255).astype(np.uint8)

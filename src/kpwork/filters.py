@@ -21,8 +21,10 @@ def butterworth(order: int = 2, cutoff_hz: float = 0.7, fs_hz: float = 5.0):
     Raises ValueError unless ``0 < cutoff_hz < fs_hz / 2`` and ``order >= 1``.
     """
     if order < 1 or not 0 < cutoff_hz < fs_hz / 2:
-        raise ValueError(f"need order >= 1 and 0 < cutoff_hz < fs_hz/2; got order={order}, "
-                         f"cutoff_hz={cutoff_hz}, fs_hz={fs_hz}")
+        raise ValueError(
+            f"need order >= 1 and 0 < cutoff_hz < fs_hz/2; got order={order}, "
+            f"cutoff_hz={cutoff_hz}, fs_hz={fs_hz}"
+        )
     return signal.butter(order, cutoff_hz, btype="low", fs=fs_hz)
 
 
@@ -46,8 +48,13 @@ def group_delay_s(b: np.ndarray, a: np.ndarray, fs_hz: float, f_hz: float = 0.0)
     return float(gd[0] / fs_hz)
 
 
-def measured_delay_s(reference: np.ndarray, delayed: np.ndarray, fs_hz: float,
-                     max_lag_s: float = 3.0, upsample: int = 20) -> float:
+def measured_delay_s(
+    reference: np.ndarray,
+    delayed: np.ndarray,
+    fs_hz: float,
+    max_lag_s: float = 3.0,
+    upsample: int = 20,
+) -> float:
     """Delay (s) of ``delayed`` behind ``reference`` (T,): the shift that best aligns them.
 
     Both are linearly interpolated ``upsample`` times finer and the lag in ``[0, max_lag_s]``

@@ -99,9 +99,7 @@ def _left_jacobian_so3(w: np.ndarray) -> np.ndarray:
     if theta < 1e-8:
         return np.eye(3) + 0.5 * W + W @ W / 6.0
     return (
-        np.eye(3)
-        + (1 - np.cos(theta)) / theta**2 * W
-        + (theta - np.sin(theta)) / theta**3 * W @ W
+        np.eye(3) + (1 - np.cos(theta)) / theta**2 * W + (theta - np.sin(theta)) / theta**3 * W @ W
     )
 
 

@@ -31,33 +31,112 @@ SCALE = 0.25
 URDF = Path(pybullet_data.getDataPath()) / "humanoid" / "humanoid.urdf"
 MOTIONS = Path(pybullet_data.getDataPath()) / "data" / "motions"
 
-COCO_NAMES = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder",
-              "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist",
-              "left_hip", "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle")
+COCO_NAMES = (
+    "nose",
+    "left_eye",
+    "right_eye",
+    "left_ear",
+    "right_ear",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+)
 #: pycocotools' person keypoint sigmas (COCO order)
-COCO_SIGMAS = np.array([.26, .25, .25, .35, .35, .79, .79, .72, .72, .62, .62, 1.07, 1.07,
-                        .87, .87, .89, .89]) / 10.0
+COCO_SIGMAS = (
+    np.array(
+        [
+            0.26,
+            0.25,
+            0.25,
+            0.35,
+            0.35,
+            0.79,
+            0.79,
+            0.72,
+            0.72,
+            0.62,
+            0.62,
+            1.07,
+            1.07,
+            0.87,
+            0.87,
+            0.89,
+            0.89,
+        ]
+    )
+    / 10.0
+)
 #: COCO's skeleton (0-based)
-SKELETON = ((15, 13), (13, 11), (16, 14), (14, 12), (11, 12), (5, 11), (6, 12), (5, 6),
-            (5, 7), (6, 8), (7, 9), (8, 10), (1, 2), (0, 1), (0, 2), (1, 3), (2, 4), (3, 5),
-            (4, 6))
+SKELETON = (
+    (15, 13),
+    (13, 11),
+    (16, 14),
+    (14, 12),
+    (11, 12),
+    (5, 11),
+    (6, 12),
+    (5, 6),
+    (5, 7),
+    (6, 8),
+    (7, 9),
+    (8, 10),
+    (1, 2),
+    (0, 1),
+    (0, 2),
+    (1, 3),
+    (2, 4),
+    (3, 5),
+    (4, 6),
+)
 K = len(COCO_NAMES)
 FACE = np.arange(5)
 
 # clip layout after the duration: root pos (3), root quat (4), then per joint in this order
-_CLIP_JOINTS = (("chest", 4), ("neck", 4), ("right_hip", 4), ("right_knee", 1),
-                ("right_ankle", 4), ("right_shoulder", 4), ("right_elbow", 1), ("left_hip", 4),
-                ("left_knee", 1), ("left_ankle", 4), ("left_shoulder", 4), ("left_elbow", 1))
+_CLIP_JOINTS = (
+    ("chest", 4),
+    ("neck", 4),
+    ("right_hip", 4),
+    ("right_knee", 1),
+    ("right_ankle", 4),
+    ("right_shoulder", 4),
+    ("right_elbow", 1),
+    ("left_hip", 4),
+    ("left_knee", 1),
+    ("left_ankle", 4),
+    ("left_shoulder", 4),
+    ("left_elbow", 1),
+)
 # keypoints 5..16 sit at these links' frame origins
-_KP_LINKS = ("left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist",
-             "right_wrist", "left_hip", "right_hip", "left_knee", "right_knee", "left_ankle",
-             "right_ankle")
+_KP_LINKS = (
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+)
 # the head sphere of the neck link (URDF units: centre 0.7 up, radius 0.41); +x is forward,
 # -z is the body's left
 _HEAD_C = np.array([0.0, 0.70, 0.0])
 _HEAD_R = 0.41
-_FACE_DIRS = np.array([[1.0, -0.05, 0.0], [0.88, 0.3, -0.36], [0.88, 0.3, 0.36],
-                       [0.0, 0.1, -1.0], [0.0, 0.1, 1.0]])
+_FACE_DIRS = np.array(
+    [[1.0, -0.05, 0.0], [0.88, 0.3, -0.36], [0.88, 0.3, 0.36], [0.0, 0.1, -1.0], [0.0, 0.1, 1.0]]
+)
 _FACE_DIRS /= np.linalg.norm(_FACE_DIRS, axis=1, keepdims=True)
 #: depth below the rendered surface a keypoint may lie and count as seen: joints lie inside
 #: limbs (their radius and a margin), face points on the head's surface
@@ -65,8 +144,11 @@ VIS_DEPTH_TOL_M = np.where(np.isin(np.arange(K), FACE), 0.05, 0.12)
 # y-up clip frame -> z-up world: +90 deg about x
 _T_ZUP_YUP = geo.make_transform(geo.exp_so3(np.array([np.pi / 2, 0.0, 0.0])), np.zeros(3))
 
-SIDE_RGBA = {"left": (0.80, 0.25, 0.20, 1.0), "right": (0.20, 0.65, 0.30, 1.0),
-             "head": (0.86, 0.70, 0.56, 1.0)}
+SIDE_RGBA = {
+    "left": (0.80, 0.25, 0.20, 1.0),
+    "right": (0.20, 0.65, 0.30, 1.0),
+    "head": (0.86, 0.70, 0.56, 1.0),
+}
 
 
 class MotionError(ValueError):
@@ -112,9 +194,9 @@ class MotionClip:
         o = 3
         for n in (4,) + tuple(d for _, d in _CLIP_JOINTS):
             if n == 4:
-                q1 = f1[o:o + 4] if np.dot(f0[o:o + 4], f1[o:o + 4]) >= 0 else -f1[o:o + 4]
-                q = (1 - a) * f0[o:o + 4] + a * q1
-                out[o:o + 4] = q / np.linalg.norm(q)
+                q1 = f1[o : o + 4] if np.dot(f0[o : o + 4], f1[o : o + 4]) >= 0 else -f1[o : o + 4]
+                q = (1 - a) * f0[o : o + 4] + a * q1
+                out[o : o + 4] = q / np.linalg.norm(q)
             o += n
         return out
 
@@ -130,10 +212,13 @@ class Person:
 
     def __init__(self, client: int, torso_rgba=(0.35, 0.45, 0.62, 1.0)) -> None:
         self.client = client
-        self.body = pb.loadURDF(str(URDF), [0, 0, -10], useFixedBase=True, globalScaling=SCALE,
-                                physicsClientId=client)
-        self.joint = {pb.getJointInfo(self.body, j, physicsClientId=client)[12].decode(): j
-                      for j in range(pb.getNumJoints(self.body, physicsClientId=client))}
+        self.body = pb.loadURDF(
+            str(URDF), [0, 0, -10], useFixedBase=True, globalScaling=SCALE, physicsClientId=client
+        )
+        self.joint = {
+            pb.getJointInfo(self.body, j, physicsClientId=client)[12].decode(): j
+            for j in range(pb.getNumJoints(self.body, physicsClientId=client))
+        }
         self._kp_links = [self.joint[n] for n in _KP_LINKS]
         for name, j in self.joint.items():
             side = name.split("_")[0]
@@ -141,12 +226,18 @@ class Person:
             pb.changeVisualShape(self.body, j, rgbaColor=list(rgba), physicsClientId=client)
         # painted face: dark eyes, a red nose, skin-toned ears a little out of the sphere
         radii = (0.022, 0.016, 0.016, 0.03, 0.03)
-        cols = ((0.7, 0.1, 0.1, 1), (0.05, 0.05, 0.05, 1), (0.05, 0.05, 0.05, 1),
-                (0.75, 0.55, 0.42, 1), (0.75, 0.55, 0.42, 1))
+        cols = (
+            (0.7, 0.1, 0.1, 1),
+            (0.05, 0.05, 0.05, 1),
+            (0.05, 0.05, 0.05, 1),
+            (0.75, 0.55, 0.42, 1),
+            (0.75, 0.55, 0.42, 1),
+        )
         self.face = []
         for r, c in zip(radii, cols, strict=True):
-            vs = pb.createVisualShape(pb.GEOM_SPHERE, radius=r, rgbaColor=list(c),
-                                      physicsClientId=client)
+            vs = pb.createVisualShape(
+                pb.GEOM_SPHERE, radius=r, rgbaColor=list(c), physicsClientId=client
+            )
             self.face.append(pb.createMultiBody(0, -1, vs, [0, 0, -10], physicsClientId=client))
         self.bodies = (self.body, *self.face)
 
@@ -154,7 +245,8 @@ class Person:
         """Apply a clip pose (43,) with its root placed at ``T_world_place``."""
         c = self.client
         T_clip_root = geo.make_transform(
-            Rotation.from_quat(np.r_[pose[4:7], pose[3]]).as_matrix(), [0.0, pose[1], 0.0])
+            Rotation.from_quat(np.r_[pose[4:7], pose[3]]).as_matrix(), [0.0, pose[1], 0.0]
+        )
         T = T_world_place @ _T_ZUP_YUP @ T_clip_root
         quat = Rotation.from_matrix(T[:3, :3]).as_quat().tolist()
         pb.resetBasePositionAndOrientation(self.body, T[:3, 3].tolist(), quat, physicsClientId=c)
@@ -162,8 +254,12 @@ class Person:
         for name, n in _CLIP_JOINTS:
             j = self.joint[name]
             if n == 4:  # clip quaternions are (w, x, y, z), pybullet's (x, y, z, w)
-                pb.resetJointStateMultiDof(self.body, j, targetValue=list(pose[o + 1:o + 4])
-                                           + [pose[o]], physicsClientId=c)
+                pb.resetJointStateMultiDof(
+                    self.body,
+                    j,
+                    targetValue=list(pose[o + 1 : o + 4]) + [pose[o]],
+                    physicsClientId=c,
+                )
             else:
                 pb.resetJointState(self.body, j, float(pose[o]), physicsClientId=c)
             o += n
@@ -175,12 +271,14 @@ class Person:
     def hide(self) -> None:
         """Move the person far below the floor (out of every view)."""
         for b in self.bodies:
-            pb.resetBasePositionAndOrientation(b, [0, 0, -10], [0, 0, 0, 1],
-                                               physicsClientId=self.client)
+            pb.resetBasePositionAndOrientation(
+                b, [0, 0, -10], [0, 0, 0, 1], physicsClientId=self.client
+            )
 
     def _T_world_link(self, j: int) -> np.ndarray:
-        s = pb.getLinkState(self.body, j, computeForwardKinematics=True,
-                            physicsClientId=self.client)
+        s = pb.getLinkState(
+            self.body, j, computeForwardKinematics=True, physicsClientId=self.client
+        )
         return geo.make_transform(Rotation.from_quat(s[5]).as_matrix(), s[4])
 
     @staticmethod
@@ -191,8 +289,9 @@ class Person:
 
     def keypoints(self) -> np.ndarray:
         """(17, 3) COCO keypoints in the world frame (m)."""
-        st = pb.getLinkStates(self.body, self._kp_links, computeForwardKinematics=True,
-                              physicsClientId=self.client)
+        st = pb.getLinkStates(
+            self.body, self._kp_links, computeForwardKinematics=True, physicsClientId=self.client
+        )
         P = np.empty((K, 3))
         P[5:] = [s[4] for s in st]
         P[FACE] = self._face_points(self._T_world_link(self.joint["neck"]))
@@ -208,8 +307,9 @@ class Person:
         return self._T_world_link(self.joint["neck"])[:3, 3]
 
 
-def visibility(P_world: np.ndarray, camera, depth: np.ndarray, seg: np.ndarray,
-               bodies) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def visibility(
+    P_world: np.ndarray, camera, depth: np.ndarray, seg: np.ndarray, bodies
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """COCO visibility of keypoints in one rendered view, from its depth and segmentation.
 
     Parameters
@@ -229,8 +329,14 @@ def visibility(P_world: np.ndarray, camera, depth: np.ndarray, seg: np.ndarray,
     z = geo.transform_points(camera.T_cam_world, P_world)[:, 2]
     H, W = seg.shape
     px = np.round(np.nan_to_num(uv, nan=-1.0, posinf=-1.0, neginf=-1.0)).astype(int)
-    inside = (z > 0) & np.isfinite(uv).all(1) & (px[:, 0] >= 0) & (px[:, 0] < W) \
-        & (px[:, 1] >= 0) & (px[:, 1] < H)
+    inside = (
+        (z > 0)
+        & np.isfinite(uv).all(1)
+        & (px[:, 0] >= 0)
+        & (px[:, 0] < W)
+        & (px[:, 1] >= 0)
+        & (px[:, 1] < H)
+    )
     v = np.zeros(len(P_world), int)
     hidden_other = np.zeros(len(P_world), bool)
     for k in np.flatnonzero(inside):

@@ -41,19 +41,26 @@ class KeypointNet(nn.Module):
     """(B, 3, S, S) masked image in [0, 1] and (B,) class -> prob logits and depth maps, each
     (B, n_kp, S/4, S/4)."""
 
-    def __init__(self, n_kp: int, n_classes: int, width: int = 32,
-                 dilations: tuple[int, ...] = DILATIONS) -> None:
+    def __init__(
+        self, n_kp: int, n_classes: int, width: int = 32, dilations: tuple[int, ...] = DILATIONS
+    ) -> None:
         super().__init__()
         self.n_kp, self.n_classes = n_kp, n_classes
         half = max(8, width // 2)
         layers: list[nn.Module] = [
-            torchkit.down_conv(3, half, bias=False), nn.BatchNorm2d(half),
+            torchkit.down_conv(3, half, bias=False),
+            nn.BatchNorm2d(half),
             nn.LeakyReLU(0.1, inplace=True),
-            torchkit.down_conv(half, width, bias=False), nn.BatchNorm2d(width),
-            nn.LeakyReLU(0.1, inplace=True)]
+            torchkit.down_conv(half, width, bias=False),
+            nn.BatchNorm2d(width),
+            nn.LeakyReLU(0.1, inplace=True),
+        ]
         for d in dilations:
-            layers += [nn.Conv2d(width, width, 3, padding=d, dilation=d, bias=False),
-                       nn.BatchNorm2d(width), nn.LeakyReLU(0.1, inplace=True)]
+            layers += [
+                nn.Conv2d(width, width, 3, padding=d, dilation=d, bias=False),
+                nn.BatchNorm2d(width),
+                nn.LeakyReLU(0.1, inplace=True),
+            ]
         self.body = nn.Sequential(*layers)
         self.head = nn.Conv2d(width, 2 * n_kp * n_classes, 1)
 
@@ -61,7 +68,7 @@ class KeypointNet(nn.Module):
         y = self.head(self.body(x))  # (B, 2 K C, h, w)
         B, _, h, w = y.shape
         y = y.view(B, self.n_classes, 2 * self.n_kp, h, w)[torch.arange(B), cls]  # (B, 2K, h, w)
-        return y[:, :self.n_kp], y[:, self.n_kp:]
+        return y[:, : self.n_kp], y[:, self.n_kp :]
 
 
 def cell_centres_px(cells: int, image_px: int) -> torch.Tensor:
@@ -85,8 +92,9 @@ class Keypoints:
     spread: torch.Tensor
 
 
-def keypoints(logits: torch.Tensor, depth: torch.Tensor, K: torch.Tensor,
-              image_px: int) -> Keypoints:
+def keypoints(
+    logits: torch.Tensor, depth: torch.Tensor, K: torch.Tensor, image_px: int
+) -> Keypoints:
     """Expected (u, v) and z of each map (a softmax over its cells) and the 3D point they
     give through the intrinsics ``K`` (3, 3) of the ``image_px`` captured image."""
     B, n, h, w = logits.shape
@@ -99,7 +107,7 @@ def keypoints(logits: torch.Tensor, depth: torch.Tensor, K: torch.Tensor,
     half = image_px / 2
     du = (gx.view(1, 1, 1, w) - u[..., None, None]) / half
     dv = (gy.view(1, 1, h, 1) - v[..., None, None]) / half
-    spread = (prob * (du ** 2 + dv ** 2)).sum((2, 3))
+    spread = (prob * (du**2 + dv**2)).sum((2, 3))
     x = (u - K[0, 2]) / K[0, 0] * z
     y = (v - K[1, 2]) / K[1, 1] * z
     return Keypoints(torch.stack([u, v], -1), z, torch.stack([x, y, z], -1), prob, spread)
@@ -167,18 +175,28 @@ class LossConfig:
     noise: float = 0.01  # m, added to the points before Procrustes
 
 
-def losses(kl: Keypoints, kr: Keypoints, T_R_L: torch.Tensor, K: torch.Tensor, image_px: int,
-           mask_l: torch.Tensor, mask_r: torch.Tensor, centre_m: torch.Tensor,
-           radius_m: torch.Tensor, cfg: LossConfig, gen: torch.Generator | None = None
-           ) -> dict[str, torch.Tensor]:
+def losses(
+    kl: Keypoints,
+    kr: Keypoints,
+    T_R_L: torch.Tensor,
+    K: torch.Tensor,
+    image_px: int,
+    mask_l: torch.Tensor,
+    mask_r: torch.Tensor,
+    centre_m: torch.Tensor,
+    radius_m: torch.Tensor,
+    cfg: LossConfig,
+    gen: torch.Generator | None = None,
+) -> dict[str, torch.Tensor]:
     """Each loss term (batch means, unweighted) and ``total`` (weighted by ``cfg``).
 
     mask_l, mask_r : (B, h, w) share of each output cell inside the object mask.
     """
     half = image_px / 2
     T_L_R = torch.linalg.inv(T_R_L)
-    con = (((project(transform(T_R_L, kl.X), K) - kr.uv) / half) ** 2).sum(-1).mean(-1) \
-        + (((project(transform(T_L_R, kr.X), K) - kl.uv) / half) ** 2).sum(-1).mean(-1)
+    con = (((project(transform(T_R_L, kl.X), K) - kr.uv) / half) ** 2).sum(-1).mean(-1) + (
+        ((project(transform(T_L_R, kr.X), K) - kl.uv) / half) ** 2
+    ).sum(-1).mean(-1)
     noise_l = torch.randn(kl.X.shape, generator=gen) * cfg.noise
     noise_r = torch.randn(kr.X.shape, generator=gen) * cfg.noise
     R, _ = procrustes(kl.X + noise_l, kr.X + noise_r)
@@ -189,8 +207,14 @@ def losses(kl: Keypoints, kr: Keypoints, T_R_L: torch.Tensor, K: torch.Tensor, i
     sill = -(torch.log(inside_l + 1e-8) + torch.log(inside_r + 1e-8)).mean(-1)
     var = (kl.spread + kr.spread).mean(-1)
     dep = depth_loss(kl.z, centre_m, radius_m) + depth_loss(kr.z, centre_m, radius_m)
-    terms = {"con": con.mean() / 2, "pose": pose.mean(), "sep": sep.mean() / 2,
-             "sill": sill.mean() / 2, "variance": var.mean() / 2, "depth": dep.mean() / 2}
+    terms = {
+        "con": con.mean() / 2,
+        "pose": pose.mean(),
+        "sep": sep.mean() / 2,
+        "sill": sill.mean() / 2,
+        "variance": var.mean() / 2,
+        "depth": dep.mean() / 2,
+    }
     terms["total"] = sum(getattr(cfg, k) * v for k, v in terms.items())
     return terms
 
@@ -216,8 +240,9 @@ class PairSet:
         return len(self.cls)
 
 
-def occlude(images: torch.Tensor, masks_px: torch.Tensor, rng: np.random.Generator,
-            rate: float) -> torch.Tensor:
+def occlude(
+    images: torch.Tensor, masks_px: torch.Tensor, rng: np.random.Generator, rate: float
+) -> torch.Tensor:
     """Seed 003's occlusion augmentation: with probability ``rate`` per image, a quarter of the
     object (a half-by-half rectangle of its box at a random corner) is blanked to background.
     images (B, 3, S, S); masks_px (B, S, S) bool. The silhouette target keeps the full mask,
@@ -231,7 +256,7 @@ def occlude(images: torch.Tensor, masks_px: torch.Tensor, rng: np.random.Generat
         hy, hx = max(1, (y1 - y0) // 2), max(1, (x1 - x0) // 2)
         ya = y0 if rng.random() < 0.5 else y1 - hy
         xa = x0 if rng.random() < 0.5 else x1 - hx
-        out[b, :, ya:ya + hy, xa:xa + hx] = 0.0
+        out[b, :, ya : ya + hy, xa : xa + hx] = 0.0
     return out
 
 
@@ -259,26 +284,35 @@ class TrainResult:
 
 def _batch(ps: PairSet, idx: np.ndarray):
     x = torch.from_numpy(ps.images[idx]).float().permute(0, 1, 4, 2, 3) / 255.0  # (B,2,3,S,S)
-    return (x, torch.from_numpy(ps.masks[idx]), torch.from_numpy(ps.T_R_L[idx]).float(),
-            torch.from_numpy(ps.cls[idx]).long(), torch.from_numpy(ps.centre_m[idx]).float(),
-            torch.from_numpy(ps.radius_m[idx]).float())
+    return (
+        x,
+        torch.from_numpy(ps.masks[idx]),
+        torch.from_numpy(ps.T_R_L[idx]).float(),
+        torch.from_numpy(ps.cls[idx]).long(),
+        torch.from_numpy(ps.centre_m[idx]).float(),
+        torch.from_numpy(ps.radius_m[idx]).float(),
+    )
 
 
-def run_pairs(net: KeypointNet, x: torch.Tensor, cls: torch.Tensor, K: torch.Tensor,
-              image_px: int) -> tuple[Keypoints, Keypoints]:
+def run_pairs(
+    net: KeypointNet, x: torch.Tensor, cls: torch.Tensor, K: torch.Tensor, image_px: int
+) -> tuple[Keypoints, Keypoints]:
     """Both views of (B, 2, 3, S, S) pairs through the net in one batch."""
     B = x.shape[0]
     logits, depth = net(x.reshape(2 * B, *x.shape[2:]), cls.repeat_interleave(2))
     kp = keypoints(logits, depth, K, image_px)
 
     def view(i: int) -> Keypoints:
-        return Keypoints(*(t.reshape(B, 2, *t.shape[1:])[:, i] for t in
-                           (kp.uv, kp.z, kp.X, kp.prob, kp.spread)))
+        return Keypoints(
+            *(t.reshape(B, 2, *t.shape[1:])[:, i] for t in (kp.uv, kp.z, kp.X, kp.prob, kp.spread))
+        )
+
     return view(0), view(1)
 
 
-def train(ps: PairSet, K: np.ndarray, image_px: int, n_kp: int, n_classes: int,
-          cfg: TrainConfig) -> TrainResult:
+def train(
+    ps: PairSet, K: np.ndarray, image_px: int, n_kp: int, n_classes: int, cfg: TrainConfig
+) -> TrainResult:
     """Train for exactly ``cfg.steps`` steps on random batches of ``ps``. A step whose loss or
     gradient is not finite is skipped (counted in ``nonfinite_steps``), as a diverging term
     would otherwise poison the weights: the ablations without a term are meant to show it."""
@@ -298,14 +332,12 @@ def train(ps: PairSet, K: np.ndarray, image_px: int, n_kp: int, n_classes: int,
             if cfg.occlusion_rate > 0:
                 S = x.shape[-1]
                 px = x.reshape(-1, 3, S, S).amax(1) > 0
-                x = occlude(x.reshape(-1, 3, S, S), px, rng,
-                            cfg.occlusion_rate).reshape(x.shape)
+                x = occlude(x.reshape(-1, 3, S, S), px, rng, cfg.occlusion_rate).reshape(x.shape)
             kl, kr = run_pairs(net, x, cls, Kt, image_px)
             terms = losses(kl, kr, T, Kt, image_px, m[:, 0], m[:, 1], c, r, cfg.loss, gen)
             opt.zero_grad(set_to_none=True)
             terms["total"].backward()
-            grads_ok = all(p.grad is None or torch.isfinite(p.grad).all()
-                           for p in net.parameters())
+            grads_ok = all(p.grad is None or torch.isfinite(p.grad).all() for p in net.parameters())
             if torch.isfinite(terms["total"]) and grads_ok:
                 torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
                 opt.step()
@@ -319,16 +351,22 @@ def train(ps: PairSet, K: np.ndarray, image_px: int, n_kp: int, n_classes: int,
 
 
 @torch.no_grad()
-def predict(net: KeypointNet, images: np.ndarray, cls: np.ndarray, K: np.ndarray,
-            image_px: int, batch: int = 64) -> dict[str, np.ndarray]:
+def predict(
+    net: KeypointNet,
+    images: np.ndarray,
+    cls: np.ndarray,
+    K: np.ndarray,
+    image_px: int,
+    batch: int = 64,
+) -> dict[str, np.ndarray]:
     """Keypoints of single views: images (N, S, S, 3) uint8 masked -> uv (N, K, 2) px, X (N,
     K, 3) m camera frame, z (N, K)."""
     net.eval()
     Kt = torch.as_tensor(K, dtype=torch.float32)
     uv, X = [], []
     for i in range(0, len(images), batch):
-        x = torch.from_numpy(images[i:i + batch]).float().permute(0, 3, 1, 2) / 255.0
-        kp = keypoints(*net(x, torch.from_numpy(cls[i:i + batch]).long()), Kt, image_px)
+        x = torch.from_numpy(images[i : i + batch]).float().permute(0, 3, 1, 2) / 255.0
+        kp = keypoints(*net(x, torch.from_numpy(cls[i : i + batch]).long()), Kt, image_px)
         uv.append(kp.uv.numpy())
         X.append(kp.X.numpy())
     uv_, X_ = np.concatenate(uv), np.concatenate(X)
@@ -336,8 +374,9 @@ def predict(net: KeypointNet, images: np.ndarray, cls: np.ndarray, K: np.ndarray
 
 
 @torch.no_grad()
-def evaluate(net: KeypointNet, ps: PairSet, K: np.ndarray, image_px: int, cfg: LossConfig,
-             seed: int = 0) -> dict[str, np.ndarray]:
+def evaluate(
+    net: KeypointNet, ps: PairSet, K: np.ndarray, image_px: int, cfg: LossConfig, seed: int = 0
+) -> dict[str, np.ndarray]:
     """Per pair of ``ps``: the relative rotation from Procrustes on the two predicted point
     sets against the true one (``rot_err_deg``), the mean reprojection error of L's points in
     R (``consistency_px``), the loss terms (``loss_<term>``, pose with ``cfg.noise``) and the
@@ -353,8 +392,14 @@ def evaluate(net: KeypointNet, ps: PairSet, K: np.ndarray, image_px: int, cfg: L
         R, _ = procrustes(kl.X, kr.X)
         ang = torch.rad2deg(angular_distance(R.double(), T[:, :3, :3].double()))
         reproj = torch.linalg.norm(project(transform(T, kl.X), Kt) - kr.uv, dim=-1).mean(-1)
-        for k, v in (("rot_err_deg", ang), ("consistency_px", reproj), ("X_l", kl.X),
-                     ("X_r", kr.X), ("uv_l", kl.uv), ("uv_r", kr.uv)):
+        for k, v in (
+            ("rot_err_deg", ang),
+            ("consistency_px", reproj),
+            ("X_l", kl.X),
+            ("X_r", kr.X),
+            ("uv_l", kl.uv),
+            ("uv_r", kr.uv),
+        ):
             out.setdefault(k, []).append(v.numpy())
         for k, v in terms.items():
             out.setdefault(f"loss_{k}", []).append(np.full(len(cls), float(v)))
@@ -401,6 +446,11 @@ def pair_set(views: list[tuple], input_px: int, radius_m: float) -> PairSet:
         cls.append(vl.cls)
         centre.append(np.linalg.norm(vl.T_world_cam[:3, 3]))
     n = len(views)
-    return PairSet(np.stack(imgs), np.stack(masks).astype(np.float32), np.stack(T),
-                   np.array(cls, np.int64), np.array(centre, np.float32),
-                   np.full(n, radius_m, np.float32))
+    return PairSet(
+        np.stack(imgs),
+        np.stack(masks).astype(np.float32),
+        np.stack(T),
+        np.array(cls, np.int64),
+        np.array(centre, np.float32),
+        np.full(n, radius_m, np.float32),
+    )

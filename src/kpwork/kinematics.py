@@ -100,8 +100,10 @@ def chain_from_spec(spec: RobotSpec) -> PoeChain:
         for name in spec.active_joints:
             info = infos[name]
             if info[2] != pb.JOINT_REVOLUTE:
-                raise RobotError(f"robot {spec.name!r}: active joint {name!r} is not revolute "
-                                 f"(pybullet type {info[2]}); only revolute joints are modelled")
+                raise RobotError(
+                    f"robot {spec.name!r}: active joint {name!r} is not revolute "
+                    f"(pybullet type {info[2]}); only revolute joints are modelled"
+                )
             j = info[0]
             active_idx.append(j)
             # pybullet's joint axis is given in the child link frame (the URDF joint frame)
@@ -127,24 +129,34 @@ def chain_from_spec(spec: RobotSpec) -> PoeChain:
             moving = [k for k, j in enumerate(active_idx) if j in anc]
             a = max(moving) if moving else -1
             if moving != list(range(a + 1)):
-                raise RobotError(f"robot {spec.name!r}: keypoint {m.name!r} on {m.link!r} is "
-                                 f"moved by active joints {moving}, not a prefix of "
-                                 f"{list(spec.active_joints)}; only serial chains are modelled")
+                raise RobotError(
+                    f"robot {spec.name!r}: keypoint {m.name!r} on {m.link!r} is "
+                    f"moved by active joints {moving}, not a prefix of "
+                    f"{list(spec.active_joints)}; only serial chains are modelled"
+                )
             M.append(T_base_world @ robot.T_world_link(m.link) @ m.T_link_marker)
             last.append(a)
     finally:
         pb.disconnect(client)
-    return PoeChain(names=tuple(spec.keypoint_names), joint_names=tuple(spec.active_joints),
-                    Slist=np.array(S).T, M=np.array(M), last_joint=np.array(last, dtype=int),
-                    lower=np.array(lower), upper=np.array(upper))
+    return PoeChain(
+        names=tuple(spec.keypoint_names),
+        joint_names=tuple(spec.active_joints),
+        Slist=np.array(S).T,
+        M=np.array(M),
+        last_joint=np.array(last, dtype=int),
+        lower=np.array(lower),
+        upper=np.array(upper),
+    )
 
 
 def _check_theta(chain: PoeChain, thetalist) -> np.ndarray:
     th = np.asarray(thetalist, dtype=float).ravel()
     if th.shape != (chain.dof,):
-        raise ValueError(f"thetalist must have {chain.dof} angles "
-                         f"({', '.join(chain.joint_names)}), "
-                         f"got shape {np.shape(thetalist)}")
+        raise ValueError(
+            f"thetalist must have {chain.dof} angles "
+            f"({', '.join(chain.joint_names)}), "
+            f"got shape {np.shape(thetalist)}"
+        )
     if not np.all(np.isfinite(th)):
         raise ValueError(f"thetalist has non-finite values: {th}")
     return th
@@ -288,24 +300,43 @@ class ProjectionModel:
         r2 = xx + yy
         radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
         drad = k1 + r2 * (2 * k2 + 3 * k3 * r2)
-        xd = np.stack([x * radial + 2 * p1 * xy + p2 * (r2 + 2 * xx),
-                       y * radial + p1 * (r2 + 2 * yy) + 2 * p2 * xy], axis=1)
+        xd = np.stack(
+            [
+                x * radial + 2 * p1 * xy + p2 * (r2 + 2 * xx),
+                y * radial + p1 * (r2 + 2 * yy) + 2 * p2 * xy,
+            ],
+            axis=1,
+        )
         off = 2 * xy * drad + 2 * p1 * x + 2 * p2 * y
-        D = np.stack([radial + 2 * xx * drad + 2 * p1 * y + 6 * p2 * x, off,
-                      off, radial + 2 * yy * drad + 6 * p1 * y + 2 * p2 * x],
-                     axis=1).reshape(-1, 2, 2)
+        D = np.stack(
+            [
+                radial + 2 * xx * drad + 2 * p1 * y + 6 * p2 * x,
+                off,
+                off,
+                radial + 2 * yy * drad + 6 * p1 * y + 2 * p2 * x,
+            ],
+            axis=1,
+        ).reshape(-1, 2, 2)
         return xd @ self._A.T + self._c, Z, (self._A @ D) @ dxn
 
 
-def project_with_jacobian(camera: Camera, T_cam_base: np.ndarray, chain: PoeChain,
-                          thetalist) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def project_with_jacobian(
+    camera: Camera, T_cam_base: np.ndarray, chain: PoeChain, thetalist
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One-off :class:`ProjectionModel` call: ``(uv (K, 2), Z (K,), J (K, 2, n))``."""
     return ProjectionModel(camera, T_cam_base, chain)(thetalist)
 
 
-def joint_trajectory(lo: np.ndarray, hi: np.ndarray, n_moving: int, n_frames: int,
-                     fs_hz: float, segment_s: float, hold_s: float,
-                     rng: np.random.Generator) -> np.ndarray:
+def joint_trajectory(
+    lo: np.ndarray,
+    hi: np.ndarray,
+    n_moving: int,
+    n_frames: int,
+    fs_hz: float,
+    segment_s: float,
+    hold_s: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """A smooth joint trajectory with ``n_moving`` joints moving at once (seed 002 Tables 4.2-4.5).
 
     Each segment picks ``n_moving`` joints at random (all joints take turns when
@@ -321,8 +352,10 @@ def joint_trajectory(lo: np.ndarray, hi: np.ndarray, n_moving: int, n_frames: in
     if not 1 <= n_moving <= n:
         raise ValueError(f"n_moving must be in 1..{n}, got {n_moving}")
     if n_frames < 1 or fs_hz <= 0 or segment_s <= 0 or hold_s < 0:
-        raise ValueError(f"bad trajectory timing: n_frames={n_frames}, fs_hz={fs_hz}, "
-                         f"segment_s={segment_s}, hold_s={hold_s}")
+        raise ValueError(
+            f"bad trajectory timing: n_frames={n_frames}, fs_hz={fs_hz}, "
+            f"segment_s={segment_s}, hold_s={hold_s}"
+        )
     q = lo + (hi - lo) * (0.3 + 0.4 * rng.random(n))
     out = []
     turn = 0

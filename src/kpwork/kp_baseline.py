@@ -37,13 +37,24 @@ def lift(uv: np.ndarray, depth: np.ndarray, K: np.ndarray) -> np.ndarray:
     return np.stack([(uv[:, 0] - K[0, 2]) / K[0, 0] * z, (uv[:, 1] - K[1, 2]) / K[1, 1] * z, z], 1)
 
 
-def relative_pose(rgb_l: np.ndarray, depth_l: np.ndarray, mask_l: np.ndarray,
-                  rgb_r: np.ndarray, depth_r: np.ndarray, mask_r: np.ndarray, K: np.ndarray,
-                  cfg: BaselineConfig) -> tuple[np.ndarray | None, int]:
+def relative_pose(
+    rgb_l: np.ndarray,
+    depth_l: np.ndarray,
+    mask_l: np.ndarray,
+    rgb_r: np.ndarray,
+    depth_r: np.ndarray,
+    mask_r: np.ndarray,
+    K: np.ndarray,
+    cfg: BaselineConfig,
+) -> tuple[np.ndarray | None, int]:
     """``R_R_L`` (3, 3) from ORB matches with depth and robust rigid fitting, and the number of
     RANSAC inliers; (None, n) when fewer than ``cfg.min_matches`` matches or no fit."""
-    orb = cv2.ORB_create(nfeatures=cfg.n_features, patchSize=cfg.patch_px,
-                         edgeThreshold=cfg.patch_px, fastThreshold=cfg.fast_threshold)
+    orb = cv2.ORB_create(
+        nfeatures=cfg.n_features,
+        patchSize=cfg.patch_px,
+        edgeThreshold=cfg.patch_px,
+        fastThreshold=cfg.fast_threshold,
+    )
 
     def detect(rgb, mask):
         grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)

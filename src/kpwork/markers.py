@@ -28,8 +28,9 @@ def dictionary(name: str = "DICT_4X4_50"):
     return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
 
 
-def texture(aruco_id: int, dict_name: str = "DICT_4X4_50", border_cells: int = 1,
-            cell_px: int = 16) -> np.ndarray:
+def texture(
+    aruco_id: int, dict_name: str = "DICT_4X4_50", border_cells: int = 1, cell_px: int = 16
+) -> np.ndarray:
     """(S, S, 3) uint8 marker image with a white quiet zone of ``border_cells`` cells.
 
     S = (bits + 2 + 2 * border_cells) * cell_px; the black square spans the inner
@@ -38,8 +39,9 @@ def texture(aruco_id: int, dict_name: str = "DICT_4X4_50", border_cells: int = 1
     d = dictionary(dict_name)
     n_cells = d.markerSize + 2
     if not 0 <= aruco_id < d.bytesList.shape[0]:
-        raise MarkerError(f"ArUco id {aruco_id} is not in {dict_name} "
-                          f"(0..{d.bytesList.shape[0] - 1})")
+        raise MarkerError(
+            f"ArUco id {aruco_id} is not in {dict_name} (0..{d.bytesList.shape[0] - 1})"
+        )
     img = cv2.aruco.generateImageMarker(d, int(aruco_id), n_cells * cell_px)
     pad = border_cells * cell_px
     img = cv2.copyMakeBorder(img, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=255)
@@ -60,17 +62,21 @@ def detector(dict_name: str = "DICT_4X4_50", refinement: str = "CONTOUR"):
     against 0.5 px for SUBPIX and 0.6 px for APRILTAG (NOTES.md).
     """
     p = cv2.aruco.DetectorParameters()
-    methods = {"NONE": cv2.aruco.CORNER_REFINE_NONE, "SUBPIX": cv2.aruco.CORNER_REFINE_SUBPIX,
-               "CONTOUR": cv2.aruco.CORNER_REFINE_CONTOUR,
-               "APRILTAG": cv2.aruco.CORNER_REFINE_APRILTAG}
+    methods = {
+        "NONE": cv2.aruco.CORNER_REFINE_NONE,
+        "SUBPIX": cv2.aruco.CORNER_REFINE_SUBPIX,
+        "CONTOUR": cv2.aruco.CORNER_REFINE_CONTOUR,
+        "APRILTAG": cv2.aruco.CORNER_REFINE_APRILTAG,
+    }
     if refinement not in methods:
         raise MarkerError(f"unknown corner refinement {refinement!r}; one of {sorted(methods)}")
     p.cornerRefinementMethod = methods[refinement]
     return cv2.aruco.ArucoDetector(dictionary(dict_name), p)
 
 
-def detect(image_rgb: np.ndarray, dict_name: str = "DICT_4X4_50",
-           refinement: str = "CONTOUR") -> dict[int, np.ndarray]:
+def detect(
+    image_rgb: np.ndarray, dict_name: str = "DICT_4X4_50", refinement: str = "CONTOUR"
+) -> dict[int, np.ndarray]:
     """Detect markers; returns ``{id: (4, 2) corners}`` in pixels (ArUco order: TL, TR, BR, BL).
 
     An id found more than once (a false positive or a reflection) is dropped: no label is
@@ -134,13 +140,13 @@ def mask(shape_hw: tuple[int, int], corner_sets, scale: float = 1.5) -> np.ndarr
         poly = ctr + scale * (c - ctr)
         # fillPoly takes fixed-point vertices: 4 fractional bits keep sub-pixel placement, and
         # OpenCV's vertex (0, 0) is the centre of the top-left pixel, as in our convention
-        cv2.fillPoly(m, [np.round(poly * 16).astype(np.int32)], 255, lineType=cv2.LINE_8,
-                     shift=4)
+        cv2.fillPoly(m, [np.round(poly * 16).astype(np.int32)], 255, lineType=cv2.LINE_8, shift=4)
     return m
 
 
-def marker_map(shape_hw: tuple[int, int], markers, ids, scale: float = 1.5,
-               grow_px: int = 4) -> np.ndarray:
+def marker_map(
+    shape_hw: tuple[int, int], markers, ids, scale: float = 1.5, grow_px: int = 4
+) -> np.ndarray:
     """What each detected marker says about the surface under its inpainting mask.
 
     markers : iterable of (aruco_id, (4, 2) pixel corners) as detected; ids : the marker ids

@@ -25,10 +25,15 @@ def error_summary(err: np.ndarray) -> dict[str, float]:
     e = e[np.isfinite(e)]
     if e.size == 0:
         raise ValueError("no visible keypoint to score")
-    return {"err_mean_px": float(e.mean()), "err_median_px": float(np.median(e)),
-            "err_p95_px": float(np.percentile(e, 95)), "err_max_px": float(e.max()),
-            "within5": float((e < 5).mean()), "within10": float((e < 10).mean()),
-            "n_keypoints": int(e.size)}
+    return {
+        "err_mean_px": float(e.mean()),
+        "err_median_px": float(np.median(e)),
+        "err_p95_px": float(np.percentile(e, 95)),
+        "err_max_px": float(e.max()),
+        "within5": float((e < 5).mean()),
+        "within10": float((e < 10).mean()),
+        "n_keypoints": int(e.size),
+    }
 
 
 def pck(err: np.ndarray, bbox_wh: np.ndarray, alpha: float = 0.2) -> float:
@@ -66,9 +71,15 @@ def oks_ap(coco_gt: dict, pred: np.ndarray, image_ids: list[int], sigmas) -> dic
         gt = COCO()
         gt.dataset = coco_gt
         gt.createIndex()
-        dets = [{"image_id": int(i), "category_id": 1, "score": float(p[:, 2].mean()),
-                 "keypoints": np.column_stack([p[:, :2], np.ones(K)]).ravel().tolist()}
-                for i, p in zip(image_ids, pred, strict=True)]
+        dets = [
+            {
+                "image_id": int(i),
+                "category_id": 1,
+                "score": float(p[:, 2].mean()),
+                "keypoints": np.column_stack([p[:, :2], np.ones(K)]).ravel().tolist(),
+            }
+            for i, p in zip(image_ids, pred, strict=True)
+        ]
         dt = gt.loadRes(dets)
         ev = COCOeval(gt, dt, "keypoints")
         ev.params.kpt_oks_sigmas = sig
@@ -76,8 +87,11 @@ def oks_ap(coco_gt: dict, pred: np.ndarray, image_ids: list[int], sigmas) -> dic
         ev.evaluate()
         ev.accumulate()
         ev.summarize()
-    return {"oks_ap": float(ev.stats[0]), "oks_ap50": float(ev.stats[1]),
-            "oks_ap75": float(ev.stats[2])}
+    return {
+        "oks_ap": float(ev.stats[0]),
+        "oks_ap50": float(ev.stats[1]),
+        "oks_ap75": float(ev.stats[2]),
+    }
 
 
 def keypoint_bias(pred: np.ndarray, true: np.ndarray, vis: np.ndarray) -> np.ndarray:
@@ -101,11 +115,14 @@ def keypoint_table(err: np.ndarray, names: list[str], bias: np.ndarray | None = 
     for k, n in enumerate(names):
         e = err[:, k]
         e = e[np.isfinite(e)]
-        row = {"keypoint": n, "n": int(e.size),
-               "mean_px": float(e.mean()) if e.size else np.nan,
-               "median_px": float(np.median(e)) if e.size else np.nan,
-               "p95_px": float(np.percentile(e, 95)) if e.size else np.nan,
-               "within5": float((e < 5).mean()) if e.size else np.nan}
+        row = {
+            "keypoint": n,
+            "n": int(e.size),
+            "mean_px": float(e.mean()) if e.size else np.nan,
+            "median_px": float(np.median(e)) if e.size else np.nan,
+            "p95_px": float(np.percentile(e, 95)) if e.size else np.nan,
+            "within5": float((e < 5).mean()) if e.size else np.nan,
+        }
         if bias is not None:
             row.update(bias_x_px=float(bias[k, 0]), bias_y_px=float(bias[k, 1]))
         rows.append(row)

@@ -47,8 +47,9 @@ def hull_urdf(urdf: Path, folder: Path) -> Path:
 
 def panda_q(t_s: float, phase: np.ndarray, period_s: float = 6.0) -> np.ndarray:
     """(7,) the arm's joints at time ``t_s`` of a smooth motion set by ``phase`` (7,)."""
-    return PANDA_MID + PANDA_AMP * np.sin(2 * np.pi * t_s / period_s * (1 + 0.3 * phase)
-                                          + 2 * np.pi * phase)
+    return PANDA_MID + PANDA_AMP * np.sin(
+        2 * np.pi * t_s / period_s * (1 + 0.3 * phase) + 2 * np.pi * phase
+    )
 
 
 def random_q(rng: np.random.Generator) -> np.ndarray:
@@ -56,15 +57,21 @@ def random_q(rng: np.random.Generator) -> np.ndarray:
 
 
 def look_camera(eye, target, K: np.ndarray, dist, width: int, height: int, name: str) -> Camera:
-    return Camera(K=K, dist=dist, width=width, height=height, name=name,
-                  T_cam_world=geo.inverse(geo.look_at(np.asarray(eye, float),
-                                                      np.asarray(target, float))))
+    return Camera(
+        K=K,
+        dist=dist,
+        width=width,
+        height=height,
+        name=name,
+        T_cam_world=geo.inverse(geo.look_at(np.asarray(eye, float), np.asarray(target, float))),
+    )
 
 
 def ring_eye(azimuth_rad: float, radius_m: float, height_m: float, centre) -> np.ndarray:
     c = np.asarray(centre, float)
-    return np.array([c[0] + radius_m * np.cos(azimuth_rad), c[1] + radius_m * np.sin(azimuth_rad),
-                     height_m])
+    return np.array(
+        [c[0] + radius_m * np.cos(azimuth_rad), c[1] + radius_m * np.sin(azimuth_rad), height_m]
+    )
 
 
 @dataclass
@@ -103,7 +110,8 @@ class Cell:
         c = self.client = self.scene.client
         spec = robots.load_spec("panda")
         self.robot = robots.PybulletRobot(
-            dataclasses.replace(spec, urdf=hull_urdf(spec.urdf, self.scene._tmp)), c)
+            dataclasses.replace(spec, urdf=hull_urdf(spec.urdf, self.scene._tmp)), c
+        )
         for j in range(-1, pb.getNumJoints(self.robot.body, physicsClientId=c)):
             rgba = (0.25, 0.25, 0.27, 1) if j in (0, 8, 9, 10) else (0.88, 0.88, 0.9, 1)
             pb.changeVisualShape(self.robot.body, j, rgbaColor=list(rgba), physicsClientId=c)
@@ -137,8 +145,15 @@ class Cell:
         """(n, 17, 3) world keypoints of the first ``n`` people."""
         return np.stack([p.keypoints() for p in self.people[:n]])
 
-    def view(self, camera: Camera, n_people: int, mode: str, cfg: NetConfig,
-             min_pixels: int = 150, keep_rgb: bool = False) -> View:
+    def view(
+        self,
+        camera: Camera,
+        n_people: int,
+        mode: str,
+        cfg: NetConfig,
+        min_pixels: int = 150,
+        keep_rgb: bool = False,
+    ) -> View:
         """Render ``camera`` and cut each person seen by at least ``min_pixels`` pixels:
         ``mode`` ``"train"`` keeps a training patch (``posenet.make_patch``), ``"test"`` the
         net's crop of the person's box."""
@@ -158,8 +173,9 @@ class Cell:
             else:
                 A = crop_transform(box, cfg.size, cfg.pad)
                 img, uv_img = crop(f.rgb, A, cfg.size), apply_affine(A, uv)
-            out.people.append(PersonView(i, box, float(mask.sum()), P, uv, v, hidden, img, A,
-                                         uv_img, head))
+            out.people.append(
+                PersonView(i, box, float(mask.sum()), P, uv, v, hidden, img, A, uv_img, head)
+            )
         return out
 
 
@@ -178,21 +194,37 @@ def _render_item(cell: Cell, item):
     return [cell.view(cam, len(state["people"]), mode, cfg, keep_rgb=keep_rgb) for cam in cameras]
 
 
-def render_states(states: list[dict], cameras: list[list[Camera]] | list[Camera], mode: str,
-                  cfg: NetConfig, workers: int = 1, keep_rgb: bool = False
-                  ) -> list[list[View]]:
+def render_states(
+    states: list[dict],
+    cameras: list[list[Camera]] | list[Camera],
+    mode: str,
+    cfg: NetConfig,
+    workers: int = 1,
+    keep_rgb: bool = False,
+) -> list[list[View]]:
     """Render every state through its cameras (one list for all states, or one list per
     state); returns ``views[state][camera]``."""
     per = cameras if cameras and isinstance(cameras[0], list) else [cameras] * len(states)
     items = [(s, c, mode, cfg, keep_rgb) for s, c in zip(states, per, strict=True)]
-    return parallel.map_ordered(_render_item, items, workers=workers, init=_init_cell,
-                                teardown=_close_cell, chunksize=max(1, len(items) // (8 * max(
-                                    workers, 1))))
+    return parallel.map_ordered(
+        _render_item,
+        items,
+        workers=workers,
+        init=_init_cell,
+        teardown=_close_cell,
+        chunksize=max(1, len(items) // (8 * max(workers, 1))),
+    )
 
 
 # ------------------------------------------------------------------ frames
-def random_states(rng: np.random.Generator, n: int, clips: list[str], area, p_second: float,
-                  min_gap_m: float = 0.45) -> list[dict]:
+def random_states(
+    rng: np.random.Generator,
+    n: int,
+    clips: list[str],
+    area,
+    p_second: float,
+    min_gap_m: float = 0.45,
+) -> list[dict]:
     """``n`` random frames: the arm anywhere in its range, one person, a second one with
     probability ``p_second`` at least ``min_gap_m`` from the first (they may overlap in a
     view, not in space)."""
@@ -203,8 +235,13 @@ def random_states(rng: np.random.Generator, n: int, clips: list[str], area, p_se
         name = str(rng.choice(clips))
         if name not in cache:
             cache[name] = hu.MotionClip.load(name).duration_s
-        return (name, float(rng.uniform(0, cache[name])), float(rng.uniform(area[0], area[1])),
-                float(rng.uniform(area[2], area[3])), float(rng.uniform(-np.pi, np.pi)))
+        return (
+            name,
+            float(rng.uniform(0, cache[name])),
+            float(rng.uniform(area[0], area[1])),
+            float(rng.uniform(area[2], area[3])),
+            float(rng.uniform(-np.pi, np.pi)),
+        )
 
     for _ in range(n):
         people = [person()]

@@ -49,8 +49,16 @@ SCHEDULER_ENV = "KPWORK_DASK_SCHEDULER"
 CONNECT_TIMEOUT_S = 20.0  # how long to wait for a scheduler before giving up
 
 # the libraries whose versions can change a stage's bytes (PNG encoder, solvers, renderer, nets)
-_DIGEST_DISTS = ("numpy", "scipy", "opencv-python-headless", "torch", "pybullet", "pycolmap",
-                 "pandas", "scikit-image")
+_DIGEST_DISTS = (
+    "numpy",
+    "scipy",
+    "opencv-python-headless",
+    "torch",
+    "pybullet",
+    "pycolmap",
+    "pandas",
+    "scikit-image",
+)
 
 
 class TaskError(RuntimeError):
@@ -79,20 +87,44 @@ def describe(workers: int = 1, scheduler: str | None = None) -> str:
     return "in process" if workers <= 1 else f"local pool of {workers} processes"
 
 
-def map_ordered(fn: Callable, items: Iterable, *, workers: int = 1,
-                init: Callable | None = None, initargs: tuple = (),
-                teardown: Callable | None = None, chunksize: int = 1,
-                scheduler: str | None = None) -> list:
+def map_ordered(
+    fn: Callable,
+    items: Iterable,
+    *,
+    workers: int = 1,
+    init: Callable | None = None,
+    initargs: tuple = (),
+    teardown: Callable | None = None,
+    chunksize: int = 1,
+    scheduler: str | None = None,
+) -> list:
     """``[fn(item) for item in items]`` (``fn(state, item)`` with ``init``) on the back end
     the arguments name; see :func:`imap_ordered`."""
-    return list(imap_ordered(fn, items, workers=workers, init=init, initargs=initargs,
-                             teardown=teardown, chunksize=chunksize, scheduler=scheduler))
+    return list(
+        imap_ordered(
+            fn,
+            items,
+            workers=workers,
+            init=init,
+            initargs=initargs,
+            teardown=teardown,
+            chunksize=chunksize,
+            scheduler=scheduler,
+        )
+    )
 
 
-def imap_ordered(fn: Callable, items: Iterable, *, workers: int = 1,
-                 init: Callable | None = None, initargs: tuple = (),
-                 teardown: Callable | None = None, chunksize: int = 1,
-                 scheduler: str | None = None) -> Iterator:
+def imap_ordered(
+    fn: Callable,
+    items: Iterable,
+    *,
+    workers: int = 1,
+    init: Callable | None = None,
+    initargs: tuple = (),
+    teardown: Callable | None = None,
+    chunksize: int = 1,
+    scheduler: str | None = None,
+) -> Iterator:
     """Yield ``fn(item)`` (``fn(state, item)`` with ``init``) for every item, in input order.
 
     Parameters
@@ -117,8 +149,14 @@ def imap_ordered(fn: Callable, items: Iterable, *, workers: int = 1,
         raise ValueError("teardown needs an init: it releases the state init builds")
     items = list(items)
     addr = scheduler_address(scheduler)
-    task = _Task(fn, init, tuple(initargs), teardown, uuid.uuid4().hex,
-                 environment_digest() if addr else None)
+    task = _Task(
+        fn,
+        init,
+        tuple(initargs),
+        teardown,
+        uuid.uuid4().hex,
+        environment_digest() if addr else None,
+    )
     if addr:
         return _dask(task, items, chunksize, addr)
     if workers <= 1:
@@ -148,9 +186,12 @@ class _Task:
             what = reprlib.repr(item)
             # the innermost frame: a cause's traceback does not survive the trip from a worker
             f = traceback.extract_tb(e.__traceback__)[-1]
-            raise TaskError(f"{self.name} failed on item {index} ({what}): "
-                            f"{type(e).__name__}: {e} [{f.filename}:{f.lineno} in {f.name}]",
-                            index, what) from e
+            raise TaskError(
+                f"{self.name} failed on item {index} ({what}): "
+                f"{type(e).__name__}: {e} [{f.filename}:{f.lineno} in {f.name}]",
+                index,
+                what,
+            ) from e
 
 
 # Per-worker state, keyed by (map call, thread). Built inside the task rather than by a pool
@@ -198,7 +239,8 @@ def _run_chunk(task: _Task, start: int, chunk: list) -> list:
         raise RuntimeError(
             f"worker on {socket.gethostname()} (pid {os.getpid()}) runs kpwork "
             f"{environment_digest()[:12]}, the client {task.digest[:12]}: install the same "
-            f"commit and library versions ({', '.join(_DIGEST_DISTS)}) on every node")
+            f"commit and library versions ({', '.join(_DIGEST_DISTS)}) on every node"
+        )
     state = _state(task) if task.init is not None else None
     return [task.call(state, start + k, item) for k, item in enumerate(chunk)]
 
@@ -229,7 +271,7 @@ def environment_digest() -> str:
 
 # ---------------------------------------------------------------------- back ends
 def _chunks(items: list, chunksize: int) -> list[tuple[int, list]]:
-    return [(k, items[k:k + chunksize]) for k in range(0, len(items), chunksize)]
+    return [(k, items[k : k + chunksize]) for k in range(0, len(items), chunksize)]
 
 
 def _in_process(task: _Task, items: list) -> Iterator:
@@ -282,9 +324,11 @@ def _pool(task: _Task, items: list, chunksize: int, workers: int) -> Iterator:
     # spawn, not fork: a forked child would inherit the parent's pybullet client and torch
     # threads
     ex = cf.ProcessPoolExecutor(
-        min(workers, len(chunks)), mp_context=mp.get_context("spawn"),
+        min(workers, len(chunks)),
+        mp_context=mp.get_context("spawn"),
         initializer=_exit_with_parent,
-        initargs=(os.getpid(), threading.current_thread() is threading.main_thread()))
+        initargs=(os.getpid(), threading.current_thread() is threading.main_thread()),
+    )
     try:
         for out in ex.map(_run_chunk, [task] * len(chunks), *zip(*chunks, strict=True)):
             yield from out
@@ -302,14 +346,17 @@ def client(address: str):
         try:
             from distributed import Client
         except ImportError as e:  # pragma: no cover - a dependency of the package
-            raise RuntimeError(f"a Dask scheduler is named ({address}) but dask.distributed "
-                               "is not installed: pip install 'dask[distributed]'") from e
+            raise RuntimeError(
+                f"a Dask scheduler is named ({address}) but dask.distributed "
+                "is not installed: pip install 'dask[distributed]'"
+            ) from e
         try:
-            _CLIENTS[address] = Client(address, set_as_default=False,
-                                       timeout=CONNECT_TIMEOUT_S)
+            _CLIENTS[address] = Client(address, set_as_default=False, timeout=CONNECT_TIMEOUT_S)
         except OSError as e:
-            raise RuntimeError(f"cannot reach the Dask scheduler {address} (from "
-                               f"scheduler= or ${SCHEDULER_ENV}): {e}") from e
+            raise RuntimeError(
+                f"cannot reach the Dask scheduler {address} (from "
+                f"scheduler= or ${SCHEDULER_ENV}): {e}"
+            ) from e
     return _CLIENTS[address]
 
 
@@ -327,8 +374,10 @@ def _dask(task: _Task, items: list, chunksize: int, address: str) -> Iterator:
         return
     c = client(address)
     name = re.sub(r"[^A-Za-z0-9_.]+", "-", task.name)[-60:]
-    futures = [c.submit(_run_chunk, task, s, ch, key=f"kpwork-{name}-{task.key}-{s}",
-                        pure=False) for s, ch in chunks]
+    futures = [
+        c.submit(_run_chunk, task, s, ch, key=f"kpwork-{name}-{task.key}-{s}", pure=False)
+        for s, ch in chunks
+    ]
     try:
         for f in futures:
             yield from f.result()

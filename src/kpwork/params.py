@@ -55,8 +55,10 @@ class _Loader(yaml.SafeLoader):
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
             if key in seen:
-                raise ParamsError(f"key {key!r} is written twice (lines "
-                                  f"{seen[key] + 1} and {key_node.start_mark.line + 1})")
+                raise ParamsError(
+                    f"key {key!r} is written twice (lines "
+                    f"{seen[key] + 1} and {key_node.start_mark.line + 1})"
+                )
             seen[key] = key_node.start_mark.line
         return super().construct_mapping(node, deep=deep)
 
@@ -66,7 +68,8 @@ class _Loader(yaml.SafeLoader):
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)[eE][-+]?[0-9]+$"),
-    list("-+.0123456789"))
+    list("-+.0123456789"),
+)
 
 
 def read_yaml(path: str | Path) -> Any:
@@ -150,8 +153,10 @@ def validate(stem: str, values: dict[str, Any], source: str = "parameters cell")
     unknown = [k for k in values if k not in schema]
     if unknown:
         k = unknown[0]
-        raise ParamsError(f"{source}: unknown key {k!r} (value {values[k]!r}) for stage {stem}; "
-                          f"known keys: {', '.join(schema)}")
+        raise ParamsError(
+            f"{source}: unknown key {k!r} (value {values[k]!r}) for stage {stem}; "
+            f"known keys: {', '.join(schema)}"
+        )
     missing = [k for k in schema if k not in values]
     if missing:
         raise ParamsError(f"{source}: missing key(s) {missing} for stage {stem}")
@@ -192,7 +197,7 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
         return
     elif t == "str_list":
         if not isinstance(value, str):
-            fail("expected a comma-separated string such as \"a, b\"")
+            fail('expected a comma-separated string such as "a, b"')
         items = parse_list(value, str)
         if not items:
             fail("expected at least one value")
@@ -204,7 +209,7 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
         return
     elif t in ("int_list", "float_list"):
         if not isinstance(value, str):
-            fail("expected a comma-separated string such as \"1, 2, 3\"")
+            fail('expected a comma-separated string such as "1, 2, 3"')
         try:
             nums = parse_list(value, int if t == "int_list" else float)
         except ValueError:
@@ -221,16 +226,21 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
     lo, hi = spec.get("min"), spec.get("max")
     for x in nums:
         if lo is not None and x < lo or hi is not None and x > hi:
-            fail(f"out of range [{lo if lo is not None else '-inf'}, "
-                 f"{hi if hi is not None else 'inf'}]")
+            fail(
+                f"out of range [{lo if lo is not None else '-inf'}, "
+                f"{hi if hi is not None else 'inf'}]"
+            )
 
 
-_COMPARE = {"lt": (lambda a, b: a < b, "below"), "le": (lambda a, b: a <= b, "at most"),
-            "gt": (lambda a, b: a > b, "above"), "ge": (lambda a, b: a >= b, "at least")}
+_COMPARE = {
+    "lt": (lambda a, b: a < b, "below"),
+    "le": (lambda a, b: a <= b, "at most"),
+    "gt": (lambda a, b: a > b, "above"),
+    "ge": (lambda a, b: a >= b, "at least"),
+}
 
 
-def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict,
-                 source: str) -> None:
+def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict, source: str) -> None:
     """The rules of ``spec`` that its doc states (see the module doc); types are checked."""
     value, t = values[key], spec["type"]
 
@@ -266,8 +276,10 @@ def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict,
         n = round(scaled)
         if abs(scaled - n) > 1e-9 * max(1.0, abs(scaled)) or n % rule["of"]:
             when = "".join(f" (with {k} = {v!r})" for k, v in rule.get("when", {}).items())
-            fail(f"times {rule['by']} = {values[rule['by']]!r} gives {scaled:g}, which must be "
-                 f"a whole multiple of {rule['of']}{when}")
+            fail(
+                f"times {rule['by']} = {values[rule['by']]!r} gives {scaled:g}, which must be "
+                f"a whole multiple of {rule['of']}{when}"
+            )
 
 
 def parse_list(text: str, kind: type = float) -> list:

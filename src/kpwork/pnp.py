@@ -96,8 +96,9 @@ class PnPResult:
     # docking target's twelve corners at 0.5-1.5 m give tens to hundreds)
     condition: float | None = None
 
-    def std_of(self, quantities: Callable[[np.ndarray], np.ndarray],
-               step: float = 1e-6) -> np.ndarray:
+    def std_of(
+        self, quantities: Callable[[np.ndarray], np.ndarray], step: float = 1e-6
+    ) -> np.ndarray:
         """Standard deviations (k,) of ``quantities(T_cam_obj)`` under :attr:`cov_xi`
         (first order, the quantities' Jacobian by central differences, as :func:`crlb`)."""
         if self.cov_xi is None:
@@ -137,32 +138,48 @@ def check_correspondences(P_obj, uv, method: str) -> tuple[np.ndarray, np.ndarra
     P = np.asarray(P_obj, dtype=float)
     x = np.asarray(uv, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3 or x.ndim != 2 or x.shape[1] != 2:
-        raise PnPError(f"{method}: object points must be (N, 3) and image points (N, 2), got "
-                       f"{P.shape} and {x.shape}")
+        raise PnPError(
+            f"{method}: object points must be (N, 3) and image points (N, 2), got "
+            f"{P.shape} and {x.shape}"
+        )
     n = len(P)
     if len(x) != n:
         raise PnPError(f"{method}: {n} object points but {len(x)} image points")
     bad = ~(np.isfinite(P).all(axis=1) & np.isfinite(x).all(axis=1))
     if bad.any():
-        raise PnPError(f"{method}: {int(bad.sum())} of {n} correspondences hold NaN or inf "
-                       f"(rows {np.flatnonzero(bad).tolist()})")
+        raise PnPError(
+            f"{method}: {int(bad.sum())} of {n} correspondences hold NaN or inf "
+            f"(rows {np.flatnonzero(bad).tolist()})"
+        )
     if n < spec.min_pts or (spec.max_pts is not None and n > spec.max_pts):
-        need = (f"exactly {spec.min_pts}" if spec.max_pts == spec.min_pts
-                else f"at least {spec.min_pts}")
-        hint = (" (OpenCV solves P3P from three and picks among its up-to-four solutions with "
-                "the fourth; pass four points, as seed 004 did with four of its six)"
-                if method in ("p3p", "ap3p") else "")
+        need = (
+            f"exactly {spec.min_pts}"
+            if spec.max_pts == spec.min_pts
+            else f"at least {spec.min_pts}"
+        )
+        hint = (
+            " (OpenCV solves P3P from three and picks among its up-to-four solutions with "
+            "the fourth; pass four points, as seed 004 did with four of its six)"
+            if method in ("p3p", "ap3p")
+            else ""
+        )
         raise PnPError(f"{method} needs {need} points, got {n}{hint}")
     s = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
     if s[0] <= 0 or s[1] / s[0] < _COLLINEAR_TOL:
-        raise PnPError(f"{method}: the {n} object points are collinear (or coincide); "
-                       "a line does not fix the rotation about it")
+        raise PnPError(
+            f"{method}: the {n} object points are collinear (or coincide); "
+            "a line does not fix the rotation about it"
+        )
     if spec.coplanar and s[2] / s[0] > _COPLANAR_TOL:
-        raise PnPError(f"{method} needs coplanar object points; the {n} given are not "
-                       f"(out-of-plane spread {s[2] / s[0]:.2g} of the in-plane one)")
+        raise PnPError(
+            f"{method} needs coplanar object points; the {n} given are not "
+            f"(out-of-plane spread {s[2] / s[0]:.2g} of the in-plane one)"
+        )
     if method == "iterative" and opencv_iterative_init(P)[0] == "dlt" and n < 6:
-        raise PnPError(f"iterative: {n} non-coplanar points; OpenCV initialises them by DLT, "
-                       "which needs at least 6")
+        raise PnPError(
+            f"iterative: {n} non-coplanar points; OpenCV initialises them by DLT, "
+            "which needs at least 6"
+        )
     return P, x
 
 
@@ -174,29 +191,41 @@ def check_determined(P: np.ndarray, x: np.ndarray, camera: Camera, method: str) 
     with a small reprojection error and the rotation tens of degrees off."""
     n = len(P)
     far = np.abs(x - [camera.cx, camera.cy]) > MAX_PIXEL_IMAGES * np.array(
-        [camera.width, camera.height])
+        [camera.width, camera.height]
+    )
     if far.any():
         rows = np.flatnonzero(far.any(axis=1))
-        raise PnPError(f"{method}: {len(rows)} of {n} image points lie more than "
-                       f"{MAX_PIXEL_IMAGES:g} image sizes from the principal point (rows "
-                       f"{rows[:10].tolist()}, e.g. {x[rows[0]].tolist()}): pixels in another "
-                       "scale or unit?")
+        raise PnPError(
+            f"{method}: {len(rows)} of {n} image points lie more than "
+            f"{MAX_PIXEL_IMAGES:g} image sizes from the principal point (rows "
+            f"{rows[:10].tolist()}, e.g. {x[rows[0]].tolist()}): pixels in another "
+            "scale or unit?"
+        )
     for name, a in (("object points", P), ("image points", x)):
         c = a - a.mean(axis=0)
         sv = np.linalg.svd(c, compute_uv=False)
         spread = sv[0] / np.sqrt(n)
         distinct = len(np.unique(np.round(c / max(spread * COINCIDENT_REL, 1e-300)), axis=0))
         if distinct < 4:
-            raise PnPError(f"{method}: only {distinct} distinct {name} among {n} "
-                           "correspondences; a pose needs at least 4")
+            raise PnPError(
+                f"{method}: only {distinct} distinct {name} among {n} "
+                "correspondences; a pose needs at least 4"
+            )
         if sv[1] < NEAR_COLLINEAR_RATIO * sv[0]:
-            raise PnPError(f"{method}: the {n} {name} lie nearly on a line (spread across it "
-                           f"{sv[1] / sv[0]:.2g} of the spread along it, below "
-                           f"{NEAR_COLLINEAR_RATIO:g}); the rotation about it is not fixed")
+            raise PnPError(
+                f"{method}: the {n} {name} lie nearly on a line (spread across it "
+                f"{sv[1] / sv[0]:.2g} of the spread along it, below "
+                f"{NEAR_COLLINEAR_RATIO:g}); the rotation about it is not fixed"
+            )
 
 
-def pose_covariance(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, uv: np.ndarray,
-                    sigma_px: float | None = None) -> tuple[np.ndarray, float, float]:
+def pose_covariance(
+    camera: Camera,
+    T_cam_obj: np.ndarray,
+    P_obj: np.ndarray,
+    uv: np.ndarray,
+    sigma_px: float | None = None,
+) -> tuple[np.ndarray, float, float]:
     """Covariance of the pose at a least-squares solution, with the pixel std and condition.
 
     ``cov_xi = sigma^2 (J^T J)^-1`` (6, 6) for the left perturbation ``xi = (omega, v)`` in the
@@ -216,8 +245,9 @@ def pose_covariance(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, uv
     return cov, float(sigma_px), condition
 
 
-def reprojection_rms_px(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray,
-                        uv: np.ndarray) -> float:
+def reprojection_rms_px(
+    camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, uv: np.ndarray
+) -> float:
     """RMS pixel distance between ``uv`` (N, 2) and ``P_obj`` (N, 3) projected at the pose.
 
     Points behind the camera are projected as OpenCV does (through the plane Z = 0 mirrored),
@@ -238,8 +268,9 @@ def _cv(camera: Camera):
     return camera.K, camera.dist
 
 
-def solve_pnp_all(P_obj, uv, camera: Camera, method: str,
-                  T_init: np.ndarray | None = None) -> list[PnPResult]:
+def solve_pnp_all(
+    P_obj, uv, camera: Camera, method: str, T_init: np.ndarray | None = None
+) -> list[PnPResult]:
     """Every solution ``method`` returns (``cv2.solvePnPGeneric``), best reprojection first.
 
     P3P / AP3P give up to four, IPPE two (the planar two-fold ambiguity), the others one.
@@ -257,24 +288,28 @@ def solve_pnp_all(P_obj, uv, camera: Camera, method: str,
         if T_init is None:
             raise PnPError(f"{method} needs T_init, the starting pose")
         r0, t0 = geo.transform_to_rvec_tvec(np.asarray(T_init, dtype=float))
-        kw = dict(rvec=r0.reshape(3, 1).copy(), tvec=t0.reshape(3, 1).copy(),
-                  useExtrinsicGuess=True)
+        kw = dict(
+            rvec=r0.reshape(3, 1).copy(), tvec=t0.reshape(3, 1).copy(), useExtrinsicGuess=True
+        )
     try:
         _, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, x, K, dist, flags=spec.flag, **kw)
     except cv2.error as e:
         raise PnPError(f"{method} on {len(P)} points: OpenCV refused: {e}") from e
     # OpenCV's P3P returns NaN poses for some configurations (e.g. four points of one small
     # rectangle) instead of failing: drop them, never hand on a silently wrong pose
-    out = [_result(method, camera, geo.rvec_tvec_to_transform(r, t), P, x)
-           for r, t in zip(rvecs, tvecs, strict=True)
-           if np.isfinite(r).all() and np.isfinite(t).all()]
+    out = [
+        _result(method, camera, geo.rvec_tvec_to_transform(r, t), P, x)
+        for r, t in zip(rvecs, tvecs, strict=True)
+        if np.isfinite(r).all() and np.isfinite(t).all()
+    ]
     if not out:
         raise PnPError(f"{method}: OpenCV found no finite pose from {len(P)} points")
     return sorted(out, key=lambda r: r.reproj_rms_px)
 
 
-def solve_pnp(P_obj, uv, camera: Camera, method: str = "recommended",
-              T_init: np.ndarray | None = None) -> PnPResult:
+def solve_pnp(
+    P_obj, uv, camera: Camera, method: str = "recommended", T_init: np.ndarray | None = None
+) -> PnPResult:
     """The pose ``method`` returns (for several solutions, the lowest reprojection error).
 
     Raises PnPError on bad input or when the method finds no pose.
@@ -291,15 +326,22 @@ def colmap_camera(camera: Camera) -> pycolmap.Camera:
     fx, fy, cx, cy = camera.fx, camera.fy, camera.cx + 0.5, camera.cy + 0.5
     k1, k2, p1, p2, k3 = camera.dist
     if k3 == 0.0:
-        return pycolmap.Camera(model="OPENCV", width=camera.width, height=camera.height,
-                               params=[fx, fy, cx, cy, k1, k2, p1, p2])
+        return pycolmap.Camera(
+            model="OPENCV",
+            width=camera.width,
+            height=camera.height,
+            params=[fx, fy, cx, cy, k1, k2, p1, p2],
+        )
     # FULL_OPENCV is the rational model; with k4 = k5 = k6 = 0 it is OpenCV's plumb bob
-    return pycolmap.Camera(model="FULL_OPENCV", width=camera.width, height=camera.height,
-                           params=[fx, fy, cx, cy, k1, k2, p1, p2, k3, 0.0, 0.0, 0.0])
+    return pycolmap.Camera(
+        model="FULL_OPENCV",
+        width=camera.width,
+        height=camera.height,
+        params=[fx, fy, cx, cy, k1, k2, p1, p2, k3, 0.0, 0.0, 0.0],
+    )
 
 
-def solve_colmap(P_obj, uv, camera: Camera, max_error_px: float = 12.0,
-                 seed: int = 0) -> PnPResult:
+def solve_colmap(P_obj, uv, camera: Camera, max_error_px: float = 12.0, seed: int = 0) -> PnPResult:
     """``pycolmap.estimate_and_refine_absolute_pose`` (P3P LO-RANSAC + refinement).
 
     ``seed`` fixes COLMAP's RANSAC draws so that results repeat.
@@ -321,8 +363,7 @@ def solve_colmap(P_obj, uv, camera: Camera, max_error_px: float = 12.0,
     return _result("colmap", camera, T, P, x)
 
 
-def solve_pnp_recommended(P_obj, uv, camera: Camera,
-                          sigma_px: float | None = None) -> PnPResult:
+def solve_pnp_recommended(P_obj, uv, camera: Camera, sigma_px: float | None = None) -> PnPResult:
     """The docking estimator: global candidates, LM refinement, cheirality, least error.
 
     Candidates come from SQPnP (a globally optimal solver with no planar special case), EPnP,
@@ -359,14 +400,19 @@ def solve_pnp_recommended(P_obj, uv, camera: Camera,
         if res.in_front and (best is None or res.reproj_rms_px < best.reproj_rms_px):
             best = res
     if best is None:
-        raise PnPError(f"recommended: none of {len(cands)} candidate poses from {len(P)} points "
-                       "has every point in front of the camera")
-    best.cov_xi, best.sigma_px, best.condition = pose_covariance(camera, best.T_cam_obj, P, x,
-                                                                 sigma_px)
+        raise PnPError(
+            f"recommended: none of {len(cands)} candidate poses from {len(P)} points "
+            "has every point in front of the camera"
+        )
+    best.cov_xi, best.sigma_px, best.condition = pose_covariance(
+        camera, best.T_cam_obj, P, x, sigma_px
+    )
     if not best.condition <= MAX_CONDITION:
-        raise PnPError(f"recommended: the pose from {len(P)} points is not determined (its "
-                       f"Jacobian's condition number {best.condition:.3g} exceeds "
-                       f"{MAX_CONDITION:g})")
+        raise PnPError(
+            f"recommended: the pose from {len(P)} points is not determined (its "
+            f"Jacobian's condition number {best.condition:.3g} exceeds "
+            f"{MAX_CONDITION:g})"
+        )
     return best
 
 
@@ -411,8 +457,9 @@ def projection_jacobian(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray
     return J.reshape(2 * n, 6)
 
 
-def pose_fisher(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray,
-                sigma_px: float) -> np.ndarray:
+def pose_fisher(
+    camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, sigma_px: float
+) -> np.ndarray:
     """Fisher information (6, 6) of the pose perturbation for i.i.d. Gaussian pixel noise."""
     if not sigma_px > 0:
         raise ValueError(f"sigma_px must be > 0, got {sigma_px}")
@@ -420,8 +467,14 @@ def pose_fisher(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray,
     return J.T @ J / sigma_px**2
 
 
-def crlb(camera: Camera, T_cam_obj: np.ndarray, P_obj: np.ndarray, sigma_px: float,
-         quantities: Callable[[np.ndarray], np.ndarray], step: float = 1e-6) -> np.ndarray:
+def crlb(
+    camera: Camera,
+    T_cam_obj: np.ndarray,
+    P_obj: np.ndarray,
+    sigma_px: float,
+    quantities: Callable[[np.ndarray], np.ndarray],
+    step: float = 1e-6,
+) -> np.ndarray:
     """Cramer-Rao lower bound on the standard deviations of ``quantities(T_cam_obj)`` (k,).
 
     ``quantities`` maps a pose (4, 4) to k numbers (e.g. lateral, range, yaw); its Jacobian

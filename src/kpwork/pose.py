@@ -37,8 +37,7 @@ def triangulate_cv2(cam0: Camera, cam1: Camera, uv0: np.ndarray, uv1: np.ndarray
     return (X[:3] / X[3]).T
 
 
-def triangulate_colmap(cam0: Camera, cam1: Camera, uv0: np.ndarray,
-                       uv1: np.ndarray) -> np.ndarray:
+def triangulate_colmap(cam0: Camera, cam1: Camera, uv0: np.ndarray, uv1: np.ndarray) -> np.ndarray:
     """Two-view triangulation with ``pycolmap.triangulate_point``; (N, 3) world points.
 
     A point pycolmap cannot triangulate (e.g. behind a camera) comes back NaN.
@@ -57,6 +56,7 @@ def triangulate_colmap(cam0: Camera, cam1: Camera, uv0: np.ndarray,
 # ---------------------------------------------------------------------------------------------
 # Joint angles from 2D keypoints (seed 002 §4.3): LM over POE forward kinematics
 # ---------------------------------------------------------------------------------------------
+
 
 class PoseError(ValueError):
     """Keypoints that cannot determine the joint angles (too few, non-finite, behind camera)."""
@@ -93,8 +93,9 @@ def _check_keypoints(uv, visible, chain, init):
     uv = np.asarray(uv, dtype=float)
     K, n = chain.n_keypoints, chain.dof
     if uv.shape != (K, 2):
-        raise PoseError(f"uv must be ({K}, 2) pixels for keypoints {list(chain.names)}, "
-                        f"got shape {uv.shape}")
+        raise PoseError(
+            f"uv must be ({K}, 2) pixels for keypoints {list(chain.names)}, got shape {uv.shape}"
+        )
     vis = np.ones(K, bool) if visible is None else np.asarray(visible, dtype=bool).ravel()
     if vis.shape != (K,):
         raise PoseError(f"visible must be ({K},) bools, got shape {np.shape(visible)}")
@@ -104,9 +105,11 @@ def _check_keypoints(uv, visible, chain, init):
     moved = chain.moves[vis].any(axis=0)  # (n,)
     if 2 * vis.sum() < n or not moved.all():
         unseen = [chain.joint_names[j] for j in np.flatnonzero(~moved)]
-        raise PoseError(f"under-determined: {int(vis.sum())} visible keypoints "
-                        f"({[chain.names[k] for k in np.flatnonzero(vis)]}) for {n} joints"
-                        + (f"; no visible keypoint moves joint(s) {unseen}" if unseen else ""))
+        raise PoseError(
+            f"under-determined: {int(vis.sum())} visible keypoints "
+            f"({[chain.names[k] for k in np.flatnonzero(vis)]}) for {n} joints"
+            + (f"; no visible keypoint moves joint(s) {unseen}" if unseen else "")
+        )
     th0 = np.asarray(init, dtype=float).ravel()
     if th0.shape != (n,) or not np.all(np.isfinite(th0)):
         raise PoseError(f"init must be {n} finite angles (rad), got {init!r}")
@@ -117,8 +120,10 @@ def _check_front(Z, vis, chain, where):
     behind = vis & ~(Z > 0)
     if behind.any():
         names = [chain.names[k] for k in np.flatnonzero(behind)]
-        raise PoseError(f"keypoint(s) {names} behind the camera at the {where} "
-                        f"(depth Z = {Z[behind]} m): the projection is undefined there")
+        raise PoseError(
+            f"keypoint(s) {names} behind the camera at the {where} "
+            f"(depth Z = {Z[behind]} m): the projection is undefined there"
+        )
 
 
 def _bounds(chain, bounds):
@@ -149,23 +154,44 @@ def _finish(model, uv, vis, theta, sigma_px, max_cond, success, n_iter, ev=None,
     Jv = _whiten(None if W is None else W[vis], J[vis]).reshape(-1, chain.dof)
     A = Jv.T @ Jv  # (n, n) Gauss-Newton normal matrix, px^2/rad^2 (whitened: 1/rad^2)
     eig = np.linalg.eigvalsh(A)  # ascending; cond(J) = sqrt(cond(A))
-    under = bool(eig[0] <= 0 or eig[-1] / eig[0] > max_cond ** 2)
+    under = bool(eig[0] <= 0 or eig[-1] / eig[0] > max_cond**2)
     cov = np.full((chain.dof, chain.dof), np.inf)
     if not under:
         try:
-            cov = sigma_px ** 2 * np.linalg.inv(A)
+            cov = sigma_px**2 * np.linalg.inv(A)
         except np.linalg.LinAlgError:  # singular in floating point despite its eigenvalues
             under = True
     rms = float(np.sqrt(np.mean(res[vis] ** 2)))
-    return JointSolution(theta=theta, residuals_px=res, cov=cov, underdetermined=under,
-                         success=bool(success), n_iter=int(n_iter), rms_px=rms)
+    return JointSolution(
+        theta=theta,
+        residuals_px=res,
+        cov=cov,
+        underdetermined=under,
+        success=bool(success),
+        n_iter=int(n_iter),
+        rms_px=rms,
+    )
 
 
-def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
-                 bounds=None, loss: str = "linear", f_scale_px: float = 1.0,
-                 sigma_px: float = 1.0, solver: str = "scipy", xtol: float = 1e-10,
-                 max_nfev: int = 350, max_cond: float = 1e8, sqrt_info: np.ndarray | None = None,
-                 model: kin.ProjectionModel | None = None) -> JointSolution:
+def joint_angles(
+    uv,
+    visible,
+    camera: Camera,
+    T_cam_base: np.ndarray,
+    chain,
+    init,
+    *,
+    bounds=None,
+    loss: str = "linear",
+    f_scale_px: float = 1.0,
+    sigma_px: float = 1.0,
+    solver: str = "scipy",
+    xtol: float = 1e-10,
+    max_nfev: int = 350,
+    max_cond: float = 1e8,
+    sqrt_info: np.ndarray | None = None,
+    model: kin.ProjectionModel | None = None,
+) -> JointSolution:
     """Joint angles from 2D keypoints by minimising the reprojection error (seed 002 §4.3.3.1).
 
     Parameters
@@ -208,18 +234,25 @@ def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, ini
     if sqrt_info is not None:
         W = np.asarray(sqrt_info, dtype=float)
         if W.shape != (chain.n_keypoints, 2, 2) or not np.all(np.isfinite(W[vis])):
-            raise PoseError(f"sqrt_info must be ({chain.n_keypoints}, 2, 2) finite whitening "
-                            f"matrices, got shape {W.shape}")
-    if model is None or not (model.chain is chain and model.camera is camera
-                             and np.array_equal(model.T_cam_base, T_cam_base)):
+            raise PoseError(
+                f"sqrt_info must be ({chain.n_keypoints}, 2, 2) finite whitening "
+                f"matrices, got shape {W.shape}"
+            )
+    if model is None or not (
+        model.chain is chain
+        and model.camera is camera
+        and np.array_equal(model.T_cam_base, T_cam_base)
+    ):
         model = kin.ProjectionModel(camera, T_cam_base, chain)
     ev0 = model(th0)
     _check_front(ev0[1], vis, chain, "initial angles")
     b = _bounds(chain, bounds)
     if solver == "numpy":
         if b is not None or loss != "linear":
-            raise ValueError("solver='numpy' is unbounded least squares; use solver='scipy' "
-                             f"for bounds={bounds!r} or loss={loss!r}")
+            raise ValueError(
+                "solver='numpy' is unbounded least squares; use solver='scipy' "
+                f"for bounds={bounds!r} or loss={loss!r}"
+            )
         th, ok, it, ev = _lm_numpy(model, uv, vis, th0, xtol, max_nfev, ev0=ev0, W=W)
         return _finish(model, uv, vis, th, sigma_px, max_cond, ok, it, ev, W)
     if solver != "scipy":
@@ -238,8 +271,15 @@ def joint_angles(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, ini
         r = least_squares(fun, th0, method="lm", **kw)
     else:
         th0c = th0 if b is None else np.clip(th0, b[0] + 1e-9, b[1] - 1e-9)
-        r = least_squares(fun, th0c, method="trf", bounds=b or (-np.inf, np.inf), loss=loss,
-                          f_scale=f_scale_px, **kw)
+        r = least_squares(
+            fun,
+            th0c,
+            method="trf",
+            bounds=b or (-np.inf, np.inf),
+            loss=loss,
+            f_scale=f_scale_px,
+            **kw,
+        )
     th = r.x
     if not np.all(np.isfinite(th)):
         raise PoseError(f"solver diverged (theta = {th}); keypoints {uv[vis].tolist()}")
@@ -291,9 +331,15 @@ def _lm_numpy(model, uv, vis, th, xtol, max_iter, ftol=1e-12, ev0=None, W=None):
     return th, False, max_iter, ev
 
 
-def track_joint_angles(uv, visible, model: kin.ProjectionModel, init, *,
-                       limit_margin_rad: float = np.inf,
-                       sqrt_info: np.ndarray | None = None) -> JointSolution | None:
+def track_joint_angles(
+    uv,
+    visible,
+    model: kin.ProjectionModel,
+    init,
+    *,
+    limit_margin_rad: float = np.inf,
+    sqrt_info: np.ndarray | None = None,
+) -> JointSolution | None:
     """One tracking solve (the numpy LM from the previous estimate) that refuses an answer the
     robot cannot take.
 
@@ -311,8 +357,17 @@ def track_joint_angles(uv, visible, model: kin.ProjectionModel, init, *,
     lo, hi = chain.lower - limit_margin_rad, chain.upper + limit_margin_rad
 
     def solve(vis):
-        return joint_angles(uv, vis, model.camera, model.T_cam_base, chain, init,
-                            solver="numpy", sqrt_info=sqrt_info, model=model)
+        return joint_angles(
+            uv,
+            vis,
+            model.camera,
+            model.T_cam_base,
+            chain,
+            init,
+            solver="numpy",
+            sqrt_info=sqrt_info,
+            model=model,
+        )
 
     def inside(sol):
         return bool(np.all((sol.theta >= lo) & (sol.theta <= hi)))
@@ -367,8 +422,9 @@ class LinkErrorModel:
     sigma_px: np.ndarray
 
     @classmethod
-    def fit(cls, model: kin.ProjectionModel, thetas, uv, visible, floor_px: float = 0.25
-            ) -> LinkErrorModel:
+    def fit(
+        cls, model: kin.ProjectionModel, thetas, uv, visible, floor_px: float = 0.25
+    ) -> LinkErrorModel:
         """RMS along/across errors of detections ``uv`` (N, K, 2) (``visible`` (N, K)) at the
         true angles ``thetas`` (N, n); each floored at ``floor_px``. Raises ``ValueError``
         when a keypoint was never visible."""
@@ -376,12 +432,16 @@ class LinkErrorModel:
         vis = np.asarray(visible, bool)
         K = model.chain.n_keypoints
         if uv.shape != (len(thetas), K, 2) or vis.shape != (len(thetas), K):
-            raise ValueError(f"uv must be (N, {K}, 2) and visible (N, {K}) for N = "
-                             f"{len(thetas)} angle sets, got {uv.shape} and {vis.shape}")
+            raise ValueError(
+                f"uv must be (N, {K}, 2) and visible (N, {K}) for N = "
+                f"{len(thetas)} angle sets, got {uv.shape} and {vis.shape}"
+            )
         sq, cnt = np.zeros((K, 2)), vis.sum(axis=0)
         if (cnt == 0).any():
-            raise ValueError(f"keypoints {[model.chain.names[k] for k in np.flatnonzero(cnt == 0)]}"
-                             " were never visible: no error model for them")
+            raise ValueError(
+                f"keypoints {[model.chain.names[k] for k in np.flatnonzero(cnt == 0)]}"
+                " were never visible: no error model for them"
+            )
         for th, u, v in zip(thetas, uv, vis, strict=True):
             e = _whiten(link_frames(model, th), u - model(th)[0])
             sq[v] += e[v] ** 2
@@ -392,8 +452,17 @@ class LinkErrorModel:
         return link_frames(model, theta) / self.sigma_px[:, :, None]
 
 
-def joint_angles_3d(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
-                    xtol: float = 1e-10, max_nfev: int = 350) -> JointSolution:
+def joint_angles_3d(
+    uv,
+    visible,
+    camera: Camera,
+    T_cam_base: np.ndarray,
+    chain,
+    init,
+    *,
+    xtol: float = 1e-10,
+    max_nfev: int = 350,
+) -> JointSolution:
     """The 3D distance method (seed 002 §4.3.2): fit the keypoints to their back-projected rays.
 
     Each keypoint's unknown depth ``Z_k`` places it at ``Z_k * ray_k`` (eq. 4.15); the joint
@@ -425,14 +494,24 @@ def joint_angles_3d(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, 
         _, JP = model.keypoints(th)
         return np.einsum("vij,jk,vkn->vin", Pperp, R, JP[vis]).reshape(-1, chain.dof)
 
-    r = least_squares(fun, th0, jac=jac, method="lm", xtol=xtol, ftol=1e-15, gtol=1e-15,
-                      max_nfev=max_nfev)
+    r = least_squares(
+        fun, th0, jac=jac, method="lm", xtol=xtol, ftol=1e-15, gtol=1e-15, max_nfev=max_nfev
+    )
     return _finish(model, uv, vis, r.x, 1.0, 1e8, r.success, r.nfev)
 
 
-def joint_angles_oks(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain, init, *,
-                     k_px: float = 5.0, xtol: float = 1e-10,
-                     max_nfev: int = 350) -> JointSolution:
+def joint_angles_oks(
+    uv,
+    visible,
+    camera: Camera,
+    T_cam_base: np.ndarray,
+    chain,
+    init,
+    *,
+    k_px: float = 5.0,
+    xtol: float = 1e-10,
+    max_nfev: int = 350,
+) -> JointSolution:
     """OKS-weighted pixel matching (seed 002 §4.3.3.2): maximise the summed keypoint similarity.
 
     Minimises ``sum_k 1 - exp(-d_k^2 / (2 k_px^2))`` with ``d_k`` keypoint k's pixel distance,
@@ -450,25 +529,35 @@ def joint_angles_oks(uv, visible, camera: Camera, T_cam_base: np.ndarray, chain,
 
     def fun(th):
         e = model(th)[0][vis] - uv[vis]
-        return np.sqrt((e ** 2).sum(axis=1) + eps2) / k_px
+        return np.sqrt((e**2).sum(axis=1) + eps2) / k_px
 
     def jac(th):
         uv_m, _, J = model(th)
         e = uv_m[vis] - uv[vis]
-        d = np.sqrt((e ** 2).sum(axis=1) + eps2)
+        d = np.sqrt((e**2).sum(axis=1) + eps2)
         return np.einsum("vi,vin->vn", e, J[vis]) / (d[:, None] * k_px)
 
     def welsch(z):
         w = np.exp(-z / 2)
         return np.stack([1 - w, 0.5 * w, -0.25 * w])
 
-    r = least_squares(fun, th0, jac=jac, method="trf", loss=welsch, xtol=xtol, ftol=1e-15,
-                      gtol=1e-15, max_nfev=max_nfev)
+    r = least_squares(
+        fun,
+        th0,
+        jac=jac,
+        method="trf",
+        loss=welsch,
+        xtol=xtol,
+        ftol=1e-15,
+        gtol=1e-15,
+        max_nfev=max_nfev,
+    )
     return _finish(model, uv, vis, r.x, 1.0, 1e8, r.success, r.nfev)
 
 
-def joint_crlb(camera: Camera, T_cam_base: np.ndarray, chain, theta, sigma_px: float,
-               visible=None) -> np.ndarray:
+def joint_crlb(
+    camera: Camera, T_cam_base: np.ndarray, chain, theta, sigma_px: float, visible=None
+) -> np.ndarray:
     """Cramér–Rao bound (n, n) in rad^2 of any unbiased joint-angle estimate.
 
     For keypoints observed with independent Gaussian pixel noise of standard deviation
@@ -482,6 +571,16 @@ def joint_crlb(camera: Camera, T_cam_base: np.ndarray, chain, theta, sigma_px: f
     Jv = J[vis].reshape(-1, chain.dof)
     if np.linalg.matrix_rank(Jv) < chain.dof:
         return np.full((chain.dof, chain.dof), np.inf)
-    return sigma_px ** 2 * np.linalg.inv(Jv.T @ Jv)
+    return sigma_px**2 * np.linalg.inv(Jv.T @ Jv)
+
+
 # PnP lives in pnp.py; re-exported here, where DESIGN.md places it
-from kpwork.pnp import PnPError, PnPResult, crlb, solve_colmap, solve_pnp, solve_pnp_all, solve_pnp_recommended  # noqa: E402,F401,E501,I001
+from kpwork.pnp import (  # noqa: E402,F401,I001
+    PnPError,
+    PnPResult,
+    crlb,
+    solve_colmap,
+    solve_pnp,
+    solve_pnp_all,
+    solve_pnp_recommended,
+)

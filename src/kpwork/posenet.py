@@ -45,9 +45,14 @@ class TrainConfig:
 
 
 def _block(i: int, o: int, stride: int = 1) -> nn.Sequential:
-    return nn.Sequential(nn.Conv2d(i, o, 3, stride, 1, bias=False), nn.BatchNorm2d(o),
-                         nn.ReLU(inplace=True), nn.Conv2d(o, o, 3, 1, 1, bias=False),
-                         nn.BatchNorm2d(o), nn.ReLU(inplace=True))
+    return nn.Sequential(
+        nn.Conv2d(i, o, 3, stride, 1, bias=False),
+        nn.BatchNorm2d(o),
+        nn.ReLU(inplace=True),
+        nn.Conv2d(o, o, 3, 1, 1, bias=False),
+        nn.BatchNorm2d(o),
+        nn.ReLU(inplace=True),
+    )
 
 
 class PoseNet(nn.Module):
@@ -56,11 +61,12 @@ class PoseNet(nn.Module):
     def __init__(self, cfg: NetConfig) -> None:
         super().__init__()
         w = cfg.width
-        self.e1 = nn.Sequential(nn.Conv2d(3, w, 3, 2, 1, bias=False), nn.BatchNorm2d(w),
-                                nn.ReLU(inplace=True))  # (B, w, S/2)
-        self.e2 = _block(w, 2 * w, 2)        # (B, 2w, S/4)
-        self.e3 = _block(2 * w, 4 * w, 2)    # (B, 4w, S/8)
-        self.e4 = _block(4 * w, 4 * w, 2)    # (B, 4w, S/16)
+        self.e1 = nn.Sequential(
+            nn.Conv2d(3, w, 3, 2, 1, bias=False), nn.BatchNorm2d(w), nn.ReLU(inplace=True)
+        )  # (B, w, S/2)
+        self.e2 = _block(w, 2 * w, 2)  # (B, 2w, S/4)
+        self.e3 = _block(2 * w, 4 * w, 2)  # (B, 4w, S/8)
+        self.e4 = _block(4 * w, 4 * w, 2)  # (B, 4w, S/16)
         self.d3 = _block(8 * w, 4 * w)
         self.d2 = _block(6 * w, 2 * w)
         self.d1 = _block(3 * w, w)
@@ -79,8 +85,9 @@ class PoseNet(nn.Module):
 
 
 # ------------------------------------------------------------------ crops
-def crop_transform(box_xyxy, size: int, pad: float, scale: float = 1.0, shift=(0.0, 0.0),
-                   rot_rad: float = 0.0) -> np.ndarray:
+def crop_transform(
+    box_xyxy, size: int, pad: float, scale: float = 1.0, shift=(0.0, 0.0), rot_rad: float = 0.0
+) -> np.ndarray:
     """(2, 3) affine from image pixels to crop pixels (pixel centres at integers in both): the
     box's centre (plus ``shift`` in box sides) to the crop's centre, its longer side times
     ``pad * scale`` to the crop's side, turned by ``rot_rad``."""
@@ -103,8 +110,14 @@ def invert_affine(A: np.ndarray) -> np.ndarray:
 
 def crop(image: np.ndarray, A: np.ndarray, size: int, border=(120, 120, 120)) -> np.ndarray:
     """(size, size, 3) crop of ``image`` through the affine ``A`` (image -> crop)."""
-    return cv2.warpAffine(image, A, (size, size), flags=cv2.INTER_LINEAR,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+    return cv2.warpAffine(
+        image,
+        A,
+        (size, size),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=border,
+    )
 
 
 def mask_box(mask: np.ndarray) -> np.ndarray | None:
@@ -142,8 +155,10 @@ def decode_logits(logits: np.ndarray) -> np.ndarray:
     p /= p.sum(axis=(-2, -1), keepdims=True)
     out = decode(p)
     B, Kp, n, _ = p.shape
-    x, y = np.clip(np.round(out[..., 0]).astype(int), 1, n - 2), \
-        np.clip(np.round(out[..., 1]).astype(int), 1, n - 2)
+    x, y = (
+        np.clip(np.round(out[..., 0]).astype(int), 1, n - 2),
+        np.clip(np.round(out[..., 1]).astype(int), 1, n - 2),
+    )
     bi, ki = np.meshgrid(np.arange(B), np.arange(Kp), indexing="ij")
     mass = sum(p[bi, ki, y + dy, x + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1))
     out[..., 2] = np.clip(mass / _MASS3, 0, 1)
@@ -198,16 +213,18 @@ class Patches:
     store_scale: float = 1.3
 
 
-def make_patch(image: np.ndarray, box, uv: np.ndarray, cfg: NetConfig, store_scale: float = 1.3
-               ) -> tuple[np.ndarray, np.ndarray]:
+def make_patch(
+    image: np.ndarray, box, uv: np.ndarray, cfg: NetConfig, store_scale: float = 1.3
+) -> tuple[np.ndarray, np.ndarray]:
     """One person's training patch (2 * size px, ``store_scale`` times the crop's context)."""
     P = 2 * cfg.size
     A = crop_transform(box, P, cfg.pad * store_scale)
     return crop(image, A, P), apply_affine(A, uv)
 
 
-def _sample_batch(pt: Patches, idx: np.ndarray, cfg: NetConfig, tc: TrainConfig,
-                  rng: np.random.Generator):
+def _sample_batch(
+    pt: Patches, idx: np.ndarray, cfg: NetConfig, tc: TrainConfig, rng: np.random.Generator
+):
     P = pt.images.shape[1]
     S = cfg.size
     crops = np.empty((len(idx), S, S, 3), np.uint8)
@@ -216,9 +233,14 @@ def _sample_batch(pt: Patches, idx: np.ndarray, cfg: NetConfig, tc: TrainConfig,
     h = P / (2 * pt.store_scale)
     box = np.array([-h, -h, h, h]) + (P - 1) / 2
     for j, i in enumerate(idx):
-        A = crop_transform(box, S, 1.0, scale=1 + rng.uniform(-1, 1) * tc.jitter_scale,
-                           shift=rng.uniform(-1, 1, 2) * tc.jitter_shift,
-                           rot_rad=np.radians(rng.uniform(-1, 1) * tc.jitter_rot_deg))
+        A = crop_transform(
+            box,
+            S,
+            1.0,
+            scale=1 + rng.uniform(-1, 1) * tc.jitter_scale,
+            shift=rng.uniform(-1, 1, 2) * tc.jitter_shift,
+            rot_rad=np.radians(rng.uniform(-1, 1) * tc.jitter_rot_deg),
+        )
         img = crop(pt.images[i], A, S).astype(np.float32)
         img = img * rng.uniform(0.8, 1.2) + rng.uniform(-20, 20) + rng.normal(0, 3, img.shape)
         crops[j] = np.clip(img, 0, 255).astype(np.uint8)
@@ -228,8 +250,9 @@ def _sample_batch(pt: Patches, idx: np.ndarray, cfg: NetConfig, tc: TrainConfig,
     return crops, uv, w
 
 
-def train(pt: Patches, cfg: NetConfig, tc: TrainConfig, log_every: int = 50
-          ) -> tuple[PoseNet, dict]:
+def train(
+    pt: Patches, cfg: NetConfig, tc: TrainConfig, log_every: int = 50
+) -> tuple[PoseNet, dict]:
     """Train a :class:`PoseNet` for exactly ``tc.steps`` steps (AdamW, one-cycle rate) on
     the spatial-softmax cross-entropy against Gaussian targets; returns the net (eval mode)
     and a log (loss curve, steps, seconds)."""
@@ -265,8 +288,9 @@ def train(pt: Patches, cfg: NetConfig, tc: TrainConfig, log_every: int = 50
             if (step + 1) % log_every == 0 or step + 1 == tc.steps:
                 log["step"].append(step + 1)
                 log["loss"].append(run)
-                torchkit.check_time_limit("pose net", t0, tc.time_limit_s, step + 1, tc.steps,
-                                          "train_time_limit_s")
+                torchkit.check_time_limit(
+                    "pose net", t0, tc.time_limit_s, step + 1, tc.steps, "train_time_limit_s"
+                )
     net.eval()
     log["steps_done"] = tc.steps
     log["train_s"] = time.perf_counter() - t0

@@ -32,10 +32,16 @@ def git_commit() -> str:
     """The checkout's commit (``+dirty`` when tracked files differ), or ``unknown``."""
     try:
         root = repo_root()
-        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                             text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=root, capture_output=True, text=True, timeout=10).stdout
+        sha = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout
         return (sha + ("+dirty" if dirty.strip() else "")) if sha else "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
@@ -61,10 +67,12 @@ class Stage:
         import cv2
         import scipy
 
-        return (f"stage {self.stem} | profile {profile()} | commit {self.commit} | "
-                f"python {platform.python_version()} | numpy {np.__version__} | "
-                f"scipy {scipy.__version__} | opencv {cv2.__version__} | params from "
-                f"{self.params.source}")
+        return (
+            f"stage {self.stem} | profile {profile()} | commit {self.commit} | "
+            f"python {platform.python_version()} | numpy {np.__version__} | "
+            f"scipy {scipy.__version__} | opencv {cv2.__version__} | params from "
+            f"{self.params.source}"
+        )
 
     def figure(self, fig, name: str) -> Path:
         """Save a matplotlib figure as ``reports/figures/<stem>_<name>.png``."""
@@ -72,8 +80,9 @@ class Stage:
 
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-        path = atomic_write_bytes(reports_dir() / "figures" / f"{self.stem}_{name}.png",
-                                  buf.getvalue())
+        path = atomic_write_bytes(
+            reports_dir() / "figures" / f"{self.stem}_{name}.png", buf.getvalue()
+        )
         self.figures.append(path)
         return path
 
@@ -106,8 +115,10 @@ class Stage:
         # kpwork.run names a folder of its own (the run in progress): the metrics file,
         # what make takes for the stage being done, appears only when the whole run has
         mdir = os.environ.get("KPWORK_METRICS_DIR")
-        atomic_write_text((Path(mdir) if mdir else reports_dir() / "metrics") / f"{self.stem}.json",
-                          json.dumps(doc, indent=2))
+        atomic_write_text(
+            (Path(mdir) if mdir else reports_dir() / "metrics") / f"{self.stem}.json",
+            json.dumps(doc, indent=2),
+        )
         return doc
 
 
@@ -148,20 +159,26 @@ def validate_anchors(doc, path: Path | str = _ANCHORS) -> dict:
             unknown = sorted(set(spec) - _ANCHOR_KEYS)
             if unknown:
                 raise AnchorError(f"{where}: unknown field(s) {', '.join(unknown)}")
-            missing = [k for k in ("seed", "source", "kind", "reason")
-                       if not str(spec.get(k) or "").strip()]
+            missing = [
+                k
+                for k in ("seed", "source", "kind", "reason")
+                if not str(spec.get(k) or "").strip()
+            ]
             if missing:
                 raise AnchorError(f"{where}: missing {', '.join(missing)}")
             seed, kind = str(spec["seed"]), spec["kind"]
             if seed not in (*SEEDS, "none"):
-                raise AnchorError(f"{where}: unknown seed {spec['seed']!r} (one of "
-                                  f"{', '.join(SEEDS)}, or none)")
+                raise AnchorError(
+                    f"{where}: unknown seed {spec['seed']!r} (one of {', '.join(SEEDS)}, or none)"
+                )
             if kind not in ANCHOR_KINDS:
-                raise AnchorError(f"{where}: unknown kind {kind!r} (one of "
-                                  f"{', '.join(ANCHOR_KINDS)})")
+                raise AnchorError(
+                    f"{where}: unknown kind {kind!r} (one of {', '.join(ANCHOR_KINDS)})"
+                )
             if seed == "none" and kind != "workbook":
-                raise AnchorError(f"{where}: kind {kind} needs a seed (seed none is for "
-                                  "workbook quantities)")
+                raise AnchorError(
+                    f"{where}: kind {kind} needs a seed (seed none is for workbook quantities)"
+                )
             if kind != "workbook" and not str(spec.get("paper") or "").strip():
                 raise AnchorError(f"{where}: a {kind} anchor needs the paper's figure")
             if spec.get("target") is not None:
@@ -211,8 +228,9 @@ def check_target(value: float | None, target: str | None) -> bool | None:
     if value is None or not target:
         return None
     op, x = _parse_target(target)
-    return {"<=": value <= x, ">=": value >= x, "<": value < x, ">": value > x,
-            "==": value == x}[op]
+    return {"<=": value <= x, ">=": value >= x, "<": value < x, ">": value > x, "==": value == x}[
+        op
+    ]
 
 
 def comparison_table(doc: dict):
@@ -225,10 +243,18 @@ def comparison_table(doc: dict):
     rows = []
     for k, v in doc["metrics"].items():
         spec = a.get(k, {})
-        rows.append({"metric": k, "value": v, "kind": spec.get("kind"),
-                     "target": spec.get("target"), "meets": judge(v, spec),
-                     "paper": spec.get("paper"), "source": anchor_source(spec) or None,
-                     "reason": spec.get("reason")})
+        rows.append(
+            {
+                "metric": k,
+                "value": v,
+                "kind": spec.get("kind"),
+                "target": spec.get("target"),
+                "meets": judge(v, spec),
+                "paper": spec.get("paper"),
+                "source": anchor_source(spec) or None,
+                "reason": spec.get("reason"),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -264,10 +290,11 @@ def _verify_cells(row, error: str | None) -> str:
     if row is None:
         return f"<td></td><td></td><td class='bad'>{html.escape(error or '')}</td>"
     cls = "" if row.status in ("timing", "not compared") else ("ok" if row.ok else "bad")
-    verdict = ("pass" if row.status == "pass" else row.status) if row.ok \
-        else f"FAIL ({row.status})"
-    return (f"<td>{verify.fmt(row.reference)}</td><td>{html.escape(row.tolerance)}</td>"
-            f"<td class='{cls}'>{html.escape(verdict)}</td>")
+    verdict = ("pass" if row.status == "pass" else row.status) if row.ok else f"FAIL ({row.status})"
+    return (
+        f"<td>{verify.fmt(row.reference)}</td><td>{html.escape(row.tolerance)}</td>"
+        f"<td class='{cls}'>{html.escape(verdict)}</td>"
+    )
 
 
 def build_index(out: Path | None = None) -> Path:
@@ -297,8 +324,13 @@ def build_index(out: Path | None = None) -> Path:
             kind = spec.get("kind", "")
             ok = judge(v, spec)
             cls = {True: "ok", False: "bad", None: "context" if kind == "context" else ""}[ok]
-            val = (("missing" if k not in d["metrics"] else "n/a") if v is None
-                   else v if isinstance(v, str) else f"{v:.6g}")
+            val = (
+                ("missing" if k not in d["metrics"] else "n/a")
+                if v is None
+                else v
+                if isinstance(v, str)
+                else f"{v:.6g}"
+            )
             rows.append(
                 f"<tr><td>{link}</td><td>{html.escape(k)}</td><td class='{cls}'>{val}</td>"
                 f"{_verify_cells(vrows.get(k), verr or 'no reference')}"
@@ -307,7 +339,8 @@ def build_index(out: Path | None = None) -> Path:
                 f"<td>{html.escape(str(spec.get('paper', '')))}</td>"
                 f"<td>{html.escape(anchor_source(spec))}</td>"
                 f"<td>{html.escape(str(spec.get('reason', '')))}</td>"
-                f"<td>{html.escape(d.get('profile', ''))}</td></tr>")
+                f"<td>{html.escape(d.get('profile', ''))}</td></tr>"
+            )
     body = "\n".join(rows) or "<tr><td colspan=12>no metrics yet: run make reproduce</td></tr>"
     run_html = _run_summary(rdir)
     counts = anchor_counts(a)
@@ -316,7 +349,8 @@ def build_index(out: Path | None = None) -> Path:
         f"{counts['anchors_comparable']}</b> comparable (anchors_comparable), "
         f"<b id='anchors_context'>{counts['anchors_context']}</b> context (anchors_context), "
         f"<b id='anchors_workbook'>{counts['anchors_workbook']}</b> workbook only "
-        "(anchors_workbook).</p>")
+        "(anchors_workbook).</p>"
+    )
     page = f"""<!doctype html><html><head><meta charset="utf-8"><title>kpwork results</title>
 <style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left}} .ok{{background:#d8f5d0}}
@@ -364,13 +398,17 @@ def _run_summary(rdir: Path) -> str:
         run = json.loads((rdir / "run.json").read_text())
     except (FileNotFoundError, json.JSONDecodeError):
         return ""
-    stages = "".join(f"<tr><td>{html.escape(k)}</td><td>{v:.0f}</td></tr>"
-                     for k, v in run.get("stages_run", {}).items())
-    return (f"<p>The last <code>make reproduce</code> ({html.escape(run['profile'])} profile, "
-            f"commit {html.escape(run['git_commit'][:12])}, started {html.escape(run['started'])}"
-            f", {run['cpus']} CPUs) took <b>{run['wall_s']:.0f} s</b> of wall time; the stages "
-            f"it ran took (s):</p><table><tr><th>stage</th><th>elapsed_s</th></tr>{stages}"
-            "</table><p></p>")
+    stages = "".join(
+        f"<tr><td>{html.escape(k)}</td><td>{v:.0f}</td></tr>"
+        for k, v in run.get("stages_run", {}).items()
+    )
+    return (
+        f"<p>The last <code>make reproduce</code> ({html.escape(run['profile'])} profile, "
+        f"commit {html.escape(run['git_commit'][:12])}, started {html.escape(run['started'])}"
+        f", {run['cpus']} CPUs) took <b>{run['wall_s']:.0f} s</b> of wall time; the stages "
+        f"it ran took (s):</p><table><tr><th>stage</th><th>elapsed_s</th></tr>{stages}"
+        "</table><p></p>"
+    )
 
 
 def record_run(started: float, out: Path | None = None) -> dict:
@@ -383,10 +421,15 @@ def record_run(started: float, out: Path | None = None) -> dict:
         if p.stat().st_mtime >= started:
             with contextlib.suppress(json.JSONDecodeError, KeyError):
                 ran[p.stem] = json.loads(p.read_text())["elapsed_s"]
-    doc = {"profile": profile_of(rdir), "git_commit": git_commit(),
-           "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
-           "wall_s": round(time.time() - started, 1), "stages_run": ran,
-           "cpus": os.cpu_count(), "machine": platform.processor() or platform.machine()}
+    doc = {
+        "profile": profile_of(rdir),
+        "git_commit": git_commit(),
+        "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
+        "wall_s": round(time.time() - started, 1),
+        "stages_run": ran,
+        "cpus": os.cpu_count(),
+        "machine": platform.processor() or platform.machine(),
+    }
     atomic_write_text(out or rdir / "run.json", json.dumps(doc, indent=2))
     return doc
 
@@ -401,13 +444,19 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
 
     ap = argparse.ArgumentParser(description="write reports/index.html")
-    ap.add_argument("--started", type=float, default=None,
-                    help="epoch seconds a make reproduce started: record its wall time first")
+    ap.add_argument(
+        "--started",
+        type=float,
+        default=None,
+        help="epoch seconds a make reproduce started: record its wall time first",
+    )
     a = ap.parse_args(argv)
     if a.started is not None:
         doc = record_run(a.started)
-        print(f"kpwork: reproduce ({doc['profile']}) took {doc['wall_s']:.0f} s, "
-              f"{len(doc['stages_run'])} stages run")
+        print(
+            f"kpwork: reproduce ({doc['profile']}) took {doc['wall_s']:.0f} s, "
+            f"{len(doc['stages_run'])} stages run"
+        )
     print(build_index())
     return 0
 
@@ -417,9 +466,13 @@ if __name__ == "__main__":
 
 
 # ---------------------------------------------------------------------- figure helpers
-def image_grid(images: list[np.ndarray], titles: list[str] | None = None,
-               points: list[np.ndarray | None] | None = None, cols: int = 4,
-               width_in: float = 14.0):
+def image_grid(
+    images: list[np.ndarray],
+    titles: list[str] | None = None,
+    points: list[np.ndarray | None] | None = None,
+    cols: int = 4,
+    width_in: float = 14.0,
+):
     """Matplotlib figure of images in a grid, optionally with (N, 2) pixel points on each."""
     import matplotlib.pyplot as plt
 
@@ -427,8 +480,9 @@ def image_grid(images: list[np.ndarray], titles: list[str] | None = None,
     cols = max(1, min(cols, n))
     rows = int(math.ceil(n / cols))
     h, w = images[0].shape[:2]
-    fig, axes = plt.subplots(rows, cols, figsize=(width_in, width_in / cols * h / w * rows),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(width_in, width_in / cols * h / w * rows), squeeze=False
+    )
     for ax in axes.ravel():
         ax.axis("off")
     for i, img in enumerate(images):
@@ -442,8 +496,16 @@ def image_grid(images: list[np.ndarray], titles: list[str] | None = None,
     return fig
 
 
-def line_plot(df, x: str, ys: list[str], xlabel: str, ylabel: str, title: str = "",
-              logy: bool = False, ax=None):
+def line_plot(
+    df,
+    x: str,
+    ys: list[str],
+    xlabel: str,
+    ylabel: str,
+    title: str = "",
+    logy: bool = False,
+    ax=None,
+):
     """Mean (line) and spread (min-max band) of columns ``ys`` of ``df`` grouped by ``x``."""
     import matplotlib.pyplot as plt
 

@@ -93,14 +93,25 @@ def dump_dom(browser: str, page: Path, timeout: float = 180) -> str:
     with tempfile.TemporaryDirectory(prefix="kpwork-check-") as tmp:
         tmp = Path(tmp)
         copy = probe_copy(page, tmp)
-        cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-               "--disable-extensions", "--allow-file-access-from-files",
-               f"--user-data-dir={tmp / 'profile'}", "--virtual-time-budget=15000",
-               "--dump-dom", copy.as_uri()]
+        cmd = [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-extensions",
+            "--allow-file-access-from-files",
+            f"--user-data-dir={tmp / 'profile'}",
+            "--virtual-time-budget=15000",
+            "--dump-dom",
+            copy.as_uri(),
+        ]
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         if res.returncode != 0 or "<html" not in res.stdout.lower():
-            raise RuntimeError(f"{Path(browser).name} failed on {page} (exit "
-                               f"{res.returncode}): {res.stderr.strip()[-800:]}")
+            raise RuntimeError(
+                f"{Path(browser).name} failed on {page} (exit "
+                f"{res.returncode}): {res.stderr.strip()[-800:]}"
+            )
         return res.stdout
 
 
@@ -143,8 +154,12 @@ def check_report(dom: str, probed: bool = True) -> list[str]:
         if table is None or len(table.find_all("tr")) < 2:
             problems.append("the results block has no table of metrics")
         first_code = soup.select_one(".jp-CodeCell")
-        if first_code is not None and first_code.sourceline is not None \
-                and results.sourceline is not None and first_code.sourceline < results.sourceline:
+        if (
+            first_code is not None
+            and first_code.sourceline is not None
+            and results.sourceline is not None
+            and first_code.sourceline < results.sourceline
+        ):
             problems.append("the results block comes after a code cell")
     params = soup.find(id="kp-params")
     if params is None or params.find("table") is None:
@@ -168,7 +183,7 @@ def check_report(dom: str, probed: bool = True) -> list[str]:
     for pat, what in NOISE:
         m = pat.search(text)
         if m:
-            problems.append(f"{what} in the page: {text[max(0, m.start() - 30):m.end() + 30]!r}")
+            problems.append(f"{what} in the page: {text[max(0, m.start() - 30) : m.end() + 30]!r}")
     return problems
 
 
@@ -212,29 +227,42 @@ def main(argv: list[str] | None = None) -> int:
     from .fileio import reports_dir
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--reports", default=None,
-                    help="the reports folder (default: $KPWORK_REPORTS, else reports/)")
-    ap.add_argument("--stage", action="append", default=None,
-                    help="a stage report to check (repeatable; default: every <stem>.html)")
-    ap.add_argument("--require-browser", action="store_true",
-                    help="fail, not skip, when no browser is found")
+    ap.add_argument(
+        "--reports",
+        default=None,
+        help="the reports folder (default: $KPWORK_REPORTS, else reports/)",
+    )
+    ap.add_argument(
+        "--stage",
+        action="append",
+        default=None,
+        help="a stage report to check (repeatable; default: every <stem>.html)",
+    )
+    ap.add_argument(
+        "--require-browser", action="store_true", help="fail, not skip, when no browser is found"
+    )
     a = ap.parse_args(argv)
     folder = Path(a.reports) if a.reports else reports_dir("default")
     browser = find_browser()
     if browser is None:
-        msg = (f"kpwork: check-reports skipped: no headless browser found ({', '.join(BROWSERS)}"
-               "; or set KPWORK_CHROMIUM). On Debian: apt-get install chromium")
+        msg = (
+            f"kpwork: check-reports skipped: no headless browser found ({', '.join(BROWSERS)}"
+            "; or set KPWORK_CHROMIUM). On Debian: apt-get install chromium"
+        )
         print(msg, file=sys.stderr)
         return 1 if a.require_browser else 0
     index = folder / "index.html"
     stems = a.stage or sorted(p.stem for p in folder.glob("[0-9][0-9]_*.html"))
     if not index.exists() and not stems:
-        print(f"kpwork: no reports in {folder}: run make reproduce (or make smoke) first",
-              file=sys.stderr)
+        print(
+            f"kpwork: no reports in {folder}: run make reproduce (or make smoke) first",
+            file=sys.stderr,
+        )
         return 1
     failed = 0
-    pages = ([(index, "index")] if index.exists() else []) + \
-        [(folder / f"{s}.html", "report") for s in stems]
+    pages = ([(index, "index")] if index.exists() else []) + [
+        (folder / f"{s}.html", "report") for s in stems
+    ]
     if not index.exists():
         print(f"FAIL {index}: missing (make index)")
         failed += 1
@@ -259,12 +287,17 @@ def main(argv: list[str] | None = None) -> int:
     perms = check_permissions(folder)
     if perms:
         failed += 1
-        print(f"FAIL permissions in {folder}:" + "".join(f"\n  - {p}" for p in perms[:20])
-              + (f"\n  ... and {len(perms) - 20} more" if len(perms) > 20 else ""))
+        print(
+            f"FAIL permissions in {folder}:"
+            + "".join(f"\n  - {p}" for p in perms[:20])
+            + (f"\n  ... and {len(perms) - 20} more" if len(perms) > 20 else "")
+        )
     else:
         print(f"ok   {folder}: files readable by others, folders 0755")
-    print(f"kpwork: check-reports: {len(pages) + 1 - failed} of {len(pages) + 1} checks passed "
-          f"({Path(browser).name})")
+    print(
+        f"kpwork: check-reports: {len(pages) + 1 - failed} of {len(pages) + 1} checks passed "
+        f"({Path(browser).name})"
+    )
     return 1 if failed else 0
 
 

@@ -105,9 +105,13 @@ def _exporter():
     import jinja2
     from nbconvert import HTMLExporter
 
-    return HTMLExporter(template_name="lab", template_file="kpwork_report.html.j2",
-                        extra_loaders=[jinja2.DictLoader({"kpwork_report.html.j2": TEMPLATE})],
-                        exclude_input_prompt=True, exclude_output_prompt=True)
+    return HTMLExporter(
+        template_name="lab",
+        template_file="kpwork_report.html.j2",
+        extra_loaders=[jinja2.DictLoader({"kpwork_report.html.j2": TEMPLATE})],
+        exclude_input_prompt=True,
+        exclude_output_prompt=True,
+    )
 
 
 def notebook_defaults(nb) -> dict:
@@ -116,8 +120,11 @@ def notebook_defaults(nb) -> dict:
         if cell.cell_type == "code" and "parameters" in cell.metadata.get("tags", []):
             out = {}
             for node in ast.parse(cell.source).body:
-                if isinstance(node, ast.Assign) and len(node.targets) == 1 \
-                        and isinstance(node.targets[0], ast.Name):
+                if (
+                    isinstance(node, ast.Assign)
+                    and len(node.targets) == 1
+                    and isinstance(node.targets[0], ast.Name)
+                ):
                     try:
                         out[node.targets[0].id] = ast.literal_eval(node.value)
                     except ValueError:
@@ -142,8 +149,10 @@ def results_html(doc: dict | None, stem: str = "") -> str:
     """The Results block: every metric of the metrics file beside its target and paper figure;
     a short note where the run wrote no metrics file."""
     if not doc:
-        return ("<section id='kp-results' class='kp-block'><h2>Results</h2><p>This run wrote "
-                "no metrics file.</p></section>")
+        return (
+            "<section id='kp-results' class='kp-block'><h2>Results</h2><p>This run wrote "
+            "no metrics file.</p></section>"
+        )
     from . import report
 
     spec_of = report.anchors().get(doc.get("stage", stem), {})
@@ -162,14 +171,19 @@ def results_html(doc: dict | None, stem: str = "") -> str:
                 f"<td class='{cls}'>{meets}</td>"
                 f"<td>{html.escape(str(spec.get('paper') or ''))}</td>"
                 f"<td>{html.escape(report.anchor_source(spec))}</td>"
-                f"<td>{html.escape(str(spec.get('kind') or ''))}</td></tr>")
-        return ("<table><tr><th>metric</th><th>value</th><th>target</th><th>meets</th>"
-                "<th>paper</th><th>source</th><th>kind</th></tr>" + "".join(rows) + "</table>")
+                f"<td>{html.escape(str(spec.get('kind') or ''))}</td></tr>"
+            )
+        return (
+            "<table><tr><th>metric</th><th>value</th><th>target</th><th>meets</th>"
+            "<th>paper</th><th>source</th><th>kind</th></tr>" + "".join(rows) + "</table>"
+        )
 
     anchored = [k for k in metrics if k in spec_of]
     if anchored and len(metrics) > MAX_SHOWN:  # the anchored ones first, every one folded
-        tables = (table(anchored) + f"<details class='kp-all-metrics'><summary>all "
-                  f"{len(metrics)} metrics</summary>{table(metrics)}</details>")
+        tables = (
+            table(anchored) + f"<details class='kp-all-metrics'><summary>all "
+            f"{len(metrics)} metrics</summary>{table(metrics)}</details>"
+        )
         which = "The metrics with a paper anchor or target; all of them below"
     else:
         tables, which = table(metrics), "Each metric"
@@ -181,11 +195,14 @@ def results_html(doc: dict | None, stem: str = "") -> str:
         "beside its target and the paper's figure (src/kpwork/assets/anchors.yaml; green: "
         "meets the target, red: does not; context rows are not judged). The comparison "
         "with the committed reference run is in the <a href='index.html'>index</a>.</p>"
-        + tables + "</section>")
+        + tables
+        + "</section>"
+    )
 
 
-def params_html(params: dict, source: str = "", defaults: dict | None = None,
-                per_row: int = 3) -> str:
+def params_html(
+    params: dict, source: str = "", defaults: dict | None = None, per_row: int = 3
+) -> str:
     """The Parameters block: ``per_row`` name/value pairs a row; a value that differs from
     ``defaults`` (the notebook's parameters cell) in bold."""
     defaults = defaults or {}
@@ -194,15 +211,20 @@ def params_html(params: dict, source: str = "", defaults: dict | None = None,
         changed = k in defaults and defaults[k] != v
         title = f" title='notebook default: {html.escape(_fmt(defaults[k]))}'" if changed else ""
         cls = "num changed" if changed else "num"
-        cells.append(f"<td class='key'>{html.escape(k)}</td>"
-                     f"<td class='{cls}'{title}>{html.escape(_fmt(v))}</td>")
-    rows = ["<tr>" + "".join(cells[i:i + per_row]) + "</tr>"
-            for i in range(0, len(cells), per_row)]
+        cells.append(
+            f"<td class='key'>{html.escape(k)}</td>"
+            f"<td class='{cls}'{title}>{html.escape(_fmt(v))}</td>"
+        )
+    rows = [
+        "<tr>" + "".join(cells[i : i + per_row]) + "</tr>" for i in range(0, len(cells), per_row)
+    ]
     src = f" from <code>{html.escape(str(source))}</code>" if source else ""
-    return ("<section id='kp-params' class='kp-block'><h2>Parameters</h2>"
-            f"<p>{len(params)} values{src}; bold: differs from the notebook's parameters cell "
-            "(the default profile), whose value the cell's tooltip shows.</p>"
-            "<table class='kp-params'>" + "".join(rows) + "</table></section>")
+    return (
+        "<section id='kp-params' class='kp-block'><h2>Parameters</h2>"
+        f"<p>{len(params)} values{src}; bold: differs from the notebook's parameters cell "
+        "(the default profile), whose value the cell's tooltip shows.</p>"
+        "<table class='kp-params'>" + "".join(rows) + "</table></section>"
+    )
 
 
 def _clean_outputs(outputs: list) -> list:
@@ -225,8 +247,9 @@ def _clean_outputs(outputs: list) -> list:
     return kept
 
 
-def report_notebook(nb, doc: dict | None = None, params: dict | None = None,
-                    source: str = "", stem: str = ""):
+def report_notebook(
+    nb, doc: dict | None = None, params: dict | None = None, source: str = "", stem: str = ""
+):
     """A copy of the executed notebook ``nb`` as the report shows it (module docstring)."""
     import nbformat
 
@@ -250,8 +273,9 @@ def report_notebook(nb, doc: dict | None = None, params: dict | None = None,
     return nb
 
 
-def to_html(nb, doc: dict | None = None, params: dict | None = None, source: str = "",
-            stem: str = "") -> str:
+def to_html(
+    nb, doc: dict | None = None, params: dict | None = None, source: str = "", stem: str = ""
+) -> str:
     """The report page of the executed notebook ``nb`` (module docstring)."""
     body, _ = _exporter().from_notebook_node(report_notebook(nb, doc, params, source, stem))
     return body

@@ -75,7 +75,7 @@ class RobotSpec:
 
 def _resolve_urdf(path: str) -> Path:
     if path.startswith("pybullet_data/"):
-        return Path(pybullet_data.getDataPath()) / path[len("pybullet_data/"):]
+        return Path(pybullet_data.getDataPath()) / path[len("pybullet_data/") :]
     return ASSETS / path
 
 
@@ -102,24 +102,40 @@ def load_spec(name: str, base_xyz=None, base_rpy=None) -> RobotSpec:
     r = robots[name]
     rng = np.asarray(r["sample_range"], dtype=float)
     if rng.shape != (len(r["active_joints"]), 2) or np.any(rng[:, 0] >= rng[:, 1]):
-        raise RobotError(f"robot {name!r}: sample_range {r['sample_range']} must give one "
-                         f"[low, high] with low < high per active joint")
-    T = _pose(base_xyz if base_xyz is not None else r["base_xyz"],
-              base_rpy if base_rpy is not None else r["base_rpy"])
+        raise RobotError(
+            f"robot {name!r}: sample_range {r['sample_range']} must give one "
+            f"[low, high] with low < high per active joint"
+        )
+    T = _pose(
+        base_xyz if base_xyz is not None else r["base_xyz"],
+        base_rpy if base_rpy is not None else r["base_rpy"],
+    )
     ms = []
     for m in markers.get(name, {}).get("markers", []):
-        ms.append(MarkerSpec(name=m["name"], link=m["link"], aruco_id=int(m["id"]),
-                             side_m=float(m["side_m"]),
-                             T_link_marker=_pose(m["xyz"], m["rpy"]),
-                             border_cells=int(m.get("border_cells", 1))))
+        ms.append(
+            MarkerSpec(
+                name=m["name"],
+                link=m["link"],
+                aruco_id=int(m["id"]),
+                side_m=float(m["side_m"]),
+                T_link_marker=_pose(m["xyz"], m["rpy"]),
+                border_cells=int(m.get("border_cells", 1)),
+            )
+        )
     ids = [m.aruco_id for m in ms]
     if len(set(ids)) != len(ids):
         raise RobotError(f"robot {name!r}: duplicate ArUco ids {ids}")
-    return RobotSpec(name=name, urdf=_resolve_urdf(r["urdf"]),
-                     active_joints=tuple(r["active_joints"]), held=dict(r["held"]),
-                     sample_range=rng, T_world_base=T, markers=tuple(ms),
-                     aruco_dict=markers.get(name, {}).get("dictionary", "DICT_4X4_50"),
-                     render_overhead_px=float(r.get("render_overhead_px", 20000.0)))
+    return RobotSpec(
+        name=name,
+        urdf=_resolve_urdf(r["urdf"]),
+        active_joints=tuple(r["active_joints"]),
+        held=dict(r["held"]),
+        sample_range=rng,
+        T_world_base=T,
+        markers=tuple(ms),
+        aruco_dict=markers.get(name, {}).get("dictionary", "DICT_4X4_50"),
+        render_overhead_px=float(r.get("render_overhead_px", 20000.0)),
+    )
 
 
 class PybulletRobot:
@@ -127,14 +143,22 @@ class PybulletRobot:
 
     def __init__(self, spec: RobotSpec, client: int) -> None:
         self.spec, self.client = spec, client
-        pos, quat = spec.T_world_base[:3, 3].tolist(), \
-            Rotation.from_matrix(spec.T_world_base[:3, :3]).as_quat().tolist()
-        self.body = pb.loadURDF(str(spec.urdf), pos, quat, useFixedBase=True,
-                                flags=pb.URDF_USE_MATERIAL_COLORS_FROM_MTL,
-                                physicsClientId=client)
+        pos, quat = (
+            spec.T_world_base[:3, 3].tolist(),
+            Rotation.from_matrix(spec.T_world_base[:3, :3]).as_quat().tolist(),
+        )
+        self.body = pb.loadURDF(
+            str(spec.urdf),
+            pos,
+            quat,
+            useFixedBase=True,
+            flags=pb.URDF_USE_MATERIAL_COLORS_FROM_MTL,
+            physicsClientId=client,
+        )
         self.joint_index: dict[str, int] = {}
-        self.link_index: dict[str, int] = {pb.getBodyInfo(self.body, physicsClientId=client)[0]
-                                           .decode(): -1}
+        self.link_index: dict[str, int] = {
+            pb.getBodyInfo(self.body, physicsClientId=client)[0].decode(): -1
+        }
         for j in range(pb.getNumJoints(self.body, physicsClientId=client)):
             info = pb.getJointInfo(self.body, j, physicsClientId=client)
             self.joint_index[info[1].decode()] = j
@@ -144,8 +168,10 @@ class PybulletRobot:
                 raise RobotError(f"robot {spec.name!r}: no joint {n!r} in {spec.urdf.name}")
         for m in spec.markers:
             if m.link not in self.link_index:
-                raise RobotError(f"robot {spec.name!r}: marker {m.name!r} on unknown link "
-                                 f"{m.link!r}; links: {sorted(self.link_index)}")
+                raise RobotError(
+                    f"robot {spec.name!r}: marker {m.name!r} on unknown link "
+                    f"{m.link!r}; links: {sorted(self.link_index)}"
+                )
         for n, v in spec.held.items():
             pb.resetJointState(self.body, self.joint_index[n], float(v), physicsClientId=client)
         self._active = [self.joint_index[n] for n in spec.active_joints]
@@ -153,8 +179,10 @@ class PybulletRobot:
     def set_q(self, q: np.ndarray) -> None:
         q = np.asarray(q, dtype=float).ravel()
         if q.shape != (self.spec.dof,):
-            raise RobotError(f"robot {self.spec.name!r} has {self.spec.dof} active joints, "
-                             f"got q of shape {q.shape}")
+            raise RobotError(
+                f"robot {self.spec.name!r} has {self.spec.dof} active joints, "
+                f"got q of shape {q.shape}"
+            )
         for j, v in zip(self._active, q, strict=True):
             pb.resetJointState(self.body, j, float(v), physicsClientId=self.client)
 
@@ -163,8 +191,9 @@ class PybulletRobot:
         j = self.link_index[link]
         if j < 0:  # fixed base: loadURDF put the base link frame at T_world_base
             return self.spec.T_world_base.copy()
-        s = pb.getLinkState(self.body, j, computeForwardKinematics=True,
-                            physicsClientId=self.client)
+        s = pb.getLinkState(
+            self.body, j, computeForwardKinematics=True, physicsClientId=self.client
+        )
         T = np.eye(4)
         T[:3, :3] = Rotation.from_quat(s[5]).as_matrix()
         T[:3, 3] = s[4]
@@ -185,6 +214,10 @@ def marker_corners_local(side_m: float) -> np.ndarray:
 def marker_points_world(T_world_markers: np.ndarray, specs) -> tuple[np.ndarray, np.ndarray]:
     """Centres (M, 3) and corners (M, 4, 3) of markers in the world frame."""
     centres = T_world_markers[:, :3, 3].copy()
-    corners = np.stack([geo.transform_points(T, marker_corners_local(m.side_m))
-                        for T, m in zip(T_world_markers, specs, strict=True)])
+    corners = np.stack(
+        [
+            geo.transform_points(T, marker_corners_local(m.side_m))
+            for T, m in zip(T_world_markers, specs, strict=True)
+        ]
+    )
     return centres, corners

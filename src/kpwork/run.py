@@ -129,9 +129,17 @@ def run_stage(stem: str, profile: str = "default", params_file: str | Path | Non
         with _signals_interrupt():
             # the kernel's stderr (tqdm's bars, warnings) is echoed here as it comes: progress
             # belongs on the terminal, and the report leaves it out (kpwork.report_html)
-            pm.execute_notebook(str(nb_in), str(tmp), parameters=P.as_dict(), cwd=str(root),
-                                kernel_name="python3", progress_bar=False, log_output=False,
-                                stderr_file=sys.stderr, extra_arguments=report_html.KERNEL_ARGS)
+            pm.execute_notebook(
+                str(nb_in),
+                str(tmp),
+                parameters=P.as_dict(),
+                cwd=str(root),
+                kernel_name="python3",
+                progress_bar=False,
+                log_output=False,
+                stderr_file=sys.stderr,
+                extra_arguments=report_html.KERNEL_ARGS,
+            )
         nb = nbformat.read(tmp, as_version=4)
         doc = json.loads(tmp_metrics.read_text()) if tmp_metrics.exists() else None
         body = report_html.to_html(nb, doc, P.as_dict(), _shown_path(P.source, root), stem)
@@ -192,8 +200,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"kpwork: bad parameters: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:
-        print(f"kpwork: stage {a.stem} interrupted ({e or 'SIGINT'}); {_left(a, t0)}",
-              file=sys.stderr)
+        print(
+            f"kpwork: stage {a.stem} interrupted ({e or 'SIGINT'}); {_left(a, t0)}", file=sys.stderr
+        )
         return 130
     except Exception as e:  # papermill's error already carries the failing cell
         print(f"kpwork: stage {a.stem} failed: {e}\n{_left(a, t0)}", file=sys.stderr)

@@ -27,19 +27,43 @@ from scipy.spatial.transform import Rotation
 # extra points appended to the 17 COCO keypoints: mid-shoulder, mid-hip, head centre
 MID_SHOULDER, MID_HIP, HEAD = 17, 18, 19
 #: (point a, point b, part) of each body capsule; a == b is a sphere
-CAPSULES = ((5, 7, "limb"), (7, 9, "limb"), (6, 8, "limb"), (8, 10, "limb"), (11, 13, "limb"),
-            (13, 15, "limb"), (12, 14, "limb"), (14, 16, "limb"), (5, 6, "limb"),
-            (11, 12, "limb"), (MID_SHOULDER, MID_HIP, "torso"), (HEAD, HEAD, "head"))
+CAPSULES = (
+    (5, 7, "limb"),
+    (7, 9, "limb"),
+    (6, 8, "limb"),
+    (8, 10, "limb"),
+    (11, 13, "limb"),
+    (13, 15, "limb"),
+    (12, 14, "limb"),
+    (14, 16, "limb"),
+    (5, 6, "limb"),
+    (11, 12, "limb"),
+    (MID_SHOULDER, MID_HIP, "torso"),
+    (HEAD, HEAD, "head"),
+)
 
 
-def iso_separation_distance(v_h_mps: float, v_r_mps: float, t_r_s: float, t_s_s: float,
-                            stop_dist_m: float, intrusion_m: float, z_d_m: float, z_r_m: float
-                            ) -> dict[str, float]:
+def iso_separation_distance(
+    v_h_mps: float,
+    v_r_mps: float,
+    t_r_s: float,
+    t_s_s: float,
+    stop_dist_m: float,
+    intrusion_m: float,
+    z_d_m: float,
+    z_r_m: float,
+) -> dict[str, float]:
     """ISO/TS 15066's protective separation distance and its terms (m), see the module doc."""
     if min(v_h_mps, v_r_mps, t_r_s, t_s_s, stop_dist_m, intrusion_m, z_d_m, z_r_m) < 0:
         raise ValueError("every term of the separation distance must be >= 0")
-    parts = {"S_h": v_h_mps * (t_r_s + t_s_s), "S_r": v_r_mps * t_r_s, "S_s": stop_dist_m,
-             "C": intrusion_m, "Z_d": z_d_m, "Z_r": z_r_m}
+    parts = {
+        "S_h": v_h_mps * (t_r_s + t_s_s),
+        "S_r": v_r_mps * t_r_s,
+        "S_s": stop_dist_m,
+        "C": intrusion_m,
+        "Z_d": z_d_m,
+        "Z_r": z_r_m,
+    }
     parts["S_p"] = float(sum(parts.values()))
     return parts
 
@@ -83,8 +107,11 @@ class CapsuleMonitor:
         key = (round(radius_m * 1000), round(length_m * 200))
         if key not in self._shapes:
             r, h = key[0] / 1000.0, key[1] / 200.0
-            geom = (dict(shapeType=pb.GEOM_SPHERE, radius=r) if h <= 0 else
-                    dict(shapeType=pb.GEOM_CAPSULE, radius=r, height=h))
+            geom = (
+                dict(shapeType=pb.GEOM_SPHERE, radius=r)
+                if h <= 0
+                else dict(shapeType=pb.GEOM_CAPSULE, radius=r, height=h)
+            )
             self._shapes[key] = pb.createCollisionShape(**geom, physicsClientId=self.client)
         return self._shapes[key]
 
@@ -100,11 +127,15 @@ class CapsuleMonitor:
             L = float(np.linalg.norm(d))
             shape = self._shape(self.radii_m[part], L)
             quat = _quat_z_to(d / L) if L > 1e-9 else [0.0, 0.0, 0.0, 1.0]
-            pts = pb.getClosestPoints(bodyA=self.robot_body, bodyB=-1,
-                                      distance=self.max_distance_m, collisionShapeB=shape,
-                                      collisionShapePositionB=((pa + pb_) / 2).tolist(),
-                                      collisionShapeOrientationB=quat,
-                                      physicsClientId=self.client)
+            pts = pb.getClosestPoints(
+                bodyA=self.robot_body,
+                bodyB=-1,
+                distance=self.max_distance_m,
+                collisionShapeB=shape,
+                collisionShapePositionB=((pa + pb_) / 2).tolist(),
+                collisionShapeOrientationB=quat,
+                physicsClientId=self.client,
+            )
             out[i] = min((p[8] for p in pts), default=self.max_distance_m)
         return out
 
@@ -127,8 +158,9 @@ def alarms(distance_m: np.ndarray, threshold_m: float) -> np.ndarray:
     return ~(d >= threshold_m)
 
 
-def score_approaches(d_est: list[np.ndarray], d_true: list[np.ndarray], threshold_m: float,
-                     margin_m: float = 0.0) -> dict[str, float]:
+def score_approaches(
+    d_est: list[np.ndarray], d_true: list[np.ndarray], threshold_m: float, margin_m: float = 0.0
+) -> dict[str, float]:
     """Missed and false alarms over approaches, and the alarm latency.
 
     An approach is hazardous when its true distance falls below ``threshold_m`` in some frame;
@@ -151,8 +183,12 @@ def score_approaches(d_est: list[np.ndarray], d_true: list[np.ndarray], threshol
         else:
             n_safe += 1
             false += int(alarm.any())
-    return {"missed_alarms": float(missed), "false_alarms": float(false),
-            "false_alarm_rate": false / n_safe if n_safe else float("nan"),
-            "latency_frames_mean": float(np.mean(lat)) if lat else float("nan"),
-            "latency_frames_max": float(np.max(lat)) if lat else float("nan"),
-            "n_hazardous": float(n_haz), "n_safe": float(n_safe)}
+    return {
+        "missed_alarms": float(missed),
+        "false_alarms": float(false),
+        "false_alarm_rate": false / n_safe if n_safe else float("nan"),
+        "latency_frames_mean": float(np.mean(lat)) if lat else float("nan"),
+        "latency_frames_max": float(np.max(lat)) if lat else float("nan"),
+        "n_hazardous": float(n_haz),
+        "n_safe": float(n_safe),
+    }

@@ -25,9 +25,14 @@ OFFSET_SCALE_PX = 32.0  # offsets are regressed in units of this many pixels
 
 
 def _block(i: int, o: int) -> nn.Sequential:
-    return nn.Sequential(nn.Conv2d(i, o, 3, padding=1, bias=False), nn.BatchNorm2d(o),
-                         nn.ReLU(inplace=True), nn.Conv2d(o, o, 3, padding=1, bias=False),
-                         nn.BatchNorm2d(o), nn.ReLU(inplace=True))
+    return nn.Sequential(
+        nn.Conv2d(i, o, 3, padding=1, bias=False),
+        nn.BatchNorm2d(o),
+        nn.ReLU(inplace=True),
+        nn.Conv2d(o, o, 3, padding=1, bias=False),
+        nn.BatchNorm2d(o),
+        nn.ReLU(inplace=True),
+    )
 
 
 class SegNet(nn.Module):
@@ -40,10 +45,14 @@ class SegNet(nn.Module):
         self.n_classes = n_classes
         self.stem = _block(3, widths[0])
         self.down = nn.ModuleList(
-            nn.Sequential(torchkit.down_conv(a, b), nn.BatchNorm2d(b), nn.ReLU(inplace=True),
-                          _block(b, b)) for a, b in zip(widths, widths[1:], strict=False))
-        self.up = nn.ModuleList(_block(b + a, a) for a, b in
-                                zip(widths[-2::-1], widths[:0:-1], strict=True))
+            nn.Sequential(
+                torchkit.down_conv(a, b), nn.BatchNorm2d(b), nn.ReLU(inplace=True), _block(b, b)
+            )
+            for a, b in zip(widths, widths[1:], strict=False)
+        )
+        self.up = nn.ModuleList(
+            _block(b + a, a) for a, b in zip(widths[-2::-1], widths[:0:-1], strict=True)
+        )
         self.head = nn.Conv2d(widths[0], n_classes + 4, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -53,13 +62,18 @@ class SegNet(nn.Module):
         y = skips.pop()
         for u in self.up:
             s = skips.pop()
-            y = u(torch.cat([F.interpolate(y, size=s.shape[-2:], mode="bilinear",
-                                           align_corners=False), s], 1))
+            y = u(
+                torch.cat(
+                    [F.interpolate(y, size=s.shape[-2:], mode="bilinear", align_corners=False), s],
+                    1,
+                )
+            )
         return self.head(y)  # (B, C + 4, H, W)
 
 
-def targets(masks: np.ndarray, classes: np.ndarray, size_px: tuple[int, int],
-            sigma_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def targets(
+    masks: np.ndarray, classes: np.ndarray, size_px: tuple[int, int], sigma_px: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Training targets of one image's instances.
 
     masks : (n, H, W) bool, disjoint. classes : (n,) class indices (0-based).
@@ -78,21 +92,27 @@ def targets(masks: np.ndarray, classes: np.ndarray, size_px: tuple[int, int],
             continue
         cy, cx = ys.mean(), xs.mean()
         sem[m] = int(c) + 1
-        heat = np.maximum(heat, np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * sigma_px ** 2)))
+        heat = np.maximum(heat, np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * sigma_px**2)))
         off[0][m] = (cy - ys) / OFFSET_SCALE_PX
         off[1][m] = (cx - xs) / OFFSET_SCALE_PX
     return sem, heat, off
 
 
-def loss_terms(out: torch.Tensor, sem: torch.Tensor, heat: torch.Tensor, off: torch.Tensor,
-               w_heat: float, w_offset: float) -> dict[str, torch.Tensor]:
+def loss_terms(
+    out: torch.Tensor,
+    sem: torch.Tensor,
+    heat: torch.Tensor,
+    off: torch.Tensor,
+    w_heat: float,
+    w_offset: float,
+) -> dict[str, torch.Tensor]:
     """Cross-entropy of the classes, mean-squared heat-map error (times ``w_heat``), L1 of the
     offsets on foreground pixels (times ``w_offset``), and their sum ``total``."""
     C = out.shape[1] - 3
     ce = F.cross_entropy(out[:, :C], sem)
     h = F.mse_loss(out[:, C], heat) * w_heat
     fg = (sem > 0).unsqueeze(1).float()
-    o = (torch.abs(out[:, C + 1:] - off) * fg).sum() / fg.sum().clamp_min(1.0) * w_offset
+    o = (torch.abs(out[:, C + 1 :] - off) * fg).sum() / fg.sum().clamp_min(1.0) * w_offset
     return {"class": ce, "heat": h, "offset": o, "total": ce + h + o}
 
 
@@ -106,8 +126,14 @@ class Instances:
     scores: np.ndarray
 
 
-def group(out: np.ndarray, n_classes: int, peak_thresh: float, nms_px: int,
-          min_area_px: int, max_instances: int = 20) -> Instances:
+def group(
+    out: np.ndarray,
+    n_classes: int,
+    peak_thresh: float,
+    nms_px: int,
+    min_area_px: int,
+    max_instances: int = 20,
+) -> Instances:
     """Instances from one image's net output ``out`` (C + 4, H, W).
 
     Peaks: heat-map maxima over a ``nms_px`` window above ``peak_thresh`` (at most
@@ -119,7 +145,7 @@ def group(out: np.ndarray, n_classes: int, peak_thresh: float, nms_px: int,
     C = n_classes + 1
     logits = torch.from_numpy(out[:C])
     prob = torch.softmax(logits, 0).numpy()  # (C, H, W)
-    heat = torch.from_numpy(out[C:C + 1])[None]
+    heat = torch.from_numpy(out[C : C + 1])[None]
     pooled = F.max_pool2d(heat, nms_px, 1, nms_px // 2)[0, 0].numpy()
     h = out[C]
     H, W = h.shape
@@ -166,10 +192,22 @@ class TrainResult:
     train_s: float
 
 
-def train(images: np.ndarray, sem: np.ndarray, heat: np.ndarray, off: np.ndarray,
-          n_classes: int, steps: int, batch: int, lr: float, seed: int, threads: int,
-          w_heat: float, w_offset: float, widths: tuple[int, ...], log_every: int = 50
-          ) -> TrainResult:
+def train(
+    images: np.ndarray,
+    sem: np.ndarray,
+    heat: np.ndarray,
+    off: np.ndarray,
+    n_classes: int,
+    steps: int,
+    batch: int,
+    lr: float,
+    seed: int,
+    threads: int,
+    w_heat: float,
+    w_offset: float,
+    widths: tuple[int, ...],
+    log_every: int = 50,
+) -> TrainResult:
     """Train a :class:`SegNet` for exactly ``steps`` steps on the arrays of :func:`targets`
     (images (N, H, W, 3) uint8), batches drawn with ``seed``, horizontal flips at random."""
     if len(images) < 1:
@@ -183,8 +221,12 @@ def train(images: np.ndarray, sem: np.ndarray, heat: np.ndarray, off: np.ndarray
         net.train()
         for step in range(steps):
             idx = rng.integers(0, len(images), batch)
-            x, s, h, o = (to_tensor(images[idx]), torch.from_numpy(sem[idx]),
-                          torch.from_numpy(heat[idx]), torch.from_numpy(off[idx]))
+            x, s, h, o = (
+                to_tensor(images[idx]),
+                torch.from_numpy(sem[idx]),
+                torch.from_numpy(heat[idx]),
+                torch.from_numpy(off[idx]),
+            )
             if rng.random() < 0.5:  # a mirrored image: offsets' x flips sign
                 x, s, h, o = x.flip(-1), s.flip(-1), h.flip(-1), o.flip(-1)
                 o = torch.stack([o[:, 0], -o[:, 1]], 1)
@@ -200,12 +242,18 @@ def train(images: np.ndarray, sem: np.ndarray, heat: np.ndarray, off: np.ndarray
 
 
 @torch.no_grad()
-def predict(net: SegNet, images: np.ndarray, peak_thresh: float, nms_px: int,
-            min_area_px: int, batch: int = 16) -> list[Instances]:
+def predict(
+    net: SegNet,
+    images: np.ndarray,
+    peak_thresh: float,
+    nms_px: int,
+    min_area_px: int,
+    batch: int = 16,
+) -> list[Instances]:
     """:func:`group` of the net's output on each of ``images`` (N, H, W, 3) uint8."""
     net.eval()
     out = []
     for i in range(0, len(images), batch):
-        y = net(to_tensor(images[i:i + batch])).numpy()
+        y = net(to_tensor(images[i : i + batch])).numpy()
         out += [group(o, net.n_classes, peak_thresh, nms_px, min_area_px) for o in y]
     return out

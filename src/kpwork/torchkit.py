@@ -48,8 +48,9 @@ class OneCycle:
     same training on any machine, however fast.
     """
 
-    def __init__(self, opt: torch.optim.Optimizer, lr: float, steps: int,
-                 pct_start: float | None = None) -> None:
+    def __init__(
+        self, opt: torch.optim.Optimizer, lr: float, steps: int, pct_start: float | None = None
+    ) -> None:
         if steps < 1:
             raise ValueError(f"a schedule needs steps >= 1, got {steps}")
         self.opt, self.lr, self.steps = opt, float(lr), int(steps)
@@ -60,8 +61,10 @@ class OneCycle:
     def lr_at(self, step: int) -> float:
         """The rate at optimiser step ``step`` (0-based): OneCycleLR's cosine phases, warm-up to
         step ``pct_start * steps - 1``, anneal to step ``steps - 1``."""
+
         def cos(a: float, b: float, t: float) -> float:
             return b + (a - b) * 0.5 * (1 + math.cos(math.pi * min(max(t, 0.0), 1.0)))
+
         lo, hi, end = self.lr / 25, self.lr, self.lr / 25e4
         x = min(max(step, 0), self.steps)
         e1, e2 = self.pct_start * self.steps - 1, self.steps - 1
@@ -90,8 +93,9 @@ class TrainingTimeLimit(RuntimeError):
     """A training ran past its wall-clock limit: the stage stops and saves nothing."""
 
 
-def check_time_limit(what: str, t0: float, limit_s: float, done: int, planned: int,
-                     param: str) -> None:
+def check_time_limit(
+    what: str, t0: float, limit_s: float, done: int, planned: int, param: str
+) -> None:
     """Raise :class:`TrainingTimeLimit` when more than ``limit_s`` seconds passed since ``t0``.
 
     The limit is a guard against a run that would take far longer than expected (a slow or
@@ -102,7 +106,8 @@ def check_time_limit(what: str, t0: float, limit_s: float, done: int, planned: i
         raise TrainingTimeLimit(
             f"{what}: {elapsed:.0f} s after {done} of {planned} steps passed the wall-clock "
             f"limit {param} = {limit_s:g} s; nothing was saved. Raise {param} (a slower "
-            f"machine) or lower the step counts (other figures)")
+            f"machine) or lower the step counts (other figures)"
+        )
 
 
 @contextlib.contextmanager
@@ -151,8 +156,10 @@ def save_checkpoint(path: str | Path, obj: dict, timing: dict | None = None) -> 
 
 # What each kind of checkpoint holds at its top level: how a loader tells a detector from an
 # inpainter (neither writes its kind, so that checkpoints keep the bytes they had).
-CHECKPOINT_KEYS = {"detector": ("config", "coarse", "refine"),
-                   "inpainter": ("config", "state_dict")}
+CHECKPOINT_KEYS = {
+    "detector": ("config", "coarse", "refine"),
+    "inpainter": ("config", "state_dict"),
+}
 CHECKPOINT_MAKERS = {"detector": "04_train_keypoints", "inpainter": "03_inpainting"}
 
 
@@ -166,8 +173,9 @@ def checkpoint_kind(ck) -> str | None:
     return None
 
 
-def load_checkpoint(path: str | Path, missing: type[Exception], what: str,
-                    kind: str | None = None) -> dict:
+def load_checkpoint(
+    path: str | Path, missing: type[Exception], what: str, kind: str | None = None
+) -> dict:
     """The dict saved by :func:`save_checkpoint`, on the CPU.
 
     Raises ``missing`` naming ``path`` when the file does not exist, cannot be read by torch
@@ -175,8 +183,7 @@ def load_checkpoint(path: str | Path, missing: type[Exception], what: str,
     holds another kind of checkpoint; the message says which stage remakes it.
     """
     path = Path(path)
-    hint = f"; {remake_hint(CHECKPOINT_MAKERS[kind])} makes it" if kind in CHECKPOINT_MAKERS \
-        else ""
+    hint = f"; {remake_hint(CHECKPOINT_MAKERS[kind])} makes it" if kind in CHECKPOINT_MAKERS else ""
     if not path.exists():
         raise missing(f"no {what} at {path}{hint}")
     try:
@@ -184,16 +191,18 @@ def load_checkpoint(path: str | Path, missing: type[Exception], what: str,
         ck = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as e:  # noqa: BLE001 - torch and pickle raise many types; all mean "unreadable"
         size = path.stat().st_size
-        raise missing(f"cannot read {what} {path} ({size} bytes: empty, truncated or not a "
-                      f"torch checkpoint): {type(e).__name__}: {e}{hint}") from e
+        raise missing(
+            f"cannot read {what} {path} ({size} bytes: empty, truncated or not a "
+            f"torch checkpoint): {type(e).__name__}: {e}{hint}"
+        ) from e
     found = checkpoint_kind(ck)
     if kind is not None and found != kind:
+
         def a(k: str) -> str:
             return ("an " if k[0] in "aeiou" else "a ") + k
 
         got = f"{a(found)} checkpoint" if found else "not a kpwork checkpoint"
-        raise missing(f"{path} is {got}, not {a(kind)} checkpoint (a {what} was asked for)"
-                      f"{hint}")
+        raise missing(f"{path} is {got}, not {a(kind)} checkpoint (a {what} was asked for){hint}")
     return ck
 
 
@@ -316,10 +325,15 @@ def trained_otherwise(asked: dict, checkpoint: dict) -> dict:
     """{key: (checkpoint's value, asked value)} for every key of ``asked`` whose value the
     checkpoint's record differs in (tuples and lists compare alike: checkpoints store
     either): what a "reuse the trained model" option must refuse and name."""
+
     def listed(v):
         return list(v) if isinstance(v, tuple) else v
-    return {k: (checkpoint.get(k), v) for k, v in asked.items()
-            if listed(checkpoint.get(k)) != listed(v)}
+
+    return {
+        k: (checkpoint.get(k), v)
+        for k, v in asked.items()
+        if listed(checkpoint.get(k)) != listed(v)
+    }
 
 
 def settings_otherwise(model, net_cfg, train_cfg, data: dict) -> dict:

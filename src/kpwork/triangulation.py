@@ -29,8 +29,9 @@ def _normalised(cameras: list[Camera], uv: np.ndarray) -> np.ndarray:
     return out
 
 
-def triangulate_dlt(cameras: list[Camera], uv: np.ndarray, weights: np.ndarray | None = None
-                    ) -> np.ndarray:
+def triangulate_dlt(
+    cameras: list[Camera], uv: np.ndarray, weights: np.ndarray | None = None
+) -> np.ndarray:
     """Linear triangulation of N points seen by C cameras.
 
     Parameters
@@ -53,8 +54,13 @@ def triangulate_dlt(cameras: list[Camera], uv: np.ndarray, weights: np.ndarray |
     xn = np.nan_to_num(xn)
     P = np.stack([cam.T_cam_world[:3] for cam in cameras])  # (C, 3, 4)
     # rows x * P3 - P1 and y * P3 - P2 per camera: (N, 2C, 4)
-    A = np.concatenate([xn[..., 0:1] * P[:, None, 2] - P[:, None, 0],
-                        xn[..., 1:2] * P[:, None, 2] - P[:, None, 1]], axis=0)  # (2C, N, 4)
+    A = np.concatenate(
+        [
+            xn[..., 0:1] * P[:, None, 2] - P[:, None, 0],
+            xn[..., 1:2] * P[:, None, 2] - P[:, None, 1],
+        ],
+        axis=0,
+    )  # (2C, N, 4)
     A = A * np.concatenate([w, w])[..., None]
     A = A.transpose(1, 0, 2)
     _, _, Vt = np.linalg.svd(A)
@@ -78,9 +84,13 @@ def reprojection_errors(cameras: list[Camera], X: np.ndarray, uv: np.ndarray) ->
     return out
 
 
-def triangulate_robust(cameras: list[Camera], uv: np.ndarray, scores: np.ndarray,
-                       min_score: float = 0.1, max_reproj_px: float = 8.0
-                       ) -> tuple[np.ndarray, np.ndarray]:
+def triangulate_robust(
+    cameras: list[Camera],
+    uv: np.ndarray,
+    scores: np.ndarray,
+    min_score: float = 0.1,
+    max_reproj_px: float = 8.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Score-weighted DLT that drops, point by point, the camera whose reprojection error is
     largest while it exceeds ``max_reproj_px`` and more than two cameras remain.
 

@@ -57,8 +57,18 @@ DEFAULT_TOL_REL = 1e-6
 DEFAULT_TOL_ABS_XM = 1e-9
 DEFAULT_TOL_REL_XM = 1e-3
 # the vector instruction sets that decide which float kernels numpy, OpenCV and torch run
-_ISA_FLAGS = ("avx512f", "avx512_bf16", "avx512_vnni", "amx_tile", "avx2", "fma", "avx",
-              "sse4_2", "asimd", "sve")
+_ISA_FLAGS = (
+    "avx512f",
+    "avx512_bf16",
+    "avx512_vnni",
+    "amx_tile",
+    "avx2",
+    "fma",
+    "avx",
+    "sse4_2",
+    "asimd",
+    "sve",
+)
 TIMING_NOTE = "timing: reported, not compared"
 # a metric that the reference lists and the run does not (or the other way round)
 _ABSENT = object()
@@ -70,8 +80,20 @@ class VerifyError(ValueError):
 
 # a name ending in _s whose seconds are simulated or computed, not measured on the machine
 # (filter_delay_s, vs_rise_s) or a rate (speed_deg_s): compared like any figure
-_NOT_WALL_CLOCK = {"delay", "rise", "settling", "peak", "steady", "sim", "deg", "rad", "m", "cm",
-                   "mm", "px"}
+_NOT_WALL_CLOCK = {
+    "delay",
+    "rise",
+    "settling",
+    "peak",
+    "steady",
+    "sim",
+    "deg",
+    "rad",
+    "m",
+    "cm",
+    "mm",
+    "px",
+}
 
 
 def is_timing(name: str) -> bool:
@@ -87,8 +109,12 @@ def is_timing(name: str) -> bool:
     """
     w = name.split("_")
     pairs = set(zip(w, w[1:], strict=False))
-    return ((w[-1] == "s" and not _NOT_WALL_CLOCK & set(w[:-1])) or "ms" in w or "fps" in w
-            or bool(pairs & {("per", "s"), ("per", "frame"), ("loop", "hz"), ("train", "s")}))
+    return (
+        (w[-1] == "s" and not _NOT_WALL_CLOCK & set(w[:-1]))
+        or "ms" in w
+        or "fps" in w
+        or bool(pairs & {("per", "s"), ("per", "frame"), ("loop", "hz"), ("train", "s")})
+    )
 
 
 def machine() -> str:
@@ -147,8 +173,11 @@ class Row:
         """The allowed difference as text: ``±2.1e-06`` or ``not compared``."""
         if self.tol_abs is None:
             return "not compared"
-        ref = (_num(self.reference) if self.reference is not _ABSENT
-               and not isinstance(self.reference, str) else None)
+        ref = (
+            _num(self.reference)
+            if self.reference is not _ABSENT and not isinstance(self.reference, str)
+            else None
+        )
         return f"±{self.tol_abs + self.tol_rel * abs(ref or 0.0):.3g}"
 
 
@@ -207,8 +236,10 @@ def load_metrics(folder: Path, profile: str | None = None) -> dict[str, dict]:
     docs = _read_dir(folder, "metrics")
     for stem, doc in docs.items():
         if profile is not None and doc.get("profile") != profile:
-            raise VerifyError(f"{Path(folder) / (stem + '.json')} is a run of profile "
-                              f"{doc.get('profile')!r}, not {profile!r}")
+            raise VerifyError(
+                f"{Path(folder) / (stem + '.json')} is a run of profile "
+                f"{doc.get('profile')!r}, not {profile!r}"
+            )
     return docs
 
 
@@ -220,12 +251,12 @@ def check_reference(doc: dict, source: str) -> dict:
         for k in ("tol_abs", "tol_rel", "tol_abs_xm", "tol_rel_xm"):
             t = e.get(k, 0.0)
             if isinstance(t, bool) or not isinstance(t, int | float) or not t >= 0:
-                raise VerifyError(f"{source}: metric {name!r} has {k}={t!r}; "
-                                  "a tolerance is a number >= 0")
+                raise VerifyError(
+                    f"{source}: metric {name!r} has {k}={t!r}; a tolerance is a number >= 0"
+                )
         for k in ("check", "check_xm"):
             if not isinstance(e.get(k, True), bool):
-                raise VerifyError(f"{source}: metric {name!r} has {k}={e[k]!r}; "
-                                  "true or false")
+                raise VerifyError(f"{source}: metric {name!r} has {k}={e[k]!r}; true or false")
     return doc
 
 
@@ -259,8 +290,9 @@ def compare_stage(stage: str, doc: dict | None, ref: dict | None) -> list[Row]:
         return []
     now = doc["metrics"] if doc is not None else {}
     refm = ref["metrics"] if ref is not None else {}
-    other = (doc is not None and ref is not None
-             and doc.get("machine", machine()) != ref.get("machine"))
+    other = (
+        doc is not None and ref is not None and doc.get("machine", machine()) != ref.get("machine")
+    )
     rows = []
     for name, e in refm.items():
         if not _checked(name, e) or (other and not e.get("check_xm", True)):
@@ -269,8 +301,18 @@ def compare_stage(stage: str, doc: dict | None, ref: dict | None) -> list[Row]:
                 status = "not compared (other machine)"
             else:
                 status = "timing" if is_timing(name) else "not compared"
-            rows.append(Row(stage, name, e["value"], v, None, None, True,
-                            status if doc is not None else "stage not run"))
+            rows.append(
+                Row(
+                    stage,
+                    name,
+                    e["value"],
+                    v,
+                    None,
+                    None,
+                    True,
+                    status if doc is not None else "stage not run",
+                )
+            )
             continue
         if other:
             ta = float(e.get("tol_abs_xm", max(DEFAULT_TOL_ABS_XM, e.get("tol_abs", 0.0))))
@@ -279,26 +321,57 @@ def compare_stage(stage: str, doc: dict | None, ref: dict | None) -> list[Row]:
             ta = float(e.get("tol_abs", DEFAULT_TOL_ABS))
             tr = float(e.get("tol_rel", DEFAULT_TOL_REL))
         if name not in now:
-            rows.append(Row(stage, name, e["value"], _ABSENT, ta, tr, False,
-                            "missing" if doc is not None else "stage not run"))
+            rows.append(
+                Row(
+                    stage,
+                    name,
+                    e["value"],
+                    _ABSENT,
+                    ta,
+                    tr,
+                    False,
+                    "missing" if doc is not None else "stage not run",
+                )
+            )
             continue
         ok = passes(e["value"], now[name], ta, tr)
         status = "pass" if ok else "moved"
-        rows.append(Row(stage, name, e["value"], now[name], ta, tr, ok,
-                        f"{status}, other machine" if other else status))
+        rows.append(
+            Row(
+                stage,
+                name,
+                e["value"],
+                now[name],
+                ta,
+                tr,
+                ok,
+                f"{status}, other machine" if other else status,
+            )
+        )
     for name, v in now.items():
         if name in refm:
             continue
         if is_timing(name):
             rows.append(Row(stage, name, _ABSENT, v, None, None, True, "timing"))
         else:
-            rows.append(Row(stage, name, _ABSENT, v, None, None, False,
-                            "not in reference" if ref is not None else "no reference"))
+            rows.append(
+                Row(
+                    stage,
+                    name,
+                    _ABSENT,
+                    v,
+                    None,
+                    None,
+                    False,
+                    "not in reference" if ref is not None else "no reference",
+                )
+            )
     return rows
 
 
-def compare(docs: dict[str, dict], refs: dict[str, dict],
-            stages: list[str] | None = None) -> list[Row]:
+def compare(
+    docs: dict[str, dict], refs: dict[str, dict], stages: list[str] | None = None
+) -> list[Row]:
     """Rows of every stage on either side (or of ``stages`` only), in stem order."""
     names = sorted(set(docs) | set(refs)) if stages is None else list(stages)
     return [r for s in names for r in compare_stage(s, docs.get(s), refs.get(s))]
@@ -308,16 +381,26 @@ def format_table(rows: list[Row], failures_only: bool = False) -> str:
     """Fixed-width text table: stage, metric, reference, now, tolerance, pass."""
     shown = [r for r in rows if not (failures_only and r.ok)]
     head = ("stage", "metric", "reference", "now", "tolerance", "pass")
-    cells = [head] + [(r.stage, r.metric, fmt(r.reference), fmt(r.now), r.tolerance,
-                       ("ok" if r.status == "pass" else r.status.replace("pass, ", "ok, "))
-                       if r.ok
-                       else f"FAIL ({r.status})") for r in shown]
+    cells = [head] + [
+        (
+            r.stage,
+            r.metric,
+            fmt(r.reference),
+            fmt(r.now),
+            r.tolerance,
+            ("ok" if r.status == "pass" else r.status.replace("pass, ", "ok, "))
+            if r.ok
+            else f"FAIL ({r.status})",
+        )
+        for r in shown
+    ]
     w = [max(len(c[i]) for c in cells) for i in range(len(head))]
     lines = ["  ".join(c[i].ljust(w[i]) for i in range(len(head))).rstrip() for c in cells]
     lines.insert(1, "  ".join("-" * x for x in w))
     n_bad = sum(not r.ok for r in rows)
-    lines.append(f"{len(rows)} metrics, {n_bad} failed" if n_bad
-                 else f"{len(rows)} metrics, all pass")
+    lines.append(
+        f"{len(rows)} metrics, {n_bad} failed" if n_bad else f"{len(rows)} metrics, all pass"
+    )
     return "\n".join(lines)
 
 
@@ -340,15 +423,20 @@ def reference_from(doc: dict, old: dict | None, why: str, date: str | None = Non
             metrics[name] = {"value": v, "check": False, "note": TIMING_NOTE}
         else:
             metrics[name] = {"value": v, "tol_abs": DEFAULT_TOL_ABS, "tol_rel": DEFAULT_TOL_REL}
-    return {"stage": doc["stage"], "profile": doc.get("profile"),
-            "git_commit": doc.get("git_commit", "unknown"),
-            "machine": doc.get("machine", machine()),
-            "date": date or dt.datetime.now(dt.timezone.utc).date().isoformat(),
-            "why": why.strip(), "metrics": metrics}
+    return {
+        "stage": doc["stage"],
+        "profile": doc.get("profile"),
+        "git_commit": doc.get("git_commit", "unknown"),
+        "machine": doc.get("machine", machine()),
+        "date": date or dt.datetime.now(dt.timezone.utc).date().isoformat(),
+        "why": why.strip(),
+        "metrics": metrics,
+    }
 
 
-def update(docs: dict[str, dict], ref_dir: Path, why: str,
-           stages: list[str] | None = None) -> list[Path]:
+def update(
+    docs: dict[str, dict], ref_dir: Path, why: str, stages: list[str] | None = None
+) -> list[Path]:
     """Write ``ref_dir/<stem>.json`` from the metrics docs; returns the files written.
 
     Without ``stages``, only the stages whose run fails verification (a figure moved, a metric
@@ -364,8 +452,7 @@ def update(docs: dict[str, dict], ref_dir: Path, why: str,
     for s in sorted(docs) if stages is None else list(stages):
         path = ref_dir / f"{s}.json"
         old = read_reference_file(path) if path.exists() else None
-        if stages is None and old is not None and all(r.ok for r in
-                                                      compare_stage(s, docs[s], old)):
+        if stages is None and old is not None and all(r.ok for r in compare_stage(s, docs[s], old)):
             continue
         new = reference_from(docs[s], old, why)
         atomic_write_text(path, json.dumps(new, indent=2) + "\n")
@@ -379,14 +466,19 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--profile", default="default", choices=PROFILES)
-    ap.add_argument("--metrics", default=None,
-                    help="folder of <stem>.json metrics (default: the runner's reports folder)")
+    ap.add_argument(
+        "--metrics",
+        default=None,
+        help="folder of <stem>.json metrics (default: the runner's reports folder)",
+    )
     ap.add_argument("--reference", default=None, help="folder (default: reference/<profile>)")
-    ap.add_argument("--stage", action="append", default=None,
-                    help="only this stage (repeatable)")
+    ap.add_argument("--stage", action="append", default=None, help="only this stage (repeatable)")
     ap.add_argument("--failures", action="store_true", help="print only the failing rows")
-    ap.add_argument("--update", action="store_true",
-                    help="write the reference from the current metrics (keeps tolerances)")
+    ap.add_argument(
+        "--update",
+        action="store_true",
+        help="write the reference from the current metrics (keeps tolerances)",
+    )
     ap.add_argument("--why", default=None, help="reason recorded with --update (required)")
     a = ap.parse_args(argv)
     mdir = resolve(a.metrics) if a.metrics else default_metrics_dir(a.profile)
@@ -395,15 +487,19 @@ def main(argv: list[str] | None = None) -> int:
         docs = load_metrics(mdir, a.profile)
         if a.update:
             if not a.why or not a.why.strip():
-                print("kpwork.verify: --update needs --why \"<why the figures changed>\"",
-                      file=sys.stderr)
+                print(
+                    'kpwork.verify: --update needs --why "<why the figures changed>"',
+                    file=sys.stderr,
+                )
                 return 2
             written = update(docs, rdir, a.why, a.stage)
             for p in written:
                 print(f"kpwork.verify: wrote {p}")
             if not written:
-                print(f"kpwork.verify: every stage of {mdir} matches {rdir}; nothing written "
-                      "(--stage STEM rewrites one anyway)")
+                print(
+                    f"kpwork.verify: every stage of {mdir} matches {rdir}; nothing written "
+                    "(--stage STEM rewrites one anyway)"
+                )
             return 0
         refs = load_reference(rdir) if rdir.is_dir() else {}
     except VerifyError as e:
@@ -414,13 +510,18 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(rows, a.failures))
     bad = [r for r in rows if not r.ok]
     if not refs:
-        print(f"kpwork.verify: no reference in {rdir}; write it from this run with "
-              f"python -m kpwork.verify --profile {a.profile} --update --why \"...\"",
-              file=sys.stderr)
+        print(
+            f"kpwork.verify: no reference in {rdir}; write it from this run with "
+            f'python -m kpwork.verify --profile {a.profile} --update --why "..."',
+            file=sys.stderr,
+        )
     elif bad:
-        print(f"kpwork.verify: {len(bad)} metric(s) differ from the reference. If the change is "
-              f"meant, update it in the same commit: python -m kpwork.verify --profile "
-              f"{a.profile} --update --why \"...\"", file=sys.stderr)
+        print(
+            f"kpwork.verify: {len(bad)} metric(s) differ from the reference. If the change is "
+            f"meant, update it in the same commit: python -m kpwork.verify --profile "
+            f'{a.profile} --update --why "..."',
+            file=sys.stderr,
+        )
     return 1 if bad else 0
 
 

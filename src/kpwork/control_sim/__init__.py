@@ -14,32 +14,53 @@ Perception is pluggable (:class:`Perception`): the trained detector when its che
 otherwise the true keypoints projected through the camera plus Gaussian pixel noise.
 """
 
-
 from ..render import Frame
 from .dock import (
-                   DockConfig,
-                   DockRun,
-                   dock_run,
-                   dock_segmentation,
-                   dock_starts,
-                   estimate_docking,
-                   lateral_sd_m,
-                   quad_corners,
+    DockConfig,
+    DockRun,
+    dock_run,
+    dock_segmentation,
+    dock_starts,
+    estimate_docking,
+    lateral_sd_m,
+    quad_corners,
 )
 from .perception import (
-                   Perception,
-                   T_cam_base,
-                   _load_detector,
-                   _noise_table,
-                   _Timer,
-                   add_sensor_noise,
-                   spawn_rng,
+    Perception,
+    T_cam_base,
+    _load_detector,
+    _noise_table,
+    _Timer,
+    add_sensor_noise,
+    spawn_rng,
 )
 from .pid import PIDConfig, PIDRun, end_effector, pid_run
 from .servo import VSConfig, VSRun, tune_gain, vs_run, vs_targets
 
-__all__ = ["DockConfig", "DockRun", "Frame", "PIDConfig", "PIDRun", "Perception", "T_cam_base",
-           "VSConfig", "VSRun", "add_sensor_noise", "dock_run", "dock_segmentation",
-           "dock_starts", "end_effector", "estimate_docking", "lateral_sd_m", "pid_run",
-           "quad_corners", "spawn_rng", "tune_gain", "vs_run", "vs_targets", "_Timer",
-           "_load_detector", "_noise_table"]
+__all__ = [
+    "DockConfig",
+    "DockRun",
+    "Frame",
+    "PIDConfig",
+    "PIDRun",
+    "Perception",
+    "T_cam_base",
+    "VSConfig",
+    "VSRun",
+    "add_sensor_noise",
+    "dock_run",
+    "dock_segmentation",
+    "dock_starts",
+    "end_effector",
+    "estimate_docking",
+    "lateral_sd_m",
+    "pid_run",
+    "quad_corners",
+    "spawn_rng",
+    "tune_gain",
+    "vs_run",
+    "vs_targets",
+    "_Timer",
+    "_load_detector",
+    "_noise_table",
+]

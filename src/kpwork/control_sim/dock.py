@@ -34,8 +34,7 @@ def quad_corners(seg: np.ndarray, body: int) -> np.ndarray | None:
     false corners) or does not reduce to four vertices.
     """
     mask = (seg == body).astype(np.uint8)
-    if mask.sum() < 20 or mask[0].any() or mask[-1].any() or mask[:, 0].any() or \
-            mask[:, -1].any():
+    if mask.sum() < 20 or mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any():
         return None
     cs, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     c = max(cs, key=cv2.contourArea).reshape(-1, 2).astype(float)
@@ -126,11 +125,19 @@ def lateral_sd_m(result: pnp.PnPResult, target: dk.Target, T_base_cam: np.ndarra
     return float(result.std_of(lambda T: dk.docking_from_estimate(T, target, T_base_cam)[:1])[0])
 
 
-def estimate_docking(pipeline: str, frame, scene: dk.DockScene, camera: Camera,
-                     target: dk.Target, T_base_cam: np.ndarray, noise_px: float,
-                     rng: np.random.Generator, max_reproj_px: float = 3.0,
-                     max_lateral_sd_m: float = math.inf, stats: dict | None = None
-                     ) -> np.ndarray | None:
+def estimate_docking(
+    pipeline: str,
+    frame,
+    scene: dk.DockScene,
+    camera: Camera,
+    target: dk.Target,
+    T_base_cam: np.ndarray,
+    noise_px: float,
+    rng: np.random.Generator,
+    max_reproj_px: float = 3.0,
+    max_lateral_sd_m: float = math.inf,
+    stats: dict | None = None,
+) -> np.ndarray | None:
     """Docking pose (3,) from one rendered frame, or None when the pipeline cannot see.
 
     ``"recommended"``: the twelve logo corners from the masks (:func:`quad_corners`) plus
@@ -165,8 +172,13 @@ def estimate_docking(pipeline: str, frame, scene: dk.DockScene, camera: Camera,
     if pipeline == "paper":
         boxes = dk.boxes_from_segmentation(frame.seg, scene.logo_ids)
         W, H = camera.width, camera.height
-        if np.isnan(boxes).any() or (boxes[..., 0] < 0).any() or (boxes[..., 1] < 0).any() \
-                or (boxes[..., 0] > W - 1).any() or (boxes[..., 1] > H - 1).any():
+        if (
+            np.isnan(boxes).any()
+            or (boxes[..., 0] < 0).any()
+            or (boxes[..., 1] < 0).any()
+            or (boxes[..., 0] > W - 1).any()
+            or (boxes[..., 1] > H - 1).any()
+        ):
             return None
         uv = boxes.reshape(-1, 2) + rng.normal(0.0, noise_px, (6, 2))
         try:
@@ -181,8 +193,7 @@ def estimate_docking(pipeline: str, frame, scene: dk.DockScene, camera: Camera,
     raise ValueError(f"unknown docking pipeline {pipeline!r}; choose 'recommended' or 'paper'")
 
 
-def dock_segmentation(scene: dk.DockScene, camera: Camera, T_world_cam: np.ndarray
-                      ) -> np.ndarray:
+def dock_segmentation(scene: dk.DockScene, camera: Camera, T_world_cam: np.ndarray) -> np.ndarray:
     """``scene.render(camera, T_world_cam).seg`` alone, the same array (a test compares).
 
     Both docking pipelines read a frame's segmentation and nothing else; the colour image and
@@ -202,22 +213,42 @@ def dock_segmentation(scene: dk.DockScene, camera: Camera, T_world_cam: np.ndarr
     light = Light()
     W, H = cam.width, cam.height
     seg = pb.getCameraImage(
-        W, H, cam.pybullet_view_matrix(), cam.pybullet_projection_matrix(near, far),
-        lightDirection=list(light.direction), lightColor=list(light.color),
-        lightAmbientCoeff=light.ambient, lightDiffuseCoeff=light.diffuse,
-        lightSpecularCoeff=light.specular, shadow=int(light.shadow),
-        renderer=pb.ER_TINY_RENDERER, physicsClientId=scene.scene.client)[4]
+        W,
+        H,
+        cam.pybullet_view_matrix(),
+        cam.pybullet_projection_matrix(near, far),
+        lightDirection=list(light.direction),
+        lightColor=list(light.color),
+        lightAmbientCoeff=light.ambient,
+        lightDiffuseCoeff=light.diffuse,
+        lightSpecularCoeff=light.specular,
+        shadow=int(light.shadow),
+        renderer=pb.ER_TINY_RENDERER,
+        physicsClientId=scene.scene.client,
+    )[4]
     seg = np.asarray(seg, dtype=np.int32).reshape(H, W)
     seg[seg < 0] = -1
     if maps is None:
         return seg
-    return cv2.remap(seg.astype(np.float32), *maps, interpolation=cv2.INTER_NEAREST,
-                     borderMode=cv2.BORDER_CONSTANT, borderValue=-1).astype(np.int32)
+    return cv2.remap(
+        seg.astype(np.float32),
+        *maps,
+        interpolation=cv2.INTER_NEAREST,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=-1,
+    ).astype(np.int32)
 
 
-def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockScene,
-             camera: Camera, target: dk.Target, T_base_cam: np.ndarray,
-             rng: np.random.Generator) -> DockRun:
+def dock_run(
+    start: np.ndarray,
+    pipeline: str,
+    cfg: DockConfig,
+    scene: dk.DockScene,
+    camera: Camera,
+    target: dk.Target,
+    T_base_cam: np.ndarray,
+    rng: np.random.Generator,
+) -> DockRun:
     """Dock from ``start`` (lateral, range, yaw) to (0, ``goal_range_m``, 0).
 
     The controller runs at ``control_hz`` on the pose estimate: each vision frame replaces it,
@@ -225,8 +256,9 @@ def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockSc
     them with a relative slip of ``odom_noise_rel``, so odometry alone drifts). The run ends
     when the estimate is within ``stop_m`` / ``stop_rad`` of the goal, or at the horizon.
     """
-    ctrl = ctl.PolarController(cfg.k_rho, cfg.k_alpha, cfg.k_beta, cfg.v_max_m_s,
-                               cfg.omega_max_rad_s, cfg.rho_align_m)
+    ctrl = ctl.PolarController(
+        cfg.k_rho, cfg.k_alpha, cfg.k_beta, cfg.v_max_m_s, cfg.omega_max_rad_s, cfg.rho_align_m
+    )
     goal = np.array([0.0, cfg.goal_range_m, 0.0])
     g = _world_pose(goal)
     R_Gw = np.array([[np.cos(g[2]), np.sin(g[2])], [-np.sin(g[2]), np.cos(g[2])]])
@@ -243,10 +275,22 @@ def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockSc
         if k % every == 0:
             t0 = time.perf_counter()
             T_wb = dk.T_world_base(*_docking(p))
-            fr = Frame(rgb=None, depth=None, seg=dock_segmentation(scene, camera,
-                                                                   T_wb @ T_base_cam))
-            d = estimate_docking(pipeline, fr, scene, camera, target, T_base_cam, cfg.noise_px,
-                                 rng, cfg.max_reproj_px, cfg.max_lateral_sd_m, stats)
+            fr = Frame(
+                rgb=None, depth=None, seg=dock_segmentation(scene, camera, T_wb @ T_base_cam)
+            )
+            d = estimate_docking(
+                pipeline,
+                fr,
+                scene,
+                camera,
+                target,
+                T_base_cam,
+                cfg.noise_px,
+                rng,
+                cfg.max_reproj_px,
+                cfg.max_lateral_sd_m,
+                stats,
+            )
             timer.s += time.perf_counter() - t0
             timer.n += 1
             if d is not None:
@@ -269,22 +313,35 @@ def dock_run(start: np.ndarray, pipeline: str, cfg: DockConfig, scene: dk.DockSc
         if p_est is not None:
             p_est = ctl.unicycle_step(p_est, v, w, dt)
     truth = np.array(T)
-    run = DockRun(np.arange(len(T)) * dt, truth, np.array(E), np.array(V), loop_s=timer.s,
-                  frames=timer.n)
+    run = DockRun(
+        np.arange(len(T)) * dt, truth, np.array(E), np.array(V), loop_s=timer.s, frames=timer.n
+    )
     err = truth[-1] - goal
     pos_cm = 100 * float(np.hypot(err[0], err[1]))
     yaw_deg = float(np.degrees(abs(ctl._wrap(err[2]))))
-    run.metrics = {"pos_err_cm": pos_cm, "yaw_err_deg": yaw_deg, "time_s": float(run.t_s[-1]),
-                   "vision_rate": float(np.mean(V)),
-                   "refused_sd": int(stats.get("refused_sd", 0)),
-                   "lateral_sd_cm_median": 100 * float(np.median(stats["lateral_sd_m"]))
-                   if stats.get("lateral_sd_m") else float("nan"),
-                   "success": bool(pos_cm <= cfg.success_cm and yaw_deg <= cfg.success_deg)}
+    run.metrics = {
+        "pos_err_cm": pos_cm,
+        "yaw_err_deg": yaw_deg,
+        "time_s": float(run.t_s[-1]),
+        "vision_rate": float(np.mean(V)),
+        "refused_sd": int(stats.get("refused_sd", 0)),
+        "lateral_sd_cm_median": 100 * float(np.median(stats["lateral_sd_m"]))
+        if stats.get("lateral_sd_m")
+        else float("nan"),
+        "success": bool(pos_cm <= cfg.success_cm and yaw_deg <= cfg.success_deg),
+    }
     return run
 
 
-def dock_starts(n: int, range_m: tuple[float, float], lateral_frac: float,
-                yaw_jitter_deg: float, rng: np.random.Generator) -> list[np.ndarray]:
+def dock_starts(
+    n: int,
+    range_m: tuple[float, float],
+    lateral_frac: float,
+    yaw_jitter_deg: float,
+    rng: np.random.Generator,
+) -> list[np.ndarray]:
     """``n`` start poses (lateral, range, yaw) facing the board centre plus jitter."""
-    return [dk.docking_pose(T) for T in dk.random_base_poses(n, range_m, lateral_frac,
-                                                             yaw_jitter_deg, rng)]
+    return [
+        dk.docking_pose(T)
+        for T in dk.random_base_poses(n, range_m, lateral_frac, yaw_jitter_deg, rng)
+    ]

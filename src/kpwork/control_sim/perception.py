@@ -36,9 +36,16 @@ class Perception:
     a perception check it for their robot too (:meth:`require_robot`).
     """
 
-    def __init__(self, detector_path: str | None, noise_px: float, min_score: float,
-                 rng: np.random.Generator, passes: str = "checkpoint",
-                 image_noise_dn: float = 0.0, robot: str | None = None) -> None:
+    def __init__(
+        self,
+        detector_path: str | None,
+        noise_px: float,
+        min_score: float,
+        rng: np.random.Generator,
+        passes: str = "checkpoint",
+        image_noise_dn: float = 0.0,
+        robot: str | None = None,
+    ) -> None:
         if not image_noise_dn >= 0.0:
             raise ValueError(f"image_noise_dn must be >= 0, got {image_noise_dn!r}")
         self.noise_px, self.min_score, self.rng = noise_px, min_score, rng
@@ -82,8 +89,12 @@ class Perception:
         from ..torchkit import check_robot
 
         try:
-            check_robot(self._recipe[0] or "the detector",
-                        getattr(self.detector, "meta", None), robot, DetectorError)
+            check_robot(
+                self._recipe[0] or "the detector",
+                getattr(self.detector, "meta", None),
+                robot,
+                DetectorError,
+            )
         except DetectorError as e:
             raise DetectorError(f"{e}{f' ({what})' if what else ''}") from None
 
@@ -99,8 +110,10 @@ class Perception:
 
     def __getstate__(self) -> dict:
         if self.detector is not None and self._recipe[0] is None:
-            raise TypeError("a perception whose detector was not loaded from a checkpoint "
-                            "cannot be pickled (a worker reloads the detector from its file)")
+            raise TypeError(
+                "a perception whose detector was not loaded from a checkpoint "
+                "cannot be pickled (a worker reloads the detector from its file)"
+            )
         state = dict(self.__dict__)
         state["detector"] = None  # reloaded from its checkpoint by __setstate__
         return state
@@ -110,21 +123,25 @@ class Perception:
         if state.get("kind") == "detector":
             self.detector = _load_detector(*state["_recipe"])
 
-    def frames(self, rgb: np.ndarray | None, uv_true: np.ndarray, n: int
-               ) -> list[tuple[np.ndarray, np.ndarray]]:
+    def frames(
+        self, rgb: np.ndarray | None, uv_true: np.ndarray, n: int
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
         """``n`` readings of one frame, as ``n`` calls of the perception would give them
         (the same draws in the same order): with a detector, the ``n`` noisy copies of the
         frame go through it as one batch (``predict_batch``; the same numbers as one at a
         time, tests/test_stage_control_simulation.py)."""
         if self.detector is None or type(self).__call__ is not Perception.__call__:
             return [self(rgb, uv_true) for _ in range(n)]
-        imgs = [add_sensor_noise(rgb, self.image_noise_dn, self.rng)
-                if self.image_noise_dn > 0 else rgb for _ in range(n)]
+        imgs = [
+            add_sensor_noise(rgb, self.image_noise_dn, self.rng) if self.image_noise_dn > 0 else rgb
+            for _ in range(n)
+        ]
         out = np.asarray(self.detector.predict_batch(imgs))  # (n, K, 3)
         return [(o[:, :2].astype(float), o[:, 2] >= self.min_score) for o in out]
 
-    def __call__(self, rgb: np.ndarray | None, uv_true: np.ndarray) -> tuple[np.ndarray,
-                                                                              np.ndarray]:
+    def __call__(
+        self, rgb: np.ndarray | None, uv_true: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(K, 2) keypoints (px) and (K,) visibility for one frame."""
         if self.detector is not None:
             if self.image_noise_dn > 0:
@@ -142,8 +159,11 @@ def spawn_rng(rng: np.random.Generator, key: tuple[int, ...]) -> np.random.Gener
     sequence at ``key`` (``SeedSequence(entropy, spawn_key=...)``, as ``SeedSequence.spawn``
     makes them), whatever ``rng`` has drawn so far."""
     ss = rng.bit_generator.seed_seq
-    return np.random.default_rng(np.random.SeedSequence(
-        ss.entropy, spawn_key=tuple(ss.spawn_key) + tuple(int(k) for k in key)))
+    return np.random.default_rng(
+        np.random.SeedSequence(
+            ss.entropy, spawn_key=tuple(ss.spawn_key) + tuple(int(k) for k in key)
+        )
+    )
 
 
 def _load_detector(path: str, passes: str, robot: str | None = None):
@@ -201,8 +221,6 @@ class _Timer:
     @property
     def hz(self) -> float:
         return self.n / self.s if self.s > 0 else float("nan")
-
-
 
 
 def T_cam_base(camera: Camera, spec) -> np.ndarray:

@@ -93,8 +93,11 @@ def _filter(cfg: PIDConfig, variant: str):
     """The measurement filter's (b, a): the thesis's Butterworth, or for the latency-aware
     variant its own cutoff (``la_filter_cutoff_hz``; 0 keeps the thesis's): the Smith
     predictor compensates the filter's delay, so a lower cutoff buys less noise."""
-    fc = cfg.la_filter_cutoff_hz if variant == "smith" and cfg.la_filter_cutoff_hz > 0 \
+    fc = (
+        cfg.la_filter_cutoff_hz
+        if variant == "smith" and cfg.la_filter_cutoff_hz > 0
         else cfg.filter_cutoff_hz
+    )
     return signal.butter(cfg.filter_order, fc, fs=cfg.fs_hz)
 
 
@@ -109,14 +112,25 @@ def _time_to_steady(t: np.ndarray, x: np.ndarray, band: float) -> float:
     value."""
     out = np.abs(x - x[-1]) > band
     bad = np.nonzero(out.any(axis=1))[0]
-    return float(t[bad[-1] + 1]) if len(bad) and bad[-1] + 1 < len(t) else (
-        float(t[0]) if not len(bad) else float("nan"))
+    return (
+        float(t[bad[-1] + 1])
+        if len(bad) and bad[-1] + 1 < len(t)
+        else (float(t[0]) if not len(bad) else float("nan"))
+    )
 
 
-def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0: np.ndarray,
-            q_ref: np.ndarray, cfg: PIDConfig, variant: str, perception: Perception,
-            renderer=None, camera: Camera | None = None,
-            error_model: pose.LinkErrorModel | None = None) -> PIDRun:
+def pid_run(
+    model_true: kin.ProjectionModel,
+    model_cal: kin.ProjectionModel,
+    q0: np.ndarray,
+    q_ref: np.ndarray,
+    cfg: PIDConfig,
+    variant: str,
+    perception: Perception,
+    renderer=None,
+    camera: Camera | None = None,
+    error_model: pose.LinkErrorModel | None = None,
+) -> PIDRun:
     """One point-to-point move of the excavator under vision feedback.
 
     variant : ``"paper"`` (simple-pid + Algorithm 2 on the delayed filtered estimate) or
@@ -142,8 +156,9 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
         raise ValueError(f"unknown PID gain unit {cfg.gain_unit!r}; choose 'deg' or 'rad'")
     per_rad = np.degrees(1.0) if cfg.gain_unit == "deg" else 1.0  # error units per rad
     kp_rad = np.multiply(cfg.kp, per_rad)
-    pid = ctl.JointPID(kp_rad, np.multiply(cfg.ki, per_rad), np.multiply(cfg.kd, per_rad),
-                       cfg.pwm_limit)
+    pid = ctl.JointPID(
+        kp_rad, np.multiply(cfg.ki, per_rad), np.multiply(cfg.kd, per_rad), cfg.pwm_limit
+    )
     b, a = _filter(cfg, variant)
     zi = signal.lfilter_zi(b, a)[:, None] * q0[None, :]
     smith = None
@@ -159,8 +174,9 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
     win = max(1, int(round(cfg.la_resume_window_s * cfg.fs_hz)))
     blind = int(round(cfg.latency_s * cfg.fs_hz)) + _filter_delay_ticks(b, a)
     if variant == "smith":
-        believed = ctl.MotorModel(cfg.motor_rate_per_pwm * (1 + cfg.model_rate_rel_err),
-                                  cfg.la_deadband_pwm, 255.0)
+        believed = ctl.MotorModel(
+            cfg.motor_rate_per_pwm * (1 + cfg.model_rate_rel_err), cfg.la_deadband_pwm, 255.0
+        )
         smith = ctl.SmithPredictor(believed, q0, int(round(cfg.latency_s * cfg.fs_hz)), b, a)
     timer = _Timer()
     motor_q, q = q0.astype(float).copy(), q0.astype(float).copy()
@@ -194,9 +210,9 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
             uv, vis = perception(rgb, model_true(q)[0])
             W = None if error_model is None else error_model.sqrt_info(model_cal, prev_est)
             try:
-                sol = pose.track_joint_angles(uv, vis, model_cal, prev_est,
-                                              limit_margin_rad=cfg.limit_margin_rad,
-                                              sqrt_info=W)
+                sol = pose.track_joint_angles(
+                    uv, vis, model_cal, prev_est, limit_margin_rad=cfg.limit_margin_rad, sqrt_info=W
+                )
             except pose.PoseError:
                 sol = None
             if sol is not None:  # otherwise keep the last estimate
@@ -242,8 +258,9 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                     with np.errstate(invalid="ignore", divide="ignore"):
                         e_mean = (w * np.array(errs[-win:])).sum(axis=0) / w.sum(axis=0)
                         sd_win = np.sqrt(len(w) / w.sum(axis=0))
-                    go = seen & (np.abs(e_mean) > np.maximum(cfg.la_resume_rad,
-                                                             cfg.la_resume_z * sd_win))
+                    go = seen & (
+                        np.abs(e_mean) > np.maximum(cfg.la_resume_rad, cfg.la_resume_z * sd_win)
+                    )
                     goal[go], held = smith.m[go] + e_mean[go], held & ~go
                     corr_at[go] = c
                 if cfg.la_abandon_past:  # fresh estimates since it began say it went past
@@ -255,9 +272,15 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
                 there = np.isfinite(d) & (np.abs(d) <= 0.1 * cfg.la_tol_rad)
                 held_at[there], held, goal[there] = c, held | there, np.nan
                 u = np.where(np.isfinite(goal), kp_rad * np.nan_to_num(d), u)
-                pwm = np.where(held, 0.0, np.clip(
-                    np.sign(u) * (cfg.la_deadband_pwm + np.abs(u)), -cfg.pwm_limit,
-                    cfg.pwm_limit))
+                pwm = np.where(
+                    held,
+                    0.0,
+                    np.clip(
+                        np.sign(u) * (cfg.la_deadband_pwm + np.abs(u)),
+                        -cfg.pwm_limit,
+                        cfg.pwm_limit,
+                    ),
+                )
                 smith.advance(pwm, dt_c)
             if timed:
                 timer.s += time.perf_counter() - t0
@@ -269,10 +292,13 @@ def pid_run(model_true: kin.ProjectionModel, model_cal: kin.ProjectionModel, q0:
         T.append(q.copy())
     t = np.arange(n_steps) * dt_p
     theta = np.array(T)
-    run = PIDRun(t, theta, np.array(Tm), np.array(Mm), np.array(Pw), q_ref, loop_s=timer.s,
-                 frames=timer.n)
-    ee, ee_ref = end_effector(model_true.chain, theta[-1], cfg.ee_offset_m), \
-        end_effector(model_true.chain, q_ref, cfg.ee_offset_m)
+    run = PIDRun(
+        t, theta, np.array(Tm), np.array(Mm), np.array(Pw), q_ref, loop_s=timer.s, frames=timer.n
+    )
+    ee, ee_ref = (
+        end_effector(model_true.chain, theta[-1], cfg.ee_offset_m),
+        end_effector(model_true.chain, q_ref, cfg.ee_offset_m),
+    )
     tail = t >= t[-1] - cfg.hold_s
     swing = np.degrees(np.ptp(theta[tail], axis=0)).max()
     ee_err_cm = 100 * float(np.linalg.norm(ee - ee_ref))

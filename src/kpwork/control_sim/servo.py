@@ -65,8 +65,15 @@ def _progress(e: np.ndarray, e0: np.ndarray) -> np.ndarray:
     return (e0 - e) @ e0 / (e0 @ e0)
 
 
-def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: VSConfig,
-           perception: Perception, renderer=None, camera: Camera | None = None) -> VSRun:
+def vs_run(
+    model: kin.ProjectionModel,
+    q0: np.ndarray,
+    q_ref: np.ndarray,
+    cfg: VSConfig,
+    perception: Perception,
+    renderer=None,
+    camera: Camera | None = None,
+) -> VSRun:
     """Servo from ``q0`` to the features seen at ``q_ref``; the robot model is used only to
     move and to score the robot (ground truth), never by the controller.
 
@@ -95,13 +102,15 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
         # drawn per frame, is what differs between them)
         rgb, uv_true = render(q), model(q)[0]
         n = max(1, cfg.rest_frames)
-        reads = perception.frames(rgb, uv_true, n) if hasattr(perception, "frames") else \
-            [perception(rgb, uv_true) for _ in range(n)]
+        reads = (
+            perception.frames(rgb, uv_true, n)
+            if hasattr(perception, "frames")
+            else [perception(rgb, uv_true) for _ in range(n)]
+        )
         frames = np.array([np.where(vis[:, None], uv, np.nan) for uv, vis in reads])
         found = np.isfinite(frames)
         n = found.sum(axis=0)
-        return np.where(n > 0, np.where(found, frames, 0.0).sum(axis=0) / np.maximum(n, 1),
-                        np.nan)
+        return np.where(n > 0, np.where(found, frames, 0.0).sum(axis=0) / np.maximum(n, 1), np.nan)
 
     s_star = at_rest(q_ref).ravel()  # the reference image's keypoints
     s0 = at_rest(q0).ravel()
@@ -110,8 +119,12 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
         dq = np.zeros_like(q0)
         dq[j] = cfg.explore_rad
         moved.append(at_rest(q0 + dq).ravel())
-    est = ctl.make_estimator(cfg.estimator, ctl.exploratory_jacobian(s0, moved, cfg.explore_rad),
-                             cfg.forgetting, min_step_rad=0.0)
+    est = ctl.make_estimator(
+        cfg.estimator,
+        ctl.exploratory_jacobian(s0, moved, cfg.explore_rad),
+        cfg.forgetting,
+        min_step_rad=0.0,
+    )
     # rows of a keypoint missed at the start or in an exploratory motion stay NaN: that
     # keypoint is not servoed on, the others are (a NaN there is no blown-up estimate)
     known = np.isfinite(est.J).all(axis=1)
@@ -126,12 +139,14 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
         if not stopped and np.linalg.norm(q - q_a) >= cfg.update_step_rad:
             est.update(q - q_a, s - s_a)
             s_a, q_a = s, q.copy()
-        stopped = stopped or not np.all(np.isfinite(est.J[known])) or \
-            not np.all(np.isfinite(q))
+        stopped = stopped or not np.all(np.isfinite(est.J[known])) or not np.all(np.isfinite(q))
         e = s - s_star
         ok = np.isfinite(e) & known
-        cmd = ctl.ibvs_velocity(est.J[ok], e[ok], cfg.gain, cfg.dq_max) \
-            if ok.sum() >= len(q) and not stopped else np.zeros_like(q)
+        cmd = (
+            ctl.ibvs_velocity(est.J[ok], e[ok], cfg.gain, cfg.dq_max)
+            if ok.sum() >= len(q) and not stopped
+            else np.zeros_like(q)
+        )
         timer.s += time.perf_counter() - t0
         Q.append(q.copy())
         S.append(model(q)[0])
@@ -144,27 +159,41 @@ def vs_run(model: kin.ProjectionModel, q0: np.ndarray, q_ref: np.ndarray, cfg: V
     s_true = np.array(S)
     s_ref = model(q_ref)[0]
     e = (s_true - s_ref).reshape(n_steps, -1)
-    e_ee = (s_true[:, -1] - s_ref[-1])
-    run = VSRun(t, np.array(Q), s_true, np.array(M), s_ref, _progress(e, e[0]),
-                _progress(e_ee, e_ee[0]), np.linalg.norm(e, axis=1), loop_s=timer.s,
-                frames=timer.n)
+    e_ee = s_true[:, -1] - s_ref[-1]
+    run = VSRun(
+        t,
+        np.array(Q),
+        s_true,
+        np.array(M),
+        s_ref,
+        _progress(e, e[0]),
+        _progress(e_ee, e_ee[0]),
+        np.linalg.norm(e, axis=1),
+        loop_s=timer.s,
+        frames=timer.n,
+    )
     m = ctl.step_metrics(t, run.y, yfinal=1.0)  # progress signals: 0 at the start, 1 at the goal
     m_ee = ctl.step_metrics(t, run.y_ee, yfinal=1.0)
     tail = t >= t[-1] - 1.0
     rms_end = float(np.sqrt(np.mean((s_true[tail] - s_ref) ** 2)))
-    run.metrics = {**m, **{f"ee_{k}": v for k, v in m_ee.items()}, "final_rms_px": rms_end,
-                   # success is the accuracy reached (true features, last second); settling in
-                   # the 2 % band is reported apart: for a small step that band lies below the
-                   # jitter pixel noise induces through the loop (notebook 07)
-                   "success": bool(rms_end <= cfg.success_px),
-                   "settled_2pct": bool(np.isfinite(m["settling_s"])),
-                   "safety_stop": stopped,
-                   "initial_err_px": float(run.err_norm_px[0])}
+    run.metrics = {
+        **m,
+        **{f"ee_{k}": v for k, v in m_ee.items()},
+        "final_rms_px": rms_end,
+        # success is the accuracy reached (true features, last second); settling in
+        # the 2 % band is reported apart: for a small step that band lies below the
+        # jitter pixel noise induces through the loop (notebook 07)
+        "success": bool(rms_end <= cfg.success_px),
+        "settled_2pct": bool(np.isfinite(m["settling_s"])),
+        "safety_stop": stopped,
+        "initial_err_px": float(run.err_norm_px[0]),
+    }
     return run
 
 
-def vs_targets(checker, spec, n: int, offset_rad: float, rng: np.random.Generator,
-               max_tries: int = 10000) -> list[tuple[np.ndarray, np.ndarray]]:
+def vs_targets(
+    checker, spec, n: int, offset_rad: float, rng: np.random.Generator, max_tries: int = 10000
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """``n`` (q0, q_ref) pairs, both valid (``checker.ok``) and inside the spec's
     ``sample_range``, q0 within ``offset_rad`` of q_ref per joint (uniform on the part of that
     interval inside the range) and at least half of it in norm.
@@ -197,12 +226,18 @@ def tune_gain(model, pairs, gains, cfg: VSConfig, max_overshoot_pct: float = 5.0
     for g in gains:
         c = VSConfig(**{**cfg.__dict__, "gain": float(g)})
         ms = [vs_run(model, q0, qr, c, gt).metrics for q0, qr in pairs]
-        row = {"gain": float(g), "rise_s": np.mean([m["rise_s"] for m in ms]),
-               "overshoot_pct_max": max(m["overshoot_pct"] for m in ms),
-               "success_rate": np.mean([m["success"] for m in ms])}
+        row = {
+            "gain": float(g),
+            "rise_s": np.mean([m["rise_s"] for m in ms]),
+            "overshoot_pct_max": max(m["overshoot_pct"] for m in ms),
+            "success_rate": np.mean([m["success"] for m in ms]),
+        }
         rows.append(row)
-        if row["overshoot_pct_max"] <= max_overshoot_pct and row["success_rate"] == 1.0 and \
-                (best is None or row["rise_s"] < best["rise_s"]):
+        if (
+            row["overshoot_pct_max"] <= max_overshoot_pct
+            and row["success_rate"] == 1.0
+            and (best is None or row["rise_s"] < best["rise_s"])
+        ):
             best = row
     if best is None:
         raise RuntimeError(f"no gain in {list(gains)} keeps overshoot <= {max_overshoot_pct}%")

@@ -13,7 +13,11 @@ import numpy as np
 from ..camera import Camera
 from ..robots import RobotSpec
 
-SPLITS = ("train", "val", "test", "eval", "trajectory")
+# labelled splits first; "unpaired" holds marker-free renders at other configurations with
+# nothing else (no labels, corners, angles or masks: what a real rig photographs without
+# markers), "test_plain" the test configurations on the uniform background. Appended, so the
+# older splits keep their random streams (_SPLIT_CODE)
+SPLITS = ("train", "val", "test", "eval", "trajectory", "unpaired", "test_plain")
 _SPLIT_CODE = {s: i for i, s in enumerate(SPLITS)}
 FORMAT_VERSION = 1
 
@@ -57,8 +61,9 @@ class GenConfig:
             if not isinstance(n, int) or n < 0:
                 raise DatasetError(f"split {s!r}: image count must be an integer >= 0, got {n!r}")
         if self.label_supersample < 1 or self.label_supersample % 2 == 0:
-            raise DatasetError(f"label_supersample must be odd and >= 1, got "
-                               f"{self.label_supersample}")
+            raise DatasetError(
+                f"label_supersample must be odd and >= 1, got {self.label_supersample}"
+            )
 
 
 def _sha256(data: bytes) -> str:
@@ -72,21 +77,36 @@ def _file_sha(path: Path) -> str:
 def dataset_identity(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal: Camera) -> dict:
     """The dict whose hash identifies a dataset: config, robot files, markers, cameras
     (in its JSON form, so that it compares equal to a manifest's copy)."""
-    return json.loads(json.dumps({
-        "format": FORMAT_VERSION,
-        "config": asdict(cfg),
-        "robot": {"name": spec.name, "urdf_sha256": _file_sha(spec.urdf),
-                  "render_overhead_px": spec.render_overhead_px,
-                  "active_joints": list(spec.active_joints), "held": spec.held,
-                  "sample_range": spec.sample_range.tolist(),
-                  "T_world_base": np.round(spec.T_world_base, 12).tolist(),
-                  "markers": [{"name": m.name, "link": m.link, "id": m.aruco_id,
-                               "side_m": m.side_m, "border_cells": m.border_cells,
-                               "T_link_marker": np.round(m.T_link_marker, 12).tolist()}
-                              for m in spec.markers]},
-        "camera_true": cam_true.to_dict(),
-        "camera": cam_cal.to_dict(),
-    }))
+    return json.loads(
+        json.dumps(
+            {
+                "format": FORMAT_VERSION,
+                "config": asdict(cfg),
+                "robot": {
+                    "name": spec.name,
+                    "urdf_sha256": _file_sha(spec.urdf),
+                    "render_overhead_px": spec.render_overhead_px,
+                    "active_joints": list(spec.active_joints),
+                    "held": spec.held,
+                    "sample_range": spec.sample_range.tolist(),
+                    "T_world_base": np.round(spec.T_world_base, 12).tolist(),
+                    "markers": [
+                        {
+                            "name": m.name,
+                            "link": m.link,
+                            "id": m.aruco_id,
+                            "side_m": m.side_m,
+                            "border_cells": m.border_cells,
+                            "T_link_marker": np.round(m.T_link_marker, 12).tolist(),
+                        }
+                        for m in spec.markers
+                    ],
+                },
+                "camera_true": cam_true.to_dict(),
+                "camera": cam_cal.to_dict(),
+            }
+        )
+    )
 
 
 def identity_hash(identity: dict) -> str:

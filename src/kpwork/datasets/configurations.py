@@ -23,12 +23,17 @@ class ConfigChecker:
         self.client = pb.connect(pb.DIRECT)
         self.robot = PybulletRobot(spec, self.client)
         n = pb.getNumJoints(self.robot.body, physicsClientId=self.client)
-        parent = {j: pb.getJointInfo(self.robot.body, j, physicsClientId=self.client)[16]
-                  for j in range(n)}
+        parent = {
+            j: pb.getJointInfo(self.robot.body, j, physicsClientId=self.client)[16]
+            for j in range(n)
+        }
         links = list(range(-1, n))
-        self.pairs = [(a, b) for i, a in enumerate(links) for b in links[i + 1:]
-                      if parent.get(b) != a and parent.get(a) != b
-                      and parent.get(parent.get(b, -9), -9) != a]  # skip neighbours and next
+        self.pairs = [
+            (a, b)
+            for i, a in enumerate(links)
+            for b in links[i + 1 :]
+            if parent.get(b) != a and parent.get(a) != b and parent.get(parent.get(b, -9), -9) != a
+        ]  # skip neighbours and next
         self.links = [k for k in self.robot.link_index if self.robot.link_index[k] >= 0]
 
     def close(self) -> None:
@@ -37,8 +42,9 @@ class ConfigChecker:
     def ok(self, q: np.ndarray) -> bool:
         self.robot.set_q(q)
         T_wm = self.robot.T_world_markers()
-        P = np.concatenate([T_wm[:, :3, 3]] + [self.robot.T_world_link(k)[None, :3, 3]
-                                               for k in self.links])
+        P = np.concatenate(
+            [T_wm[:, :3, 3]] + [self.robot.T_world_link(k)[None, :3, 3] for k in self.links]
+        )
         P_base = geo.transform_points(geo.inverse(self.spec.T_world_base), P)
         if np.any(P_base[:, 2] < 0.02):
             return False
@@ -79,8 +85,9 @@ def sample_configurations(spec: RobotSpec, cam: Camera, cfg: GenConfig) -> dict[
     return out
 
 
-def _random_valid(checker: ConfigChecker, spec: RobotSpec, rng, n: int,
-                  max_tries: int = 200) -> np.ndarray:
+def _random_valid(
+    checker: ConfigChecker, spec: RobotSpec, rng, n: int, max_tries: int = 200
+) -> np.ndarray:
     qs = []
     tries = 0
     while len(qs) < n:
@@ -89,8 +96,10 @@ def _random_valid(checker: ConfigChecker, spec: RobotSpec, rng, n: int,
         if checker.ok(q):
             qs.append(q)
         elif tries > max_tries * max(n, 1):
-            raise DatasetError(f"{spec.name}: only {len(qs)} of {n} configurations found valid "
-                               f"in {tries} draws; widen sample_range or the camera view")
+            raise DatasetError(
+                f"{spec.name}: only {len(qs)} of {n} configurations found valid "
+                f"in {tries} draws; widen sample_range or the camera view"
+            )
     return np.array(qs).reshape(n, spec.dof)
 
 

@@ -27,9 +27,13 @@ def random_light(rng: np.random.Generator):
     el = rng.uniform(0.2, 1.3)
     d = (np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el))
     tint = rng.uniform(0.9, 1.0, 3)
-    return Light(direction=tuple(float(x) for x in d), color=tuple(float(x) for x in tint),
-                 ambient=float(rng.uniform(0.45, 0.7)), diffuse=float(rng.uniform(0.25, 0.5)),
-                 specular=float(rng.uniform(0.0, 0.1)))
+    return Light(
+        direction=tuple(float(x) for x in d),
+        color=tuple(float(x) for x in tint),
+        ambient=float(rng.uniform(0.45, 0.7)),
+        diffuse=float(rng.uniform(0.25, 0.5)),
+        specular=float(rng.uniform(0.0, 0.1)),
+    )
 
 
 def _png(img: np.ndarray) -> bytes:
@@ -37,12 +41,14 @@ def _png(img: np.ndarray) -> bytes:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
     # the "up" filter alone: libpng's default tries all five filters on every row, which took
     # 2.5x as long for files of the same size (lossless either way)
-    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1,
-                                         cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_UP])
+    ok, buf = cv2.imencode(
+        ".png",
+        img,
+        [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_UP],
+    )
     if not ok:
         raise DatasetError("PNG encoding failed")
     return buf.tobytes()
-
 
 
 def _add_noise(rgb: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
@@ -124,11 +130,16 @@ class _Worker:
         from ..render import Light
 
         light = random_light(rng) if cfg.randomize_light else Light()
-        bg = tuple(int(c) for c in rng.integers(30, 226, 3)) if cfg.randomize_background \
+        bg = (
+            tuple(int(c) for c in rng.integers(30, 226, 3))
+            if cfg.randomize_background
             else tuple(cfg.background_rgb)
-        noise = (cfg.image_noise_std * rng.standard_normal((cam.height, cam.width, 3),
-                                                           dtype=np.float32)
-                 if cfg.image_noise_std > 0 else None)
+        )
+        noise = (
+            cfg.image_noise_std * rng.standard_normal((cam.height, cam.width, 3), dtype=np.float32)
+            if cfg.image_noise_std > 0
+            else None
+        )
 
         # the clean image first; the marker image is the clean one with the markers' windows
         # rendered over it (render_over: the same frame as a full render, fewer triangles).
@@ -153,17 +164,22 @@ class _Worker:
         if s > 1 and det:
             for pad_scale in (0.5, 1.0):  # a marker the first window misses gets a wider one
                 todo = {i: c for i, c in det.items() if i not in refined}
-                boxes = {i: _window(c, cam.width, cam.height, pad_scale * _side(c) + 4)
-                         for i, c in todo.items()}
+                boxes = {
+                    i: _window(c, cam.width, cam.height, pad_scale * _side(c) + 4)
+                    for i, c in todo.items()
+                }
                 for win, ids in merge_windows(boxes, spec.render_overhead_px / s**2):
                     x0, y0, w, h = win
                     t_r = time.perf_counter()
-                    crop = next((c for c in (cv.rgb(win) for cv in canvases) if c is not None),
-                                None)
+                    crop = next(
+                        (c for c in (cv.rgb(win) for cv in canvases) if c is not None), None
+                    )
                     if crop is None:
                         crop = self.pr.render_window(cam, win, s, light)
                     t_render += time.perf_counter() - t_r
-                    crop = _add_noise(crop, None if noise is None else noise[y0:y0 + h, x0:x0 + w])
+                    crop = _add_noise(
+                        crop, None if noise is None else noise[y0 : y0 + h, x0 : x0 + w]
+                    )
                     d2 = mk.detect(crop, spec.aruco_dict)
                     refined.update({i: d2[i] + [x0, y0] for i in ids if i in d2})
         corners_det = {i: refined.get(i, c) for i, c in det.items()}
@@ -184,31 +200,58 @@ class _Worker:
             poly = np.zeros(seg_m.shape, np.uint8)
             cv2.fillPoly(poly, [np.round(cuv_true[k] * 16).astype(np.int32)], 1, shift=4)
             n_in = int(poly.sum())
-            inside = bool(np.all(cuv_true[k] >= 0) and np.all(cuv_true[k, :, 0] <= cam.width - 1)
-                          and np.all(cuv_true[k, :, 1] <= cam.height - 1))
+            inside = bool(
+                np.all(cuv_true[k] >= 0)
+                and np.all(cuv_true[k, :, 0] <= cam.width - 1)
+                and np.all(cuv_true[k, :, 1] <= cam.height - 1)
+            )
             vis = float((seg_m[poly > 0] == 2 + k).mean()) if n_in else 0.0
-            eligible = bool(side_px >= cfg.min_side_px and normal_deg <= cfg.max_normal_deg
-                            and vis >= cfg.min_visible_frac and inside and P_cam[k, 2] > 0)
-            r = {"name": m.name, "id": m.aruco_id, "uv_true": uv_true[k].tolist(),
-                 "corners_true_px": cuv_true[k].tolist(), "side_px": side_px,
-                 "normal_deg": normal_deg, "visible_frac": vis, "eligible": eligible,
-                 "P_base": geo.transform_points(self.T_base_world, centres_w[k:k + 1])[0].tolist()}
+            eligible = bool(
+                side_px >= cfg.min_side_px
+                and normal_deg <= cfg.max_normal_deg
+                and vis >= cfg.min_visible_frac
+                and inside
+                and P_cam[k, 2] > 0
+            )
+            r = {
+                "name": m.name,
+                "id": m.aruco_id,
+                "uv_true": uv_true[k].tolist(),
+                "corners_true_px": cuv_true[k].tolist(),
+                "side_px": side_px,
+                "normal_deg": normal_deg,
+                "visible_frac": vis,
+                "eligible": eligible,
+                "P_base": geo.transform_points(self.T_base_world, centres_w[k : k + 1])[0].tolist(),
+            }
             if m.aruco_id in corners_det:
                 c = corners_det[m.aruco_id]
                 uv = mk.centre(c, self.cal)
                 uv_1x = mk.centre(det[m.aruco_id], self.cal)
-                r.update(detected=True, refined=m.aruco_id in refined, uv=uv.tolist(),
-                         corners_px=c.tolist(),
-                         err_1x_px=float(np.linalg.norm(uv_1x - uv_true[k])),
-                         corner_mean_offset_px=float(np.linalg.norm(c.mean(0) - uv)),
-                         err_px=float(np.linalg.norm(uv - uv_true[k])))
+                r.update(
+                    detected=True,
+                    refined=m.aruco_id in refined,
+                    uv=uv.tolist(),
+                    corners_px=c.tolist(),
+                    err_1x_px=float(np.linalg.norm(uv_1x - uv_true[k])),
+                    corner_mean_offset_px=float(np.linalg.norm(c.mean(0) - uv)),
+                    err_px=float(np.linalg.norm(uv - uv_true[k])),
+                )
                 kp.append([[float(uv[0]), float(uv[1]), 1]])
                 b = cfg.bb_size_px / 2
-                boxes.append([float(uv[0] - b), float(uv[1] - b),
-                              float(uv[0] + b), float(uv[1] + b)])
+                boxes.append(
+                    [float(uv[0] - b), float(uv[1] - b), float(uv[0] + b), float(uv[1] + b)]
+                )
             else:
-                r.update(detected=False, refined=False, uv=None, corners_px=None, err_1x_px=None,
-                         corner_mean_offset_px=None, err_px=None)
+                r.update(
+                    detected=False,
+                    refined=False,
+                    uv=None,
+                    corners_px=None,
+                    err_1x_px=None,
+                    corner_mean_offset_px=None,
+                    err_px=None,
+                )
                 kp.append([[0.0, 0.0, 0]])  # not found: no fabricated position
                 boxes.append([0.0, 0.0, 0.0, 0.0])
             rec_markers.append(r)
@@ -217,8 +260,11 @@ class _Worker:
         name = f"{idx:06d}"
         _check_labels(split, idx, rec_markers, kp, boxes)
         label = {"id": int(idx), "image_rgb": f"{name}.png", "bboxes": boxes, "keypoints": kp}
-        depth_mm10 = np.where(clean.seg >= 0, np.clip(clean.depth * 1e4, 0, 65535), 0) \
-            .round().astype(np.uint16)
+        depth_mm10 = (
+            np.where(clean.seg >= 0, np.clip(clean.depth * 1e4, 0, 65535), 0)
+            .round()
+            .astype(np.uint16)
+        )
         files = {
             f"{split}/markers/{name}.png": _png(img_m),
             f"{split}/clean/{name}.png": _png(img_c),
@@ -238,10 +284,19 @@ class _Worker:
             bbox = [float(x0), float(y0), float(x1 - x0 + 1), float(y1 - y0 + 1)]
         else:
             bbox = [0.0, 0.0, 0.0, 0.0]
-        rec = {"id": int(idx), "split": split, "q": [float(v) for v in q],
-               "markers": rec_markers, "robot_bbox_xywh": bbox, "robot_area_px": int(len(robot_px)),
-               "light": asdict(light), "background_rgb": list(bg), "files": sums,
-               "t_render_s": t_render, "t_total_s": time.perf_counter() - t0}
+        rec = {
+            "id": int(idx),
+            "split": split,
+            "q": [float(v) for v in q],
+            "markers": rec_markers,
+            "robot_bbox_xywh": bbox,
+            "robot_area_px": int(len(robot_px)),
+            "light": asdict(light),
+            "background_rgb": list(bg),
+            "files": sums,
+            "t_render_s": t_render,
+            "t_total_s": time.perf_counter() - t0,
+        }
         atomic_write_text(self.root / "records" / split / f"{name}.json", json.dumps(rec))
         return rec
 
@@ -252,9 +307,11 @@ def _check_labels(split: str, idx: int, rec_markers: list[dict], kp: list, boxes
     for r, k, b in zip(rec_markers, kp, boxes, strict=True):
         vals = [*k[0], *b] + ([v for c in r["corners_px"] for v in c] if r["detected"] else [])
         if not np.all(np.isfinite(vals)):
-            raise DatasetError(f"{split} pair {idx}: marker {r['name']!r} has a non-finite "
-                               f"label {k[0]} (corners {r['corners_px']}); the cameras do not "
-                               "project, nothing of this pair is written")
+            raise DatasetError(
+                f"{split} pair {idx}: marker {r['name']!r} has a non-finite "
+                f"label {k[0]} (corners {r['corners_px']}); the cameras do not "
+                "project, nothing of this pair is written"
+            )
 
 
 def _run_pair(worker: _Worker, item: tuple) -> dict:

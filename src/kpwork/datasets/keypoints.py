@@ -30,13 +30,13 @@ def read_mask(path: str | Path) -> np.ndarray:
     return read_gray(path, "mask")
 
 
-CONDITIONS = ("markers", "telea", "ns", "learned", "clean")
+CONDITIONS = ("markers", "telea", "ns", "learned", "paired_exemplar", "clean")
 
 
 def image_dir(dataset: Path, inpainted_root: Path, robot: str, condition: str, split: str) -> Path:
     if condition in ("markers", "clean"):
         return Path(dataset) / split / condition
-    if condition in ("telea", "ns", "learned"):
+    if condition in ("telea", "ns", "learned", "paired_exemplar"):
         return Path(inpainted_root) / robot / condition / split / "images"
     raise DatasetError(f"unknown training condition {condition!r}; one of {CONDITIONS}")
 
@@ -50,8 +50,7 @@ def check_images(images: Path) -> None:
     inpainted = images.name == "images"
     if not images.is_dir():
         stage = "03_inpainting" if inpainted else "02_synthetic_pairs"
-        raise DatasetError(f"no images at {images}: {remake_hint(stage, _profile())} makes "
-                           "them")
+        raise DatasetError(f"no images at {images}: {remake_hint(stage, _profile())} makes them")
     if inpainted:
         load_manifest(root)  # checks its files
 
@@ -86,8 +85,10 @@ def load_masks(dataset: Path, split: str, limit: int | None = None) -> np.ndarra
     """(N, H, W) bool: the inpainting masks of a split's images, in :func:`load_labelled`'s
     order (the same ``limit``)."""
     man = load_manifest(dataset)
-    out = [read_mask(Path(dataset) / split / "mask" / f"{r['id']:06d}.png") > 0
-           for r in man["images"][split][:limit]]
+    out = [
+        read_mask(Path(dataset) / split / "mask" / f"{r['id']:06d}.png") > 0
+        for r in man["images"][split][:limit]
+    ]
     if not out:
         raise DatasetError(f"{dataset}: split {split!r} has no images")
     return np.stack(out)
@@ -116,8 +117,9 @@ def load_truth(dataset: Path, split: str, limit: int | None = None):
     robot bounding box (N, 2) w, h, image ids, records)."""
     man = load_manifest(dataset)
     recs = man["images"][split][:limit]
-    imgs = np.stack([read_rgb(Path(dataset) / split / "clean" / f"{r['id']:06d}.png")
-                     for r in recs])
+    imgs = np.stack(
+        [read_rgb(Path(dataset) / split / "clean" / f"{r['id']:06d}.png") for r in recs]
+    )
     uv = np.array([[m["uv_true"] for m in r["markers"]] for r in recs], float)
     vis = np.array([[m["detected"] for m in r["markers"]] for r in recs], bool)
     wh = np.array([r["robot_bbox_xywh"][2:] for r in recs], float)

@@ -15,6 +15,7 @@ from ..fileio import atomic_write_text, remake_hint
 from .config import SPLITS, DatasetError, _file_sha
 
 _SEALED: set[str] = set()
+_RECORDERS: list[list[str]] = []
 
 
 @contextlib.contextmanager
@@ -43,13 +44,44 @@ def unseal(*splits: str) -> None:
     _SEALED.difference_update(splits)
 
 
+@contextlib.contextmanager
+def recording():
+    """Inside the block, every image path this module reads (:func:`read_gray`,
+    :func:`read_rgb`) is appended, as a string, to the list it yields: the audit that shows
+    which files a pipeline touched (the ``learned`` condition must read no paired clean
+    render of a labelled configuration)."""
+    seen: list[str] = []
+    _RECORDERS.append(seen)
+    try:
+        yield seen
+    finally:
+        _RECORDERS.remove(seen)
+
+
+def unpaired_paths(path: str | Path) -> list[Path]:
+    """The marker-free images of a dataset's ``unpaired`` split, in id order: the only clean
+    pixels a fair inpainter may learn from. DatasetError when the dataset has none."""
+    d = Path(path) / "unpaired" / "images"
+    files = sorted(d.glob("*.png"))
+    if not files:
+        raise DatasetError(
+            f"{path}: no unpaired split ({d} holds no images); make it with notebook 02 "
+            "and n_unpaired > 0"
+        )
+    return files
+
+
 def check_unsealed(path: str | Path) -> None:
     """DatasetError when ``path`` lies in a folder named after a split sealed by
     :func:`sealed` (a dataset's ``<split>/`` folders, an inpainted dataset's too)."""
+    for seen in _RECORDERS:
+        seen.append(str(path))
     hit = _SEALED.intersection(Path(path).parts)
     if hit:
-        raise DatasetError(f"{path}: the {sorted(hit)[0]} split is sealed here (a choice is "
-                           "being made; only the final evaluation reads it)")
+        raise DatasetError(
+            f"{path}: the {sorted(hit)[0]} split is sealed here (a choice is "
+            "being made; only the final evaluation reads it)"
+        )
 
 
 def read_gray(path: str | Path, what: str = "image") -> np.ndarray:
@@ -71,8 +103,9 @@ def read_rgb(path: str | Path) -> np.ndarray:
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
-
-INPAINTED_METHODS = ("telea", "ns", "learned")  # the folder names of stage 03's datasets
+# the folder names of stage 03's datasets; "paired_exemplar" is the upper bound that learns
+# from the paired clean renders, which no real rig has
+INPAINTED_METHODS = ("telea", "ns", "learned", "paired_exemplar")
 
 
 def _made_by(path: Path, man: dict | None = None) -> str:
@@ -96,13 +129,15 @@ def load_manifest(path: str | Path, verify: bool = True) -> dict:
     path = Path(path)
     p = path / "manifest.json"
     if not p.exists():
-        raise DatasetError(f"{path} is not a finished dataset (no manifest.json); "
-                           f"{_hint(path)} makes it")
+        raise DatasetError(
+            f"{path} is not a finished dataset (no manifest.json); {_hint(path)} makes it"
+        )
     try:
         man = json.loads(p.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise DatasetError(f"cannot read the manifest {p} ({type(e).__name__}: {e}); "
-                           f"{_hint(path)} remakes it") from e
+        raise DatasetError(
+            f"cannot read the manifest {p} ({type(e).__name__}: {e}); {_hint(path)} remakes it"
+        ) from e
     if not isinstance(man, dict) or not ("images" in man or "files" in man):
         raise DatasetError(f"{p} is not a dataset manifest; {_hint(path)} remakes it")
     if verify:
@@ -166,11 +201,15 @@ def check_intact(path: str | Path, man: dict | None = None) -> None:
             continue
         seen[rel] = key
     if missing or differ:
-        parts = [f"{len(x)} {what} ({', '.join(sorted(x)[:5])}{', ...' if len(x) > 5 else ''})"
-                 for x, what in ((missing, "missing"), (differ, "changed since it was made"))
-                 if x]
-        raise DatasetError(f"dataset {path}: {' and '.join(parts)} of {len(files)} files its "
-                           f"manifest lists; {_hint(path, man)} made it and remakes it")
+        parts = [
+            f"{len(x)} {what} ({', '.join(sorted(x)[:5])}{', ...' if len(x) > 5 else ''})"
+            for x, what in ((missing, "missing"), (differ, "changed since it was made"))
+            if x
+        ]
+        raise DatasetError(
+            f"dataset {path}: {' and '.join(parts)} of {len(files)} files its "
+            f"manifest lists; {_hint(path, man)} made it and remakes it"
+        )
     if seen != known:
         with contextlib.suppress(OSError):  # a read-only copy is checked in full each time
             atomic_write_text(sp, json.dumps({"manifest": man_key, "files": seen}))
@@ -193,8 +232,7 @@ def marker_tables(mans: dict[str, dict]):
     """:func:`marker_table` of several datasets, with a ``robot`` column."""
     import pandas as pd
 
-    return pd.concat([marker_table(m).assign(robot=r) for r, m in mans.items()],
-                     ignore_index=True)
+    return pd.concat([marker_table(m).assign(robot=r) for r, m in mans.items()], ignore_index=True)
 
 
 def marker_table(man: dict, splits=None):
@@ -207,12 +245,22 @@ def marker_table(man: dict, splits=None):
             continue
         for r in recs:
             for m in r["markers"]:
-                rows.append({"split": s, "image": r["id"], "marker": m["name"],
-                             "detected": m["detected"], "eligible": m["eligible"],
-                             "refined": m["refined"], "err_px": m["err_px"],
-                             "err_1x_px": m["err_1x_px"],
-                             "corner_mean_offset_px": m["corner_mean_offset_px"],
-                             "side_px": m["side_px"], "normal_deg": m["normal_deg"],
-                             "visible_frac": m["visible_frac"],
-                             "u_true": m["uv_true"][0], "v_true": m["uv_true"][1]})
+                rows.append(
+                    {
+                        "split": s,
+                        "image": r["id"],
+                        "marker": m["name"],
+                        "detected": m["detected"],
+                        "eligible": m["eligible"],
+                        "refined": m["refined"],
+                        "err_px": m["err_px"],
+                        "err_1x_px": m["err_1x_px"],
+                        "corner_mean_offset_px": m["corner_mean_offset_px"],
+                        "side_px": m["side_px"],
+                        "normal_deg": m["normal_deg"],
+                        "visible_frac": m["visible_frac"],
+                        "u_true": m["uv_true"][0],
+                        "v_true": m["uv_true"][1],
+                    }
+                )
     return pd.DataFrame(rows)

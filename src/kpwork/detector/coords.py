@@ -27,8 +27,13 @@ def px_to_coarse_cell(cfg: DetectorConfig, uv: np.ndarray) -> np.ndarray:
 
 def _to_tensor(imgs: np.ndarray) -> torch.Tensor:
     """(B, H, W, 3) uint8 -> (B, 3, H, W) float, normalised."""
-    return torch.from_numpy(np.ascontiguousarray(imgs)).permute(0, 3, 1, 2).float() \
-        .div_(127.5).sub_(1.0)
+    return (
+        torch.from_numpy(np.ascontiguousarray(imgs))
+        .permute(0, 3, 1, 2)
+        .float()
+        .div_(127.5)
+        .sub_(1.0)
+    )
 
 
 def soft_argmax(logits: torch.Tensor) -> torch.Tensor:
@@ -54,8 +59,9 @@ def local_soft_argmax(logits: torch.Tensor, r: int = 3) -> torch.Tensor:
     cx = (idx % W).clamp(r, W - 1 - r)
     offs = torch.arange(-r, r + 1, device=logits.device)
     ys, xs = cy[:, None] + offs, cx[:, None] + offs  # (B, 2r+1)
-    win = logits[torch.arange(B, device=logits.device)[:, None, None], ys[:, :, None],
-                 xs[:, None, :]]  # (B, 2r+1, 2r+1)
+    win = logits[
+        torch.arange(B, device=logits.device)[:, None, None], ys[:, :, None], xs[:, None, :]
+    ]  # (B, 2r+1, 2r+1)
     p = torch.softmax(win.reshape(B, -1), dim=1).reshape(win.shape)
     return torch.stack([(p.sum(1) * xs).sum(1), (p.sum(2) * ys).sum(1)], dim=1)
 
@@ -88,8 +94,9 @@ def peak_centroid(logits: torch.Tensor, cells: torch.Tensor, r: int = 2):
     """
     B, K, H, W = logits.shape
     c = torch.round(cells).long()
-    inside = ((c[..., 0] >= r) & (c[..., 0] <= W - 1 - r) & (c[..., 1] >= r)
-              & (c[..., 1] <= H - 1 - r))
+    inside = (
+        (c[..., 0] >= r) & (c[..., 0] <= W - 1 - r) & (c[..., 1] >= r) & (c[..., 1] <= H - 1 - r)
+    )
     cx, cy = c[..., 0].clamp(r, W - 1 - r), c[..., 1].clamp(r, H - 1 - r)
     o = torch.arange(-r, r + 1, device=logits.device)
     ys = (cy[..., None] + o)[..., :, None].expand(B, K, 2 * r + 1, 2 * r + 1)
@@ -101,8 +108,9 @@ def peak_centroid(logits: torch.Tensor, cells: torch.Tensor, r: int = 2):
     return torch.stack([(p * xs).sum((-1, -2)) / n, (p * ys).sum((-1, -2)) / n], -1), inside
 
 
-def _gaussians(shape_hw: tuple[int, int], centres: np.ndarray, vis: np.ndarray,
-               sigma: float) -> np.ndarray:
+def _gaussians(
+    shape_hw: tuple[int, int], centres: np.ndarray, vis: np.ndarray, sigma: float
+) -> np.ndarray:
     """(K, H, W) float32 Gaussian targets at (K, 2) cell centres, exactly 1 at the nearest
     cell (a sub-pixel centre puts no sample at 1, and the focal loss needs one positive); zero
     for invisible ones."""
@@ -111,7 +119,7 @@ def _gaussians(shape_hw: tuple[int, int], centres: np.ndarray, vis: np.ndarray,
     out = np.zeros((len(centres), H, W), np.float32)
     for k, (c, v) in enumerate(zip(centres, vis, strict=True)):
         if v:
-            out[k] = np.exp(-((xx - c[0]) ** 2 + (yy - c[1]) ** 2) / (2 * sigma ** 2))
+            out[k] = np.exp(-((xx - c[0]) ** 2 + (yy - c[1]) ** 2) / (2 * sigma**2))
             i, j = int(round(c[1])), int(round(c[0]))
             if 0 <= i < H and 0 <= j < W:
                 out[k, i, j] = 1.0  # the positive of the focal loss: the nearest cell
@@ -124,5 +132,5 @@ def focal_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     pos = target > 0.99
     n_pos = pos.sum().clamp(min=1)
     lp = -(torch.log(p) * (1 - p) ** 2)[pos].sum()
-    ln = -(torch.log(1 - p) * p ** 2 * (1 - target) ** 4)[~pos].sum()
+    ln = -(torch.log(1 - p) * p**2 * (1 - target) ** 4)[~pos].sum()
     return (lp + ln) / n_pos

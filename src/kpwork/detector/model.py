@@ -21,9 +21,15 @@ from .nets import CoarseNet, ContextNet, DetectorConfig, DetectorError, RefineNe
 class Detector:
     """The two trained stages; :meth:`predict` maps an RGB image to (K, 3) x, y, score."""
 
-    def __init__(self, cfg: DetectorConfig, coarse: CoarseNet, refine: nn.Module,
-                 meta: dict | None = None, device: str = "auto",
-                 wide: ContextNet | None = None) -> None:
+    def __init__(
+        self,
+        cfg: DetectorConfig,
+        coarse: CoarseNet,
+        refine: nn.Module,
+        meta: dict | None = None,
+        device: str = "auto",
+        wide: ContextNet | None = None,
+    ) -> None:
         self.cfg = cfg
         self.device = knn.device(device)
         self.coarse = coarse.to(self.device).eval()
@@ -36,36 +42,47 @@ class Detector:
     @classmethod
     def new(cls, cfg: DetectorConfig) -> Detector:
         if cfg.hole and len(cfg.hole_radius_px) != cfg.n_keypoints:
-            raise DetectorError(f"hole mode needs one hole_radius_px per keypoint "
-                                f"({cfg.n_keypoints}), got {cfg.hole_radius_px}")
+            raise DetectorError(
+                f"hole mode needs one hole_radius_px per keypoint "
+                f"({cfg.n_keypoints}), got {cfg.hole_radius_px}"
+            )
         if cfg.hole and cfg.refine_head == "regress":
-            refine = ContextNet(cfg.n_keypoints, cfg.refine_width,
-                                int(round(cfg.crop_px * cfg.refine_scale)))
+            refine = ContextNet(
+                cfg.n_keypoints, cfg.refine_width, int(round(cfg.crop_px * cfg.refine_scale))
+            )
         elif cfg.refine_head == "heatmap":
-            refine = RefineNet(cfg.n_keypoints, cfg.refine_width, 4 if cfg.hole else 3,
-                               cfg.down_kernel)
+            refine = RefineNet(
+                cfg.n_keypoints, cfg.refine_width, 4 if cfg.hole else 3, cfg.down_kernel
+            )
         else:
-            raise DetectorError(f"refine_head {cfg.refine_head!r}: 'heatmap', or 'regress' "
-                                "with hole mode")
+            raise DetectorError(
+                f"refine_head {cfg.refine_head!r}: 'heatmap', or 'regress' with hole mode"
+            )
         wide = None
         if cfg.wide_crop_px:
             if not cfg.hole or not cfg.wide_rho_px:
-                raise DetectorError("a wide stage (wide_crop_px > 0) needs hole mode and "
-                                    f"wide_rho_px, got hole={cfg.hole}, {cfg.wide_rho_px}")
-            wide = ContextNet(cfg.n_keypoints, cfg.refine_width,
-                              int(round(cfg.wide_crop_px * cfg.wide_scale)))
-        return cls(cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width, cfg.down_kernel), refine,
-                   wide=wide)
+                raise DetectorError(
+                    "a wide stage (wide_crop_px > 0) needs hole mode and "
+                    f"wide_rho_px, got hole={cfg.hole}, {cfg.wide_rho_px}"
+                )
+            wide = ContextNet(
+                cfg.n_keypoints, cfg.refine_width, int(round(cfg.wide_crop_px * cfg.wide_scale))
+            )
+        return cls(
+            cfg, CoarseNet(cfg.n_keypoints, cfg.coarse_width, cfg.down_kernel), refine, wide=wide
+        )
 
     def hole_stages(self):
         """Hole mode's context stages in order: (name, net, crop_px, scale, rho passes, head)."""
         c = self.cfg
         out = []
         if self.wide is not None:
-            out.append(("wide", self.wide, c.wide_crop_px, c.wide_scale, tuple(c.wide_rho_px),
-                        "regress"))
-        out.append(("refine", self.refine, c.crop_px, c.refine_scale, tuple(c.hole_rho_px),
-                    c.refine_head))
+            out.append(
+                ("wide", self.wide, c.wide_crop_px, c.wide_scale, tuple(c.wide_rho_px), "regress")
+            )
+        out.append(
+            ("refine", self.refine, c.crop_px, c.refine_scale, tuple(c.hole_rho_px), c.refine_head)
+        )
         return out
 
     def with_passes(self, wide_rho_px=None, hole_rho_px=None) -> Detector:
@@ -75,8 +92,11 @@ class Detector:
         if not self.cfg.hole:
             raise DetectorError("pass schedules belong to hole mode; this detector is plain")
         c = self.cfg
-        cfg = replace(c, wide_rho_px=c.wide_rho_px if wide_rho_px is None else tuple(wide_rho_px),
-                      hole_rho_px=c.hole_rho_px if hole_rho_px is None else tuple(hole_rho_px))
+        cfg = replace(
+            c,
+            wide_rho_px=c.wide_rho_px if wide_rho_px is None else tuple(wide_rho_px),
+            hole_rho_px=c.hole_rho_px if hole_rho_px is None else tuple(hole_rho_px),
+        )
         d = Detector(cfg, self.coarse, self.refine, self.meta, str(self.device), self.wide)
         d.timing = self.timing
         d._infer = self._infer  # the nets are shared, so are their inference copies
@@ -91,14 +111,15 @@ class Detector:
         if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
             raise DetectorError(f"image must be (H, W, 3) uint8, got {img.shape} {img.dtype}")
         if tuple(img.shape[:2]) != tuple(self.cfg.image_hw):
-            raise DetectorError(f"image is {img.shape[1]}x{img.shape[0]}, the detector was "
-                                f"trained on {self.cfg.image_hw[1]}x{self.cfg.image_hw[0]}")
+            raise DetectorError(
+                f"image is {img.shape[1]}x{img.shape[0]}, the detector was "
+                f"trained on {self.cfg.image_hw[1]}x{self.cfg.image_hw[0]}"
+            )
 
     def downscale(self, img: np.ndarray) -> np.ndarray:
         H, W = self.cfg.image_hw
         s = self.cfg.coarse_scale
-        return cv2.resize(img, (int(round(W * s)), int(round(H * s))),
-                          interpolation=cv2.INTER_AREA)
+        return cv2.resize(img, (int(round(W * s)), int(round(H * s))), interpolation=cv2.INTER_AREA)
 
     def crop_origin(self, uv: np.ndarray) -> np.ndarray:
         """(K, 2) integer top-left corners of the refine crops centred on ``uv`` (inside the
@@ -134,7 +155,7 @@ class Detector:
             uv0 = coarse_cell_to_px(self.cfg, cells)
             o = self.crop_origin(uv0)
             origins.append(o)
-            crops += [img[y:y + S, x:x + S] for x, y in o]
+            crops += [img[y : y + S, x : x + S] for x, y in o]
             out[b, :, 2] = score
         x = _to_tensor(np.stack(crops)).to(self.device)
         r = self._infer(self.refine, x)  # (B*K, K, S, S)
@@ -145,8 +166,16 @@ class Detector:
         return out
 
     @torch.no_grad()
-    def _refine_holes(self, imgs: list[np.ndarray], out: np.ndarray, net: nn.Module,
-                      crop_px: int, sc: float, rhos, head: str) -> np.ndarray:
+    def _refine_holes(
+        self,
+        imgs: list[np.ndarray],
+        out: np.ndarray,
+        net: nn.Module,
+        crop_px: int,
+        sc: float,
+        rhos,
+        head: str,
+    ) -> np.ndarray:
         """Hole-mode passes of ``net`` over ``out`` (B, K, 3) estimates, in place: each pass
         crops around every estimate with every confident estimate blanked out."""
         K = self.cfg.n_keypoints
@@ -158,8 +187,7 @@ class Detector:
                 for k in range(K):
                     sel = keep.copy()
                     sel[k] = True
-                    x, o = hole_crop(img, out[b, k, :2], out[b, sel, :2], radii[sel],
-                                     crop_px, sc)
+                    x, o = hole_crop(img, out[b, k, :2], out[b, sel, :2], radii[sel], crop_px, sc)
                     xs.append(x)
                     origins.append(o)
             r = self._infer(net, torch.from_numpy(np.stack(xs)).to(self.device))
@@ -178,8 +206,9 @@ class Detector:
 
     def predict_all(self, images, batch: int = 16) -> np.ndarray:
         """:meth:`predict_batch` over any number of images, ``batch`` at a time."""
-        return np.concatenate([self.predict_batch(images[i:i + batch])
-                               for i in range(0, len(images), batch)])
+        return np.concatenate(
+            [self.predict_batch(images[i : i + batch]) for i in range(0, len(images), batch)]
+        )
 
     def frame_ms(self, images, n: int) -> np.ndarray:
         """(n,) wall time in ms of :meth:`predict` on ``n`` single frames (cycling through
@@ -192,10 +221,17 @@ class Detector:
         return np.array(times)
 
     def save(self, path: str | Path) -> None:
-        knn.save_checkpoint(path, {"config": asdict(self.cfg), "coarse": self.coarse.state_dict(),
-                                   "refine": self.refine.state_dict(), "meta": self.meta,
-                                   "wide": self.wide.state_dict() if self.wide else None},
-                            timing=self.timing)
+        knn.save_checkpoint(
+            path,
+            {
+                "config": asdict(self.cfg),
+                "coarse": self.coarse.state_dict(),
+                "refine": self.refine.state_dict(),
+                "meta": self.meta,
+                "wide": self.wide.state_dict() if self.wide else None,
+            },
+            timing=self.timing,
+        )
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto", robot: str | None = None) -> Detector:
@@ -217,8 +253,9 @@ class Detector:
             if d.wide is not None:
                 d.wide.load_state_dict(ck["wide"])
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
-            raise DetectorError(f"detector checkpoint {path} does not fit its own config: "
-                                f"{type(e).__name__}: {e}") from e
+            raise DetectorError(
+                f"detector checkpoint {path} does not fit its own config: {type(e).__name__}: {e}"
+            ) from e
         out = cls(cfg, d.coarse, d.refine, ck.get("meta"), device, d.wide)
         out.timing = knn.load_timing(path)
         return out
@@ -237,14 +274,17 @@ def apply_passes(det: Detector, passes: str = "checkpoint") -> Detector:
         return det.with_passes((), None)
     if passes == "coarse_only":
         if not det.cfg.hole:
-            raise DetectorError("detector passes 'coarse_only' need a hole-mode detector "
-                                "(a plain one always refines its crops)")
+            raise DetectorError(
+                "detector passes 'coarse_only' need a hole-mode detector "
+                "(a plain one always refines its crops)"
+            )
         return det.with_passes((), ())
     return det
 
 
-def load_with_passes(path: str | Path, passes: str = "checkpoint",
-                     device: str = "auto", robot: str | None = None) -> Detector:
+def load_with_passes(
+    path: str | Path, passes: str = "checkpoint", device: str = "auto", robot: str | None = None
+) -> Detector:
     """:meth:`Detector.load` (of ``robot``'s detector, when given) with the pass schedule
     ``passes`` (:func:`apply_passes`)."""
     return apply_passes(Detector.load(path, device, robot), passes)

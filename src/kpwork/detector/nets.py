@@ -50,8 +50,11 @@ class DetectorConfig:
 
 
 def _block(i: int, o: int, s: int = 1, down_kernel: int = 3) -> nn.Sequential:
-    conv = (nn.Conv2d(i, o, 3, 1, 1, bias=False) if s == 1
-            else knn.down_conv(i, o, down_kernel, bias=False))
+    conv = (
+        nn.Conv2d(i, o, 3, 1, 1, bias=False)
+        if s == 1
+        else knn.down_conv(i, o, down_kernel, bias=False)
+    )
     return nn.Sequential(conv, nn.BatchNorm2d(o), nn.ReLU(inplace=True))
 
 
@@ -64,8 +67,9 @@ class CoarseNet(nn.Module):
         self.s1 = nn.Sequential(_block(3, c, 2, dk), _block(c, c))  # h/2
         self.s2 = nn.Sequential(_block(c, 2 * c, 2, dk), _block(2 * c, 2 * c))  # h/4
         self.s3 = nn.Sequential(_block(2 * c, 4 * c, 2, dk), _block(4 * c, 4 * c))  # h/8
-        self.s4 = nn.Sequential(_block(4 * c, 4 * c, 2, dk), _block(4 * c, 4 * c),
-                                _block(4 * c, 4 * c))  # h/16: context for keypoint identity
+        self.s4 = nn.Sequential(
+            _block(4 * c, 4 * c, 2, dk), _block(4 * c, 4 * c), _block(4 * c, 4 * c)
+        )  # h/16: context for keypoint identity
         # feature-pyramid laterals to c channels, fused at h/2
         self.l4, self.l3 = nn.Conv2d(4 * c, c, 1), nn.Conv2d(4 * c, c, 1)
         self.l2, self.l1 = nn.Conv2d(2 * c, c, 1), nn.Conv2d(c, c, 1)
@@ -123,13 +127,21 @@ class ContextNet(nn.Module):
     def __init__(self, k: int, c: int = 16, size: int = 96) -> None:
         super().__init__()
         self.k = k
-        self.enc = nn.Sequential(_block(4, c), _block(c, c, 2), _block(c, 2 * c),
-                                 _block(2 * c, 2 * c, 2), _block(2 * c, 4 * c),
-                                 _block(4 * c, 4 * c, 2), _block(4 * c, 4 * c),
-                                 _block(4 * c, 4 * c, 2), _block(4 * c, 4 * c, 2))
+        self.enc = nn.Sequential(
+            _block(4, c),
+            _block(c, c, 2),
+            _block(c, 2 * c),
+            _block(2 * c, 2 * c, 2),
+            _block(2 * c, 4 * c),
+            _block(4 * c, 4 * c, 2),
+            _block(4 * c, 4 * c),
+            _block(4 * c, 4 * c, 2),
+            _block(4 * c, 4 * c, 2),
+        )
         n = 4 * c * (size // 32) ** 2
-        self.fc = nn.Sequential(nn.Flatten(), nn.Linear(n, 256), nn.ReLU(inplace=True),
-                                nn.Linear(256, 2 * k))
+        self.fc = nn.Sequential(
+            nn.Flatten(), nn.Linear(n, 256), nn.ReLU(inplace=True), nn.Linear(256, 2 * k)
+        )
         nn.init.zeros_(self.fc[-1].weight)
         nn.init.zeros_(self.fc[-1].bias)  # start at "the estimate is right"
 

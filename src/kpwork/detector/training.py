@@ -39,15 +39,23 @@ def training_fingerprint(images: np.ndarray, uv: np.ndarray, vis: np.ndarray) ->
     return h.hexdigest()
 
 
-def load_trained(path: str | Path, cfg: DetectorConfig, tcfg: TrainConfig, images: np.ndarray,
-                 uv: np.ndarray, vis: np.ndarray, device: str = "auto",
-                 robot: str | None = None) -> Detector:
+def load_trained(
+    path: str | Path,
+    cfg: DetectorConfig,
+    tcfg: TrainConfig,
+    images: np.ndarray,
+    uv: np.ndarray,
+    vis: np.ndarray,
+    device: str = "auto",
+    robot: str | None = None,
+) -> Detector:
     """The checkpoint at ``path`` when :func:`train` made it with ``cfg`` and ``tcfg`` on
     exactly these training images and labels (a notebook rerun that only re-measures), for
     ``robot`` when given; else DetectorError naming each value that differs."""
     det = Detector.load(path, device, robot)
-    diff = knn.settings_otherwise(det, cfg, tcfg,
-                                  {"train_data": training_fingerprint(images, uv, vis)})
+    diff = knn.settings_otherwise(
+        det, cfg, tcfg, {"train_data": training_fingerprint(images, uv, vis)}
+    )
     if diff:
         raise DetectorError(f"{path} was trained otherwise; (checkpoint, asked): {diff}")
     return det
@@ -79,12 +87,22 @@ class TrainConfig:
     coarse_coord_weight: float = 0.0
 
 
-def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.ndarray,
-          val_uv: np.ndarray, val_vis: np.ndarray, cfg: DetectorConfig = DetectorConfig(),  # noqa: B008 - frozen
-          tcfg: TrainConfig = TrainConfig(), progress: bool = True,
-          checkpoint: str | Path | None = None, device: str = "auto",
-          masks: np.ndarray | None = None, time_limit_s: float = math.inf,
-          robot: str | None = None):
+def train(
+    images: np.ndarray,
+    uv: np.ndarray,
+    vis: np.ndarray,
+    val_images: np.ndarray,
+    val_uv: np.ndarray,
+    val_vis: np.ndarray,
+    cfg: DetectorConfig = DetectorConfig(),  # noqa: B008 - frozen
+    tcfg: TrainConfig = TrainConfig(),
+    progress: bool = True,
+    checkpoint: str | Path | None = None,
+    device: str = "auto",
+    masks: np.ndarray | None = None,
+    time_limit_s: float = math.inf,
+    robot: str | None = None,
+):
     """Train both stages, each for exactly its steps (``tcfg``), on ``tcfg.threads`` threads
     with torch's deterministic algorithms: the same inputs give the same checkpoint bytes.
     Past ``time_limit_s`` seconds (all stages together) it raises
@@ -101,12 +119,38 @@ def train(images: np.ndarray, uv: np.ndarray, vis: np.ndarray, val_images: np.nd
     if len(images) == 0:
         raise DetectorError("no training images")
     with knn.reproducible(tcfg.seed, tcfg.threads):
-        return _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress,
-                      checkpoint, masks, time_limit_s, robot)
+        return _train(
+            images,
+            uv,
+            vis,
+            val_images,
+            val_uv,
+            val_vis,
+            cfg,
+            tcfg,
+            progress,
+            checkpoint,
+            masks,
+            time_limit_s,
+            robot,
+        )
 
 
-def _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress, checkpoint,
-           masks, time_limit_s, robot=None):
+def _train(
+    images,
+    uv,
+    vis,
+    val_images,
+    val_uv,
+    val_vis,
+    cfg,
+    tcfg,
+    progress,
+    checkpoint,
+    masks,
+    time_limit_s,
+    robot=None,
+):
     rng = np.random.default_rng(tcfg.seed)
     det = Detector.new(cfg)
     dev = det.device
@@ -117,14 +161,23 @@ def _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress, ch
     h, w = small.shape[1:3]
     if tcfg.fill_jitter > 0:
         if masks is None or len(masks) != len(images):
-            raise DetectorError(f"fill_jitter {tcfg.fill_jitter} needs one mask per training "
-                                f"image, got {None if masks is None else len(masks)}")
+            raise DetectorError(
+                f"fill_jitter {tcfg.fill_jitter} needs one mask per training "
+                f"image, got {None if masks is None else len(masks)}"
+            )
         if np.shape(masks)[1:3] != images.shape[1:3]:
-            raise DetectorError(f"masks are {np.shape(masks)[1:3]}, the training images "
-                                f"{images.shape[1:3]}")
+            raise DetectorError(
+                f"masks are {np.shape(masks)[1:3]}, the training images {images.shape[1:3]}"
+            )
         # the masks at the coarse scale, area-averaged: a soft blend weight per pixel
-        small_w = np.stack([cv2.resize((np.asarray(m) > 0).astype(np.float32), (w, h),
-                                       interpolation=cv2.INTER_AREA) for m in masks])
+        small_w = np.stack(
+            [
+                cv2.resize(
+                    (np.asarray(m) > 0).astype(np.float32), (w, h), interpolation=cv2.INTER_AREA
+                )
+                for m in masks
+            ]
+        )
     wide_steps = tcfg.wide_steps if det.wide is not None else 0
     if det.wide is not None and wide_steps < 1:
         raise DetectorError("the detector has a wide stage: wide_steps must be >= 1")
@@ -142,8 +195,15 @@ def _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress, ch
             src = small[i]
             if tcfg.fill_jitter > 0 and rng.random() < tcfg.fill_jitter:
                 src = jitter_fill(src, small_w[i], rng, tcfg.fill_blur_px, tcfg.fill_sharpen)
-            src = add_distractors(src, kp_s, vis[i], rng, tcfg.distractors,
-                                  tcfg.distractor_side_px * s, tcfg.distractor_side_px * s)
+            src = add_distractors(
+                src,
+                kp_s,
+                vis[i],
+                rng,
+                tcfg.distractors,
+                tcfg.distractor_side_px * s,
+                tcfg.distractor_side_px * s,
+            )
             img, kp = augment(src, kp_s, rng, max_shift_px=6 * s * 4)
             xs.append(img)
             cells = ((kp + 0.5) - 0.5 * 2) / 2  # scaled pixels -> output cells
@@ -173,20 +233,43 @@ def _train(images, uv, vis, val_images, val_uv, val_vis, cfg, tcfg, progress, ch
     if cfg.hole:
         for name, net, crop, sc, rhos, _head in det.hole_stages():
             steps = wide_steps if name == "wide" else tcfg.refine_steps
-            _train_refine_holes(det, name, net, crop, sc, rhos, steps, images, uv, vis,
-                                val_images, val_uv, val_vis, tcfg, rng, history, limit,
-                                progress)
+            _train_refine_holes(
+                det,
+                name,
+                net,
+                crop,
+                sc,
+                rhos,
+                steps,
+                images,
+                uv,
+                vis,
+                val_images,
+                val_uv,
+                val_vis,
+                tcfg,
+                rng,
+                history,
+                limit,
+                progress,
+            )
     else:
-        _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history,
-                      limit, progress)
+        _train_refine(
+            det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history, limit, progress
+        )
     det.refine.eval()
     planned = {"coarse": tcfg.coarse_steps, "wide": wide_steps, "refine": tcfg.refine_steps}
-    det.meta = {"train": asdict(tcfg), "lr_schedule": knn.SCHEDULE,
-                "steps_planned": sum(planned.values()), "steps_done": len(history),
-                **{f"{k}_steps_planned": v for k, v in planned.items()},
-                **{f"{k}_steps_done": sum(h["stage"] == k for h in history) for k in planned},
-                "n_train": int(len(images)), "train_data": training_fingerprint(images, uv, vis),
-                "history": history}
+    det.meta = {
+        "train": asdict(tcfg),
+        "lr_schedule": knn.SCHEDULE,
+        "steps_planned": sum(planned.values()),
+        "steps_done": len(history),
+        **{f"{k}_steps_planned": v for k, v in planned.items()},
+        **{f"{k}_steps_done": sum(h["stage"] == k for h in history) for k in planned},
+        "n_train": int(len(images)),
+        "train_data": training_fingerprint(images, uv, vis),
+        "history": history,
+    }
     if robot is not None:  # only when named: a checkpoint keeps its bytes otherwise
         det.meta["robot"] = str(robot)
     det.timing = {"train_s": time.perf_counter() - t0}
@@ -199,8 +282,14 @@ def _check_limit(history: list[dict], limit: tuple) -> None:
     """The detector training's wall-clock guard after each step (:func:`kpwork.torchkit.
     check_time_limit`); ``limit`` is (t0, limit_s, steps planned over all stages)."""
     t0, limit_s, planned = limit
-    knn.check_time_limit(f"detector training ({history[-1]['stage']} stage)", t0, limit_s,
-                         len(history), planned, "time_limit_s")
+    knn.check_time_limit(
+        f"detector training ({history[-1]['stage']} stage)",
+        t0,
+        limit_s,
+        len(history),
+        planned,
+        "time_limit_s",
+    )
 
 
 def _refine_step(det, net, opt, sched, x, tgt, kk, cs, tcfg, scale: float = 1.0):
@@ -220,8 +309,26 @@ def _refine_step(det, net, opt, sched, x, tgt, kk, cs, tcfg, scale: float = 1.0)
     return loss.item(), coord.item()
 
 
-def _train_refine_holes(det, name, net, S, sc, rhos, steps, images, uv, vis, val_images, val_uv,
-                        val_vis, tcfg, rng, history, limit, progress):
+def _train_refine_holes(
+    det,
+    name,
+    net,
+    S,
+    sc,
+    rhos,
+    steps,
+    images,
+    uv,
+    vis,
+    val_images,
+    val_uv,
+    val_vis,
+    tcfg,
+    rng,
+    history,
+    limit,
+    progress,
+):
     """Hole-mode refinement: each sample is a crop centred on an estimate drawn uniformly in
     a disc of radius rho around the true point (rho log-uniform over the pass schedule's
     range), every visible keypoint blanked by a disc of ``hole_radii(rho)`` around its own
@@ -244,8 +351,9 @@ def _train_refine_holes(det, name, net, S, sc, rhos, steps, images, uv, vis, val
             win, o = _padded_window(images[i], uv[i, k], S + 2 * pad)
             img, kp = augment(win, uv[i] - o, rng, max_shift_px=0.0)
             a = rng.uniform(0, 2 * np.pi, len(kp))
-            est = kp + (rho * np.sqrt(rng.uniform(0, 1, len(kp))))[:, None] * \
-                np.stack([np.cos(a), np.sin(a)], 1)
+            est = kp + (rho * np.sqrt(rng.uniform(0, 1, len(kp))))[:, None] * np.stack(
+                [np.cos(a), np.sin(a)], 1
+            )
             x, oc = hole_crop(img, est[k], est[vis[i]], det.hole_radii(rho)[vis[i]], S, sc)
             local = (kp - oc + 0.5) * sc - 0.5  # cells
             inside = (local >= 0).all(1) & (local <= n_cells - 1).all(1) & vis[i]
@@ -255,8 +363,18 @@ def _train_refine_holes(det, name, net, S, sc, rhos, steps, images, uv, vis, val
             ts.append(_gaussians((n_cells, n_cells), local, inside & own, cfg.sigma_refine))
             kk.append(k)
             cs.append(local[k])
-        loss, coord = _refine_step(det, net, opt, sched, torch.from_numpy(np.stack(xs)),
-                                   torch.from_numpy(np.stack(ts)), kk, cs, tcfg, sc)
+        loss, coord = _refine_step(
+            det,
+            net,
+            opt,
+            sched,
+            torch.from_numpy(np.stack(xs)),
+            torch.from_numpy(np.stack(ts)),
+            kk,
+            cs,
+            tcfg,
+            sc,
+        )
         rec = {"stage": name, "step": step, "loss": loss, "coord_err_px": coord}
         if name == "refine" and ((step + 1) % tcfg.val_every == 0 or step == steps - 1):
             net.eval()
@@ -267,8 +385,9 @@ def _train_refine_holes(det, name, net, S, sc, rhos, steps, images, uv, vis, val
     net.eval()
 
 
-def _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history,
-                  limit, progress):
+def _train_refine(
+    det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, history, limit, progress
+):
     cfg = det.cfg
     net = det.refine.train()
     opt, sched = knn.optimiser(net.parameters(), tcfg.lr, tcfg.refine_steps)
@@ -283,20 +402,36 @@ def _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, 
         for i, k in sel:
             c = uv[i, k] + rng.uniform(-tcfg.shift_px, tcfg.shift_px, 2)
             win, o = _padded_window(images[i], c, S + 2 * pad)
-            win = add_distractors(win, uv[i] - o, vis[i], rng, tcfg.distractors,
-                                  tcfg.distractor_side_px, tcfg.distractor_side_px)
+            win = add_distractors(
+                win,
+                uv[i] - o,
+                vis[i],
+                rng,
+                tcfg.distractors,
+                tcfg.distractor_side_px,
+                tcfg.distractor_side_px,
+            )
             img, kp = augment(win, uv[i] - o, rng, max_shift_px=0.0)
             x0 = pad + int(rng.integers(-2, 3))
             y0 = pad + int(rng.integers(-2, 3))
-            crop = img[y0:y0 + S, x0:x0 + S]
+            crop = img[y0 : y0 + S, x0 : x0 + S]
             local = kp - [x0, y0]
             xs.append(crop)
             inside = (local >= 0).all(1) & (local <= S - 1).all(1) & vis[i]
             ts.append(_gaussians((S, S), local, inside, cfg.sigma_refine))
             kk.append(k)
             cs.append(local[k])
-        loss, coord = _refine_step(det, net, opt, sched, _to_tensor(np.stack(xs)),
-                                   torch.from_numpy(np.stack(ts)), kk, cs, tcfg)
+        loss, coord = _refine_step(
+            det,
+            net,
+            opt,
+            sched,
+            _to_tensor(np.stack(xs)),
+            torch.from_numpy(np.stack(ts)),
+            kk,
+            cs,
+            tcfg,
+        )
         rec = {"stage": "refine", "step": step, "loss": loss, "coord_err_px": coord}
         if (step + 1) % tcfg.val_every == 0 or step == tcfg.refine_steps - 1:
             det.refine.eval()
@@ -304,7 +439,6 @@ def _train_refine(det, images, uv, vis, val_images, val_uv, val_vis, tcfg, rng, 
             net.train()
         history.append(rec)
         _check_limit(history, limit)
-
 
 
 @torch.no_grad()

@@ -30,13 +30,21 @@ def check_inputs(image: np.ndarray, mask: np.ndarray, max_mask_frac: float = 0.5
     m = mask > 0
     frac = float(m.mean())
     if frac > max_mask_frac:
-        raise InpaintError(f"mask covers {frac:.0%} of the image (more than {max_mask_frac:.0%}); "
-                           "there is too little image left to inpaint from")
+        raise InpaintError(
+            f"mask covers {frac:.0%} of the image (more than {max_mask_frac:.0%}); "
+            "there is too little image left to inpaint from"
+        )
     return m
 
 
-def inpaint(image: np.ndarray, mask: np.ndarray, method: str = "telea", model=None,
-            radius_px: float = 3.0, marker_map: np.ndarray | None = None) -> np.ndarray:
+def inpaint(
+    image: np.ndarray,
+    mask: np.ndarray,
+    method: str = "telea",
+    model=None,
+    radius_px: float = 3.0,
+    marker_map: np.ndarray | None = None,
+) -> np.ndarray:
     """Fill the masked pixels of ``image``.
 
     Parameters

@@ -48,8 +48,9 @@ def downscale_map(mmap: np.ndarray, scale: float) -> np.ndarray:
     return np.asarray(mmap, np.float32).reshape(h // f, f, w // f, f, -1).mean(axis=(1, 3))
 
 
-def _to_input(img: np.ndarray, m: np.ndarray, cov: np.ndarray | None = None,
-              mmap: np.ndarray | None = None) -> torch.Tensor:
+def _to_input(
+    img: np.ndarray, m: np.ndarray, cov: np.ndarray | None = None, mmap: np.ndarray | None = None
+) -> torch.Tensor:
     """(N, h, w, 3) uint8 and (N, h, w) bool -> (N, 4, h, w) float: masked RGB - 0.5, and the
     mask, or ``cov`` (N, h, w), the masked share of each pixel, where given (NetConfig.soft_mask);
     with ``mmap`` (N, h, w, C), the marker map, also its C channels inside the mask."""
@@ -115,8 +116,14 @@ class LearnedInpainter:
     workers of :mod:`kpwork.stages.inpainting`) runs its windows in turn.
     """
 
-    def __init__(self, net: InpaintNet, cfg: NetConfig, device: str = "auto",
-                 meta: dict | None = None, workers: int | None = None) -> None:
+    def __init__(
+        self,
+        net: InpaintNet,
+        cfg: NetConfig,
+        device: str = "auto",
+        meta: dict | None = None,
+        workers: int | None = None,
+    ) -> None:
         self.device = knn.device(device)
         self.net = net.to(self.device).eval()
         self.cfg = cfg
@@ -127,32 +134,41 @@ class LearnedInpainter:
         self._pool: ThreadPoolExecutor | None = None
         self._pool_size = 0
 
-    def _window(self, image: np.ndarray, m: np.ndarray, win: tuple,
-                mmap: np.ndarray | None = None) -> np.ndarray:
+    def _window(
+        self, image: np.ndarray, m: np.ndarray, win: tuple, mmap: np.ndarray | None = None
+    ) -> np.ndarray:
         x, y, w, h = win
-        img, mm, *cov = downscale_masked(image[y:y + h, x:x + w], m[y:y + h, x:x + w],
-                                         self.cfg.scale, coverage=self.cfg.soft_mask)
+        img, mm, *cov = downscale_masked(
+            image[y : y + h, x : x + w],
+            m[y : y + h, x : x + w],
+            self.cfg.scale,
+            coverage=self.cfg.soft_mask,
+        )
         cov = cov[0][None] if cov else None
-        mw = None if mmap is None else downscale_map(mmap[y:y + h, x:x + w], self.cfg.scale)[None]
+        mw = (
+            None
+            if mmap is None
+            else downscale_map(mmap[y : y + h, x : x + w], self.cfg.scale)[None]
+        )
         pred = self._infer(self.net, _to_input(img[None], mm[None], cov, mw).to(self.device))
         out = pred[0].permute(1, 2, 0).cpu().numpy() * 255  # (h * scale, w * scale, 3)
         if self.cfg.scale != 1.0 and self.cfg.exemplar:
             # the exemplar at full size plus the net's correction upscaled: the upscale would
             # blur the detail the exemplar brings. Where no exemplar lies, the net's own fill.
             ex_small = (mw[0, ..., :3] + 0.5) * 255
-            ex = (mmap[y:y + h, x:x + w, :3] + 0.5) * 255
-            pres = mmap[y:y + h, x:x + w, 3:4] > 0.5
+            ex = (mmap[y : y + h, x : x + w, :3] + 0.5) * 255
+            pres = mmap[y : y + h, x : x + w, 3:4] > 0.5
             corr = (out - ex_small) * mm[..., None]  # the net's correction, on its mask only
-            up = cv2.resize(np.concatenate([corr, out], -1), (w, h),
-                            interpolation=cv2.INTER_LINEAR)
+            up = cv2.resize(np.concatenate([corr, out], -1), (w, h), interpolation=cv2.INTER_LINEAR)
             out = np.where(pres, ex + up[..., :3], up[..., 3:])
         elif self.cfg.scale != 1.0:
             out = cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR)
         return out.round().clip(0, 255).astype(np.uint8)
 
     @torch.no_grad()
-    def inpaint(self, image: np.ndarray, mask: np.ndarray,
-                marker_map: np.ndarray | None = None) -> np.ndarray:
+    def inpaint(
+        self, image: np.ndarray, mask: np.ndarray, marker_map: np.ndarray | None = None
+    ) -> np.ndarray:
         """(H, W, 3) uint8 with the masked pixels predicted (use :func:`inpaint` for checks).
         A net that reads a map (``NetConfig.map_channels``) needs ``marker_map``, (H, W, C):
         :func:`kpwork.markers.marker_map` with its ``marker_ids``, or :func:`exemplar_map`
@@ -161,8 +177,10 @@ class LearnedInpainter:
         C = self.cfg.map_channels
         if C and (marker_map is None or marker_map.shape != (*m.shape, C)):
             got = None if marker_map is None else marker_map.shape
-            raise InpaintError(f"this inpainter reads a map of shape {(*m.shape, C)} (marker ids "
-                               f"{self.cfg.marker_ids}, exemplar {self.cfg.exemplar}); got {got}")
+            raise InpaintError(
+                f"this inpainter reads a map of shape {(*m.shape, C)} (marker ids "
+                f"{self.cfg.marker_ids}, exemplar {self.cfg.exemplar}); got {got}"
+            )
         mmap = marker_map if C else None
         out = image.copy()
         wins = crop_windows(m, self.cfg.crop_px, multiple=self.cfg.multiple)
@@ -181,14 +199,16 @@ class LearnedInpainter:
                 by_idx = dict(zip(order, done, strict=True))
             preds = [by_idx[i] for i in range(len(wins))]
         for (x, y, w, h), p in zip(wins, preds, strict=True):
-            k = m[y:y + h, x:x + w]
-            out[y:y + h, x:x + w][k] = p[k]
+            k = m[y : y + h, x : x + w]
+            out[y : y + h, x : x + w][k] = p[k]
         return out
 
     def save(self, path: str | Path) -> None:
-        knn.save_checkpoint(path, {"config": asdict(self.cfg),
-                                   "state_dict": self.net.state_dict(), "meta": self.meta},
-                            timing=self.timing)
+        knn.save_checkpoint(
+            path,
+            {"config": asdict(self.cfg), "state_dict": self.net.state_dict(), "meta": self.meta},
+            timing=self.timing,
+        )
 
     @classmethod
     def load(cls, path: str | Path, device: str = "auto") -> LearnedInpainter:
@@ -200,8 +220,9 @@ class LearnedInpainter:
             net = InpaintNet(cfg)
             net.load_state_dict(ck["state_dict"])
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
-            raise InpaintError(f"inpainting model {path} does not fit its own config: "
-                               f"{type(e).__name__}: {e}") from e
+            raise InpaintError(
+                f"inpainting model {path} does not fit its own config: {type(e).__name__}: {e}"
+            ) from e
         model = cls(net, cfg, device, ck.get("meta"))
         model.timing = knn.load_timing(path)
         return model

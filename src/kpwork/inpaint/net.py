@@ -64,14 +64,15 @@ class FFC(nn.Module):
         self.ll = nn.Conv2d(self.cl, self.cl, 3, padding=1, bias=False)
         self.gl = nn.Conv2d(self.cg, self.cl, 3, padding=1, bias=False)
         self.lg = nn.Conv2d(self.cl, self.cg, 3, padding=1, bias=False)
-        self.pre = nn.Sequential(nn.Conv2d(self.cg, self.cg // 2, 1, bias=False),
-                                 nn.BatchNorm2d(self.cg // 2), nn.GELU())
+        self.pre = nn.Sequential(
+            nn.Conv2d(self.cg, self.cg // 2, 1, bias=False), nn.BatchNorm2d(self.cg // 2), nn.GELU()
+        )
         self.fu = FourierUnit(self.cg // 2)
         self.post = nn.Conv2d(self.cg // 2, self.cg, 1, bias=False)
         self.bn_l, self.bn_g = nn.BatchNorm2d(self.cl), nn.BatchNorm2d(self.cg)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        xl, xg = x[:, :self.cl], x[:, self.cl:]
+        xl, xg = x[:, : self.cl], x[:, self.cl :]
         p = self.pre(xg)
         yl = self.ll(xl) + self.gl(xg)
         yg = self.lg(xl) + self.post(p + self.fu(p))
@@ -80,10 +81,14 @@ class FFC(nn.Module):
     def fold_bn(self) -> None:
         """Inference only (:func:`kpwork.torchkit.fuse_conv_bn`): each output BatchNorm into the
         convolutions summed before it (its shift into one of them)."""
-        self.ll, self.gl = (knn.scale_conv(self.ll, self.bn_l, True),
-                            knn.scale_conv(self.gl, self.bn_l, False))
-        self.lg, self.post = (knn.scale_conv(self.lg, self.bn_g, True),
-                              knn.scale_conv(self.post, self.bn_g, False))
+        self.ll, self.gl = (
+            knn.scale_conv(self.ll, self.bn_l, True),
+            knn.scale_conv(self.gl, self.bn_l, False),
+        )
+        self.lg, self.post = (
+            knn.scale_conv(self.lg, self.bn_g, True),
+            knn.scale_conv(self.post, self.bn_g, False),
+        )
         self.bn_l, self.bn_g = nn.Identity(), nn.Identity()
 
 
@@ -137,13 +142,17 @@ class NetConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "marker_ids", tuple(int(i) for i in self.marker_ids))
         if self.exemplar and self.marker_ids:
-            raise InpaintError("NetConfig: exemplar and marker_ids are two kinds of map; "
-                               f"set one (marker_ids {self.marker_ids})")
+            raise InpaintError(
+                "NetConfig: exemplar and marker_ids are two kinds of map; "
+                f"set one (marker_ids {self.marker_ids})"
+            )
         if self.scale not in (1.0, 0.5, 0.25):
             raise InpaintError(f"NetConfig.scale must be 1, 0.5 or 0.25, got {self.scale!r}")
         if self.crop_px * self.scale % 4:
-            raise InpaintError(f"NetConfig.crop_px {self.crop_px} x scale {self.scale} must be a "
-                               "multiple of 4 (the net halves it twice)")
+            raise InpaintError(
+                f"NetConfig.crop_px {self.crop_px} x scale {self.scale} must be a "
+                "multiple of 4 (the net halves it twice)"
+            )
 
     @property
     def map_channels(self) -> int:
@@ -173,13 +182,12 @@ class InpaintNet(nn.Module):
         c = cfg.width
 
         def conv(i, o, k=3, s=1):
-            return nn.Sequential(nn.Conv2d(i, o, k, s, k // 2),
-                                 nn.BatchNorm2d(o), nn.GELU())
+            return nn.Sequential(nn.Conv2d(i, o, k, s, k // 2), nn.BatchNorm2d(o), nn.GELU())
 
         self.e0 = conv(4 + cfg.map_channels, c, 5)  # (B, c, H, W)
+
         def down(i, o):
-            return nn.Sequential(knn.down_conv(i, o, cfg.down_kernel),
-                                 nn.BatchNorm2d(o), nn.GELU())
+            return nn.Sequential(knn.down_conv(i, o, cfg.down_kernel), nn.BatchNorm2d(o), nn.GELU())
 
         self.e1 = down(c, 2 * c)  # (B, 2c, H/2, W/2)
         self.e2 = down(2 * c, 4 * c)  # (B, 4c, H/4, W/4)

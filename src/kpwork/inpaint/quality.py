@@ -10,8 +10,9 @@ import numpy as np
 
 
 # ---------------------------------------------------------------------- quality metrics
-def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
-                   ring_px: int = 4, small_factor: int = 4) -> dict[str, float]:
+def region_metrics(
+    pred: np.ndarray, gt: np.ndarray, mask: np.ndarray, ring_px: int = 4, small_factor: int = 4
+) -> dict[str, float]:
     """PSNR (dB), SSIM and mean L1 (grey levels) of ``pred`` against ``gt`` inside the mask and
     in a ring of ``ring_px`` just outside it (where seams show), and ``psnr_mask_small_db``:
     the mask's PSNR after both images are area-downscaled by ``small_factor`` (the pixels
@@ -25,19 +26,31 @@ def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
     m = np.asarray(mask) > 0
     k = np.ones((2 * ring_px + 1, 2 * ring_px + 1), np.uint8)
     ring = (cv2.dilate(m.astype(np.uint8), k) > 0) & ~m
-    _, ssim_map = structural_similarity(gt, pred, channel_axis=2, data_range=255,
-                                        gaussian_weights=True, sigma=1.5,
-                                        use_sample_covariance=False, full=True)
+    _, ssim_map = structural_similarity(
+        gt,
+        pred,
+        channel_axis=2,
+        data_range=255,
+        gaussian_weights=True,
+        sigma=1.5,
+        use_sample_covariance=False,
+        full=True,
+    )
     ssim_map = ssim_map.mean(axis=2)
     d = pred.astype(np.float64) - gt.astype(np.float64)
     out = {}
     for name, region in (("mask", m), ("ring", ring)):
         if not region.any():
-            out.update({f"psnr_{name}_db": float("nan"), f"ssim_{name}": float("nan"),
-                        f"l1_{name}": float("nan")})
+            out.update(
+                {
+                    f"psnr_{name}_db": float("nan"),
+                    f"ssim_{name}": float("nan"),
+                    f"l1_{name}": float("nan"),
+                }
+            )
             continue
         mse = float((d[region] ** 2).mean())
-        out[f"psnr_{name}_db"] = 10 * math.log10(255.0 ** 2 / max(mse, 1e-10))
+        out[f"psnr_{name}_db"] = 10 * math.log10(255.0**2 / max(mse, 1e-10))
         out[f"ssim_{name}"] = float(ssim_map[region].mean())
         out[f"l1_{name}"] = float(np.abs(d[region]).mean())
     small_m = area_downscale(m, small_factor) > 0.5  # the cells that are mostly masked
@@ -46,7 +59,7 @@ def region_metrics(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray,
     else:
         ds = area_downscale(d, small_factor)
         mse = float((ds[small_m].astype(np.float64) ** 2).mean())
-        out["psnr_mask_small_db"] = 10 * math.log10(255.0 ** 2 / max(mse, 1e-10))
+        out["psnr_mask_small_db"] = 10 * math.log10(255.0**2 / max(mse, 1e-10))
     return out
 
 
@@ -55,12 +68,14 @@ def area_downscale(a: np.ndarray, factor: int) -> np.ndarray:
     INTER_AREA), whole cells only (a remainder at the bottom or right is dropped)."""
     f = int(factor)
     h, w = (a.shape[0] // f) * f, (a.shape[1] // f) * f
-    return cv2.resize(np.asarray(a[:h, :w], np.float32), (w // f, h // f),
-                      interpolation=cv2.INTER_AREA)
+    return cv2.resize(
+        np.asarray(a[:h, :w], np.float32), (w // f, h // f), interpolation=cv2.INTER_AREA
+    )
 
 
-def fill_window(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray, erode_px: int = 2,
-                pad: int = 4):
+def fill_window(
+    pred: np.ndarray, gt: np.ndarray, mask: np.ndarray, erode_px: int = 2, pad: int = 4
+):
     """What :func:`fill_offset` needs of one image: (pred, gt, inner), float32 crops of both
     images around the mask eroded by ``erode_px`` (with ``pad`` pixels for the shifts) and
     that eroded mask in the crop; None when no mask is left after the erosion."""
@@ -72,12 +87,16 @@ def fill_window(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray, erode_px: in
     ys, xs = np.nonzero(inner)
     y0, y1 = max(ys.min() - pad, 0), min(ys.max() + pad + 1, m.shape[0])
     x0, x1 = max(xs.min() - pad, 0), min(xs.max() + pad + 1, m.shape[1])
-    return (pred[y0:y1, x0:x1].astype(np.float32), gt[y0:y1, x0:x1].astype(np.float32),
-            inner[y0:y1, x0:x1])
+    return (
+        pred[y0:y1, x0:x1].astype(np.float32),
+        gt[y0:y1, x0:x1].astype(np.float32),
+        inner[y0:y1, x0:x1],
+    )
 
 
-def fill_offset(windows, iters: int = 20, tol_px: float = 1e-3,
-                max_px: float = 3.0) -> tuple[float, float]:
+def fill_offset(
+    windows, iters: int = 20, tol_px: float = 1e-3, max_px: float = 3.0
+) -> tuple[float, float]:
     """(dx, dy) in pixels: the displacement d for which a method's fill inside the masks is
     most like the clean render moved by d, pred(x) = gt(x - d) (positive: the fill shows
     the clean content moved right / down), over the :func:`fill_window` s of some images
@@ -103,8 +122,9 @@ def fill_offset(windows, iters: int = 20, tol_px: float = 1e-3,
         A, b = np.zeros((2, 2)), np.zeros(2)
         for p, g, sel in wins:
             M = np.float32([[1, 0, d[0]], [0, 1, d[1]]])  # moved(x) = g(x - d)
-            moved = cv2.warpAffine(g, M, g.shape[1::-1], flags=cv2.INTER_CUBIC,
-                                   borderMode=cv2.BORDER_REPLICATE)
+            moved = cv2.warpAffine(
+                g, M, g.shape[1::-1], flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE
+            )
             gy, gx = np.gradient(0.5 * (p + moved), axis=(0, 1))
             J = np.stack([gx[sel].ravel(), gy[sel].ravel()], 1)  # (n, 2)
             A += J.T @ J

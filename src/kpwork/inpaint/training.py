@@ -39,19 +39,30 @@ def random_mask(rng: np.random.Generator, size: int) -> np.ndarray:
             p = c.copy()
             for _ in range(rng.integers(2, 6)):
                 q = np.clip(p + rng.normal(0, size / 5, 2), 0, size - 1)
-                cv2.line(m, tuple(np.round(p).astype(int)), tuple(np.round(q).astype(int)), 1,
-                         int(rng.integers(4, 14)))
+                cv2.line(
+                    m,
+                    tuple(np.round(p).astype(int)),
+                    tuple(np.round(q).astype(int)),
+                    1,
+                    int(rng.integers(4, 14)),
+                )
                 p = q
     else:  # a box
         w, h = rng.uniform(0.15, 0.6, 2) * size
         x0, y0 = (c - [w / 2, h / 2]).astype(int)
-        m[max(y0, 0):y0 + int(h), max(x0, 0):x0 + int(w)] = 1
+        m[max(y0, 0) : y0 + int(h), max(x0, 0) : x0 + int(w)] = 1
     return m > 0
 
 
-def extract_patches(images: list[np.ndarray], centres: list[np.ndarray], size: int,
-                    rng: np.random.Generator, jitter_px: float = 12.0, masks=None,
-                    origins: bool = False):
+def extract_patches(
+    images: list[np.ndarray],
+    centres: list[np.ndarray],
+    size: int,
+    rng: np.random.Generator,
+    jitter_px: float = 12.0,
+    masks=None,
+    origins: bool = False,
+):
     """(N, size, size, 3) uint8 crops of ``images`` around the given (K, 2) pixel centres,
     jittered, shifted inside the image where a centre is near the border. With ``masks`` (one
     (H, W) array per image) also returns the same crops of the masks, (N, size, size) bool;
@@ -63,10 +74,10 @@ def extract_patches(images: list[np.ndarray], centres: list[np.ndarray], size: i
             cx, cy = c + rng.uniform(-jitter_px, jitter_px, 2)
             x0 = int(np.clip(round(cx - size / 2), 0, W - size))
             y0 = int(np.clip(round(cy - size / 2), 0, H - size))
-            out.append(img[y0:y0 + size, x0:x0 + size])
+            out.append(img[y0 : y0 + size, x0 : x0 + size])
             orig.append((n, x0, y0))
             if masks is not None:
-                mout.append(np.asarray(masks[n])[y0:y0 + size, x0:x0 + size] > 0)
+                mout.append(np.asarray(masks[n])[y0 : y0 + size, x0 : x0 + size] > 0)
     res = (np.stack(out),) if masks is None else (np.stack(out), np.stack(mout))
     res += (orig,) if origins else ()
     return res if len(res) > 1 else res[0]
@@ -93,8 +104,9 @@ def _grad_l1(a: torch.Tensor, b: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
     dxa, dxb = a[..., :, 1:] - a[..., :, :-1], b[..., :, 1:] - b[..., :, :-1]
     dya, dyb = a[..., 1:, :] - a[..., :-1, :], b[..., 1:, :] - b[..., :-1, :]
     wx, wy = w[..., :, 1:] * w[..., :, :-1], w[..., 1:, :] * w[..., :-1, :]
-    return ((dxa - dxb).abs() * wx).sum() / wx.sum().clamp(min=1) / 3 + \
-        ((dya - dyb).abs() * wy).sum() / wy.sum().clamp(min=1) / 3
+    return ((dxa - dxb).abs() * wx).sum() / wx.sum().clamp(min=1) / 3 + (
+        (dya - dyb).abs() * wy
+    ).sum() / wy.sum().clamp(min=1) / 3
 
 
 def gaussian_blur(x: torch.Tensor, sigma: float) -> torch.Tensor:
@@ -117,10 +129,18 @@ def low_pass_l1(pred: torch.Tensor, gt: torch.Tensor, w: torch.Tensor, sigma: fl
     return low.abs().sum() / (w.sum() * 3).clamp(min=1)
 
 
-def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = NetConfig(),  # noqa: B008 - frozen
-          cfg: TrainConfig = TrainConfig(), device: str = "auto", progress: bool = True,
-          checkpoint: str | Path | None = None, patch_masks: np.ndarray | None = None,
-          patch_maps: np.ndarray | None = None, time_limit_s: float = math.inf):
+def train(
+    patches: np.ndarray,
+    val_patches: np.ndarray,
+    net_cfg: NetConfig = NetConfig(),  # noqa: B008 - frozen
+    cfg: TrainConfig = TrainConfig(),
+    device: str = "auto",
+    progress: bool = True,
+    checkpoint: str | Path | None = None,
+    patch_masks: np.ndarray | None = None,
+    patch_maps: np.ndarray | None = None,
+    time_limit_s: float = math.inf,
+):
     """Train an :class:`InpaintNet` on marker-free patches with random masks.
 
     patches : (N, S, S, 3) uint8 with S >= crop; random crops, flips and masks are drawn per
@@ -142,12 +162,32 @@ def train(patches: np.ndarray, val_patches: np.ndarray, net_cfg: NetConfig = Net
     model's ``timing`` (and beside the checkpoint, :func:`kpwork.torchkit.timing_path`).
     """
     with knn.reproducible(cfg.seed, cfg.threads):
-        return _train(patches, val_patches, net_cfg, cfg, device, progress, checkpoint,
-                      patch_masks, patch_maps, time_limit_s)
+        return _train(
+            patches,
+            val_patches,
+            net_cfg,
+            cfg,
+            device,
+            progress,
+            checkpoint,
+            patch_masks,
+            patch_maps,
+            time_limit_s,
+        )
 
 
-def _train(patches, val_patches, net_cfg, cfg, device, progress, checkpoint, patch_masks,
-           patch_maps, time_limit_s):
+def _train(
+    patches,
+    val_patches,
+    net_cfg,
+    cfg,
+    device,
+    progress,
+    checkpoint,
+    patch_masks,
+    patch_maps,
+    time_limit_s,
+):
     rng = np.random.default_rng(cfg.seed)
     dev = knn.device(device)
     net = InpaintNet(net_cfg).to(dev)
@@ -155,34 +195,47 @@ def _train(patches, val_patches, net_cfg, cfg, device, progress, checkpoint, pat
     C = net_cfg.map_channels
     if C:
         s_net = int(round(patches.shape[1] * net_cfg.scale))
-        if patch_masks is None or patch_maps is None or \
-                patch_maps.shape != (len(patches), s_net, s_net, C):
+        if (
+            patch_masks is None
+            or patch_maps is None
+            or patch_maps.shape != (len(patches), s_net, s_net, C)
+        ):
             got = None if patch_maps is None else patch_maps.shape
-            raise InpaintError(f"NetConfig.marker_ids {net_cfg.marker_ids} / exemplar "
-                               f"{net_cfg.exemplar} needs patch_masks and patch_maps of shape "
-                               f"{(len(patches), s_net, s_net, C)}; got {got}")
+            raise InpaintError(
+                f"NetConfig.marker_ids {net_cfg.marker_ids} / exemplar "
+                f"{net_cfg.exemplar} needs patch_masks and patch_maps of shape "
+                f"{(len(patches), s_net, s_net, C)}; got {got}"
+            )
     opt, sched = knn.optimiser(net.parameters(), cfg.lr, cfg.steps)
     if net_cfg.scale != 1.0:  # the net learns at its own resolution
         f = net_cfg.multiple // 4
         for name, arr in (("patches", patches), ("val_patches", val_patches)):
             if arr.shape[1] % f:
-                raise InpaintError(f"{name} of side {arr.shape[1]} do not divide by {f} "
-                                   f"(NetConfig.scale {net_cfg.scale})")
+                raise InpaintError(
+                    f"{name} of side {arr.shape[1]} do not divide by {f} "
+                    f"(NetConfig.scale {net_cfg.scale})"
+                )
         blank = np.zeros(patches.shape[1:3], bool)
         if patch_masks is not None:
-            patches, patch_masks, *patch_cov = map(np.stack, zip(*[
-                downscale_masked(p, pm, net_cfg.scale, coverage=soft)
-                for p, pm in zip(patches, patch_masks, strict=True)], strict=True))
+            patches, patch_masks, *patch_cov = map(
+                np.stack,
+                zip(
+                    *[
+                        downscale_masked(p, pm, net_cfg.scale, coverage=soft)
+                        for p, pm in zip(patches, patch_masks, strict=True)
+                    ],
+                    strict=True,
+                ),
+            )
         else:
             patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0] for p in patches])
-        val_patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0]
-                                for p in val_patches])
+        val_patches = np.stack([downscale_masked(p, blank, net_cfg.scale)[0] for p in val_patches])
     if soft:
         patch_cov = patch_cov[0] if net_cfg.scale != 1.0 else patch_masks.astype(np.float32)
     S, c = patches.shape[1], int(round(net_cfg.crop_px * net_cfg.scale))
     vrng = np.random.default_rng(cfg.seed + 1)
     o = (val_patches.shape[1] - c) // 2  # fixed centre crops and masks: a comparable curve
-    vimg = np.ascontiguousarray(val_patches[:, o:o + c, o:o + c])
+    vimg = np.ascontiguousarray(val_patches[:, o : o + c, o : o + c])
     vmask = np.stack([random_mask(vrng, c) for _ in range(len(vimg))])
     history = []
     t0 = time.perf_counter()
@@ -194,7 +247,9 @@ def _train(patches, val_patches, net_cfg, cfg, device, progress, checkpoint, pat
 
         def crop(a: np.ndarray, idx=idx, ox=ox, oy=oy, flip=flip) -> np.ndarray:
             # the batch's windows of a, flipped alike
-            out = np.stack([a[i, y:y + c, x:x + c] for i, x, y in zip(idx, ox, oy, strict=True)])
+            out = np.stack(
+                [a[i, y : y + c, x : x + c] for i, x, y in zip(idx, ox, oy, strict=True)]
+            )
             out[flip] = out[flip, :, ::-1]
             return out
 
@@ -232,11 +287,18 @@ def _train(patches, val_patches, net_cfg, cfg, device, progress, checkpoint, pat
             rec["val_l1_mask"] = _val_l1(net, vimg, vmask, dev, C)
             bar.set_postfix(val_l1=f"{rec['val_l1_mask']:.2f}")
         history.append(rec)
-        knn.check_time_limit("inpainter training", t0, time_limit_s, step + 1, cfg.steps,
-                             "time_limit_s")
+        knn.check_time_limit(
+            "inpainter training", t0, time_limit_s, step + 1, cfg.steps, "time_limit_s"
+        )
     bar.close()
-    meta = {"train": asdict(cfg), "lr_schedule": knn.SCHEDULE, "steps_planned": cfg.steps,
-            "steps_done": len(history), "n_patches": int(len(patches)), "history": history}
+    meta = {
+        "train": asdict(cfg),
+        "lr_schedule": knn.SCHEDULE,
+        "steps_planned": cfg.steps,
+        "steps_done": len(history),
+        "n_patches": int(len(patches)),
+        "history": history,
+    }
     model = LearnedInpainter(net, net_cfg, device, meta)
     model.timing = {"train_s": time.perf_counter() - t0}
     if checkpoint is not None:
@@ -244,8 +306,9 @@ def _train(patches, val_patches, net_cfg, cfg, device, progress, checkpoint, pat
     return model, history
 
 
-def load_trained(path: str | Path, net_cfg: NetConfig, cfg: TrainConfig, n_patches: int,
-                 device: str = "auto") -> LearnedInpainter:
+def load_trained(
+    path: str | Path, net_cfg: NetConfig, cfg: TrainConfig, n_patches: int, device: str = "auto"
+) -> LearnedInpainter:
     """The checkpoint at ``path`` when :func:`train` made it with ``net_cfg`` and ``cfg`` on
     ``n_patches`` patches (a notebook rerun that only re-measures); else InpaintError
     naming each value that differs."""

@@ -29,6 +29,12 @@ from .scene import (
 )
 
 __all__ = [
-    "_camera_key", "_distortion_maps", "Canvas", "Frame", "Light", "PairRenderer", "Scene",
+    "_camera_key",
+    "_distortion_maps",
+    "Canvas",
+    "Frame",
+    "Light",
+    "PairRenderer",
+    "Scene",
     "urdf_visual_boxes",
 ]

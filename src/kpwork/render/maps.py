@@ -17,16 +17,27 @@ class Canvas:
     rasterised once, from which image windows inside it are resampled exactly as the full
     render resamples its canvas (the same remap tables, sliced)."""
 
-    def __init__(self, camera: Camera, s: int, origin: tuple[int, int], frame: Frame,
-                 background_rgb, far: float) -> None:
+    def __init__(
+        self,
+        camera: Camera,
+        s: int,
+        origin: tuple[int, int],
+        frame: Frame,
+        background_rgb,
+        far: float,
+    ) -> None:
         self.camera, self.s, self.origin, self.pinhole = camera, s, origin, frame
         self.background_rgb, self.far = tuple(background_rgb), far
 
     def _inside(self, mx: np.ndarray, my: np.ndarray) -> bool:
         """Whether bilinear samples at canvas coordinates (mx, my) lie in this crop."""
         h, w = self.pinhole.seg.shape
-        return bool(mx.min() >= 0 and my.min() >= 0 and np.floor(mx.max()) + 1 <= w - 1
-                    and np.floor(my.max()) + 1 <= h - 1)
+        return bool(
+            mx.min() >= 0
+            and my.min() >= 0
+            and np.floor(mx.max()) + 1 <= w - 1
+            and np.floor(my.max()) + 1 <= h - 1
+        )
 
     def rgb(self, window) -> np.ndarray | None:
         """The window's colour as :meth:`Scene.render_window` at ``s`` gives it, or None when
@@ -36,12 +47,17 @@ class Canvas:
         mx, my = mx - self.origin[0], my - self.origin[1]
         if not self._inside(mx, my):
             return None
-        rgb = cv2.remap(self.pinhole.rgb, mx, my, interpolation=cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_CONSTANT, borderValue=self.background_rgb)
+        rgb = cv2.remap(
+            self.pinhole.rgb,
+            mx,
+            my,
+            interpolation=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=self.background_rgb,
+        )
         return rgb if self.s == 1 else cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA)
 
-    def frame(self, window, bodies: np.ndarray | None = None
-              ) -> tuple[Frame, np.ndarray | None]:
+    def frame(self, window, bodies: np.ndarray | None = None) -> tuple[Frame, np.ndarray | None]:
         """The window's 1x frame (from the canvas' 1x samples) and, with ``bodies``, where its
         colour interpolates a sample that shows one of them. A window the canvas does not hold
         is an error."""
@@ -61,23 +77,56 @@ class Canvas:
             dep, seg = self.pinhole.depth[py::s, px::s], self.pinhole.seg[py::s, px::s]
         mx, my, nx, ny = mx - gx, my - gy, nx - gx, ny - gy
         hh, ww = seg.shape
-        if not (self._inside(mx, my) and nx.min() >= 0 and ny.min() >= 0
-                and nx.max() <= ww - 1 and ny.max() <= hh - 1):
+        if not (
+            self._inside(mx, my)
+            and nx.min() >= 0
+            and ny.min() >= 0
+            and nx.max() <= ww - 1
+            and ny.max() <= hh - 1
+        ):
             raise ValueError(f"window {window} is not inside this canvas")
         out = Frame(
-            rgb=cv2.remap(rgb, mx, my, interpolation=cv2.INTER_LINEAR,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=self.background_rgb),
-            depth=cv2.remap(dep, nx, ny, interpolation=cv2.INTER_NEAREST,
-                            borderMode=cv2.BORDER_CONSTANT, borderValue=self.far),
-            seg=cv2.remap(seg.astype(np.float32), nx, ny, interpolation=cv2.INTER_NEAREST,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=-1).astype(np.int32))
+            rgb=cv2.remap(
+                rgb,
+                mx,
+                my,
+                interpolation=cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=self.background_rgb,
+            ),
+            depth=cv2.remap(
+                dep,
+                nx,
+                ny,
+                interpolation=cv2.INTER_NEAREST,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=self.far,
+            ),
+            seg=cv2.remap(
+                seg.astype(np.float32),
+                nx,
+                ny,
+                interpolation=cv2.INTER_NEAREST,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=-1,
+            ).astype(np.int32),
+        )
         reach = None
         if bodies is not None:
             # remap interpolates a float image with the same quantised weights as the colour,
             # so a pixel is > 0 here exactly when a body's sample enters its colour
             m = np.isin(seg, bodies).astype(np.float32)
-            reach = cv2.remap(m, mx, my, interpolation=cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_CONSTANT, borderValue=0) > 0
+            reach = (
+                cv2.remap(
+                    m,
+                    mx,
+                    my,
+                    interpolation=cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_CONSTANT,
+                    borderValue=0,
+                )
+                > 0
+            )
         return out, reach
 
 
@@ -86,15 +135,20 @@ def _window_maps(camera: Camera, window, s: int):
     maps x, y at its size) of the window ``(x0, y0, w, h)``; maps in the canvas' pixels."""
     x0, y0, w, h = (int(v) for v in window)
     if w < 1 or h < 1 or x0 < 0 or y0 < 0 or x0 + w > camera.width or y0 + h > camera.height:
-        raise ValueError(f"window {window} is not inside the {camera.width}x{camera.height} "
-                         "image")
+        raise ValueError(f"window {window} is not inside the {camera.width}x{camera.height} image")
     if camera.has_distortion:
         pin, maps_hi, maps_lo = _distortion_maps(_camera_key(camera), s)
-        return (pin, maps_hi[0][y0 * s:(y0 + h) * s, x0 * s:(x0 + w) * s],
-                maps_hi[1][y0 * s:(y0 + h) * s, x0 * s:(x0 + w) * s],
-                maps_lo[0][y0:y0 + h, x0:x0 + w], maps_lo[1][y0:y0 + h, x0:x0 + w])
-    mx, my = np.meshgrid(np.arange(x0 * s, (x0 + w) * s, dtype=np.float32),
-                         np.arange(y0 * s, (y0 + h) * s, dtype=np.float32))
+        return (
+            pin,
+            maps_hi[0][y0 * s : (y0 + h) * s, x0 * s : (x0 + w) * s],
+            maps_hi[1][y0 * s : (y0 + h) * s, x0 * s : (x0 + w) * s],
+            maps_lo[0][y0 : y0 + h, x0 : x0 + w],
+            maps_lo[1][y0 : y0 + h, x0 : x0 + w],
+        )
+    mx, my = np.meshgrid(
+        np.arange(x0 * s, (x0 + w) * s, dtype=np.float32),
+        np.arange(y0 * s, (y0 + h) * s, dtype=np.float32),
+    )
     c = s // 2  # hi-res pixel s*i + s//2 has its centre on output pixel centre i
     return camera.scaled(s), mx, my, mx[c::s, c::s], my[c::s, c::s]
 
@@ -120,14 +174,18 @@ def _undistorted_grid(key: tuple, border: int) -> np.ndarray:
     """(H + 2 border, W + 2 border, 2): the undistorted position of every output pixel centre,
     and of a border around the image, solved exactly; shared by the maps of every factor (each
     solve of the ~0.3 M points took 0.3 s, four of them per worker)."""
-    cam = Camera(K=np.array(key[0]).reshape(3, 3), dist=np.array(key[1]), width=key[2],
-                 height=key[3])
-    u, v = np.meshgrid(np.arange(-border, cam.width + border, dtype=float),
-                       np.arange(-border, cam.height + border, dtype=float))
+    cam = Camera(
+        K=np.array(key[0]).reshape(3, 3), dist=np.array(key[1]), width=key[2], height=key[3]
+    )
+    u, v = np.meshgrid(
+        np.arange(-border, cam.width + border, dtype=float),
+        np.arange(-border, cam.height + border, dtype=float),
+    )
     uv = cam.undistort(np.stack([u, v], axis=-1))
     if np.isnan(uv).any():
-        raise ValueError(f"distortion {cam.dist} is not invertible over the image; "
-                         "cannot render it")
+        raise ValueError(
+            f"distortion {cam.dist} is not invertible over the image; cannot render it"
+        )
     return uv
 
 
@@ -151,7 +209,7 @@ def _distortion_maps(key: tuple, s: int):  # cached per intrinsics, pose-free
 
     def undist(f: int) -> tuple[np.ndarray, np.ndarray]:
         if f == 1:
-            uv = uv_grid[b:b + H, b:b + W]
+            uv = uv_grid[b : b + H, b : b + W]
             return uv[..., 0], uv[..., 1]
         # the undistortion field is smooth: solve it exactly on the pixel grid (plus a border)
         # and evaluate a bicubic spline of it at the f x f sub-pixel samples, instead of
@@ -176,8 +234,10 @@ def _distortion_maps(key: tuple, s: int):  # cached per intrinsics, pose-free
 
     def to_pin(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         # output-pixel coordinates -> pixel coordinates of the s-times pinhole render
-        return ((s * (u - lo_x + 0.5) - 0.5).astype(np.float32),
-                (s * (v - lo_y + 0.5) - 0.5).astype(np.float32))
+        return (
+            (s * (u - lo_x + 0.5) - 0.5).astype(np.float32),
+            (s * (v - lo_y + 0.5) - 0.5).astype(np.float32),
+        )
 
     u_lo, v_lo = undist(1)
     # depth and segmentation take the nearest pinhole sample; the maps are rounded here so

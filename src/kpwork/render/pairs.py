@@ -35,8 +35,9 @@ def urdf_visual_boxes(urdf: str | Path) -> dict[str, np.ndarray | None]:
         raise ValueError(f"cannot read URDF {urdf}: {e}") from e
 
     def floats(el, attr: str, default: str) -> np.ndarray:
-        return np.array([float(v) for v in (el.get(attr, default) if el is not None
-                                            else default).split()])
+        return np.array(
+            [float(v) for v in (el.get(attr, default) if el is not None else default).split()]
+        )
 
     out: dict[str, np.ndarray | None] = {}
     for link in root.findall("link"):
@@ -49,13 +50,19 @@ def urdf_visual_boxes(urdf: str | Path) -> dict[str, np.ndarray | None]:
             if g is not None and g.find("mesh") is not None:
                 m = g.find("mesh")
                 fn = m.get("filename", "")
-                path = Path(fn[len("package://"):] if fn.startswith("package://") else fn)
+                path = Path(fn[len("package://") :] if fn.startswith("package://") else fn)
                 path = path if path.is_absolute() else urdf.parent / path
                 if path.suffix.lower() != ".obj" or not path.exists():
                     ok = False
                     break
-                V = np.array([ln.split()[1:4] for ln in path.read_text(errors="replace")
-                              .splitlines() if ln.startswith("v ")], dtype=float)
+                V = np.array(
+                    [
+                        ln.split()[1:4]
+                        for ln in path.read_text(errors="replace").splitlines()
+                        if ln.startswith("v ")
+                    ],
+                    dtype=float,
+                )
                 if not len(V):
                     continue
                 V = V * floats(m, "scale", "1 1 1")
@@ -66,8 +73,9 @@ def urdf_visual_boxes(urdf: str | Path) -> dict[str, np.ndarray | None]:
             elif g is not None and g.find("sphere") is not None:
                 r = float(g.find("sphere").get("radius", 0))
                 lo, hi = -np.full(3, r), np.full(3, r)
-            elif g is not None and (g.find("cylinder") is not None
-                                    or g.find("capsule") is not None):
+            elif g is not None and (
+                g.find("cylinder") is not None or g.find("capsule") is not None
+            ):
                 c = g.find("cylinder") if g.find("cylinder") is not None else g.find("capsule")
                 r, L = float(c.get("radius", 0)), float(c.get("length", 0))
                 hz = L / 2 + (r if c.tag == "capsule" else 0.0)
@@ -75,16 +83,18 @@ def urdf_visual_boxes(urdf: str | Path) -> dict[str, np.ndarray | None]:
             else:
                 ok = False
                 break
-            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                                for z in (lo[2], hi[2])])
+            corners = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
             pts.append(geo.transform_points(T, corners))
         if not ok:
             out[link.get("name")] = None
         elif pts:
             P = np.concatenate(pts)
             lo, hi = P.min(0), P.max(0)
-            out[link.get("name")] = np.array([[x, y, z] for x in (lo[0], hi[0])
-                                              for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            out[link.get("name")] = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
     return out
 
 
@@ -159,8 +169,9 @@ class PairRenderer:
             self.scene.set_pose(body, T)
         self._T_world_markers = None if T_world_markers is None else np.asarray(T_world_markers)
 
-    def marker_windows(self, camera: Camera, pad_px: int = 3, pad_side: float = 0.0
-                       ) -> dict[int, tuple]:
+    def marker_windows(
+        self, camera: Camera, pad_px: int = 3, pad_side: float = 0.0
+    ) -> dict[int, tuple]:
         """``{k: (x0, y0, w, h)}``: the image window of each shown marker quad (its projected
         corners' bounding box, quiet zone included, grown by ``pad_px``), grown to hold the
         black square's corners grown by ``pad_side`` times its mean projected side plus
@@ -175,8 +186,11 @@ class PairRenderer:
             quad = np.array([[0, 0, 0], [a, 0, 0], [a, a, 0], [0, a, 0]], dtype=float)
             uv = camera.project(geo.transform_points(T @ self._T_centre_quad[k], quad))
             h_ = self.spec.markers[k].side_m / 2
-            sq = camera.project(geo.transform_points(
-                T, np.array([[-h_, -h_, 0], [h_, -h_, 0], [h_, h_, 0], [-h_, h_, 0]])))
+            sq = camera.project(
+                geo.transform_points(
+                    T, np.array([[-h_, -h_, 0], [h_, -h_, 0], [h_, h_, 0], [-h_, h_, 0]])
+                )
+            )
             if not (np.isfinite(uv).all() and np.isfinite(sq).all()):
                 out[k] = (0, 0, W, H)
                 continue
@@ -192,23 +206,36 @@ class PairRenderer:
             out[k] = (int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1))
         return out
 
-    def render(self, camera: Camera, light: Light | None = None, supersample: int = 1,
-               background_rgb: tuple[int, int, int] | None = None) -> Frame:
+    def render(
+        self,
+        camera: Camera,
+        light: Light | None = None,
+        supersample: int = 1,
+        background_rgb: tuple[int, int, int] | None = None,
+    ) -> Frame:
         """Render the scene as it is posed now (see :meth:`pose`)."""
         if background_rgb is not None:
             self.scene.background_rgb = tuple(int(c) for c in background_rgb)
         return self.scene.render(camera, supersample=supersample, light=light)
 
-    def render_window(self, camera: Camera, window, supersample: int = 3,
-                      light: Light | None = None) -> np.ndarray:
+    def render_window(
+        self, camera: Camera, window, supersample: int = 3, light: Light | None = None
+    ) -> np.ndarray:
         """RGB of a window of the image as posed now; see :meth:`Scene.render_window`."""
         return self.scene.render_window(camera, window, supersample, light=light)
 
-    def render_over(self, camera: Camera, clean: Frame, windows, light: Light | None = None,
-                    supersample: int = 1) -> tuple[Frame, list[Canvas]]:
+    def render_over(
+        self,
+        camera: Camera,
+        clean: Frame,
+        windows,
+        light: Light | None = None,
+        supersample: int = 1,
+    ) -> tuple[Frame, list[Canvas]]:
         """The 1x frame with the markers as shown now, from ``clean`` (the same pose rendered
         with the markers hidden, same light and background) and window renders around the
         markers (e.g. :meth:`marker_windows`), and those renders at ``supersample`` x; see
         :meth:`Scene.render_over`."""
-        return self.scene.render_over(camera, clean, windows, self.marker_bodies,
-                                      supersample, light=light)
+        return self.scene.render_over(
+            camera, clean, windows, self.marker_bodies, supersample, light=light
+        )

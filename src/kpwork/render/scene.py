@@ -44,22 +44,43 @@ class Scene:
         shutil.rmtree(self._tmp, ignore_errors=True)
 
     # ------------------------------------------------------------------ bodies
-    def add_sphere(self, radius_m: float, T_world_obj: np.ndarray,
-                   rgba: tuple[float, float, float, float] = (1, 0, 0, 1)) -> int:
+    def add_sphere(
+        self,
+        radius_m: float,
+        T_world_obj: np.ndarray,
+        rgba: tuple[float, float, float, float] = (1, 0, 0, 1),
+    ) -> int:
         """A visual-only sphere; returns its body id."""
-        vs = pb.createVisualShape(pb.GEOM_SPHERE, radius=float(radius_m), rgbaColor=list(rgba),
-                                  physicsClientId=self.client)
+        vs = pb.createVisualShape(
+            pb.GEOM_SPHERE,
+            radius=float(radius_m),
+            rgbaColor=list(rgba),
+            physicsClientId=self.client,
+        )
         return self._body(vs, T_world_obj)
 
-    def add_box(self, half_extents_m, T_world_obj: np.ndarray,
-                rgba: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 1)) -> int:
-        vs = pb.createVisualShape(pb.GEOM_BOX, halfExtents=list(map(float, half_extents_m)),
-                                  rgbaColor=list(rgba), physicsClientId=self.client)
+    def add_box(
+        self,
+        half_extents_m,
+        T_world_obj: np.ndarray,
+        rgba: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 1),
+    ) -> int:
+        vs = pb.createVisualShape(
+            pb.GEOM_BOX,
+            halfExtents=list(map(float, half_extents_m)),
+            rgbaColor=list(rgba),
+            physicsClientId=self.client,
+        )
         return self._body(vs, T_world_obj)
 
-    def add_textured_quad(self, texture_rgb: np.ndarray, size_m: tuple[float, float],
-                          T_world_obj: np.ndarray, grid: tuple[int, int] = (1, 1),
-                          double_sided: bool = True) -> int:
+    def add_textured_quad(
+        self,
+        texture_rgb: np.ndarray,
+        size_m: tuple[float, float],
+        T_world_obj: np.ndarray,
+        grid: tuple[int, int] = (1, 1),
+        double_sided: bool = True,
+    ) -> int:
         """A flat rectangle carrying an image, e.g. a calibration board or a marker.
 
         The quad spans ``x in [0, size_m[0]]``, ``y in [0, size_m[1]]``, ``z = 0`` of its
@@ -73,8 +94,9 @@ class Scene:
         """
         texture_rgb = np.ascontiguousarray(texture_rgb)
         if texture_rgb.ndim != 3 or texture_rgb.shape[2] != 3 or texture_rgb.dtype != np.uint8:
-            raise ValueError(f"texture must be (H, W, 3) uint8, got {texture_rgb.shape} "
-                             f"{texture_rgb.dtype}")
+            raise ValueError(
+                f"texture must be (H, W, 3) uint8, got {texture_rgb.shape} {texture_rgb.dtype}"
+            )
         w, h = map(float, size_m)
         nx, ny = int(grid[0]), int(grid[1])
         if nx < 1 or ny < 1:
@@ -93,15 +115,22 @@ class Scene:
                 if double_sided:
                     idx += [a, d, b, a, c, d]
         normals = [[0.0, 0.0, -1.0]] * len(verts)
-        vs = pb.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=idx, uvs=uvs,
-                                  normals=normals, physicsClientId=self.client)
+        vs = pb.createVisualShape(
+            pb.GEOM_MESH,
+            vertices=verts,
+            indices=idx,
+            uvs=uvs,
+            normals=normals,
+            physicsClientId=self.client,
+        )
         body = self._body(vs, T_world_obj)
         self._n_textures += 1
         path = self._tmp / f"tex{self._n_textures}.png"
         cv2.imwrite(str(path), cv2.cvtColor(texture_rgb, cv2.COLOR_RGB2BGR))
         tex = pb.loadTexture(str(path), physicsClientId=self.client)
-        pb.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1],
-                             physicsClientId=self.client)
+        pb.changeVisualShape(
+            body, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], physicsClientId=self.client
+        )
         return body
 
     def set_pose(self, body: int, T_world_obj: np.ndarray) -> None:
@@ -122,11 +151,14 @@ class Scene:
         canvas and restores it afterwards: the image is the same, as the shape had no pixel
         there. The link must have exactly one visual shape (its colour is restored as read).
         """
-        shapes = [v for v in pb.getVisualShapeData(body, physicsClientId=self.client)
-                  if v[1] == link]
+        shapes = [
+            v for v in pb.getVisualShapeData(body, physicsClientId=self.client) if v[1] == link
+        ]
         if len(shapes) != 1:
-            raise ValueError(f"body {body} link {link} has {len(shapes)} visual shapes; only a "
-                             "link with exactly one can be culled")
+            raise ValueError(
+                f"body {body} link {link} has {len(shapes)} visual shapes; only a "
+                "link with exactly one can be culled"
+            )
         box = np.asarray(box_local, dtype=float)
         if box.shape != (8, 3) or not np.isfinite(box).all():
             raise ValueError(f"box_local must be (8, 3) finite corners, got {box.shape}")
@@ -161,10 +193,18 @@ class Scene:
         returns what :meth:`_restore` needs. A box reaching behind the near plane is kept."""
         if not self._cullable:
             return []
-        T = np.concatenate([self._link_poses(b, [k for b2, k, _, _ in self._cullable if b2 == b])
-                            for b in dict.fromkeys(b for b, _, _, _ in self._cullable)])
-        order = [i for b in dict.fromkeys(b for b, _, _, _ in self._cullable)
-                 for i, c in enumerate(self._cullable) if c[0] == b]
+        T = np.concatenate(
+            [
+                self._link_poses(b, [k for b2, k, _, _ in self._cullable if b2 == b])
+                for b in dict.fromkeys(b for b, _, _, _ in self._cullable)
+            ]
+        )
+        order = [
+            i
+            for b in dict.fromkeys(b for b, _, _, _ in self._cullable)
+            for i, c in enumerate(self._cullable)
+            if c[0] == b
+        ]
         boxes = np.stack([self._cullable[i][2] for i in order])  # (n, 8, 3)
         T_cam = camera.T_cam_world @ T  # (n, 4, 4)
         P = np.einsum("nij,nkj->nki", T_cam[:, :3, :3], boxes) + T_cam[:, None, :3, 3]
@@ -174,13 +214,18 @@ class Scene:
             u = camera.fx * P[..., 0] / z + camera.cx
             v = camera.fy * P[..., 1] / z + camera.cy
         W, H = camera.width, camera.height
-        out = front & ((u.max(1) < -margin_px) | (u.min(1) > W - 1 + margin_px)
-                       | (v.max(1) < -margin_px) | (v.min(1) > H - 1 + margin_px))
+        out = front & (
+            (u.max(1) < -margin_px)
+            | (u.min(1) > W - 1 + margin_px)
+            | (v.max(1) < -margin_px)
+            | (v.min(1) > H - 1 + margin_px)
+        )
         hidden = []
         for i in np.flatnonzero(out):
             body, link, _, rgba = self._cullable[order[i]]
-            pb.changeVisualShape(body, link, rgbaColor=rgba[:3] + [0.0],
-                                 physicsClientId=self.client)
+            pb.changeVisualShape(
+                body, link, rgbaColor=rgba[:3] + [0.0], physicsClientId=self.client
+            )
             hidden.append((body, link, rgba))
         return hidden
 
@@ -192,13 +237,18 @@ class Scene:
         if visual_shape < 0:
             raise RuntimeError("pybullet could not create the visual shape")
         pos, quat = _pose_to_pybullet(T_world_obj)
-        return pb.createMultiBody(baseMass=0, baseVisualShapeIndex=visual_shape,
-                                  basePosition=pos, baseOrientation=quat,
-                                  physicsClientId=self.client)
+        return pb.createMultiBody(
+            baseMass=0,
+            baseVisualShapeIndex=visual_shape,
+            basePosition=pos,
+            baseOrientation=quat,
+            physicsClientId=self.client,
+        )
 
     # ------------------------------------------------------------------ rendering
-    def render_pinhole(self, camera: Camera, near: float = 0.02, far: float = 10.0,
-                       light: Light | None = None) -> Frame:
+    def render_pinhole(
+        self, camera: Camera, near: float = 0.02, far: float = 10.0, light: Light | None = None
+    ) -> Frame:
         """Render through the pinhole part of ``camera`` (its distortion is ignored)."""
         light = light or Light()
         W, H = camera.width, camera.height
@@ -206,11 +256,18 @@ class Scene:
         hidden = [] if light.shadow else self._hide_outside(camera, near)
         try:
             _, _, rgba, depth_buf, seg = pb.getCameraImage(
-                W, H, camera.pybullet_view_matrix(), camera.pybullet_projection_matrix(near, far),
-                lightDirection=list(light.direction), lightColor=list(light.color),
-                lightAmbientCoeff=light.ambient, lightDiffuseCoeff=light.diffuse,
-                lightSpecularCoeff=light.specular, shadow=int(light.shadow),
-                renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client,
+                W,
+                H,
+                camera.pybullet_view_matrix(),
+                camera.pybullet_projection_matrix(near, far),
+                lightDirection=list(light.direction),
+                lightColor=list(light.color),
+                lightAmbientCoeff=light.ambient,
+                lightDiffuseCoeff=light.diffuse,
+                lightSpecularCoeff=light.specular,
+                shadow=int(light.shadow),
+                renderer=pb.ER_TINY_RENDERER,
+                physicsClientId=self.client,
             )
         finally:
             self._restore(hidden)
@@ -227,8 +284,14 @@ class Scene:
         seg[bg] = -1
         return Frame(rgb=rgb, depth=depth.astype(np.float32), seg=seg)
 
-    def render(self, camera: Camera, supersample: int = 1, near: float = 0.02,
-               far: float = 10.0, light: Light | None = None) -> Frame:
+    def render(
+        self,
+        camera: Camera,
+        supersample: int = 1,
+        near: float = 0.02,
+        far: float = 10.0,
+        light: Light | None = None,
+    ) -> Frame:
         """Render an image as ``camera`` sees it, distortion included.
 
         Parameters
@@ -251,19 +314,43 @@ class Scene:
             return Frame(rgb=rgb, depth=hi.depth[c::s, c::s].copy(), seg=hi.seg[c::s, c::s].copy())
         pin, maps_hi, maps_lo = _distortion_maps(_camera_key(camera), s)
         frame = self.render_pinhole(pin.copy(T_cam_world=camera.T_cam_world), near, far, light)
-        rgb_hi = cv2.remap(frame.rgb, *maps_hi, interpolation=cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_CONSTANT, borderValue=self.background_rgb)
-        rgb = rgb_hi if s == 1 else cv2.resize(rgb_hi, (camera.width, camera.height),
-                                               interpolation=cv2.INTER_AREA)
-        depth = cv2.remap(frame.depth, *maps_lo, interpolation=cv2.INTER_NEAREST,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=far)
-        seg = cv2.remap(frame.seg.astype(np.float32), *maps_lo, interpolation=cv2.INTER_NEAREST,
-                        borderMode=cv2.BORDER_CONSTANT, borderValue=-1).astype(np.int32)
+        rgb_hi = cv2.remap(
+            frame.rgb,
+            *maps_hi,
+            interpolation=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=self.background_rgb,
+        )
+        rgb = (
+            rgb_hi
+            if s == 1
+            else cv2.resize(rgb_hi, (camera.width, camera.height), interpolation=cv2.INTER_AREA)
+        )
+        depth = cv2.remap(
+            frame.depth,
+            *maps_lo,
+            interpolation=cv2.INTER_NEAREST,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=far,
+        )
+        seg = cv2.remap(
+            frame.seg.astype(np.float32),
+            *maps_lo,
+            interpolation=cv2.INTER_NEAREST,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=-1,
+        ).astype(np.int32)
         return Frame(rgb=rgb, depth=depth, seg=seg)
 
-    def render_window(self, camera: Camera, window: tuple[int, int, int, int],
-                      supersample: int = 3, near: float = 0.02, far: float = 10.0,
-                      light: Light | None = None) -> np.ndarray:
+    def render_window(
+        self,
+        camera: Camera,
+        window: tuple[int, int, int, int],
+        supersample: int = 3,
+        near: float = 0.02,
+        far: float = 10.0,
+        light: Light | None = None,
+    ) -> np.ndarray:
         """RGB of the window ``(x0, y0, w, h)`` of :meth:`render`'s image, (h, w, 3) uint8.
 
         The same samples as the full render (the full image's remap tables, sliced), but
@@ -272,16 +359,27 @@ class Scene:
         """
         return self.render_canvas(camera, window, supersample, near, far, light).rgb(window)
 
-    def render_window_frame(self, camera: Camera, window: tuple[int, int, int, int],
-                            near: float = 0.02, far: float = 10.0,
-                            light: Light | None = None) -> Frame:
+    def render_window_frame(
+        self,
+        camera: Camera,
+        window: tuple[int, int, int, int],
+        near: float = 0.02,
+        far: float = 10.0,
+        light: Light | None = None,
+    ) -> Frame:
         """The window ``(x0, y0, w, h)`` of :meth:`render`'s 1x frame (colour, depth and
         segmentation sampled as the full render samples them)."""
         return self.render_canvas(camera, window, 1, near, far, light).frame(window)[0]
 
-    def render_canvas(self, camera: Camera, window: tuple[int, int, int, int],
-                      supersample: int = 1, near: float = 0.02, far: float = 10.0,
-                      light: Light | None = None) -> Canvas:
+    def render_canvas(
+        self,
+        camera: Camera,
+        window: tuple[int, int, int, int],
+        supersample: int = 1,
+        near: float = 0.02,
+        far: float = 10.0,
+        light: Light | None = None,
+    ) -> Canvas:
         """Rasterise the part of :meth:`render`'s pinhole canvas at ``supersample`` x that the
         window ``(x0, y0, w, h)`` needs, both at that factor and at 1x (an odd factor's
         canvas holds the 1x canvas' samples: every ``supersample``-th row and column); see
@@ -290,8 +388,9 @@ class Scene:
         if s < 1 or s % 2 == 0:
             raise ValueError(f"supersample must be an odd integer >= 1, got {supersample}")
         sub, origin = self._window_canvas(camera, window, s)
-        return Canvas(camera, s, origin, self.render_pinhole(sub, near, far, light),
-                      self.background_rgb, far)
+        return Canvas(
+            camera, s, origin, self.render_pinhole(sub, near, far, light), self.background_rgb, far
+        )
 
     def _window_canvas(self, camera: Camera, window, s: int) -> tuple[Camera, tuple[int, int]]:
         """The crop of the s x pinhole canvas a window render rasterises, and its origin."""
@@ -299,24 +398,39 @@ class Scene:
         pin1, mx1, my1, nx1, ny1 = _window_maps(camera, window, 1)
         d = _canvas_offset(pin1, pin, s)
         # the s x samples with a margin, and every 1x sample that the 1x maps interpolate
-        lo_x = min(int(np.floor(mx.min())) - 2,
-                   s * (int(np.floor(min(mx1.min(), nx1.min()))) + d[0]) + s // 2)
-        lo_y = min(int(np.floor(my.min())) - 2,
-                   s * (int(np.floor(min(my1.min(), ny1.min()))) + d[1]) + s // 2)
-        hi_x = max(int(np.ceil(mx.max())) + 2, s * (int(np.ceil(max(mx1.max(), nx1.max())))
-                                                    + 1 + d[0]) + s // 2)
-        hi_y = max(int(np.ceil(my.max())) + 2, s * (int(np.ceil(max(my1.max(), ny1.max())))
-                                                    + 1 + d[1]) + s // 2)
+        lo_x = min(
+            int(np.floor(mx.min())) - 2,
+            s * (int(np.floor(min(mx1.min(), nx1.min()))) + d[0]) + s // 2,
+        )
+        lo_y = min(
+            int(np.floor(my.min())) - 2,
+            s * (int(np.floor(min(my1.min(), ny1.min()))) + d[1]) + s // 2,
+        )
+        hi_x = max(
+            int(np.ceil(mx.max())) + 2,
+            s * (int(np.ceil(max(mx1.max(), nx1.max()))) + 1 + d[0]) + s // 2,
+        )
+        hi_y = max(
+            int(np.ceil(my.max())) + 2,
+            s * (int(np.ceil(max(my1.max(), ny1.max()))) + 1 + d[1]) + s // 2,
+        )
         bx0, by0 = max(lo_x, 0), max(lo_y, 0)
         bx1, by1 = min(hi_x, pin.width - 1), min(hi_y, pin.height - 1)
-        sub = pin.crop(bx0, by0, bx1 - bx0 + 1, by1 - by0 + 1).copy(
-            T_cam_world=camera.T_cam_world)
+        sub = pin.crop(bx0, by0, bx1 - bx0 + 1, by1 - by0 + 1).copy(T_cam_world=camera.T_cam_world)
         return sub, (bx0, by0)
 
-    def render_over(self, camera: Camera, base: Frame, windows, bodies,
-                    supersample: int = 1, near: float = 0.02, far: float = 10.0,
-                    light: Light | None = None, grow_px: int = 8
-                    ) -> tuple[Frame, list[Canvas]]:
+    def render_over(
+        self,
+        camera: Camera,
+        base: Frame,
+        windows,
+        bodies,
+        supersample: int = 1,
+        near: float = 0.02,
+        far: float = 10.0,
+        light: Light | None = None,
+        grow_px: int = 8,
+    ) -> tuple[Frame, list[Canvas]]:
         """The 1x frame :meth:`render` would give now, from ``base`` and a few window renders;
         and those renders (:class:`Canvas`, at ``supersample`` x, for other windows they hold).
 
@@ -345,7 +459,7 @@ class Scene:
         windows = [tuple(int(v) for v in win) for win in windows]
         covered = np.zeros((H, W), bool)  # by some window: another window's body may cross in
         for x0, y0, w, h in windows:
-            covered[y0:y0 + h, x0:x0 + w] = True
+            covered[y0 : y0 + h, x0 : x0 + w] = True
         canvases = []
         for x0, y0, w, h in windows:
             while True:
@@ -355,10 +469,12 @@ class Scene:
                 hit = reach | near_hit
                 xs = slice(x0, x0 + w)
                 ys = slice(y0, y0 + h)
-                edge = ((y0 > 0 and (hit[0] & ~covered[y0 - 1, xs]).any())
-                        or (y0 + h < H and (hit[-1] & ~covered[y0 + h, xs]).any())
-                        or (x0 > 0 and (hit[:, 0] & ~covered[ys, x0 - 1]).any())
-                        or (x0 + w < W and (hit[:, -1] & ~covered[ys, x0 + w]).any()))
+                edge = (
+                    (y0 > 0 and (hit[0] & ~covered[y0 - 1, xs]).any())
+                    or (y0 + h < H and (hit[-1] & ~covered[y0 + h, xs]).any())
+                    or (x0 > 0 and (hit[:, 0] & ~covered[ys, x0 - 1]).any())
+                    or (x0 + w < W and (hit[:, -1] & ~covered[ys, x0 + w]).any())
+                )
                 if not edge:
                     break
                 x1, y1 = min(x0 + w + grow_px, W), min(y0 + h + grow_px, H)
@@ -371,7 +487,6 @@ class Scene:
             depth[sl][near_hit] = fr.depth[near_hit]
             seg[sl][near_hit] = fr.seg[near_hit]
         return Frame(rgb=rgb, depth=depth, seg=seg), canvases
-
 
 
 def _pose_to_pybullet(T_world_obj: np.ndarray) -> tuple[list[float], list[float]]:

@@ -53,14 +53,18 @@ def setup(P) -> Setup:
 
 def _pose(S: Setup, rng) -> tuple[np.ndarray, np.ndarray]:
     P = S.P
-    return cp.sample_pair(rng, P.camera_radius_m, (P.elevation_min_deg, P.elevation_max_deg),
-                          P.max_dazimuth_deg)
+    return cp.sample_pair(
+        rng, P.camera_radius_m, (P.elevation_min_deg, P.elevation_max_deg), P.max_dazimuth_deg
+    )
 
 
 def render_views(S: Setup, per_class: int, rng) -> list[cp.View]:
     """``per_class`` single-object views of every segmentation class."""
-    return [S.renderer.render(c, _pose(S, rng)[0], rng) for c in range(len(S.seg_names))
-            for _ in range(per_class)]
+    return [
+        S.renderer.render(c, _pose(S, rng)[0], rng)
+        for c in range(len(S.seg_names))
+        for _ in range(per_class)
+    ]
 
 
 def render_pairs(S: Setup, per_class: int, rng) -> list[tuple[cp.View, cp.View]]:
@@ -80,8 +84,11 @@ def copy_paste(S: Setup, views: list[cp.View], n_images: int, rng) -> list[cp.Co
     for _ in range(n_images):
         k = int(rng.integers(1, P.cp_max_instances + 1))
         idx = rng.choice(len(views), size=k, replace=False)
-        out.append(cp.composite([views[i] for i in idx], rng, (P.cp_scale_min, P.cp_scale_max),
-                                P.cp_min_area_px))
+        out.append(
+            cp.composite(
+                [views[i] for i in idx], rng, (P.cp_scale_min, P.cp_scale_max), P.cp_min_area_px
+            )
+        )
     return out
 
 
@@ -89,9 +96,18 @@ def train_segmenter(S: Setup, comps: list[cp.Composite]) -> sg.TrainResult:
     P = S.P
     T = [sg.targets(c.masks, c.classes, c.rgb.shape[:2], P.seg_sigma_px) for c in comps]
     arrays = (np.stack([c.rgb for c in comps]), *(np.stack([t[i] for t in T]) for i in range(3)))
-    return sg.train(*arrays, n_classes=len(S.seg_names), steps=P.seg_steps, batch=P.seg_batch,
-                    lr=P.seg_lr, seed=P.seed, threads=P.train_threads, w_heat=P.seg_heat_weight,
-                    w_offset=1.0, widths=tuple(parse_list(P.seg_widths, int)))
+    return sg.train(
+        *arrays,
+        n_classes=len(S.seg_names),
+        steps=P.seg_steps,
+        batch=P.seg_batch,
+        lr=P.seg_lr,
+        seed=P.seed,
+        threads=P.train_threads,
+        w_heat=P.seg_heat_weight,
+        w_offset=1.0,
+        widths=tuple(parse_list(P.seg_widths, int)),
+    )
 
 
 def segment(S: Setup, net: sg.SegNet, images: np.ndarray) -> list[sg.Instances]:
@@ -99,48 +115,64 @@ def segment(S: Setup, net: sg.SegNet, images: np.ndarray) -> list[sg.Instances]:
     return sg.predict(net, images, P.seg_peak_thresh, P.seg_nms_px, P.cp_min_area_px)
 
 
-def coco_scores(S: Setup, masks: list[np.ndarray], classes: list[np.ndarray],
-                pred: list[sg.Instances]) -> dict[str, dict[str, float]]:
+def coco_scores(
+    S: Setup, masks: list[np.ndarray], classes: list[np.ndarray], pred: list[sg.Instances]
+) -> dict[str, dict[str, float]]:
     """COCOeval's summary for ``segm`` and ``bbox`` of predictions against the truth."""
     gt = cp.coco_ground_truth(masks, classes, S.seg_names, (S.P.image_px, S.P.image_px))
-    res = [r for i, p in enumerate(pred) for r in cp.coco_results(i, p.masks, p.classes,
-                                                                   p.scores)]
+    res = [r for i, p in enumerate(pred) for r in cp.coco_results(i, p.masks, p.classes, p.scores)]
     return {k: cp.coco_evaluate(gt, res, k) for k in ("segm", "bbox")}
 
 
-def coco_table(scores: dict[str, dict[str, float]], seed_tables: dict[str, list[float]]
-               ) -> pd.DataFrame:
+def coco_table(
+    scores: dict[str, dict[str, float]], seed_tables: dict[str, list[float]]
+) -> pd.DataFrame:
     """COCO summary rows beside seed 003's Tables 2 (bbox) and 3 (segm)."""
     rows = []
     for i, name in enumerate(cp.COCO_STAT_NAMES):
-        rows.append({"metric": name, "bbox": scores["bbox"][name],
-                     "bbox seed 003": seed_tables["bbox"][i], "segm": scores["segm"][name],
-                     "segm seed 003": seed_tables["segm"][i]})
+        rows.append(
+            {
+                "metric": name,
+                "bbox": scores["bbox"][name],
+                "bbox seed 003": seed_tables["bbox"][i],
+                "segm": scores["segm"][name],
+                "segm seed 003": seed_tables["segm"][i],
+            }
+        )
     return pd.DataFrame(rows).set_index("metric")
 
 
 # seed 003 Tables 2 and 3, in COCO_STAT_NAMES order
-SEED_COCO = {"bbox": [0.844, 0.977, 0.916, 0.256, 0.726, 0.901, 0.239, 0.864, 0.866, 0.307,
-                      0.733, 0.925],
-             "segm": [0.846, 0.966, 0.907, 0.145, 0.678, 0.909, 0.239, 0.867, 0.868, 0.227,
-                      0.720, 0.929]}
+SEED_COCO = {
+    "bbox": [0.844, 0.977, 0.916, 0.256, 0.726, 0.901, 0.239, 0.864, 0.866, 0.307, 0.733, 0.925],
+    "segm": [0.846, 0.966, 0.907, 0.145, 0.678, 0.909, 0.239, 0.867, 0.868, 0.227, 0.720, 0.929],
+}
 
 
 def pair_set(S: Setup, pairs, masks=None) -> kn.PairSet:
     """The keypoint net's pairs; ``masks`` (per pair, two (H, W) bool) replaces the renders'
     object masks (the segmenter's, at run time)."""
     if masks is not None:
-        pairs = [tuple(replace(v, mask=m) for v, m in zip(p, ms, strict=True))
-                 for p, ms in zip(pairs, masks, strict=True)]
+        pairs = [
+            tuple(replace(v, mask=m) for v, m in zip(p, ms, strict=True))
+            for p, ms in zip(pairs, masks, strict=True)
+        ]
     ps = kn.pair_set(pairs, S.P.kp_input_px, S.P.diameter_m / 2)
     ps.cls = np.array([S.kp_cls.index(int(c)) for c in ps.cls], np.int64)
     return ps
 
 
 def loss_config(P, changes: dict) -> kn.LossConfig:
-    cfg = kn.LossConfig(pose=P.loss_pose, con=P.loss_con, sep=P.loss_sep, sill=P.loss_sill,
-                        variance=P.loss_variance, depth=P.loss_depth, sep_delta=P.sep_delta,
-                        noise=P.pose_noise)
+    cfg = kn.LossConfig(
+        pose=P.loss_pose,
+        con=P.loss_con,
+        sep=P.loss_sep,
+        sill=P.loss_sill,
+        variance=P.loss_variance,
+        depth=P.loss_depth,
+        sep_delta=P.sep_delta,
+        noise=P.pose_noise,
+    )
     ch = {k: v for k, v in changes.items() if k != "occlusion"}
     if ch.get("noise") == "noise_small":
         ch["noise"] = P.pose_noise_small
@@ -151,10 +183,16 @@ def train_keypoints(S: Setup, ps: kn.PairSet, name: str) -> kn.TrainResult:
     """One keypoint training: Table 8's run with the changes of ``ABLATIONS[name]``."""
     P = S.P
     ch = ABLATIONS[name]
-    cfg = kn.TrainConfig(steps=P.kp_steps, batch=P.kp_batch, lr=P.kp_lr, seed=P.seed,
-                         threads=P.train_threads, width=P.kp_width,
-                         occlusion_rate=P.occlusion_rate if ch.get("occlusion") else 0.0,
-                         loss=loss_config(P, ch))
+    cfg = kn.TrainConfig(
+        steps=P.kp_steps,
+        batch=P.kp_batch,
+        lr=P.kp_lr,
+        seed=P.seed,
+        threads=P.train_threads,
+        width=P.kp_width,
+        occlusion_rate=P.occlusion_rate if ch.get("occlusion") else 0.0,
+        loss=loss_config(P, ch),
+    )
     return kn.train(ps, S.renderer.K, P.image_px, P.n_kp, len(S.kp_names), cfg)
 
 
@@ -174,26 +212,33 @@ def occluded(ps: kn.PairSet, seed: int) -> kn.PairSet:
 def summarise(name: str, res: kn.TrainResult, ev: dict, tol_m: float) -> dict:
     """One row of the ablation table: validation figures and the last training losses."""
     last = pd.DataFrame(res.history).tail(3).mean()
-    return {"run": name, "rot_err_deg_median": float(np.median(ev["rot_err_deg"])),
-            "consistency_px_median": float(np.median(ev["consistency_px"])),
-            "distinct_keypoints": float(np.median([kn.distinct_count(x, tol_m)
-                                                   for x in ev["X_l"]])),
-            "val_con": float(ev["loss_con"].mean()), "val_pose": float(ev["loss_pose"].mean()),
-            "val_sep": float(ev["loss_sep"].mean()), "train_depth_final": float(last["depth"]),
-            "train_sep_final": float(last["sep"]), "nonfinite_steps": res.nonfinite_steps,
-            "train_s": res.train_s}
+    return {
+        "run": name,
+        "rot_err_deg_median": float(np.median(ev["rot_err_deg"])),
+        "consistency_px_median": float(np.median(ev["consistency_px"])),
+        "distinct_keypoints": float(np.median([kn.distinct_count(x, tol_m) for x in ev["X_l"]])),
+        "val_con": float(ev["loss_con"].mean()),
+        "val_pose": float(ev["loss_pose"].mean()),
+        "val_sep": float(ev["loss_sep"].mean()),
+        "train_depth_final": float(last["depth"]),
+        "train_sep_final": float(last["sep"]),
+        "nonfinite_steps": res.nonfinite_steps,
+        "train_s": res.train_s,
+    }
 
 
 def baseline(S: Setup, pairs) -> np.ndarray:
     """Rotation error (deg) of the ORB + depth + RANSAC baseline per pair; NaN where it finds
     no transform."""
     P = S.P
-    cfg = BaselineConfig(patch_px=P.orb_patch_px, ransac_max_error_m=P.ransac_max_error_m,
-                         seed=P.seed)
+    cfg = BaselineConfig(
+        patch_px=P.orb_patch_px, ransac_max_error_m=P.ransac_max_error_m, seed=P.seed
+    )
     out = []
     for vl, vr in pairs:
-        R, _ = relative_pose(vl.rgb, vl.depth, vl.mask, vr.rgb, vr.depth, vr.mask,
-                             S.renderer.K, cfg)
+        R, _ = relative_pose(
+            vl.rgb, vl.depth, vl.mask, vr.rgb, vr.depth, vr.mask, S.renderer.K, cfg
+        )
         T_r_l = np.linalg.inv(vr.T_world_cam) @ vl.T_world_cam
         if R is None:
             out.append(np.nan)
@@ -203,11 +248,14 @@ def baseline(S: Setup, pairs) -> np.ndarray:
     return np.array(out)
 
 
-def pair_masks_from_segmenter(pred_l: list[sg.Instances], pred_r: list[sg.Instances],
-                              shape: tuple[int, int]) -> list[tuple[np.ndarray, np.ndarray]]:
+def pair_masks_from_segmenter(
+    pred_l: list[sg.Instances], pred_r: list[sg.Instances], shape: tuple[int, int]
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per pair, each view's best-scoring predicted mask (an empty one where none)."""
+
     def best(p):
         return p.masks[int(np.argmax(p.scores))] if len(p.masks) else np.zeros(shape, bool)
+
     return [(best(a), best(b)) for a, b in zip(pred_l, pred_r, strict=True)]
 
 

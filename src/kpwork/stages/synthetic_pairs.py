@@ -35,10 +35,20 @@ def marker_placements(specs: dict[str, RobotSpec]):
     """One row per (robot, marker): its link, ArUco id, side (mm) and offset in the link (mm)."""
     import pandas as pd
 
-    return pd.DataFrame([{"robot": r, "marker": m.name, "link": m.link, "aruco_id": m.aruco_id,
-                          "side_mm": 1e3 * m.side_m,
-                          "offset_in_link_mm": np.round(1e3 * m.T_link_marker[:3, 3], 1)}
-                         for r, s in specs.items() for m in s.markers])
+    return pd.DataFrame(
+        [
+            {
+                "robot": r,
+                "marker": m.name,
+                "link": m.link,
+                "aruco_id": m.aruco_id,
+                "side_mm": 1e3 * m.side_m,
+                "offset_in_link_mm": np.round(1e3 * m.T_link_marker[:3, 3], 1),
+            }
+            for r, s in specs.items()
+            for m in s.markers
+        ]
+    )
 
 
 def annotated_pair(path: str | Path, split: str, rec: dict) -> list[np.ndarray]:
@@ -98,14 +108,24 @@ def detection_figure(df, min_side_px: float, max_normal_deg: float):
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
     for ax, col, edges, bar, xl in [
-            (axes[0], "side_px", np.arange(0, 64, 4), min_side_px, "projected marker side (px)"),
-            (axes[1], "normal_deg", np.arange(0, 91, 7.5), max_normal_deg,
-             "marker normal to camera axis (deg)")]:
+        (axes[0], "side_px", np.arange(0, 64, 4), min_side_px, "projected marker side (px)"),
+        (
+            axes[1],
+            "normal_deg",
+            np.arange(0, 91, 7.5),
+            max_normal_deg,
+            "marker normal to camera axis (deg)",
+        ),
+    ]:
         for robot, g in df[df.visible_frac >= 0.999].groupby("robot"):
             b = np.digitize(g[col], edges)
             rate = g.groupby(b).detected.mean()
-            ax.plot(edges[np.clip(rate.index - 1, 0, len(edges) - 1)] + np.diff(edges)[0] / 2,
-                    rate.values, "o-", label=robot)
+            ax.plot(
+                edges[np.clip(rate.index - 1, 0, len(edges) - 1)] + np.diff(edges)[0] / 2,
+                rate.values,
+                "o-",
+                label=robot,
+            )
         ax.axvline(bar, color="k", ls="--", lw=0.8)
         ax.set_xlabel(xl)
         ax.set_ylabel("detected fraction (unoccluded)")
@@ -147,8 +167,12 @@ def summary_table(df):
     """Per robot and marker: count, detection, label error statistics (pandas)."""
     det = df[df.detected]
     g = df.groupby(["robot", "marker"])
-    out = g.agg(markers=("detected", "size"), detected=("detected", "mean"),
-                eligible=("eligible", "mean"), side_px=("side_px", "mean"))
+    out = g.agg(
+        markers=("detected", "size"),
+        detected=("detected", "mean"),
+        eligible=("eligible", "mean"),
+        side_px=("side_px", "mean"),
+    )
     e = det.groupby(["robot", "marker"]).err_px
     out["err_mean_px"] = e.mean()
     out["err_p99_px"] = e.quantile(0.99)
@@ -156,28 +180,38 @@ def summary_table(df):
     return out.round(3)
 
 
-def generate_all(P, specs: dict[str, RobotSpec], cam_true: Camera, cam_cal: Camera,
-                 progress: bool = True) -> tuple[dict[str, ds.Generated], dict[str, dict]]:
+def generate_all(
+    P, specs: dict[str, RobotSpec], cam_true: Camera, cam_cal: Camera, progress: bool = True
+) -> tuple[dict[str, ds.Generated], dict[str, dict]]:
     """Each robot's dataset generated (or reused) into ``<out_root>/<robot>``, in order, and
     its manifest (checked against its files); one line per robot printed."""
     gens, mans = {}, {}
     for r, spec in specs.items():
-        g = ds.generate(spec, config_from_params(P, r), cam_true, cam_cal,
-                        resolve(P.out_root) / r, workers=P.workers, overwrite=P.overwrite,
-                        progress=progress)
+        g = ds.generate(
+            spec,
+            config_from_params(P, r),
+            cam_true,
+            cam_cal,
+            resolve(P.out_root) / r,
+            workers=P.workers,
+            overwrite=P.overwrite,
+            progress=progress,
+        )
         gens[r], mans[r] = g, ds.load_manifest(g.path)
         t = g.timing
-        print(f"{r}: {g.n_pairs} pairs in {g.path}",
-              "(reused; timing of the run that made it)" if g.reused else "",
-              f"{t.get('pairs', 0)} rendered in {t.get('wall_s', 0):.1f} s on "
-              f"{t.get('workers')} workers")
+        print(
+            f"{r}: {g.n_pairs} pairs in {g.path}",
+            "(reused; timing of the run that made it)" if g.reused else "",
+            f"{t.get('pairs', 0)} rendered in {t.get('wall_s', 0):.1f} s on "
+            f"{t.get('workers')} workers",
+        )
     return gens, mans
 
 
 def pair_panels(path: str | Path, man: dict, robot: str, n_show: int):
     """(images, titles) of :func:`annotated_pair` for the first ``n_show // 2`` training and
     the first ``n_show - n_show // 2`` test records, three panels each."""
-    recs = man["images"]["train"][:n_show // 2] + man["images"]["test"][:n_show - n_show // 2]
+    recs = man["images"]["train"][: n_show // 2] + man["images"]["test"][: n_show - n_show // 2]
     imgs, titles = [], []
     for rec in recs:
         imgs += annotated_pair(path, rec["split"], rec)
@@ -187,8 +221,10 @@ def pair_panels(path: str | Path, man: dict, robot: str, n_show: int):
 
 def benchmarks(P, specs: dict[str, RobotSpec], cam_true: Camera, cam_cal: Camera) -> dict:
     """Per robot, :func:`kpwork.datasets.benchmark` of ``bench_pairs`` fresh pairs."""
-    return {r: ds.benchmark(spec, config_from_params(P, r), cam_true, cam_cal, P.bench_pairs,
-                            P.workers) for r, spec in specs.items()}
+    return {
+        r: ds.benchmark(spec, config_from_params(P, r), cam_true, cam_cal, P.bench_pairs, P.workers)
+        for r, spec in specs.items()
+    }
 
 
 def check_integrity(gens: dict[str, ds.Generated]) -> None:
@@ -204,13 +240,18 @@ def config_from_params(P, robot: str) -> GenConfig:
     return GenConfig(
         robot=robot,
         splits={s: int(getattr(P, f"{robot}_n_{s}")) for s in SPLITS},
-        seed=P.seed, label_supersample=P.label_supersample, mask_scale=P.mask_scale,
-        bb_size_px=P.bb_size_px, image_noise_std=P.image_noise_std,
-        randomize_light=P.randomize_light, randomize_background=P.randomize_background,
+        seed=P.seed,
+        label_supersample=P.label_supersample,
+        mask_scale=P.mask_scale,
+        bb_size_px=P.bb_size_px,
+        image_noise_std=P.image_noise_std,
+        randomize_light=P.randomize_light,
+        randomize_background=P.randomize_background,
         background_rgb=tuple(int(v) for v in parse_list(P.background_rgb, int)),
-        min_side_px=P.min_side_px, max_normal_deg=P.max_normal_deg,
-        trajectory_waypoints=P.trajectory_waypoints)
-
+        min_side_px=P.min_side_px,
+        max_normal_deg=P.max_normal_deg,
+        trajectory_waypoints=P.trajectory_waypoints,
+    )
 
 
 def generation_metrics(timings: dict[str, dict], mans: dict[str, dict]) -> dict[str, float]:

@@ -57,15 +57,18 @@ def pass_schedules(det) -> dict[str, tuple]:
         out["coarse + wide"] = (None, ())
         out["coarse + refine"] = ((), None)
     out["configured"] = (None, None)
-    dense = (_halving(c.wide_rho_px) if det.wide is not None and c.wide_rho_px else (),
-             _halving(c.hole_rho_px))
+    dense = (
+        _halving(c.wide_rho_px) if det.wide is not None and c.wide_rho_px else (),
+        _halving(c.hole_rho_px),
+    )
     if dense != ((tuple(c.wide_rho_px) if det.wide is not None else ()), tuple(c.hole_rho_px)):
         out["halving passes"] = dense
     return out
 
 
-def pass_ablation(det, imgs: np.ndarray, uv: np.ndarray, vis: np.ndarray, schedules: dict,
-                  n_time: int = 50) -> list[dict]:
+def pass_ablation(
+    det, imgs: np.ndarray, uv: np.ndarray, vis: np.ndarray, schedules: dict, n_time: int = 50
+) -> list[dict]:
     """Error and batch-1 time of ``det`` under each (wide, refine) pass schedule of
     ``schedules`` (see :meth:`Detector.with_passes`): which stage buys what."""
     rows = []
@@ -74,14 +77,27 @@ def pass_ablation(det, imgs: np.ndarray, uv: np.ndarray, vis: np.ndarray, schedu
         pred = d.predict_all(imgs)
         times = d.frame_ms(imgs, min(n_time, len(imgs)))
         e = km.error_summary(km.pixel_errors(pred, uv, vis))
-        rows.append({"schedule": name, "wide_rho_px": str(d.cfg.wide_rho_px if d.wide else ()),
-                     "refine_rho_px": str(d.cfg.hole_rho_px), **e,
-                     "ms_per_frame": float(np.median(times))})
+        rows.append(
+            {
+                "schedule": name,
+                "wide_rho_px": str(d.cfg.wide_rho_px if d.wide else ()),
+                "refine_rho_px": str(d.cfg.hole_rho_px),
+                **e,
+                "ms_per_frame": float(np.median(times)),
+            }
+        )
     return rows
 
 
-def evaluate(pred: np.ndarray, uv: np.ndarray, vis: np.ndarray, wh: np.ndarray, coco: dict,
-             ids: list[int], sigmas) -> dict[str, float]:
+def evaluate(
+    pred: np.ndarray,
+    uv: np.ndarray,
+    vis: np.ndarray,
+    wh: np.ndarray,
+    coco: dict,
+    ids: list[int],
+    sigmas,
+) -> dict[str, float]:
     """All detector metrics of one model on one split."""
     err = km.pixel_errors(pred, uv, vis)
     out = km.error_summary(err)
@@ -113,12 +129,14 @@ def loss_figure(histories: dict[str, list[dict]]):
     import pandas as pd
 
     dfs = {c: pd.DataFrame(h) for c, h in histories.items() if h}  # none: a reused model
-    if not dfs:                                                     # saved without history
+    if not dfs:  # saved without history
         dfs = {"(no training history)": pd.DataFrame({"stage": [], "step": [], "loss": []})}
-    stages = [s for s in ("coarse", "wide", "refine")
-              if any((d.stage == s).any() for d in dfs.values())]
-    fig, axes = plt.subplots(1, len(stages) + 1, figsize=(5 * (len(stages) + 1), 3.6),
-                             squeeze=False)
+    stages = [
+        s for s in ("coarse", "wide", "refine") if any((d.stage == s).any() for d in dfs.values())
+    ]
+    fig, axes = plt.subplots(
+        1, len(stages) + 1, figsize=(5 * (len(stages) + 1), 3.6), squeeze=False
+    )
     axes = axes[0]
     for c, df in dfs.items():
         for ax, stage in zip(axes[:-1], stages, strict=True):
@@ -169,8 +187,14 @@ def condition_train_config(tcfg, verdict: bool, frac: float):
 
     def cut(n: int) -> int:
         return max(1, int(round(n * frac))) if n else 0
-    return replace(tcfg, coarse_steps=cut(tcfg.coarse_steps), refine_steps=cut(tcfg.refine_steps),
-                   wide_steps=cut(tcfg.wide_steps), val_every=max(1, cut(tcfg.val_every)))
+
+    return replace(
+        tcfg,
+        coarse_steps=cut(tcfg.coarse_steps),
+        refine_steps=cut(tcfg.refine_steps),
+        wide_steps=cut(tcfg.wide_steps),
+        val_every=max(1, cut(tcfg.val_every)),
+    )
 
 
 def steps_table(histories: dict[tuple[str, str], list[dict]]):
@@ -192,32 +216,50 @@ def net_kwargs(P) -> dict:
     """Notebook 04's network settings from its params ``P``: the :class:`Job` ``cfg_kw``."""
     hole = P.refine_mode == "hole"
     wide = hole and P.wide_crop_px
-    return dict(coarse_scale=P.coarse_scale, coarse_width=P.coarse_width,
-                refine_width=P.refine_width, crop_px=P.crop_px, hole=hole,
-                hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
-                refine_scale=P.refine_scale if hole else 1.0,
-                refine_head=P.refine_head if hole else "heatmap",
-                wide_crop_px=P.wide_crop_px if hole else 0, wide_scale=P.wide_scale,
-                wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if wide else ())
+    return dict(
+        coarse_scale=P.coarse_scale,
+        coarse_width=P.coarse_width,
+        refine_width=P.refine_width,
+        crop_px=P.crop_px,
+        hole=hole,
+        hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
+        refine_scale=P.refine_scale if hole else 1.0,
+        refine_head=P.refine_head if hole else "heatmap",
+        wide_crop_px=P.wide_crop_px if hole else 0,
+        wide_scale=P.wide_scale,
+        wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if wide else (),
+    )
 
 
 def train_config(P) -> dt.TrainConfig:
     """Notebook 04's training settings from its params ``P`` (every condition's, before
     :func:`condition_train_config` shortens the verdict conditions)."""
-    return dt.TrainConfig(coarse_steps=P.coarse_steps, refine_steps=P.refine_steps,
-                          wide_steps=P.wide_steps, batch_coarse=P.batch_coarse,
-                          batch_refine=P.batch_refine, lr=P.lr, coord_weight=P.coord_weight,
-                          seed=P.seed, val_every=max(1, P.coarse_steps // 10),
-                          threads=P.train_threads, distractors=P.distractors,
-                          fill_jitter=P.fill_jitter, fill_blur_px=P.fill_blur_px,
-                          fill_sharpen=P.fill_sharpen, coarse_coord_weight=P.coarse_coord_weight)
+    return dt.TrainConfig(
+        coarse_steps=P.coarse_steps,
+        refine_steps=P.refine_steps,
+        wide_steps=P.wide_steps,
+        batch_coarse=P.batch_coarse,
+        batch_refine=P.batch_refine,
+        lr=P.lr,
+        coord_weight=P.coord_weight,
+        seed=P.seed,
+        val_every=max(1, P.coarse_steps // 10),
+        threads=P.train_threads,
+        distractors=P.distractors,
+        fill_jitter=P.fill_jitter,
+        fill_blur_px=P.fill_blur_px,
+        fill_sharpen=P.fill_sharpen,
+        coarse_coord_weight=P.coarse_coord_weight,
+    )
 
 
 # ====================================================================== the notebook's sections
 def conditions(P) -> dict[str, list[str]]:
     """{robot: its training conditions} of notebook 04's params, the Panda first."""
-    return {"panda": params.parse_list(P.conditions, str),
-            "excavator": params.parse_list(P.excavator_conditions, str)}
+    return {
+        "panda": params.parse_list(P.conditions, str),
+        "excavator": params.parse_list(P.excavator_conditions, str),
+    }
 
 
 def jobs(P, conds: dict[str, list[str]], data: dict[str, Path]) -> list[kt.Job]:
@@ -227,13 +269,24 @@ def jobs(P, conds: dict[str, list[str]], data: dict[str, Path]) -> list[kt.Job]:
     tcfg, cfg_kw = train_config(P), net_kwargs(P)
     verdict = params.parse_list(P.verdict_conditions, str)
     model_dir, inpainted = resolve(P.model_dir), resolve(P.inpainted_root)
-    return [kt.Job(robot, cond, str(data[robot]),
-                   str(image_dir(data[robot], inpainted, robot, cond, "train")),
-                   str(model_dir / f"detector_{robot}_{cond}.pt"), cfg_kw,
-                   condition_train_config(tcfg, cond in verdict, P.verdict_step_frac),
-                   P.max_train_images, P.max_val_images, fill_masks=P.fill_jitter > 0,
-                   reuse=P.reuse_models, time_limit_s=P.time_limit_s)
-            for robot, cs in conds.items() for cond in cs]
+    return [
+        kt.Job(
+            robot,
+            cond,
+            str(data[robot]),
+            str(image_dir(data[robot], inpainted, robot, cond, "train")),
+            str(model_dir / f"detector_{robot}_{cond}.pt"),
+            cfg_kw,
+            condition_train_config(tcfg, cond in verdict, P.verdict_step_frac),
+            P.max_train_images,
+            P.max_val_images,
+            fill_masks=P.fill_jitter > 0,
+            reuse=P.reuse_models,
+            time_limit_s=P.time_limit_s,
+        )
+        for robot, cs in conds.items()
+        for cond in cs
+    ]
 
 
 def train_all(job_list: list[kt.Job], workers: int):
@@ -243,14 +296,26 @@ def train_all(job_list: list[kt.Job], workers: int):
     t0 = time.perf_counter()
     results = kt.run_jobs(job_list, workers)
     wall_s = time.perf_counter() - t0
-    models = {(r["robot"], r["condition"]): dt.Detector.load(r["checkpoint"], robot=r["robot"])
-              for r in results}
+    models = {
+        (r["robot"], r["condition"]): dt.Detector.load(r["checkpoint"], robot=r["robot"])
+        for r in results
+    }
     histories = {(r["robot"], r["condition"]): r["history"] for r in results}
     return models, histories, wall_s
 
 
-TABLE_COLUMNS = ["err_mean_px", "err_median_px", "err_p95_px", "within5", "within10", "pck02",
-                 "pdj005", "oks_ap", "oks_ap50", "oks_ap75"]
+TABLE_COLUMNS = [
+    "err_mean_px",
+    "err_median_px",
+    "err_p95_px",
+    "within5",
+    "within10",
+    "pck02",
+    "pdj005",
+    "oks_ap",
+    "oks_ap50",
+    "oks_ap75",
+]
 
 
 def evaluate_all(evaluated: dict, truth: dict, data: dict[str, Path], sigmas, split="test"):
@@ -264,9 +329,13 @@ def evaluate_all(evaluated: dict, truth: dict, data: dict[str, Path], sigmas, sp
         imgs, uv, vis, wh, ids, recs = truth[robot]
         pred = det.predict_all(imgs)
         preds[robot, cond] = pred
-        rows.append({"robot": robot, "condition": cond,
-                     **evaluate(pred, uv, vis, wh, truth_coco(data[robot], split, recs), ids,
-                                sigmas)})
+        rows.append(
+            {
+                "robot": robot,
+                "condition": cond,
+                **evaluate(pred, uv, vis, wh, truth_coco(data[robot], split, recs), ids, sigmas),
+            }
+        )
     return pd.DataFrame(rows).set_index(["robot", "condition"]), preds
 
 
@@ -278,9 +347,16 @@ def training_gaps(evaluated: dict, data: dict[str, Path], inpainted_root):
     rows = []
     for (robot, cond), det in evaluated.items():
         e_own, e_cln = own_vs_clean_error(
-            det, data[robot], image_dir(data[robot], resolve(inpainted_root), robot, cond, "train"))
-        rows.append({"robot": robot, "condition": cond, "train_err_own_images_px": e_own,
-                     "train_err_clean_renders_px": e_cln})
+            det, data[robot], image_dir(data[robot], resolve(inpainted_root), robot, cond, "train")
+        )
+        rows.append(
+            {
+                "robot": robot,
+                "condition": cond,
+                "train_err_own_images_px": e_own,
+                "train_err_clean_renders_px": e_cln,
+            }
+        )
     return pd.DataFrame(rows).set_index(["robot", "condition"])
 
 
@@ -290,9 +366,17 @@ def keypoint_tables(preds: dict, truth, names: list[str], robot: str, conds: lis
     import pandas as pd
 
     _, uv, vis, *_ = truth
-    return pd.concat({c: km.keypoint_table(km.pixel_errors(preds[robot, c], uv, vis), names,
-                                           km.keypoint_bias(preds[robot, c], uv, vis))
-                      for c in conds}, names=["condition"])
+    return pd.concat(
+        {
+            c: km.keypoint_table(
+                km.pixel_errors(preds[robot, c], uv, vis),
+                names,
+                km.keypoint_bias(preds[robot, c], uv, vis),
+            )
+            for c in conds
+        },
+        names=["condition"],
+    )
 
 
 def best_condition(models: dict, conds: list[str], robot: str = "panda") -> str:
@@ -306,9 +390,10 @@ def eval_panels(det, dataset: Path, n_show: int):
     imgs, uv, vis, _, ids, _ = load_truth(dataset, "eval")
     pred = det.predict_batch(imgs)
     err = km.error_summary(km.pixel_errors(pred, uv, vis))
-    shown = [draw_predictions(imgs[i], pred[i], uv[i], vis[i])
-             for i in range(min(n_show, len(imgs)))]
-    return shown, [f"eval {i}" for i in ids[:len(shown)]], err
+    shown = [
+        draw_predictions(imgs[i], pred[i], uv[i], vis[i]) for i in range(min(n_show, len(imgs)))
+    ]
+    return shown, [f"eval {i}" for i in ids[: len(shown)]], err
 
 
 def trajectory(det, dataset: Path, names: list[str]):
@@ -339,12 +424,21 @@ def infer_ms(det, imgs: np.ndarray, n: int) -> tuple[float, np.ndarray]:
     return float(np.median(times[1:] if len(times) > 1 else times)), times
 
 
-ABLATION_COLUMNS = ["wide_rho_px", "refine_rho_px", "err_mean_px", "err_median_px",
-                    "err_p95_px", "within5", "within10", "ms_per_frame"]
+ABLATION_COLUMNS = [
+    "wide_rho_px",
+    "refine_rho_px",
+    "err_mean_px",
+    "err_median_px",
+    "err_p95_px",
+    "within5",
+    "within10",
+    "ms_per_frame",
+]
 
 
-def passes_study(models: dict, dataset: Path, conds=("learned", "clean"),
-                 robot: str = "panda") -> list[dict]:
+def passes_study(
+    models: dict, dataset: Path, conds=("learned", "clean"), robot: str = "panda"
+) -> list[dict]:
     """:func:`pass_ablation` of each hole-mode model of ``conds`` under
     :func:`pass_schedules`, on the validation split with the test split sealed (it chooses
     the ``passes`` param)."""
@@ -364,8 +458,16 @@ def _suffix(robot: str, cond: str) -> str:
     return cond if robot == "panda" else f"{cond}_{robot}"
 
 
-def stage_metrics(table, models: dict, gaps, train_wall_s: float, infer_ms_per_frame: float,
-                  abl_rows: list[dict], e_err: dict, t_err: dict) -> dict[str, float]:
+def stage_metrics(
+    table,
+    models: dict,
+    gaps,
+    train_wall_s: float,
+    infer_ms_per_frame: float,
+    abl_rows: list[dict],
+    e_err: dict,
+    t_err: dict,
+) -> dict[str, float]:
     """Notebook 04's metrics: each (robot, condition)'s evaluation (suffix the condition, and
     ``_<robot>`` for robots other than the Panda), training time and steps, own-against-clean
     training errors, the pass ablation, the eval and trajectory splits, and
@@ -382,8 +484,9 @@ def stage_metrics(table, models: dict, gaps, train_wall_s: float, infer_ms_per_f
         s = _suffix(robot, cond)
         metrics[f"train_err_own_px_{s}"] = float(r.train_err_own_images_px)
         metrics[f"train_err_clean_px_{s}"] = float(r.train_err_clean_renders_px)
-    metrics["train_s_per_condition"] = float(max(d.timing.get("train_s", float("nan"))
-                                                 for d in models.values()))
+    metrics["train_s_per_condition"] = float(
+        max(d.timing.get("train_s", float("nan")) for d in models.values())
+    )
     metrics["train_wall_s"] = train_wall_s  # every training, train_workers at a time
     metrics["infer_ms_per_frame"] = infer_ms_per_frame
     for r in abl_rows:
@@ -394,6 +497,7 @@ def stage_metrics(table, models: dict, gaps, train_wall_s: float, infer_ms_per_f
     metrics.update({f"eval20_{k}": v for k, v in e_err.items()})
     metrics.update({f"trajectory_{k}": v for k, v in t_err.items()})
     if "err_mean_px_clean" in metrics and "err_mean_px_learned" in metrics:
-        metrics["learned_over_clean_err_ratio"] = (metrics["err_mean_px_learned"]
-                                                   / metrics["err_mean_px_clean"])
+        metrics["learned_over_clean_err_ratio"] = (
+            metrics["err_mean_px_learned"] / metrics["err_mean_px_clean"]
+        )
     return metrics

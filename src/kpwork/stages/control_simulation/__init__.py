@@ -2,6 +2,13 @@
 three experiments, their tables and plots) and the seed's figures and the metrics
 (:mod:`.tables`)."""
 
+from .excavator import (  # noqa: F401
+    estimate_calibration,
+    fit_error_model,
+    pid_rate_sweep,
+    pid_study,
+    plot_pid,
+)
 from .loops import (  # noqa: F401
     _FOR,
     MOTOR_RATE_SOURCES,
@@ -12,13 +19,8 @@ from .loops import (  # noqa: F401
     dock_study,
     dock_summary,
     ee_offset_m,
-    estimate_calibration,
-    fit_error_model,
     motor_rate_from_velocity,
-    pid_rate_sweep,
-    pid_study,
     plot_dock,
-    plot_pid,
     plot_vs,
     setup,
     valid_pairs,

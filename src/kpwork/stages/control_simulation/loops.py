@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import pickle
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -18,7 +18,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from ... import control_sim as cs
-from ... import datasets, pose, robots
+from ... import datasets, robots
 from ... import docking as dk
 from ... import kinematics as kin
 from ... import parallel as par
@@ -58,13 +58,17 @@ def motor_rate_from_velocity(spec, deadband_pwm: float, pwm_full: float = PWM_FU
     client = pb.connect(pb.DIRECT)
     try:
         robot = robots.PybulletRobot(spec, client)
-        v = [pb.getJointInfo(robot.body, robot.joint_index[j], physicsClientId=client)[11]
-             for j in spec.active_joints]
+        v = [
+            pb.getJointInfo(robot.body, robot.joint_index[j], physicsClientId=client)[11]
+            for j in spec.active_joints
+        ]
     finally:
         pb.disconnect(client)
     if np.ptp(v) > 1e-12:
-        raise ValueError(f"robot {spec.name!r}: the active joints' velocity limits {v} differ; "
-                         "one motor rate cannot match them all")
+        raise ValueError(
+            f"robot {spec.name!r}: the active joints' velocity limits {v} differ; "
+            "one motor rate cannot match them all"
+        )
     return float(v[0] / (pwm_full - deadband_pwm))
 
 
@@ -91,17 +95,20 @@ def check_motor_rate(P, spec) -> float:
     param must be the rate derived from the URDF (to 0.1 %), so the number in the params is
     the evidence's and no other; returns the derived rate (nan for ``assumed``)."""
     if P.motor_rate_source not in MOTOR_RATE_SOURCES:
-        raise ParamsError(f"motor_rate_source {P.motor_rate_source!r}: choose one of "
-                          f"{MOTOR_RATE_SOURCES}")
+        raise ParamsError(
+            f"motor_rate_source {P.motor_rate_source!r}: choose one of {MOTOR_RATE_SOURCES}"
+        )
     if P.motor_rate_source == "assumed":
         return float("nan")
     r = motor_rate_from_velocity(spec, P.motor_deadband_pwm)
     if abs(P.motor_rate_per_pwm - r) > 1e-3 * r:
-        raise ParamsError(f"motor_rate_per_pwm {P.motor_rate_per_pwm:g} is not the rate "
-                          f"motor_rate_source 'urdf_velocity' gives ({r:.6g} rad/s per PWM: "
-                          f"the URDF velocity limit over {PWM_FULL:g} - motor_deadband_pwm "
-                          f"{P.motor_deadband_pwm:g}); set it to {r:.6g} or name the source "
-                          "'assumed'")
+        raise ParamsError(
+            f"motor_rate_per_pwm {P.motor_rate_per_pwm:g} is not the rate "
+            f"motor_rate_source 'urdf_velocity' gives ({r:.6g} rad/s per PWM: "
+            f"the URDF velocity limit over {PWM_FULL:g} - motor_deadband_pwm "
+            f"{P.motor_deadband_pwm:g}); set it to {r:.6g} or name the source "
+            "'assumed'"
+        )
     return r
 
 
@@ -109,53 +116,104 @@ def setup(P) -> Setup:
     """Cameras, robots, models and loop settings from notebook 07's params."""
     kp, ki, kd = (parse_list(v) for v in (P.pid_kp, P.pid_ki, P.pid_kd))
     if not len(kp) == len(ki) == len(kd) == 4:
-        raise ParamsError(f"pid_kp, pid_ki, pid_kd need 4 values each (one per excavator "
-                          f"joint), got {P.pid_kp!r}, {P.pid_ki!r}, {P.pid_kd!r}")
+        raise ParamsError(
+            f"pid_kp, pid_ki, pid_kd need 4 values each (one per excavator "
+            f"joint), got {P.pid_kp!r}, {P.pid_ki!r}, {P.pid_kd!r}"
+        )
     cal_dir = resolve(P.calibration_dir)
     cam_true = Camera.load(cal_dir / "camera_true.json")
     cam_cal = Camera.load(cal_dir / "camera.json")
     specs = {r: robots.load_spec(r) for r in ("panda", "excavator")}
     check_motor_rate(P, specs["excavator"])
     chains = {r: kin.chain_from_spec(s) for r, s in specs.items()}
-    models = {r: kin.ProjectionModel(cam_true, cs.T_cam_base(cam_true, s), chains[r])
-              for r, s in specs.items()}
-    m_cal = kin.ProjectionModel(cam_cal, cs.T_cam_base(cam_cal, specs["excavator"]),
-                                chains["excavator"])
-    vs = cs.VSConfig(gain=parse_list(P.vs_gain_ladder)[0], rate_hz=P.vs_rate_hz,
-                     horizon_s=P.vs_horizon_s, dq_max=P.vs_dq_max_rad_s,
-                     joint_tau_s=P.vs_joint_tau_s, explore_rad=P.vs_explore_rad,
-                     estimator=P.vs_estimator, forgetting=P.vs_forgetting,
-                     update_step_rad=P.vs_update_step_rad, success_px=P.vs_success_px,
-                     rest_frames=P.vs_rest_frames)
-    pid = cs.PIDConfig(kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), pwm_limit=P.pid_pwm_limit,
-                       tol_rad=P.pid_tol_rad, latency_s=P.pid_latency_s, fs_hz=P.pid_fs_hz,
-                       filter_order=P.filter_order, filter_cutoff_hz=P.filter_cutoff_hz,
-                       motor_rate_per_pwm=P.motor_rate_per_pwm,
-                       motor_deadband_pwm=P.motor_deadband_pwm, backlash_rad=P.backlash_rad,
-                       horizon_s=P.pid_horizon_s, limit_margin_rad=P.pid_limit_margin_rad,
-                       stale_stop_s=P.pid_stale_stop_s,
-                       model_rate_rel_err=P.model_rate_rel_err,
-                       la_tol_rad=P.la_tol_rad, la_deadband_pwm=P.la_deadband_pwm,
-                       la_resume_rad=P.la_resume_rad, la_resume_z=P.la_resume_z,
-                       la_abandon_past=P.la_abandon_past,
-                       la_resume_window_s=P.la_resume_window_s,
-                       la_filter_cutoff_hz=P.la_filter_cutoff_hz, gain_unit=P.pid_gain_unit,
-                       success_ee_cm=P.pid_success_ee_cm, stationary_deg=P.pid_stationary_deg,
-                       hold_s=P.pid_hold_s,
-                       ee_offset_m=tuple(ee_offset_m(specs["excavator"]).tolist()))
-    dock = cs.DockConfig(k_rho=P.k_rho, k_alpha=P.k_alpha, k_beta=P.k_beta,
-                         v_max_m_s=P.dock_v_max_m_s, omega_max_rad_s=P.dock_omega_max_rad_s,
-                         rho_align_m=P.dock_rho_align_m, control_hz=P.dock_control_hz,
-                         vision_hz=P.dock_vision_hz, horizon_s=P.dock_horizon_s,
-                         goal_range_m=P.dock_goal_range_m, noise_px=P.dock_noise_px,
-                         max_reproj_px=P.dock_max_reproj_px,
-                         max_lateral_sd_m=P.dock_max_lateral_sd_cm / 100,
-                         odom_noise_rel=P.dock_odom_noise_rel,
-                         success_cm=P.dock_success_cm, success_deg=P.dock_success_deg)
-    cam_dock = dk.c920(P.c920_fx_px, P.c920_fy_px, P.c920_cx_px, P.c920_cy_px,
-                       (P.c920_k1, P.c920_k2, 0.0, 0.0, 0.0))
-    return Setup(cam_true, cam_cal, specs, models, m_cal, vs, pid, dock, cam_dock, dk.Target(),
-                 dk.T_base_cam(P.c920_height_m))
+    models = {
+        r: kin.ProjectionModel(cam_true, cs.T_cam_base(cam_true, s), chains[r])
+        for r, s in specs.items()
+    }
+    m_cal = kin.ProjectionModel(
+        cam_cal, cs.T_cam_base(cam_cal, specs["excavator"]), chains["excavator"]
+    )
+    vs = cs.VSConfig(
+        gain=parse_list(P.vs_gain_ladder)[0],
+        rate_hz=P.vs_rate_hz,
+        horizon_s=P.vs_horizon_s,
+        dq_max=P.vs_dq_max_rad_s,
+        joint_tau_s=P.vs_joint_tau_s,
+        explore_rad=P.vs_explore_rad,
+        estimator=P.vs_estimator,
+        forgetting=P.vs_forgetting,
+        update_step_rad=P.vs_update_step_rad,
+        success_px=P.vs_success_px,
+        rest_frames=P.vs_rest_frames,
+    )
+    pid = cs.PIDConfig(
+        kp=tuple(kp),
+        ki=tuple(ki),
+        kd=tuple(kd),
+        pwm_limit=P.pid_pwm_limit,
+        tol_rad=P.pid_tol_rad,
+        latency_s=P.pid_latency_s,
+        fs_hz=P.pid_fs_hz,
+        filter_order=P.filter_order,
+        filter_cutoff_hz=P.filter_cutoff_hz,
+        motor_rate_per_pwm=P.motor_rate_per_pwm,
+        motor_deadband_pwm=P.motor_deadband_pwm,
+        backlash_rad=P.backlash_rad,
+        horizon_s=P.pid_horizon_s,
+        limit_margin_rad=P.pid_limit_margin_rad,
+        stale_stop_s=P.pid_stale_stop_s,
+        model_rate_rel_err=P.model_rate_rel_err,
+        la_tol_rad=P.la_tol_rad,
+        la_deadband_pwm=P.la_deadband_pwm,
+        la_resume_rad=P.la_resume_rad,
+        la_resume_z=P.la_resume_z,
+        la_abandon_past=P.la_abandon_past,
+        la_resume_window_s=P.la_resume_window_s,
+        la_filter_cutoff_hz=P.la_filter_cutoff_hz,
+        gain_unit=P.pid_gain_unit,
+        success_ee_cm=P.pid_success_ee_cm,
+        stationary_deg=P.pid_stationary_deg,
+        hold_s=P.pid_hold_s,
+        ee_offset_m=tuple(ee_offset_m(specs["excavator"]).tolist()),
+    )
+    dock = cs.DockConfig(
+        k_rho=P.k_rho,
+        k_alpha=P.k_alpha,
+        k_beta=P.k_beta,
+        v_max_m_s=P.dock_v_max_m_s,
+        omega_max_rad_s=P.dock_omega_max_rad_s,
+        rho_align_m=P.dock_rho_align_m,
+        control_hz=P.dock_control_hz,
+        vision_hz=P.dock_vision_hz,
+        horizon_s=P.dock_horizon_s,
+        goal_range_m=P.dock_goal_range_m,
+        noise_px=P.dock_noise_px,
+        max_reproj_px=P.dock_max_reproj_px,
+        max_lateral_sd_m=P.dock_max_lateral_sd_cm / 100,
+        odom_noise_rel=P.dock_odom_noise_rel,
+        success_cm=P.dock_success_cm,
+        success_deg=P.dock_success_deg,
+    )
+    cam_dock = dk.c920(
+        P.c920_fx_px,
+        P.c920_fy_px,
+        P.c920_cx_px,
+        P.c920_cy_px,
+        (P.c920_k1, P.c920_k2, 0.0, 0.0, 0.0),
+    )
+    return Setup(
+        cam_true,
+        cam_cal,
+        specs,
+        models,
+        m_cal,
+        vs,
+        pid,
+        dock,
+        cam_dock,
+        dk.Target(),
+        dk.T_base_cam(P.c920_height_m),
+    )
 
 
 # ----------------------------------------------------------------------------- workers
@@ -217,8 +275,7 @@ def _run_tasks(S: Setup, fn, items: list, workers: int, desc: str) -> list:
     ``final_rms_px``); so one process and several give the same numbers."""
     if workers <= 1:
         S, items = pickle.loads(pickle.dumps((S, items)))
-    it = par.imap_ordered(fn, items, workers=workers, init=_Sim, initargs=(S,),
-                          teardown=_close)
+    it = par.imap_ordered(fn, items, workers=workers, init=_Sim, initargs=(S,), teardown=_close)
     return list(tqdm(it, total=len(items), desc=desc, leave=False))
 
 
@@ -227,8 +284,10 @@ def _run_tasks(S: Setup, fn, items: list, workers: int, desc: str) -> list:
 
 #: what a detector of each robot is for in notebook 07, named when a checkpoint of another
 #: robot is given (``Perception.require_robot``)
-_FOR = {"panda": "notebook 07's visual servoing reads detector_panda_path",
-        "excavator": "notebook 07's excavator PID reads detector_excavator_path"}
+_FOR = {
+    "panda": "notebook 07's visual servoing reads detector_panda_path",
+    "excavator": "notebook 07's excavator PID reads detector_excavator_path",
+}
 
 
 @dataclass
@@ -251,8 +310,9 @@ def _vs_task(sim: _Sim, item) -> cs.VSRun:
     return cs.vs_run(sim.S.models_true["panda"], q0, qr, cfg, perception, ctx, sim.S.cam_true)
 
 
-def vs_studies(S: Setup, jobs: list[VSJob], workers: int = 1
-               ) -> list[tuple[pd.DataFrame, list[cs.VSRun], float]]:
+def vs_studies(
+    S: Setup, jobs: list[VSJob], workers: int = 1
+) -> list[tuple[pd.DataFrame, list[cs.VSRun], float]]:
     """:func:`vs_study` of several studies at once (their moves share one pool, so the
     workers stay busy until the last move of all)."""
     items, spans = [], []
@@ -260,13 +320,14 @@ def vs_studies(S: Setup, jobs: list[VSJob], workers: int = 1
         job.perception.require_robot("panda", _FOR["panda"])
         render = job.render or job.perception.needs_image  # a detector needs frames
         spans.append((len(items), len(job.pairs), render))
-        items += [(q0, qr, job.perception.for_move((job.stream, i)), job.cfg, render)
-                  for i, (q0, qr) in enumerate(job.pairs)]
-    runs_all = _run_tasks(S, _vs_task, items, workers,
-                          "servo " + ", ".join(j.label for j in jobs))
+        items += [
+            (q0, qr, job.perception.for_move((job.stream, i)), job.cfg, render)
+            for i, (q0, qr) in enumerate(job.pairs)
+        ]
+    runs_all = _run_tasks(S, _vs_task, items, workers, "servo " + ", ".join(j.label for j in jobs))
     out = []
     for job, (start, n, render) in zip(jobs, spans, strict=True):
-        runs = runs_all[start:start + n]
+        runs = runs_all[start : start + n]
         rows = [{"case": job.label, "target": i, **r.metrics} for i, r in enumerate(runs)]
         loop_s = sum(r.loop_s for r in runs)
         hz = sum(r.frames for r in runs) / loop_s if render and loop_s > 0 else float("nan")
@@ -274,9 +335,16 @@ def vs_studies(S: Setup, jobs: list[VSJob], workers: int = 1
     return out
 
 
-def vs_study(S: Setup, pairs, perception: cs.Perception, cfg: cs.VSConfig, render: bool,
-             label: str, stream: int = 0, workers: int = 1
-             ) -> tuple[pd.DataFrame, list[cs.VSRun], float]:
+def vs_study(
+    S: Setup,
+    pairs,
+    perception: cs.Perception,
+    cfg: cs.VSConfig,
+    render: bool,
+    label: str,
+    stream: int = 0,
+    workers: int = 1,
+) -> tuple[pd.DataFrame, list[cs.VSRun], float]:
     """Run every (q0, q_ref) pair; one row per run, the runs, and frames per second of the
     loop (render + perceive + estimate + control), NaN when nothing was timed. ``stream``:
     see :class:`VSJob`; ``workers``: processes (the results do not depend on it)."""
@@ -284,8 +352,15 @@ def vs_study(S: Setup, pairs, perception: cs.Perception, cfg: cs.VSConfig, rende
 
 
 def vs_summary(df: pd.DataFrame) -> pd.DataFrame:
-    cols = ["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "ee_rise_s",
-            "ee_settling_s", "final_rms_px"]
+    cols = [
+        "rise_s",
+        "settling_s",
+        "settling_5pct_s",
+        "overshoot_pct",
+        "ee_rise_s",
+        "ee_settling_s",
+        "final_rms_px",
+    ]
     g = df.groupby("case", sort=False)
     out = g[cols].agg(["mean", "std"])
     out.columns = [f"{a}_{b}" for a, b in out.columns]
@@ -312,156 +387,27 @@ def plot_vs(run: cs.VSRun, title: str):
     return fig
 
 
-# ----------------------------------------------------------------------------- excavator
-
-
-def fit_error_model(S: Setup, perception: cs.Perception, n: int, offset_rad: float,
-                    margin_px: float, rng: np.random.Generator) -> pose.LinkErrorModel | None:
-    """The excavator perception's errors along and across each link, measured on ``n``
-    configurations of their own, drawn as the PID moves are (both ends of each); rendered
-    when the perception needs images. None for n = 0.
-    """
-    perception.require_robot("excavator", _FOR["excavator"])
-    if n == 0:
-        return None
-    qs, uv, vis = _still_frames(S, perception, n, offset_rad, margin_px, rng)
-    names = S.models_true["excavator"].chain.names
-    never = [names[k] for k in np.flatnonzero(np.sum(vis, axis=0) == 0)]
-    if never:
-        raise ValueError(
-            f"the excavator's perception ({perception.why}) found keypoints {never} in none of "
-            f"the {len(qs)} error-model frames: it scored every detection of them below its "
-            f"min_score {perception.min_score:g} (notebook 07's pid_min_score), so there is "
-            "no error model for them. Lower pid_min_score, or train that detector further "
-            "(notebook 04)")
-    return pose.LinkErrorModel.fit(S.models_true["excavator"], qs, uv, vis)
-
-
-def _still_frames(S: Setup, perception: cs.Perception, n: int, offset_rad: float,
-                  margin_px: float, rng: np.random.Generator):
-    """``n`` excavator configurations drawn as the PID moves are (both ends of each), and the
-    perception's keypoints (n, K, 2) and visibility (n, K) on each, rendered when it needs
-    images."""
-    pairs = valid_pairs(S, "excavator", (n + 1) // 2, offset_rad, margin_px, rng)
-    qs = [q for pair in pairs for q in pair][:n]
-    model = S.models_true["excavator"]
-    ctx = PairRenderer(S.specs["excavator"]) if perception.needs_image else None
-    uv, vis = [], []
-    try:
-        for q in qs:
-            rgb = None
-            if ctx is not None:
-                ctx.pose(q, markers=False)
-                rgb = ctx.render(S.cam_true).rgb
-            u, v = perception(rgb, model(q)[0])
-            uv.append(u)
-            vis.append(v)
-    finally:
-        if ctx is not None:
-            ctx.close()
-    return qs, uv, vis
-
-
-def estimate_calibration(S: Setup, perception: cs.Perception,
-                         error_model: pose.LinkErrorModel | None, n: int, offset_rad: float,
-                         margin_px: float, rng: np.random.Generator) -> pd.DataFrame | None:
-    """How often a still pose's joint estimate errs beyond one and two of its standard
-    deviations (the weighted solve's covariance under ``error_model``), per joint, on ``n``
-    configurations of their own drawn as the PID moves are; the solve starts at the truth,
-    as a tracking solve starts near it. This is what ``la_resume_z`` reads: at a joint that
-    stands at its reference, the fraction beyond z sd is the chance that one judgment
-    corrects it away. None without an error model (no covariance to judge by) or n = 0."""
-    perception.require_robot("excavator", _FOR["excavator"])
-    if error_model is None or n == 0:
-        return None
-    model, m_cal = S.models_true["excavator"], S.model_cal_excavator
-    qs, uvs, viss = _still_frames(S, perception, n, offset_rad, margin_px, rng)
-    err, sd = [], []
-    for q, uv, vis in zip(qs, uvs, viss, strict=True):
-        try:
-            sol = pose.track_joint_angles(uv, vis, m_cal, q,
-                                          limit_margin_rad=S.pid_cfg.limit_margin_rad,
-                                          sqrt_info=error_model.sqrt_info(m_cal, q))
-        except pose.PoseError:
-            sol = None
-        if sol is not None:
-            err.append(sol.theta - q)
-            sd.append(np.sqrt(np.diag(sol.cov)))
-    if not err:
-        return None
-    z = np.abs(np.array(err)) / np.array(sd)
-    return pd.DataFrame({"rms_err_deg": np.degrees(np.sqrt((np.array(err) ** 2).mean(axis=0))),
-                         "median_sd_deg": np.degrees(np.median(np.array(sd), axis=0)),
-                         "beyond_1sd": (z > 1).mean(axis=0), "beyond_2sd": (z > 2).mean(axis=0),
-                         "frames": len(err)}, index=list(model.chain.joint_names))
-
-
-def _pid_task(sim: _Sim, item):
-    q0, qr, cfg, variant, perception, render, error_model, metrics_only = item
-    S = sim.S
-    r = cs.pid_run(S.models_true["excavator"], S.model_cal_excavator, q0, qr, cfg, variant,
-                   perception, sim.renderer("excavator") if render else None, S.cam_true,
-                   error_model)
-    return r.metrics if metrics_only else r
-
-
-
-
-def pid_study(S: Setup, pairs, perception: cs.Perception, variants, render: bool,
-              error_model: pose.LinkErrorModel | None = None, stream: int = 0,
-              workers: int = 1) -> tuple[pd.DataFrame, dict, float]:
-    """Every pair under every variant; rows, runs keyed (label, i), loop frames per second.
-
-    ``variants``: a list of variants (``"paper"``, ``"smith"``; labelled by themselves, the
-    setup's gain unit) or a dict label -> (variant, gain unit or None for the setup's).
-    Move i of the k-th label draws its noise from ``perception.for_move((stream, k, i))``;
-    ``workers``: processes (the results do not depend on it)."""
-    perception.require_robot("excavator", _FOR["excavator"])
-    render = render or perception.needs_image
-    readings = variants if isinstance(variants, dict) else {v: (v, None) for v in variants}
-    labels = list(readings)
-    cfgs = {lb: replace(S.pid_cfg, gain_unit=u or S.pid_cfg.gain_unit)
-            for lb, (_, u) in readings.items()}
-    keys = [(lb, i) for lb in labels for i in range(len(pairs))]
-    items = [(*pairs[i], cfgs[lb], readings[lb][0],
-              perception.for_move((stream, labels.index(lb), i)), render, error_model, False)
-             for lb, i in keys]
-    out = _run_tasks(S, _pid_task, items, workers, "PID " + ", ".join(labels))
-    runs = dict(zip(keys, out, strict=True))
-    rows = [{"variant": v, "target": i, **runs[(v, i)].metrics} for v, i in keys]
-    loop_s = sum(r.loop_s for r in out)
-    frames = sum(r.frames for r in out)
-    return pd.DataFrame(rows), runs, frames / loop_s if render and loop_s > 0 else float("nan")
-
-
-def plot_pid(runs: dict, i: int, joint: int, title: str):
-    """Seed 002 Fig. 5.9: one joint's true angle, the delayed filtered estimate the controller
-    saw, and the reference, for every variant."""
-    vs = sorted({v for v, _ in runs})
-    fig, axes = plt.subplots(1, len(vs), figsize=(6 * len(vs), 3.6), squeeze=False)
-    for ax, v in zip(axes[0], vs, strict=True):
-        r = runs[(v, i)]
-        ax.plot(r.t_s, np.degrees(r.theta[:, joint]), label="true")
-        ax.plot(r.t_meas_s, np.degrees(r.meas[:, joint]), ".", ms=3, label="estimate used")
-        ax.axhline(np.degrees(r.ref[joint]), color="k", ls="--", lw=0.8, label="reference")
-        ax.set(xlabel="t (s)", ylabel=f"theta_{joint + 1} (deg)", title=f"{title}: {v}")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
 # ----------------------------------------------------------------------------- docking
 
 
 def _dock_task(sim: _Sim, item) -> cs.DockRun:
     start, pipeline, rng = item
     S = sim.S
-    return cs.dock_run(start, pipeline, S.dock_cfg, sim.dock_scene(), S.dock_camera,
-                       S.dock_target, S.T_base_cam_dock, rng)
+    return cs.dock_run(
+        start,
+        pipeline,
+        S.dock_cfg,
+        sim.dock_scene(),
+        S.dock_camera,
+        S.dock_target,
+        S.T_base_cam_dock,
+        rng,
+    )
 
 
-def dock_study(S: Setup, starts, pipelines: list[str], rng: np.random.Generator,
-               workers: int = 1) -> tuple[pd.DataFrame, dict, float]:
+def dock_study(
+    S: Setup, starts, pipelines: list[str], rng: np.random.Generator, workers: int = 1
+) -> tuple[pd.DataFrame, dict, float]:
     """Every start under every pipeline; rows, runs keyed (pipeline, i), vision frames per
     second. Run (p, i) draws its noise and wheel slip from a generator spawned from ``rng``'s
     seed sequence with the key (p, i) (``rng`` itself is not drawn from); ``workers``:
@@ -470,8 +416,17 @@ def dock_study(S: Setup, starts, pipelines: list[str], rng: np.random.Generator,
     items = [(starts[i], pl, cs.spawn_rng(rng, (pipelines.index(pl), i))) for pl, i in keys]
     out = _run_tasks(S, _dock_task, items, workers, "dock " + ", ".join(pipelines))
     runs = dict(zip(keys, out, strict=True))
-    rows = [{"pipeline": pl, "start": i, "lateral_m": starts[i][0], "range_m": starts[i][1],
-             "yaw_deg": np.degrees(starts[i][2]), **runs[(pl, i)].metrics} for pl, i in keys]
+    rows = [
+        {
+            "pipeline": pl,
+            "start": i,
+            "lateral_m": starts[i][0],
+            "range_m": starts[i][1],
+            "yaw_deg": np.degrees(starts[i][2]),
+            **runs[(pl, i)].metrics,
+        }
+        for pl, i in keys
+    ]
     loop_s = sum(r.loop_s for r in out)
     frames = sum(r.frames for r in out)
     return pd.DataFrame(rows), runs, frames / loop_s if loop_s > 0 else float("nan")
@@ -479,8 +434,9 @@ def dock_study(S: Setup, starts, pipelines: list[str], rng: np.random.Generator,
 
 def dock_summary(df: pd.DataFrame) -> pd.DataFrame:
     g = df.groupby("pipeline", sort=False)
-    out = g[["pos_err_cm", "yaw_err_deg", "time_s", "vision_rate", "refused_sd",
-             "lateral_sd_cm_median"]].mean()
+    out = g[
+        ["pos_err_cm", "yaw_err_deg", "time_s", "vision_rate", "refused_sd", "lateral_sd_cm_median"]
+    ].mean()
     out["pos_err_cm_median"] = g["pos_err_cm"].median()
     out["success_rate"] = g["success"].mean()
     return out
@@ -499,59 +455,25 @@ def plot_dock(runs: dict, goal_range_m: float, clip_m: float = 2.5):
             ax.plot(*tr[0], "ko", ms=3)
         ax.plot([-0.1, 0.1], [0, 0], "k-", lw=4, label="board")
         ax.plot(0, goal_range_m, "r+", ms=12, label="goal")
-        ax.set(xlabel="lateral (m)", ylabel="range (m)", title=f"docking paths: {pl}",
-               xlim=(-clip_m / 2, clip_m / 2), ylim=(-0.1, clip_m))
+        ax.set(
+            xlabel="lateral (m)",
+            ylabel="range (m)",
+            title=f"docking paths: {pl}",
+            xlim=(-clip_m / 2, clip_m / 2),
+            ylim=(-0.1, clip_m),
+        )
         ax.set_aspect("equal")
         ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
 
-def valid_pairs(S: Setup, robot: str, n: int, offset_rad: float, margin_px: float,
-                rng: np.random.Generator):
+def valid_pairs(
+    S: Setup, robot: str, n: int, offset_rad: float, margin_px: float, rng: np.random.Generator
+):
     """``n`` (start, reference) configurations of ``robot`` in the true camera's view."""
     chk = datasets.ConfigChecker(S.specs[robot], S.cam_true, margin_px)
     try:
         return cs.vs_targets(chk, S.specs[robot], n, offset_rad, rng)
     finally:
         chk.close()
-
-
-def pid_rate_sweep(S: Setup, pairs, perception: cs.Perception, rates, variant="paper",
-                   error_model: pose.LinkErrorModel | None = None, stream: int = 0,
-                   workers: int = 1) -> pd.DataFrame:
-    """Sensitivity of one variant (or of each of a list, rows tagged ``variant``) to the
-    (assumed) motor speed: success rate, end-effector error, tail swing and time to steady
-    state for each ``motor_rate_per_pwm`` in ``rates``. No frames are rendered: ``perception``
-    must not need images. Move i at rate r under variant v draws its noise from
-    ``perception.for_move((stream, r, v, i))``; ``workers``: processes (the results do not
-    depend on it)."""
-    if perception.needs_image:
-        raise ValueError("pid_rate_sweep renders nothing: give it a perception without images")
-    if isinstance(variant, dict):  # label -> (variant, gain unit or None)
-        readings = variant
-    else:
-        readings = {v: (v, None) for v in ([variant] if isinstance(variant, str) else variant)}
-    variants = list(readings)
-    keys = [(a, b) for b in range(len(variants)) for a in range(len(rates))]
-    items = []
-    for a, b in keys:
-        v, unit = readings[variants[b]]
-        cfg = replace(S.pid_cfg, motor_rate_per_pwm=float(rates[a]),
-                      gain_unit=unit or S.pid_cfg.gain_unit)
-        items += [(q0, qr, cfg, v, perception.for_move((stream, a, b, i)), False,
-                   error_model, True) for i, (q0, qr) in enumerate(pairs)]
-    ms = _run_tasks(S, _pid_task, items, workers, "PID motor-rate sweep")
-    rows = []
-    for k, (a, b) in enumerate(keys):
-        df = pd.DataFrame(ms[k * len(pairs):(k + 1) * len(pairs)])
-        rate = float(rates[a])
-        rows.append({"motor_rate_per_pwm": rate,
-                     "speed_at_200_deg_s": float(np.degrees(
-                         rate * (200.0 - S.pid_cfg.motor_deadband_pwm))),
-                     "success_rate": df.success.mean(), "ee_err_cm": df.ee_err_cm.mean(),
-                     "tail_swing_deg": df.tail_swing_deg.mean(),
-                     "time_to_steady_s": df.time_to_steady_s.mean()})
-        if not isinstance(variant, str):
-            rows[-1]["variant"] = variants[b]
-    return pd.DataFrame(rows)

@@ -12,8 +12,14 @@ from .studies import FIG2_METHODS, Setup
 
 # ---------------------------------------------------------------------- seed 004's whole pattern
 #: the items of seed 004 §4 / Fig. 2, each measured by :func:`fig2_item_stats`
-FIG2_ITEMS = ("abs_x_grows", "left_not_mirror", "x_negative", "range_under",
-              "left_far_near_amcl", "iterative_flips_most")
+FIG2_ITEMS = (
+    "abs_x_grows",
+    "left_not_mirror",
+    "x_negative",
+    "range_under",
+    "left_far_near_amcl",
+    "iterative_flips_most",
+)
 FIG2_ITEM_TEXT = {
     "abs_x_grows": "estimated |x| grows with true |x| (left_far aside)",
     "left_not_mirror": "left half not a mirror of the right",
@@ -25,8 +31,7 @@ FIG2_ITEM_TEXT = {
 #: candidate causes: the 512x512 detector input with its boxes mapped back per axis (rounding
 #: only), with one factor for both axes, or not at all (three levels of one cause, exclusive);
 #: ground truth noted at the robot's base; heading offsets at the six locations
-FIG2_CAUSES = ("resize_per_axis", "resize_one_factor", "resize_unmapped", "base_truth",
-               "heading")
+FIG2_CAUSES = ("resize_per_axis", "resize_one_factor", "resize_unmapped", "base_truth", "heading")
 _RESIZE = ("resize_per_axis", "resize_one_factor", "resize_unmapped")
 # the thresholds an item's statistic is judged by (see fig2_item_stats)
 FIG2_GROWTH_MIN_RHO = 0.6
@@ -135,8 +140,9 @@ def fig2_items(stats: dict[str, float]) -> dict[str, bool]:
     }
 
 
-def detector_boxes(uv: np.ndarray, resize: str | None, width: int, height: int,
-                   input_px: int = 512) -> np.ndarray:
+def detector_boxes(
+    uv: np.ndarray, resize: str | None, width: int, height: int, input_px: int = 512
+) -> np.ndarray:
     """Box corners (N, 2) in 960x720 pixels as a detector run on a ``input_px`` square input
     would hand them over. ``resize``: None, the full-resolution corners unchanged;
     ``"resize_per_axis"`` rounded to the input's whole pixels and mapped back with each axis's
@@ -174,8 +180,16 @@ def base_truth(df: pd.DataFrame, views: list[dk.View], offset_m: float) -> pd.Da
     return out
 
 
-def fig2_views(S: Setup, lateral_m, range_m, yaw_offset_deg, images: int, jitter_m: float,
-               jitter_deg: float, rng: np.random.Generator) -> list[dk.View]:
+def fig2_views(
+    S: Setup,
+    lateral_m,
+    range_m,
+    yaw_offset_deg,
+    images: int,
+    jitter_m: float,
+    jitter_deg: float,
+    rng: np.random.Generator,
+) -> list[dk.View]:
     """``images`` views per location (box corners of projected outlines: a perfect
     detector), the base jittered as :func:`kpwork.docking.render_shots` does."""
     poses = []
@@ -183,8 +197,12 @@ def fig2_views(S: Setup, lateral_m, range_m, yaw_offset_deg, images: int, jitter
         for _ in range(images):
             dx, dy = rng.normal(scale=jitter_m, size=2)
             dyaw = np.radians(rng.normal(scale=jitter_deg))
-            poses.append((loc.name, dk.T_world_base(loc.lateral_m + dx, loc.range_m + dy,
-                                                    loc.yaw_rad + dyaw)))
+            poses.append(
+                (
+                    loc.name,
+                    dk.T_world_base(loc.lateral_m + dx, loc.range_m + dy, loc.yaw_rad + dyaw),
+                )
+            )
     return dk.projected_views(S.raised, S.camera, S.T_base_cam, poses, "box")
 
 
@@ -195,17 +213,26 @@ def boxes_in_view(S: Setup, views: list[dk.View], margin_px: float = 2.0) -> boo
     return bool(np.all((uv >= margin_px) & (uv <= [w - margin_px, h - margin_px])))
 
 
-def fig2_estimates(S: Setup, views: list[dk.View], resize: str | None, noise_px: float,
-                   rng: np.random.Generator, input_px: int = 512,
-                   workers: int = 1) -> pd.DataFrame:
+def fig2_estimates(
+    S: Setup,
+    views: list[dk.View],
+    resize: str | None,
+    noise_px: float,
+    rng: np.random.Generator,
+    input_px: int = 512,
+    workers: int = 1,
+) -> pd.DataFrame:
     """Seed 004's pipeline on ``views``: detector noise on the box corners, the boxes handed
     over as ``resize`` says (:func:`detector_boxes`), ITERATIVE, P3P and EPnP, ``tvec`` read.
     One row per view and method, with ``view`` the view's index."""
     w, h = S.camera.width, S.camera.height
-    drawn = [(v, i, detector_boxes(dk.noisy_uv(v, noise_px, rng), resize, w, h, input_px))
-             for i, v in enumerate(views)]
-    rows = dk.solve_drawn(drawn, FIG2_METHODS, S.camera, S.raised, S.T_base_cam, "tvec",
-                          workers=workers)
+    drawn = [
+        (v, i, detector_boxes(dk.noisy_uv(v, noise_px, rng), resize, w, h, input_px))
+        for i, v in enumerate(views)
+    ]
+    rows = dk.solve_drawn(
+        drawn, FIG2_METHODS, S.camera, S.raised, S.T_base_cam, "tvec", workers=workers
+    )
     df = pd.DataFrame([r for rs in rows for r in rs])
     return df.rename(columns={"draw": "view"})
 
@@ -237,10 +264,20 @@ def sample_locations(rng: np.random.Generator, heading_max_deg: float):
             return lat, rng_, list(rng.uniform(-heading_max_deg, heading_max_deg, size=6))
 
 
-def fig2_sweep(S: Setup, samples: int, images: int, noise_px: float, jitter_m: float,
-               jitter_deg: float, base_offset_m: float, heading_max_deg: float,
-               rng: np.random.Generator, first=None, input_px: int = 512,
-               workers: int = 1) -> pd.DataFrame:
+def fig2_sweep(
+    S: Setup,
+    samples: int,
+    images: int,
+    noise_px: float,
+    jitter_m: float,
+    jitter_deg: float,
+    base_offset_m: float,
+    heading_max_deg: float,
+    rng: np.random.Generator,
+    first=None,
+    input_px: int = 512,
+    workers: int = 1,
+) -> pd.DataFrame:
     """Every cause set of :func:`fig2_cause_sets` on ``samples`` draws of the locations
     (:func:`sample_locations`; ``first`` = (lateral, range) replaces the first draw's
     coordinates, e.g. the notebook's own). Within a draw every set sees the same poses, and
@@ -252,9 +289,19 @@ def fig2_sweep(S: Setup, samples: int, images: int, noise_px: float, jitter_m: f
             lat, rng_, yaw = sample_locations(rng, heading_max_deg)
             if first is not None and k == 0:
                 lat, rng_ = list(first[0]), list(first[1])
-            vs = {hd: fig2_views(S, lat, rng_, yaw if hd else [0.0] * 6, images, jitter_m,
-                                 jitter_deg, np.random.default_rng(rng.integers(2**32)))
-                  for hd in (False, True)}
+            vs = {
+                hd: fig2_views(
+                    S,
+                    lat,
+                    rng_,
+                    yaw if hd else [0.0] * 6,
+                    images,
+                    jitter_m,
+                    jitter_deg,
+                    np.random.default_rng(rng.integers(2**32)),
+                )
+                for hd in (False, True)
+            }
             if all(boxes_in_view(S, v) for v in vs.values()):
                 break
         else:
@@ -264,9 +311,15 @@ def fig2_sweep(S: Setup, samples: int, images: int, noise_px: float, jitter_m: f
             sub = np.random.default_rng(rng.integers(2**32))
             for hd in (False, True):
                 # the same noise for every set of a draw: only the causes differ
-                est[resize, hd] = fig2_estimates(S, vs[hd], resize, noise_px,
-                                                 np.random.default_rng(sub.integers(2**32)),
-                                                 input_px, workers)
+                est[resize, hd] = fig2_estimates(
+                    S,
+                    vs[hd],
+                    resize,
+                    noise_px,
+                    np.random.default_rng(sub.integers(2**32)),
+                    input_px,
+                    workers,
+                )
         for causes in fig2_cause_sets():
             resize = next((c for c in causes if c in _RESIZE), None)
             hd = "heading" in causes
@@ -275,8 +328,13 @@ def fig2_sweep(S: Setup, samples: int, images: int, noise_px: float, jitter_m: f
                 df = base_truth(df, vs[hd], base_offset_m)
             st = fig2_item_stats(df)
             ok = fig2_items(st)
-            row = dict(draw=k, causes=cause_set_name(causes), n_causes=len(causes),
-                       **{c: c in causes for c in FIG2_CAUSES}, **st)
+            row = dict(
+                draw=k,
+                causes=cause_set_name(causes),
+                n_causes=len(causes),
+                **{c: c in causes for c in FIG2_CAUSES},
+                **st,
+            )
             row.update({f"ok_{i}": bool(v) for i, v in ok.items()})
             rows.append(row)
     return pd.DataFrame(rows)
@@ -287,9 +345,11 @@ def fig2_verdict(sweep: pd.DataFrame, min_rate: float = 0.5) -> tuple[pd.DataFra
     items whose rate is at least ``min_rate``); and the best set's name: the most items
     reproduced, then the fewest causes, then the highest mean rate."""
     t = sweep.groupby("causes", sort=False).agg(
-        n_causes=("n_causes", "first"), **{i: (f"ok_{i}", "mean") for i in FIG2_ITEMS})
+        n_causes=("n_causes", "first"), **{i: (f"ok_{i}", "mean") for i in FIG2_ITEMS}
+    )
     t["items_reproduced"] = (t[list(FIG2_ITEMS)] >= min_rate).sum(axis=1)
     t["mean_rate"] = t[list(FIG2_ITEMS)].mean(axis=1)
-    best = t.sort_values(["items_reproduced", "n_causes", "mean_rate"],
-                         ascending=[False, True, False], kind="stable").index[0]
+    best = t.sort_values(
+        ["items_reproduced", "n_causes", "mean_rate"], ascending=[False, True, False], kind="stable"
+    ).index[0]
     return t.reset_index(), best

@@ -33,23 +33,36 @@ class Setup:
         return self.raised if which == "raised" else self.coplanar
 
     def location_poses(self) -> list[tuple[str, np.ndarray]]:
-        return [(loc.name, dk.T_world_base(loc.lateral_m, loc.range_m, loc.yaw_rad))
-                for loc in self.locations]
+        return [
+            (loc.name, dk.T_world_base(loc.lateral_m, loc.range_m, loc.yaw_rad))
+            for loc in self.locations
+        ]
 
 
 def setup(P: Params) -> Setup:
     """Build the scene objects from the stage parameters; cross-key checks raise ParamsError."""
     if P.mc_noise_min_px > P.mc_noise_max_px:
-        raise ParamsError(f"mc_noise_min_px = {P.mc_noise_min_px} must not exceed "
-                          f"mc_noise_max_px = {P.mc_noise_max_px}")
+        raise ParamsError(
+            f"mc_noise_min_px = {P.mc_noise_min_px} must not exceed "
+            f"mc_noise_max_px = {P.mc_noise_max_px}"
+        )
     if P.mc_range_min_m >= P.mc_range_max_m:
-        raise ParamsError(f"mc_range_min_m = {P.mc_range_min_m} must be below "
-                          f"mc_range_max_m = {P.mc_range_max_m}")
+        raise ParamsError(
+            f"mc_range_min_m = {P.mc_range_min_m} must be below mc_range_max_m = {P.mc_range_max_m}"
+        )
     if P.mc_noise_min_px <= 0:
-        raise ParamsError(f"mc_noise_min_px = {P.mc_noise_min_px} must be > 0 (the Cramer-Rao "
-                          "bound needs noise)")
-    cam = dk.c920(P.fx_px, P.fy_px, P.cx_px, P.cy_px, (P.k1, P.k2, P.p1, P.p2, P.k3),
-                  P.image_width_px, P.image_height_px)
+        raise ParamsError(
+            f"mc_noise_min_px = {P.mc_noise_min_px} must be > 0 (the Cramer-Rao bound needs noise)"
+        )
+    cam = dk.c920(
+        P.fx_px,
+        P.fy_px,
+        P.cx_px,
+        P.cy_px,
+        (P.k1, P.k2, P.p1, P.p2, P.k3),
+        P.image_width_px,
+        P.image_height_px,
+    )
     w, h = P.board_w_m, P.board_h_m
     lw, lh = P.logo_w_m, P.logo_h_m
     if 2 * lw > w or 2 * lh > h:
@@ -57,12 +70,15 @@ def setup(P: Params) -> Setup:
     # seed 004 Fig. 1: two logos side by side along the top, one centred below
     gap_x, gap_y = (w - 2 * lw) / 3, (h - 2 * lh) / 3
     xy = ((gap_x, gap_y), (2 * gap_x + lw, gap_y), ((w - lw) / 2, 2 * gap_y + lh))
-    raised = dk.Target(w, h, lw, lh, xy, P.raised_logo, P.raise_m if P.raised_logo >= 0 else 0.0,
-                       P.board_top_m)
-    locs = dk.locations(parse_list(P.loc_lateral_m), parse_list(P.loc_range_m),
-                        parse_list(P.loc_yaw_offset_deg))
-    return Setup(cam, raised, raised.coplanar(), dk.T_base_cam(P.cam_height_m, P.cam_pitch_deg),
-                 locs)
+    raised = dk.Target(
+        w, h, lw, lh, xy, P.raised_logo, P.raise_m if P.raised_logo >= 0 else 0.0, P.board_top_m
+    )
+    locs = dk.locations(
+        parse_list(P.loc_lateral_m), parse_list(P.loc_range_m), parse_list(P.loc_yaw_offset_deg)
+    )
+    return Setup(
+        cam, raised, raised.coplanar(), dk.T_base_cam(P.cam_height_m, P.cam_pitch_deg), locs
+    )
 
 
 def table(parts: dict[str, pd.DataFrame], by: list[str] | None = None) -> pd.DataFrame:
@@ -88,8 +104,9 @@ def repro_metrics(df: pd.DataFrame) -> dict[str, float]:
         per_method = g.groupby("method")["lateral_err_m"].apply(lambda s: s.abs().median())
         out[f"repro_lateral_err_cm_paper_setup_{loc}"] = 100 * float(per_method.mean())
     out["repro_lateral_err_cm_paper_setup_mean"] = float(np.mean(list(out.values())))
-    out["repro_lateral_err_cm_paper_setup_worst"] = 100 * float(df.loc[~df.failed,
-                                                                     "lateral_err_m"].abs().max())
+    out["repro_lateral_err_cm_paper_setup_worst"] = 100 * float(
+        df.loc[~df.failed, "lateral_err_m"].abs().max()
+    )
     it = df[(df.method == "iterative") & ~df.failed]
     out["repro_flip_rate_iterative"] = float(it["flipped"].mean())
     return out
@@ -108,13 +125,27 @@ def plot_fig2(df: pd.DataFrame, title: str = ""):
     colours = dict(zip(df.method.unique(), plt.cm.tab10.colors, strict=False))
     ok = df[~df.failed]
     for (m, loc), g in ok.groupby(["method", "location"], sort=False):
-        ax.scatter(100 * g.x_m, 100 * g.range_m, 100 * g.y_m, color=colours[m],
-                   marker=markers[loc], s=14, alpha=0.7,
-                   label=m if loc == dk.LOCATIONS[0] else None)
+        ax.scatter(
+            100 * g.x_m,
+            100 * g.range_m,
+            100 * g.y_m,
+            color=colours[m],
+            marker=markers[loc],
+            s=14,
+            alpha=0.7,
+            label=m if loc == dk.LOCATIONS[0] else None,
+        )
     gt = ok.groupby("location", sort=False)[["x_true_m", "y_true_m", "range_true_m"]].mean()
     for loc, r in gt.iterrows():
-        ax.scatter(100 * r.x_true_m, 100 * r.range_true_m, 100 * r.y_true_m, color="k",
-                   marker=markers[loc], s=60, label=f"truth {loc}")
+        ax.scatter(
+            100 * r.x_true_m,
+            100 * r.range_true_m,
+            100 * r.y_true_m,
+            color="k",
+            marker=markers[loc],
+            s=60,
+            label=f"truth {loc}",
+        )
     ax.scatter(0, 0, 0, color="grey", marker="x", s=40)
     ax.set_xlabel("x (cm)")
     ax.set_ylabel("z: range (cm)")
@@ -125,21 +156,37 @@ def plot_fig2(df: pd.DataFrame, title: str = ""):
 
 
 # ---------------------------------------------------------------------- coplanarity
-def coplanarity_study(S: Setup, raises_m: list[float], kinds: list[str], methods: list[str],
-                      noise_px: float, draws: int, rng: np.random.Generator,
-                      workers: int = 1) -> pd.DataFrame:
+def coplanarity_study(
+    S: Setup,
+    raises_m: list[float],
+    kinds: list[str],
+    methods: list[str],
+    noise_px: float,
+    draws: int,
+    rng: np.random.Generator,
+    workers: int = 1,
+) -> pd.DataFrame:
     """Flip rate and errors against the raise of one logo, with the initialisation OpenCV's
     ITERATIVE picks for those object points (projected points at the six locations).
     ``workers``: see :func:`kpwork.docking.estimate_views` (the rows do not depend on it)."""
     parts = []
     for h in raises_m:
         base = S.raised if S.raised.raised >= 0 else dk.Target(raised=1)
-        tg = dk.Target(base.board_w_m, base.board_h_m, base.logo_w_m, base.logo_h_m,
-                       base.logo_xy_m, base.raised if h > 0 else -1, h, base.board_top_m)
+        tg = dk.Target(
+            base.board_w_m,
+            base.board_h_m,
+            base.logo_w_m,
+            base.logo_h_m,
+            base.logo_xy_m,
+            base.raised if h > 0 else -1,
+            h,
+            base.board_top_m,
+        )
         for kind in kinds:
             views = dk.projected_views(tg, S.camera, S.T_base_cam, S.location_poses(), kind)
-            df = dk.estimate_views(views, methods, S.camera, tg, S.T_base_cam, noise_px, draws,
-                                   rng, workers=workers)
+            df = dk.estimate_views(
+                views, methods, S.camera, tg, S.T_base_cam, noise_px, draws, rng, workers=workers
+            )
             s = dk.summarize(df, ["method"])
             init, ratio = pnp.opencv_iterative_init(views[0].P_obj)
             s.insert(0, "iterative_init", init)
@@ -160,16 +207,23 @@ def twin_table(S: Setup, kinds: list[str]) -> pd.DataFrame:
         for kind in kinds:
             for v in dk.projected_views(tg, S.camera, S.T_base_cam, S.location_poses(), kind):
                 twin = pnp.point_reflected_twin(v.T_cam_board)
-                rows.append(dict(target=which, points=kind, location=v.location,
-                                 twin_reproj_px=pnp.reprojection_rms_px(S.camera, twin, v.P_obj,
-                                                                        v.uv)))
+                rows.append(
+                    dict(
+                        target=which,
+                        points=kind,
+                        location=v.location,
+                        twin_reproj_px=pnp.reprojection_rms_px(S.camera, twin, v.P_obj, v.uv),
+                    )
+                )
     df = pd.DataFrame(rows)
-    return df.pivot_table(index=["target", "points"], columns="location",
-                          values="twin_reproj_px", sort=False)[list(dk.LOCATIONS)].reset_index()
+    return df.pivot_table(
+        index=["target", "points"], columns="location", values="twin_reproj_px", sort=False
+    )[list(dk.LOCATIONS)].reset_index()
 
 
-def ippe_branch_study(S: Setup, kind: str, noises_px: list[float], draws: int,
-                      rng: np.random.Generator) -> pd.DataFrame:
+def ippe_branch_study(
+    S: Setup, kind: str, noises_px: list[float], draws: int, rng: np.random.Generator
+) -> pd.DataFrame:
     """The planar two-fold ambiguity on the coplanar target: how often IPPE's lower-error
     solution is the wrong branch (its rotation farther from the truth than the other one's)."""
 
@@ -183,62 +237,103 @@ def ippe_branch_study(S: Setup, kind: str, noises_px: list[float], draws: int,
                 sols = pnp.solve_pnp_all(v.P_obj, uv, S.camera, "ippe")
                 if len(sols) < 2:
                     continue
-                err = [geo.rotation_angle_deg(s.T_cam_obj[:3, :3], v.T_cam_board[:3, :3])
-                       for s in sols[:2]]
+                err = [
+                    geo.rotation_angle_deg(s.T_cam_obj[:3, :3], v.T_cam_board[:3, :3])
+                    for s in sols[:2]
+                ]
                 wrong += err[1] < err[0]
                 ratio.append(sols[1].reproj_rms_px / max(sols[0].reproj_rms_px, 1e-12))
-            rows.append(dict(noise_px=sigma, location=v.location, wrong_branch_rate=wrong / draws,
-                             median_err_ratio_2nd_1st=float(np.median(ratio)) if ratio else np.nan))
+            rows.append(
+                dict(
+                    noise_px=sigma,
+                    location=v.location,
+                    wrong_branch_rate=wrong / draws,
+                    median_err_ratio_2nd_1st=float(np.median(ratio)) if ratio else np.nan,
+                )
+            )
     return pd.DataFrame(rows)
 
 
 # ---------------------------------------------------------------------- conditioning
-def conditioning_study(S: Setup, distances_m: list[float], noises_px: list[float],
-                       scales: list[float], kind: str, method: str, trials: int,
-                       rng: np.random.Generator, which: str = "raised",
-                       workers: int = 1) -> pd.DataFrame:
+def conditioning_study(
+    S: Setup,
+    distances_m: list[float],
+    noises_px: list[float],
+    scales: list[float],
+    kind: str,
+    method: str,
+    trials: int,
+    rng: np.random.Generator,
+    which: str = "raised",
+    workers: int = 1,
+) -> pd.DataFrame:
     """Lateral / range / yaw RMSE of ``method`` against the Cramer-Rao bound, frontal poses.
     ``workers``: see :func:`kpwork.docking.estimate_views` (the rows do not depend on it)."""
     rows = []
     for s in scales:
         tg = S.target(which).scaled(s)
         for d in distances_m:
-            v = dk.projected_views(tg, S.camera, S.T_base_cam,
-                                   [(f"{d} m", dk.T_world_base(0.0, d, 0.0))], kind)[0]
+            v = dk.projected_views(
+                tg, S.camera, S.T_base_cam, [(f"{d} m", dk.T_world_base(0.0, d, 0.0))], kind
+            )[0]
             for sigma in noises_px:
-                df = dk.estimate_views([v], [method], S.camera, tg, S.T_base_cam, sigma, trials,
-                                       rng, workers=workers)
+                df = dk.estimate_views(
+                    [v], [method], S.camera, tg, S.T_base_cam, sigma, trials, rng, workers=workers
+                )
                 s_ = dk.summarize(df, ["method"]).iloc[0]
                 bound = dk.docking_crlb(S.camera, v, tg, S.T_base_cam, sigma)
-                rows.append(dict(scale=s, distance_m=d, noise_px=sigma,
-                                 lateral_rmse_cm=s_.lateral_rmse_cm,
-                                 lateral_crlb_cm=100 * bound[0],
-                                 lateral_rmse_over_crlb=s_.lateral_rmse_cm / (100 * bound[0]),
-                                 range_rmse_cm=s_.range_rmse_cm, range_crlb_cm=100 * bound[1],
-                                 yaw_rmse_deg=s_.yaw_rmse_deg, yaw_crlb_deg=np.degrees(bound[2]),
-                                 flip_rate=s_.flip_rate))
+                rows.append(
+                    dict(
+                        scale=s,
+                        distance_m=d,
+                        noise_px=sigma,
+                        lateral_rmse_cm=s_.lateral_rmse_cm,
+                        lateral_crlb_cm=100 * bound[0],
+                        lateral_rmse_over_crlb=s_.lateral_rmse_cm / (100 * bound[0]),
+                        range_rmse_cm=s_.range_rmse_cm,
+                        range_crlb_cm=100 * bound[1],
+                        yaw_rmse_deg=s_.yaw_rmse_deg,
+                        yaw_crlb_deg=np.degrees(bound[2]),
+                        flip_rate=s_.flip_rate,
+                    )
+                )
     return pd.DataFrame(rows)
 
 
-def efficiency_at_locations(S: Setup, which: str, kind: str, methods: list[str],
-                            sigma_px: float, trials: int, rng: np.random.Generator,
-                            poses: list[tuple[str, np.ndarray]] | None = None,
-                            workers: int = 1) -> pd.DataFrame:
+def efficiency_at_locations(
+    S: Setup,
+    which: str,
+    kind: str,
+    methods: list[str],
+    sigma_px: float,
+    trials: int,
+    rng: np.random.Generator,
+    poses: list[tuple[str, np.ndarray]] | None = None,
+    workers: int = 1,
+) -> pd.DataFrame:
     """Per location and method: lateral / range / yaw RMSE over their Cramer-Rao bounds.
     ``workers``: see :func:`kpwork.docking.estimate_views` (the rows do not depend on it)."""
     tg = S.target(which)
     rows = []
     for v in dk.projected_views(tg, S.camera, S.T_base_cam, poses or S.location_poses(), kind):
         bound = dk.docking_crlb(S.camera, v, tg, S.T_base_cam, sigma_px)
-        df = dk.estimate_views([v], methods, S.camera, tg, S.T_base_cam, sigma_px, trials, rng,
-                               workers=workers)
+        df = dk.estimate_views(
+            [v], methods, S.camera, tg, S.T_base_cam, sigma_px, trials, rng, workers=workers
+        )
         for _, s in dk.summarize(df, ["method"]).iterrows():
-            rows.append(dict(location=v.location, method=s.method,
-                             lateral_rmse_cm=s.lateral_rmse_cm, lateral_crlb_cm=100 * bound[0],
-                             lateral_rmse_over_crlb=s.lateral_rmse_cm / (100 * bound[0]),
-                             range_rmse_over_crlb=s.range_rmse_cm / (100 * bound[1]),
-                             yaw_rmse_over_crlb=s.yaw_rmse_deg / np.degrees(bound[2]),
-                             lateral_bias_cm=s.lateral_bias_cm, flip_rate=s.flip_rate))
+            rows.append(
+                dict(
+                    location=v.location,
+                    method=s.method,
+                    lateral_rmse_cm=s.lateral_rmse_cm,
+                    lateral_crlb_cm=100 * bound[0],
+                    lateral_rmse_over_crlb=s.lateral_rmse_cm / (100 * bound[0]),
+                    range_rmse_over_crlb=s.range_rmse_cm / (100 * bound[1]),
+                    yaw_rmse_over_crlb=s.yaw_rmse_deg / np.degrees(bound[2]),
+                    lateral_bias_cm=s.lateral_bias_cm,
+                    flip_rate=s.flip_rate,
+                )
+            )
     return pd.DataFrame(rows)
 
 
@@ -258,17 +353,27 @@ def solver_cameras(S: Setup, P: Params) -> dict[str, Camera]:
         "true intrinsics": c,
         "distortion ignored": c.copy(dist=np.zeros(5)),
         f"autofocus: focal {100 * P.autofocus_focal_rel:+.0f} %": c.copy(K=K_af),
-        f"first calibration: focal {100 * P.recal_focal_rel:+.0f} %, k1 {P.recal_k1_delta:+.2f}":
-            c.copy(K=K_rc, dist=d_rc),
+        (
+            f"first calibration: focal {100 * P.recal_focal_rel:+.0f} %, k1 {P.recal_k1_delta:+.2f}"
+        ): c.copy(K=K_rc, dist=d_rc),
         f"principal point {P.pp_offset_px:+.0f} px in x": c.copy(K=K_pp),
     }
 
 
 # ---------------------------------------------------------------------- Monte Carlo
-def flip_monte_carlo(S: Setup, which: str, kind: str, methods: list[str], trials: int,
-                     noise_px: tuple[float, float], range_m: tuple[float, float],
-                     lateral_frac: float, yaw_jitter_deg: float,
-                     rng: np.random.Generator, workers: int = 1) -> pd.DataFrame:
+def flip_monte_carlo(
+    S: Setup,
+    which: str,
+    kind: str,
+    methods: list[str],
+    trials: int,
+    noise_px: tuple[float, float],
+    range_m: tuple[float, float],
+    lateral_frac: float,
+    yaw_jitter_deg: float,
+    rng: np.random.Generator,
+    workers: int = 1,
+) -> pd.DataFrame:
     """``trials`` random docking poses, each with its own noise level uniform in ``noise_px``;
     one row per trial and method (see :func:`kpwork.docking.estimate_views`).
 
@@ -278,10 +383,12 @@ def flip_monte_carlo(S: Setup, which: str, kind: str, methods: list[str], trials
     tg = S.target(which)
     poses = dk.random_base_poses(trials, range_m, lateral_frac, yaw_jitter_deg, rng)
     sigmas = rng.uniform(*noise_px, size=trials)
-    views = dk.projected_views(tg, S.camera, S.T_base_cam,
-                               [(f"mc{i}", T) for i, T in enumerate(poses)], kind)
-    drawn = [(v, 0, dk.noisy_uv(v, float(sigma), rng))
-             for v, sigma in zip(views, sigmas, strict=True)]
+    views = dk.projected_views(
+        tg, S.camera, S.T_base_cam, [(f"mc{i}", T) for i, T in enumerate(poses)], kind
+    )
+    drawn = [
+        (v, 0, dk.noisy_uv(v, float(sigma), rng)) for v, sigma in zip(views, sigmas, strict=True)
+    ]
     rows = dk.solve_drawn(drawn, methods, S.camera, tg, S.T_base_cam, workers=workers)
     parts = []
     for i, (r, sigma) in enumerate(zip(rows, sigmas, strict=True)):

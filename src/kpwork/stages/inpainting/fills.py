@@ -14,20 +14,18 @@ import json
 import os
 import shutil
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 from tqdm.auto import tqdm
 
-from .. import exemplar as ex
-from .. import inpaint as ip
-from .. import markers as mk
-from .. import parallel as par
-from .. import report
-from ..datasets import DatasetError, load_manifest, read_gray, read_mask, read_rgb
-from ..fileio import atomic_write_bytes, atomic_write_text, resolve
+from ... import exemplar as ex
+from ... import inpaint as ip
+from ... import markers as mk
+from ... import parallel as par
+from ...datasets import DatasetError, load_manifest, read_gray, read_mask, read_rgb
+from ...fileio import atomic_write_bytes, atomic_write_text
 
 
 def mask_scale(man: dict) -> float:
@@ -47,33 +45,46 @@ def record_markers(rec: dict) -> list:
     return [(m["id"], m["corners_px"]) for m in rec["markers"] if m["detected"]]
 
 
-def exemplar_bank(path: str | Path, split: str = "train", limit: int | None = None,
-                  **kw) -> ex.ExemplarBank:
+def exemplar_bank(
+    path: str | Path, split: str = "train", limit: int | None = None, **kw
+) -> ex.ExemplarBank:
     """The :class:`kpwork.exemplar.ExemplarBank` of a paired dataset's split: its clean
     renders with their detected markers, each keyed ``"<split>/<id>"`` (what
     :func:`record_map` excludes when it fills an image of that split)."""
     path = Path(path)
     bank = ex.ExemplarBank(**kw)
     for r in load_manifest(path)["images"][split][:limit]:
-        bank.add(read_rgb(path / split / "clean" / f"{r['id']:06d}.png"), record_markers(r),
-                 key=f"{split}/{r['id']}")
+        bank.add(
+            read_rgb(path / split / "clean" / f"{r['id']:06d}.png"),
+            record_markers(r),
+            key=f"{split}/{r['id']}",
+        )
     if not len(bank):
         raise DatasetError(f"{path}: split {split!r} has no detected marker for an exemplar bank")
     return bank
 
 
-def record_exemplar_map(bank: ex.ExemplarBank, rec: dict, split: str, image: np.ndarray,
-                        mask: np.ndarray) -> np.ndarray:
+def record_exemplar_map(
+    bank: ex.ExemplarBank, rec: dict, split: str, image: np.ndarray, mask: np.ndarray
+) -> np.ndarray:
     """:func:`kpwork.inpaint.exemplar_map` of ``bank``'s fill of a record's marker image,
     the record's own configuration excluded (a training image is filled leave-one-out)."""
     m = np.asarray(mask) > 0
-    fill, done = bank.fill(image, m, record_markers(rec), exclude=f"{split}/{rec['id']}",
-                           covered=True)
+    fill, done = bank.fill(
+        image, m, record_markers(rec), exclude=f"{split}/{rec['id']}", covered=True
+    )
     return ip.exemplar_map(fill, done | ~m)  # a masked pixel without an exemplar reads 0
 
 
-def record_map(cfg: ip.NetConfig, rec: dict, split: str, image: np.ndarray, mask: np.ndarray,
-               bank: ex.ExemplarBank | None = None, mask_scale: float | None = None):
+def record_map(
+    cfg: ip.NetConfig,
+    rec: dict,
+    split: str,
+    image: np.ndarray,
+    mask: np.ndarray,
+    bank: ex.ExemplarBank | None = None,
+    mask_scale: float | None = None,
+):
     """The map a net that reads one needs (``cfg.map_channels``) for a record's marker image
     ``image`` and mask, (H, W, C) float32, or None for a net that reads none: the exemplar
     map of ``bank``'s fill (the record's own configuration excluded, so a training image is
@@ -87,10 +98,18 @@ def record_map(cfg: ip.NetConfig, rec: dict, split: str, image: np.ndarray, mask
     return None
 
 
-def training_patches(path: str | Path, split: str, size: int, rng: np.random.Generator,
-                     random_per_image: int = 2, limit: int | None = None,
-                     with_masks: bool = False, map_ids=(), map_scale: float = 1.0,
-                     bank: ex.ExemplarBank | None = None):
+def training_patches(
+    path: str | Path,
+    split: str,
+    size: int,
+    rng: np.random.Generator,
+    random_per_image: int = 2,
+    limit: int | None = None,
+    with_masks: bool = False,
+    map_ids=(),
+    map_scale: float = 1.0,
+    bank: ex.ExemplarBank | None = None,
+):
     """(N, size, size, 3) uint8 patches of a split's *clean* images: one around each labelled
     marker (where the masks will be) and ``random_per_image`` around random robot pixels.
     With ``with_masks`` also the same crops of each image's own inpainting mask ((N, size,
@@ -118,8 +137,9 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
         return ip.extract_patches(imgs, centres, size, rng, masks=masks if with_masks else None)
     if not with_masks:
         raise DatasetError("training_patches: a map (map_ids or bank) needs with_masks")
-    patches, pmasks, origins = ip.extract_patches(imgs, centres, size, rng, masks=masks,
-                                                  origins=True)
+    patches, pmasks, origins = ip.extract_patches(
+        imgs, centres, size, rng, masks=masks, origins=True
+    )
     scale = mask_scale(man)
     maps, at = [], 0
     for n, r in enumerate(recs):  # an image's full-size map at a time (12 MB each)
@@ -130,8 +150,9 @@ def training_patches(path: str | Path, split: str, size: int, rng: np.random.Gen
             full = record_marker_map(r, imgs[n].shape[:2], map_ids, scale)
         while at < len(origins) and origins[at][0] == n:  # the crops come in image order
             _, x, y = origins[at]
-            maps.append(ip.downscale_map(full[y:y + size, x:x + size], map_scale)
-                        .astype(np.float16))
+            maps.append(
+                ip.downscale_map(full[y : y + size, x : x + size], map_scale).astype(np.float16)
+            )
             at += 1
     return patches, pmasks, np.stack(maps)
 
@@ -141,8 +162,9 @@ def _file_sha(path: Path) -> str:
 
 
 class _Job:
-    def __init__(self, src: str, method: str, model_path: str | None, radius_px: float,
-                 out: str) -> None:
+    def __init__(
+        self, src: str, method: str, model_path: str | None, radius_px: float, out: str
+    ) -> None:
         import torch
 
         torch.set_num_threads(1)
@@ -165,12 +187,20 @@ class _Job:
         t0 = time.perf_counter()
         mmap = None
         if self.mask_scale is not None:
-            mmap = record_map(self.model.cfg, self.recs[(split, idx)], split, img, mask,
-                              self.bank, self.mask_scale)
+            mmap = record_map(
+                self.model.cfg,
+                self.recs[(split, idx)],
+                split,
+                img,
+                mask,
+                self.bank,
+                self.mask_scale,
+            )
         out = ip.inpaint(img, mask, self.method, self.model, self.radius, marker_map=mmap)
         dt = time.perf_counter() - t0
-        ok, buf = cv2.imencode(".png", cv2.cvtColor(out, cv2.COLOR_RGB2BGR),
-                               [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        ok, buf = cv2.imencode(
+            ".png", cv2.cvtColor(out, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 1]
+        )
         rel = f"{split}/images/{n}"
         atomic_write_bytes(self.out / rel, buf.tobytes())
         return rel, hashlib.sha256(buf.tobytes()).hexdigest(), dt
@@ -180,10 +210,17 @@ def _run_item(job: _Job, item: tuple) -> tuple[str, str, float]:
     return job.run(*item)
 
 
-def inpaint_dataset(src: str | Path, out: str | Path, method: str,
-                    model_path: str | Path | None = None, radius_px: float = 3.0,
-                    workers: int = 2, overwrite: bool = False, progress: bool = True,
-                    splits=None) -> dict:
+def inpaint_dataset(
+    src: str | Path,
+    out: str | Path,
+    method: str,
+    model_path: str | Path | None = None,
+    radius_px: float = 3.0,
+    workers: int = 2,
+    overwrite: bool = False,
+    progress: bool = True,
+    splits=None,
+) -> dict:
     """Write the inpainted copy of dataset ``src`` made with ``method``; returns its manifest.
 
     An existing ``out`` made from the same source, method and model is reused; one made
@@ -192,31 +229,46 @@ def inpaint_dataset(src: str | Path, out: str | Path, method: str,
     src, out = Path(src), Path(out)
     sman = load_manifest(src)
     splits = list(splits or sman["images"])
-    ident = {"source": str(src), "source_hash": sman["params_hash"], "method": method,
-             "radius_px": radius_px, "splits": splits,
-             "model_sha256": _file_sha(Path(model_path)) if method == "learned" else None,
-             "windows_version": ip.WINDOWS_VERSION if method == "learned" else None,
-             "exemplar_bank": ex.SETTINGS if method == "learned" else None}
+    ident = {
+        "source": str(src),
+        "source_hash": sman["params_hash"],
+        "method": method,
+        "radius_px": radius_px,
+        "splits": splits,
+        "model_sha256": _file_sha(Path(model_path)) if method == "learned" else None,
+        "windows_version": ip.WINDOWS_VERSION if method == "learned" else None,
+        "exemplar_bank": ex.SETTINGS if method == "learned" else None,
+    }
     if out.exists():
-        old = json.loads((out / "manifest.json").read_text()) if (out / "manifest.json").exists() \
+        old = (
+            json.loads((out / "manifest.json").read_text())
+            if (out / "manifest.json").exists()
             else {}
+        )
         if old.get("identity") == ident:
             return old
         if not overwrite:
-            raise DatasetError(f"inpainted dataset {out} exists with other inputs "
-                               f"({old.get('identity')} there, {ident} asked); set overwrite")
+            raise DatasetError(
+                f"inpainted dataset {out} exists with other inputs "
+                f"({old.get('identity')} there, {ident} asked); set overwrite"
+            )
     part = out.parent / f".{out.name}.partial"
     shutil.rmtree(part, ignore_errors=True)
     items = [(s, r["id"]) for s in splits for r in sman["images"][s]]
     # absolute: a Dask worker's current folder is not ours (data/ must be on a shared disk)
-    args = (str(src.absolute()), method,
-            None if model_path is None else str(Path(model_path).absolute()), radius_px,
-            str(part.absolute()))
+    args = (
+        str(src.absolute()),
+        method,
+        None if model_path is None else str(Path(model_path).absolute()),
+        radius_px,
+        str(part.absolute()),
+    )
     results = []
     t0 = time.perf_counter()
     bar = tqdm(total=len(items), desc=f"{method} {src.name}", disable=not progress)
-    for res in par.imap_ordered(_run_item, items, workers=workers, init=_Job, initargs=args,
-                                chunksize=16):
+    for res in par.imap_ordered(
+        _run_item, items, workers=workers, init=_Job, initargs=args, chunksize=16
+    ):
         results.append(res)
         bar.update()
     bar.close()
@@ -226,9 +278,13 @@ def inpaint_dataset(src: str | Path, out: str | Path, method: str,
         shutil.copy2(src / s / "coco.json", part / s / "coco.json")
         for f in [*sorted((part / s / "labels").iterdir()), part / s / "coco.json"]:
             files[str(f.relative_to(part))] = _file_sha(f)
-    man = {"identity": ident, "keypoint_names": sman["keypoint_names"],
-           "wall_s": time.perf_counter() - t0,
-           "inpaint_s_sum": float(sum(dt for *_, dt in results)), "files": files}
+    man = {
+        "identity": ident,
+        "keypoint_names": sman["keypoint_names"],
+        "wall_s": time.perf_counter() - t0,
+        "inpaint_s_sum": float(sum(dt for *_, dt in results)),
+        "files": files,
+    }
     atomic_write_text(part / "manifest.json", json.dumps(man))
     if out.exists():
         shutil.rmtree(out)
@@ -236,8 +292,13 @@ def inpaint_dataset(src: str | Path, out: str | Path, method: str,
     return man
 
 
-def score_split(src: str | Path, inpainted: dict[str, str | Path], split: str,
-                ring_px: int = 4, limit: int | None = None):
+def score_split(
+    src: str | Path,
+    inpainted: dict[str, str | Path],
+    split: str,
+    ring_px: int = 4,
+    limit: int | None = None,
+):
     """Per-image quality of each method against the clean render (pandas DataFrame, one row
     per image and method): PSNR / SSIM / L1 inside the mask and in the ring outside it."""
     import pandas as pd
@@ -253,13 +314,15 @@ def score_split(src: str | Path, inpainted: dict[str, str | Path], split: str,
             continue
         for method, p in inpainted.items():
             pred = read_rgb(Path(p) / split / "images" / n)
-            rows.append({"image": r["id"], "method": method,
-                         **ip.region_metrics(pred, gt, mask, ring_px)})
+            rows.append(
+                {"image": r["id"], "method": method, **ip.region_metrics(pred, gt, mask, ring_px)}
+            )
     return pd.DataFrame(rows)
 
 
-def fill_offsets(src: str | Path, inpainted: dict[str, str | Path], split: str,
-                 limit: int | None = 60) -> dict[str, tuple[float, float]]:
+def fill_offsets(
+    src: str | Path, inpainted: dict[str, str | Path], split: str, limit: int | None = 60
+) -> dict[str, tuple[float, float]]:
     """Per method, (dx, dy) pixels: how far its fill shows the clean render's content from
     where the clean render has it, over the split's first ``limit`` images with a mask
     (:func:`kpwork.inpaint.fill_offset`). A detector trained on a displaced fill learns
@@ -281,8 +344,9 @@ def fill_offsets(src: str | Path, inpainted: dict[str, str | Path], split: str,
     return {m: ip.fill_offset(v) for m, v in windows.items()}
 
 
-def comparison_crops(src: str | Path, inpainted: dict[str, str | Path], split: str,
-                     ids: list[int], size: int = 96):
+def comparison_crops(
+    src: str | Path, inpainted: dict[str, str | Path], split: str, ids: list[int], size: int = 96
+):
     """For each image id, crops around its first labelled marker: marker image, mask, each
     method, ground truth, and the |error| of the learned (or last) method x4; with titles."""
     src = Path(src)
@@ -325,8 +389,15 @@ def summarize(scores, robots_col: str = "robot") -> dict[str, float]:
     per robot with a ``_<robot>`` suffix) of PSNR / SSIM / L1 in the mask and the ring, and
     of the mask's PSNR at quarter size (:func:`kpwork.inpaint.region_metrics`)."""
     out = {}
-    cols = ["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring",
-            "psnr_mask_small_db"]
+    cols = [
+        "psnr_mask_db",
+        "ssim_mask",
+        "l1_mask",
+        "psnr_ring_db",
+        "ssim_ring",
+        "l1_ring",
+        "psnr_mask_small_db",
+    ]
     for method, g in scores.groupby("method"):
         for c in cols:
             out[f"{c}_{method}"] = float(g[c].mean())
@@ -334,25 +405,34 @@ def summarize(scores, robots_col: str = "robot") -> dict[str, float]:
             for c in cols:
                 out[f"{c}_{method}_{robot}"] = float(gr[c].mean())
     if "psnr_mask_db_learned" in out and "psnr_mask_db_telea" in out:
-        out["psnr_gain_learned_over_telea_db"] = out["psnr_mask_db_learned"] - \
-            out["psnr_mask_db_telea"]
+        out["psnr_gain_learned_over_telea_db"] = (
+            out["psnr_mask_db_learned"] - out["psnr_mask_db_telea"]
+        )
     return out
 
 
-def speed(src: str | Path, split: str, method: str, model=None, n: int = 20,
-          radius_px: float = 3.0) -> float:
+def speed(
+    src: str | Path, split: str, method: str, model=None, n: int = 20, radius_px: float = 3.0
+) -> float:
     """Images per second of ``inpaint`` on ``n`` of a split's 640x480 marker images (reading
     and writing excluded; a model that reads the markers' map builds it inside the timing),
     after one warm-up call."""
     src = Path(src)
     man = load_manifest(src)
     recs = man["images"][split][:n]
-    data = [(read_rgb(src / split / "markers" / f"{r['id']:06d}.png"),
-             read_mask(src / split / "mask" / f"{r['id']:06d}.png"), r) for r in recs]
+    data = [
+        (
+            read_rgb(src / split / "markers" / f"{r['id']:06d}.png"),
+            read_mask(src / split / "mask" / f"{r['id']:06d}.png"),
+            r,
+        )
+        for r in recs
+    ]
     reads = method == "learned" and model.cfg.map_channels
     scale = mask_scale(man) if reads else None
-    bank = exemplar_bank(src, workers=os.cpu_count() or 1) if reads and model.cfg.exemplar \
-        else None  # the model's memory, built before the clock starts
+    bank = (
+        exemplar_bank(src, workers=os.cpu_count() or 1) if reads and model.cfg.exemplar else None
+    )  # the model's memory, built before the clock starts
 
     def one(img, m, r):
         mmap = record_map(model.cfg, r, split, img, m, bank, scale) if reads else None
@@ -363,150 +443,3 @@ def speed(src: str | Path, split: str, method: str, model=None, n: int = 20,
     for d in data:
         one(*d)
     return len(data) / (time.perf_counter() - t0)
-
-
-# ====================================================================== the notebook's sections
-def net_config(P) -> ip.NetConfig:
-    """The learned inpainter's network settings of notebook 03's params."""
-    return ip.NetConfig(width=P.net_width, blocks=P.net_blocks, crop_px=P.crop_px,
-                        scale=P.net_scale, exemplar=P.exemplar)
-
-
-def train_config(P) -> ip.TrainConfig:
-    """The learned inpainter's training settings of notebook 03's params (validation at
-    every twelfth of the steps)."""
-    return ip.TrainConfig(steps=P.train_steps, batch=P.batch, lr=P.lr, grad_weight=P.grad_weight,
-                          seed=P.seed, threads=P.train_threads,
-                          val_every=max(1, P.train_steps // 12), real_mask_frac=P.real_mask_frac)
-
-
-def patch_size(P) -> int:
-    """The side of a training patch: ``crop_px`` plus a margin for random shifts."""
-    return P.crop_px + 16
-
-
-@dataclass
-class TrainingData:
-    """Notebook 03's training and validation patches (all robots, in order)."""
-
-    patches: np.ndarray  # (N, S, S, 3) uint8 clean crops
-    masks: np.ndarray  # (N, S, S) the crops of each image's own inpainting mask
-    maps: np.ndarray | None  # (N, s, s, 4) exemplar maps with ``exemplar``, else None
-    val_patches: np.ndarray  # (M, S, S, 3) uint8
-    exemplar_s: float  # seconds for the exemplar banks and the maps (0 without ``exemplar``)
-    n_markers: dict[str, int]  # per robot, the training markers of its exemplar bank
-
-
-def training_data(P, src: dict[str, Path], rng: np.random.Generator,
-                  progress: bool = True) -> TrainingData:
-    """Each robot's training patches (:func:`training_patches` of its ``train`` split, with
-    masks, and with ``exemplar`` the maps its exemplar bank fills, both made before the
-    training clock starts and timed as ``exemplar_s``), then each robot's validation
-    patches (64 images of ``val``); every draw from ``rng`` in that order."""
-    size = patch_size(P)
-    t0 = time.perf_counter()
-    banks = {r: exemplar_bank(d) for r, d in src.items()} if P.exemplar else {}
-    tp = [training_patches(d, "train", size, rng, P.random_patches_per_image, P.max_train_images,
-                           with_masks=True, map_scale=P.net_scale, bank=banks.get(r))
-          for r, d in src.items()]
-    patches, masks = np.concatenate([t[0] for t in tp]), np.concatenate([t[1] for t in tp])
-    maps = np.concatenate([t[2] for t in tp]) if P.exemplar else None
-    exemplar_s = time.perf_counter() - t0 if P.exemplar else 0.0
-    n_markers = {r: len(b) for r, b in banks.items()}
-    if progress:
-        print({r: f"{n} training markers" for r, n in n_markers.items()},
-              f"patches and maps in {exemplar_s:.0f} s")
-    del tp, banks
-    val = np.concatenate([training_patches(d, "val", size, rng, 0, 64) for d in src.values()])
-    if progress:
-        print(f"{len(patches)} training patches, {len(val)} validation patches of {size}x{size}")
-    return TrainingData(patches, masks, maps, val, exemplar_s, n_markers)
-
-
-def mask_examples(data: TrainingData, size: int, rng: np.random.Generator,
-                  n: int = 8) -> list[np.ndarray]:
-    """``n`` random masks (:func:`kpwork.inpaint.random_mask`) drawn white over ``n`` random
-    training patches: the masks drawn first, then the patches, from ``rng``."""
-    masks = [ip.random_mask(rng, size) for _ in range(n)]
-    picked = data.patches[rng.integers(0, len(data.patches), n)]
-    return [np.where(m[..., None], 255, p).astype(np.uint8)
-            for p, m in zip(picked, masks, strict=True)]
-
-
-def train_or_reuse(P, net_cfg: ip.NetConfig, data: TrainingData):
-    """(model, history): the learned inpainter trained on ``data`` into ``model_path``, or
-    with ``reuse_model`` its checkpoint when trained with these params on as many patches
-    (:func:`kpwork.inpaint.load_trained`, an error naming what differs)."""
-    from .. import torchkit as knn
-
-    tcfg, model_path = train_config(P), resolve(P.model_path)
-    if P.reuse_model:
-        model = ip.load_trained(model_path, net_cfg, tcfg, len(data.patches))
-        history = model.meta.get("history", [])
-        print(f"reusing {model_path} (trained with these params; not retrained; rate: "
-              f"{knn.trained_schedule(model.meta)})")
-    else:
-        model, history = ip.train(data.patches, data.val_patches, net_cfg, tcfg,
-                                  checkpoint=model_path, patch_masks=data.masks,
-                                  patch_maps=data.maps, time_limit_s=P.time_limit_s)
-    print(f"{model.meta['steps_done']} of {model.meta['steps_planned']} steps in "
-          f"{model.timing.get('train_s', float('nan')):.0f} s; checkpoint {model_path}")
-    return model, history
-
-
-def training_figure(history: list[dict]):
-    """(figure, validation rows): the batch loss in the mask against the step (means over 50
-    steps) and the validation L1; the rows (``step``, ``val_l1_mask``) are empty for a reused
-    checkpoint older than its history."""
-    import pandas as pd
-
-    hist = pd.DataFrame(history) if history else pd.DataFrame({"step": [], "l1_mask": []})
-    ax = report.line_plot(hist.assign(step=hist.step // 50 * 50), "step", ["l1_mask"], "step",
-                          "L1 in mask (grey levels)", "training loss (batch) and validation")
-    val = (hist.dropna(subset=["val_l1_mask"]) if "val_l1_mask" in hist
-           else pd.DataFrame({"step": [], "val_l1_mask": []}))
-    ax.plot(val.step, val.val_l1_mask, "ks-", label="validation")
-    ax.legend(fontsize=8)
-    return ax.figure, val
-
-
-def inpaint_all(P, src: dict[str, Path], methods: list[str],
-                model_path: str | Path) -> dict[str, dict[str, Path]]:
-    """{robot: {method: folder}}: every robot's dataset inpainted by every method
-    (:func:`inpaint_dataset`) into ``<out_root>/<robot>/<method>``."""
-    out = {r: {m: resolve(P.out_root) / r / m for m in methods} for r in src}
-    for r, d in src.items():
-        for m in methods:
-            inpaint_dataset(d, out[r][m], m, model_path if m == "learned" else None,
-                            P.telea_radius_px, P.workers, P.overwrite)
-    return out
-
-
-def offsets_table(offsets: dict[str, dict[str, tuple[float, float]]]):
-    """One row per (robot, method): the fill's displacement (dx, dy) px."""
-    import pandas as pd
-
-    return pd.DataFrame([{"robot": r, "method": m, "dx_px": d[0], "dy_px": d[1]}
-                         for r, o in offsets.items() for m, d in o.items()])
-
-
-def comparison_panels(src: Path, out: dict[str, Path], split: str, n_show: int):
-    """:func:`comparison_crops` of the first ``n_show`` images of ``split``."""
-    ids = [rec["id"] for rec in load_manifest(src)["images"][split][:n_show]]
-    return comparison_crops(src, out, split, ids)
-
-
-def stage_metrics(scores, ips: dict[str, float], offsets: dict, model, exemplar_s: float,
-                  n_patches: int, n_methods: int) -> dict[str, float]:
-    """Notebook 03's metrics: :func:`summarize` of the scores, each method's images per
-    second, each fill's offset per robot, the training's time and steps."""
-    metrics = summarize(scores)
-    metrics.update({f"inpaint_images_per_s_{m}": v for m, v in ips.items()})
-    for r, o in offsets.items():
-        for m, (dx, dy) in o.items():
-            metrics.update({f"fill_offset_x_px_{m}_{r}": dx, f"fill_offset_y_px_{m}_{r}": dy})
-    metrics.update(train_s=model.timing.get("train_s", float("nan")),
-                   steps_planned=model.meta["steps_planned"],
-                   steps_done=model.meta["steps_done"], exemplar_s=exemplar_s,
-                   n_train_patches=n_patches, n_scored_images=len(scores) // n_methods)
-    return metrics
