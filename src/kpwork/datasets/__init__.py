@@ -13,6 +13,13 @@ A dataset is one folder per robot, ``<out_root>/<robot>/``::
     <split>/depth/000000.png     clean render's camera Z, uint16 in 0.1 mm (0 = background)
     <split>/seg/000000.png       clean render's segmentation: 0 background, 1 robot
     <split>/seg_markers/000000.png  marker render's: 0 background, 1 robot, 2 + k marker k
+    unpaired/images/000000.png   marker-free render at a configuration of no labelled split:
+                             its only file; its manifest entries hold id, split and files
+
+With ``clutter`` on, every image has a random backdrop, floor and pybullet_data objects, all
+kept where they cannot hide the robot (:mod:`kpwork.render.clutter`), defocus and noise, and
+``test_plain`` holds the test configurations rendered again on the plain background with the
+test images' light and no noise or defocus. Depth is the robot's alone.
 
 Images are PNG (lossless: the clean image is the inpainting ground truth; seed 000 used JPEG).
 Generation runs in worker processes (one pybullet client each) and writes into a hidden
@@ -37,6 +44,7 @@ from .config import (
 )
 from .configurations import (
     ConfigChecker,
+    config_distance,
     sample_configurations,
 )
 from .generation import (
@@ -99,6 +107,7 @@ __all__ = [
     "check_unsealed",
     "coco_dict",
     "ConfigChecker",
+    "config_distance",
     "dataset_identity",
     "DatasetError",
     "FORMAT_VERSION",

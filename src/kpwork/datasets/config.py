@@ -52,6 +52,12 @@ class GenConfig:
     min_visible_frac: float = 0.999
     margin_px: float = 12.0
     trajectory_waypoints: int = 6
+    # appended fields; at these values (the features off) they are left out of the identity,
+    # so a dataset made before they existed keeps its hash (_NEUTRAL)
+    clutter: bool = False
+    blur_sigma_px: float = 0.0
+    mask_grow_px: int = 0
+    unpaired_min_dist_rad: float = 0.05
 
     def __post_init__(self) -> None:
         bad = [s for s in self.splits if s not in SPLITS]
@@ -64,6 +70,40 @@ class GenConfig:
             raise DatasetError(
                 f"label_supersample must be odd and >= 1, got {self.label_supersample}"
             )
+        if "test_plain" in self.splits:
+            raise DatasetError(
+                "split 'test_plain' is not asked for: it is the test split's configurations "
+                "rendered again without clutter, made whenever clutter is on"
+            )
+        if self.blur_sigma_px < 0 or self.mask_grow_px < 0 or self.unpaired_min_dist_rad < 0:
+            raise DatasetError(
+                "blur_sigma_px, mask_grow_px and unpaired_min_dist_rad must be >= 0, got "
+                f"{self.blur_sigma_px}, {self.mask_grow_px}, {self.unpaired_min_dist_rad}"
+            )
+
+    def made_splits(self) -> dict[str, int]:
+        """Images per split as made: ``splits`` and, with clutter on, ``test_plain`` (as
+        many as ``test``)."""
+        out = dict(self.splits)
+        if self.clutter:
+            out["test_plain"] = int(self.splits.get("test", 0))
+        return out
+
+
+# the appended GenConfig fields at the value that leaves a dataset as it was before them; the
+# unpaired threshold is left out while there is no unpaired split
+_NEUTRAL = {"clutter": False, "blur_sigma_px": 0.0, "mask_grow_px": 0}
+
+
+def _config_identity(cfg: GenConfig) -> dict:
+    d = asdict(cfg)
+    for k, v in _NEUTRAL.items():
+        if d[k] == v:
+            del d[k]
+    if not cfg.splits.get("unpaired"):
+        del d["unpaired_min_dist_rad"]
+        d["splits"].pop("unpaired", None)
+    return d
 
 
 def _sha256(data: bytes) -> str:
@@ -81,7 +121,7 @@ def dataset_identity(spec: RobotSpec, cfg: GenConfig, cam_true: Camera, cam_cal:
         json.dumps(
             {
                 "format": FORMAT_VERSION,
-                "config": asdict(cfg),
+                "config": _config_identity(cfg),
                 "robot": {
                     "name": spec.name,
                     "urdf_sha256": _file_sha(spec.urdf),

@@ -68,11 +68,18 @@ class ConfigChecker:
 
 
 def sample_configurations(spec: RobotSpec, cam: Camera, cfg: GenConfig) -> dict[str, np.ndarray]:
-    """(n, dof) configurations per split, deterministic in ``cfg.seed``."""
+    """(n, dof) configurations per split, deterministic in ``cfg.seed``.
+
+    ``unpaired`` is drawn last, by the random sampler on its own stream, rejecting every
+    configuration within ``cfg.unpaired_min_dist_rad`` (largest joint difference) of any
+    labelled one; ``test_plain`` (clutter on) is the test split's configurations.
+    """
     out = {}
     checker = ConfigChecker(spec, cam, cfg.margin_px)
     try:
         for split, n in cfg.splits.items():
+            if split == "unpaired":
+                continue
             rng = np.random.default_rng([cfg.seed, _SPLIT_CODE[split], 7])
             if split == "eval":
                 out[split] = _spread(checker, spec, rng, n)
@@ -80,20 +87,51 @@ def sample_configurations(spec: RobotSpec, cam: Camera, cfg: GenConfig) -> dict[
                 out[split] = _trajectory(checker, spec, rng, n, cfg.trajectory_waypoints)
             else:
                 out[split] = _random_valid(checker, spec, rng, n)
+        if cfg.splits.get("unpaired"):
+            labelled = np.concatenate([np.zeros((0, spec.dof))] + list(out.values()))
+            thr = cfg.unpaired_min_dist_rad
+            rng = np.random.default_rng([cfg.seed, _SPLIT_CODE["unpaired"], 7])
+            out["unpaired"] = _random_valid(
+                checker,
+                spec,
+                rng,
+                cfg.splits["unpaired"],
+                accept=lambda q: config_distance(q[None], labelled).min(initial=np.inf) > thr,
+            )
+            d = config_distance(out["unpaired"], labelled).min(initial=np.inf)
+            if not d > thr:  # the guarantee the unpaired split rests on, checked once more
+                raise DatasetError(
+                    f"{spec.name}: an unpaired configuration lies {d:.4f} rad from a labelled "
+                    f"one (threshold {thr})"
+                )
+        if cfg.clutter and "test" in out:
+            out["test_plain"] = out["test"].copy()
     finally:
         checker.close()
     return out
 
 
+def config_distance(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(len(A),) the distance of each configuration of A to its nearest in B: the largest
+    absolute joint difference (rad); inf when B is empty."""
+    A, B = np.atleast_2d(A), np.atleast_2d(B)
+    if not len(B):
+        return np.full(len(A), np.inf)
+    out = np.empty(len(A))
+    for i in range(0, len(A), 256):  # (256, len(B), dof) at a time
+        out[i : i + 256] = np.abs(A[i : i + 256, None] - B[None]).max(-1).min(1)
+    return out
+
+
 def _random_valid(
-    checker: ConfigChecker, spec: RobotSpec, rng, n: int, max_tries: int = 200
+    checker: ConfigChecker, spec: RobotSpec, rng, n: int, max_tries: int = 200, accept=None
 ) -> np.ndarray:
     qs = []
     tries = 0
     while len(qs) < n:
         q = spec.sample_q(rng, 1)[0]
         tries += 1
-        if checker.ok(q):
+        if (accept is None or accept(q)) and checker.ok(q):
             qs.append(q)
         elif tries > max_tries * max(n, 1):
             raise DatasetError(

@@ -24,7 +24,7 @@ from .config import (
     dataset_identity,
     identity_hash,
 )
-from .configurations import sample_configurations
+from .configurations import config_distance, sample_configurations
 from .image import _close_worker, _run_pair, _Worker
 
 
@@ -138,7 +138,7 @@ def _diff(old: dict, new: dict, prefix: str = "") -> str:
 
 
 def _finalize(partial: Path, out_dir: Path, spec, cfg, ident, h, qs, timing) -> None:
-    images = {}
+    images, extra = {}, {}
     for s, Q in qs.items():
         recs = [
             json.loads((partial / "records" / s / f"{i:06d}.json").read_text())
@@ -148,11 +148,19 @@ def _finalize(partial: Path, out_dir: Path, spec, cfg, ident, h, qs, timing) -> 
             r.pop("t_render_s", None)
             r.pop("t_total_s", None)
         images[s] = recs
+        if s == "unpaired":  # no labels, so no COCO file
+            continue
         coco = coco_dict(spec, recs, ident["camera_true"]["width"], ident["camera_true"]["height"])
         data = json.dumps(coco).encode()
         atomic_write_bytes(partial / s / "coco.json", data)
         for r in recs:
             r["files"][f"{s}/coco.json"] = _sha256(data)
+    if "unpaired" in qs:
+        # the one figure about the unpaired configurations kept: how near a labelled one the
+        # nearest lies (the configurations themselves are not recorded)
+        labelled = [Q for s, Q in qs.items() if s != "unpaired"]
+        d = config_distance(qs["unpaired"], np.concatenate([np.zeros((0, spec.dof))] + labelled))
+        extra["unpaired_min_config_dist_rad"] = float(d.min(initial=np.inf))
     T_cam_base = np.asarray(ident["camera"]["T_cam_world"]) @ spec.T_world_base
     T_cam_base_true = np.asarray(ident["camera_true"]["T_cam_world"]) @ spec.T_world_base
     manifest = {
@@ -163,6 +171,7 @@ def _finalize(partial: Path, out_dir: Path, spec, cfg, ident, h, qs, timing) -> 
         "T_cam_base": T_cam_base.tolist(),
         "T_cam_base_true": T_cam_base_true.tolist(),
         "images": images,
+        **extra,
     }
     atomic_write_text(partial / "manifest.json", json.dumps(manifest))
     atomic_write_text(partial / "timing.json", json.dumps(timing))

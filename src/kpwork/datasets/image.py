@@ -116,17 +116,47 @@ class _Worker:
         self.labels = {b: 2 + k for k, b in enumerate(self.pr.marker_bodies)}
         self.labels[self.pr.robot.body] = 1
         self.T_base_world = geo.inverse(spec.T_world_base)
+        self.clutter = None
+        if cfg.clutter:
+            from ..render import Clutter, urdf_visual_boxes
 
-    def _seg(self, seg: np.ndarray) -> np.ndarray:
-        out = np.zeros(seg.shape, np.uint8)
-        for body, lab in self.labels.items():
-            out[seg == body] = lab
-        return out
+            self.clutter = Clutter(self.pr.scene, cfg.seed)
+            idx = self.pr.robot.link_index
+            self.robot_boxes = []
+            for name, box in urdf_visual_boxes(spec.urdf).items():
+                if box is None:
+                    raise DatasetError(
+                        f"{spec.name}: link {name!r} has a visual no box bounds; clutter "
+                        "could not be kept off the robot"
+                    )
+                self.robot_boxes.append((self.pr.robot.body, idx[name], box))
 
-    def run(self, split: str, idx: int, q: np.ndarray) -> dict:
-        cfg, cam, spec = self.cfg, self.cam, self.spec
+    def _arrange(self, split: str, idx: int, plain: bool) -> None:
+        """The image's clutter, from its own stream (the older draws keep their streams),
+        placed beyond the robot as posed now; none for ``plain``."""
+        if self.clutter is None:
+            return
+        if plain:
+            self.clutter.clear()
+            return
+        from ..render import robot_extent
+
+        far, low = robot_extent(self.pr.scene, self.robot_boxes, self.cam)
+        crng = np.random.default_rng([self.cfg.seed, _SPLIT_CODE[split], int(idx), 11])
+        self.clutter.arrange(crng, self.cam, far, low)
+
+    def _finish(self, rgb: np.ndarray, noise: np.ndarray | None, blur: float) -> np.ndarray:
+        from ..render import defocus
+
+        return _add_noise(defocus(rgb, blur), noise)
+
+    def run_unpaired(self, idx: int, q: np.ndarray) -> dict:
+        """A marker-free image at ``q``: the clean render (clutter, light, blur and noise as
+        the labelled splits'), its only file ``unpaired/images/NNNNNN.png``; the record
+        holds no configuration, light or label."""
+        cfg, cam = self.cfg, self.cam
         t0 = time.perf_counter()
-        rng = np.random.default_rng([cfg.seed, _SPLIT_CODE[split], int(idx)])
+        rng = np.random.default_rng([cfg.seed, _SPLIT_CODE["unpaired"], int(idx)])
         from ..render import Light
 
         light = random_light(rng) if cfg.randomize_light else Light()
@@ -140,6 +170,54 @@ class _Worker:
             if cfg.image_noise_std > 0
             else None
         )
+        self.pr.pose(q, markers=False)
+        self._arrange("unpaired", idx, plain=False)
+        t_r = time.perf_counter()
+        clean = self.pr.render(cam, light, 1, bg)
+        t_render = time.perf_counter() - t_r
+        name = f"{idx:06d}"
+        rel = f"unpaired/images/{name}.png"
+        data = _png(self._finish(clean.rgb, noise, cfg.blur_sigma_px))
+        atomic_write_bytes(self.root / rel, data)
+        rec = {
+            "id": int(idx),
+            "split": "unpaired",
+            "files": {rel: _sha256(data)},
+            "t_render_s": t_render,
+            "t_total_s": time.perf_counter() - t0,
+        }
+        atomic_write_text(self.root / "records" / "unpaired" / f"{name}.json", json.dumps(rec))
+        return rec
+
+    def _seg(self, seg: np.ndarray) -> np.ndarray:
+        out = np.zeros(seg.shape, np.uint8)
+        for body, lab in self.labels.items():
+            out[seg == body] = lab
+        return out
+
+    def run(self, split: str, idx: int, q: np.ndarray) -> dict:
+        if split == "unpaired":
+            return self.run_unpaired(idx, q)
+        cfg, cam, spec = self.cfg, self.cam, self.spec
+        t0 = time.perf_counter()
+        # test_plain: the test image's light (its stream) on the plain scene, no noise or blur
+        plain = split == "test_plain"
+        rng = np.random.default_rng([cfg.seed, _SPLIT_CODE["test" if plain else split], int(idx)])
+        from ..render import Light
+
+        light = random_light(rng) if cfg.randomize_light else Light()
+        bg = (
+            tuple(int(c) for c in rng.integers(30, 226, 3))
+            if cfg.randomize_background
+            else tuple(cfg.background_rgb)
+        )
+        noise = (
+            cfg.image_noise_std * rng.standard_normal((cam.height, cam.width, 3), dtype=np.float32)
+            if cfg.image_noise_std > 0
+            else None
+        )
+        noise = None if plain else noise
+        blur = 0.0 if plain else cfg.blur_sigma_px
 
         # the clean image first; the marker image is the clean one with the markers' windows
         # rendered over it (render_over: the same frame as a full render, fewer triangles).
@@ -149,6 +227,7 @@ class _Worker:
         # a 1x render; at s x, each window pixel costs s**2 of them (merging)
         s = cfg.label_supersample
         T_wm = self.pr.pose(q, markers=False)
+        self._arrange(split, idx, plain)
         t_r = time.perf_counter()
         clean = self.pr.render(cam, light, 1, bg)
         self.pr.show_markers(T_wm)
@@ -156,7 +235,7 @@ class _Worker:
         wins = merge_windows(boxes, spec.render_overhead_px / s**2)
         marked, canvases = self.pr.render_over(cam, clean, [w for w, _ in wins], light, s)
         t_render = time.perf_counter() - t_r
-        img_m = _add_noise(marked.rgb, noise)
+        img_m = self._finish(marked.rgb, noise, blur)
         det = mk.detect(img_m, spec.aruco_dict)
         known = {m.aruco_id for m in spec.markers}
         det = {i: c for i, c in det.items() if i in known}
@@ -177,13 +256,13 @@ class _Worker:
                     if crop is None:
                         crop = self.pr.render_window(cam, win, s, light)
                     t_render += time.perf_counter() - t_r
-                    crop = _add_noise(
-                        crop, None if noise is None else noise[y0 : y0 + h, x0 : x0 + w]
+                    crop = self._finish(
+                        crop, None if noise is None else noise[y0 : y0 + h, x0 : x0 + w], blur
                     )
                     d2 = mk.detect(crop, spec.aruco_dict)
                     refined.update({i: d2[i] + [x0, y0] for i in ids if i in d2})
         corners_det = {i: refined.get(i, c) for i, c in det.items()}
-        img_c = _add_noise(clean.rgb, noise)
+        img_c = self._finish(clean.rgb, noise, blur)
 
         # truth
         centres_w, corners_w = marker_points_world(T_wm, spec.markers)
@@ -256,12 +335,17 @@ class _Worker:
                 boxes.append([0.0, 0.0, 0.0, 0.0])
             rec_markers.append(r)
         msk = mk.mask((cam.height, cam.width), list(corners_det.values()), cfg.mask_scale)
+        if cfg.mask_grow_px > 0:
+            g = 2 * cfg.mask_grow_px + 1
+            msk = cv2.dilate(msk, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (g, g)))
 
         name = f"{idx:06d}"
         _check_labels(split, idx, rec_markers, kp, boxes)
         label = {"id": int(idx), "image_rgb": f"{name}.png", "bboxes": boxes, "keypoints": kp}
+        # the robot's depth only (clutter too is in the render; without it seg >= 0 is the
+        # robot alone, the marker quads being out of view)
         depth_mm10 = (
-            np.where(clean.seg >= 0, np.clip(clean.depth * 1e4, 0, 65535), 0)
+            np.where(clean.seg == self.pr.robot.body, np.clip(clean.depth * 1e4, 0, 65535), 0)
             .round()
             .astype(np.uint16)
         )

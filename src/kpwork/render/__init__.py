@@ -8,9 +8,18 @@ in the pinhole and the distorted image); segmentation holds pybullet body ids (-
 
 The package's modules: ``frame`` (:class:`Frame`, :class:`Light`), ``scene``
 (:class:`Scene`), ``maps`` (lens remap tables, window canvases) and ``pairs`` (URDF visual
-boxes, :class:`PairRenderer`); every name is imported from here.
+boxes, :class:`PairRenderer`) and ``clutter`` (:class:`Clutter`: backdrop, floor and objects
+kept off the robot; the defocus); every name is imported from here.
 """
 
+from .clutter import (
+    OBJECTS,
+    Clutter,
+    blur_radius,
+    defocus,
+    procedural_texture,
+    robot_extent,
+)
 from .frame import (
     Frame,
     Light,
@@ -29,6 +38,12 @@ from .scene import (
 )
 
 __all__ = [
+    "OBJECTS",
+    "Clutter",
+    "blur_radius",
+    "defocus",
+    "procedural_texture",
+    "robot_extent",
     "_camera_key",
     "_distortion_maps",
     "Canvas",
