@@ -15,7 +15,9 @@
 # * **Seed 000**: adaptive (model-free) image-based visual servoing of the planar Panda from its
 #   four keypoints, 20 reference configurations, rise / settling / overshoot (Table I: rise
 #   5.85 s, settling 8.31 s, overshoot 3.43 %, gains tuned for the lowest rise time with overshoot
-#   ≤ 5 %) and a 5-run repeatability test (Table II).
+#   ≤ 5 %) and a 5-run repeatability test (Table II). Table I sets the proposed detector (markers
+#   inpainted away) beside the prior method's (labels by calibration and kinematics); section 1
+#   runs both on the same targets.
 # * **Seed 002**: joint-angle PID of the excavator from vision estimates, 1.33 s latency, PWM
 #   ±200, motor deadband below 50 with Algorithm 2, 0.7 Hz Butterworth (eq. 5.2): success 88.6 %,
 #   1.78 cm, 6.5 s (Table 5.2; CRAVES 59.3 %, 2.66 cm); oscillation of ±4–5° from the latency
@@ -50,6 +52,7 @@
 seed = 0
 calibration_dir = "data/calibration/default"
 detector_panda_path = "data/models/default/detector_panda_learned.pt"
+detector_panda_prior_path = "data/models/default/detector_panda_clean.pt"
 detector_excavator_path = "data/models/default/detector_excavator_learned.pt"
 detector_min_score = 0.0
 detector_passes = "coarse_only"
@@ -153,14 +156,8 @@ P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
 S = study.setup(P)
 stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
-per_vs = cs.Perception(
-    P.detector_panda_path,
-    P.vs_noise_px,
-    P.detector_min_score,
-    np.random.default_rng(P.seed + 10),
-    P.detector_passes,
-    P.camera_noise_dn,
-)
+# visual servoing: the proposed detector and seed 000 Table I's prior one, one noise seed
+per_vs, per_prior = study.servo_perceptions(P)
 per_pid = cs.Perception(
     P.detector_excavator_path,
     P.pid_noise_px,
@@ -173,6 +170,7 @@ per_gt = cs.Perception(None, 0.0, 0.0, rng)
 pd.set_option("display.precision", 3)
 print(stage.describe())
 print(f"perception, visual servoing: {per_vs.kind} ({per_vs.why})")
+print(f"perception, prior method:    {per_prior.kind} ({per_prior.why})")
 print(f"perception, excavator PID:   {per_pid.kind} ({per_pid.why})")
 print(f"moves run: {parallel.describe(P.workers)}")
 
@@ -242,19 +240,30 @@ pairs = study.valid_pairs(S, "panda", P.vs_targets, P.vs_offset_rad, P.margin_px
 cfg_rls = cs.VSConfig(**{**S.vs_cfg.__dict__, "estimator": "rls"})
 # the repeatability runs (below) go with these, so that every move shares one pool of workers;
 # stream: each study's key for its moves' noise (a detector's runs need different draws)
-(df_vs, runs_vs, vs_hz), (df_rls, _, _), (df_rep, runs_rep, _), (df_gt, runs_gt, _) = (
-    study.vs_studies(
-        S,
-        [
-            study.VSJob(per_vs.kind, pairs, per_vs, S.vs_cfg, P.render_frames, stream=0),
-            study.VSJob(f"{per_vs.kind}, RLS", pairs, per_vs, cfg_rls, False, stream=1),
-            study.VSJob(
-                "repeat", [pairs[0]] * P.vs_repeats, per_vs, S.vs_cfg, P.render_frames, stream=2
-            ),
-            study.VSJob("ground truth", pairs, per_gt, S.vs_cfg, False),
-        ],
-        P.workers,
-    )
+# the prior method's runs take the proposed ones' streams: the same moves, the same noise draws
+(
+    (df_vs, runs_vs, vs_hz),
+    (df_rls, _, _),
+    (df_rep, runs_rep, _),
+    (df_gt, runs_gt, _),
+    (df_prior, runs_prior, _),
+    (df_rep_prior, _, _),
+) = study.vs_studies(
+    S,
+    [
+        study.VSJob(per_vs.kind, pairs, per_vs, S.vs_cfg, P.render_frames, stream=0),
+        study.VSJob(f"{per_vs.kind}, RLS", pairs, per_vs, cfg_rls, False, stream=1),
+        study.VSJob(
+            "repeat", [pairs[0]] * P.vs_repeats, per_vs, S.vs_cfg, P.render_frames, stream=2
+        ),
+        study.VSJob("ground truth", pairs, per_gt, S.vs_cfg, False),
+        # rendered only when its detector reads frames (the timing is the proposed runs')
+        study.VSJob(f"prior, {per_prior.kind}", pairs, per_prior, S.vs_cfg, False, stream=0),
+        study.VSJob(
+            "prior, repeat", [pairs[0]] * P.vs_repeats, per_prior, S.vs_cfg, False, stream=2
+        ),
+    ],
+    P.workers,
 )
 vs_table = study.vs_summary(pd.concat([df_vs, df_gt, df_rls]))
 vs_table
@@ -272,6 +281,42 @@ stage.figure(fig, "vs_target1")
 df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_px", "success"]].agg(
     ["mean", "std"]
 )
+
+# %% [markdown]
+# ### Seed 000 Table I: the prior method beside the proposed one
+#
+# **Prior** (seed 000's earlier pipeline, as DREAM does): a detector trained on images of the
+# robot without markers whose labels come from a calibrated camera and the robot model. Here:
+# notebook 04's `clean` detector (`detector_panda_prior_path`), trained on the marker-free
+# renders with the marker-centre labels, which on these renders lie within 0.1 px of the
+# keypoints projected through the calibrated camera (notebook 02's `label_err_mean_px`), so
+# they are the labels calibration and kinematics would give. **Proposed**: the `learned`
+# detector (`detector_panda_path`), trained on the marker images with the markers inpainted
+# away. Both run the same 20 targets from the same starts, with the same tuned gain and the
+# same camera-noise draws (one random stream per move, shared by the two); the proposed runs
+# are the ones above. Unlike the seed, both detectors find the same keypoints (the marker
+# centres); the seed's prior method found the joint centres.
+#
+# Mean ± sd over the targets; *proposed − prior* is the difference of the means and, paired
+# over the same targets, the mean difference ± two standard errors. A difference *inside the
+# spread* is no larger than the larger sd; *systematic when paired* means the paired mean lies
+# beyond its two standard errors. Settling is the 2 % band, averaged over the runs that
+# settled. The seed's columns are **context**: a real Panda, a RealSense D435i, 2 s-scale
+# real joint dynamics and other features; they are set beside ours, not compared.
+
+# %%
+study.table_i(df_prior, df_vs)
+
+# %% [markdown]
+# ### Seed 000 Table II: repeatability, both methods
+#
+# The first target's start and reference `vs_repeats` times, each run with fresh camera noise,
+# the prior method's repeats on the proposed ones' noise streams. The seed ran this test for
+# its proposed method only. Step metrics come from 10 Hz control steps, so a spread below
+# 0.1 s in rise or settling time shows as 0.
+
+# %%
+study.table_ii(df_rep_prior, df_rep)
 
 # %% [markdown]
 # ## 2. Excavator joint PID under 1.33 s latency (seed 002 ch. 5)
@@ -517,7 +562,8 @@ metrics = {
     "loop_hz": vs_hz,
     "loop_hz_pid": pid_hz,
     "loop_hz_dock": dock_hz,
-    **study.perception_metrics(P, per_vs, per_pid),
+    **study.comparison_metrics(df_prior, df_vs, df_rep_prior, df_rep),
+    **study.perception_metrics(P, per_vs, per_pid, per_prior),
 }
 doc = stage.finish(metrics)
 report.comparison_table(doc)

@@ -40,6 +40,7 @@ def setup_smoke(tmp_path_factory):
     values.update(
         calibration_dir=str(d),
         detector_panda_path=str(d / "none.pt"),
+        detector_panda_prior_path=str(d / "none_prior.pt"),
         detector_excavator_path=str(d / "none.pt"),
     )
     P = params.validate("07_control_simulation", values)
@@ -449,3 +450,132 @@ def test_pid_metrics_name_each_reading_and_keep_the_earlier_keys(setup_smoke):
     )
     assert m_rad["pid_ee_err_cm_mean"] == 1.0
     assert study.pid_readings(P)["latency-aware"] == ("smith", P.la_gain_unit)
+
+
+# ----------------------------------------------------------------------------- seed 000 Table I
+
+
+def _servo_rows(rng, n, shift=0.0, settle_nan=()):
+    rise = rng.normal(1.0, 0.2, n)
+    rows = [
+        {
+            "rise_s": rise[i] + shift,
+            "settling_s": np.nan if i in settle_nan else 2 * rise[i] + shift,
+            "ee_rise_s": rise[i],
+            "ee_settling_s": 2 * rise[i],
+            "overshoot_pct": 3.0,
+            "final_rms_px": 0.1,
+            "success": i != 0,
+            "settled_2pct": i not in settle_nan,
+        }
+        for i in range(n)
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_table_i_calls_a_difference_inside_the_spread_and_a_paired_shift_systematic():
+    from kpwork.stages import control_simulation as study
+
+    n = 20
+    prior = _servo_rows(np.random.default_rng(0), n, settle_nan=(3,))
+    same = study.compare_servo(prior, prior.copy())
+    assert (same["diff"].fillna(0) == 0).all() and same.inside_spread.all()
+    assert not same.systematic.any()
+    # every target 0.05 s slower: far inside the 0.2 s spread over the targets, but the
+    # same shift on every paired move
+    small = study.compare_servo(prior, _servo_rows(np.random.default_rng(0), n, 0.05, (3, 5)))
+    r = small.loc["system rise time (s)"]
+    assert r["diff"] == pytest.approx(0.05) and r.paired_diff_mean == pytest.approx(0.05)
+    assert r.inside_spread and r.systematic
+    assert r.verdict == "inside the spread over targets (systematic when paired)"
+    s = small.loc["system settling time (s)"]  # NaN where a run never settled
+    assert s.prior_n == n - 1 and s.proposed_n == n - 2 and s.paired_n == n - 2
+    # a shift of two spreads lies outside
+    big = study.compare_servo(prior, _servo_rows(np.random.default_rng(0), n, 1.0))
+    assert not big.loc["system rise time (s)"].inside_spread
+    assert big.loc["system rise time (s)"].verdict == "outside the spread over targets"
+    # unpaired noise as large as the spread: a difference of the means inside it, not
+    # systematic
+    other = study.compare_servo(prior, _servo_rows(np.random.default_rng(1), n))
+    o = other.loc["system rise time (s)"]
+    assert o.inside_spread and not o.systematic
+    with pytest.raises(ValueError, match="pairs the same moves"):
+        study.compare_servo(prior, prior.iloc[:-1])
+
+
+def test_tables_i_and_ii_set_the_paper_beside_as_context():
+    from kpwork.stages import control_simulation as study
+
+    prior = _servo_rows(np.random.default_rng(0), 20)
+    t1 = study.table_i(prior, prior)
+    assert list(t1.columns[:2]) == ["prior (clean)", "proposed (learned)"]
+    assert t1.loc["system settling time (s)", "seed 000 prior method (context)"] == "11.3 ± 2.4"
+    assert t1.loc["overshoot (%)", "seed 000 proposed (context)"] == "3.43 ± 3.3"
+    assert t1.loc["final RMS error (px)", "seed 000 proposed (context)"] == "not reported"
+    t2 = study.table_ii(prior.iloc[:5], prior.iloc[:5])
+    assert t2.loc["end effector settling time (s)", "seed 000 proposed (context)"] == "9 ± 0.1"
+    assert "seed 000 prior method (context)" not in t2.columns  # the seed ran it for one
+
+
+def test_comparison_metrics_name_both_methods_and_the_repeat_spread():
+    from kpwork.stages import control_simulation as study
+
+    prior = _servo_rows(np.random.default_rng(0), 20, settle_nan=(2,))
+    proposed = _servo_rows(np.random.default_rng(0), 20, 0.5)
+    rp, rq = prior.iloc[:5], proposed.iloc[:5]
+    m = study.comparison_metrics(prior, proposed, rp, rq)
+    assert m["vs_success_rate_prior"] == m["vs_success_rate_proposed"] == 0.95
+    assert m["vs_rise_s_mean_proposed"] - m["vs_rise_s_mean_prior"] == pytest.approx(0.5)
+    assert m["vs_rise_s_diff"] == pytest.approx(0.5)
+    assert m["vs_settling_s_mean_prior"] == pytest.approx(prior.settling_s.mean())  # settled
+    assert m["vs_rise_s_std_prior"] == pytest.approx(rp.rise_s.std())  # the repeats' spread
+    assert m["vs_repeats_settled_prior"] == 4.0 and m["vs_repeats_settled_proposed"] == 5.0
+    assert m["vs_rise_s_targets_std_proposed"] == pytest.approx(proposed.rise_s.std())
+    assert m["vs_overshoot_pct_diff_inside_spread"] == 1.0
+    assert m["vs_targets_compared"] == 20.0 and m["vs_repeats_compared"] == 5.0
+    assert all(np.isfinite(v) for v in m.values())
+
+
+def test_the_prior_perception_draws_the_proposed_ones_noise(setup_smoke):
+    from kpwork.params import ParamsError
+    from kpwork.stages import control_simulation as study
+
+    P, _ = setup_smoke
+    proposed, prior = study.servo_perceptions(P)
+    assert prior.kind == proposed.kind == "projected_noise"  # no checkpoints in the fixture
+    uv = np.zeros((4, 2))
+    for key in ((0, 0), (0, 7), (2, 1)):
+        a = proposed.for_move(key)(None, uv)[0]
+        b = prior.for_move(key)(None, uv)[0]
+        assert np.array_equal(a, b) and np.abs(a).max() > 0
+    assert not np.array_equal(
+        proposed.for_move((0, 0))(None, uv)[0], proposed.for_move((2, 0))(None, uv)[0]
+    )
+    with pytest.raises(ParamsError, match="detector_panda_prior_path"):
+        study.servo_perceptions(_with(P, detector_panda_prior_path=P.detector_panda_path))
+
+
+def test_the_prior_runs_are_the_proposed_moves_with_the_proposed_noise(setup_smoke):
+    # as notebook 07 runs them: the same pairs and streams; without checkpoints both
+    # perceptions are projected truth + noise, so the two studies must agree to the bit,
+    # rendered or not
+    from kpwork.stages import control_simulation as study
+
+    P, S = setup_smoke
+    pairs = study.valid_pairs(S, "panda", 2, P.vs_offset_rad, P.margin_px, np.random.default_rng(5))
+    cfg = cs.VSConfig(**{**S.vs_cfg.__dict__, "horizon_s": 1.0})
+    proposed, prior = study.servo_perceptions(P)
+    (a, _, _), (b, _, _), (c, _, _) = study.vs_studies(
+        S,
+        [
+            study.VSJob("proposed", pairs, proposed, cfg, True, stream=0),
+            study.VSJob("prior", pairs, prior, cfg, False, stream=0),
+            study.VSJob("prior, other stream", pairs, prior, cfg, False, stream=2),
+        ],
+    )
+    cols = [c for c in a.columns if c != "case"]
+    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+    assert not np.array_equal(a.final_rms_px.to_numpy(), c.final_rms_px.to_numpy())
+    m = study.perception_metrics(P, proposed, proposed, prior)
+    assert m["perception_vs_prior_detector"] == 0.0
+    assert m["perception_vs_prior_noise_px"] == P.vs_noise_px

@@ -2,6 +2,7 @@
 seed: 0
 calibration_dir: data/calibration/paper
 detector_panda_path: data/models/paper/detector_panda_learned.pt
+detector_panda_prior_path: data/models/paper/detector_panda_clean.pt  # seed 000's prior method: labels by calibration and kinematics (notebook 04's clean condition)
 detector_excavator_path: data/models/paper/detector_excavator_learned.pt
 detector_min_score: 0.0
 detector_passes: no_wide  # notebook 04: the wide stage added error (passes_* metrics)

@@ -2,6 +2,7 @@
 seed: {type: int, min: 0, doc: "seed of every random draw in the stage"}
 calibration_dir: {type: path, doc: "stage 01 output: camera.json (calibrated) and camera_true.json"}
 detector_panda_path: {type: path, doc: "trained Panda keypoint detector (issue 5); projected truth + noise when missing"}
+detector_panda_prior_path: {type: path, doc: "the prior method's Panda detector for seed 000 Table I (notebook 04's clean condition: labels by calibration and kinematics); projected truth + noise when missing"}
 detector_excavator_path: {type: path, doc: "trained excavator keypoint detector; projected truth + noise when missing"}
 detector_min_score: {type: float, min: 0.0, max: 1.0, doc: "visual servoing: Panda detector keypoints below this score count as not seen"}
 detector_passes: {type: str, choices: [checkpoint, no_wide, coarse_only], doc: "hole-mode pass schedule: the checkpoint's, without the wide stage, or the coarse net alone (notebook 04's pass ablation)"}

@@ -1,7 +1,19 @@
 """Notebook 07's stage module: the loops' studies (:mod:`.loops`: setup from params, the
-three experiments, their tables and plots) and the seed's figures and the metrics
-(:mod:`.tables`)."""
+three experiments, their tables and plots), the seed's figures and the metrics
+(:mod:`.tables`), and seed 000's Tables I and II, prior beside proposed
+(:mod:`.comparison`)."""
 
+from .comparison import (  # noqa: F401
+    METHODS,
+    QUANTITIES,
+    TABLE_I,
+    TABLE_II,
+    compare_servo,
+    comparison_metrics,
+    servo_perceptions,
+    table_i,
+    table_ii,
+)
 from .excavator import (  # noqa: F401
     estimate_calibration,
     fit_error_model,

@@ -177,10 +177,21 @@ def dock_metrics(df: pd.DataFrame) -> dict:
     }
 
 
-def perception_metrics(P, per_vs: cs.Perception, per_pid: cs.Perception) -> dict:
-    """Which perception each loop ran on (1: the detector, 0: projected truth + noise)."""
+def perception_metrics(
+    P, per_vs: cs.Perception, per_pid: cs.Perception, per_prior: cs.Perception | None = None
+) -> dict:
+    """Which perception each loop ran on (1: the detector, 0: projected truth + noise);
+    ``per_prior``: the prior method's servoing perception (seed 000 Table I), when run."""
     det_vs, det_pid = per_vs.kind == "detector", per_pid.kind == "detector"
+    prior = {}
+    if per_prior is not None:
+        det = per_prior.kind == "detector"
+        prior = {
+            "perception_vs_prior_detector": float(det),
+            "perception_vs_prior_noise_px": 0.0 if det else P.vs_noise_px,
+        }
     return {
+        **prior,
         "perception_vs_detector": float(det_vs),
         "perception_vs_noise_px": 0.0 if det_vs else P.vs_noise_px,
         "perception_pid_detector": float(det_pid),
