@@ -465,3 +465,59 @@ def test_a_trained_detector_is_reused_only_for_the_same_params_and_images(tmp_pa
         dt.load_trained(tmp_path / "d.pt", cfg, tcfg, other, uv, vis)
     # the notebook's loss figure takes a reused model's history, or none (older checkpoints)
     assert len(tk.loss_figure({"new": hist, "old": []}).axes) == 3
+
+
+def test_a_coarse_only_training_trains_the_coarse_net_alone_and_refuses_context_passes(
+    tmp_path, rng
+):
+    imgs, uv, vis, cfg = _tiny_hole_training_set(rng, 4)
+    cfg = replace(cfg, wide_crop_px=64, wide_scale=0.5, wide_rho_px=(16.0,))
+    full = dt.TrainConfig(
+        coarse_steps=3, refine_steps=2, wide_steps=2, batch_coarse=2, batch_refine=2, val_every=1
+    )
+    det_full, _ = dt.train(imgs, uv, vis, imgs[:1], uv[:1], vis[:1], cfg, full, progress=False)
+    det, hist = dt.train(
+        imgs,
+        uv,
+        vis,
+        imgs[:1],
+        uv[:1],
+        vis[:1],
+        cfg,
+        replace(full, refine_steps=0, wide_steps=0),
+        progress=False,
+        checkpoint=tmp_path / "c.pt",
+    )
+    assert [h["stage"] for h in hist] == ["coarse"] * 3
+    assert det.meta["steps_planned"] == det.meta["steps_done"] == 3
+    assert det.meta["refine_steps_planned"] == det.meta["wide_steps_planned"] == 0
+    assert dt.coarse_only_trained(det) and not dt.coarse_only_trained(det_full)
+    assert {"train_s", "coarse_s", "context_s"} <= set(det.timing)
+    # the coarse stage drew the same batches: the same coarse net as the full training's
+    for a, b in zip(det.coarse.state_dict().values(), det_full.coarse.state_dict().values()):
+        assert torch.equal(a, b)
+    img = imgs[0]
+    np.testing.assert_allclose(
+        dt.apply_passes(det, "coarse_only").predict(img),
+        dt.apply_passes(det_full, "coarse_only").predict(img),
+    )
+    loaded = dt.Detector.load(tmp_path / "c.pt")
+    for passes in ("checkpoint", "no_wide"):
+        with pytest.raises(dt.DetectorError, match="never trained"):
+            dt.apply_passes(loaded, passes)
+        with pytest.raises(dt.DetectorError, match="never trained"):
+            dt.load_with_passes(tmp_path / "c.pt", passes)
+        dt.apply_passes(det_full, passes)  # a full training runs any schedule
+    plain = replace(cfg, hole=False, wide_crop_px=0, wide_rho_px=(), refine_head="heatmap")
+    with pytest.raises(dt.DetectorError, match="plain-mode detector always refines"):
+        dt.train(
+            imgs,
+            uv,
+            vis,
+            imgs[:1],
+            uv[:1],
+            vis[:1],
+            plain,
+            replace(full, refine_steps=0),
+            progress=False,
+        )

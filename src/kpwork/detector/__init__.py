@@ -37,6 +37,7 @@ from .model import (
     PASSES,
     Detector,
     apply_passes,
+    coarse_only_trained,
     load_with_passes,
 )
 from .nets import (
@@ -57,6 +58,7 @@ __all__ = [
     "_gaussians",
     "add_distractors",
     "apply_passes",
+    "coarse_only_trained",
     "augment",
     "coarse_cell_to_px",
     "CoarseNet",

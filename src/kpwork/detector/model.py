@@ -264,12 +264,23 @@ class Detector:
 PASSES = ("checkpoint", "no_wide", "coarse_only")
 
 
+def coarse_only_trained(det: Detector) -> bool:
+    """True when ``det`` was trained with ``refine_steps`` 0: only its coarse net learned."""
+    return det.cfg.hole and (det.meta or {}).get("refine_steps_planned", 1) == 0
+
+
 def apply_passes(det: Detector, passes: str = "checkpoint") -> Detector:
     """``det`` with the pass schedule ``passes``: ``"checkpoint"`` keeps the one it was saved
     with, ``"no_wide"`` skips a hole-mode detector's wide stage, ``"coarse_only"`` skips every
     context stage (the coarse net's estimate is the answer). The trained nets are shared."""
     if passes not in PASSES:
         raise DetectorError(f"detector passes {passes!r}: one of {PASSES}")
+    if passes != "coarse_only" and coarse_only_trained(det):
+        raise DetectorError(
+            f"detector passes {passes!r} run its context nets, which were never trained "
+            "(refine_steps 0: notebook 04 trains them only for the robots in refine_robots); "
+            "read it with passes 'coarse_only'"
+        )
     if passes == "no_wide" and det.wide is not None:
         return det.with_passes((), None)
     if passes == "coarse_only":

@@ -178,9 +178,15 @@ def _train(
                 for m in masks
             ]
         )
-    wide_steps = tcfg.wide_steps if det.wide is not None else 0
-    if det.wide is not None and wide_steps < 1:
+    # refine_steps 0 (and wide_steps 0): a coarse-only training, for a detector read with
+    # passes "coarse_only" alone; its context nets stay at their initial weights and
+    # :func:`apply_passes` refuses any schedule that would run them
+    coarse_only = cfg.hole and tcfg.refine_steps == 0
+    wide_steps = tcfg.wide_steps if det.wide is not None and not coarse_only else 0
+    if det.wide is not None and wide_steps < 1 and not coarse_only:
         raise DetectorError("the detector has a wide stage: wide_steps must be >= 1")
+    if tcfg.refine_steps < 1 and not cfg.hole:
+        raise DetectorError("a plain-mode detector always refines: refine_steps must be >= 1")
     limit = (t0, time_limit_s, tcfg.coarse_steps + wide_steps + tcfg.refine_steps)
 
     # stage 1: coarse heatmaps on the downscaled image
@@ -228,6 +234,7 @@ def _train(
         history.append(rec)
         _check_limit(history, limit)
     det.coarse.eval()
+    coarse_s = time.perf_counter() - t0
 
     # stage 2: refinement on full-resolution crops around (shifted) true keypoints
     if cfg.hole:
@@ -272,7 +279,8 @@ def _train(
     }
     if robot is not None:  # only when named: a checkpoint keeps its bytes otherwise
         det.meta["robot"] = str(robot)
-    det.timing = {"train_s": time.perf_counter() - t0}
+    train_s = time.perf_counter() - t0
+    det.timing = {"train_s": train_s, "coarse_s": coarse_s, "context_s": train_s - coarse_s}
     if checkpoint is not None:
         det.save(checkpoint)
     return det, history
@@ -335,6 +343,9 @@ def _train_refine_holes(
     such estimate - the same picture the detector makes at test time, whatever the images'
     markers looked like."""
     cfg = det.cfg
+    if steps == 0:  # a coarse-only training (see _train)
+        net.eval()
+        return
     net.train()
     opt, sched = knn.optimiser(net.parameters(), tcfg.lr, steps)
     rho_lo, rho_hi = min(rhos), max(rhos)
