@@ -1,4 +1,7 @@
 import hashlib
+import json
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -98,3 +101,60 @@ def test_reuse_loads_a_matching_checkpoint_and_refuses_another_training(panda, t
     ]
     with pytest.raises(par.TaskError, match="DetectorError: .*markers.pt was trained otherwise"):
         kt.run_jobs(other[:1], 1, progress=False)
+
+
+def _fake_inpainted(src, root, method, splits=("train", "val")):
+    """An inpainted dataset of ``src`` as notebook 03 lays it out: each split's marker images
+    copied (standing in for fills of them, never read from a clean render), and a manifest
+    listing their checksums."""
+    out = Path(root) / "panda" / method
+    files = {}
+    for split in splits:
+        d = out / split / "images"
+        d.mkdir(parents=True)
+        for f in sorted((Path(src) / split / "markers").glob("*.png")):
+            shutil.copy2(f, d / f.name)
+            files[f"{split}/images/{f.name}"] = _sha(d / f.name)
+    (out / "manifest.json").write_text(json.dumps({"identity": {"method": method}, "files": files}))
+    return out
+
+
+def _audit_job(data, inpainted, model_dir, cond, val_own=True):
+    job = _jobs(data, model_dir)[1]  # full steps, fill masks
+    return kt.Job(
+        **{
+            **job.__dict__,
+            "condition": cond,
+            "images": str(ds.image_dir(data, inpainted, "panda", cond, "train")),
+            "checkpoint": str(model_dir / f"detector_panda_{cond}.pt"),
+            "val_images": str(ds.image_dir(data, inpainted, "panda", cond, "val"))
+            if val_own
+            else None,
+        }
+    )
+
+
+def test_the_audit_finds_no_labelled_clean_read_in_learned_and_finds_clean_s(panda, tmp_path):
+    inpainted = tmp_path / "inpainted"
+    _fake_inpainted(panda, inpainted, "learned")
+    reads = {}
+    for cond in ("learned", "clean"):
+        job = _audit_job(panda, inpainted, tmp_path / "m", cond)
+        with ds.recording() as seen:  # workers=1: the job runs in this process
+            (res,) = kt.run_jobs([job], 1, progress=False)
+        reads[cond] = seen
+        assert res["steps_done"] == res["steps_planned"] > 0 and res["n_read"] == len(seen)
+        assert res["labelled_clean_reads"] == len(kt.labelled_clean_reads(seen, panda))
+    assert reads["learned"] and not kt.labelled_clean_reads(reads["learned"], panda)
+    assert not any("/clean/" in p for p in reads["learned"])
+    assert any("/train/images/" in p for p in reads["learned"])
+    # the same audit sees the clean condition's reads: of its training and validation splits
+    hits = kt.labelled_clean_reads(reads["clean"], panda)
+    assert {Path(p).parts[-3] for p in hits} == {"train", "val"}
+    # validating on the paired clean renders (a job without its own val_images) is caught too
+    job = _audit_job(panda, inpainted, tmp_path / "m2", "learned", val_own=False)
+    (res,) = kt.run_jobs([job], 1, progress=False)
+    assert res["labelled_clean_reads"] == 2  # the two validation renders
+    # an unpaired split's clean images are allowed; a labelled split's are not
+    assert kt.labelled_clean_reads([panda / "unpaired" / "clean" / "000000.png"], panda) == []
+    assert kt.labelled_clean_reads([panda / "test_plain" / "clean" / "0.png"], panda)

@@ -1,11 +1,14 @@
 """kpwork.stages.train_keypoints: notebook 04's jobs, evaluation, panels, tables and metrics."""
 
+import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from kpwork import datasets as ds
 from kpwork import detector as dt
 from kpwork import params
 from kpwork.stages import train_keypoints as tk
@@ -19,31 +22,164 @@ def _params(**changes) -> params.Params:
     return params.Params(STEM, values, "test")
 
 
-def test_jobs_one_per_robot_and_condition_with_the_verdict_conditions_shortened(tmp_path):
+def test_jobs_one_per_robot_condition_and_seed_with_the_verdict_conditions_shortened(tmp_path):
     P = _params(model_dir=str(tmp_path / "models"), inpainted_root=str(tmp_path / "inp"))
     conds = tk.conditions(P)
-    assert conds == {"panda": ["markers", "telea", "learned", "clean"], "excavator": ["learned"]}
+    assert conds == {
+        "panda": ["markers", "telea", "learned", "paired_exemplar", "clean"],
+        "excavator": ["learned"],
+    }
+    assert P.headline_seeds == 2 and tk.headline(P) == ["learned", "clean", "paired_exemplar"]
     data = {r: tmp_path / "syn" / r for r in conds}
     jobs = tk.jobs(P, conds, data)
-    assert [j.key for j in jobs] == [("panda", c) for c in conds["panda"]] + [
-        ("excavator", "learned")
-    ]
-    by = {j.key: j for j in jobs}
-    assert Path(by["panda", "markers"].images) == data["panda"] / "train" / "markers"
+    seeds = {"learned": 2, "paired_exemplar": 2, "clean": 2}
+    assert [j.run_key for j in jobs] == [
+        ("panda", c, k) for c in conds["panda"] for k in range(seeds.get(c, 1))
+    ] + [("excavator", "learned", 0)]
+    by = {j.run_key: j for j in jobs}
+    assert Path(by["panda", "markers", 0].images) == data["panda"] / "train" / "markers"
+    assert Path(by["panda", "markers", 0].val_images) == data["panda"] / "val" / "markers"
     assert (
-        Path(by["panda", "telea"].images)
-        == tmp_path / "inp" / "panda" / "telea" / "train" / "images"
+        Path(by["panda", "learned", 1].val_images)
+        == tmp_path / "inp" / "panda" / "learned" / "val" / "images"
     )
     assert (
-        Path(by["excavator", "learned"].checkpoint)
+        Path(by["panda", "paired_exemplar", 0].images)
+        == tmp_path / "inp" / "panda" / "paired_exemplar" / "train" / "images"
+    )
+    # seed index 0 keeps the path notebooks 05 and 07 read
+    assert (
+        Path(by["excavator", "learned", 0].checkpoint)
         == tmp_path / "models" / "detector_excavator_learned.pt"
     )
-    full, short = by["panda", "clean"].tcfg, by["panda", "markers"].tcfg
-    assert (full.coarse_steps, full.refine_steps, full.wide_steps) == (4, 4, 3)
-    assert (short.coarse_steps, short.refine_steps, short.wide_steps) == (2, 2, 2)  # half
-    assert by["panda", "clean"].cfg_kw == tk.net_kwargs(P) and by["panda", "clean"].fill_masks
-    assert by["panda", "clean"].cfg_kw["hole_rho_px"] == (8.0, 2.0)
+    assert Path(by["panda", "clean", 0].checkpoint).name == "detector_panda_clean.pt"
+    assert Path(by["panda", "clean", 1].checkpoint).name == "detector_panda_clean_seed1.pt"
+    assert [by["panda", "clean", k].tcfg.seed for k in (0, 1)] == [P.seed, P.seed + 1]
+    # the headline conditions alike but the seed; the Panda trains no context stage
+    # (refine_robots: excavator), the excavator every stage; the verdict ones half the steps
+    heads = [by["panda", c, 1].tcfg for c in ("learned", "clean", "paired_exemplar")]
+    assert heads[0] == heads[1] == heads[2]
+    full, short = by["panda", "clean", 0].tcfg, by["panda", "markers", 0].tcfg
+    assert (full.coarse_steps, full.refine_steps, full.wide_steps) == (4, 0, 0)
+    assert (short.coarse_steps, short.refine_steps, short.wide_steps) == (2, 0, 0)  # half
+    exc = by["excavator", "learned", 0].tcfg
+    assert (exc.coarse_steps, exc.refine_steps, exc.wide_steps) == (4, 4, 3)
+    assert by["panda", "clean", 0].cfg_kw == tk.net_kwargs(P) and by["panda", "clean", 0].fill_masks
+    assert by["panda", "clean", 0].cfg_kw["hole_rho_px"] == (8.0, 2.0)
     assert tk.net_kwargs(_params(refine_mode="plain"))["wide_crop_px"] == 0
+
+
+def test_the_params_refuse_an_unfair_headline_and_passes_that_read_untrained_stages():
+    with pytest.raises(ValueError, match=r"\['clean'\] are also verdict_conditions"):
+        tk.headline(_params(verdict_conditions="markers, clean"))
+    with pytest.raises(ValueError, match="leaves \\['panda'\\] without them"):
+        tk.refine_robots(_params(passes="no_wide"))
+    assert tk.refine_robots(_params(passes="no_wide", refine_robots="panda, excavator")) == [
+        "panda",
+        "excavator",
+    ]
+    assert tk.refine_robots(_params(refine_robots="")) == []
+    with pytest.raises(ValueError, match="unknown robots"):
+        tk.refine_robots(_params(refine_robots="baxter"))
+    assert tk.n_seeds(_params(), "excavator", "learned") == 1
+    assert tk.n_seeds(_params(), "panda", "markers") == 1
+
+
+def _fake_dataset(path: Path, splits):
+    path.mkdir(parents=True)
+    (path / "manifest.json").write_text(json.dumps({"images": {s: [] for s in splits}}))
+    for s in splits:
+        for kind in ("markers", "clean"):
+            (path / s / kind).mkdir(parents=True)
+
+
+def test_missing_conditions_and_splits_fail_clearly_unless_the_params_skip_them(tmp_path):
+    data = {"panda": tmp_path / "syn" / "panda", "excavator": tmp_path / "syn" / "excavator"}
+    _fake_dataset(data["panda"], ["train", "val", "test", "test_plain"])
+    _fake_dataset(data["excavator"], ["train", "val", "test"])
+    inp = tmp_path / "inp" / "panda" / "learned"
+    for s in ("train", "val"):
+        (inp / s / "images").mkdir(parents=True)
+    (inp / "manifest.json").write_text(json.dumps({"files": {}}))
+    conds = {"panda": ["markers", "learned", "paired_exemplar"], "excavator": ["clean"]}
+    skip = _params(inpainted_root=str(tmp_path / "inp"), missing_data="skip")
+    got, notes = tk.available(skip, conds, data)
+    assert got == {"panda": ["markers", "learned"], "excavator": ["clean"]}
+    assert len(notes) == 1 and "panda/paired_exemplar" in notes[0] and "03_inpainting" in notes[0]
+    fail = _params(inpainted_root=str(tmp_path / "inp"), missing_data="fail")
+    with pytest.raises(ds.DatasetError, match="paired_exemplar.*03_inpainting"):
+        tk.available(fail, conds, data)
+    assert tk.eval_splits(skip, {"panda": data["panda"]}) == (["test", "test_plain"], [])
+    splits, notes = tk.eval_splits(skip, data)
+    assert splits == ["test"] and "excavator" in notes[0]
+    with pytest.raises(ds.DatasetError, match="no test_plain split"):
+        tk.eval_splits(fail, data)
+
+
+def _result(cond, k, **kw):
+    return {
+        "robot": "panda",
+        "condition": cond,
+        "seed_index": k,
+        "seed": k,
+        "n_images": 6,
+        "steps_planned": 8,
+        "steps_done": 8,
+        "schedule": "one-cycle over steps",
+        "labelled_clean_reads": 0,
+        **kw,
+    }
+
+
+def test_check_alike_passes_the_same_recipe_and_names_any_difference(tmp_path):
+    P = _params(model_dir=str(tmp_path / "m"), inpainted_root=str(tmp_path / "inp"))
+    conds = {"panda": ["markers", "learned", "clean"], "excavator": []}
+    jobs = tk.jobs(P, conds, {"panda": tmp_path / "p", "excavator": tmp_path / "e"})
+    heads = ["learned", "clean"]
+    res = [_result(j.condition, j.seed_index) for j in jobs]
+    tk.check_alike(jobs, res, heads)  # markers trains half the steps: not a headline condition
+    bad = [dict(r) for r in res]
+    bad[-1]["n_images"] = 5
+    with pytest.raises(ValueError, match="seed 1: learned and clean.*n_images"):
+        tk.check_alike(jobs, bad, heads)
+    other = list(jobs)
+    other[-1] = replace(jobs[-1], tcfg=replace(jobs[-1].tcfg, coarse_steps=9))
+    with pytest.raises(ValueError, match="coarse_steps"):
+        tk.check_alike(other, res, heads)
+    assert tk.learned_protocol(res) == "unpaired"
+    res[1]["labelled_clean_reads"] = 3
+    assert tk.learned_protocol(res) == "paired"
+    assert tk.learned_protocol(res[:1]) == "not trained"
+    assert tk.condition_label("paired_exemplar").startswith("paired_exemplar (upper bound")
+
+
+def test_seed_summary_and_the_spread_verdict():
+    rows = [
+        ("panda", "learned", 0, 1.0),
+        ("panda", "learned", 1, 1.2),
+        ("panda", "clean", 0, 0.9),
+        ("panda", "clean", 1, 1.0),
+        ("panda", "markers", 0, 20.0),
+    ]
+    table = pd.DataFrame(
+        [
+            {"robot": r, "condition": c, "seed": k, "err_mean_px": e, "within5": 1.0, "oks_ap": 1.0}
+            for r, c, k, e in rows
+        ]
+    ).set_index(["robot", "condition", "seed"])
+    s = tk.seed_summary(table)
+    assert s.loc[("panda", "learned")].err_mean_px == pytest.approx(1.1)
+    assert s.loc[("panda", "learned")].err_mean_px_std == pytest.approx(np.std([1.0, 1.2], ddof=1))
+    assert s.loc[("panda", "learned")].n_seeds == 2
+    assert s.loc[("panda", "learned")].err_mean_px_seeds == "1.000, 1.200"
+    assert np.isnan(s.loc[("panda", "markers")].err_mean_px_std)
+    assert tk.spread_verdict(1.1, 0.14, 0.95, 0.07) == "inside the spread"
+    assert tk.spread_verdict(1.5, 0.1, 0.95, 0.07) == "outside the spread"
+    assert tk.spread_verdict(1.5, np.nan, 0.95, np.nan) == "spread not measured (one seed)"
+    head = tk.headline_table({"test": s}, ["learned", "clean"])
+    assert head.loc["learned", "vs_clean"] == "inside the spread"
+    assert head.loc["learned", "minus_clean_px"] == pytest.approx(0.15)
+    assert head.index[1].startswith("clean (oracle")
 
 
 def test_evaluation_of_exact_predictions_is_perfect_and_of_shifted_ones_is_their_shift():
@@ -96,14 +232,18 @@ def test_failure_panels_show_each_conditions_worst_images():
     assert not imgs.any()
 
 
-def test_stage_metrics_name_each_condition_and_robot():
-    table = pd.DataFrame(
-        [
-            {"robot": "panda", "condition": "learned", "err_mean_px": 0.6},
-            {"robot": "panda", "condition": "clean", "err_mean_px": 0.5},
-            {"robot": "excavator", "condition": "learned", "err_mean_px": 0.7},
-        ]
-    ).set_index(["robot", "condition"])
+def test_stage_metrics_name_each_condition_robot_split_and_seed():
+    def table(shift):
+        return pd.DataFrame(
+            [
+                {"robot": "panda", "condition": "learned", "seed": 0, "err_mean_px": 0.6 + shift},
+                {"robot": "panda", "condition": "learned", "seed": 1, "err_mean_px": 0.8 + shift},
+                {"robot": "panda", "condition": "clean", "seed": 0, "err_mean_px": 0.5 + shift},
+                {"robot": "panda", "condition": "clean", "seed": 1, "err_mean_px": 0.5 + shift},
+                {"robot": "excavator", "condition": "learned", "seed": 0, "err_mean_px": 0.7},
+            ]
+        ).set_index(["robot", "condition", "seed"])
+
     gaps = pd.DataFrame(
         [
             {
@@ -117,9 +257,19 @@ def test_stage_metrics_name_each_condition_and_robot():
 
     class Det:
         def __init__(self, s):
-            self.timing, self.meta = {"train_s": s}, {"steps_planned": 8, "steps_done": 8}
+            self.timing = {"train_s": s}
+            self.meta = {"steps_planned": 8, "steps_done": 8, "n_train": 6}
 
-    models = {("panda", "learned"): Det(10.0), ("excavator", "learned"): Det(30.0)}
+    models = {
+        ("panda", "learned", 0): Det(10.0),
+        ("panda", "learned", 1): Det(12.0),
+        ("panda", "clean", 0): Det(11.0),
+        ("panda", "clean", 1): Det(11.0),
+        ("excavator", "learned", 0): Det(30.0),
+    }
+    results = [
+        _result(c, k, robot=r, labelled_clean_reads=4 if c == "clean" else 0) for r, c, k in models
+    ]
     abl = [
         {
             "condition": "learned",
@@ -130,14 +280,36 @@ def test_stage_metrics_name_each_condition_and_robot():
         }
     ]
     m = tk.stage_metrics(
-        table, models, gaps, 55.0, 12.0, abl, {"err_mean_px": 0.8}, {"err_mean_px": 0.9}
+        {"test": table(0.0), "test_plain": table(-0.1)},
+        models,
+        gaps,
+        55.0,
+        12.0,
+        abl,
+        {"err_mean_px": 0.8},
+        {"err_mean_px": 0.9},
+        results,
+        ["learned", "clean"],
     )
-    assert m["err_mean_px_learned"] == 0.6 and m["err_mean_px_learned_excavator"] == 0.7
+    assert m["learned_protocol"] == "unpaired"
+    assert m["err_mean_px_learned"] == pytest.approx(0.7)  # the mean over seeds
+    assert m["err_mean_px_learned_std"] == pytest.approx(np.std([0.6, 0.8], ddof=1))
+    assert (m["err_mean_px_learned_seed0"], m["err_mean_px_learned_seed1"]) == (0.6, 0.8)
+    assert m["err_mean_px_learned_plain"] == pytest.approx(0.6)
+    assert m["err_mean_px_learned_plain_seed1"] == pytest.approx(0.7)
+    assert m["err_mean_px_learned_excavator"] == 0.7
+    assert "err_mean_px_learned_excavator_std" not in m  # not a headline: one seed
+    assert m["learned_over_clean_err_ratio"] == pytest.approx(1.4)
+    assert m["learned_over_clean_err_ratio_plain"] == pytest.approx(0.6 / 0.4)
+    assert m["learned_vs_clean_spread"] == "outside the spread"
+    assert m["train_s_learned"] == 11.0 and m["n_seeds_learned"] == 2
     assert m["train_s_learned_excavator"] == 30.0 and m["train_s_per_condition"] == 30.0
+    assert m["train_s_headline_mean"] == pytest.approx(11.0) and m["n_trainings"] == 5
+    assert m["labelled_clean_reads_learned"] == 0 and m["labelled_clean_reads_clean"] == 8
+    assert m["steps_done_learned"] == m["steps_planned_learned"] == 8
     assert m["train_err_clean_px_learned_excavator"] == 0.9
     assert m["passes_ms_learned_coarse_refine"] == 20.0
     assert m["eval20_err_mean_px"] == 0.8 and m["trajectory_err_mean_px"] == 0.9
-    assert m["learned_over_clean_err_ratio"] == pytest.approx(1.2)
     assert (m["train_wall_s"], m["infer_ms_per_frame"]) == (55.0, 12.0)
 
 
@@ -160,6 +332,9 @@ def test_small_helpers():
     }
     steps = tk.steps_table(hist)
     assert list(steps.index) == [10, 20] and list(steps["panda/a"]) == [2.0, 1.5]
+    seeded = tk.steps_table({("panda", "a", 0): hist["panda", "a"], ("panda", "a", 2): []})
+    assert list(seeded.columns) == ["panda/a"]
+    assert tk.first_seed({("panda", "a", 0): 1, ("panda", "a", 1): 2}) == {("panda", "a"): 1}
     err = np.array([[1.0, np.nan], [3.0, 2.0]])
     uv = np.zeros((2, 2, 2))
     pred = np.concatenate([uv + [[[1.0, 0.0]], [[3.0, 0.0]]], np.ones((2, 2, 1))], axis=-1)

@@ -2,8 +2,11 @@ seed: 0
 dataset_root: data/synthetic/default
 inpainted_root: data/inpainted/default
 model_dir: data/models/default
-conditions: "markers, telea, learned, clean"
+conditions: "markers, telea, learned, paired_exemplar, clean"  # paired_exemplar: an upper bound no real rig has
 excavator_conditions: "learned"
+headline_conditions: "learned, clean, paired_exemplar"  # trained alike, headline_seeds times each
+headline_seeds: 1  # 3 seeds do not fit the default hour (docs/findings/fair-protocol.md); the paper profile trains 3
+missing_data: fail
 max_train_images: 2000
 max_val_images: 60
 coarse_scale: 0.25
@@ -11,7 +14,8 @@ coarse_width: 24
 refine_width: 16
 crop_px: 256
 coarse_steps: 1200  # experiments/steps_sweep.py (validation): 600/1200/2500 steps 0.79/0.66/0.51 px; docs/findings/training-time.md
-refine_steps: 300  # the refine net serves the pass study and notebook 05's excavator detector
+refine_steps: 300  # the refine net of refine_robots: notebook 05 reads the excavator detector with it
+refine_robots: "excavator"  # notebook 05 reads the excavator detector with its refine pass (detector_passes no_wide); the Panda detectors are read coarse_only
 batch_coarse: 16
 batch_refine: 32
 lr: 0.003

@@ -2,8 +2,11 @@ seed: 0
 dataset_root: data/synthetic/paper
 inpainted_root: data/inpainted/paper
 model_dir: data/models/paper
-conditions: "markers, telea, learned, clean"
-excavator_conditions: "markers, telea, learned, clean"
+conditions: "markers, telea, learned, paired_exemplar, clean"  # paired_exemplar: an upper bound no real rig has
+excavator_conditions: "markers, telea, learned, paired_exemplar, clean"
+headline_conditions: "learned, clean, paired_exemplar"  # trained alike, headline_seeds times each
+headline_seeds: 3
+missing_data: fail
 max_train_images: 5000
 max_val_images: 60
 coarse_scale: 0.25
@@ -12,6 +15,7 @@ refine_width: 24
 crop_px: 256
 coarse_steps: 6000
 refine_steps: 6000
+refine_robots: "panda, excavator"  # passes checkpoint and notebook 07 no_wide read the Panda detectors' context stages
 batch_coarse: 16
 batch_refine: 32
 lr: 0.003

@@ -2,8 +2,11 @@ seed: 0
 dataset_root: data/synthetic/smoke
 inpainted_root: data/inpainted/smoke
 model_dir: data/models/smoke
-conditions: "markers, telea, learned, clean"
+conditions: "markers, telea, learned, paired_exemplar, clean"  # paired_exemplar: an upper bound no real rig has
 excavator_conditions: "learned"
+headline_conditions: "learned, clean, paired_exemplar"  # trained alike, headline_seeds times each
+headline_seeds: 2  # exercises the seeds and their spread in seconds
+missing_data: skip  # until notebooks 02 and 03 make paired_exemplar and test_plain in every smoke run
 max_train_images: 6
 max_val_images: 2
 coarse_scale: 0.25
@@ -12,6 +15,7 @@ refine_width: 16
 crop_px: 128
 coarse_steps: 4
 refine_steps: 4
+refine_robots: "excavator"  # as the default profile
 batch_coarse: 2
 batch_refine: 4
 lr: 0.003

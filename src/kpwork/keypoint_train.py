@@ -52,10 +52,39 @@ class Job:
     reuse: bool = False
     time_limit_s: float = float("inf")
     extra: dict = field(default_factory=dict)
+    # the validation images' folder, with the validation split's seed-000 labels: the
+    # condition's own (a real rig has no clean render at a labelled pose); None: the
+    # dataset's paired clean renders ``<dataset>/val/clean``
+    val_images: str | None = None
+    seed_index: int = 0  # which of the condition's trainings (its seed is ``tcfg.seed``)
 
     @property
     def key(self) -> tuple[str, str]:
         return self.robot, self.condition
+
+    @property
+    def run_key(self) -> tuple[str, str, int]:
+        return self.robot, self.condition, self.seed_index
+
+
+LABELLED_SPLITS = tuple(s for s in ds.SPLITS if s != "unpaired")
+
+
+def labelled_clean_reads(paths, dataset) -> list[str]:
+    """The paths among ``paths`` that are paired clean renders of a labelled configuration:
+    ``<dataset>/<split>/clean/...`` for a split other than ``unpaired`` (what the ``learned``
+    condition may never read)."""
+    root = Path(dataset).resolve()
+    out = []
+    for p in paths:
+        q = Path(p).resolve()
+        try:
+            rel = q.relative_to(root).parts
+        except ValueError:
+            continue
+        if len(rel) >= 3 and rel[0] in LABELLED_SPLITS and rel[1] == "clean":
+            out.append(str(p))
+    return out
 
 
 def detector_config(cfg_kw: dict, dataset, uv_shape, image_hw) -> dt.DetectorConfig:
@@ -72,10 +101,13 @@ def run_job(job: Job) -> dict:
 
     Returns robot, condition, checkpoint, reused, n_images, steps_planned, steps_done,
     train_s and the training history."""
-    with ds.sealed("test"):  # a job reads the training and validation splits only, in any process
+    # a job reads the training and validation splits only, in any process; every image path
+    # it reads is kept for the audit of what a condition's training touched
+    with ds.sealed("test", "test_plain"), ds.recording() as seen:
         data = Path(job.dataset)
         imgs, uv, vis = ds.load_labelled(data, Path(job.images), "train", job.max_train_images)
-        val = ds.load_labelled(data, data / "val" / "clean", "val", job.max_val_images)
+        val_dir = Path(job.val_images) if job.val_images else data / "val" / "clean"
+        val = ds.load_labelled(data, val_dir, "val", job.max_val_images)
         cfg = detector_config(job.cfg_kw, job.dataset, uv.shape, imgs.shape[1:3])
         if job.reuse and Path(job.checkpoint).exists():
             det = dt.load_trained(job.checkpoint, cfg, job.tcfg, imgs, uv, vis, robot=job.robot)
@@ -96,15 +128,22 @@ def run_job(job: Job) -> dict:
                 robot=job.robot,
             )
             reused = False
+    clean = labelled_clean_reads(seen, data)
     return {
         "robot": job.robot,
         "condition": job.condition,
+        "seed_index": job.seed_index,
+        "seed": job.tcfg.seed,
         "checkpoint": job.checkpoint,
         "reused": reused,
         "n_images": len(imgs),
+        "n_read": len(seen),
+        "labelled_clean_reads": len(clean),
+        "labelled_clean_examples": clean[:3],
         "steps_planned": det.meta["steps_planned"],
         "steps_done": det.meta["steps_done"],
         "train_s": det.timing.get("train_s"),
+        "coarse_s": det.timing.get("coarse_s"),
         "schedule": knn.trained_schedule(det.meta),
         "history": history,
     }
@@ -127,8 +166,9 @@ def run_jobs(jobs: list[Job], workers: int = 1, progress: bool = True) -> list[d
         out[i] = res
         if progress:
             how = "reused" if res["reused"] else f"{res['train_s']:.0f} s"
+            seed = f" seed {res['seed_index']}" if res["seed_index"] else ""
             print(
-                f"{res['robot']}/{res['condition']}: {res['n_images']} images, "
+                f"{res['robot']}/{res['condition']}{seed}: {res['n_images']} images, "
                 f"{res['steps_done']} of {res['steps_planned']} steps, {how}",
                 flush=True,
             )

@@ -2,9 +2,12 @@
 seed: {type: int, min: 0, doc: "seed of initialisation, batches and augmentation"}
 dataset_root: {type: path, doc: "stage-02 output: <dataset_root>/<robot>/"}
 inpainted_root: {type: path, doc: "stage-03 output: <inpainted_root>/<robot>/<method>/"}
-model_dir: {type: path, doc: "checkpoints detector_<robot>_<condition>.pt go here"}
-conditions: {type: str_list, choices: [markers, telea, ns, learned, clean], doc: "Panda training conditions (same network and budget each)"}
-excavator_conditions: {type: str_list, choices: [markers, telea, ns, learned, clean], doc: "excavator training conditions"}
+model_dir: {type: path, doc: "checkpoints detector_<robot>_<condition>.pt (seed index 0) and detector_<robot>_<condition>_seed<k>.pt go here"}
+conditions: {type: str_list, choices: [markers, telea, ns, learned, paired_exemplar, clean], doc: "Panda training conditions (same network each; paired_exemplar: an upper bound needing paired clean photos no real rig has)"}
+excavator_conditions: {type: str_list, choices: [markers, telea, ns, learned, paired_exemplar, clean], doc: "excavator training conditions"}
+headline_conditions: {type: str_list, choices: [markers, telea, ns, learned, paired_exemplar, clean], doc: "Panda conditions trained alike (same steps, schedule, images) headline_seeds times and reported as mean and std over seeds; none may be a verdict condition"}
+headline_seeds: {type: int, min: 1, max: 10, doc: "trainings (seeds seed, seed+1, ...) of each headline condition"}
+missing_data: {type: str, choices: [fail, skip], doc: "a condition whose images or a test_plain split the data lacks: fail (an error naming the stage that makes it) or skip (left out, with a note)"}
 max_train_images: {type: int, min: 1, doc: "training images read per condition"}
 max_val_images: {type: int, min: 1, doc: "validation images scored during training"}
 coarse_scale: {type: float, min: 0.1, max: 1.0, doc: "input scale of the coarse stage"}
@@ -12,7 +15,8 @@ coarse_width: {type: int, min: 4, max: 128, doc: "channels of the coarse net's f
 refine_width: {type: int, min: 4, max: 128, doc: "channels of the refinement net's first stage"}
 crop_px: {type: int, min: 16, max: 512, multiple_of: 8, scaled_multiple_of: {by: refine_scale, of: 32, when: {refine_mode: hole}}, doc: "side of the full-resolution refinement crops (multiple of 8; in hole mode times refine_scale a multiple of 32)"}
 coarse_steps: {type: int, min: 1, doc: "optimiser steps of the coarse stage"}
-refine_steps: {type: int, min: 1, doc: "optimiser steps of the refinement stage"}
+refine_steps: {type: int, min: 1, doc: "optimiser steps of the refinement stage (detectors of refine_robots only)"}
+refine_robots: {type: str, doc: "comma-separated robots whose detectors train the context stages (refine, wide; empty: none); the others train the coarse net alone and are read with passes coarse_only only"}
 batch_coarse: {type: int, min: 1, max: 512, doc: "images per coarse step"}
 batch_refine: {type: int, min: 1, max: 2048, doc: "crops per refinement step"}
 lr: {type: float, min: 0.000001, max: 1.0, doc: "peak learning rate (one-cycle)"}
@@ -20,7 +24,7 @@ coord_weight: {type: float, min: 0.0, max: 100.0, doc: "weight of the soft-argma
 train_threads: {type: int, min: 1, max: 256, doc: "torch threads while training (part of what the figures depend on: float sums' order)"}
 train_workers: {type: int, min: 1, max: 64, doc: "trainings run at once, each in its own process on train_threads threads (the checkpoints do not depend on it)"}
 time_limit_s: {type: float, min: 1.0, doc: "a condition's training still running after this many seconds stops the stage with an error and saves nothing (a guard; it never shortens a training)"}
-verdict_conditions: {type: str_list, choices: [markers, telea, ns, learned, clean], doc: "conditions that only show a failure (markers, telea): trained for verdict_step_frac of the steps"}
+verdict_conditions: {type: str_list, choices: [markers, telea, ns, learned, paired_exemplar, clean], doc: "conditions that only show a failure (markers, telea): trained for verdict_step_frac of the steps"}
 verdict_step_frac: {type: float, min: 0.01, max: 1.0, doc: "share of every stage's steps the verdict_conditions train"}
 oks_sigmas: {type: float_list, min: 0.0001, max: 1.0, doc: "per-keypoint COCO OKS sigmas (seed 002 edited them for its keypoints)"}
 distractors: {type: int, min: 0, max: 20, doc: "inpainted marker-sized blobs added away from the keypoints per training sample (0: none)"}

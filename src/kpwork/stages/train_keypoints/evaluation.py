@@ -1,27 +1,18 @@
-"""Notebook 04 (keypoint training): its setup from params, the trainings of every condition,
-the evaluation against exact truth, the pass ablation, figures, tables and metrics.
-
-The detector is :mod:`kpwork.detector`, the trainings run as jobs of
-:mod:`kpwork.keypoint_train`, the keypoint sets of each condition come from
-:mod:`kpwork.datasets` (``load_labelled``, ``load_truth``) and the scores from
-:mod:`kpwork.metrics`.
-"""
+"""Notebook 04's evaluation: every detector against exact truth on the markerless test
+renders, the training-image gaps, per-keypoint tables, seed 000's Fig. 5 and 6 panels, the
+failure cases, inference speed and the pass ablation (on validation)."""
 
 from __future__ import annotations
 
-import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from .. import datasets as ds
-from .. import detector as dt
-from .. import keypoint_train as kt
-from .. import metrics as km
-from .. import params
-from ..datasets import image_dir, load_labelled, load_truth, truth_coco
-from ..fileio import resolve
+from ... import datasets as ds
+from ... import detector as dt
+from ... import metrics as km
+from ...datasets import image_dir, load_labelled, load_truth, truth_coco
+from ...fileio import resolve
 
 
 def own_vs_clean_error(det, dataset: Path, images: Path, limit: int = 100) -> tuple[float, float]:
@@ -177,131 +168,21 @@ def track_figure(pred: np.ndarray, true: np.ndarray, names: list[str]):
     return fig
 
 
-def condition_train_config(tcfg, verdict: bool, frac: float):
-    """``tcfg`` for one condition: a condition that only shows a failure (``verdict``) takes
-    ``frac`` of every stage's steps (at least one each), the others ``tcfg`` as it is."""
-    if not verdict:
-        return tcfg
-    if not 0 < frac <= 1:
-        raise ValueError(f"verdict_step_frac must be in (0, 1], got {frac}")
-
-    def cut(n: int) -> int:
-        return max(1, int(round(n * frac))) if n else 0
-
-    return replace(
-        tcfg,
-        coarse_steps=cut(tcfg.coarse_steps),
-        refine_steps=cut(tcfg.refine_steps),
-        wide_steps=cut(tcfg.wide_steps),
-        val_every=max(1, cut(tcfg.val_every)),
-    )
-
-
-def steps_table(histories: dict[tuple[str, str], list[dict]]):
+def steps_table(histories: dict[tuple, list[dict]]):
     """DataFrame of the coarse net's validation error (px) against its step, one column per
-    (robot, condition): the rows of each history that carry ``val_err_px``."""
+    (robot, condition[, seed index]) key (a seed index 0 left out of the name): the rows of
+    each history that carry ``val_err_px``."""
     import pandas as pd
 
     cols = {}
-    for (robot, cond), h in histories.items():
+    for key, h in histories.items():
         d = pd.DataFrame([r for r in h if r.get("stage") == "coarse" and "val_err_px" in r])
+        name = "/".join(key[:2]) + (f"/seed{key[2]}" if len(key) > 2 and key[2] else "")
         if len(d):
-            cols[f"{robot}/{cond}"] = d.set_index(d.step + 1).val_err_px
+            cols[name] = d.set_index(d.step + 1).val_err_px
     out = pd.DataFrame(cols)
     out.index.name = "steps"
     return out.round(3)
-
-
-def net_kwargs(P) -> dict:
-    """Notebook 04's network settings from its params ``P``: the :class:`Job` ``cfg_kw``."""
-    hole = P.refine_mode == "hole"
-    wide = hole and P.wide_crop_px
-    return dict(
-        coarse_scale=P.coarse_scale,
-        coarse_width=P.coarse_width,
-        refine_width=P.refine_width,
-        crop_px=P.crop_px,
-        hole=hole,
-        hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
-        refine_scale=P.refine_scale if hole else 1.0,
-        refine_head=P.refine_head if hole else "heatmap",
-        wide_crop_px=P.wide_crop_px if hole else 0,
-        wide_scale=P.wide_scale,
-        wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if wide else (),
-    )
-
-
-def train_config(P) -> dt.TrainConfig:
-    """Notebook 04's training settings from its params ``P`` (every condition's, before
-    :func:`condition_train_config` shortens the verdict conditions)."""
-    return dt.TrainConfig(
-        coarse_steps=P.coarse_steps,
-        refine_steps=P.refine_steps,
-        wide_steps=P.wide_steps,
-        batch_coarse=P.batch_coarse,
-        batch_refine=P.batch_refine,
-        lr=P.lr,
-        coord_weight=P.coord_weight,
-        seed=P.seed,
-        val_every=max(1, P.coarse_steps // 10),
-        threads=P.train_threads,
-        distractors=P.distractors,
-        fill_jitter=P.fill_jitter,
-        fill_blur_px=P.fill_blur_px,
-        fill_sharpen=P.fill_sharpen,
-        coarse_coord_weight=P.coarse_coord_weight,
-    )
-
-
-# ====================================================================== the notebook's sections
-def conditions(P) -> dict[str, list[str]]:
-    """{robot: its training conditions} of notebook 04's params, the Panda first."""
-    return {
-        "panda": params.parse_list(P.conditions, str),
-        "excavator": params.parse_list(P.excavator_conditions, str),
-    }
-
-
-def jobs(P, conds: dict[str, list[str]], data: dict[str, Path]) -> list[kt.Job]:
-    """One :class:`kpwork.keypoint_train.Job` per (robot, condition), in that order: the
-    condition's training images, its checkpoint ``detector_<robot>_<condition>.pt`` in
-    ``model_dir``, the verdict conditions' shortened steps."""
-    tcfg, cfg_kw = train_config(P), net_kwargs(P)
-    verdict = params.parse_list(P.verdict_conditions, str)
-    model_dir, inpainted = resolve(P.model_dir), resolve(P.inpainted_root)
-    return [
-        kt.Job(
-            robot,
-            cond,
-            str(data[robot]),
-            str(image_dir(data[robot], inpainted, robot, cond, "train")),
-            str(model_dir / f"detector_{robot}_{cond}.pt"),
-            cfg_kw,
-            condition_train_config(tcfg, cond in verdict, P.verdict_step_frac),
-            P.max_train_images,
-            P.max_val_images,
-            fill_masks=P.fill_jitter > 0,
-            reuse=P.reuse_models,
-            time_limit_s=P.time_limit_s,
-        )
-        for robot, cs in conds.items()
-        for cond in cs
-    ]
-
-
-def train_all(job_list: list[kt.Job], workers: int):
-    """(models, histories, wall seconds): every job run ``workers`` at a time
-    (:func:`kpwork.keypoint_train.run_jobs`), then each checkpoint loaded for its robot;
-    both dicts keyed by (robot, condition)."""
-    t0 = time.perf_counter()
-    results = kt.run_jobs(job_list, workers)
-    wall_s = time.perf_counter() - t0
-    models = {
-        (r["robot"], r["condition"]): dt.Detector.load(r["checkpoint"], robot=r["robot"])
-        for r in results
-    }
-    histories = {(r["robot"], r["condition"]): r["history"] for r in results}
-    return models, histories, wall_s
 
 
 TABLE_COLUMNS = [
@@ -319,24 +200,26 @@ TABLE_COLUMNS = [
 
 
 def evaluate_all(evaluated: dict, truth: dict, data: dict[str, Path], sigmas, split="test"):
-    """(table indexed by (robot, condition) with every :func:`evaluate` metric, predictions
-    by (robot, condition)): each detector on its robot's clean ``split`` images (``truth``:
-    :func:`kpwork.datasets.load_truth` per robot)."""
+    """(table indexed by (robot, condition, seed index) with every :func:`evaluate` metric,
+    predictions by (robot, condition, seed index)): each detector of ``evaluated`` (keyed
+    so) on its robot's clean ``split`` images (``truth``: :func:`kpwork.datasets.load_truth`
+    of that split per robot)."""
     import pandas as pd
 
     rows, preds = [], {}
-    for (robot, cond), det in evaluated.items():
+    for (robot, cond, k), det in evaluated.items():
         imgs, uv, vis, wh, ids, recs = truth[robot]
         pred = det.predict_all(imgs)
-        preds[robot, cond] = pred
+        preds[robot, cond, k] = pred
         rows.append(
             {
                 "robot": robot,
                 "condition": cond,
+                "seed": k,
                 **evaluate(pred, uv, vis, wh, truth_coco(data[robot], split, recs), ids, sigmas),
             }
         )
-    return pd.DataFrame(rows).set_index(["robot", "condition"]), preds
+    return pd.DataFrame(rows).set_index(["robot", "condition", "seed"]), preds
 
 
 def training_gaps(evaluated: dict, data: dict[str, Path], inpainted_root):
@@ -440,64 +323,15 @@ def passes_study(
     models: dict, dataset: Path, conds=("learned", "clean"), robot: str = "panda"
 ) -> list[dict]:
     """:func:`pass_ablation` of each hole-mode model of ``conds`` under
-    :func:`pass_schedules`, on the validation split with the test split sealed (it chooses
-    the ``passes`` param)."""
+    :func:`pass_schedules`, on the validation split with the test splits sealed (it chooses
+    the ``passes`` param); a coarse-only training (``refine_robots``) has none."""
     rows = []
-    with ds.sealed("test"):
+    with ds.sealed("test", "test_plain"):
         val_truth = load_truth(dataset, "val")
         for cond in conds:
             det = models.get((robot, cond))
-            if det is None or not det.cfg.hole:
-                continue
+            if det is None or not det.cfg.hole or dt.coarse_only_trained(det):
+                continue  # a coarse-only training has no context pass to ablate
             for r in pass_ablation(det, *val_truth[:3], pass_schedules(det)):
                 rows.append({"condition": cond, **r})
     return rows
-
-
-def _suffix(robot: str, cond: str) -> str:
-    return cond if robot == "panda" else f"{cond}_{robot}"
-
-
-def stage_metrics(
-    table,
-    models: dict,
-    gaps,
-    train_wall_s: float,
-    infer_ms_per_frame: float,
-    abl_rows: list[dict],
-    e_err: dict,
-    t_err: dict,
-) -> dict[str, float]:
-    """Notebook 04's metrics: each (robot, condition)'s evaluation (suffix the condition, and
-    ``_<robot>`` for robots other than the Panda), training time and steps, own-against-clean
-    training errors, the pass ablation, the eval and trajectory splits, and
-    ``learned_over_clean_err_ratio``."""
-    metrics = {}
-    for (robot, cond), r in table.iterrows():
-        metrics.update({f"{k}_{_suffix(robot, cond)}": float(v) for k, v in r.items()})
-    for (robot, cond), det in models.items():
-        s = _suffix(robot, cond)
-        metrics[f"train_s_{s}"] = det.timing.get("train_s", float("nan"))
-        metrics[f"steps_planned_{s}"] = det.meta["steps_planned"]
-        metrics[f"steps_done_{s}"] = det.meta["steps_done"]
-    for (robot, cond), r in gaps.iterrows():
-        s = _suffix(robot, cond)
-        metrics[f"train_err_own_px_{s}"] = float(r.train_err_own_images_px)
-        metrics[f"train_err_clean_px_{s}"] = float(r.train_err_clean_renders_px)
-    metrics["train_s_per_condition"] = float(
-        max(d.timing.get("train_s", float("nan")) for d in models.values())
-    )
-    metrics["train_wall_s"] = train_wall_s  # every training, train_workers at a time
-    metrics["infer_ms_per_frame"] = infer_ms_per_frame
-    for r in abl_rows:
-        key = r["schedule"].replace(" + ", "_").replace(" ", "_")
-        metrics[f"passes_val_err_mean_px_{r['condition']}_{key}"] = r["err_mean_px"]
-        metrics[f"passes_val_err_median_px_{r['condition']}_{key}"] = r["err_median_px"]
-        metrics[f"passes_ms_{r['condition']}_{key}"] = r["ms_per_frame"]
-    metrics.update({f"eval20_{k}": v for k, v in e_err.items()})
-    metrics.update({f"trajectory_{k}": v for k, v in t_err.items()})
-    if "err_mean_px_clean" in metrics and "err_mean_px_learned" in metrics:
-        metrics["learned_over_clean_err_ratio"] = (
-            metrics["err_mean_px_learned"] / metrics["err_mean_px_clean"]
-        )
-    return metrics
