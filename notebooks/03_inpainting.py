@@ -15,12 +15,27 @@
 # image of the same configuration, so here inpainting quality is *measured*: inside the mask
 # (PSNR, SSIM, L1 against the clean render) and in a ring just outside it, where seams show.
 #
-# Methods: OpenCV's `cv2.inpaint` (TELEA, Navier-Stokes) as baselines, and a small LaMa-like
-# network (fast Fourier convolution residual blocks at 1/4 resolution, skip connections), trained
-# here from scratch on the training split's clean images with random masks (marker-like
-# quadrilaterals, thick strokes, boxes) and a masked L1 plus image-gradient loss. It works on
-# crops around each mask and pastes the result back, so its cost follows the masks, not the
-# image. No pretrained weights can be downloaded here; seed 000 fine-tuned, we train.
+# Seed 000's premise is that the robot cannot be photographed without its markers at the
+# labelled poses: LaMa learns from a *separate* set of marker-free photographs. The methods
+# follow that protocol, and one does not:
+#
+# - `telea`, `ns`: OpenCV's `cv2.inpaint` (TELEA, Navier-Stokes), the baselines; they read the
+#   marker image and its mask only.
+# - `learned`, the fair one: a small LaMa-like network (fast Fourier convolution residual blocks
+#   at 1/4 resolution, skip connections) trained from scratch on the `unpaired` split alone
+#   (marker-free renders at configurations disjoint from every labelled split, no labels),
+#   with marker-shaped masks it places itself: the shapes of the labelled training split's real
+#   masks, rotated and scaled at random, about the labelled markers' centres. No clean pixel of
+#   a labelled configuration reaches its training or its fills (`tests/test_stage_inpainting.py`
+#   enumerates what it reads).
+# - `paired_exemplar`, **the upper bound: it needs paired clean photos at labelled poses, which
+#   no real rig has**: the same network trained with the real marker masks over the training
+#   split's paired clean renders, reading an exemplar fill taken from those renders and aligned
+#   by the markers detected in their marker images.
+#
+# Both nets train for the same `train_steps` with a masked L1 plus image-gradient loss and work
+# on crops around each mask, so their cost follows the masks, not the image. No pretrained
+# weights can be downloaded here; seed 000 fine-tuned, we train.
 
 # %% tags=["parameters"]
 # Parameters (papermill overrides these from params/<profile>/03_inpainting.yaml)
@@ -29,7 +44,8 @@ dataset_root = "data/synthetic/default"
 robots = "panda, excavator"
 out_root = "data/inpainted/default"
 model_path = "data/models/default/inpainter.pt"
-methods = "telea, ns, learned"
+paired_model_path = "data/models/default/inpainter_paired.pt"
+methods = "telea, ns, learned, paired_exemplar"
 net_width = 16
 net_blocks = 4
 net_scale = 0.25
@@ -43,6 +59,9 @@ time_limit_s = 1800.0
 reuse_model = False
 random_patches_per_image = 2
 real_mask_frac = 1.0
+placement = "centres"
+placement_jitter_px = 20.0
+placed_masks_per_image = 4
 exemplar = True
 max_train_images = 3000
 telea_radius_px = 3.0
@@ -71,7 +90,8 @@ stage = report.Stage(STEM, P)
 robots = params.parse_list(P.robots, str)
 methods = params.parse_list(P.methods, str)
 src = {r: resolve(P.dataset_root) / r for r in robots}
-rng = np.random.default_rng(P.seed)
+rng = np.random.default_rng(P.seed)  # paired_exemplar's draws
+rng_fair = np.random.default_rng([P.seed, 1])  # learned's draws
 print(stage.describe())
 print(
     "torch",
@@ -83,58 +103,75 @@ print(
 )
 
 # %% [markdown]
-# ## Training data: clean patches and random masks
+# ## Training data of `learned`: unpaired images, placed masks
 #
-# Patches of the training split's *clean* images, one around each labelled marker (where the
-# masks will be) and a few around random robot pixels, `crop_px` plus a margin for random
-# shifts. The masks are drawn afresh at every step: a share `real_mask_frac` of the samples
-# takes the inpainting mask the markers put on that configuration (the clean render is the
-# truth under it; the test split's masks are never seen), the others, and every sample whose crop
-# holds no marker mask, a random quadrilateral, stroke or box. A real rig would have marker-free images at other configurations, with the
-# markers' masks on the same links.
-
-# %% [markdown]
-# With `exemplar: true` the net also reads an *exemplar fill* beside the mask
-# (`kpwork.exemplar`). A marker is a fiducial as well as an occluder: its detected corners fix
-# the plane of the part it sits on, so in the marker's own frame that part looks about the same
-# in every configuration. The exemplar bank keeps the training split's clean renders; for each
-# marker of an image it compares the unmasked ring around the mask, in the marker's frame, with
-# every training marker of the same id (after a per-channel gain and offset fitted in closed
-# form), and pastes the mean of the four best, warped by the homography between the markers'
-# corners. A training image never reads its own configuration's render (leave-one-out), so the
-# net learns to correct the exemplar as it will have to on images whose renders the bank
-# lacks. The bank and the training patches' exemplar maps are made before the training clock
-# starts (`exemplar_s`).
+# Patches of the `unpaired` split's images (its last 64 held out for the validation curve),
+# `placed_masks_per_image` per image, each about a marker-shaped mask placed on it
+# (`kpwork.inpaint.placement`): a region of one of the labelled training split's real masks,
+# rotated by up to 180° and scaled by 0.8-1.25, centred `placement_jitter_px` (a Gaussian
+# spread) about a detected marker centre of the training split drawn at random. The unpaired
+# configurations differ, so a mask lands on the robot where its parts usually are, sometimes
+# beside it. `placement` was chosen on the validation split (docs/findings/fair-inpainting.md).
+# A real rig has all of this: photographs with markers (their masks and detections) and
+# photographs without, at other poses.
 
 # %%
 ds.seal("test")  # the training and its choices read the training and validation splits only
-net_cfg = st.net_config(P)
-data = st.training_data(P, src, rng)  # the exemplar banks hold the whole split, as the fills read
-shown = st.mask_examples(data, st.patch_size(P), rng)
-stage.figure(report.image_grid(shown, cols=8, width_in=14), "training_masks")
+fair_cfg = st.net_config(P, paired=False)
+fair = st.fair_training_data(P, src, rng_fair)
+stage.figure(
+    report.image_grid(st.placed_examples(fair, rng_fair), cols=8, width_in=14), "placed_masks"
+)
+
+# %% [markdown]
+# ## Training data of `paired_exemplar` (upper bound): paired clean patches, real masks
+#
+# Patches of the training split's *clean* images, one around each labelled marker and a few
+# around random robot pixels. A share `real_mask_frac` of the samples takes the inpainting mask
+# the markers put on that configuration (the clean render is the truth under it), the others a
+# random quadrilateral, stroke or box. With `exemplar: true` the net also reads an *exemplar
+# fill* (`kpwork.exemplar`): the bank keeps the training split's clean renders, and for each
+# marker compares the unmasked ring around the mask, in the marker's frame fixed by its detected
+# corners, with every training marker of the same id, and pastes the mean of the four best,
+# warped by the homography between the markers' corners (a training image never reads its own
+# render). Both steps need the clean photograph of each labelled pose: this is the upper bound,
+# not a method a rig could run.
+
+# %%
+if "paired_exemplar" in methods:
+    paired_cfg = st.net_config(P)
+    paired = st.training_data(P, src, rng)
+    stage.figure(
+        report.image_grid(st.mask_examples(paired, st.patch_size(P), rng), cols=8, width_in=14),
+        "training_masks_paired_exemplar",
+    )
 
 # %% [markdown]
 # ## Training
 #
-# One-cycle AdamW for exactly `train_steps` steps (the rate follows the step count alone,
-# `nn.OneCycle`) on `train_threads` torch threads with torch's deterministic algorithms, so the
-# same params give the same checkpoint, byte for byte, on any machine; `time_limit_s` only guards
-# against a run far slower than expected (it stops the stage with an error and saves nothing).
-# On CPU unless CUDA is present. With `reuse_model: true` the checkpoint is loaded instead, when it was trained with
-# these params on as many patches (an error names what differs): a rerun that only re-measures. The validation curve is the mean L1 (grey levels) inside fixed masks on fixed
-# validation patches.
+# One-cycle AdamW for exactly `train_steps` steps, the same for both nets (the rate follows the
+# step count alone, `nn.OneCycle`) on `train_threads` torch threads with torch's deterministic
+# algorithms, so the same params give the same checkpoints, byte for byte, on any machine;
+# `time_limit_s` only guards against a run far slower than expected (it stops the stage with an
+# error and saves nothing). On CPU unless CUDA is present. With `reuse_model: true` the
+# checkpoints are loaded instead, when trained with these params on as many patches (an error
+# names what differs). The validation curve is the mean L1 (grey levels) inside fixed random
+# masks on fixed validation patches (`learned`: held-out unpaired images; `paired_exemplar`: the
+# validation split's clean renders).
 
 # %%
-model, history = st.train_or_reuse(
-    P, net_cfg, data
-)  # reuse_model: the checkpoint must match these params
+model, history = st.train_or_reuse(P, fair_cfg, fair, P.model_path)
 fig, val = st.training_figure(history)
 stage.figure(fig, "training")
+if "paired_exemplar" in methods:
+    paired_model, paired_history = st.train_or_reuse(P, paired_cfg, paired, P.paired_model_path)
+    fig, paired_val = st.training_figure(paired_history)
+    fig.axes[0].set_title("paired_exemplar (upper bound): training loss and validation")
+    stage.figure(fig, "training_paired_exemplar")
 
 # %% [markdown]
-# Validation L1 against steps, what `train_steps` was chosen from (along one run the rate is
-# still annealing, so a point before the end is an upper bound on what a training of that many steps
-# reaches):
+# Validation L1 of `learned` against steps (along one run the rate is still annealing, so a
+# point before the end is an upper bound on what a training of that many steps reaches):
 
 # %%
 val.assign(steps=val.step + 1).set_index("steps")[["val_l1_mask"]].round(3).T
@@ -147,7 +184,7 @@ val.assign(steps=val.step + 1).set_index("steps")[["val_l1_mask"]].round(3).T
 
 # %%
 ds.unseal("test")  # every split is inpainted; the test split is scored once, below
-out = st.inpaint_all(P, src, methods, resolve(P.model_path))
+out = st.inpaint_all(P, src, methods)
 print({r: [str(p) for p in out[r].values()] for r in robots})
 
 # %% [markdown]
@@ -162,7 +199,7 @@ scores = pd.concat(
     [st.score_split(src[r], out[r], P.eval_split, P.ring_px).assign(robot=r) for r in robots],
     ignore_index=True,
 )
-scores.groupby(["robot", "method"])[
+scores.assign(method=scores.method.map(st.label)).groupby(["robot", "method"], sort=False)[
     ["psnr_mask_db", "ssim_mask", "l1_mask", "psnr_ring_db", "ssim_ring", "l1_ring"]
 ].mean().round(3)
 
@@ -181,49 +218,69 @@ scores.groupby(["robot", "method"])[
 # range).
 
 # %%
-learned_out = {
-    r: {m: d for m, d in out[r].items() if m == "learned"} for r in robots
+net_out = {
+    r: {m: d for m, d in out[r].items() if m in st.NET_METHODS} for r in robots
 }  # a smooth fill matches no displacement best
-offsets = {r: st.fill_offsets(src[r], learned_out[r], P.eval_split) for r in robots}
+offsets = {r: st.fill_offsets(src[r], net_out[r], P.eval_split) for r in robots}
 st.offsets_table(offsets).round(3)
 
 # %%
 for r in robots:
     imgs, titles = st.comparison_panels(src[r], out[r], P.eval_split, P.n_show)
     stage.figure(
-        report.image_grid(imgs, titles, cols=len(methods) + 4, width_in=14), f"comparison_{r}"
+        report.image_grid(imgs, titles, cols=len(methods) + 4, width_in=16), f"comparison_{r}"
     )
 
 # %% [markdown]
 # ## Speed
 #
 # Images per second at 640×480 (reading and writing excluded) on `bench_images` marker images,
-# in this process with every core available to torch. With `exemplar: true` the learned
-# method's time includes the exemplar bank's search and paste for every marker; the bank itself
-# is built (the training split's renders read and seen in their markers' frames) before the
-# clock starts, as a model is loaded.
+# in this process with every core available to torch. With `exemplar: true` the
+# `paired_exemplar` time includes the exemplar bank's search and paste for every marker; the bank
+# itself is built (the training split's renders read and seen in their markers' frames) before
+# the clock starts, as a model is loaded. `learned` reads no map.
 
 # %%
 torch.set_num_threads(max(1, os.cpu_count()))
+nets = {"learned": model, "paired_exemplar": paired_model if "paired_exemplar" in methods else None}
 ips = {
-    m: st.speed(
-        src[robots[0]],
-        P.eval_split,
-        m,
-        model if m == "learned" else None,
-        P.bench_images,
-        P.telea_radius_px,
-    )
+    m: st.speed(src[robots[0]], P.eval_split, m, nets.get(m), P.bench_images, P.telea_radius_px)
     for m in methods
 }
-pd.Series(ips, name="images_per_s").round(1)
+pd.Series(ips, name="images_per_s").rename(st.label).round(1)
 
 # %% [markdown]
 # ## Metrics
 
 # %%
 metrics = st.stage_metrics(
-    scores, ips, offsets, model, data.exemplar_s, len(data.patches), len(methods)
+    scores,
+    ips,
+    offsets,
+    model,
+    paired.exemplar_s if "paired_exemplar" in methods else 0.0,
+    len(fair.patches),
+    len(methods),
+    (paired_model, len(paired.patches)) if "paired_exemplar" in methods else None,
+    {
+        "learned_protocol": "unpaired",
+        "learned_placement": P.placement,
+        "n_unpaired_images": sum(fair.n_unpaired.values()),
+    },
 )
 doc = stage.finish(metrics)
 report.comparison_table(doc)
+
+# %% [markdown]
+# ## Conclusions
+#
+# `learned` is the method a real rig can run: it never saw a clean photograph of a labelled
+# pose, only marker-free images at other poses and the labelled images' masks and marker
+# detections. `paired_exemplar` is **the upper bound, which needs paired clean photos at
+# labelled poses that no real rig has**: its exemplars are the robot's own parts at nearby
+# configurations, aligned by the markers' corners, so its fills are close to a copy of the
+# truth. The gap between the two (`psnr_gap_paired_exemplar_over_learned_db`) is what the pairs
+# bought; the gain of `learned` over TELEA (`psnr_gain_learned_over_telea_db`) is what learning
+# from unpaired images buys. The figures of the default profile, the validation study that
+# chose `placement`, and the command that regenerates them are in
+# `docs/findings/fair-inpainting.md`; notebook 04 trains a detector on each fill.

@@ -1,10 +1,15 @@
 """kpwork.stages.inpainting: notebook 03's training data, inpainted datasets, scores, metrics."""
 
+import shutil
+from pathlib import Path
+
+import cv2
 import numpy as np
 import pandas as pd
 import pytest
 
 from kpwork import datasets as ds
+from kpwork import exemplar as ex
 from kpwork import inpaint as ip
 from kpwork import params
 from kpwork.robots import load_spec
@@ -31,6 +36,35 @@ def val_small(tmp_path_factory, cams):
     out = tmp_path_factory.mktemp("dsv") / "panda"
     cfg = ds.GenConfig(robot="panda", splits={"train": 2, "val": 1, "test": 2}, seed=6)
     return ds.generate(load_spec("panda"), cfg, *cams, out, workers=1, progress=False).path
+
+
+LABELLED = ("train", "val", "test", "eval", "trajectory", "test_plain")
+
+
+@pytest.fixture(scope="module")
+def fair_ds(tmp_path_factory, cams):
+    """A small paired dataset with an ``unpaired`` split: marker-free renders at other
+    configurations, as ``<dataset>/unpaired/images/*.png`` (made from another dataset's clean
+    renders where the generator writes no such split)."""
+    root = tmp_path_factory.mktemp("fair")
+    cfg = ds.GenConfig(robot="panda", splits={"train": 3, "val": 2, "test": 1}, seed=8)
+    src = ds.generate(load_spec("panda"), cfg, *cams, root / "panda", workers=1, progress=False)
+    other = ds.GenConfig(robot="panda", splits={"eval": 6}, seed=9)
+    o = ds.generate(load_spec("panda"), other, *cams, root / "other", workers=1, progress=False)
+    images = src.path / "unpaired" / "images"
+    images.mkdir(parents=True)
+    for f in sorted((o.path / "eval" / "clean").glob("*.png")):
+        shutil.copy2(f, images / f.name)
+    return src.path
+
+
+def _labelled_clean(paths) -> list[str]:
+    """The paths among ``paths`` that are clean renders of a labelled split."""
+    return [
+        p
+        for p in paths
+        if Path(p).parent.name == "clean" and Path(p).parent.parent.name in LABELLED
+    ]
 
 
 def test_the_net_and_its_training_come_from_the_params():
@@ -265,3 +299,93 @@ def test_an_exemplar_reading_inpainter_gets_each_records_leave_one_out_fill(smal
     )
     assert any(k.startswith("eval/images/") for k in out["files"])
     assert st.speed(src, "eval", "learned", ip.LearnedInpainter.load(tmp_path / "m.pt"), n=2) > 0
+
+
+def test_fair_training_data_holds_unpaired_patches_with_real_mask_shapes(fair_ds):
+    P = _params(max_train_images=10, placed_masks_per_image=2)
+    data = st.fair_training_data(P, {"panda": fair_ds}, np.random.default_rng(1), False)
+    n_train = len(ds.unpaired_paths(fair_ds)) - 1  # a fifth held out, at least one
+    assert data.n_unpaired == {"panda": n_train}
+    capped = st.fair_training_data(
+        _params(max_train_images=2), {"panda": fair_ds}, np.random.default_rng(1), False
+    )
+    assert capped.n_unpaired == {"panda": 2}
+    assert data.patches.shape == (2 * n_train, st.patch_size(P), st.patch_size(P), 3)
+    assert data.masks.reshape(len(data.masks), -1).any(1).all() and data.maps is None
+    blobs, centres = st.real_mask_shapes(fair_ds, "train")
+    man = ds.load_manifest(fair_ds)
+    n_det = sum(m["detected"] for r in man["images"]["train"] for m in r["markers"])
+    assert len(centres) == n_det and 1 <= len(blobs) <= n_det
+    # every placed mask is one real region, rotated and scaled: its area within the jitter
+    areas = np.array([b.sum() for b in blobs])
+    placed = data.masks.reshape(len(data.masks), -1).sum(1)
+    assert placed.max() <= areas.max() * 1.25**2 * 1.2 + 10
+    # each patch is a crop of an unpaired image
+    imgs = [ds.read_rgb(f) for f in ds.unpaired_paths(fair_ds)]
+    assert any(cv2.matchTemplate(i, data.patches[0], cv2.TM_SQDIFF).min() == 0 for i in imgs)
+    with pytest.raises(ds.DatasetError, match="unpaired"):
+        st.fair_training_data(P, {"panda": val_small_missing(fair_ds)}, np.random.default_rng(1))
+
+
+def val_small_missing(path: Path) -> Path:
+    """A copy of dataset ``path`` without its unpaired split."""
+    dst = path.parent.parent / (path.parent.name + "_nounpaired") / "panda"
+    if not dst.exists():
+        shutil.copytree(path, dst, ignore=shutil.ignore_patterns("unpaired"))
+    return dst
+
+
+@pytest.mark.parametrize("method", ["learned", "paired_exemplar"])
+def test_what_each_net_pipeline_reads(fair_ds, tmp_path, method):
+    """The audit: assembling the fair ``learned`` inpainter's training data, training it and
+    filling a dataset read no clean render of any labelled split (the unpaired split's
+    images, the labelled marker images and masks only); the paired upper bound does read
+    them, so the audit can see a paired path."""
+    P = _params(max_train_images=3, placed_masks_per_image=2, train_steps=2, batch=2, exemplar=True)
+    src = {"panda": fair_ds}
+    rng = np.random.default_rng(0)
+    ckpt = tmp_path / "m.pt"
+    with ds.recording() as seen:
+        if method == "learned":
+            data, cfg = st.fair_training_data(P, src, rng, False), st.net_config(P, paired=False)
+        else:
+            data, cfg = st.training_data(P, src, rng, False), st.net_config(P)
+        ip.train(
+            data.patches,
+            data.val_patches,
+            cfg,
+            st.train_config(P),
+            progress=False,
+            checkpoint=ckpt,
+            patch_masks=data.masks,
+            patch_maps=data.maps,
+        )
+        st.inpaint_dataset(fair_ds, tmp_path / method, method, ckpt, workers=1, progress=False)
+    clean = _labelled_clean(seen)
+    splits = {Path(p).parent.parent.name for p in seen}
+    if method == "learned":
+        assert not clean, f"the fair inpainter read clean renders: {clean[:3]}"
+        assert any("/unpaired/images/" in p for p in seen)
+        assert {"train", "val", "test"} <= splits  # every labelled split was filled
+        assert not cfg.exemplar
+    else:
+        assert {Path(p).parent.parent.name for p in clean} >= {"train", "val"}
+    man = ds.load_manifest(tmp_path / method, verify=False)
+    assert not any(k.startswith("unpaired/") for k in man["files"])  # nothing to fill there
+    assert man["identity"]["exemplar_bank"] == (None if method == "learned" else ex.SETTINGS)
+
+
+def test_validation_scores_read_the_validation_split_only(fair_ds):
+    """The placement study's scores: an untrained net's fill of the validation split
+    against its clean renders (evaluation), nothing of another split."""
+    cfg = ip.NetConfig(width=4, blocks=1, crop_px=32)
+    net = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
+    with ds.recording() as seen:
+        sc = st.validation_scores(fair_ds, net, "val", 2)
+    assert {Path(p).parent.parent.name for p in seen} == {"val"}
+    assert np.isfinite(sc["psnr_mask_db"]) and 0 < sc["psnr_mask_db"] < 40
+
+
+def test_labels_mark_the_upper_bound_in_tables():
+    assert "upper bound" in st.label("paired_exemplar") and st.label("learned") == "learned"
+    assert st.fill_splits({"images": {"train": [1], "unpaired": [1], "eval": []}}) == ["train"]

@@ -3,7 +3,8 @@ dataset_root: data/synthetic/paper
 robots: "panda, excavator"
 out_root: data/inpainted/paper
 model_path: data/models/paper/inpainter.pt
-methods: "telea, ns, learned"
+paired_model_path: data/models/paper/inpainter_paired.pt
+methods: "telea, ns, learned, paired_exemplar"
 net_width: 32
 net_blocks: 6
 net_scale: 1.0
@@ -17,6 +18,9 @@ time_limit_s: 14400.0
 reuse_model: false
 random_patches_per_image: 2
 real_mask_frac: 1.0  # 3000 steps (experiment script, 2026-12-17): Panda test fills 22.10 dB at 0.5, 23.53 at 1.0
+placement: centres
+placement_jitter_px: 20.0
+placed_masks_per_image: 4
 exemplar: true  # as the default profile
 max_train_images: 7000
 telea_radius_px: 3.0

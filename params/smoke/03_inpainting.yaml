@@ -3,7 +3,8 @@ dataset_root: data/synthetic/smoke
 robots: "panda, excavator"
 out_root: data/inpainted/smoke
 model_path: data/models/smoke/inpainter.pt
-methods: "telea, ns, learned"
+paired_model_path: data/models/smoke/inpainter_paired.pt
+methods: "telea, ns, learned, paired_exemplar"
 net_width: 16
 net_blocks: 4
 net_scale: 1.0
@@ -17,6 +18,9 @@ time_limit_s: 300.0
 reuse_model: false
 random_patches_per_image: 2
 real_mask_frac: 1.0  # as the default profile
+placement: centres
+placement_jitter_px: 20.0
+placed_masks_per_image: 2
 exemplar: true  # as the default profile
 max_train_images: 6
 telea_radius_px: 3.0

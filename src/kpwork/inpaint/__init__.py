@@ -10,8 +10,10 @@ image. No pretrained weights exist here, so it is trained from scratch on the wo
 marker-free renders, which is what seed 000 did to adapt big-lama to its robot.
 
 The package's modules, one per section: ``classical`` (the interface and OpenCV's methods),
-``quality`` (scores of a fill), ``net`` (the network), ``learned`` (:class:`LearnedInpainter`)
-and ``training``; every name is imported from here.
+``quality`` (scores of a fill), ``net`` (the network), ``learned`` (:class:`LearnedInpainter`),
+``training`` and ``placement`` (marker-shaped masks on marker-free images, the training data
+of the inpainter that sees no clean render of a labelled configuration); every name is
+imported from here.
 """
 
 from .classical import (
@@ -35,6 +37,15 @@ from .net import (
     InpaintNet,
     NetConfig,
     exemplar_map,
+)
+from .placement import (
+    PLACEMENTS,
+    MaskPlacer,
+    foreground,
+    jitter_blob,
+    mask_blobs,
+    placed_patches,
+    stamp,
 )
 from .quality import (
     area_downscale,
@@ -65,18 +76,25 @@ __all__ = [
     "FFCResBlock",
     "fill_offset",
     "fill_window",
+    "foreground",
     "FourierUnit",
     "gaussian_blur",
     "inpaint",
+    "jitter_blob",
     "InpaintError",
     "InpaintNet",
     "LearnedInpainter",
     "load_trained",
     "low_pass_l1",
+    "mask_blobs",
+    "MaskPlacer",
     "METHODS",
     "NetConfig",
+    "placed_patches",
+    "PLACEMENTS",
     "random_mask",
     "region_metrics",
+    "stamp",
     "train",
     "TrainConfig",
     "WINDOWS_VERSION",

@@ -3,8 +3,9 @@ seed: {type: int, min: 0, doc: "seed of patches, masks, initialisation and batch
 dataset_root: {type: path, doc: "stage-02 output: <dataset_root>/<robot>/"}
 robots: {type: str_list, choices: [panda, excavator], doc: "datasets to inpaint"}
 out_root: {type: path, doc: "inpainted datasets go to <out_root>/<robot>/<method>/"}
-model_path: {type: path, doc: "checkpoint of the learned inpainter"}
-methods: {type: str_list, choices: [telea, ns, learned], doc: "inpainting methods to run and compare"}
+model_path: {type: path, doc: "checkpoint of the learned inpainter (trained on the unpaired split alone)"}
+paired_model_path: {type: path, doc: "checkpoint of the paired_exemplar inpainter (the upper bound trained on the paired clean renders)"}
+methods: {type: str_list, choices: [telea, ns, learned, paired_exemplar], doc: "inpainting methods to run and compare; paired_exemplar is the upper bound that needs paired clean photos at labelled poses, which no real rig has"}
 net_width: {type: int, min: 4, max: 128, doc: "channels at full resolution (x2, x4 deeper)"}
 net_blocks: {type: int, min: 1, max: 18, doc: "FFC residual blocks at 1/4 resolution"}
 net_scale: {type: float, choices: [1.0, 0.5, 0.25], doc: "resolution the net fills at, as a fraction of the image's (windows area-downscaled, the fill upscaled back)"}
@@ -17,9 +18,12 @@ train_threads: {type: int, min: 1, max: 256, doc: "torch threads while training 
 time_limit_s: {type: float, min: 1.0, doc: "a training still running after this many seconds stops the stage with an error and saves nothing (a guard; it never shortens a training)"}
 reuse_model: {type: bool, doc: "load the checkpoint at model_path instead of training when it was trained with these params on as many patches (an error names what differs)"}
 random_patches_per_image: {type: int, min: 0, max: 20, doc: "training patches at random robot pixels, besides one per marker"}
-real_mask_frac: {type: float, min: 0.0, max: 1.0, doc: "share of training samples masked by their own configuration's marker mask (the rest: random masks)"}
-exemplar: {type: bool, doc: "the net reads, beside the mask, an exemplar fill from the training split's clean renders (kpwork.exemplar; a training image's own render excluded) and learns to correct it"}
-max_train_images: {type: int, min: 1, doc: "clean training images read per robot"}
+real_mask_frac: {type: float, min: 0.0, max: 1.0, doc: "share of training samples masked by their patch's marker-shaped mask (paired_exemplar: its configuration's real mask; learned: the one placed on the unpaired image); the rest random masks"}
+placement: {type: str, choices: [centres, foreground, uniform], doc: "where the learned inpainter's training masks go on the unpaired images: about the labelled training markers' centres, on pixels unlike the image border, or anywhere (kpwork.inpaint.placement)"}
+placement_jitter_px: {type: float, min: 0.0, max: 200.0, doc: "standard deviation of a placed mask's offset from its drawn marker centre"}
+placed_masks_per_image: {type: int, min: 1, max: 32, doc: "training patches per unpaired image, each about its own placed mask"}
+exemplar: {type: bool, doc: "paired_exemplar's net reads, beside the mask, an exemplar fill from the training split's clean renders (kpwork.exemplar; a training image's own render excluded) and learns to correct it"}
+max_train_images: {type: int, min: 1, doc: "training images read per robot: clean training renders for paired_exemplar, unpaired images (and labelled masks) for learned"}
 telea_radius_px: {type: float, min: 1.0, max: 30.0, doc: "neighbourhood radius of cv2.inpaint"}
 ring_px: {type: int, min: 1, max: 32, doc: "width of the ring outside the mask where seams are scored"}
 eval_split: {type: str, choices: [train, val, test, eval, trajectory], doc: "split the methods are scored on"}

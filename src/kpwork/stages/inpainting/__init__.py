@@ -7,16 +7,28 @@ with the markers inpainted away), the source's ``labels/`` and ``coco.json`` cop
 checksum. It is written to a hidden partial folder and renamed when complete.
 
 A package split along its sections to keep each file under 600 lines: :mod:`.fills` and
-:mod:`.sections`."""
+:mod:`.sections`, and :mod:`.fair` (the fair ``learned`` inpainter's training data)."""
 
+from .fair import (  # noqa: F401
+    fair_training_data,
+    placed_examples,
+    placer,
+    real_mask_shapes,
+    unpaired_split,
+    validation_scores,
+)
 from .fills import (  # noqa: F401
+    LABELS,
+    NET_METHODS,
     _file_sha,
     _Job,
     _run_item,
     comparison_crops,
     exemplar_bank,
     fill_offsets,
+    fill_splits,
     inpaint_dataset,
+    label,
     mask_scale,
     record_exemplar_map,
     record_map,
@@ -32,6 +44,7 @@ from .sections import (  # noqa: F401
     comparison_panels,
     inpaint_all,
     mask_examples,
+    model_paths,
     net_config,
     offsets_table,
     patch_size,

@@ -4,7 +4,10 @@ the training, inpainted datasets, scores, figures and metrics.
 An inpainted dataset mirrors its source: ``<out>/<split>/images/000000.png`` (the marker image
 with the markers inpainted away), the source's ``labels/`` and ``coco.json`` copied, and a
 ``manifest.json`` naming the source, the method, the model's checksum and every file's
-checksum. It is written to a hidden partial folder and renamed when complete.
+checksum. It is written to a hidden partial folder and renamed when complete. Two methods
+fill with a trained net (``NET_METHODS``): ``learned``, trained on the unpaired split alone
+(:mod:`.fair`), and ``paired_exemplar``, the upper bound that learns from the paired clean
+renders, which no real rig has.
 """
 
 from __future__ import annotations
@@ -26,6 +29,22 @@ from ... import markers as mk
 from ... import parallel as par
 from ...datasets import DatasetError, load_manifest, read_gray, read_mask, read_rgb
 from ...fileio import atomic_write_bytes, atomic_write_text
+
+NET_METHODS = ("learned", "paired_exemplar")
+# how tables and figure titles name each method
+LABELS = {"paired_exemplar": "paired_exemplar (upper bound: paired clean renders)"}
+
+
+def label(method: str) -> str:
+    """A method's name in tables and figure titles (``paired_exemplar`` says it is the upper
+    bound that needs paired clean photos at labelled poses, which no real rig has)."""
+    return LABELS.get(method, method)
+
+
+def fill_splits(man: dict) -> list[str]:
+    """The splits of a paired dataset's manifest that an inpainter fills: every labelled
+    split with images (the ``unpaired`` split has no markers to remove)."""
+    return [s for s, recs in man["images"].items() if s != "unpaired" and len(recs)]
 
 
 def mask_scale(man: dict) -> float:
@@ -171,7 +190,7 @@ class _Job:
         cv2.setNumThreads(1)
         self.src, self.out = Path(src), Path(out)
         self.method, self.radius = method, radius_px
-        self.model = ip.LearnedInpainter.load(model_path, "cpu") if method == "learned" else None
+        self.model = ip.LearnedInpainter.load(model_path, "cpu") if method in NET_METHODS else None
         self.recs, self.mask_scale, self.bank = {}, None, None
         if self.model is not None and self.model.cfg.map_channels:  # it reads the markers
             man = load_manifest(self.src)
@@ -196,7 +215,8 @@ class _Job:
                 self.bank,
                 self.mask_scale,
             )
-        out = ip.inpaint(img, mask, self.method, self.model, self.radius, marker_map=mmap)
+        how = "learned" if self.method in NET_METHODS else self.method
+        out = ip.inpaint(img, mask, how, self.model, self.radius, marker_map=mmap)
         dt = time.perf_counter() - t0
         ok, buf = cv2.imencode(
             ".png", cv2.cvtColor(out, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 1]
@@ -228,16 +248,18 @@ def inpaint_dataset(
     """
     src, out = Path(src), Path(out)
     sman = load_manifest(src)
-    splits = list(splits or sman["images"])
+    splits = list(splits or fill_splits(sman))
+    net = method in NET_METHODS
+    reads_bank = net and ip.LearnedInpainter.load(model_path, "cpu").cfg.exemplar
     ident = {
         "source": str(src),
         "source_hash": sman["params_hash"],
         "method": method,
         "radius_px": radius_px,
         "splits": splits,
-        "model_sha256": _file_sha(Path(model_path)) if method == "learned" else None,
-        "windows_version": ip.WINDOWS_VERSION if method == "learned" else None,
-        "exemplar_bank": ex.SETTINGS if method == "learned" else None,
+        "model_sha256": _file_sha(Path(model_path)) if net else None,
+        "windows_version": ip.WINDOWS_VERSION if net else None,
+        "exemplar_bank": ex.SETTINGS if reads_bank else None,
     }
     if out.exists():
         old = (
@@ -348,7 +370,7 @@ def comparison_crops(
     src: str | Path, inpainted: dict[str, str | Path], split: str, ids: list[int], size: int = 96
 ):
     """For each image id, crops around its first labelled marker: marker image, mask, each
-    method, ground truth, and the |error| of the learned (or last) method x4; with titles."""
+    method, ground truth, and the |error| of the ``learned`` (or last) method x4; with titles."""
     src = Path(src)
     man = load_manifest(src)
     by_id = {r["id"]: r for r in man["images"][split]}
@@ -369,16 +391,17 @@ def comparison_crops(
         mask = read_mask(src / split / "mask" / n)
         row = [mk[win], np.repeat(mask[..., None], 3, 2)[win]]
         t = [f"{i}: markers", "mask"]
-        last = None
+        fills = {}
         for method, p in inpainted.items():
-            last = read_rgb(Path(p) / split / "images" / n)
-            row.append(last[win])
-            t.append(method)
+            fills[method] = read_rgb(Path(p) / split / "images" / n)
+            row.append(fills[method][win])
+            t.append(label(method).replace(" (", "\n("))
         row.append(gt[win])
         t.append("clean (truth)")
-        err = np.clip(np.abs(last.astype(int) - gt.astype(int)).sum(-1) * 4, 0, 255)
+        shown = "learned" if "learned" in fills else list(fills)[-1]
+        err = np.clip(np.abs(fills[shown].astype(int) - gt.astype(int)).sum(-1) * 4, 0, 255)
         row.append(np.repeat(err[..., None], 3, 2).astype(np.uint8)[win])
-        t.append(f"|{list(inpainted)[-1]} - truth| x4")
+        t.append(f"|{shown} - truth| x4")
         imgs += row
         titles += t
     return imgs, titles
@@ -404,9 +427,14 @@ def summarize(scores, robots_col: str = "robot") -> dict[str, float]:
         for robot, gr in g.groupby(robots_col):
             for c in cols:
                 out[f"{c}_{method}_{robot}"] = float(gr[c].mean())
-    if "psnr_mask_db_learned" in out and "psnr_mask_db_telea" in out:
-        out["psnr_gain_learned_over_telea_db"] = (
-            out["psnr_mask_db_learned"] - out["psnr_mask_db_telea"]
+    for m in NET_METHODS:
+        if f"psnr_mask_db_{m}" in out and "psnr_mask_db_telea" in out:
+            out[f"psnr_gain_{m}_over_telea_db"] = (
+                out[f"psnr_mask_db_{m}"] - out["psnr_mask_db_telea"]
+            )
+    if "psnr_mask_db_learned" in out and "psnr_mask_db_paired_exemplar" in out:
+        out["psnr_gap_paired_exemplar_over_learned_db"] = (
+            out["psnr_mask_db_paired_exemplar"] - out["psnr_mask_db_learned"]
         )
     return out
 
@@ -428,7 +456,7 @@ def speed(
         )
         for r in recs
     ]
-    reads = method == "learned" and model.cfg.map_channels
+    reads = method in NET_METHODS and model.cfg.map_channels
     scale = mask_scale(man) if reads else None
     bank = (
         exemplar_bank(src, workers=os.cpu_count() or 1) if reads and model.cfg.exemplar else None
@@ -436,7 +464,8 @@ def speed(
 
     def one(img, m, r):
         mmap = record_map(model.cfg, r, split, img, m, bank, scale) if reads else None
-        ip.inpaint(img, m, method, model, radius_px, marker_map=mmap)
+        how = "learned" if method in NET_METHODS else method
+        ip.inpaint(img, m, how, model, radius_px, marker_map=mmap)
 
     one(*data[0])
     t0 = time.perf_counter()

@@ -4,7 +4,7 @@ train or reuse, the fills of every method, their tables and figures, and the met
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,14 +23,16 @@ from .fills import (  # noqa: F401
 
 
 # ====================================================================== the notebook's sections
-def net_config(P) -> ip.NetConfig:
-    """The learned inpainter's network settings of notebook 03's params."""
+def net_config(P, paired: bool = True) -> ip.NetConfig:
+    """The network settings of notebook 03's params: ``paired_exemplar``'s (it reads the
+    exemplar map with ``exemplar``) or, with ``paired=False``, the fair ``learned`` one's
+    (the same net reading no map: its exemplars would come from paired renders)."""
     return ip.NetConfig(
         width=P.net_width,
         blocks=P.net_blocks,
         crop_px=P.crop_px,
         scale=P.net_scale,
-        exemplar=P.exemplar,
+        exemplar=P.exemplar and paired,
     )
 
 
@@ -56,14 +58,17 @@ def patch_size(P) -> int:
 
 @dataclass
 class TrainingData:
-    """Notebook 03's training and validation patches (all robots, in order)."""
+    """A net's training and validation patches (all robots, in order): ``paired_exemplar``'s
+    clean training renders with their real masks (:func:`training_data`), or ``learned``'s
+    unpaired images with placed masks (:func:`.fair.fair_training_data`)."""
 
-    patches: np.ndarray  # (N, S, S, 3) uint8 clean crops
-    masks: np.ndarray  # (N, S, S) the crops of each image's own inpainting mask
+    patches: np.ndarray  # (N, S, S, 3) uint8 marker-free crops
+    masks: np.ndarray  # (N, S, S) the crops of each patch's real or placed mask
     maps: np.ndarray | None  # (N, s, s, 4) exemplar maps with ``exemplar``, else None
     val_patches: np.ndarray  # (M, S, S, 3) uint8
     exemplar_s: float  # seconds for the exemplar banks and the maps (0 without ``exemplar``)
     n_markers: dict[str, int]  # per robot, the training markers of its exemplar bank
+    n_unpaired: dict[str, int] = field(default_factory=dict)  # per robot, unpaired images read
 
 
 def training_data(
@@ -118,13 +123,15 @@ def mask_examples(
     ]
 
 
-def train_or_reuse(P, net_cfg: ip.NetConfig, data: TrainingData):
-    """(model, history): the learned inpainter trained on ``data`` into ``model_path``, or
-    with ``reuse_model`` its checkpoint when trained with these params on as many patches
-    (:func:`kpwork.inpaint.load_trained`, an error naming what differs)."""
-    from .. import torchkit as knn
+def train_or_reuse(P, net_cfg: ip.NetConfig, data: TrainingData, model_path=None):
+    """(model, history): an inpainter trained on ``data`` into ``model_path`` (default the
+    params' ``model_path``), or with ``reuse_model`` its checkpoint when trained with these
+    params on as many patches (:func:`kpwork.inpaint.load_trained`, an error naming what
+    differs). Both nets train for ``train_steps`` steps alike."""
+    from ... import torchkit as knn
 
-    tcfg, model_path = train_config(P), resolve(P.model_path)
+    tcfg = train_config(P)
+    model_path = resolve(P.model_path if model_path is None else model_path)
     if P.reuse_model:
         model = ip.load_trained(model_path, net_cfg, tcfg, len(data.patches))
         history = model.meta.get("history", [])
@@ -175,19 +182,25 @@ def training_figure(history: list[dict]):
     return ax.figure, val
 
 
-def inpaint_all(
-    P, src: dict[str, Path], methods: list[str], model_path: str | Path
-) -> dict[str, dict[str, Path]]:
+def model_paths(P) -> dict[str, Path]:
+    """The checkpoint of each net method: ``learned`` at ``model_path``, ``paired_exemplar``
+    at ``paired_model_path``."""
+    return {"learned": resolve(P.model_path), "paired_exemplar": resolve(P.paired_model_path)}
+
+
+def inpaint_all(P, src: dict[str, Path], methods: list[str]) -> dict[str, dict[str, Path]]:
     """{robot: {method: folder}}: every robot's dataset inpainted by every method
-    (:func:`inpaint_dataset`) into ``<out_root>/<robot>/<method>``."""
+    (:func:`inpaint_dataset`) into ``<out_root>/<robot>/<method>``, each net method with its
+    checkpoint (:func:`model_paths`)."""
     out = {r: {m: resolve(P.out_root) / r / m for m in methods} for r in src}
+    paths = model_paths(P)
     for r, d in src.items():
         for m in methods:
             inpaint_dataset(
                 d,
                 out[r][m],
                 m,
-                model_path if m == "learned" else None,
+                paths.get(m),
                 P.telea_radius_px,
                 P.workers,
                 P.overwrite,
@@ -222,9 +235,14 @@ def stage_metrics(
     exemplar_s: float,
     n_patches: int,
     n_methods: int,
+    paired=None,
+    extra: dict | None = None,
 ) -> dict[str, float]:
     """Notebook 03's metrics: :func:`summarize` of the scores, each method's images per
-    second, each fill's offset per robot, the training's time and steps."""
+    second, each fill's offset per robot, the ``learned`` training's time, steps and
+    patches (``train_s``, ``steps_*``, ``n_train_patches``) and, with ``paired`` (model,
+    patches), the same of ``paired_exemplar`` suffixed ``_paired_exemplar``; ``extra``
+    (strings allowed: ``learned_protocol``) added as it is."""
     metrics = summarize(scores)
     metrics.update({f"inpaint_images_per_s_{m}": v for m, v in ips.items()})
     for r, o in offsets.items():
@@ -238,4 +256,13 @@ def stage_metrics(
         n_train_patches=n_patches,
         n_scored_images=len(scores) // n_methods,
     )
+    if paired is not None:
+        pm, pn = paired
+        metrics.update(
+            train_s_paired_exemplar=pm.timing.get("train_s", float("nan")),
+            steps_planned_paired_exemplar=pm.meta["steps_planned"],
+            steps_done_paired_exemplar=pm.meta["steps_done"],
+            n_train_patches_paired_exemplar=pn,
+        )
+    metrics.update(extra or {})
     return metrics
