@@ -27,6 +27,17 @@
 # intersection of the diagonals of the detected corners (undistorted with the *calibrated*
 # camera first, then distorted back). A marker that is not found gets visibility 0 and no
 # position.
+#
+# Seed 000's inpainter learns from *separate* marker-free photos; no real rig has a clean
+# image at each labelled pose. So besides the pairs there is an **`unpaired`** split:
+# marker-free renders at configurations drawn on their own random stream and redrawn when
+# within `unpaired_min_dist_rad` (largest joint difference) of any configuration of a labelled
+# split. It holds images only: no labels, corners, joint angles or masks, in its files or its
+# manifest entries. And since a detector that works only on a grey background proves little,
+# **clutter** (a params switch) gives every image a random procedural backdrop and floor and a
+# few pybullet_data objects, a random light, sensor noise and a slight defocus; the
+# **`test_plain`** split renders the test configurations again on the plain background (the test
+# images' light, no noise, no defocus), so detectors are scored on both.
 
 # %% tags=["parameters"]
 # Parameters (papermill overrides these from params/<profile>/02_synthetic_pairs.yaml)
@@ -41,19 +52,25 @@ panda_n_val = 200
 panda_n_test = 200
 panda_n_eval = 20
 panda_n_trajectory = 150
+panda_n_unpaired = 800
 excavator_n_train = 1000
 excavator_n_val = 100
 excavator_n_test = 100
 excavator_n_eval = 20
 excavator_n_trajectory = 150
+excavator_n_unpaired = 500
 trajectory_waypoints = 6
+unpaired_min_dist_rad = 0.05
 label_supersample = 3
 mask_scale = 1.5
+mask_grow_px = 3
 bb_size_px = 40.0
-image_noise_std = 0.0
+image_noise_std = 2.0
 randomize_light = True
 randomize_background = False
 background_rgb = "96, 104, 112"
+clutter = True
+blur_sigma_px = 0.6
 min_side_px = 15.0
 max_normal_deg = 60.0
 n_show = 6
@@ -100,7 +117,8 @@ st.marker_placements(specs)
 
 # %%
 gens, mans = st.generate_all(P, specs, cam_true, cam_cal)
-df = ds.marker_tables(mans)
+df = ds.marker_tables({r: st.labelled(m) for r, m in mans.items()})
+st.split_sizes(mans)
 
 # %% [markdown]
 # ## Pairs with labels, masks and boxes
@@ -114,6 +132,30 @@ df = ds.marker_tables(mans)
 for r in specs:
     imgs, titles = st.pair_panels(gens[r].path, mans[r], r, P.n_show)
     stage.figure(report.image_grid(imgs, titles, cols=3, width_in=13), f"pairs_{r}")
+
+# %% [markdown]
+# ## Clutter, the plain test split and the unpaired images
+#
+# Clutter is placed where it cannot hide the robot: the backdrop and every object lie wholly
+# beyond the robot's farthest point along the camera axis (boxes holding its visual meshes,
+# plus 3 cm), the floor is below its lowest point with the camera above it
+# (`kpwork.render.clutter`). Both images of a pair get the same clutter, light, noise draw and
+# defocus, so they differ only around the markers; the inpainting mask is the detected marker
+# grown by `mask_scale` and `mask_grow_px` (the defocus spreads a marker by up to
+# `ceil(2 blur_sigma_px)` pixels). The plain test split shows the test configurations on the
+# uniform background; the unpaired images are what an inpainter may learn the robot from.
+
+# %%
+for r in specs:
+    imgs, titles = st.image_panels(gens[r].path, mans[r], "test_plain", P.n_show // 2, "markers")
+    imgs2, titles2 = st.image_panels(gens[r].path, mans[r], "unpaired", P.n_show)
+    if imgs or imgs2:
+        stage.figure(
+            report.image_grid(imgs + imgs2, titles + titles2, cols=3, width_in=13),
+            f"plain_and_unpaired_{r}",
+        )
+diff = {r: st.pair_diff_outside_mask(gens[r].path, mans[r]) for r in specs}
+pd.DataFrame(diff, index=["max diff outside mask", "pairs with an unmasked marker", "pairs"]).T
 
 # %% [markdown]
 # ## How good are the labels?
@@ -171,5 +213,9 @@ pd.DataFrame(timings).T
 # %%
 st.check_integrity(gens)
 metrics = st.generation_metrics(timings, mans)
+metrics["pair_max_diff_outside_mask"] = max(d[0] for d in diff.values())
+metrics["pairs_with_unmasked_marker_frac"] = float(
+    sum(d[1] * d[2] for d in diff.values()) / max(sum(d[2] for d in diff.values()), 1)
+)
 doc = stage.finish(metrics)
 report.comparison_table(doc)

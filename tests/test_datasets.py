@@ -185,3 +185,125 @@ def test_recording_lists_every_image_read_and_unpaired_paths_refuses_an_empty_sp
             ds.read_rgb(paths[0])
     ds.read_gray(paths[0])  # outside: not recorded
     assert seen == [str(paths[1]), str(paths[0])] and inner == [str(paths[0])]
+
+
+# ---------------------------------------------------------------------- unpaired, clutter
+def _busy(**kw):
+    base = dict(
+        robot="panda",
+        splits={"train": 2, "test": 2, "unpaired": 3},
+        seed=5,
+        clutter=True,
+        blur_sigma_px=0.6,
+        image_noise_std=2.0,
+        mask_grow_px=3,
+        unpaired_min_dist_rad=0.3,
+    )
+    base.update(kw)
+    return ds.GenConfig(**base)
+
+
+@pytest.fixture(scope="module")
+def busy(tmp_path_factory, cams):
+    out = tmp_path_factory.mktemp("busy") / "panda"
+    return ds.generate(load_spec("panda"), _busy(), *cams, out, workers=1, progress=False)
+
+
+def test_the_unpaired_split_holds_images_and_nothing_else(busy):
+    man = ds.load_manifest(busy.path)
+    recs = man["images"]["unpaired"]
+    assert [set(r) for r in recs] == [{"id", "split", "files"}] * 3
+    assert [list(r["files"]) for r in recs] == [[f"unpaired/images/{i:06d}.png"] for i in range(3)]
+    files = sorted(p.relative_to(busy.path).as_posix() for p in (busy.path / "unpaired").rglob("*"))
+    assert files == ["unpaired/images"] + [f"unpaired/images/{i:06d}.png" for i in range(3)]
+    assert [p.name for p in ds.unpaired_paths(busy.path)] == [f"{i:06d}.png" for i in range(3)]
+    assert "unpaired" not in json.dumps(
+        {k: v for k, v in man.items() if k not in ("images", "identity")}
+    ).replace("unpaired_min_config_dist_rad", "")
+    img = ds.read_rgb(ds.unpaired_paths(busy.path)[0])
+    assert img.shape == (240, 320, 3) and img.std() > 10
+
+
+def test_no_unpaired_configuration_lies_near_a_labelled_one(busy, cams):
+    cfg = _busy()
+    qs = ds.sample_configurations(load_spec("panda"), cams[0], cfg)
+    lab = np.concatenate([qs[s] for s in ("train", "test")])
+    d = ds.config_distance(qs["unpaired"], lab)
+    assert d.min() > cfg.unpaired_min_dist_rad
+    man = ds.load_manifest(busy.path)
+    assert man["unpaired_min_config_dist_rad"] == pytest.approx(d.min())
+    # the distance is the largest joint difference to the nearest
+    A, B = np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([[0.1, -0.3], [1.0, 1.05]])
+    np.testing.assert_allclose(ds.config_distance(A, B), [0.3, 0.05])
+    # the rejection is what keeps them apart: a threshold no draw can pass fails loudly
+    with pytest.raises(ds.DatasetError, match="only 0 of 1"):
+        ds.sample_configurations(
+            load_spec("panda"),
+            cams[0],
+            _busy(splits={"train": 1, "unpaired": 1}, unpaired_min_dist_rad=3.0),
+        )
+
+
+def test_cluttered_pairs_are_exact_outside_the_masks_and_test_plain_is_plain(busy):
+    man = ds.load_manifest(busy.path)
+    assert len(man["images"]["test_plain"]) == len(man["images"]["test"]) == 2
+    for s in ("train", "test", "test_plain"):
+        for rec in man["images"][s]:
+            n = f"{rec['id']:06d}.png"
+            a = ds.read_rgb(busy.path / s / "markers" / n).astype(int)
+            b = ds.read_rgb(busy.path / s / "clean" / n).astype(int)
+            mask = ds.read_mask(busy.path / s / "mask" / n) > 0
+            seg = ds.read_gray(busy.path / s / "seg_markers" / n)
+            if all(rec["markers"][int(v) - 2]["detected"] for v in np.unique(seg) if v >= 2):
+                assert np.abs(a - b)[~mask].max(initial=0) == 0
+    bg = np.array([96, 104, 112])
+    for t, p in zip(man["images"]["test"], man["images"]["test_plain"], strict=True):
+        assert t["q"] == p["q"] and t["light"] == p["light"]
+        n = f"{p['id']:06d}.png"
+        plain = ds.read_rgb(busy.path / "test_plain" / "clean" / n).astype(int)
+        seg = ds.read_gray(busy.path / "test_plain" / "seg" / n)
+        far = seg == 0
+        import cv2
+
+        far &= cv2.erode(far.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+        assert (np.abs(plain[far] - bg).max(-1) == 0).mean() > 0.99  # no clutter, no noise
+        busy_img = ds.read_rgb(busy.path / "test" / "clean" / n).astype(int)
+        assert (np.abs(busy_img[far] - bg).max(-1) == 0).mean() < 0.2  # clutter there
+        # the same robot in both: the same labels (no noise or defocus on the plain one moves
+        # the detected corners only a little)
+        for mt, mp in zip(t["markers"], p["markers"], strict=True):
+            assert mt["uv_true"] == mp["uv_true"] and mt["visible_frac"] == mp["visible_frac"]
+
+
+def test_busy_datasets_repeat_and_check_and_refuse_other_params(busy, tmp_path, cams):
+    import shutil
+
+    again = ds.generate(
+        load_spec("panda"), _busy(), *cams, tmp_path / "panda", workers=2, progress=False, chunk=2
+    )
+    assert (again.path / "manifest.json").read_bytes() == (busy.path / "manifest.json").read_bytes()
+    with pytest.raises(ds.DatasetError, match="unpaired_min_dist_rad"):
+        ds.generate(
+            load_spec("panda"),
+            _busy(unpaired_min_dist_rad=0.2),
+            *cams,
+            again.path,
+            progress=False,
+        )
+    with pytest.raises(ds.DatasetError, match="clutter"):
+        ds.generate(load_spec("panda"), _busy(clutter=False), *cams, again.path, progress=False)
+    f = again.path / "unpaired" / "images" / "000001.png"
+    shutil.copy(again.path / "unpaired" / "images" / "000000.png", f)
+    with pytest.raises(ds.DatasetError, match="unpaired/images/000001.png"):
+        ds.check_intact(again.path)
+    assert ds.verify(again.path) == ["unpaired/images/000001.png"]
+
+
+def test_features_off_leave_the_identity_as_before(cams):
+    ident = ds.dataset_identity(load_spec("panda"), _cfg(), *cams)["config"]
+    for k in ("clutter", "blur_sigma_px", "mask_grow_px", "unpaired_min_dist_rad"):
+        assert k not in ident
+    on = ds.dataset_identity(load_spec("panda"), _busy(), *cams)["config"]
+    assert on["clutter"] is True and on["unpaired_min_dist_rad"] == 0.3
+    with pytest.raises(ds.DatasetError, match="test_plain"):
+        _cfg(splits={"test_plain": 1})

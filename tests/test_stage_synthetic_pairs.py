@@ -38,7 +38,19 @@ def test_a_robots_generation_config_comes_from_its_own_keys():
     P = params.load(STEM, profile="smoke")
     cfg = st.config_from_params(P, "excavator")
     assert cfg.robot == "excavator"
-    assert cfg.splits == {s: getattr(P, f"excavator_n_{s}") for s in ds.SPLITS}
+    labelled = ("train", "val", "test", "eval", "trajectory")
+    want = {s: getattr(P, f"excavator_n_{s}") for s in labelled}
+    want["unpaired"] = P.excavator_n_unpaired
+    assert cfg.splits == want
+    assert (cfg.clutter, cfg.blur_sigma_px, cfg.mask_grow_px) == (
+        P.clutter,
+        P.blur_sigma_px,
+        P.mask_grow_px,
+    )
+    assert cfg.made_splits()["test_plain"] == (P.excavator_n_test if P.clutter else 0)
+    # no unpaired images asked: no unpaired split (and the dataset's identity as before it)
+    P0 = params.Params(STEM, {**P._values, "excavator_n_unpaired": 0}, "test")
+    assert "unpaired" not in st.config_from_params(P0, "excavator").splits
     assert cfg.background_rgb == tuple(params.parse_list(P.background_rgb, int))
     assert (cfg.mask_scale, cfg.bb_size_px, cfg.seed) == (P.mask_scale, P.bb_size_px, P.seed)
     assert st.config_from_params(P, "panda").splits["train"] == P.panda_n_train
@@ -80,6 +92,13 @@ def test_generation_metrics_pool_robots_and_count_only_eligible_markers_for_the_
     assert m["render_only_per_s_a"] == pytest.approx(10 / 1.0)
     assert "pairs_per_s_c" not in m
     assert (m["n_pairs_a_train"], m["n_pairs_a_test"], m["n_pairs_b_train"]) == (1, 1, 1)
+    assert m["n_unpaired_a"] == 0 and m["clutter"] == 0 and "unpaired_min_config_dist_rad" not in m
+    mans["a"]["images"]["unpaired"] = [{"id": 0, "split": "unpaired", "files": {}}]
+    mans["a"]["unpaired_min_config_dist_rad"] = 0.07
+    mans["a"]["identity"] = {"config": {"clutter": True}}
+    m = st.generation_metrics(timings, mans)  # the unpaired entries (no markers) are skipped
+    assert m["n_unpaired_a"] == 1 and m["unpaired_min_config_dist_rad"] == 0.07
+    assert m["clutter"] == 1 and m["label_err_mean_px_a"] == pytest.approx(0.2)
 
 
 def test_the_marker_table_and_summary_agree(small):

@@ -9,19 +9,25 @@ panda_n_val: 500
 panda_n_test: 500
 panda_n_eval: 20
 panda_n_trajectory: 300
+panda_n_unpaired: 5000
 excavator_n_train: 2000
 excavator_n_val: 200
 excavator_n_test: 200
 excavator_n_eval: 20
 excavator_n_trajectory: 300
+excavator_n_unpaired: 2000
 trajectory_waypoints: 6
+unpaired_min_dist_rad: 0.05
 label_supersample: 3
 mask_scale: 1.5
+mask_grow_px: 3
 bb_size_px: 40.0
-image_noise_std: 0.0
+image_noise_std: 2.0
 randomize_light: true
 randomize_background: false
 background_rgb: "96, 104, 112"
+clutter: true
+blur_sigma_px: 0.6
 min_side_px: 15.0
 max_normal_deg: 60.0
 n_show: 6

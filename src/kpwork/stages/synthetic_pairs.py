@@ -235,11 +235,18 @@ def check_integrity(gens: dict[str, ds.Generated]) -> None:
         raise ds.DatasetError(f"files differ from their manifest: {bad}")
 
 
+LABELLED = ("train", "val", "test", "eval", "trajectory")
+
+
 def config_from_params(P, robot: str) -> GenConfig:
-    """The :class:`GenConfig` of ``robot`` from notebook 02's params."""
+    """The :class:`GenConfig` of ``robot`` from notebook 02's params (``unpaired`` only when
+    asked for; ``test_plain`` follows from ``clutter``)."""
+    splits = {s: int(getattr(P, f"{robot}_n_{s}")) for s in LABELLED}
+    if int(getattr(P, f"{robot}_n_unpaired")):
+        splits["unpaired"] = int(getattr(P, f"{robot}_n_unpaired"))
     return GenConfig(
         robot=robot,
-        splits={s: int(getattr(P, f"{robot}_n_{s}")) for s in SPLITS},
+        splits=splits,
         seed=P.seed,
         label_supersample=P.label_supersample,
         mask_scale=P.mask_scale,
@@ -251,7 +258,60 @@ def config_from_params(P, robot: str) -> GenConfig:
         min_side_px=P.min_side_px,
         max_normal_deg=P.max_normal_deg,
         trajectory_waypoints=P.trajectory_waypoints,
+        clutter=P.clutter,
+        blur_sigma_px=P.blur_sigma_px,
+        mask_grow_px=P.mask_grow_px,
+        unpaired_min_dist_rad=P.unpaired_min_dist_rad,
     )
+
+
+def labelled(man: dict) -> dict:
+    """The manifest with its labelled splits only (the unpaired split has no markers)."""
+    return {**man, "images": {s: r for s, r in man["images"].items() if s != "unpaired"}}
+
+
+def split_sizes(mans: dict[str, dict]):
+    """Images per robot and split (pandas; 0 where a split was not made)."""
+    import pandas as pd
+
+    return (
+        pd.DataFrame({r: {s: len(m["images"].get(s, [])) for s in SPLITS} for r, m in mans.items()})
+        .T.rename_axis("robot")
+        .astype(int)
+    )
+
+
+def image_panels(path: str | Path, man: dict, split: str, n: int, folder: str = "clean"):
+    """(images, titles) of the first ``n`` images of a split (``unpaired``: its images)."""
+    path = Path(path)
+    sub = "images" if split == "unpaired" else folder
+    recs = man["images"].get(split, [])[:n]
+    imgs = [read_rgb(path / split / sub / f"{r['id']:06d}.png") for r in recs]
+    return imgs, [f"{path.name} {split} {r['id']}" for r in recs]
+
+
+def pair_diff_outside_mask(path: str | Path, man: dict, splits=("train", "test_plain"), limit=100):
+    """Over the first ``limit`` pairs of each split: (the largest |markers - clean| grey
+    difference outside the inpainting mask, the fraction of pairs left out of it because a
+    marker that shows on the image was not detected, hence not masked; pairs looked at).
+
+    A marker shows where the marker render's segmentation has it (``seg_markers`` 2 + k)."""
+    path = Path(path)
+    worst, skipped, n = 0, 0, 0
+    for s in splits:
+        for r in man["images"].get(s, [])[:limit]:
+            name = f"{r['id']:06d}.png"
+            seg = read_gray(path / s / "seg_markers" / name, "segmentation")
+            shown = {int(v) - 2 for v in np.unique(seg) if v >= 2}
+            n += 1
+            if any(not r["markers"][k]["detected"] for k in shown):
+                skipped += 1
+                continue
+            a = read_rgb(path / s / "markers" / name).astype(np.int16)
+            b = read_rgb(path / s / "clean" / name).astype(np.int16)
+            out = read_gray(path / s / "mask" / name, "mask") == 0
+            worst = max(worst, int(np.abs(a - b).max(-1)[out].max(initial=0)))
+    return worst, (skipped / n if n else 0.0), n
 
 
 def generation_metrics(timings: dict[str, dict], mans: dict[str, dict]) -> dict[str, float]:
@@ -262,7 +322,7 @@ def generation_metrics(timings: dict[str, dict], mans: dict[str, dict]) -> dict[
     import pandas as pd
 
     out = {}
-    tabs = {r: marker_table(m) for r, m in mans.items()}
+    tabs = {r: marker_table(labelled(m)) for r, m in mans.items()}
     for key, df in [("", pd.concat(tabs.values()))] + [(f"_{r}", t) for r, t in tabs.items()]:
         if df.empty:
             continue
@@ -287,7 +347,22 @@ def generation_metrics(timings: dict[str, dict], mans: dict[str, dict]) -> dict[
         pairs = sum(t["pairs"] for t in ts)
         out[f"pairs_per_s{key}"] = pairs / sum(t["wall_s"] for t in ts)
         out[f"render_only_per_s{key}"] = pairs / sum(t["render_s_sum"] / t["workers"] for t in ts)
+        # one pair's whole pipeline on one worker (the clutter's cost shows here)
+        if all("pipeline_s_sum" in t for t in ts):
+            out[f"pair_time_s{key}"] = sum(t["pipeline_s_sum"] for t in ts) / pairs
     for r, m in mans.items():
         for s, recs in m["images"].items():
             out[f"n_pairs_{r}_{s}"] = len(recs)
+        out[f"n_unpaired_{r}"] = len(m["images"].get("unpaired", []))
+    d = {
+        r: m["unpaired_min_config_dist_rad"] for r, m in mans.items() if m["images"].get("unpaired")
+    }
+    for r, v in d.items():
+        out[f"unpaired_min_config_dist_rad_{r}"] = float(v)
+    if d:
+        out["unpaired_min_config_dist_rad"] = float(min(d.values()))
+    clutter = any(m.get("identity", {}).get("config", {}).get("clutter") for m in mans.values())
+    out["clutter"] = int(clutter)
+    if clutter and "pair_time_s" in out:
+        out["pair_time_s_clutter"] = out["pair_time_s"]
     return out
