@@ -219,3 +219,18 @@ metrics["pairs_with_unmasked_marker_frac"] = float(
 )
 doc = stage.finish(metrics)
 report.comparison_table(doc)
+
+# %% [markdown]
+# ## Conclusions
+#
+# * Labels: the detected centres lie about 0.1 px from the true projections on average with
+#   the supersampled windows (about twice that on the 1× image), on cluttered, noisy and
+#   slightly defocused images as on plain ones.
+# * A pair differs only inside its inpainting mask (`pair_max_diff_outside_mask` = 0) except
+#   where a marker on the image was not detected and so has no mask
+#   (`pairs_with_unmasked_marker_frac`): a user would not know it is there either.
+# * The `unpaired` split holds images only; its nearest configuration to a labelled one is
+#   `unpaired_min_config_dist_rad` away (above `unpaired_min_dist_rad` by construction). It is
+#   what a fair inpainter may learn from; the paired clean renders remain an oracle.
+# * Clutter costs time: per pair on one worker about 1.5× (Panda) and 1.8× (excavator) of the
+#   plain scene (docs/findings/clutter-and-unpaired.md); `pair_time_s_clutter` is this run's.

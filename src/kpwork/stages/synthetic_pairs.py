@@ -366,3 +366,22 @@ def generation_metrics(timings: dict[str, dict], mans: dict[str, dict]) -> dict[
     if clutter and "pair_time_s" in out:
         out["pair_time_s_clutter"] = out["pair_time_s"]
     return out
+
+
+def clutter_timing(P, cam_true: Camera, cam_cal: Camera, specs: dict, n_pairs: int) -> dict:
+    """Per robot, seconds per pair of the whole pipeline on one worker (:func:`benchmark` of
+    ``n_pairs`` fresh pairs) with clutter off and on, all else as in ``P``, and their ratio."""
+    import dataclasses
+
+    out = {}
+    for r, spec in specs.items():
+        cfg = config_from_params(P, r)
+        t = {
+            c: ds.benchmark(
+                spec, dataclasses.replace(cfg, clutter=c), cam_true, cam_cal, n_pairs, 1
+            )
+            for c in (False, True)
+        }
+        off, on = (t[c]["pipeline_s_sum"] / t[c]["pairs"] for c in (False, True))
+        out[r] = {"pair_s_plain": off, "pair_s_clutter": on, "ratio": on / off}
+    return out
