@@ -39,6 +39,13 @@ REQUIRED = {
         "pairs_per_s",
         "render_only_per_s",
         "corner_mean_offset_mean_px",
+        "n_unpaired_panda",
+        "n_unpaired_excavator",
+        "clutter",
+        "unpaired_min_config_dist_rad",
+        "pair_max_diff_outside_mask",
+        "pairs_with_unmasked_marker_frac",
+        "pair_time_s_clutter",
         "elapsed_s",
     ],
     "03_inpainting": [
@@ -251,7 +258,11 @@ def test_notebook_runs_in_smoke_profile(stem, smoke_run):
             path = Path(values["out_root"]) / robot
             man = datasets.load_manifest(path)
             for split in datasets.SPLITS:
-                assert len(man["images"][split]) == values[f"{robot}_n_{split}"]
+                if split == "test_plain":  # the test configurations again, without clutter
+                    n = values[f"{robot}_n_test"] if values["clutter"] else 0
+                else:
+                    n = values.get(f"{robot}_n_{split}", 0)
+                assert len(man["images"].get(split, [])) == n
             assert datasets.verify(path) == []
 
 

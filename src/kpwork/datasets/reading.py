@@ -244,7 +244,7 @@ def marker_table(man: dict, splits=None):
         if splits is not None and s not in splits:
             continue
         for r in recs:
-            for m in r["markers"]:
+            for m in r.get("markers", []):  # the unpaired split has none
                 rows.append(
                     {
                         "split": s,
