@@ -236,6 +236,7 @@ pd.concat(tables, names=["split"])[st.TABLE_COLUMNS].round(4)
 
 # %%
 summaries = {sp: st.seed_summary(t) for sp, t in tables.items()}
+print("\n".join(st.headline_sentences(summaries, heads)))
 st.headline_table(summaries, heads).round(4)
 
 # %% [markdown]

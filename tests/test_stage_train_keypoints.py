@@ -150,7 +150,7 @@ def test_check_alike_passes_the_same_recipe_and_names_any_difference(tmp_path):
     res[1]["labelled_clean_reads"] = 3
     assert tk.learned_protocol(res) == "paired"
     assert tk.learned_protocol(res[:1]) == "not trained"
-    assert tk.condition_label("paired_exemplar").startswith("paired_exemplar (upper bound")
+    assert tk.condition_label("paired_exemplar") == "paired_exemplar (upper bound, no real rig)"
 
 
 def test_seed_summary_and_the_spread_verdict():
@@ -180,6 +180,11 @@ def test_seed_summary_and_the_spread_verdict():
     assert head.loc["learned", "vs_clean"] == "inside the spread"
     assert head.loc["learned", "minus_clean_px"] == pytest.approx(0.15)
     assert head.index[1].startswith("clean (oracle")
+    (line,) = tk.headline_sentences({"test": s}, ["learned", "clean"])
+    assert line == (
+        f"test: learned 1.100 ± {np.std([1.0, 1.2], ddof=1):.3f} px (2 seeds) against clean "
+        f"0.950 ± {np.std([0.9, 1.0], ddof=1):.3f} px: inside the spread"
+    )
 
 
 def test_evaluation_of_exact_predictions_is_perfect_and_of_shifted_ones_is_their_shift():

@@ -35,6 +35,7 @@ from .evaluation import (  # noqa: F401
 from .summary import (  # noqa: F401
     SPLIT_SUFFIX,
     _suffix,
+    headline_sentences,
     headline_table,
     seed_summary,
     spread_verdict,

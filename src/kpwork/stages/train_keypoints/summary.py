@@ -68,6 +68,27 @@ def headline_table(summaries: dict, heads: list[str], robot: str = "panda", ref:
     return pd.DataFrame(rows).set_index("condition")
 
 
+def headline_sentences(summaries: dict, heads: list[str], robot: str = "panda") -> list[str]:
+    """One sentence per split and headline condition but ``clean``: its mean ± std over
+    seeds against ``clean``'s and whether the difference lies inside the spread of seeds."""
+    out = []
+    for split, s in summaries.items():
+        if (robot, "clean") not in s.index:
+            continue
+        c = s.loc[(robot, "clean")]
+        for cond in heads:
+            if cond == "clean" or (robot, cond) not in s.index:
+                continue
+            r = s.loc[(robot, cond)]
+            mine = f"{r.err_mean_px:.3f} ± {r.err_mean_px_std:.3f} px ({int(r.n_seeds)} seeds)"
+            ref = f"{c.err_mean_px:.3f} ± {c.err_mean_px_std:.3f} px"
+            verdict = spread_verdict(
+                r.err_mean_px, r.err_mean_px_std, c.err_mean_px, c.err_mean_px_std
+            )
+            out.append(f"{split}: {condition_label(cond)} {mine} against clean {ref}: {verdict}")
+    return out
+
+
 def stage_metrics(
     tables: dict,
     models: dict,

@@ -17,8 +17,8 @@ from ...fileio import resolve
 
 # the condition whose training images need paired clean photos at the labelled poses: an
 # upper bound no real rig has, named so in every table
-UPPER_BOUND = {"paired_exemplar": "upper bound: paired clean photos no real rig has"}
-ORACLE = {"clean": "oracle: trained on the clean renders (as calibration + kinematics labels)"}
+UPPER_BOUND = {"paired_exemplar": "upper bound, no real rig"}
+ORACLE = {"clean": "oracle, the prior method"}
 
 
 def condition_label(cond: str) -> str:
