@@ -389,3 +389,12 @@ def test_validation_scores_read_the_validation_split_only(fair_ds):
 def test_labels_mark_the_upper_bound_in_tables():
     assert "upper bound" in st.label("paired_exemplar") and st.label("learned") == "learned"
     assert st.fill_splits({"images": {"train": [1], "unpaired": [1], "eval": []}}) == ["train"]
+
+
+def test_the_placement_study_scores_each_mode_and_the_upper_bound_on_validation(fair_ds):
+    P = _params(max_train_images=3, placed_masks_per_image=1, batch=2, exemplar=True)
+    with ds.recording() as seen:
+        res = st.placement_study(P, {"panda": fair_ds}, ["centres", "uniform"], 2, 2, "train")
+    assert list(res.placement) == ["centres", "uniform", "paired_exemplar"]
+    assert (res.robot == "panda").all() and np.isfinite(res.psnr_mask_db).all()
+    assert not any(Path(p).parent.parent.name == "test" for p in seen)

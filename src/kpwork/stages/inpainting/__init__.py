@@ -12,6 +12,7 @@ A package split along its sections to keep each file under 600 lines: :mod:`.fil
 from .fair import (  # noqa: F401
     fair_training_data,
     placed_examples,
+    placement_study,
     placer,
     real_mask_shapes,
     unpaired_split,

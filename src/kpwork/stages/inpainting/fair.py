@@ -95,11 +95,16 @@ def placed_examples(data, rng: np.random.Generator, n: int = 8) -> list[np.ndarr
     return [np.where(data.masks[i][..., None], 255, data.patches[i]).astype(np.uint8) for i in pick]
 
 
-def validation_scores(src: Path, model, split: str = "val", limit: int = 40, ring_px: int = 4):
-    """Mean :func:`kpwork.inpaint.region_metrics` of ``model``'s fills (a net reading no map)
-    of the first ``limit`` masked images of a labelled ``split`` against their clean renders:
-    the evaluation that chooses the placement (never the test split)."""
+def validation_scores(
+    src: Path, model, split: str = "val", limit: int = 40, ring_px: int = 4, bank=None
+):
+    """Mean :func:`kpwork.inpaint.region_metrics` of ``model``'s fills of the first ``limit``
+    masked images of a labelled ``split`` against their clean renders: the evaluation that
+    chooses the placement (never the test split). A net that reads the exemplar map
+    (``paired_exemplar``) needs ``bank`` (:func:`.fills.exemplar_bank`)."""
     import pandas as pd
+
+    from .fills import record_map
 
     src = Path(src)
     rows = []
@@ -108,7 +113,9 @@ def validation_scores(src: Path, model, split: str = "val", limit: int = 40, rin
         mask = read_mask(src / split / "mask" / n) > 0
         if not mask.any():
             continue
-        fill = ip.inpaint(read_rgb(src / split / "markers" / n), mask, "learned", model)
+        img = read_rgb(src / split / "markers" / n)
+        mmap = record_map(model.cfg, r, split, img, mask, bank) if model.cfg.exemplar else None
+        fill = ip.inpaint(img, mask, "learned", model, marker_map=mmap)
         rows.append(ip.region_metrics(fill, read_rgb(src / split / "clean" / n), mask, ring_px))
     return pd.DataFrame(rows).mean()
 
@@ -120,11 +127,15 @@ def _with(P, **changes):
     return params.Params("03_inpainting", {**P.as_dict(), **changes}, P.source)
 
 
-def placement_study(P, src: dict[str, Path], modes=None, steps: int | None = None, limit=40):
+def placement_study(
+    P, src: dict[str, Path], modes=None, steps: int | None = None, limit=40, paired=None
+):
     """Per placement mode, the ``learned`` net trained on its placed masks (``steps``
     steps, default the params'; nothing saved) and scored on the first ``limit`` images of
     each robot's validation split (:func:`validation_scores`): a DataFrame, one row per
-    (placement, robot). What chose ``placement``; the test split is never read."""
+    (placement, robot). What chose ``placement``; the test split is never read. With
+    ``paired``, a ``paired_exemplar`` checkpoint, its rows too (placement
+    ``paired_exemplar``), with each robot's exemplar bank."""
     import pandas as pd
 
     from ...datasets import sealed
@@ -148,6 +159,32 @@ def placement_study(P, src: dict[str, Path], modes=None, steps: int | None = Non
             for r, d in src.items():
                 sc = validation_scores(d, model, "val", limit, Pm.ring_px)
                 rows.append({"placement": mode, "robot": r, "train_s": train_s, **sc.to_dict()})
+        if paired is not None:  # a checkpoint, or "train": the same steps on the pairs
+            from .fills import exemplar_bank
+            from .sections import training_data
+
+            t0 = time.perf_counter()
+            if paired == "train":
+                Pp = _with(P, **({} if steps is None else {"train_steps": steps}))
+                pd_ = training_data(Pp, src, np.random.default_rng(Pp.seed), False)
+                pm, _ = ip.train(
+                    pd_.patches,
+                    pd_.val_patches,
+                    net_config(Pp),
+                    train_config(Pp),
+                    progress=False,
+                    patch_masks=pd_.masks,
+                    patch_maps=pd_.maps,
+                )
+                del pd_
+            else:
+                pm = ip.LearnedInpainter.load(paired)
+            train_s = time.perf_counter() - t0
+            for r, d in src.items():
+                sc = validation_scores(d, pm, "val", limit, P.ring_px, exemplar_bank(d))
+                rows.append(
+                    {"placement": "paired_exemplar", "robot": r, "train_s": train_s} | sc.to_dict()
+                )
     return pd.DataFrame(rows)
 
 
@@ -163,10 +200,20 @@ if __name__ == "__main__":  # the placement study of docs/findings/fair-inpainti
     ap.add_argument("--limit", type=int, default=40)
     ap.add_argument("--max-train-images", type=int, default=None)
     ap.add_argument("--modes", default=",".join(ip.PLACEMENTS))
+    ap.add_argument("--dataset-root", default=None)
+    ap.add_argument("--robots", default=None)
+    ap.add_argument(
+        "--paired", default=None, help="a paired_exemplar checkpoint to score too, or 'train'"
+    )
     a = ap.parse_args()
     P = params.load("03_inpainting", profile=a.profile)
     if a.max_train_images:
         P = _with(P, max_train_images=a.max_train_images)
+    if a.dataset_root:
+        P = _with(P, dataset_root=a.dataset_root)
+    if a.robots:
+        P = _with(P, robots=a.robots)
     src = {r: resolve(P.dataset_root) / r for r in params.parse_list(P.robots, str)}
-    res = placement_study(P, src, a.modes.split(","), a.steps, a.limit)
-    print(res[["placement", "robot", "train_s", "psnr_mask_db", "ssim_mask", "l1_mask"]])
+    res = placement_study(P, src, a.modes.split(","), a.steps, a.limit, a.paired)
+    cols = ["placement", "robot", "train_s", "psnr_mask_db", "psnr_mask_small_db", "ssim_mask"]
+    print(res[cols + ["l1_mask"]].round(3).to_string())
