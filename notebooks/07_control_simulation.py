@@ -288,9 +288,12 @@ df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_p
 # **Prior** (seed 000's earlier pipeline, as DREAM does): a detector trained on images of the
 # robot without markers whose labels come from a calibrated camera and the robot model. Here:
 # notebook 04's `clean` detector (`detector_panda_prior_path`), trained on the marker-free
-# renders with the marker-centre labels, which on these renders lie within 0.1 px of the
-# keypoints projected through the calibrated camera (notebook 02's `label_err_mean_px`), so
-# they are the labels calibration and kinematics would give. **Proposed**: the `learned`
+# renders with the marker-centre labels. On these renders those labels lie within 0.1 px of
+# the true projection (notebook 02's `label_err_mean_px`), as close as labels projected
+# through the calibrated camera and the robot model would come (notebook 01's calibration
+# errs by less than 1e-4 in focal length): they stand for the labels calibration and
+# kinematics give, with the seed's premise (that such labels carry calibration and model
+# errors) left out. **Proposed**: the `learned`
 # detector (`detector_panda_path`), trained on the marker images with the markers inpainted
 # away. Both run the same 20 targets from the same starts, with the same tuned gain and the
 # same camera-noise draws (one random stream per move, shared by the two); the proposed runs
@@ -301,8 +304,9 @@ df_rep[["rise_s", "settling_s", "settling_5pct_s", "overshoot_pct", "final_rms_p
 # over the same targets, the mean difference ± two standard errors. A difference *inside the
 # spread* is no larger than the larger sd; *systematic when paired* means the paired mean lies
 # beyond its two standard errors. Settling is the 2 % band, averaged over the runs that
-# settled. The seed's columns are **context**: a real Panda, a RealSense D435i, 2 s-scale
-# real joint dynamics and other features; they are set beside ours, not compared.
+# settled. The seed's columns are **context**: a real Panda and RealSense D435i, real joint
+# dynamics (its rise times are seconds; our simulated joint servo lags by 0.15 s) and, for the
+# prior method, other features; they are set beside ours, not compared.
 
 # %%
 study.table_i(df_prior, df_vs)
@@ -312,8 +316,8 @@ study.table_i(df_prior, df_vs)
 #
 # The first target's start and reference `vs_repeats` times, each run with fresh camera noise,
 # the prior method's repeats on the proposed ones' noise streams. The seed ran this test for
-# its proposed method only. Step metrics come from 10 Hz control steps, so a spread below
-# 0.1 s in rise or settling time shows as 0.
+# its proposed method only. Rise and settling times are read at the 10 Hz control steps, so
+# they move in steps of 0.1 s and a spread below that shows as 0.
 
 # %%
 study.table_ii(df_rep_prior, df_rep)
@@ -567,3 +571,31 @@ metrics = {
 }
 doc = stage.finish(metrics)
 report.comparison_table(doc)
+
+# %% [markdown]
+# ## Conclusions
+#
+# Seed 000 Tables I and II, default profile (measured at 13d20bc on notebook 04's detectors of
+# the 559d5e9 run: its `learned` Panda detector was trained on paired exemplar fills, the
+# upper bound issue 33 names `paired_exemplar`, not yet the unpaired protocol; `clean`
+# 0.619 px, `learned` 0.662 px on notebook 04's test renders):
+#
+# - **The proposed detector servos as well as the prior one, on every figure of Table I.**
+#   Over the same 20 targets, gain and camera noise, prior / proposed: success 1.00 / 1.00;
+#   system rise 0.805 ± 0.22 / 0.795 ± 0.22 s; settling 1.60 ± 0.31 / 1.67 ± 0.32 s; end
+#   effector rise 0.82 / 0.80 s, settling 1.67 / 1.68 s; overshoot 2.65 ± 1.21 / 2.83 ± 1.26 %
+#   (the ≤ 5 % bar holds for both); final RMS error 0.027 / 0.029 px. Every difference lies
+#   inside the spread over the targets, and none is systematic when paired over the same
+#   targets (the largest, settling +0.065 s, is 1.7 standard errors). Seed 000 found the same
+#   (proposed "as robust and reliable" as prior); its times are seconds where ours are tenths
+#   (a real arm against a simulated joint servo), so its columns are context.
+# - **Repeatability (Table II), both methods.** Five runs of one target: rise and settling do
+#   not move at the 0.1 s resolution of the control steps for either detector; overshoot
+#   4.80 ± 0.03 % (prior) against 4.11 ± 0.04 % (proposed). That difference is outside the
+#   spread over the repeats (each detector's fixed point on that target is its own reference
+#   image's detections) and inside the spread over targets (1.2 %); end-effector settling
+#   2.1 / 2.0 s differs by one control step.
+# - **What this does not show.** Both detectors find the marker centres, and the prior's labels
+#   here carry no calibration or model error: the seed's argument against the prior method
+#   (its labels inherit calibration errors) is not exercised by this comparison, only the
+#   claim that inpainted training data serve the loop as well as clean data.
