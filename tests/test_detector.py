@@ -494,7 +494,10 @@ def test_a_coarse_only_training_trains_the_coarse_net_alone_and_refuses_context_
     assert dt.coarse_only_trained(det) and not dt.coarse_only_trained(det_full)
     assert {"train_s", "coarse_s", "context_s"} <= set(det.timing)
     # the coarse stage drew the same batches: the same coarse net as the full training's
-    for a, b in zip(det.coarse.state_dict().values(), det_full.coarse.state_dict().values()):
+    pairs = zip(
+        det.coarse.state_dict().values(), det_full.coarse.state_dict().values(), strict=True
+    )
+    for a, b in pairs:
         assert torch.equal(a, b)
     img = imgs[0]
     np.testing.assert_allclose(
