@@ -214,7 +214,7 @@ def fig_cell(S, cams_est, P_people):
 
 
 def fig_detections(views, rec, pred, frame: int):
-    from .. import report
+    from ... import report
 
     sel = (rec.frame == frame).to_numpy()
     imgs, pts, titles = [], [], []

@@ -43,7 +43,7 @@ def image_keypoints_study(
     """
     from pathlib import Path
 
-    from ..datasets import load_manifest, read_rgb
+    from ...datasets import load_manifest, read_rgb
 
     root = Path(dataset_dir)
     man = load_manifest(root)
@@ -51,7 +51,7 @@ def image_keypoints_study(
     ch = model_solve.chain
     det = None
     if source == "detector":
-        from ..detector import load_with_passes  # issue 5: exists once the detector is trained
+        from ...detector import load_with_passes  # issue 5: exists once the detector is trained
 
         if robot is None:
             robot = man.get("identity", {}).get("robot", {}).get("name")
@@ -86,7 +86,7 @@ def image_keypoints_study(
 
 def check_stage_params(P) -> None:
     """Cross-key checks of notebook 05's parameters (the schema checks each key alone)."""
-    from ..params import ParamsError, parse_list
+    from ...params import ParamsError, parse_list
 
     if not any(np.isclose(parse_list(P.noise_ladder_px), 1.0)):
         raise ParamsError(

@@ -301,7 +301,7 @@ def placement_study(
     A yaw with too few in-view configurations gives a row of NaN. Rows:
     ``yaw_deg, crlb_deg_j<i>, crlb_deg_mean, crlb_deg_max`` (worst joint of worst config).
     """
-    from ..robots import load_spec
+    from ...robots import load_spec
 
     rows = []
     for yaw in yaws_rad:
