@@ -75,8 +75,13 @@ def test_the_stages_depend_on_what_they_import_and_not_on_the_rest():
     detector = {str(p.relative_to(src)) for p in (src / "detector").glob("*.py")}
     datasets = {str(p.relative_to(src)) for p in (src / "datasets").glob("*.py")}
     assert len(detector) > 1 and detector <= s04 and datasets <= s04
-    assert {"torchkit.py", "stages/train_keypoints.py", "keypoint_train.py"} <= s04
-    assert "control_sim.py" not in s04 and "stages/inpainting.py" not in s04  # not another stage's
+    assert {"torchkit.py", "stages/train_keypoints/__init__.py", "keypoint_train.py"} <= s04
+    assert {
+        str(p.relative_to(src)) for p in (src / "stages" / "train_keypoints").glob("*.py")
+    } <= s04
+    assert not {
+        p for p in s04 if p.startswith(("control_sim/", "stages/inpainting/"))
+    }  # not another stage's
     assert "assets/schema/04_train_keypoints.yaml" in s04
     assert "assets/schema/04_train_keypoints.yaml" not in s06  # its own schema only
 

@@ -70,15 +70,29 @@ REQUIRED = {
     "04_train_keypoints": [
         *(
             f"{m}_{c}"
-            for c in ("markers", "telea", "learned", "clean")
+            for c in ("markers", "telea", "learned", "paired_exemplar", "clean")
             for m in ("err_mean_px", "within5", "within10", "oks_ap", "pck02", "pdj005")
         ),
         *(
             f"steps_{k}_{c}"
-            for c in ("markers", "telea", "learned", "clean", "learned_excavator")
+            for c in (
+                "markers",
+                "telea",
+                "learned",
+                "paired_exemplar",
+                "clean",
+                "learned_excavator",
+            )
             for k in ("planned", "done")
         ),
         "err_mean_px_learned_excavator",
+        "err_mean_px_learned_plain",
+        "err_mean_px_clean_plain",
+        "err_mean_px_paired_exemplar_plain",
+        "err_mean_px_learned_std",  # the smoke profile trains two seeds
+        "learned_over_clean_err_ratio",
+        "learned_protocol",
+        "labelled_clean_reads_learned",
         "infer_ms_per_frame",
         "train_s_per_condition",
         "elapsed_s",
@@ -254,6 +268,10 @@ def test_notebook_runs_in_smoke_profile(stem, smoke_run):
         and v != doc["metrics"][k.replace("steps_done", "steps_planned")]
     }
     assert not short, f"trainings that stopped before their planned steps: {short}"
+    if stem == "04_train_keypoints":  # seed 000's protocol: the audit of what each training read
+        m = doc["metrics"]
+        assert m["learned_protocol"] == "unpaired" and m["labelled_clean_reads_learned"] == 0
+        assert m["labelled_clean_reads_clean"] > 0  # the audit sees clean reads where they are
     if stem == "05_pose_recovery":
         m = doc["metrics"]
         assert m["fk_max_err_m"] <= 1e-6 and m["jacobian_max_rel_err"] <= 1e-5
