@@ -5,6 +5,8 @@ PROFILE ?= default
 PYTHON3 ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+# make test runs pytest in this many processes (pytest-xdist); one file stays on one worker
+TEST_WORKERS ?= 2
 STAMP := $(VENV)/.kpwork-installed
 
 # default writes reports/, other profiles reports/<profile>/ so they never mix
@@ -134,7 +136,7 @@ verify: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests notebooks tools experiments
 	$(VENV)/bin/ruff format --check src tests notebooks tools experiments
-	$(PY) -m pytest -q --durations=15
+	$(PY) -m pytest -q --durations=15 -n $(TEST_WORKERS) --dist loadfile
 
 unit: $(STAMP)
 	$(PY) -m pytest -q -m "not notebook"

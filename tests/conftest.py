@@ -44,3 +44,10 @@ def random_transform(rng, t_scale=1.0):
     w = rng.normal(size=3)
     w *= rng.uniform(0, np.pi) / np.linalg.norm(w)
     return geo.make_transform(geo.exp_so3(w), rng.normal(size=3) * t_scale)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The smoke notebooks first: with ``make test``'s two xdist workers (``--dist loadfile``:
+    a file's tests stay on one worker, so the notebooks' session fixture runs once), the
+    longest file starts at once and the unit tests fill the other worker beside it."""
+    items.sort(key=lambda it: it.path.name != "test_notebooks.py")  # stable: order kept
