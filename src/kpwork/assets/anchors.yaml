@@ -519,7 +519,7 @@
     seed: "000"
     source: "§IV-A"
     kind: context
-    reason: "real photographs of 20 configurations; ours synthetic renders, and our `learned` fills each marker from clean renders of the labelled configurations (paired exemplars): an upper bound no real rig has, and seed 000 does not use"
+    reason: "real photographs of 20 configurations; ours synthetic renders on the cluttered test split. Our `learned` inpainter, like seed 000's LaMa fine-tuned on separate marker-free photos, trains on marker-free renders at other configurations (the unpaired split) and never sees a clean render of a labelled one"
     paper: "2.19 pixels"
     target: "<= 1.5"
   within5_learned:
@@ -543,6 +543,31 @@
     reason: "another robot (the real excavator) and its hand-labelled test images"
     paper: "AP^kp 0.987 (excavator; Baxter 0.948)"
     target: ">= 0.95"
+  err_mean_px_learned_plain:
+    seed: "000"
+    source: "§IV-A"
+    kind: context
+    reason: "the closest setting to seed 000's (a uniform background, as its lab's); still renders, not photographs"
+    paper: "2.19 pixels"
+    target: "<= 1.5"
+  err_mean_px_paired_exemplar:
+    seed: "000"
+    source: "§III-A"
+    kind: workbook
+    reason: "an upper bound no real rig has: the inpainter learns from clean renders of the labelled configurations; seed 000 has no such condition"
+    paper: "not reported"
+  err_mean_px_learned_std:
+    seed: "000"
+    source: "§IV-A"
+    kind: workbook
+    reason: "seed 000 reports a single training"
+    paper: "not reported"
+  learned_protocol:
+    seed: "000"
+    source: "§III-A"
+    kind: workbook
+    reason: "what the learned condition may read: marker images with their labels and masks, and marker-free images at other configurations"
+    paper: "not reported (LaMa fine-tuned on a separate set of marker-free photos)"
   err_mean_px_learned_excavator:
     seed: "002"
     source: "§3.4.3"
@@ -595,6 +620,78 @@
     paper: "2.19 pixels"
 
 07_control_simulation:
+  vs_success_rate_prior:
+    seed: "000"
+    source: "§IV-B"
+    kind: workbook
+    reason: "20 experiments run, no count of targets reached"
+    paper: "not reported (20 vision-based control experiments)"
+    target: ">= 1.0"
+    target_from: "issue 33"
+  vs_success_rate_proposed:
+    seed: "000"
+    source: "§IV-B"
+    kind: workbook
+    reason: "20 experiments run, no count of targets reached"
+    paper: "not reported (20 vision-based control experiments)"
+    target: ">= 1.0"
+    target_from: "issue 33"
+  vs_rise_s_mean_prior:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "6.16 ± 2.10 s (system, prior method)"
+  vs_rise_s_mean_proposed:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "5.85 ± 2.9 s (system, proposed method)"
+  vs_settling_s_mean_prior:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "11.29 ± 2.42 s (system, prior method)"
+  vs_settling_s_mean_proposed:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "8.31 ± 2.9 s (system, proposed method)"
+  vs_overshoot_pct_mean_prior:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "2.9 ± 2.73 % (prior method)"
+  vs_overshoot_pct_mean_proposed:
+    seed: "000"
+    source: "Table I"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "3.43 ± 3.28 % (proposed method)"
+    target: "<= 5"
+    target_from: "issue 33"
+  vs_rise_s_std_proposed:
+    seed: "000"
+    source: "Table II"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "6.82 ± 0.11 s (system rise over the repeated runs)"
+  vs_settling_s_std_proposed:
+    seed: "000"
+    source: "Table II"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "9.12 ± 0.23 s (system settling over the repeated runs)"
+  vs_overshoot_pct_std_proposed:
+    seed: "000"
+    source: "Table II"
+    kind: context
+    reason: "real Panda and camera at their reference configurations; ours simulated, and our prior method's labels are marker centres without calibration error (seed 000's prior detected joint centres)"
+    paper: "1.096 ± 0.27 % (overshoot over the repeated runs)"
   vs_success_rate:
     seed: "000"
     source: "§IV-B"
