@@ -278,9 +278,16 @@ report.comparison_table(doc)
 # pose, only marker-free images at other poses and the labelled images' masks and marker
 # detections. `paired_exemplar` is **the upper bound, which needs paired clean photos at
 # labelled poses that no real rig has**: its exemplars are the robot's own parts at nearby
-# configurations, aligned by the markers' corners, so its fills are close to a copy of the
+# configurations, aligned by the markers' corners, so its fills come close to a copy of the
 # truth. The gap between the two (`psnr_gap_paired_exemplar_over_learned_db`) is what the pairs
 # bought; the gain of `learned` over TELEA (`psnr_gain_learned_over_telea_db`) is what learning
-# from unpaired images buys. The figures of the default profile, the validation study that
-# chose `placement`, and the command that regenerates them are in
-# `docs/findings/fair-inpainting.md`; notebook 04 trains a detector on each fill.
+# from unpaired images buys.
+#
+# On a default-format Panda subset with clutter (160 training, 30 validation, 150 unpaired
+# images; 300 steps per net; docs/findings/fair-inpainting.md), the validation split's mask
+# PSNR was 13.9 dB for `learned` with masks placed about the labelled marker centres (12.7 dB
+# on robot-like pixels found from the image alone, 11.8 dB anywhere), 12.6 dB for TELEA, and
+# 23.2 dB for the paired upper bound: placing the masks where markers sit is what chose
+# `placement: centres`, and under the fair protocol the learned fill gains about a decibel on
+# TELEA, against the 10.5 dB the paired upper bound gains on the same images. Notebook 04 trains
+# a detector on each fill.
