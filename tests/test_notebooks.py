@@ -51,7 +51,7 @@ REQUIRED = {
     "03_inpainting": [
         *(
             f"{m}_{k}"
-            for k in ("telea", "ns", "learned")
+            for k in ("telea", "ns", "learned", "paired_exemplar")
             for m in (
                 "psnr_mask_db",
                 "ssim_mask",
@@ -65,6 +65,10 @@ REQUIRED = {
         "train_s",
         "steps_planned",
         "steps_done",
+        "train_s_paired_exemplar",
+        "steps_planned_paired_exemplar",
+        "steps_done_paired_exemplar",
+        "learned_protocol",
         "elapsed_s",
     ],
     "04_train_keypoints": [
