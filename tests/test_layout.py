@@ -64,3 +64,15 @@ def test_the_library_does_not_import_stage_modules():
             assert not any("stages" in m.split(".") for m in mods), (
                 f"{name} imports a stage module: the library must not depend on a stage"
             )
+
+
+def test_design_md_names_every_module():
+    """docs/design.md's module tables name every module of the package (a package's
+    submodules inside its row), so the design stays the map of the code."""
+    text = (ROOT / "docs" / "design.md").read_text()
+    missing = []
+    for path in MODULES:
+        parts = [p for p in path.relative_to(PKG).with_suffix("").parts if p != "__init__"]
+        if any(p != "stages" and f"`{p}`" not in text and f"`{p}(" not in text for p in parts):
+            missing.append(".".join(parts))
+    assert not missing, f"docs/design.md does not name {missing}: add them to its tables"
