@@ -491,6 +491,18 @@
     paper: "not reported"
     target: ">= 3.0"
     target_from: "issue 4"
+  psnr_gain_paired_exemplar_over_telea_db:
+    seed: "000"
+    source: "§III-A.1"
+    kind: workbook
+    reason: "an upper bound no real rig has: the inpainter learns from clean renders of the labelled configurations"
+    paper: "not reported"
+  learned_protocol:
+    seed: "000"
+    source: "§III-A"
+    kind: workbook
+    reason: "what the learned inpainter may read: marker-free images at other configurations, and the labelled marker images' masks and marker centres"
+    paper: "not reported (LaMa fine-tuned on a separate set of marker-free photos)"
   ssim_mask_learned:
     seed: "000"
     source: "§III-A.1"
