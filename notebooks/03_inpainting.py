@@ -291,3 +291,9 @@ report.comparison_table(doc)
 # `placement: centres`. At the full 1500 steps `learned` reached 16.1 dB, 3.5 dB above TELEA
 # (the workbook's bar is 3 dB), where the paired upper bound gained 10.5 dB on the same images
 # after 300 steps. Notebook 04 trains a detector on each fill.
+#
+# The default profile at 0183aaf (2026-12-23) on the test split: `learned` 17.37 dB in the
+# masks, 1.94 dB above TELEA (the 3 dB bar is not met there), `paired_exemplar` 26.01 dB. In
+# notebook 04 the Panda's detector trained on the `learned` fills found its keypoints on them
+# and missed them on the clean robot: a fill that differs from the robot where every keypoint
+# sits marks the keypoints (docs/findings/fair-protocol.md).

@@ -334,3 +334,20 @@ metrics = st.stage_metrics(
 )
 doc = stage.finish(metrics)
 report.comparison_table(doc)
+
+# %% [markdown]
+# ## Conclusions
+#
+# The default profile at 3a54597 (2026-12-24, clutter on, one seed): under the protocol a real
+# rig could follow, `learned` missed the Panda's keypoints by 22.84 px on average on the
+# cluttered test split (19.64 px on `test_plain`, median 3.81 px; within 5 px 0.58), against
+# 1.29 px for the `paired_exemplar` upper bound and 0.82 px for `clean`, trained alike. The
+# section "Does the detector read the robot" says why: `learned` finds its keypoints on its
+# own training images to 1.12 px and misses them by 22.8 px on their clean renders, as TELEA's
+# detector does (0.93 against 17.0 px). It learned the fills, which notebook 03 measures as
+# 1.94 dB better than TELEA's and 8.64 dB short of the paired upper bound. Seed 000's ratio to
+# `clean` (1.002 with paired fills) is 28.0 here; with one seed its spread is not measured,
+# but it is far outside the 2-7 % measured between trainings before. The excavator, whose
+# markers are small against its links, fares better: 3.14 px, OKS AP 0.924. Seed 000's 2.19
+# px on real photos came with LaMa; a fill whose trace a detector cannot find is what the
+# claim needs (docs/findings/fair-protocol.md).
