@@ -575,26 +575,24 @@ report.comparison_table(doc)
 # %% [markdown]
 # ## Conclusions
 #
-# Seed 000 Tables I and II, default profile (measured at 13d20bc on notebook 04's detectors of
-# the 559d5e9 run: its `learned` Panda detector was trained on paired exemplar fills, the
-# upper bound issue 33 names `paired_exemplar`, not yet the unpaired protocol; `clean`
-# 0.619 px, `learned` 0.662 px on notebook 04's test renders):
+# Seed 000 Tables I and II, default profile at a4a3d29 (2026-12-24) on notebook 04's detectors
+# of 3a54597, under seed 000's protocol: `learned` (proposed) is trained on fills from an
+# inpainter that saw no clean render of a labelled configuration (22.8 px mean error on
+# notebook 04's cluttered test split), `clean` (prior) on the paired clean renders (0.82 px):
 #
-# - **The proposed detector servos as well as the prior one, on every figure of Table I.**
-#   Over the same 20 targets, gain and camera noise, prior / proposed: success 1.00 / 1.00;
-#   system rise 0.805 ± 0.22 / 0.795 ± 0.22 s; settling 1.60 ± 0.31 / 1.67 ± 0.32 s; end
-#   effector rise 0.82 / 0.80 s, settling 1.67 / 1.68 s; overshoot 2.65 ± 1.21 / 2.83 ± 1.26 %
-#   (the ≤ 5 % bar holds for both); final RMS error 0.027 / 0.029 px. Every difference lies
-#   inside the spread over the targets, and none is systematic when paired over the same
-#   targets (the largest, settling +0.065 s, is 1.7 standard errors). Seed 000 found the same
-#   (proposed "as robust and reliable" as prior); its times are seconds where ours are tenths
-#   (a real arm against a simulated joint servo), so its columns are context.
-# - **Repeatability (Table II), both methods.** Five runs of one target: rise and settling do
-#   not move at the 0.1 s resolution of the control steps for either detector; overshoot
-#   4.80 ± 0.03 % (prior) against 4.11 ± 0.04 % (proposed). That difference is outside the
-#   spread over the repeats (each detector's fixed point on that target is its own reference
-#   image's detections) and inside the spread over targets (1.2 %); end-effector settling
-#   2.1 / 2.0 s differs by one control step.
+# - **The proposed detector does not servo as the prior one does.** Over the same 20 targets,
+#   gain and camera noise, prior / proposed: success 1.00 / 0.30; system rise 0.81 ± 0.23 /
+#   2.16 ± 2.15 s; settling 1.59 ± 0.35 / 4.94 ± 5.45 s; overshoot 2.30 ± 1.23 / 8.70 ± 18.5 %
+#   (the ≤ 5 % bar fails for the proposed one); final RMS error 0.031 / 6.54 px. Success and
+#   final error differ beyond the spread and systematically; the times and overshoot differ
+#   inside the proposed method's wide spread over targets. Seed 000 found its proposed method
+#   "as robust and reliable" as its prior one; its columns are context (a real arm, seconds
+#   where ours are tenths).
+# - **Repeatability (Table II), both methods.** Five runs of one target: the prior settled all
+#   five (rise 0.90 s, settling 2.0 s), the proposed three (rise 2.74 s, settling 13.9 s).
+# - **With the paired upper bound** as `learned` (the runs of 13d20bc,
+#   docs/findings/prior-vs-proposed-servo.md) the two servoed alike on every figure: what the
+#   loop needs is a detector that finds the robot, which the fair fills did not teach.
 # - **What this does not show.** Both detectors find the marker centres, and the prior's labels
 #   here carry no calibration or model error: the seed's argument against the prior method
 #   (its labels inherit calibration errors) is not exercised by this comparison, only the
