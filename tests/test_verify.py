@@ -88,6 +88,8 @@ def test_passes(ref, now, ta, tr, ok):
         ("vs_settling_s_std", False),
         ("psnr_mask_db_telea", False),
         ("steps_done", False),
+        ("pair_time_s_panda", True),
+        ("pair_time_s_clutter", True),
     ],
 )
 def test_is_timing(name, timing):

@@ -104,7 +104,7 @@ def is_timing(name: str) -> bool:
     ``ms`` word (``solve_ms_p99``, ``passes_ms_clean_configured``); ``per_s`` and ``per_frame``
     (``pairs_per_s_panda``, ``inpaint_images_per_s_ns``, ``infer_ms_per_frame``);
     ``loop_hz`` (``loop_hz_pid``); an ``fps`` word (``pipeline_fps``); ``train_s``
-    (``train_s_markers``). A reference entry's
+    (``train_s_markers``); ``pair_time`` (``pair_time_s_panda``). A reference entry's
     ``check`` overrides this either way.
     """
     w = name.split("_")
@@ -113,7 +113,10 @@ def is_timing(name: str) -> bool:
         (w[-1] == "s" and not _NOT_WALL_CLOCK & set(w[:-1]))
         or "ms" in w
         or "fps" in w
-        or bool(pairs & {("per", "s"), ("per", "frame"), ("loop", "hz"), ("train", "s")})
+        or bool(
+            pairs
+            & {("per", "s"), ("per", "frame"), ("loop", "hz"), ("train", "s"), ("pair", "time")}
+        )
     )
 
 
