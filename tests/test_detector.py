@@ -235,6 +235,25 @@ def test_hole_crop_cell_coordinates():
     assert x[3].sum() == 0
 
 
+def _wide_hole_config() -> dt.DetectorConfig:
+    """A small hole-mode detector with both context stages (wide, then refine)."""
+    return dt.DetectorConfig(
+        n_keypoints=2,
+        image_hw=(96, 128),
+        coarse_width=8,
+        refine_width=8,
+        crop_px=64,
+        hole=True,
+        hole_radius_px=(6.0, 7.0),
+        hole_rho_px=(4.0,),
+        refine_scale=0.5,
+        refine_head="regress",
+        wide_crop_px=128,
+        wide_scale=0.25,
+        wide_rho_px=(16.0, 8.0),
+    )
+
+
 def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
     for head in ("regress", "heatmap"):
@@ -255,21 +274,7 @@ def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
         assert p.shape == (2, 3) and np.isfinite(p).all()
         det.save(tmp_path / f"{head}.pt")
         np.testing.assert_allclose(dt.Detector.load(tmp_path / f"{head}.pt").predict(img), p)
-    cfg = dt.DetectorConfig(
-        n_keypoints=2,
-        image_hw=(96, 128),
-        coarse_width=8,
-        refine_width=8,
-        crop_px=64,
-        hole=True,
-        hole_radius_px=(6.0, 7.0),
-        hole_rho_px=(4.0,),
-        refine_scale=0.5,
-        refine_head="regress",
-        wide_crop_px=128,
-        wide_scale=0.25,
-        wide_rho_px=(16.0, 8.0),
-    )
+    cfg = _wide_hole_config()
     det = dt.Detector.new(cfg)
     assert [s[0] for s in det.hole_stages()] == ["wide", "refine"]
     p = det.predict(img)
@@ -285,21 +290,7 @@ def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
 
 def test_pass_schedules_share_the_trained_nets(tmp_path, rng):
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
-    cfg = dt.DetectorConfig(
-        n_keypoints=2,
-        image_hw=(96, 128),
-        coarse_width=8,
-        refine_width=8,
-        crop_px=64,
-        hole=True,
-        hole_radius_px=(6.0, 7.0),
-        hole_rho_px=(4.0,),
-        refine_scale=0.5,
-        refine_head="regress",
-        wide_crop_px=128,
-        wide_scale=0.25,
-        wide_rho_px=(16.0, 8.0),
-    )
+    cfg = _wide_hole_config()
     det = dt.Detector.new(cfg)
     torch.manual_seed(0)
     for net in (det.wide, det.refine):  # regression heads start at "no offset": make them move

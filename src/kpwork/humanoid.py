@@ -115,21 +115,8 @@ _CLIP_JOINTS = (
     ("left_shoulder", 4),
     ("left_elbow", 1),
 )
-# keypoints 5..16 sit at these links' frame origins
-_KP_LINKS = (
-    "left_shoulder",
-    "right_shoulder",
-    "left_elbow",
-    "right_elbow",
-    "left_wrist",
-    "right_wrist",
-    "left_hip",
-    "right_hip",
-    "left_knee",
-    "right_knee",
-    "left_ankle",
-    "right_ankle",
-)
+# keypoints 5..16 sit at the frame origins of the links of the same names
+_KP_LINKS = COCO_NAMES[5:]
 # the head sphere of the neck link (URDF units: centre 0.7 up, radius 0.41); +x is forward,
 # -z is the body's left
 _HEAD_C = np.array([0.0, 0.70, 0.0])
