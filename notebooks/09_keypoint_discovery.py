@@ -35,8 +35,10 @@ max_dazimuth_deg = 60.0
 seg_classes = "duck, teddy, lego, soccerball, bunny, random_000"
 views_per_class = 60
 test_views_per_class = 20
+val_views_per_class = 20
 cp_train_images = 600
 cp_test_images = 150
+cp_val_images = 150
 cp_max_instances = 7
 cp_scale_min = 0.35
 cp_scale_max = 0.8
@@ -47,16 +49,19 @@ seg_batch = 6
 seg_lr = 0.003
 seg_heat_weight = 10.0
 seg_sigma_px = 3.0
-seg_peak_thresh = 0.1
+seg_vote_threshs = "3, 10, 20, 40"
+seg_scores = "votes, class, heat"
 seg_nms_px = 7
 kp_classes = "duck, teddy, bunny"
 kp_train_pairs = 150
 kp_val_pairs = 30
 kp_test_pairs = 40
 kp_input_px = 64
+kp_crop_margin = 0.1
 n_kp = 10
 kp_width = 32
 kp_steps = 1000
+kp_seeds = 3
 kp_batch = 4
 kp_lr = 0.003
 loss_pose = 1.0
@@ -73,6 +78,7 @@ distinct_tol_m = 0.01
 orb_patch_px = 15
 ransac_max_error_m = 0.01
 train_threads = 1
+train_workers = 2
 
 # %%
 import matplotlib.pyplot as plt
@@ -90,20 +96,30 @@ pd.set_option("display.precision", 3)
 print(stage.describe())
 
 # %% [markdown]
-# ## 1. Object views and copy-paste composites (Algorithm 1)
+# ## 1. Object views, copy-paste composites (Algorithm 1) and view pairs
 #
 # Every object is scaled to one bounding-box diagonal (`diameter_m`, shoe-sized) and seen by
 # cameras on a sphere about its centre, each view over its own random backdrop. A composite
 # takes 1 to `cp_max_instances` views: the first is the background and first instance, each
 # later object is cut out by its mask, scaled, placed and pasted over, and the earlier masks
-# lose what it covers (seed 003's Algorithm 1). Training and test composites draw from
-# separate views. Masks are COCO RLE through pycocotools.
+# lose what it covers (seed 003's Algorithm 1). Training, validation and test composites draw
+# from separate views. Masks are COCO RLE through pycocotools. Each keypoint class also gets
+# training, validation and test pairs: two cameras on the sphere, the second within
+# `max_dazimuth_deg` of the first, with `T_R_L = T_W_R^-1 T_W_L`; the net reads a square crop
+# about the object's mask at `kp_input_px`, and the depth loss's sphere is the object's
+# (centre distance and radius, known from the capture as seed 003's reconstruction gives them).
 
 # %%
 views = kd.render_views(S, P.views_per_class, S.rng)
 test_views = kd.render_views(S, P.test_views_per_class, S.rng)
+val_views = kd.render_views(S, P.val_views_per_class, S.rng)
 comps = kd.copy_paste(S, views, P.cp_train_images, S.rng)
 test_comps = kd.copy_paste(S, test_views, P.cp_test_images, S.rng)
+val_comps = kd.copy_paste(S, val_views, P.cp_val_images, S.rng)
+train_pairs = kd.render_pairs(S, P.kp_train_pairs, S.rng)
+val_pairs = kd.render_pairs(S, P.kp_val_pairs, S.rng)
+test_pairs = kd.render_pairs(S, P.kp_test_pairs, S.rng)
+ps_train, ps_val = kd.pair_set(S, train_pairs), kd.pair_set(S, val_pairs)
 fig = report.image_grid(
     [kd.overlay(c.rgb, c.masks) for c in comps[:8]],
     [f"{len(c.classes)} instances" for c in comps[:8]],
@@ -112,79 +128,63 @@ fig = report.image_grid(
 stage.figure(fig, "copy_paste")
 pd.Series(
     {
-        "train images": len(comps),
-        "train instances": sum(len(c.classes) for c in comps),
-        "test images": len(test_comps),
-        "test instances": sum(len(c.classes) for c in test_comps),
+        f"{name} {what}": n
+        for name, cs in (("train", comps), ("val", val_comps), ("test", test_comps))
+        for what, n in (("images", len(cs)), ("instances", sum(len(c.classes) for c in cs)))
     }
 )
 
 # %% [markdown]
-# ## 2. Instance segmentation
+# ## 2. The trainings
 #
-# A small U-Net predicts each pixel's class, a heat map peaking at each instance's centroid and
-# the offset from the pixel to it; instances are the peaks, each foreground pixel joining the
-# peak its offset points nearest to (Panoptic-DeepLab's grouping; Mask R-CNN is not available
-# without torchvision). Scored by COCOeval on the held-out composites and on the single-object
-# pair images the keypoint net reads, beside seed 003's Tables 2 and 3.
+# The segmenter and every keypoint net train for fixed step counts, `train_workers` at a
+# time, each in its own process on `train_threads` threads from its own seed. The segmenter
+# is a small U-Net that predicts each pixel's class, a heat map at each instance's centroid
+# and the offset from the pixel to it (Panoptic-DeepLab's outputs; Mask R-CNN is not available
+# without torchvision). The keypoint trainings: `table8` (seed 003's best weights) from
+# `kp_seeds` seeds, and at the first seed without the depth loss (Table 4), without the
+# separation loss (Table 5), with the pose weight doubled and with the smaller Procrustes
+# noise (Table 6), and with the occlusion augmentation (section 4.5: a quarter of the object
+# blanked in `occlusion_rate` of the views).
 
 # %%
-seg = kd.train_segmenter(S, comps)
-pred = kd.segment(S, seg.net, np.stack([c.rgb for c in test_comps]))
-scores = kd.coco_scores(S, [c.masks for c in test_comps], [c.classes for c in test_comps], pred)
-fig = report.image_grid(
-    [kd.overlay(c.rgb, p.masks) for c, p in zip(test_comps[:8], pred[:8], strict=False)],
-    [
-        f"{len(p.masks)} found / {len(c.classes)}"
-        for c, p in zip(test_comps[:8], pred[:8], strict=False)
-    ],
-    cols=8,
+seg, runs = kd.train_all(S, comps, ps_train)
+pd.DataFrame(
+    {
+        "steps": [seg.steps_done] + [r.steps_done for r in runs.values()],
+        "train_s": [seg.train_s] + [r.train_s for r in runs.values()],
+    },
+    index=["segmenter", *runs],
 )
-stage.figure(fig, "segmentation")
-kd.coco_table(scores, kd.SEED_COCO)
 
 # %% [markdown]
-# ## 3. Pairs for keypoint discovery
+# ## 3. The segmenter's decoding, chosen on validation composites
 #
-# Each keypoint class gets training, validation and test pairs: two cameras on the sphere, the
-# second within `max_dazimuth_deg` of the first, with `T_R_L = T_W_R^-1 T_W_L`. The net reads
-# the masked view at `kp_input_px`; the depth loss's sphere is the object's (centre distance and
-# radius, known from the capture as seed 003's reconstruction gives them). The segmenter is
-# scored on the test pairs' views too.
+# Instances are decoded from the offsets: each foreground pixel votes for its instance's
+# centre, centres are the vote map's peaks above a threshold, and each pixel joins the centre
+# nearest to its vote. The threshold (`seg_vote_threshs`) and the score COCO ranks instances by
+# (`seg_scores`) are chosen here, by segm AP on the validation composites; the test composites
+# are read once, in section 5.
 
 # %%
-train_pairs = kd.render_pairs(S, P.kp_train_pairs, S.rng)
-val_pairs = kd.render_pairs(S, P.kp_val_pairs, S.rng)
-test_pairs = kd.render_pairs(S, P.kp_test_pairs, S.rng)
-ps_train, ps_val = kd.pair_set(S, train_pairs), kd.pair_set(S, val_pairs)
-pred_l = kd.segment(S, seg.net, np.stack([p[0].rgb for p in test_pairs]))
-pred_r = kd.segment(S, seg.net, np.stack([p[1].rgb for p in test_pairs]))
-pair_scores = kd.coco_scores(
-    S, [p[0].mask[None] for p in test_pairs], [np.array([p[0].cls]) for p in test_pairs], pred_l
-)
-pd.DataFrame(pair_scores).loc[["ap", "ap50", "ap75"]]
+decoding, vote_thresh, seg_score = kd.decoding_table(S, seg.net, val_comps)
+print(f"chosen on validation: vote threshold {vote_thresh}, score {seg_score!r}")
+decoding
 
 # %% [markdown]
-# ## 4. Keypoint trainings: Table 8's run and the ablations
+# ## 4. Keypoint ablations on validation pairs
 #
-# Every training runs `kp_steps` steps from the same seed: `table8` (seed 003's best weights),
-# without the depth loss (Table 4), without the separation loss (Table 5), with the pose
-# weight doubled and with the smaller Procrustes noise (Table 6), and with the occlusion
-# augmentation (section 4.5: a quarter of the object blanked in `occlusion_rate` of the
-# views). Each is scored on the validation pairs, and the augmentation's effect on validation
-# pairs with a quarter of every object blanked.
+# Every run on the validation pairs; each ablation's difference from the mean of Table 8's
+# seeds, `within` or `beyond` two standard deviations of those seeds. The augmentation's effect
+# is read on validation pairs with a quarter of every object blanked.
 
 # %%
-runs = {name: kd.train_keypoints(S, ps_train, name) for name in kd.ABLATIONS}
-evals = {
-    name: kd.kn.evaluate(
-        r.net, ps_val, S.renderer.K, P.image_px, kd.loss_config(P, kd.ABLATIONS[name])
-    )
-    for name, r in runs.items()
-}
+evals = kd.evaluate_runs(S, runs, ps_val)
 ablation = pd.DataFrame(
     [kd.summarise(n, runs[n], evals[n], P.distinct_tol_m) for n in runs]
 ).set_index("run")
+seed_runs = [n for n in runs if n.startswith("table8")]
+spread = kd.against_seeds(ablation, seed_runs)
 ps_occ = kd.occluded(ps_val, P.seed)
 occ = pd.Series(
     {
@@ -193,13 +193,16 @@ occ = pd.Series(
                 "rot_err_deg"
             ]
         )
-        for n in ("table8", "occlusion_aug")
+        for n in (*seed_runs, "occlusion_aug")
     },
     name="rot_err_deg_median, occluded val",
 )
 fig = kd.loss_curves({n: r.history for n, r in runs.items()}, ["con", "pose", "sep", "depth"])
 stage.figure(fig, "loss_curves")
 ablation
+
+# %%
+spread
 
 # %%
 occ
@@ -211,14 +214,15 @@ occ
 # 6.66e7 / 1.89e8), Table 5 (with / without separation: multi-view 0.053 / 0.050, pose 0.599 /
 # 0.600, separation 1.0e-3 / 5.3e-3) and Table 6 (pose loss 0.208 at pose 1, noise 0.01;
 # 0.330 at noise 0.001; 0.407 at pose 2) are in the seed's own units and data; the rows above
-# are the same contrasts on these objects, at `kp_steps` steps.
+# are the same contrasts on these objects, at `kp_steps` steps. The training depth loss, with
+# and without its term, at the first logged steps, the middle and the end:
 
 # %%
 hist = {n: pd.DataFrame(runs[n].history).set_index("step")["depth"] for n in ("table8", "no_depth")}
 marks = sorted(
     {
         min(hist["table8"].index, key=lambda s, f=f: abs(s - f * P.kp_steps))
-        for f in (0.05, 0.6, 1.0)
+        for f in (0.0, 0.05, 0.6, 1.0)
     }
 )
 pd.DataFrame(
@@ -226,13 +230,37 @@ pd.DataFrame(
 ).rename_axis("step (train depth loss)")
 
 # %% [markdown]
-# ## 5. Held-out test pairs: keypoints against the classical baseline
+# ## 5. Held-out test sets, read once: segmenter and keypoints against the baseline
 #
-# Table 8's net on the test pairs (read once, here): the rotation recovered by Procrustes from
-# the two views' keypoints against the true `R_R_L`, with the renders' masks and with the
-# segmenter's; the baseline matches ORB corners inside the same masks, lifts them with the
-# depth images and fits the rigid transform with pycolmap's LO-RANSAC (a pair where it finds
-# none counts as 180°).
+# The segmenter with the decoding chosen above on the test composites and on the single-object
+# views of the test pairs, beside seed 003's Tables 2 and 3. Table 8's net (the first seed) on
+# the test pairs: the rotation recovered by Procrustes from the two views' keypoints against
+# the true `R_R_L`, with the renders' masks, with the segmenter's, and with the keypoints'
+# pixels lifted by the depth images instead of the net's depths; the baseline matches ORB
+# corners inside the same masks, lifts them with the depth images and fits the rigid transform
+# with pycolmap's LO-RANSAC (a pair where it finds none counts as 180°).
+
+# %%
+pred = kd.segment(S, seg.net, np.stack([c.rgb for c in test_comps]), vote_thresh, seg_score)
+scores = kd.coco_scores(S, [c.masks for c in test_comps], [c.classes for c in test_comps], pred)
+pred_l = kd.segment(S, seg.net, np.stack([p[0].rgb for p in test_pairs]), vote_thresh, seg_score)
+pred_r = kd.segment(S, seg.net, np.stack([p[1].rgb for p in test_pairs]), vote_thresh, seg_score)
+pair_scores = kd.coco_scores(
+    S, [p[0].mask[None] for p in test_pairs], [np.array([p[0].cls]) for p in test_pairs], pred_l
+)
+fig = report.image_grid(
+    [kd.overlay(c.rgb, p.masks) for c, p in zip(test_comps[:8], pred[:8], strict=False)],
+    [
+        f"{len(p.masks)} found / {len(c.classes)}"
+        for c, p in zip(test_comps[:8], pred[:8], strict=False)
+    ],
+    cols=8,
+)
+stage.figure(fig, "segmentation")
+kd.coco_table(scores, kd.SEED_COCO)
+
+# %%
+pd.DataFrame(pair_scores).loc[["ap", "ap50", "ap75"]]
 
 # %%
 net = runs["table8"].net
@@ -243,6 +271,7 @@ seg_masks = kd.pair_masks_from_segmenter(pred_l, pred_r, (P.image_px, P.image_px
 ev_seg = kd.kn.evaluate(
     net, kd.pair_set(S, test_pairs, seg_masks), S.renderer.K, P.image_px, kd.loss_config(P, {})
 )
+lifted = kd.sensor_depth_study(S, test_pairs, ev_test)
 base = kd.baseline(S, test_pairs)
 base_filled = np.where(np.isnan(base), 180.0, base)
 cls = np.array([p[0].cls for p in test_pairs])
@@ -250,6 +279,7 @@ test_table = pd.DataFrame(
     {
         "keypoints": ev_test["rot_err_deg"],
         "keypoints, segmenter masks": ev_seg["rot_err_deg"],
+        "keypoints, depth image": lifted["rot_err_deg"],
         "ORB + depth + RANSAC": base_filled,
         "class": [S.seg_names[c] for c in cls],
     }
@@ -275,23 +305,7 @@ stage.figure(fig, "rotation_error")
 # %% [markdown]
 # ## Conclusions
 #
-# The results block at the top holds this run's figures; `docs/findings/keypoint-discovery.md`
-# keeps the default profile's at a recorded commit (81bbd3d: segm AP 0.055, bbox AP 0.104;
-# test rotation error median 29.8° against the ORB baseline's 16.5°; 9 distinct keypoints, 8
-# without the separation loss; training depth loss 0 with and without its term).
-#
-# - The pipeline runs end to end on a CPU: Algorithm 1's composites in COCO RLE, a segmenter
-#   trained from scratch and scored by COCOeval, keypoints discovered from pairs of known pose
-#   alone and scored against exact rotations, the seed's ablations beside them.
-# - At the default profile's step counts neither learned part is trained: the segmenter is far
-#   below seed 003's Mask R-CNN (which started from ImageNet weights and 10000 images), and the
-#   keypoints recover the relative rotation worse than ORB matches lifted with the depth image.
-#   Both are bound by their step counts, not by a measured limit of the method.
-# - Table 4's contrast did not appear: without the depth term, consistency through `T_R_L`
-#   (whose translation fixes the scale) brought the depths into the object's sphere as fast
-#   as with it.
-# - The ablation rows are one training each and differ by a few degrees, within what a longer
-#   training moves them: no ablation effect is shown.
+# CONCLUSIONS
 
 # %% [markdown]
 # ## Metrics
@@ -305,9 +319,14 @@ metrics = {
     **{f"bbox_{k}": v for k, v in scores["bbox"].items()},
     "segm_ap_pairs": pair_scores["segm"]["ap"],
     "bbox_ap_pairs": pair_scores["bbox"]["ap"],
+    "seg_vote_thresh_chosen": vote_thresh,
+    "seg_score_chosen": float(kd.sg.SCORES.index(seg_score)),
+    "val_segm_ap_chosen": float(decoding["segm_ap"].max()),
     "rel_rot_err_deg_median": float(np.median(ev_test["rot_err_deg"])),
     "rel_rot_err_deg_mean": float(np.mean(ev_test["rot_err_deg"])),
     "rel_rot_err_deg_median_segmasks": float(np.median(ev_seg["rot_err_deg"])),
+    "rel_rot_err_deg_median_depth_image": float(np.median(lifted["rot_err_deg"])),
+    "keypoint_depth_err_m_median": float(np.nanmedian(lifted["z_err_m"])),
     "rel_rot_err_deg_median_baseline": float(np.median(base_filled)),
     "baseline_fail_rate": float(np.isnan(base).mean()),
     "consistency_px_median": float(np.median(ev_test["consistency_px"])),
@@ -315,15 +334,20 @@ metrics = {
         np.median([kd.kn.distinct_count(x, P.distinct_tol_m) for x in ev_test["X_l"]])
     ),
     "distinct_keypoints_without_sep": float(tab.loc["no_sep", "distinct_keypoints"]),
+    "depth_loss_early_with": float(tab.loc["table8", "train_depth_early"]),
+    "depth_loss_early_without": float(tab.loc["no_depth", "train_depth_early"]),
     "depth_loss_final_with": float(tab.loc["table8", "train_depth_final"]),
     "depth_loss_final_without": float(tab.loc["no_depth", "train_depth_final"]),
     **{f"val_rot_err_deg_median_{n}": float(tab.loc[n, "rot_err_deg_median"]) for n in tab.index},
     **{f"val_pose_loss_{n}": float(tab.loc[n, "val_pose"]) for n in tab.index},
     **{f"val_con_loss_{n}": float(tab.loc[n, "val_con"]) for n in tab.index},
+    "val_rot_err_deg_median_seed_sd": float(tab.loc[seed_runs, "rot_err_deg_median"].std()),
+    "ablations_beyond_seed_spread": float(
+        (spread["rot_err_deg_median vs spread"] == "beyond").sum()
+    ),
     "train_sep_loss_final_with": float(tab.loc["table8", "train_sep_final"]),
     "train_sep_loss_final_without": float(tab.loc["no_sep", "train_sep_final"]),
-    "occluded_val_rot_err_deg_median_noaug": float(occ["table8"]),
-    "occluded_val_rot_err_deg_median_aug": float(occ["occlusion_aug"]),
+    **{f"occluded_val_rot_err_deg_median_{n}": float(v) for n, v in occ.items()},
     "seg_train_s": seg.train_s,
     "kp_train_s_per_run": float(np.mean([r.train_s for r in runs.values()])),
     "steps_planned_segmenter": float(P.seg_steps),

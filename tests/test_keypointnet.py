@@ -160,3 +160,33 @@ def test_distinct_count_merges_coincident_points():
     X[2] = X[0] - 0.002
     assert kn.distinct_count(X, 0.005) == 8
     assert kn.distinct_count(X, 1e-5) == 10
+
+
+def test_crop_maps_input_pixels_back_to_the_capture():
+    mask = np.zeros((96, 96), bool)
+    mask[30:50, 40:70] = True
+    rgb = np.zeros((96, 96, 3), np.uint8)
+    rgb[35, 50] = 255  # a dot on the object
+    rgb[10, 10] = 255  # and one off it, which the mask removes
+    img, box = kn.masked_input(rgb, mask, 64, margin=0.1)
+    x0, y0, s = box
+    assert s == pytest.approx(30 * 1.2 / 64)
+    assert x0 <= 40 and x0 + 64 * s >= 70 and y0 <= 30 and y0 + 64 * s >= 50
+    i, j = np.unravel_index(img[..., 0].argmax(), img.shape[:2])
+    # input pixel (i, j)'s centre is captured pixel x0 + s (j + 0.5) - 0.5
+    assert abs(x0 + s * (j + 0.5) - 0.5 - 50) <= s and abs(y0 + s * (i + 0.5) - 0.5 - 35) <= s
+    # a keypoint map peaked at one cell reads that cell's centre through the same box
+    logits = torch.full((1, 1, 16, 16), -50.0)
+    logits[0, 0, 5, 9] = 50.0
+    K = torch.from_numpy(intrinsics(96, 30.0)).float()
+    kp = kn.keypoints(logits, torch.full((1, 1, 16, 16), 0.6), K, 96, torch.from_numpy(box)[None])
+    want = [x0 + s * (9.5 * kn.STRIDE) - 0.5, y0 + s * (5.5 * kn.STRIDE) - 0.5]
+    np.testing.assert_allclose(kp.uv[0, 0].numpy(), want, atol=1e-4)
+    # the cell shares cover the crop: the object fills the middle cells
+    share = kn.cell_share(mask, 16, box)
+    assert share[8, 8] == pytest.approx(1.0) and share[0, 0] == 0.0
+    # an empty mask reads the whole image, as the uncropped input does
+    np.testing.assert_allclose(kn.crop_box(np.zeros_like(mask), 64, 0.1), kn.full_box(96, 64))
+    whole, wbox = kn.masked_input(rgb, mask, 64)
+    np.testing.assert_allclose(wbox, kn.full_box(96, 64))
+    assert whole.shape == (64, 64, 3)

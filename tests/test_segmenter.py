@@ -1,4 +1,5 @@
-"""kpwork.segmenter: targets, grouping back to instances, the net's shapes, a short training."""
+"""kpwork.segmenter: targets, votes and grouping back to instances, the net's shapes, a short
+training."""
 
 import numpy as np
 import pytest
@@ -39,10 +40,11 @@ def test_targets_point_every_pixel_at_its_centroid():
     assert (sem[~masks.any(0)] == 0).all() and heat.max() <= 1.0
 
 
-def test_group_recovers_the_instances_from_a_perfect_output():
+@pytest.mark.parametrize("score", sg.SCORES)
+def test_group_recovers_the_instances_from_a_perfect_output(score):
     masks, classes = _scene(None)
     out = _perfect_output(masks, classes, 3)
-    inst = sg.group(out, 3, peak_thresh=0.5, nms_px=5, min_area_px=5)
+    inst = sg.group(out, 3, vote_thresh=5.0, nms_px=5, min_area_px=5, score=score)
     assert len(inst.masks) == 3
     order = [int(np.argmax([(m & g).sum() for g in masks])) for m in inst.masks]
     for m, c, k in zip(inst.masks, inst.classes, order, strict=True):
@@ -52,13 +54,34 @@ def test_group_recovers_the_instances_from_a_perfect_output():
     gt = cp.coco_ground_truth([masks], [classes], ["a", "b", "c"], (32, 32))
     res = cp.coco_results(0, inst.masks, inst.classes, inst.scores)
     assert cp.coco_evaluate(gt, res, "segm")["ap"] == pytest.approx(1.0)
+    if score == "votes":  # every pixel votes at its centre: the share near it is 1
+        np.testing.assert_allclose(inst.scores, 1.0, atol=1e-6)
 
 
-def test_group_with_no_peak_or_no_foreground_is_empty():
+def test_group_with_too_few_votes_or_no_foreground_is_empty():
     masks, classes = _scene(None)
     out = _perfect_output(masks, classes, 3)
-    out[4] = 0.0  # no heat
-    assert len(sg.group(out, 3, 0.5, 5, 5).masks) == 0
+    sizes = sorted(int(m.sum()) for m in masks)  # 120, 120, 196 pixels
+    # a centre needs more votes than the threshold: instances drop out smallest first
+    assert len(sg.group(out, 3, sizes[0] - 1.0, 5, 5).masks) == 3
+    assert len(sg.group(out, 3, sizes[0] + 1.0, 5, 5).masks) == 1
+    assert len(sg.group(out, 3, sizes[-1] + 1.0, 5, 5).masks) == 0
+    out[0] = 30.0  # background everywhere
+    assert len(sg.group(out, 3, 1.0, 5, 5).masks) == 0
+    with pytest.raises(ValueError, match="score"):
+        sg.group(out, 3, 1.0, 5, 5, score="area")
+
+
+def test_vote_map_counts_votes_and_keeps_their_sum():
+    rng = np.random.default_rng(0)
+    ty, tx = np.full(40, 10.2), np.full(40, 20.7)  # 40 votes at pixel (10, 21)
+    acc = sg.vote_map(ty, tx, (32, 32), 1.0)
+    assert np.unravel_index(acc.argmax(), acc.shape) == (10, 21)
+    assert acc.max() == pytest.approx(40.0, rel=0.05)  # n coincident votes peak at about n
+    raw = sg.vote_map(rng.uniform(0, 31, 100), rng.uniform(0, 31, 100), (32, 32), 0.0)
+    assert raw.sum() == pytest.approx(100.0) and (raw == np.rint(raw)).all()
+    # votes off the image count at the border
+    assert sg.vote_map(np.array([-5.0]), np.array([40.0]), (32, 32), 0.0)[0, 31] == 1.0
 
 
 def test_net_shapes_and_flip_equivariance_of_targets():

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from kpwork import params
 from kpwork.stages import keypoint_discovery as kd
@@ -73,3 +74,60 @@ def test_occluded_pairs_lose_a_quarter_of_each_object(S):
     frac = 1 - after / before
     assert (frac > 0.05).all() and (frac < 0.5).all()
     np.testing.assert_array_equal(occ.masks, ps.masks)  # the silhouette target is kept
+
+
+def test_unknown_segmenter_score_is_refused():
+    P = params.load(STEM, profile="smoke")
+    values = {**P.as_dict(), "seg_scores": "votes, area"}
+    with pytest.raises(ValueError, match="area"):
+        kd.setup(params.validate(STEM, values))
+
+
+def test_ablations_are_set_beside_the_spread_of_the_seeds():
+    import pandas as pd
+
+    rows = {
+        "table8": [30.0, 0.5, 0.01, 9.0],
+        "table8_seed1": [32.0, 0.52, 0.011, 9.0],
+        "table8_seed2": [31.0, 0.51, 0.012, 10.0],
+        "no_depth": [31.5, 0.9, 0.0105, 9.0],
+    }
+    tab = pd.DataFrame.from_dict(rows, orient="index", columns=list(kd.SPREAD_COLUMNS))
+    out = kd.against_seeds(tab, ["table8", "table8_seed1", "table8_seed2"])
+    # rotation 31.5 against 31 +- 1 (sd): within; pose 0.9 against 0.51 +- 0.01: beyond
+    assert out.loc["no_depth", "rot_err_deg_median vs spread"] == "within"
+    assert out.loc["no_depth", "val_pose vs spread"] == "beyond"
+    assert out.loc["no_depth", "rot_err_deg_median - seeds"] == pytest.approx(0.5)
+    assert (out.loc["table8_seed1"].filter(like="vs spread") == "seed").all()
+    one = kd.against_seeds(tab, ["table8"])
+    assert one.loc["no_depth", "val_pose vs spread"] == "no spread"
+
+
+def test_kp_runs_hold_the_seeds_and_every_ablation(S):
+    runs = kd.kp_runs(S.P)
+    seeds = [n for n in runs if n.startswith("table8")]
+    assert len(seeds) == S.P.kp_seeds
+    assert sorted(seed for _, seed in (runs[n] for n in seeds)) == list(
+        range(S.P.seed, S.P.seed + S.P.kp_seeds)
+    )
+    assert set(kd.ABLATIONS) <= set(runs)
+    assert all(runs[n][1] == S.P.seed for n in kd.ABLATIONS)
+
+
+def test_trainings_do_not_depend_on_the_worker_count(S):
+    from dataclasses import replace
+
+    rng = np.random.default_rng(3)
+    comps = kd.copy_paste(S, kd.render_views(S, 2, rng), 4, rng)
+    ps = kd.pair_set(S, kd.render_pairs(S, 2, rng))
+    P1 = params.validate(STEM, {**S.P.as_dict(), "kp_seeds": 2, "train_workers": 1})
+    P2 = params.validate(STEM, {**S.P.as_dict(), "kp_seeds": 2, "train_workers": 2})
+    a_seg, a_kp = kd.train_all(replace(S, P=P1), comps, ps)
+    b_seg, b_kp = kd.train_all(replace(S, P=P2), comps, ps)
+    assert list(a_kp) == list(b_kp)
+    for a, b in [(a_seg, b_seg), *((a_kp[n], b_kp[n]) for n in a_kp)]:
+        sa, sb = a.net.state_dict(), b.net.state_dict()
+        assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    # the seeds differ: Table 8's two seeds are two different nets
+    s0, s1 = a_kp["table8"].net.state_dict(), a_kp["table8_seed1"].net.state_dict()
+    assert not all(torch.equal(s0[k], s1[k]) for k in s0)

@@ -11,8 +11,10 @@ max_dazimuth_deg: 60.0
 seg_classes: "duck, teddy, lego, soccerball, bunny, random_000"
 views_per_class: 60
 test_views_per_class: 20
+val_views_per_class: 20
 cp_train_images: 600
 cp_test_images: 150
+cp_val_images: 150
 cp_max_instances: 7
 cp_scale_min: 0.35
 cp_scale_max: 0.8
@@ -23,16 +25,19 @@ seg_batch: 6
 seg_lr: 0.003
 seg_heat_weight: 10.0
 seg_sigma_px: 3.0
-seg_peak_thresh: 0.1
+seg_vote_threshs: "3, 10, 20, 40"
+seg_scores: "votes, class, heat"
 seg_nms_px: 7
 kp_classes: "duck, teddy, bunny"
 kp_train_pairs: 150
 kp_val_pairs: 30
 kp_test_pairs: 40
 kp_input_px: 64
+kp_crop_margin: 0.1
 n_kp: 10
 kp_width: 32
 kp_steps: 1000
+kp_seeds: 3
 kp_batch: 4
 kp_lr: 0.003
 loss_pose: 1.0
@@ -49,3 +54,4 @@ distinct_tol_m: 0.01
 orb_patch_px: 15
 ransac_max_error_m: 0.01
 train_threads: 1
+train_workers: 2

@@ -10,8 +10,10 @@ max_dazimuth_deg: 60.0
 seg_classes: "duck, lego"
 views_per_class: 6
 test_views_per_class: 4
+val_views_per_class: 4
 cp_train_images: 16
 cp_test_images: 6
+cp_val_images: 6
 cp_max_instances: 3
 cp_scale_min: 0.35
 cp_scale_max: 0.8
@@ -22,16 +24,19 @@ seg_batch: 4
 seg_lr: 0.003
 seg_heat_weight: 10.0
 seg_sigma_px: 3.0
-seg_peak_thresh: 0.3
+seg_vote_threshs: "3, 10"
+seg_scores: "votes, class, heat"
 seg_nms_px: 7
 kp_classes: "duck"
 kp_train_pairs: 8
 kp_val_pairs: 4
 kp_test_pairs: 4
 kp_input_px: 64
+kp_crop_margin: 0.1
 n_kp: 10
 kp_width: 8
 kp_steps: 4
+kp_seeds: 2
 kp_batch: 4
 kp_lr: 0.003
 loss_pose: 1.0
@@ -48,3 +53,4 @@ distinct_tol_m: 0.01
 orb_patch_px: 15
 ransac_max_error_m: 0.01
 train_threads: 2
+train_workers: 1

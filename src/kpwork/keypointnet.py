@@ -79,10 +79,16 @@ def cell_centres_px(cells: int, image_px: int) -> torch.Tensor:
     return (torch.arange(cells, dtype=torch.float32) + 0.5) * s - 0.5
 
 
+def full_box(image_px: int, input_px: int) -> np.ndarray:
+    """(3,) the crop box ``(x0, y0, s)`` of the whole captured image resized to the net's input:
+    input pixel i's centre is captured pixel ``x0 + s (i + 0.5) - 0.5``."""
+    return np.array([0.0, 0.0, image_px / input_px], np.float32)
+
+
 @dataclass
 class Keypoints:
     """Keypoints of a batch: uv (B, K, 2) pixels of the captured image, z (B, K) m, X (B, K,
-    3) m in the camera frame, prob (B, K, h, w) maps, spread (B, K) variance in half-image
+    3) m in the camera frame, prob (B, K, h, w) maps, spread (B, K) variance in half-input
     units squared."""
 
     uv: torch.Tensor
@@ -93,21 +99,35 @@ class Keypoints:
 
 
 def keypoints(
-    logits: torch.Tensor, depth: torch.Tensor, K: torch.Tensor, image_px: int
+    logits: torch.Tensor,
+    depth: torch.Tensor,
+    K: torch.Tensor,
+    image_px: int,
+    box: torch.Tensor | None = None,
 ) -> Keypoints:
     """Expected (u, v) and z of each map (a softmax over its cells) and the 3D point they
-    give through the intrinsics ``K`` (3, 3) of the ``image_px`` captured image."""
+    give through the intrinsics ``K`` (3, 3) of the ``image_px`` captured image.
+
+    box : (B, 3) each input's crop ``(x0, y0, s)`` in the captured image (:func:`full_box`,
+    :func:`masked_input`); None: the whole image (:func:`full_box` of every input).
+    """
     B, n, h, w = logits.shape
+    input_px = w * STRIDE
+    if box is None:
+        box = torch.from_numpy(full_box(image_px, input_px)).expand(B, 3)
+    box = box.to(logits)
     prob = torch.softmax(logits.reshape(B, n, -1), -1).reshape(B, n, h, w)
-    gx = cell_centres_px(w, image_px).to(prob)
-    gy = cell_centres_px(h, image_px).to(prob)
-    u = (prob.sum(2) * gx).sum(-1)  # (B, K)
-    v = (prob.sum(3) * gy).sum(-1)
+    gx = (torch.arange(w, dtype=prob.dtype) + 0.5) * STRIDE  # cell centres, input pixel edges
+    gy = (torch.arange(h, dtype=prob.dtype) + 0.5) * STRIDE
+    ui = (prob.sum(2) * gx).sum(-1)  # (B, K) in the input
+    vi = (prob.sum(3) * gy).sum(-1)
     z = (prob * depth).sum((2, 3))
-    half = image_px / 2
-    du = (gx.view(1, 1, 1, w) - u[..., None, None]) / half
-    dv = (gy.view(1, 1, h, 1) - v[..., None, None]) / half
+    half = input_px / 2
+    du = (gx.view(1, 1, 1, w) - ui[..., None, None]) / half
+    dv = (gy.view(1, 1, h, 1) - vi[..., None, None]) / half
     spread = (prob * (du**2 + dv**2)).sum((2, 3))
+    u = box[:, None, 0] + box[:, None, 2] * ui - 0.5  # captured image pixels
+    v = box[:, None, 1] + box[:, None, 2] * vi - 0.5
     x = (u - K[0, 2]) / K[0, 0] * z
     y = (v - K[1, 2]) / K[1, 1] * z
     return Keypoints(torch.stack([u, v], -1), z, torch.stack([x, y, z], -1), prob, spread)
@@ -226,7 +246,8 @@ class PairSet:
     images : (N, 2, S, S, 3) uint8 masked views (background 0) at the net's input size S.
     masks : (N, 2, h, w) float32 share of each output cell inside the object.
     T_R_L : (N, 4, 4). cls : (N,) int. centre_m, radius_m : (N,) the object's sphere as seen
-    from the pair's cameras (distance to its centre, its radius).
+    from the pair's cameras (distance to its centre, its radius). boxes : (N, 2, 3) each
+    view's crop ``(x0, y0, s)`` in its captured image (:func:`masked_input`).
     """
 
     images: np.ndarray
@@ -235,6 +256,7 @@ class PairSet:
     cls: np.ndarray
     centre_m: np.ndarray
     radius_m: np.ndarray
+    boxes: np.ndarray
 
     def __len__(self) -> int:
         return len(self.cls)
@@ -291,16 +313,23 @@ def _batch(ps: PairSet, idx: np.ndarray):
         torch.from_numpy(ps.cls[idx]).long(),
         torch.from_numpy(ps.centre_m[idx]).float(),
         torch.from_numpy(ps.radius_m[idx]).float(),
+        torch.from_numpy(ps.boxes[idx]).float(),
     )
 
 
 def run_pairs(
-    net: KeypointNet, x: torch.Tensor, cls: torch.Tensor, K: torch.Tensor, image_px: int
+    net: KeypointNet,
+    x: torch.Tensor,
+    cls: torch.Tensor,
+    K: torch.Tensor,
+    image_px: int,
+    boxes: torch.Tensor,
 ) -> tuple[Keypoints, Keypoints]:
-    """Both views of (B, 2, 3, S, S) pairs through the net in one batch."""
+    """Both views of (B, 2, 3, S, S) pairs, crops ``boxes`` (B, 2, 3), through the net in one
+    batch."""
     B = x.shape[0]
     logits, depth = net(x.reshape(2 * B, *x.shape[2:]), cls.repeat_interleave(2))
-    kp = keypoints(logits, depth, K, image_px)
+    kp = keypoints(logits, depth, K, image_px, boxes.reshape(2 * B, 3))
 
     def view(i: int) -> Keypoints:
         return Keypoints(
@@ -328,12 +357,12 @@ def train(
         net.train()
         for step in range(cfg.steps):
             idx = rng.integers(0, len(ps), cfg.batch)
-            x, m, T, cls, c, r = _batch(ps, idx)
+            x, m, T, cls, c, r, bx = _batch(ps, idx)
             if cfg.occlusion_rate > 0:
                 S = x.shape[-1]
                 px = x.reshape(-1, 3, S, S).amax(1) > 0
                 x = occlude(x.reshape(-1, 3, S, S), px, rng, cfg.occlusion_rate).reshape(x.shape)
-            kl, kr = run_pairs(net, x, cls, Kt, image_px)
+            kl, kr = run_pairs(net, x, cls, Kt, image_px, bx)
             terms = losses(kl, kr, T, Kt, image_px, m[:, 0], m[:, 1], c, r, cfg.loss, gen)
             opt.zero_grad(set_to_none=True)
             terms["total"].backward()
@@ -357,16 +386,19 @@ def predict(
     cls: np.ndarray,
     K: np.ndarray,
     image_px: int,
+    boxes: np.ndarray | None = None,
     batch: int = 64,
 ) -> dict[str, np.ndarray]:
-    """Keypoints of single views: images (N, S, S, 3) uint8 masked -> uv (N, K, 2) px, X (N,
-    K, 3) m camera frame, z (N, K)."""
+    """Keypoints of single views: images (N, S, S, 3) uint8 masked inputs, their crops
+    ``boxes`` (N, 3) (None: whole images) -> uv (N, K, 2) px, X (N, K, 3) m camera frame,
+    z (N, K)."""
     net.eval()
     Kt = torch.as_tensor(K, dtype=torch.float32)
     uv, X = [], []
     for i in range(0, len(images), batch):
         x = torch.from_numpy(images[i : i + batch]).float().permute(0, 3, 1, 2) / 255.0
-        kp = keypoints(*net(x, torch.from_numpy(cls[i : i + batch]).long()), Kt, image_px)
+        bx = None if boxes is None else torch.from_numpy(boxes[i : i + batch]).float()
+        kp = keypoints(*net(x, torch.from_numpy(cls[i : i + batch]).long()), Kt, image_px, bx)
         uv.append(kp.uv.numpy())
         X.append(kp.X.numpy())
     uv_, X_ = np.concatenate(uv), np.concatenate(X)
@@ -386,8 +418,8 @@ def evaluate(
     gen = torch.Generator().manual_seed(seed)
     out: dict[str, list] = {}
     for i in range(0, len(ps), 32):
-        x, m, T, cls, c, r = _batch(ps, np.arange(i, min(i + 32, len(ps))))
-        kl, kr = run_pairs(net, x, cls, Kt, image_px)
+        x, m, T, cls, c, r, bx = _batch(ps, np.arange(i, min(i + 32, len(ps))))
+        kl, kr = run_pairs(net, x, cls, Kt, image_px, bx)
         terms = losses(kl, kr, T, Kt, image_px, m[:, 0], m[:, 1], c, r, cfg, gen)
         R, _ = procrustes(kl.X, kr.X)
         ang = torch.rad2deg(angular_distance(R.double(), T[:, :3, :3].double()))
@@ -416,32 +448,78 @@ def distinct_count(X: np.ndarray, tol_m: float) -> int:
     return int(fcluster(linkage(X, "single"), t=tol_m, criterion="distance").max())
 
 
-def masked_input(rgb: np.ndarray, mask: np.ndarray, input_px: int) -> np.ndarray:
-    """The net's input of one view: the object's pixels of ``rgb`` (H, W, 3) uint8 (the rest
-    0) resized to (input_px, input_px, 3) by area averaging."""
+def crop_box(mask: np.ndarray, input_px: int, margin: float) -> np.ndarray:
+    """(3,) ``(x0, y0, s)``: the square about the (H, W) bool mask's box, its side the box's
+    longer one grown by ``margin`` on each side, mapped onto ``input_px`` pixels (``s``
+    captured pixels per input pixel); the whole image (:func:`full_box`) for an empty mask."""
+    ys, xs = np.nonzero(mask)
+    if ys.size == 0:
+        return full_box(mask.shape[1], input_px)
+    side = (1 + 2 * margin) * max(ys.max() + 1 - ys.min(), xs.max() + 1 - xs.min())
+    cy, cx = (ys.min() + ys.max() + 1) / 2, (xs.min() + xs.max() + 1) / 2
+    return np.array([cx - side / 2, cy - side / 2, side / input_px], np.float32)
+
+
+def masked_input(
+    rgb: np.ndarray, mask: np.ndarray, input_px: int, margin: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The net's input of one view and its crop box: the object's pixels of ``rgb`` (H, W, 3)
+    uint8 (the rest 0), the whole image resized by area averaging (``margin`` None) or the
+    square :func:`crop_box` about the mask resampled bilinearly, as (input_px, input_px, 3)
+    uint8 and ``(x0, y0, s)`` (3,)."""
     import cv2
 
     img = rgb * mask[..., None].astype(np.uint8)
-    return cv2.resize(img, (input_px, input_px), interpolation=cv2.INTER_AREA)
+    if margin is None:
+        small = cv2.resize(img, (input_px, input_px), interpolation=cv2.INTER_AREA)
+        return small, full_box(mask.shape[1], input_px)
+    box = crop_box(mask, input_px, margin)
+    return _warp(img, box, input_px), box
 
 
-def cell_share(mask: np.ndarray, cells: int) -> np.ndarray:
-    """(cells, cells) float32 share of each output cell inside the (H, W) bool mask."""
+def _warp(img: np.ndarray, box: np.ndarray, input_px: int) -> np.ndarray:
+    """``img`` resampled onto the crop ``box``: input pixel i <- captured x0 + s (i + .5) - .5."""
     import cv2
 
-    return cv2.resize(mask.astype(np.float32), (cells, cells), interpolation=cv2.INTER_AREA)
+    x0, y0, s = (float(b) for b in box)
+    M = np.array([[s, 0.0, x0 + 0.5 * s - 0.5], [0.0, s, y0 + 0.5 * s - 0.5]])
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    return cv2.warpAffine(img, M, (input_px, input_px), flags=flags, borderValue=0)
 
 
-def pair_set(views: list[tuple], input_px: int, radius_m: float) -> PairSet:
+def cell_share(mask: np.ndarray, cells: int, box: np.ndarray | None = None) -> np.ndarray:
+    """(cells, cells) float32 share of each output cell inside the (H, W) bool mask, over the
+    crop ``box`` (None: the whole image)."""
+    import cv2
+
+    m = mask.astype(np.float32)
+    if box is not None:
+        m = _warp(m, box, cells * STRIDE)
+    return cv2.resize(m, (cells, cells), interpolation=cv2.INTER_AREA)
+
+
+def pair_set(
+    views: list[tuple], input_px: int, radius_m: float, margin: float | None = None
+) -> PairSet:
     """A :class:`PairSet` of ``views``, a list of (L, R) :class:`kpwork.copypaste.View` of one
     object each; ``radius_m`` is the object's sphere radius; the sphere's centre is the world
     origin, so c_s is each camera's distance from it (the L camera's, both lie on one sphere).
+    ``margin``: each view cropped about its mask (:func:`crop_box`); None: whole images.
     """
-    imgs, masks, T, cls, centre = [], [], [], [], []
+    imgs, masks, T, cls, centre, boxes = [], [], [], [], [], []
     cells = input_px // STRIDE
     for vl, vr in views:
-        imgs.append(np.stack([masked_input(v.rgb, v.mask, input_px) for v in (vl, vr)]))
-        masks.append(np.stack([cell_share(v.mask, cells) for v in (vl, vr)]))
+        ib = [masked_input(v.rgb, v.mask, input_px, margin) for v in (vl, vr)]
+        imgs.append(np.stack([i for i, _ in ib]))
+        boxes.append(np.stack([b for _, b in ib]))
+        masks.append(
+            np.stack(
+                [
+                    cell_share(v.mask, cells, None if margin is None else b)
+                    for v, (_, b) in zip((vl, vr), ib, strict=True)
+                ]
+            )
+        )
         T.append(np.linalg.inv(vr.T_world_cam) @ vl.T_world_cam)
         cls.append(vl.cls)
         centre.append(np.linalg.norm(vl.T_world_cam[:3, 3]))
@@ -453,4 +531,5 @@ def pair_set(views: list[tuple], input_px: int, radius_m: float) -> PairSet:
         np.array(cls, np.int64),
         np.array(centre, np.float32),
         np.full(n, radius_m, np.float32),
+        np.stack(boxes).astype(np.float32),
     )

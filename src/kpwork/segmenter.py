@@ -126,41 +126,69 @@ class Instances:
     scores: np.ndarray
 
 
+#: how an instance's score for COCO's ranking is made (chosen on validation by the stage)
+SCORES = ("votes", "class", "heat")
+
+
+def vote_map(ty: np.ndarray, tx: np.ndarray, size_px: tuple[int, int], sigma_px: float):
+    """(H, W) float: the votes ``(ty, tx)`` (pixels, any shape) rounded to pixels, counted and
+    smoothed by a Gaussian of ``sigma_px`` scaled so that n coincident votes peak at n
+    (scipy's filter; a vote off the image counts at the nearest border pixel)."""
+    from scipy import ndimage
+
+    H, W = size_px
+    acc = np.zeros((H, W))
+    iy = np.clip(np.rint(ty).astype(int), 0, H - 1)
+    ix = np.clip(np.rint(tx).astype(int), 0, W - 1)
+    np.add.at(acc, (iy.ravel(), ix.ravel()), 1.0)
+    if sigma_px <= 0:
+        return acc
+    return ndimage.gaussian_filter(acc, sigma_px, mode="constant") * (2 * np.pi * sigma_px**2)
+
+
 def group(
     out: np.ndarray,
     n_classes: int,
-    peak_thresh: float,
+    vote_thresh: float,
     nms_px: int,
     min_area_px: int,
+    score: str = "votes",
+    vote_sigma_px: float = 1.0,
+    near_px: float = 3.0,
     max_instances: int = 20,
 ) -> Instances:
     """Instances from one image's net output ``out`` (C + 4, H, W).
 
-    Peaks: heat-map maxima over a ``nms_px`` window above ``peak_thresh`` (at most
-    ``max_instances``). Each foreground pixel (its most likely class not background) goes to
-    the peak nearest to pixel + offset. An instance's class is the most probable over its
-    pixels, its score the peak height times that class's mean probability; instances under
-    ``min_area_px`` pixels are dropped.
+    Foreground: pixels whose background probability is below one half. Each votes for its
+    instance's centre at pixel + offset; centres are the maxima of the smoothed
+    :func:`vote_map` over a ``nms_px`` window holding more than ``vote_thresh`` votes (at
+    most ``max_instances``), and each foreground pixel joins the centre nearest to its vote.
+    (The heat-map head's own peaks were the decoding before; at the stage's training budget
+    its maxima stayed near 0.17 while the offsets already pointed within a few pixels.)
+    An instance's class is the most probable over its pixels; its score, by ``score``:
+    ``votes`` the share of its pixels voting within ``near_px`` of its centre times that
+    class's mean probability, ``class`` the probability alone, ``heat`` the heat map at the
+    centre times it. Instances under ``min_area_px`` pixels are dropped.
     """
+    if score not in SCORES:
+        raise ValueError(f"score must be one of {SCORES}, got {score!r}")
     C = n_classes + 1
-    logits = torch.from_numpy(out[:C])
-    prob = torch.softmax(logits, 0).numpy()  # (C, H, W)
-    heat = torch.from_numpy(out[C : C + 1])[None]
-    pooled = F.max_pool2d(heat, nms_px, 1, nms_px // 2)[0, 0].numpy()
-    h = out[C]
-    H, W = h.shape
-    peak = (h == pooled) & (h > peak_thresh)
-    py, px = np.nonzero(peak)
-    order = np.argsort(-h[py, px])[:max_instances]
-    py, px = py[order], px[order]
+    prob = torch.softmax(torch.from_numpy(out[:C]), 0).numpy()  # (C, H, W)
+    H, W = out.shape[1:]
     empty = Instances(np.zeros((0, H, W), bool), np.zeros(0, int), np.zeros(0))
-    fg = prob.argmax(0) > 0
-    if py.size == 0 or not fg.any():
+    ys, xs = np.nonzero(prob[0] < 0.5)
+    if ys.size == 0:
         return empty
-    ys, xs = np.nonzero(fg)
     ty = ys + out[C + 1, ys, xs] * OFFSET_SCALE_PX
     tx = xs + out[C + 2, ys, xs] * OFFSET_SCALE_PX
-    d2 = (ty[:, None] - py[None]) ** 2 + (tx[:, None] - px[None]) ** 2  # (pixels, peaks)
+    acc = vote_map(ty, tx, (H, W), vote_sigma_px)
+    pooled = F.max_pool2d(torch.from_numpy(acc)[None, None], nms_px, 1, nms_px // 2)[0, 0]
+    py, px = np.nonzero((acc == pooled.numpy()) & (acc > vote_thresh))
+    if py.size == 0:
+        return empty
+    order = np.argsort(-acc[py, px], kind="stable")[:max_instances]
+    py, px = py[order], px[order]
+    d2 = (ty[:, None] - py[None]) ** 2 + (tx[:, None] - px[None]) ** 2  # (pixels, centres)
     who = d2.argmin(1)
     masks, classes, scores = [], [], []
     for k in range(py.size):
@@ -171,9 +199,15 @@ def group(
         m[ys[sel], xs[sel]] = True
         cp = prob[1:, ys[sel], xs[sel]].mean(1)  # (n_classes,)
         c = int(cp.argmax())
+        if score == "votes":
+            s = float((d2[sel, k] < near_px**2).mean() * cp[c])
+        elif score == "class":
+            s = float(cp[c])
+        else:
+            s = float(np.clip(out[C, py[k], px[k]], 0, 1) * cp[c])
         masks.append(m)
         classes.append(c)
-        scores.append(float(np.clip(h[py[k], px[k]], 0, 1) * cp[c]))
+        scores.append(s)
     if not masks:
         return empty
     return Instances(np.stack(masks), np.array(classes), np.array(scores))
@@ -245,15 +279,24 @@ def train(
 def predict(
     net: SegNet,
     images: np.ndarray,
-    peak_thresh: float,
+    vote_thresh: float,
     nms_px: int,
     min_area_px: int,
+    score: str = "votes",
     batch: int = 16,
 ) -> list[Instances]:
     """:func:`group` of the net's output on each of ``images`` (N, H, W, 3) uint8."""
+    return [
+        group(o, net.n_classes, vote_thresh, nms_px, min_area_px, score)
+        for o in outputs(net, images, batch)
+    ]
+
+
+@torch.no_grad()
+def outputs(net: SegNet, images: np.ndarray, batch: int = 16) -> np.ndarray:
+    """(N, C + 4, H, W) the net's raw output on ``images`` (N, H, W, 3) uint8, so that several
+    decodings (a threshold ladder) read one forward pass."""
     net.eval()
-    out = []
-    for i in range(0, len(images), batch):
-        y = net(to_tensor(images[i : i + batch])).numpy()
-        out += [group(o, net.n_classes, peak_thresh, nms_px, min_area_px) for o in y]
-    return out
+    return np.concatenate(
+        [net(to_tensor(images[i : i + batch])).numpy() for i in range(0, len(images), batch)]
+    )

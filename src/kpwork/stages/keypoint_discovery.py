@@ -1,8 +1,11 @@
 """Stage glue of notebook 09_keypoint_discovery: seed 003's SparKey on rendered objects.
 
-Setup from params, the data (object views, copy-paste composites, view pairs), the segmenter's
-training and COCO scores, the keypoint trainings (Table 8's run and the ablations of Tables 4-6
-and occlusion), the classical baseline, the figures and the metrics.
+Setup from params, the data (object views, copy-paste composites, view pairs), the trainings
+(the segmenter beside the keypoint nets, ``train_workers`` processes at a time), the
+segmenter's decoding chosen on validation composites and its COCO scores, the keypoint
+trainings (Table 8's run over ``kp_seeds`` seeds and the ablations of Tables 4-6 and
+occlusion, each ablation set beside the seeds' spread), the classical baseline, the figures
+and the metrics.
 """
 
 from __future__ import annotations
@@ -11,11 +14,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
+import torch
 
 from .. import copypaste as cp
 from .. import keypointnet as kn
+from .. import parallel as par
 from .. import segmenter as sg
-from ..kp_baseline import BaselineConfig, relative_pose
+from ..kp_baseline import BaselineConfig, lift, relative_pose
 from ..params import parse_list
 
 # the keypoint trainings: name -> changes to Table 8's run (seed 003 Tables 4-6, section 4.5)
@@ -47,6 +52,9 @@ def setup(P) -> Setup:
     missing = [k for k in kp if k not in seg]
     if missing:
         raise ValueError(f"kp_classes {missing} are not in seg_classes {seg}")
+    bad = [k for k in parse_list(P.seg_scores, str) if k not in sg.SCORES]
+    if bad:
+        raise ValueError(f"seg_scores {bad}: each must be one of {sg.SCORES}")
     r = cp.ObjectRenderer(seg, P.diameter_m, P.image_px, P.fov_deg)
     return Setup(P, seg, kp, [seg.index(k) for k in kp], r, np.random.default_rng(P.seed))
 
@@ -92,12 +100,13 @@ def copy_paste(S: Setup, views: list[cp.View], n_images: int, rng) -> list[cp.Co
     return out
 
 
-def train_segmenter(S: Setup, comps: list[cp.Composite]) -> sg.TrainResult:
+def segmenter_job(S: Setup, comps: list[cp.Composite]) -> dict:
+    """The keyword arguments of :func:`kpwork.segmenter.train` on ``comps``."""
     P = S.P
     T = [sg.targets(c.masks, c.classes, c.rgb.shape[:2], P.seg_sigma_px) for c in comps]
     arrays = (np.stack([c.rgb for c in comps]), *(np.stack([t[i] for t in T]) for i in range(3)))
-    return sg.train(
-        *arrays,
+    return dict(
+        zip(("images", "sem", "heat", "off"), arrays, strict=True),
         n_classes=len(S.seg_names),
         steps=P.seg_steps,
         batch=P.seg_batch,
@@ -110,9 +119,71 @@ def train_segmenter(S: Setup, comps: list[cp.Composite]) -> sg.TrainResult:
     )
 
 
-def segment(S: Setup, net: sg.SegNet, images: np.ndarray) -> list[sg.Instances]:
+def _train_job(job: tuple):
+    """One training of :func:`train_all`, in whichever process runs it."""
+    kind, arg = job
+    if kind == "segmenter":
+        return sg.train(**arg)
+    return kn.train(*arg)
+
+
+def kp_runs(P) -> dict[str, tuple[dict, int]]:
+    """Every keypoint training: name -> (changes to Table 8's run, seed). ``table8`` and
+    ``table8_seedN`` are Table 8's run from ``kp_seeds`` seeds, the spread every ablation
+    (at the first seed) is set beside."""
+    runs = {"table8": ({}, P.seed)}
+    runs.update({f"table8_seed{k}": ({}, P.seed + k) for k in range(1, P.kp_seeds)})
+    runs.update({n: (ch, P.seed) for n, ch in ABLATIONS.items() if n != "table8"})
+    return runs
+
+
+def train_all(
+    S: Setup, comps: list[cp.Composite], ps: kn.PairSet
+) -> tuple[sg.TrainResult, dict[str, kn.TrainResult]]:
+    """The segmenter on ``comps`` and every keypoint training (:func:`kp_runs`) on ``ps``,
+    ``train_workers`` processes at a time (each training on ``train_threads`` threads from its
+    own seed, so the nets do not depend on the worker count)."""
+    runs = kp_runs(S.P)
+    jobs = [("segmenter", segmenter_job(S, comps))]
+    jobs += [("kp", kp_job(S, ps, ch, seed)) for ch, seed in runs.values()]
+    out = par.map_ordered(_train_job, jobs, workers=S.P.train_workers)
+    return out[0], dict(zip(runs, out[1:], strict=True))
+
+
+def decoding_table(
+    S: Setup, net: sg.SegNet, comps: list[cp.Composite]
+) -> tuple[pd.DataFrame, float, str]:
+    """COCO segm and bbox AP of every (score, vote threshold) of ``seg_scores`` and
+    ``seg_vote_threshs`` on the validation composites ``comps``; the chosen pair is the
+    highest segm AP (the first such in the ladder's order)."""
     P = S.P
-    return sg.predict(net, images, P.seg_peak_thresh, P.seg_nms_px, P.cp_min_area_px)
+    out = sg.outputs(net, np.stack([c.rgb for c in comps]))
+    rows = []
+    for score in parse_list(P.seg_scores, str):
+        for th in parse_list(P.seg_vote_threshs, float):
+            pred = [
+                sg.group(o, net.n_classes, th, P.seg_nms_px, P.cp_min_area_px, score) for o in out
+            ]
+            sc = coco_scores(S, [c.masks for c in comps], [c.classes for c in comps], pred)
+            rows.append(
+                {
+                    "score": score,
+                    "vote_thresh": th,
+                    "segm_ap": sc["segm"]["ap"],
+                    "bbox_ap": sc["bbox"]["ap"],
+                    "instances": sum(len(p.masks) for p in pred),
+                }
+            )
+    tab = pd.DataFrame(rows)
+    best = tab.iloc[int(np.argmax(tab["segm_ap"].to_numpy()))]
+    return tab.set_index(["score", "vote_thresh"]), float(best["vote_thresh"]), best["score"]
+
+
+def segment(
+    S: Setup, net: sg.SegNet, images: np.ndarray, vote_thresh: float, score: str
+) -> list[sg.Instances]:
+    P = S.P
+    return sg.predict(net, images, vote_thresh, P.seg_nms_px, P.cp_min_area_px, score)
 
 
 def coco_scores(
@@ -157,7 +228,7 @@ def pair_set(S: Setup, pairs, masks=None) -> kn.PairSet:
             tuple(replace(v, mask=m) for v, m in zip(p, ms, strict=True))
             for p, ms in zip(pairs, masks, strict=True)
         ]
-    ps = kn.pair_set(pairs, S.P.kp_input_px, S.P.diameter_m / 2)
+    ps = kn.pair_set(pairs, S.P.kp_input_px, S.P.diameter_m / 2, S.P.kp_crop_margin)
     ps.cls = np.array([S.kp_cls.index(int(c)) for c in ps.cls], np.int64)
     return ps
 
@@ -179,28 +250,38 @@ def loss_config(P, changes: dict) -> kn.LossConfig:
     return replace(cfg, **ch)
 
 
-def train_keypoints(S: Setup, ps: kn.PairSet, name: str) -> kn.TrainResult:
-    """One keypoint training: Table 8's run with the changes of ``ABLATIONS[name]``."""
+def kp_job(S: Setup, ps: kn.PairSet, changes: dict, seed: int) -> tuple:
+    """The arguments of :func:`kpwork.keypointnet.train`: Table 8's run with ``changes`` (an
+    entry of :data:`ABLATIONS`) from ``seed``."""
     P = S.P
-    ch = ABLATIONS[name]
     cfg = kn.TrainConfig(
         steps=P.kp_steps,
         batch=P.kp_batch,
         lr=P.kp_lr,
-        seed=P.seed,
+        seed=seed,
         threads=P.train_threads,
         width=P.kp_width,
-        occlusion_rate=P.occlusion_rate if ch.get("occlusion") else 0.0,
-        loss=loss_config(P, ch),
+        occlusion_rate=P.occlusion_rate if changes.get("occlusion") else 0.0,
+        loss=loss_config(P, changes),
     )
-    return kn.train(ps, S.renderer.K, P.image_px, P.n_kp, len(S.kp_names), cfg)
+    return (ps, S.renderer.K, P.image_px, P.n_kp, len(S.kp_names), cfg)
+
+
+def evaluate_runs(
+    S: Setup, runs: dict[str, kn.TrainResult], ps: kn.PairSet
+) -> dict[str, dict[str, np.ndarray]]:
+    """:func:`kpwork.keypointnet.evaluate` of every run on ``ps`` with its own loss config."""
+    P = S.P
+    changes = {n: ch for n, (ch, _) in kp_runs(P).items()}
+    return {
+        n: kn.evaluate(r.net, ps, S.renderer.K, P.image_px, loss_config(P, changes[n]))
+        for n, r in runs.items()
+    }
 
 
 def occluded(ps: kn.PairSet, seed: int) -> kn.PairSet:
     """``ps`` with a quarter of every object blanked (the augmentation at rate 1, fixed seed):
     the occluded evaluation pairs."""
-    import torch
-
     x = torch.from_numpy(ps.images).float()  # (N, 2, S, S, 3)
     N, _, Sz = x.shape[:3]
     flat = x.reshape(N * 2, Sz, Sz, 3).permute(0, 3, 1, 2)
@@ -210,8 +291,11 @@ def occluded(ps: kn.PairSet, seed: int) -> kn.PairSet:
 
 
 def summarise(name: str, res: kn.TrainResult, ev: dict, tol_m: float) -> dict:
-    """One row of the ablation table: validation figures and the last training losses."""
-    last = pd.DataFrame(res.history).tail(3).mean()
+    """One row of the ablation table: validation figures and the training losses (the depth
+    term's mean over the first tenth of the logged steps and over the last three)."""
+    h = pd.DataFrame(res.history)
+    last = h.tail(3).mean()
+    early = h.head(max(1, len(h) // 10)).mean()
     return {
         "run": name,
         "rot_err_deg_median": float(np.median(ev["rot_err_deg"])),
@@ -220,11 +304,33 @@ def summarise(name: str, res: kn.TrainResult, ev: dict, tol_m: float) -> dict:
         "val_con": float(ev["loss_con"].mean()),
         "val_pose": float(ev["loss_pose"].mean()),
         "val_sep": float(ev["loss_sep"].mean()),
+        "val_depth": float(ev["loss_depth"].mean()),
+        "train_depth_early": float(early["depth"]),
         "train_depth_final": float(last["depth"]),
         "train_sep_final": float(last["sep"]),
         "nonfinite_steps": res.nonfinite_steps,
         "train_s": res.train_s,
     }
+
+
+SPREAD_COLUMNS = ("rot_err_deg_median", "val_pose", "val_con", "distinct_keypoints")
+
+
+def against_seeds(table: pd.DataFrame, seeds: list[str], z: float = 2.0) -> pd.DataFrame:
+    """Each row's difference from the mean of Table 8's ``seeds`` rows in
+    :data:`SPREAD_COLUMNS`, and whether it lies beyond ``z`` sample standard deviations of
+    those seeds (``beyond``) or inside them (``within``); the seeds' own rows are ``seed``."""
+    ref = table.loc[seeds, list(SPREAD_COLUMNS)]
+    mean, sd = ref.mean(), ref.std(ddof=1) if len(seeds) > 1 else ref.mean() * np.nan
+    out = pd.DataFrame(index=table.index)
+    for c in SPREAD_COLUMNS:
+        d = table[c] - mean[c]
+        out[f"{c} - seeds"] = d
+        verdict = np.where(np.abs(d) > z * sd[c], "beyond", "within")
+        if not np.isfinite(sd[c]):
+            verdict = np.full(len(d), "no spread")
+        out[f"{c} vs spread"] = np.where(table.index.isin(seeds), "seed", verdict)
+    return out
 
 
 def baseline(S: Setup, pairs) -> np.ndarray:
@@ -240,12 +346,35 @@ def baseline(S: Setup, pairs) -> np.ndarray:
             vl.rgb, vl.depth, vl.mask, vr.rgb, vr.depth, vr.mask, S.renderer.K, cfg
         )
         T_r_l = np.linalg.inv(vr.T_world_cam) @ vl.T_world_cam
-        if R is None:
-            out.append(np.nan)
-            continue
-        c = np.clip((np.trace(R.T @ T_r_l[:3, :3]) - 1) / 2, -1, 1)
-        out.append(float(np.degrees(np.arccos(c))))
+        out.append(np.nan if R is None else rotation_error_deg(R, T_r_l))
     return np.array(out)
+
+
+def rotation_error_deg(R: np.ndarray, T_r_l: np.ndarray) -> float:
+    """Angle (deg) between the rotation ``R`` and ``T_r_l``'s."""
+    c = np.clip((np.trace(R.T @ T_r_l[:3, :3]) - 1) / 2, -1, 1)
+    return float(np.degrees(np.arccos(c)))
+
+
+def sensor_depth_study(S: Setup, pairs, ev: dict) -> dict[str, np.ndarray]:
+    """The keypoints' pixels lifted with each view's depth image instead of the net's depth
+    (what the baseline reads): per pair the Procrustes rotation error (deg; 180 where fewer
+    than three keypoints land on the object) and the median |z_net - z_depth| (m) of the
+    keypoints that land on it in both views."""
+    K = S.renderer.K
+    rot, dz = [], []
+    for (vl, vr), ul, ur, Xl in zip(pairs, ev["uv_l"], ev["uv_r"], ev["X_l"], strict=True):
+        Pl, Pr = lift(ul, vl.depth, K), lift(ur, vr.depth, K)
+        far = 2 * S.P.camera_radius_m
+        ok = (Pl[:, 2] < far) & (Pr[:, 2] < far)
+        dz.append(float(np.median(np.abs(Xl[ok, 2] - Pl[ok, 2]))) if ok.any() else np.nan)
+        if ok.sum() < 3:
+            rot.append(180.0)
+            continue
+        R, _ = kn.procrustes(torch.from_numpy(Pl[ok][None]), torch.from_numpy(Pr[ok][None]))
+        T_r_l = np.linalg.inv(vr.T_world_cam) @ vl.T_world_cam
+        rot.append(rotation_error_deg(R[0].numpy(), T_r_l))
+    return {"rot_err_deg": np.array(rot), "z_err_m": np.array(dz)}
 
 
 def pair_masks_from_segmenter(
