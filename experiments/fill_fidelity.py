@@ -114,7 +114,7 @@ def main(argv=None) -> int:
         crop_px=P.crop_px,
         hole=True,
         hole_radius_px=tuple(ds.footprint_radius(data)),
-        hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
+        hole_rho_px=P.hole_rho_px,
         refine_scale=P.refine_scale,
         refine_head=P.refine_head,
     )

@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     from kpwork.stages import inpainting as st
 
     P = params.load("03_inpainting", profile=a.profile)
-    robots = params.parse_list(P.robots, str)
+    robots = list(P.robots)
     src = {r: resolve(P.dataset_root) / r for r in robots}
     net_cfg = ip.NetConfig(
         **{

@@ -44,7 +44,7 @@
 seed = 0
 camera_dir = "data/calibration/default"
 out_root = "data/synthetic/default"
-robots = "panda, excavator"
+robots = ["panda", "excavator"]
 workers = 2
 overwrite = False
 panda_n_train = 1600
@@ -68,7 +68,7 @@ bb_size_px = 40.0
 image_noise_std = 2.0
 randomize_light = True
 randomize_background = False
-background_rgb = "96, 104, 112"
+background_rgb = [96, 104, 112]
 clutter = True
 blur_sigma_px = 0.6
 min_side_px = 15.0

@@ -41,11 +41,11 @@
 # Parameters (papermill overrides these from params/<profile>/03_inpainting.yaml)
 seed = 0
 dataset_root = "data/synthetic/default"
-robots = "panda, excavator"
+robots = ["panda", "excavator"]
 out_root = "data/inpainted/default"
 model_path = "data/models/default/inpainter.pt"
 paired_model_path = "data/models/default/inpainter_paired.pt"
-methods = "telea, ns, learned, paired_exemplar"
+methods = ["telea", "ns", "learned", "paired_exemplar"]
 net_width = 16
 net_blocks = 4
 net_scale = 0.25
@@ -87,8 +87,8 @@ from kpwork.stages import inpainting as st
 STEM = "03_inpainting"
 P = params.validate(STEM, {k: globals()[k] for k in params.keys(STEM)})
 stage = report.Stage(STEM, P)
-robots = params.parse_list(P.robots, str)
-methods = params.parse_list(P.methods, str)
+robots = list(P.robots)
+methods = list(P.methods)
 src = {r: resolve(P.dataset_root) / r for r in robots}
 rng = np.random.default_rng(P.seed)  # paired_exemplar's draws
 rng_fair = np.random.default_rng([P.seed, 1])  # learned's draws

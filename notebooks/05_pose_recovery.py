@@ -38,7 +38,7 @@ fk_configs = 200
 jacobian_configs = 50
 n_configs = 150
 margin_px = 10.0
-noise_ladder_px = "0, 0.5, 1, 2, 3, 4, 5"
+noise_ladder_px = [0, 0.5, 1, 2, 3, 4, 5]
 compare_noise_px = 1.0
 init_perturb_deg = 5.0
 oks_k_px = 5.0
@@ -46,7 +46,7 @@ huber_px = 2.0
 cold_fail_deg = 10.0
 occlusion_configs = 60
 excavator_base_yaw_rad = -0.45
-placement_yaws_rad = "0.0, -0.225, -0.45, -0.675, -0.9"
+placement_yaws_rad = [0.0, -0.225, -0.45, -0.675, -0.9]
 placement_configs = 60
 traj_frames = 400
 traj_fs_hz = 5.0
@@ -82,7 +82,7 @@ stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
 cam_true = Camera.load(resolve(P.calibration_dir) / "camera_true.json")
 cam_cal = Camera.load(resolve(P.calibration_dir) / "camera.json")
-ladder = params.parse_list(P.noise_ladder_px)
+ladder = list(P.noise_ladder_px)
 specs = {
     "excavator": robots.load_spec("excavator", base_rpy=[0.0, 0.0, P.excavator_base_yaw_rad]),
     "panda": robots.load_spec("panda"),
@@ -145,7 +145,7 @@ pd.DataFrame(checks).T
 # mostly along the line of sight. The table gives the bound per joint at 1 px for several yaws.
 
 # %%
-yaws = params.parse_list(P.placement_yaws_rad)
+yaws = list(P.placement_yaws_rad)
 df_place = rc.placement_study(
     "excavator", yaws, cam_true, cam_true.T_cam_world, P.placement_configs, rng, 1.0, P.margin_px
 )

@@ -43,19 +43,19 @@ raised_logo = 1
 raise_m = 0.02
 cam_height_m = 0.45
 cam_pitch_deg = 0.0
-loc_lateral_m = "0.0, 0.05, -0.2, -0.45, 0.2, 0.45"
-loc_range_m = "0.5, 1.5, 0.7, 1.3, 0.7, 1.3"
-loc_yaw_offset_deg = "0, 0, 0, 0, 0, 0"
+loc_lateral_m = [0.0, 0.05, -0.2, -0.45, 0.2, 0.45]
+loc_range_m = [0.5, 1.5, 0.7, 1.3, 0.7, 1.3]
+loc_yaw_offset_deg = [0, 0, 0, 0, 0, 0]
 images_per_location = 15
 jitter_m = 0.002
 jitter_deg = 0.2
 detector_noise_px = 2.0
 draws_per_image = 4
-raise_ladder_m = "0, 0.002, 0.005, 0.01, 0.02, 0.05"
+raise_ladder_m = [0, 0.002, 0.005, 0.01, 0.02, 0.05]
 study_draws = 100
-distance_ladder_m = "0.5, 0.75, 1.0, 1.5, 2.0"
-noise_ladder_px = "1, 2, 4"
-scale_ladder = "0.5, 1, 2"
+distance_ladder_m = [0.5, 0.75, 1.0, 1.5, 2.0]
+noise_ladder_px = [1, 2, 4]
+scale_ladder = [0.5, 1, 2]
 autofocus_focal_rel = 0.03
 recal_focal_rel = 0.01
 recal_k1_delta = 0.05
@@ -84,7 +84,6 @@ import pandas as pd
 
 from kpwork import docking as dk
 from kpwork import params, report
-from kpwork.params import parse_list
 from kpwork.stages import solvepnp_failure as study
 
 STEM = "06_solvepnp_failure"
@@ -248,7 +247,7 @@ print(raised.text)
 study.twin_table(S, ["box", "corners"])
 
 # %%
-t_ippe = study.ippe_branch_study(S, "corners", parse_list(P.noise_ladder_px), P.study_draws, rng)
+t_ippe = study.ippe_branch_study(S, "corners", list(P.noise_ladder_px), P.study_draws, rng)
 t_ippe.pivot_table(index="noise_px", columns="location", values="wrong_branch_rate", sort=False)[
     list(dk.LOCATIONS)
 ]
@@ -370,7 +369,7 @@ at_range
 
 # %%
 rng_fig2 = np.random.default_rng([P.seed, 7])  # its own draws: sections 1-6 are unchanged
-first = (parse_list(P.loc_lateral_m), parse_list(P.loc_range_m))
+first = (list(P.loc_lateral_m), list(P.loc_range_m))
 sweep = study.fig2_sweep(
     S,
     P.fig2_sweep_draws,

@@ -71,7 +71,7 @@ vs_explore_rad = 0.08
 vs_update_step_rad = 0.1
 vs_estimator = "broyden"
 vs_forgetting = 0.95
-vs_gain_ladder = "0.3, 0.5, 0.8, 1.2, 1.8, 2.5"
+vs_gain_ladder = [0.3, 0.5, 0.8, 1.2, 1.8, 2.5]
 vs_max_overshoot_pct = 5.0
 vs_tune_targets = 4
 vs_rest_frames = 10
@@ -87,9 +87,9 @@ pid_fs_hz = 5.0
 pid_horizon_s = 30.0
 pid_limit_margin_rad = 0.2
 pid_stale_stop_s = 1.0
-pid_kp = "180, 180, 180, 180"
-pid_ki = "0.5, 0.5, 0.5, 0.8"
-pid_kd = "2, 2, 2, 2"
+pid_kp = [180, 180, 180, 180]
+pid_ki = [0.5, 0.5, 0.5, 0.8]
+pid_kd = [2, 2, 2, 2]
 pid_gain_unit = "deg"
 pid_pwm_limit = 200.0
 pid_tol_rad = 0.05
@@ -108,7 +108,7 @@ la_abandon_past = True
 la_resume_window_s = 4.0
 la_filter_cutoff_hz = 0.3
 la_gain_unit = "rad"
-pid_motor_rate_sweep = "0.0002, 0.0005, 0.001, 0.0019048, 0.0026"
+pid_motor_rate_sweep = [0.0002, 0.0005, 0.001, 0.0019048, 0.0026]
 pid_sweep_targets = 10
 pid_success_ee_cm = 2.0
 pid_stationary_deg = 0.5
@@ -148,7 +148,6 @@ import pandas as pd
 
 from kpwork import control_sim as cs
 from kpwork import parallel, params, report
-from kpwork.params import parse_list
 from kpwork.stages import control_simulation as study
 
 STEM = "07_control_simulation"
@@ -227,7 +226,7 @@ tune_pairs = study.valid_pairs(S, "panda", P.vs_tune_targets, P.vs_offset_rad, P
 gain, tune_rows = cs.tune_gain(
     S.models_true["panda"],
     tune_pairs,
-    parse_list(P.vs_gain_ladder),
+    list(P.vs_gain_ladder),
     S.vs_cfg,
     P.vs_max_overshoot_pct,
 )
@@ -506,7 +505,7 @@ sweep = study.pid_rate_sweep(
     S,
     pid_pairs[: P.pid_sweep_targets],
     per_sweep,
-    parse_list(P.pid_motor_rate_sweep),
+    list(P.pid_motor_rate_sweep),
     study.pid_readings(P),
     em_sweep,
     workers=P.workers,

@@ -133,8 +133,8 @@ def _params_file(tmp_path, stem, text_edits=(), **changes):
         (
             "01_camera_calibration",
             [],
-            {"noise_ladder_px": "0, nan"},
-            r"'noise_ladder_px' has value '0, nan': expected a finite number in every item",
+            {"noise_ladder_px": [0, float("nan")]},
+            r"'noise_ladder_px' has value \[0, nan\]: expected a finite number in every item",
         ),
         (
             "01_camera_calibration",
@@ -171,8 +171,8 @@ def _params_file(tmp_path, stem, text_edits=(), **changes):
             r"'mc_noise_min_px' has value 5.0: "
             r"must be at most mc_noise_max_px",
         ),
-        ("06_solvepnp_failure", [], {"loc_range_m": "0.5, 1.5"}, r"expected 6 values, got 2"),
-        ("05_pose_recovery", [], {"noise_ladder_px": "0, 3"}, r"must contain 1.0"),
+        ("06_solvepnp_failure", [], {"loc_range_m": [0.5, 1.5]}, r"expected 6 values, got 2"),
+        ("05_pose_recovery", [], {"noise_ladder_px": [0, 3]}, r"must contain 1.0"),
         (
             "07_control_simulation",
             [],
@@ -250,7 +250,7 @@ def _tiny_detector(tmp_path, robot=None):
 def _tiny_inpainter(tmp_path):
     from kpwork import inpaint as ip
 
-    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32)
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=1.0)
     path = tmp_path / "inpainter.pt"
     ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu").save(path)
     return path
@@ -421,7 +421,7 @@ def test_checkpoint_bytes_do_not_depend_on_the_clock(tmp_path, monkeypatch):
         ip.train(
             P[:8],
             P[8:],
-            ip.NetConfig(width=8, blocks=1, crop_px=32),
+            ip.NetConfig(width=8, blocks=1, crop_px=32, scale=1.0),
             ip.TrainConfig(steps=2, batch=4, seed=2, val_every=1),
             device="cpu",
             progress=False,

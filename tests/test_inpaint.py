@@ -103,7 +103,7 @@ def test_crop_windows_cover_masks_at_the_border():
 
 
 def test_network_shapes_and_fourier_unit():
-    net = ip.InpaintNet(ip.NetConfig(width=8, blocks=1, crop_px=32)).eval()
+    net = ip.InpaintNet(ip.NetConfig(width=8, blocks=1, crop_px=32, scale=1.0)).eval()
     with torch.no_grad():
         y = net(torch.zeros(2, 4, 32, 48))
     assert y.shape == (2, 3, 32, 48) and float(y.min()) >= 0 and float(y.max()) <= 1
@@ -121,7 +121,7 @@ def test_the_same_inpainter_training_gives_the_same_checkpoint_bytes(tmp_path, r
         model, _ = ip.train(
             P[:8],
             P[8:],
-            ip.NetConfig(width=8, blocks=1, crop_px=32),
+            ip.NetConfig(width=8, blocks=1, crop_px=32, scale=1.0),
             cfg,
             device="cpu",
             progress=False,
@@ -144,7 +144,7 @@ def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
     model, hist = ip.train(
         P[:48],
         P[48:],
-        ip.NetConfig(width=8, blocks=1, crop_px=32),
+        ip.NetConfig(width=8, blocks=1, crop_px=32, scale=1.0),
         cfg,
         device="cpu",
         progress=False,
@@ -171,7 +171,7 @@ def test_training_learns_and_the_checkpoint_round_trips(tmp_path, rng):
     with pytest.raises(ip.InpaintError, match="no inpainting model"):
         ip.LearnedInpainter.load(tmp_path / "missing.pt")
     # a rerun that only re-measures gets the same model back, and only with the same params
-    net_cfg = ip.NetConfig(width=8, blocks=1, crop_px=32)
+    net_cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=1.0)
     again = ip.load_trained(tmp_path / "m.pt", net_cfg, cfg, 48, "cpu")
     np.testing.assert_array_equal(
         ip.inpaint(img, mask, "learned", again), ip.inpaint(img, mask, "learned", model)
@@ -204,13 +204,13 @@ def test_patches_and_their_mask_crops_stay_aligned(rng):
     assert m[0].any() and not m[1].any()
     # training takes them
     cfg = ip.TrainConfig(steps=2, batch=2, seed=0, val_every=10, real_mask_frac=1.0)
-    net_cfg = ip.NetConfig(width=4, blocks=1, crop_px=32)
+    net_cfg = ip.NetConfig(width=4, blocks=1, crop_px=32, scale=1.0)
     model, hist = ip.train(p, p, net_cfg, cfg, progress=False, patch_masks=m)
     assert len(hist) == 2 and np.isfinite(hist[-1]["loss"])
 
 
 def test_a_checkpoint_saved_before_down_kernel_existed_loads_with_kernel_three(tmp_path):
-    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, down_kernel=3)
+    cfg = ip.NetConfig(width=8, blocks=1, crop_px=32, scale=1.0, down_kernel=3)
     model = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
     model.save(tmp_path / "old.pt")
     ck = torch.load(tmp_path / "old.pt", weights_only=False)

@@ -293,7 +293,7 @@ def test_notebook_runs_in_smoke_profile(stem, smoke_run):
     if stem == "02_synthetic_pairs":
         from kpwork import datasets
 
-        for robot in params.parse_list(values["robots"], str):
+        for robot in values["robots"]:
             path = Path(values["out_root"]) / robot
             man = datasets.load_manifest(path)
             for split in datasets.SPLITS:

@@ -1,4 +1,6 @@
 import ast
+import dataclasses
+import importlib
 import json
 from pathlib import Path
 
@@ -20,9 +22,17 @@ def _parameters_cell_names(nb_path: Path) -> list[str]:
     for node in tree.body:
         assert isinstance(node, ast.Assign), f"{nb_path.name}: parameters cell: assignments only"
         names += [t.id for t in node.targets]
-        v = node.value.operand if isinstance(node.value, ast.UnaryOp) else node.value
-        assert isinstance(v, ast.Constant), f"{nb_path.name}: parameters must be scalars"
+        # a literal: a scalar, or a list of scalars (a list parameter)
+        assert _is_literal(node.value), f"{nb_path.name}: parameters must be literals"
     return names
+
+
+def _is_literal(node) -> bool:
+    """A constant, a negated constant, or a list of those."""
+    if isinstance(node, ast.List):
+        return all(_is_literal(e) and not isinstance(e, ast.List) for e in node.elts)
+    v = node.operand if isinstance(node, ast.UnaryOp) else node
+    return isinstance(v, ast.Constant)
 
 
 def test_there_are_notebooks():
@@ -64,8 +74,14 @@ def _good():
         ({"n_views": 1}, r"'n_views' has value 1: out of range \[3, 500\]"),
         ({"k1": 3.0}, r"'k1' has value 3.0: out of range"),
         ({"supersample": 2}, r"'supersample' has value 2: expected one of \[1, 3, 5\]"),
-        ({"views_ladder": "6, x"}, r"'views_ladder' has value '6, x': expected comma-separated"),
-        ({"views_ladder": "2, 6"}, r"'views_ladder' has value '2, 6': out of range"),
+        (
+            {"views_ladder": [6, "x"]},
+            r"'views_ladder' has value \[6, 'x'\]: expected a list of int",
+        ),
+        ({"views_ladder": [6, 10.5]}, r"'views_ladder' has value \[6, 10.5\]: expected a list of"),
+        ({"views_ladder": [2, 6]}, r"'views_ladder' has value \[2, 6\]: out of range"),
+        ({"views_ladder": "6, 10"}, r"'views_ladder' has value '6, 10': expected a YAML list"),
+        ({"views_ladder": []}, r"'views_ladder' has value \[\]: expected at least one value"),
     ],
 )
 def test_bad_values_name_key_value_and_file(tmp_path, change, pattern):
@@ -92,10 +108,26 @@ def test_missing_key_and_bad_yaml(tmp_path):
         params.load(STEM, profile="fast")
 
 
-def test_params_are_read_only_and_lists_parse():
+def test_params_are_read_only_and_lists_load_typed():
     P = params.load(STEM, profile="smoke")
     with pytest.raises(AttributeError):
         P.seed = 3
+    # a YAML list loads as a tuple of its item type; as_dict gives it back as a list, and the
+    # values validate again unchanged (what papermill injects into the notebook)
+    values = _good()
+    values["noise_ladder_px"] = [0, 1, 2.5]
+    P = params.validate(STEM, values)
+    assert P.noise_ladder_px == (0.0, 1.0, 2.5) and all(type(v) is float for v in P.noise_ladder_px)
+    assert P.views_ladder == tuple(values["views_ladder"]) and type(P.views_ladder[0]) is int
+    assert P.as_dict()["noise_ladder_px"] == [0.0, 1.0, 2.5]
+    assert params.validate(STEM, P.as_dict()).as_dict() == P.as_dict()
+    # an empty list only where the schema allows it
+    values = yaml.safe_load(params.params_path("04_train_keypoints", "smoke").read_text())
+    assert (
+        params.validate("04_train_keypoints", {**values, "refine_robots": []}).refine_robots == ()
+    )
+    with pytest.raises(params.ParamsError, match="'conditions' has value \\[\\]"):
+        params.validate("04_train_keypoints", {**values, "conditions": []})
     assert params.parse_list("0, 0.5,1") == [0.0, 0.5, 1.0]
     assert params.parse_list("6, 10", int) == [6, 10]
     with pytest.raises(ValueError):
@@ -125,3 +157,52 @@ def test_schema_bounds_are_numbers():
             for b in ("min", "max"):
                 if b in spec:
                     assert isinstance(spec[b], int | float), (stem, key, b, spec[b])
+
+
+def _bound_class(path: str) -> type:
+    module, _, name = path.rpartition(".")
+    return getattr(importlib.import_module(f"kpwork.{module}"), name)
+
+
+@pytest.mark.parametrize("stem", sorted(params.schemas()))
+def test_config_bindings_name_real_fields_and_default_to_the_default_profile(stem):
+    """Each ``config:`` binding names a field of a dataclass; a default the class gives that
+    field is the default profile's value (the figures' value), or, for a dataset switch that
+    is off by default, the class's declared neutral value: no second default that disagrees."""
+    P = params.load(stem, profile="default")
+    drift = []
+    for key, (path, field) in params.bindings(stem).items():
+        cls = _bound_class(path)
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        assert field in fields, f"{stem}: {key} is bound to {path}.{field}, which has no such field"
+        default = fields[field].default
+        if default is dataclasses.MISSING:
+            continue
+        neutral = getattr(cls, "NEUTRAL", {})
+        if default != getattr(P, key) and not (field in neutral and neutral[field] == default):
+            drift.append(f"{path}.{field} = {default!r} but {key} = {getattr(P, key)!r}")
+    assert not drift, drift
+
+
+def test_build_takes_the_bound_keys_and_refuses_a_value_given_twice():
+    from kpwork.control_sim import servo
+
+    P = params.load("07_control_simulation", profile="smoke")
+    cfg = params.build(servo.VSConfig, P, gain=0.7)
+    assert (cfg.gain, cfg.update_step_rad, cfg.rest_frames) == (
+        0.7,
+        P.vs_update_step_rad,
+        P.vs_rest_frames,
+    )
+    bound = {
+        f for c, f in params.bindings(P.stem).values() if c == params.class_path(servo.VSConfig)
+    }
+    assert bound and all(
+        getattr(cfg, f) == getattr(P, k)
+        for k, (c, f) in params.bindings(P.stem).items()
+        if f in bound and c.endswith("VSConfig")
+    )
+    with pytest.raises(ValueError, match="from the params and from the caller"):
+        params.build(servo.VSConfig, P, gain=0.7, rest_frames=3)
+    with pytest.raises(ValueError, match="no parameter of 07_control_simulation is bound"):
+        params.build(params.Params, P)

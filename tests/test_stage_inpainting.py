@@ -197,8 +197,8 @@ def test_telea_fills_score_and_the_comparison_shows_every_method(small, tmp_path
 def test_inpainted_copy_is_reused_only_for_the_same_model_and_tiling(small, tmp_path, monkeypatch):
     src = small.path
     model = ip.LearnedInpainter(
-        ip.InpaintNet(ip.NetConfig(width=4, blocks=1, crop_px=32)),
-        ip.NetConfig(width=4, blocks=1, crop_px=32),
+        ip.InpaintNet(ip.NetConfig(width=4, blocks=1, crop_px=32, scale=1.0)),
+        ip.NetConfig(width=4, blocks=1, crop_px=32, scale=1.0),
         "cpu",
     )
     model.save(tmp_path / "m.pt")
@@ -378,7 +378,7 @@ def test_what_each_net_pipeline_reads(fair_ds, tmp_path, method):
 def test_validation_scores_read_the_validation_split_only(fair_ds):
     """The placement study's scores: an untrained net's fill of the validation split
     against its clean renders (evaluation), nothing of another split."""
-    cfg = ip.NetConfig(width=4, blocks=1, crop_px=32)
+    cfg = ip.NetConfig(width=4, blocks=1, crop_px=32, scale=1.0)
     net = ip.LearnedInpainter(ip.InpaintNet(cfg), cfg, "cpu")
     with ds.recording() as seen:
         sc = st.validation_scores(fair_ds, net, "val", 2)

@@ -51,7 +51,7 @@ def test_a_robots_generation_config_comes_from_its_own_keys():
     # no unpaired images asked: no unpaired split (and the dataset's identity as before it)
     P0 = params.Params(STEM, {**P._values, "excavator_n_unpaired": 0}, "test")
     assert "unpaired" not in st.config_from_params(P0, "excavator").splits
-    assert cfg.background_rgb == tuple(params.parse_list(P.background_rgb, int))
+    assert cfg.background_rgb == P.background_rgb and all(type(v) is int for v in P.background_rgb)
     assert (cfg.mask_scale, cfg.bb_size_px, cfg.seed) == (P.mask_scale, P.bb_size_px, P.seed)
     assert st.config_from_params(P, "panda").splits["train"] == P.panda_n_train
 

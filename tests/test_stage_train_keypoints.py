@@ -71,16 +71,16 @@ def test_jobs_one_per_robot_condition_and_seed_with_the_verdict_conditions_short
 
 def test_the_params_refuse_an_unfair_headline_and_passes_that_read_untrained_stages():
     with pytest.raises(ValueError, match=r"\['clean'\] are also verdict_conditions"):
-        tk.headline(_params(verdict_conditions="markers, clean"))
+        tk.headline(_params(verdict_conditions=("markers", "clean")))
     with pytest.raises(ValueError, match="leaves \\['panda'\\] without them"):
         tk.refine_robots(_params(passes="no_wide"))
-    assert tk.refine_robots(_params(passes="no_wide", refine_robots="panda, excavator")) == [
+    assert tk.refine_robots(_params(passes="no_wide", refine_robots=("panda", "excavator"))) == [
         "panda",
         "excavator",
     ]
-    assert tk.refine_robots(_params(refine_robots="")) == []
+    assert tk.refine_robots(_params(refine_robots=())) == []
     with pytest.raises(ValueError, match="unknown robots"):
-        tk.refine_robots(_params(refine_robots="baxter"))
+        tk.refine_robots(_params(refine_robots=("baxter",)))
     assert tk.n_seeds(_params(), "excavator", "learned") == 1
     assert tk.n_seeds(_params(), "panda", "markers") == 1
 

@@ -31,7 +31,7 @@ def _with_bn_stats(net: nn.Module, x: torch.Tensor) -> nn.Module:
         (lambda: CoarseNet(4, 8), (2, 3, 64, 80)),
         (lambda: RefineNet(4, 8, 4), (2, 4, 32, 32)),
         (lambda: ContextNet(4, 8, 64), (2, 4, 64, 64)),
-        (lambda: InpaintNet(NetConfig(8, 2, 32)), (2, 4, 32, 32)),
+        (lambda: InpaintNet(NetConfig(8, 2, 32, scale=1.0)), (2, 4, 32, 32)),
     ],
 )
 def test_fused_net_computes_the_same_function(make, shape):

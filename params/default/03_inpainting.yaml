@@ -1,10 +1,10 @@
 seed: 0
 dataset_root: data/synthetic/default
-robots: "panda, excavator"
+robots: [panda, excavator]
 out_root: data/inpainted/default
 model_path: data/models/default/inpainter.pt
 paired_model_path: data/models/default/inpainter_paired.pt
-methods: "telea, ns, learned, paired_exemplar"
+methods: [telea, ns, learned, paired_exemplar]
 net_width: 16
 net_blocks: 4
 net_scale: 0.25  # the detector reads a quarter-size image: fill what it sees (README, 2026-12-17: 0.747 px against 0.916 at 1/2)

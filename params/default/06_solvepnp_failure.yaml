@@ -24,19 +24,19 @@ raise_m: 0.02
 cam_height_m: 0.45
 cam_pitch_deg: 0.0
 # the six locations of seed 004 Fig. 2 (their coordinates are not given; left is -x)
-loc_lateral_m: "0.0, 0.05, -0.2, -0.45, 0.2, 0.45"
-loc_range_m: "0.5, 1.5, 0.7, 1.3, 0.7, 1.3"
-loc_yaw_offset_deg: "0, 0, 0, 0, 0, 0"
+loc_lateral_m: [0.0, 0.05, -0.2, -0.45, 0.2, 0.45]
+loc_range_m: [0.5, 1.5, 0.7, 1.3, 0.7, 1.3]
+loc_yaw_offset_deg: [0, 0, 0, 0, 0, 0]
 images_per_location: 15
 jitter_m: 0.002
 jitter_deg: 0.2
 detector_noise_px: 2.0
 draws_per_image: 4
-raise_ladder_m: "0, 0.002, 0.005, 0.01, 0.02, 0.05"
+raise_ladder_m: [0, 0.002, 0.005, 0.01, 0.02, 0.05]
 study_draws: 100
-distance_ladder_m: "0.5, 0.75, 1.0, 1.5, 2.0"
-noise_ladder_px: "1, 2, 4"
-scale_ladder: "0.5, 1, 2"
+distance_ladder_m: [0.5, 0.75, 1.0, 1.5, 2.0]
+noise_ladder_px: [1, 2, 4]
+scale_ladder: [0.5, 1, 2]
 autofocus_focal_rel: 0.03
 recal_focal_rel: 0.01
 recal_k1_delta: 0.05

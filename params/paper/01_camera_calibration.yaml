@@ -29,8 +29,8 @@ min_views: 6
 view_distance_min_m: 0.3
 view_distance_max_m: 0.5
 max_tilt_deg: 50.0
-views_ladder: "6, 10, 15, 20, 30, 40, 60, 80"
-noise_ladder_px: "0, 0.1, 0.25, 0.5, 1.0"
+views_ladder: [6, 10, 15, 20, 30, 40, 60, 80]
+noise_ladder_px: [0, 0.1, 0.25, 0.5, 1.0]
 study_repeats: 10
 stereo_baseline_m: 0.12
 stereo_toe_in_deg: 4.0
@@ -41,7 +41,7 @@ stereo_distance_max_m: 0.6
 triang_n_points: 2000
 triang_depth_min_m: 0.5
 triang_depth_max_m: 1.5
-triang_noise_ladder_px: "0, 0.5, 1, 2, 3, 5"
+triang_noise_ladder_px: [0, 0.5, 1, 2, 3, 5]
 cam_eye_x_m: 0.0
 cam_eye_y_m: -1.3
 cam_eye_z_m: 0.5

@@ -1,10 +1,10 @@
 seed: 0
 dataset_root: data/synthetic/paper
-robots: "panda, excavator"
+robots: [panda, excavator]
 out_root: data/inpainted/paper
 model_path: data/models/paper/inpainter.pt
 paired_model_path: data/models/paper/inpainter_paired.pt
-methods: "telea, ns, learned, paired_exemplar"
+methods: [telea, ns, learned, paired_exemplar]
 net_width: 32
 net_blocks: 6
 net_scale: 1.0

@@ -5,7 +5,7 @@ fk_configs: 1000
 jacobian_configs: 200
 n_configs: 600
 margin_px: 10.0
-noise_ladder_px: "0, 0.5, 1, 1.5, 2, 3, 4, 5"
+noise_ladder_px: [0, 0.5, 1, 1.5, 2, 3, 4, 5]
 compare_noise_px: 1.0
 init_perturb_deg: 5.0
 oks_k_px: 5.0
@@ -14,7 +14,7 @@ cold_fail_deg: 10.0
 occlusion_configs: 200
 # robots.yaml's pose; section b shows the Cramér–Rao bound for other yaws
 excavator_base_yaw_rad: -0.45
-placement_yaws_rad: "0.3, 0.0, -0.225, -0.45, -0.675, -0.9, -1.2"
+placement_yaws_rad: [0.3, 0.0, -0.225, -0.45, -0.675, -0.9, -1.2]
 placement_configs: 200
 traj_frames: 1500
 # seed 002: 5 Hz estimates, 2nd-order Butterworth at 0.7 Hz (eq. 5.2)

@@ -23,7 +23,7 @@ vs_explore_rad: 0.08
 vs_update_step_rad: 0.1
 vs_estimator: broyden
 vs_forgetting: 0.95
-vs_gain_ladder: "0.3, 0.5, 0.8, 1.2, 1.8, 2.5"
+vs_gain_ladder: [0.3, 0.5, 0.8, 1.2, 1.8, 2.5]
 vs_max_overshoot_pct: 5.0
 vs_tune_targets: 4
 vs_rest_frames: 10
@@ -41,9 +41,9 @@ pid_fs_hz: 5.0
 pid_horizon_s: 30.0
 pid_limit_margin_rad: 0.2  # a solve this far past the joint limits followed a misdetected keypoint
 pid_stale_stop_s: 1.0  # 5 frames without a fresh solve stop the arm (notebook 07, section 2)
-pid_kp: "180, 180, 180, 180"
-pid_ki: "0.5, 0.5, 0.5, 0.8"
-pid_kd: "2, 2, 2, 2"
+pid_kp: [180, 180, 180, 180]
+pid_ki: [0.5, 0.5, 0.5, 0.8]
+pid_kd: [2, 2, 2, 2]
 pid_gain_unit: deg  # kp 180 PWM per degree of error (seed 002 Table 5.1 and Algorithm 2; notebook 07)
 pid_pwm_limit: 200.0
 pid_tol_rad: 0.05
@@ -62,7 +62,7 @@ la_abandon_past: true  # a correction that fresh estimates say went past the ref
 la_resume_window_s: 4.0
 la_filter_cutoff_hz: 0.3
 la_gain_unit: rad
-pid_motor_rate_sweep: "0.0002, 0.0005, 0.001, 0.0019048, 0.0026"
+pid_motor_rate_sweep: [0.0002, 0.0005, 0.001, 0.0019048, 0.0026]
 pid_sweep_targets: 20
 pid_success_ee_cm: 2.0
 pid_stationary_deg: 0.5

@@ -1,7 +1,7 @@
 seed: 0
 camera_dir: data/calibration/smoke
 out_root: data/synthetic/smoke
-robots: "panda, excavator"
+robots: [panda, excavator]
 workers: 1
 overwrite: false
 panda_n_train: 6
@@ -25,7 +25,7 @@ bb_size_px: 40.0
 image_noise_std: 2.0
 randomize_light: true
 randomize_background: false
-background_rgb: "96, 104, 112"
+background_rgb: [96, 104, 112]
 clutter: true
 blur_sigma_px: 0.6
 min_side_px: 15.0

@@ -1,10 +1,10 @@
 seed: 0
 dataset_root: data/synthetic/smoke
-robots: "panda, excavator"
+robots: [panda, excavator]
 out_root: data/inpainted/smoke
 model_path: data/models/smoke/inpainter.pt
 paired_model_path: data/models/smoke/inpainter_paired.pt
-methods: "telea, ns, learned, paired_exemplar"
+methods: [telea, ns, learned, paired_exemplar]
 net_width: 16
 net_blocks: 4
 net_scale: 1.0

@@ -5,7 +5,7 @@ fk_configs: 5
 jacobian_configs: 3
 n_configs: 6
 margin_px: 10.0
-noise_ladder_px: "0, 1, 3"
+noise_ladder_px: [0, 1, 3]
 compare_noise_px: 1.0
 init_perturb_deg: 5.0
 oks_k_px: 5.0
@@ -14,7 +14,7 @@ cold_fail_deg: 10.0
 occlusion_configs: 4
 # robots.yaml's pose; section b shows the Cramér–Rao bound for other yaws
 excavator_base_yaw_rad: -0.45
-placement_yaws_rad: "0.0, -0.45"
+placement_yaws_rad: [0.0, -0.45]
 placement_configs: 4
 traj_frames: 40
 # seed 002: 5 Hz estimates, 2nd-order Butterworth at 0.7 Hz (eq. 5.2)

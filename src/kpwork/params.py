@@ -2,18 +2,27 @@
 
 The schema of every stage is data: ``assets/schema/<stem>.yaml`` lists, for its notebook,
 each key with its type (``int``, ``float``, ``bool``, ``str``, ``path``, ``int_list``,
-``float_list``, ``str_list``; lists are comma-separated strings so that the parameters
-cell holds scalars only), an optional range (``min``/``max``) or set of ``choices``, and a
-one-line ``doc``. A rule the doc states is a schema field too, so that it is checked before a
-kernel starts:
+``float_list``, ``str_list``: lists are YAML lists, ``[1, 2, 3]``), an optional range
+(``min``/``max``) or set of ``choices``, and a one-line ``doc``. A loaded value has its type: a
+``float_list`` is a tuple of floats (``[1, 2]`` reads as ``(1.0, 2.0)``), an ``int_list`` a
+tuple of ints, a ``str_list`` a tuple of strings. A rule the doc states is a schema field too,
+so that it is checked before a kernel starts:
 
 - ``finite: false`` lets a number be ``.inf`` or ``.nan`` (otherwise every number, list items
   included, must be finite);
-- ``multiple_of: n`` (int), ``length: n`` and ``contains: x`` (lists);
+- ``multiple_of: n`` (int), ``length: n``, ``contains: x`` and ``empty: true`` (lists; a
+  list may be empty only with ``empty: true``);
 - ``lt``, ``le``, ``gt``, ``ge``: a number, or another key of the stage, the value (each item
   of a list) must be below / at most / above / at least;
 - ``scaled_multiple_of: {by: key, of: n, when: {key: value}}``: value times ``key`` is a whole
   multiple of ``n`` (where every ``when`` key has its value).
+
+A key whose value a library config object takes says so: ``config: <module>.<Class>.<field>``
+(module relative to ``kpwork``). :func:`build` makes that object from a stage's params, so the
+params are the one source of the values the figures are made with, and
+``tests/test_params.py`` checks every binding: the field exists, and a default the class gives
+it is the default profile's value (or, for a dataset switch that is off by default, the
+class's declared neutral value).
 
 An unknown key, a missing key, a wrong type, an out-of-range value or a broken rule raises
 :class:`ParamsError` whose message names the key, the value and the source file. The YAML is
@@ -96,12 +105,16 @@ class Params:
         raise AttributeError("Params are read-only; change the YAML or the parameters cell")
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain values as written in the YAML (lists stay comma-separated strings)."""
-        return dict(self._values)
+        """Plain values, lists as lists (what papermill injects and a YAML file holds)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in self._values.items()}
 
     @property
     def source(self) -> str:
         return self._source
+
+    @property
+    def stem(self) -> str:
+        return self._stem
 
     def __repr__(self) -> str:
         return f"Params({self._stem!r}, source={self._source!r}, {dict(self._values)})"
@@ -161,13 +174,35 @@ def validate(stem: str, values: dict[str, Any], source: str = "parameters cell")
     if missing:
         raise ParamsError(f"{source}: missing key(s) {missing} for stage {stem}")
     for k, spec in schema.items():
-        _check(k, values[k], spec, source)
+        _check(k, values[k], spec, source, stem in _STRING_LIST_STEMS)
+    typed = {k: _typed(values[k], schema[k]["type"]) for k in schema}
     for k, spec in schema.items():
-        _check_rules(k, values, spec, schema, source)
-    return Params(stem, {k: values[k] for k in schema}, source)
+        _check_rules(k, typed, spec, schema, source)
+    return Params(stem, typed, source)
 
 
-def _check(key: str, value: Any, spec: dict, source: str) -> None:
+_ITEM = {"int_list": int, "float_list": float, "str_list": str}
+
+
+def _typed(value: Any, t: str) -> Any:
+    """A checked value in its loaded form: lists become tuples of their item type."""
+    if t in _ITEM:
+        return tuple(_ITEM[t](x) for x in _items(value, _ITEM[t]))
+    return value
+
+
+def _items(value: Any, kind: type) -> list:
+    """The items of a checked list parameter (a comma-separated string only where
+    :data:`_STRING_LIST_STEMS` allows one)."""
+    return parse_list(value, kind) if isinstance(value, str) else list(value)
+
+
+# Comma-separated strings were the list form before lists became YAML lists; the stages named
+# here still read that form.
+_STRING_LIST_STEMS = frozenset({"08_operator_localisation", "09_keypoint_discovery"})
+
+
+def _check(key: str, value: Any, spec: dict, source: str, strings_ok: bool = False) -> None:
     t = spec["type"]
 
     def fail(why: str) -> None:
@@ -196,11 +231,9 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
             fail(f"expected one of {spec['choices']}")
         return
     elif t == "str_list":
-        if not isinstance(value, str):
-            fail('expected a comma-separated string such as "a, b"')
-        items = parse_list(value, str)
-        if not items:
-            fail("expected at least one value")
+        items = _list_items(value, t, fail, spec.get("empty", False), strings_ok)
+        if not all(isinstance(x, str) for x in items):
+            fail("expected a list of strings such as [a, b]")
         bad = [x for x in items if "choices" in spec and x not in spec["choices"]]
         if bad:
             fail(f"{bad[0]!r} is not one of {spec['choices']}")
@@ -208,14 +241,10 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
             fail("a value is repeated")
         return
     elif t in ("int_list", "float_list"):
-        if not isinstance(value, str):
-            fail('expected a comma-separated string such as "1, 2, 3"')
-        try:
-            nums = parse_list(value, int if t == "int_list" else float)
-        except ValueError:
-            fail(f"expected comma-separated {'integers' if t == 'int_list' else 'numbers'}")
-        if not nums:
-            fail("expected at least one value")
+        nums = _list_items(value, t, fail, spec.get("empty", False), strings_ok)
+        kinds = (int,) if t == "int_list" else (int, float)
+        if not all(isinstance(x, kinds) and not isinstance(x, bool) for x in nums):
+            fail(f"expected a list of {'integers' if t == 'int_list' else 'numbers'}")
     else:  # a schema bug, not a user error
         raise RuntimeError(f"schema type {t!r} of {key!r} is not supported")
     if not spec.get("finite", True):
@@ -230,6 +259,24 @@ def _check(key: str, value: Any, spec: dict, source: str) -> None:
                 f"out of range [{lo if lo is not None else '-inf'}, "
                 f"{hi if hi is not None else 'inf'}]"
             )
+
+
+def _list_items(value: Any, t: str, fail, empty: bool = False, strings_ok: bool = False) -> list:
+    """The items of list parameter ``value`` (type ``t``), or ``fail`` with what a list looks
+    like; an empty list fails unless the schema says ``empty: true``."""
+    example = {"int_list": "[1, 2, 3]", "float_list": "[0.5, 1.0]", "str_list": "[a, b]"}[t]
+    if isinstance(value, str) and strings_ok:
+        try:
+            items = parse_list(value, _ITEM[t])
+        except ValueError:
+            fail(f"expected a list such as {example}")
+    elif isinstance(value, list | tuple):
+        items = list(value)
+    else:
+        fail(f"expected a YAML list such as {example}")
+    if not items and not empty:
+        fail("expected at least one value")
+    return items
 
 
 _COMPARE = {
@@ -247,10 +294,7 @@ def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict, sou
     def fail(why: str) -> None:
         raise ParamsError(f"{source}: key {key!r} has value {value!r}: {why}")
 
-    if t in ("int_list", "float_list", "str_list"):
-        items = parse_list(value, {"int_list": int, "float_list": float, "str_list": str}[t])
-    else:
-        items = [value]
+    items = list(value) if t in _ITEM else [value]
     if "length" in spec and len(items) != spec["length"]:
         fail(f"expected {spec['length']} values, got {len(items)}")
     if "contains" in spec and not any(math.isclose(x, spec["contains"]) for x in items):
@@ -282,9 +326,35 @@ def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict, sou
             )
 
 
-def parse_list(text: str, kind: type = float) -> list:
+def bindings(stem: str) -> dict[str, tuple[str, str]]:
+    """``{key: (class path, field)}`` of the keys of ``stem`` that a config object takes."""
+    return {k: tuple(s["config"].rsplit(".", 1)) for k, s in _schema(stem).items() if "config" in s}
+
+
+def class_path(cls: type) -> str:
+    """``cls``'s name as a binding writes it: ``control_sim.servo.VSConfig``."""
+    return f"{cls.__module__.removeprefix('kpwork.')}.{cls.__qualname__}"
+
+
+def build(cls: type, P: Params, **extra: Any):
+    """``cls`` made from the keys of ``P``'s stage bound to it (``config:`` in the schema) plus
+    ``extra``, the fields computed from several keys or from other inputs; a field given both
+    ways is an error, as is a class no key of the stage is bound to."""
+    target = class_path(cls)
+    kw = {f: getattr(P, k) for k, (c, f) in bindings(P.stem).items() if c == target}
+    if not kw:
+        raise ValueError(f"no parameter of {P.stem} is bound to {target}")
+    both = sorted(set(kw) & set(extra))
+    if both:
+        raise ValueError(f"{target}: {both} come from the params and from the caller")
+    return cls(**kw, **extra)
+
+
+def parse_list(text, kind: type = float) -> list:
     """``"1, 2.5, 4"`` -> ``[1.0, 2.5, 4.0]``; ``kind`` int rejects non-integers, str keeps
-    words."""
+    words. A list or tuple (a loaded list parameter) comes back as a list of ``kind``."""
+    if isinstance(text, list | tuple):
+        return [kind(x) for x in text]
     out = []
     for part in text.split(","):
         part = part.strip()

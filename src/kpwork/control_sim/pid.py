@@ -4,8 +4,10 @@ Butterworth (eq. 5.2) -> PID + Algorithm 2, or the Smith predictor."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from scipy import signal
@@ -23,6 +25,16 @@ from .perception import Perception, _Timer
 class PIDConfig:
     """Excavator loop settings (seed 002 ch. 5 where it says; the plant is our assumption)."""
 
+    # the switches of features a study turns on in its params, off by default here (the
+    # params' config binding test accepts these defaults; kpwork.params.build)
+    NEUTRAL: ClassVar[dict] = {
+        "limit_margin_rad": math.inf,
+        "stale_stop_s": 0.0,
+        "la_resume_z": 0.0,
+        "la_abandon_past": False,
+        "la_filter_cutoff_hz": 0.0,
+    }
+
     kp: tuple = (180.0, 180.0, 180.0, 180.0)  # PWM per gain_unit of error
     ki: tuple = (0.5, 0.5, 0.5, 0.8)  # PWM per (gain_unit s)
     kd: tuple = (2.0, 2.0, 2.0, 2.0)  # PWM per (gain_unit / s)
@@ -36,7 +48,7 @@ class PIDConfig:
     plant_hz: float = 50.0
     filter_order: int = 2
     filter_cutoff_hz: float = 0.7
-    motor_rate_per_pwm: float = 0.004  # rad/s per PWM above the deadband
+    motor_rate_per_pwm: float = 0.0019048  # rad/s per PWM above the deadband
     motor_deadband_pwm: float = 45.0  # the motors' true friction threshold
     backlash_rad: float = 0.01
     horizon_s: float = 30.0
@@ -49,18 +61,18 @@ class PIDConfig:
     stale_stop_s: float = 0.0
     # the latency-aware variant
     model_rate_rel_err: float = 0.1  # its motor model's gain error
-    la_tol_rad: float = 0.005
+    la_tol_rad: float = 0.01
     la_deadband_pwm: float = 45.0
     # stop hysteresis of the latency-aware variant: a joint that reached la_tol_rad is held
     # until the mean of its error over la_resume_window_s exceeds la_resume_rad, the window
     # taken from estimates made after the stop (the latency and the filter's delay later):
     # a single noisy estimate does not restart it, nor do the estimates still in flight
-    la_resume_rad: float = 0.05
+    la_resume_rad: float = 0.02
     # ... and a joint is corrected only by a mean error beyond la_resume_z standard deviations
     # of its estimate (the solve's covariance under the perception's error model; 0: off):
     # a correction smaller than the estimate's own error chases the detector, not the joint
     la_resume_z: float = 0.0
-    la_resume_window_s: float = 2.0
+    la_resume_window_s: float = 4.0
     la_filter_cutoff_hz: float = 0.0  # its own measurement filter; 0: the thesis's
     # a correction runs open loop on the motor model, by a mean judged on one window; it is
     # abandoned (the joint held, and judged again) once the Smith-predictor estimate, on frames

@@ -31,13 +31,13 @@ class VSConfig:
     forgetting: float = 0.95
     # the secant is taken over at least this joint motion: over one 0.1 s step the feature
     # change is mostly pixel noise, so updates use the motion since the last update
-    update_step_rad: float = 0.05
+    update_step_rad: float = 0.1
     success_px: float = 3.0  # RMS true feature error at the end
     substeps: int = 5
     # frames averaged (per keypoint, ignoring misses) whenever the robot rests: the reference
     # image, the start and each exploratory motion. Pixel noise that changes from frame to
     # frame shrinks by sqrt(rest_frames); a detector's error on a static frame does not.
-    rest_frames: int = 1
+    rest_frames: int = 10
 
 
 @dataclass

@@ -7,6 +7,7 @@ import hashlib
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -36,6 +37,15 @@ class GenConfig:
         same scene rendered at this odd factor (anti-aliased, as a real camera integrates
         light over a pixel); 1 keeps the 1x corners.
     """
+
+    # the switches of features a study turns on in its params, off by default here (the
+    # params' config binding test accepts these defaults; kpwork.params.build)
+    NEUTRAL: ClassVar[dict] = {
+        "image_noise_std": 0.0,
+        "clutter": False,
+        "blur_sigma_px": 0.0,
+        "mask_grow_px": 0,
+    }
 
     robot: str
     splits: dict

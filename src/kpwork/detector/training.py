@@ -8,6 +8,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import cv2
 import numpy as np
@@ -64,24 +65,28 @@ def load_trained(
 # ---------------------------------------------------------------------- training
 @dataclass(frozen=True)
 class TrainConfig:
-    coarse_steps: int = 1500
-    refine_steps: int = 1500
+    # the switches of features a study turns on in its params, off by default here (the
+    # params' config binding test accepts these defaults; kpwork.params.build)
+    NEUTRAL: ClassVar[dict] = {"fill_jitter": 0.0, "coarse_coord_weight": 0.0, "wide_steps": 0}
+
+    coarse_steps: int = 1200
+    refine_steps: int = 300
     wide_steps: int = 0  # hole mode's wide stage (when the detector has one)
     batch_coarse: int = 16
-    batch_refine: int = 64
-    lr: float = 2e-3
+    batch_refine: int = 32
+    lr: float = 0.003
     coord_weight: float = 0.2
     shift_px: float = 8.0  # refine crops are centred this far (uniform) from the truth
     seed: int = 0
-    threads: int = 2  # torch threads while training: part of what the figures depend on
+    threads: int = 1  # torch threads while training: part of what the figures depend on
     val_every: int = 250
     distractors: int = 0  # inpainted marker-sized blobs away from the keypoints, per sample
     distractor_side_px: float = 30.0  # their side in original pixels
     # per coarse sample, the chance that the pixels inside the inpainting mask (``masks`` of
     # :func:`train`) are blurred or sharpened by a random amount (:func:`jitter_fill`)
     fill_jitter: float = 0.0
-    fill_blur_px: float = 1.5  # its largest blur sigma, in coarse-input pixels
-    fill_sharpen: float = 1.5  # its largest unsharp-masking amount
+    fill_blur_px: float = 0.3  # its largest blur sigma, in coarse-input pixels
+    fill_sharpen: float = 4.0  # its largest unsharp-masking amount
     # weight of an L1 loss (in output cells) on the coarse net's decoded sub-cell position
     # (:func:`peak_centroid`) beside its focal loss; 0: the focal loss alone
     coarse_coord_weight: float = 0.0
@@ -116,6 +121,7 @@ def train(
     Returns (Detector, history: list of dicts with stage, step, loss, val_err_px...); the
     seconds it took are in the detector's ``timing``.
     """
+
     if len(images) == 0:
         raise DetectorError("no training images")
     with knn.reproducible(tcfg.seed, tcfg.threads):

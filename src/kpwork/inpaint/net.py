@@ -103,9 +103,9 @@ class FFCResBlock(nn.Module):
 
 @dataclass(frozen=True)
 class NetConfig:
-    width: int = 24  # channels at full resolution; x2 and x4 below
+    width: int = 16  # channels at full resolution; x2 and x4 below
     blocks: int = 4  # FFC residual blocks at 1/4 resolution
-    crop_px: int = 96  # training crop; inference crops are at least this
+    crop_px: int = 160  # training crop; inference crops are at least this
     # stride-2 kernel of the encoder: 4 centres an output cell between its input pixels,
     # where the decoder's bilinear upsampling (align_corners=False) puts it back; 3, the
     # checkpoints before 2026-12-17, centres it on a pixel, so that each level's features
@@ -118,7 +118,7 @@ class NetConfig:
     # Notebook 04's detector reads images at a quarter of their size, where a fill needs its
     # low frequencies right. At 1/2 a training step took 0.34 s against 0.84 s here (the
     # batches' loading and masks do not shrink with it).
-    scale: float = 1.0
+    scale: float = 0.25
     # below full scale, the mask channel carries each net pixel's masked share of its cell
     # instead of 1: the binary grown mask puts its centroid 0.48 px RMS from the marker's
     # centre (the keypoint) at 1/4, and the fill paints the joint about half-way towards

@@ -7,6 +7,7 @@ import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import cv2
 import numpy as np
@@ -85,8 +86,12 @@ def extract_patches(
 
 @dataclass(frozen=True)
 class TrainConfig:
-    steps: int = 3000
-    batch: int = 24
+    # the switches of features a study turns on in its params, off by default here (the
+    # params' config binding test accepts these defaults; kpwork.params.build)
+    NEUTRAL: ClassVar[dict] = {"real_mask_frac": 0.0}
+
+    steps: int = 1500
+    batch: int = 16
     lr: float = 2e-3
     grad_weight: float = 0.5
     seed: int = 0
@@ -112,6 +117,7 @@ def _grad_l1(a: torch.Tensor, b: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
 def gaussian_blur(x: torch.Tensor, sigma: float) -> torch.Tensor:
     """Separable Gaussian blur of (B, C, H, W), zero padding, kernel radius 3 sigma (plain
     torch: kornia's twin would be one more dependency for four lines)."""
+
     r = max(1, int(math.ceil(3 * sigma)))
     t = torch.arange(-r, r + 1, dtype=x.dtype, device=x.device)
     g = torch.exp(-0.5 * (t / sigma) ** 2)

@@ -292,9 +292,7 @@ def views_figure(c: BoardCalibration, n: int = 8):
 def photo_study(P, true: Camera, checker: cal.Checkerboard) -> dict[str, float]:
     """:func:`kpwork.photo_fidelity.photo_fidelity` with notebook 01's params, from a
     generator of its own (seed ``[P.seed, 36]``): no later draw of the notebook moves."""
-    deg = pfid.Degradation(
-        P.photo_blur_sigma_px, P.photo_vignette, P.photo_noise_dn, P.photo_jpeg_quality, gray=True
-    )
+    deg = params.build(pfid.Degradation, P, gray=True)
     return pfid.photo_fidelity(
         true,
         checker,
@@ -333,10 +331,10 @@ def intrinsic_studies(P, c: BoardCalibration, true: Camera, rng: np.random.Gener
     import matplotlib.pyplot as plt
 
     df_views = views_study(
-        c.board, c.det, true, params.parse_list(P.views_ladder, int), P.study_repeats, rng, P.fix_k3
+        c.board, c.det, true, list(P.views_ladder), P.study_repeats, rng, P.fix_k3
     )
     df_noise = noise_study(
-        c.board, c.det, true, params.parse_list(P.noise_ladder_px), P.study_repeats, rng, P.fix_k3
+        c.board, c.det, true, list(P.noise_ladder_px), P.study_repeats, rng, P.fix_k3
     )
     fig, axes = plt.subplots(1, 2, figsize=(12, 4))
     report.line_plot(
@@ -412,7 +410,7 @@ def triangulation(P, true: Camera, st: Stereo, rng: np.random.Generator):
         st.est1,
         P.triang_n_points,
         (P.triang_depth_min_m, P.triang_depth_max_m),
-        params.parse_list(P.triang_noise_ladder_px),
+        list(P.triang_noise_ladder_px),
         rng,
     )
     ax = report.line_plot(

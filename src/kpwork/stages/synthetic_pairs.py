@@ -18,7 +18,6 @@ from .. import params
 from ..camera import Camera
 from ..datasets import SPLITS, GenConfig, marker_table, read_gray, read_rgb
 from ..fileio import resolve
-from ..params import parse_list
 from ..robots import RobotSpec, load_spec
 
 
@@ -28,7 +27,7 @@ def setup(P) -> tuple[Camera, Camera, dict[str, RobotSpec]]:
     cam_dir = resolve(P.camera_dir)
     cam_true = Camera.load(cam_dir / "camera_true.json")
     cam_cal = Camera.load(cam_dir / "camera.json")
-    return cam_true, cam_cal, {r: load_spec(r) for r in params.parse_list(P.robots, str)}
+    return cam_true, cam_cal, {r: load_spec(r) for r in P.robots}
 
 
 def marker_placements(specs: dict[str, RobotSpec]):
@@ -244,25 +243,7 @@ def config_from_params(P, robot: str) -> GenConfig:
     splits = {s: int(getattr(P, f"{robot}_n_{s}")) for s in LABELLED}
     if int(getattr(P, f"{robot}_n_unpaired")):
         splits["unpaired"] = int(getattr(P, f"{robot}_n_unpaired"))
-    return GenConfig(
-        robot=robot,
-        splits=splits,
-        seed=P.seed,
-        label_supersample=P.label_supersample,
-        mask_scale=P.mask_scale,
-        bb_size_px=P.bb_size_px,
-        image_noise_std=P.image_noise_std,
-        randomize_light=P.randomize_light,
-        randomize_background=P.randomize_background,
-        background_rgb=tuple(int(v) for v in parse_list(P.background_rgb, int)),
-        min_side_px=P.min_side_px,
-        max_normal_deg=P.max_normal_deg,
-        trajectory_waypoints=P.trajectory_waypoints,
-        clutter=P.clutter,
-        blur_sigma_px=P.blur_sigma_px,
-        mask_grow_px=P.mask_grow_px,
-        unpaired_min_dist_rad=P.unpaired_min_dist_rad,
-    )
+    return params.build(GenConfig, P, robot=robot, splits=splits)
 
 
 def labelled(man: dict) -> dict:

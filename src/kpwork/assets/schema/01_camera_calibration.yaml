@@ -54,10 +54,10 @@ ext_marker_m: {type: float, min: 0.001, max: 1.0, lt: ext_square_m, doc: "extrin
 ext_distance_min_m: {type: float, min: 0.05, max: 20.0, lt: ext_distance_max_m, doc: "nearest extrinsics board"}
 ext_distance_max_m: {type: float, min: 0.05, max: 20.0, doc: "farthest extrinsics board"}
 photo_n_views: {type: int, min: 3, max: 1000, doc: "views of the photo-like study (rendered checkerboard views, degraded as photographs: kpwork.photo_fidelity)"}
-photo_blur_sigma_px: {type: float, min: 0.0, max: 10.0, doc: "photo-like defocus blur (Gaussian sigma, px)"}
-photo_vignette: {type: float, min: 0.0, max: 0.9, doc: "photo-like vignetting: brightness 1 - vignette r^2, r = 1 at the corners"}
-photo_noise_dn: {type: float, min: 0.0, max: 50.0, doc: "photo-like sensor noise (grey levels)"}
-photo_jpeg_quality: {type: int, min: 0, max: 100, doc: "photo-like JPEG quality (0: none)"}
+photo_blur_sigma_px: {type: float, min: 0.0, max: 10.0, config: photo_fidelity.Degradation.blur_sigma_px, doc: "photo-like defocus blur (Gaussian sigma, px)"}
+photo_vignette: {type: float, min: 0.0, max: 0.9, config: photo_fidelity.Degradation.vignette, doc: "photo-like vignetting: brightness 1 - vignette r^2, r = 1 at the corners"}
+photo_noise_dn: {type: float, min: 0.0, max: 50.0, config: photo_fidelity.Degradation.noise_dn, doc: "photo-like sensor noise (grey levels)"}
+photo_jpeg_quality: {type: int, min: 0, max: 100, config: photo_fidelity.Degradation.jpeg_quality, doc: "photo-like JPEG quality (0: none)"}
 photo_detector: {type: str, choices: [classic, classic11, sb], doc: "the checkerboard detector of real photos: OpenCV's classic pipeline (sub-pixel window fitted to the corner spacing), with OpenCV's fixed 11 px window, or findChessboardCornersSB"}
 images_dir: {type: str, doc: "a folder or glob of real photos of a board to calibrate (empty: none); the result goes to out_dir/photo_camera.json, the rendered study's cameras stay what later stages read"}
 photo_board: {type: str, doc: "the board in images_dir: checkerboard:COLSxROWS:SQUARE_M or charuco:SXxSY:SQUARE_M:MARKER_M[:DICT] (inner corners for a checkerboard)"}

@@ -18,13 +18,13 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from ... import control_sim as cs
-from ... import datasets, robots
+from ... import datasets, params, robots
 from ... import docking as dk
 from ... import kinematics as kin
 from ... import parallel as par
 from ...camera import Camera
 from ...fileio import resolve
-from ...params import ParamsError, parse_list
+from ...params import ParamsError
 from ...render import PairRenderer
 
 
@@ -114,7 +114,7 @@ def check_motor_rate(P, spec) -> float:
 
 def setup(P) -> Setup:
     """Cameras, robots, models and loop settings from notebook 07's params."""
-    kp, ki, kd = (parse_list(v) for v in (P.pid_kp, P.pid_ki, P.pid_kd))
+    kp, ki, kd = P.pid_kp, P.pid_ki, P.pid_kd
     if not len(kp) == len(ki) == len(kd) == 4:
         raise ParamsError(
             f"pid_kp, pid_ki, pid_kd need 4 values each (one per excavator "
@@ -133,67 +133,16 @@ def setup(P) -> Setup:
     m_cal = kin.ProjectionModel(
         cam_cal, cs.T_cam_base(cam_cal, specs["excavator"]), chains["excavator"]
     )
-    vs = cs.VSConfig(
-        gain=parse_list(P.vs_gain_ladder)[0],
-        rate_hz=P.vs_rate_hz,
-        horizon_s=P.vs_horizon_s,
-        dq_max=P.vs_dq_max_rad_s,
-        joint_tau_s=P.vs_joint_tau_s,
-        explore_rad=P.vs_explore_rad,
-        estimator=P.vs_estimator,
-        forgetting=P.vs_forgetting,
-        update_step_rad=P.vs_update_step_rad,
-        success_px=P.vs_success_px,
-        rest_frames=P.vs_rest_frames,
-    )
-    pid = cs.PIDConfig(
+    vs = params.build(cs.VSConfig, P, gain=P.vs_gain_ladder[0])
+    pid = params.build(
+        cs.PIDConfig,
+        P,
         kp=tuple(kp),
         ki=tuple(ki),
         kd=tuple(kd),
-        pwm_limit=P.pid_pwm_limit,
-        tol_rad=P.pid_tol_rad,
-        latency_s=P.pid_latency_s,
-        fs_hz=P.pid_fs_hz,
-        filter_order=P.filter_order,
-        filter_cutoff_hz=P.filter_cutoff_hz,
-        motor_rate_per_pwm=P.motor_rate_per_pwm,
-        motor_deadband_pwm=P.motor_deadband_pwm,
-        backlash_rad=P.backlash_rad,
-        horizon_s=P.pid_horizon_s,
-        limit_margin_rad=P.pid_limit_margin_rad,
-        stale_stop_s=P.pid_stale_stop_s,
-        model_rate_rel_err=P.model_rate_rel_err,
-        la_tol_rad=P.la_tol_rad,
-        la_deadband_pwm=P.la_deadband_pwm,
-        la_resume_rad=P.la_resume_rad,
-        la_resume_z=P.la_resume_z,
-        la_abandon_past=P.la_abandon_past,
-        la_resume_window_s=P.la_resume_window_s,
-        la_filter_cutoff_hz=P.la_filter_cutoff_hz,
-        gain_unit=P.pid_gain_unit,
-        success_ee_cm=P.pid_success_ee_cm,
-        stationary_deg=P.pid_stationary_deg,
-        hold_s=P.pid_hold_s,
         ee_offset_m=tuple(ee_offset_m(specs["excavator"]).tolist()),
     )
-    dock = cs.DockConfig(
-        k_rho=P.k_rho,
-        k_alpha=P.k_alpha,
-        k_beta=P.k_beta,
-        v_max_m_s=P.dock_v_max_m_s,
-        omega_max_rad_s=P.dock_omega_max_rad_s,
-        rho_align_m=P.dock_rho_align_m,
-        control_hz=P.dock_control_hz,
-        vision_hz=P.dock_vision_hz,
-        horizon_s=P.dock_horizon_s,
-        goal_range_m=P.dock_goal_range_m,
-        noise_px=P.dock_noise_px,
-        max_reproj_px=P.dock_max_reproj_px,
-        max_lateral_sd_m=P.dock_max_lateral_sd_cm / 100,
-        odom_noise_rel=P.dock_odom_noise_rel,
-        success_cm=P.dock_success_cm,
-        success_deg=P.dock_success_deg,
-    )
+    dock = params.build(cs.DockConfig, P, max_lateral_sd_m=P.dock_max_lateral_sd_cm / 100)
     cam_dock = dk.c920(
         P.c920_fx_px,
         P.c920_fy_px,

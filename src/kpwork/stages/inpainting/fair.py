@@ -124,7 +124,7 @@ def _with(P, **changes):
     """Params ``P`` with ``changes`` (a study's variants of the notebook's params)."""
     from ... import params
 
-    return params.Params("03_inpainting", {**P.as_dict(), **changes}, P.source)
+    return params.validate("03_inpainting", {**P.as_dict(), **changes}, P.source)
 
 
 def placement_study(
@@ -201,7 +201,7 @@ if __name__ == "__main__":  # the placement study of docs/findings/fair-inpainti
     ap.add_argument("--max-train-images", type=int, default=None)
     ap.add_argument("--modes", default=",".join(ip.PLACEMENTS))
     ap.add_argument("--dataset-root", default=None)
-    ap.add_argument("--robots", default=None)
+    ap.add_argument("--robots", default=None, help="comma-separated, e.g. panda,excavator")
     ap.add_argument(
         "--paired", default=None, help="a paired_exemplar checkpoint to score too, or 'train'"
     )
@@ -212,8 +212,8 @@ if __name__ == "__main__":  # the placement study of docs/findings/fair-inpainti
     if a.dataset_root:
         P = _with(P, dataset_root=a.dataset_root)
     if a.robots:
-        P = _with(P, robots=a.robots)
-    src = {r: resolve(P.dataset_root) / r for r in params.parse_list(P.robots, str)}
+        P = _with(P, robots=a.robots.split(","))
+    src = {r: resolve(P.dataset_root) / r for r in P.robots}
     res = placement_study(P, src, a.modes.split(","), a.steps, a.limit, a.paired)
     cols = ["placement", "robot", "train_s", "psnr_mask_db", "psnr_mask_small_db", "ssim_mask"]
     print(res[cols + ["l1_mask"]].round(3).to_string())

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ... import inpaint as ip
-from ... import report
+from ... import params, report
 from ...datasets import load_manifest
 from ...fileio import resolve
 from .fills import (  # noqa: F401
@@ -27,28 +27,13 @@ def net_config(P, paired: bool = True) -> ip.NetConfig:
     """The network settings of notebook 03's params: ``paired_exemplar``'s (it reads the
     exemplar map with ``exemplar``) or, with ``paired=False``, the fair ``learned`` one's
     (the same net reading no map: its exemplars would come from paired renders)."""
-    return ip.NetConfig(
-        width=P.net_width,
-        blocks=P.net_blocks,
-        crop_px=P.crop_px,
-        scale=P.net_scale,
-        exemplar=P.exemplar and paired,
-    )
+    return params.build(ip.NetConfig, P, exemplar=P.exemplar and paired)
 
 
 def train_config(P) -> ip.TrainConfig:
     """The learned inpainter's training settings of notebook 03's params (validation at
     every twelfth of the steps)."""
-    return ip.TrainConfig(
-        steps=P.train_steps,
-        batch=P.batch,
-        lr=P.lr,
-        grad_weight=P.grad_weight,
-        seed=P.seed,
-        threads=P.train_threads,
-        val_every=max(1, P.train_steps // 12),
-        real_mask_frac=P.real_mask_frac,
-    )
+    return params.build(ip.TrainConfig, P, val_every=max(1, P.train_steps // 12))
 
 
 def patch_size(P) -> int:

@@ -86,9 +86,9 @@ def image_keypoints_study(
 
 def check_stage_params(P) -> None:
     """Cross-key checks of notebook 05's parameters (the schema checks each key alone)."""
-    from ...params import ParamsError, parse_list
+    from ...params import ParamsError
 
-    if not any(np.isclose(parse_list(P.noise_ladder_px), 1.0)):
+    if not any(np.isclose(P.noise_ladder_px, 1.0)):
         raise ParamsError(
             f"noise_ladder_px {P.noise_ladder_px!r} must contain 1.0: the "
             "headline metrics are at 1 px"

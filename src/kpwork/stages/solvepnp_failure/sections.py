@@ -10,7 +10,7 @@ import pandas as pd
 
 from ... import docking as dk
 from ... import report
-from ...params import Params, parse_list
+from ...params import Params
 from .pattern import FIG2_ITEMS, cause_set_name, fig2_cause_sets
 from .studies import (
     Setup,
@@ -124,7 +124,7 @@ def raise_study(S: Setup, P: Params, rng) -> pd.DataFrame:
     """Section 4: :func:`coplanarity_study` over ``raise_ladder_m``."""
     return coplanarity_study(
         S,
-        parse_list(P.raise_ladder_m),
+        list(P.raise_ladder_m),
         ["box", "corners"],
         RAISE_METHODS,
         P.detector_noise_px,
@@ -178,9 +178,9 @@ def conditioning(S: Setup, P: Params, rng) -> pd.DataFrame:
     """Section 5: :func:`conditioning_study` of the recommended estimator on the 12 corners."""
     return conditioning_study(
         S,
-        parse_list(P.distance_ladder_m),
-        parse_list(P.noise_ladder_px),
-        parse_list(P.scale_ladder),
+        list(P.distance_ladder_m),
+        list(P.noise_ladder_px),
+        list(P.scale_ladder),
         "corners",
         "recommended",
         P.study_draws,

@@ -12,7 +12,7 @@ from ... import docking as dk
 from ... import geometry as geo
 from ... import pnp
 from ...camera import Camera
-from ...params import Params, ParamsError, parse_list
+from ...params import Params, ParamsError
 
 FIG2_METHODS = ["iterative", "p3p", "epnp"]  # seed 004's three flags
 
@@ -73,9 +73,7 @@ def setup(P: Params) -> Setup:
     raised = dk.Target(
         w, h, lw, lh, xy, P.raised_logo, P.raise_m if P.raised_logo >= 0 else 0.0, P.board_top_m
     )
-    locs = dk.locations(
-        parse_list(P.loc_lateral_m), parse_list(P.loc_range_m), parse_list(P.loc_yaw_offset_deg)
-    )
+    locs = dk.locations(list(P.loc_lateral_m), list(P.loc_range_m), list(P.loc_yaw_offset_deg))
     return Setup(
         cam, raised, raised.coplanar(), dk.T_base_cam(P.cam_height_m, P.cam_pitch_deg), locs
     )

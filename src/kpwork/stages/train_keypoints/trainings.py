@@ -63,51 +63,35 @@ def net_kwargs(P) -> dict:
         refine_width=P.refine_width,
         crop_px=P.crop_px,
         hole=hole,
-        hole_rho_px=tuple(params.parse_list(P.hole_rho_px, float)),
+        hole_rho_px=P.hole_rho_px,
         refine_scale=P.refine_scale if hole else 1.0,
         refine_head=P.refine_head if hole else "heatmap",
         wide_crop_px=P.wide_crop_px if hole else 0,
         wide_scale=P.wide_scale,
-        wide_rho_px=tuple(params.parse_list(P.wide_rho_px, float)) if wide else (),
+        wide_rho_px=P.wide_rho_px if wide else (),
     )
 
 
 def train_config(P) -> dt.TrainConfig:
     """Notebook 04's training settings from its params ``P`` (every condition's, before
     :func:`condition_train_config` shortens the verdict conditions)."""
-    return dt.TrainConfig(
-        coarse_steps=P.coarse_steps,
-        refine_steps=P.refine_steps,
-        wide_steps=P.wide_steps,
-        batch_coarse=P.batch_coarse,
-        batch_refine=P.batch_refine,
-        lr=P.lr,
-        coord_weight=P.coord_weight,
-        seed=P.seed,
-        val_every=max(1, P.coarse_steps // 10),
-        threads=P.train_threads,
-        distractors=P.distractors,
-        fill_jitter=P.fill_jitter,
-        fill_blur_px=P.fill_blur_px,
-        fill_sharpen=P.fill_sharpen,
-        coarse_coord_weight=P.coarse_coord_weight,
-    )
+    return params.build(dt.TrainConfig, P, val_every=max(1, P.coarse_steps // 10))
 
 
 # ====================================================================== conditions and seeds
 def conditions(P) -> dict[str, list[str]]:
     """{robot: its training conditions} of notebook 04's params, the Panda first."""
     return {
-        "panda": params.parse_list(P.conditions, str),
-        "excavator": params.parse_list(P.excavator_conditions, str),
+        "panda": list(P.conditions),
+        "excavator": list(P.excavator_conditions),
     }
 
 
 def headline(P) -> list[str]:
     """The Panda conditions trained ``headline_seeds`` times (ValueError when one is also a
     verdict condition, which trains fewer steps: the headline is compared alike)."""
-    heads = params.parse_list(P.headline_conditions, str)
-    short = set(heads) & set(params.parse_list(P.verdict_conditions, str))
+    heads = list(P.headline_conditions)
+    short = set(heads) & set(P.verdict_conditions)
     if short:
         raise ValueError(
             f"headline_conditions {sorted(short)} are also verdict_conditions (fewer steps): "
@@ -132,7 +116,7 @@ def checkpoint_path(model_dir: Path, robot: str, cond: str, k: int) -> Path:
 def refine_robots(P) -> list[str]:
     """The robots whose detectors train their context stages (``refine_robots``): the others
     train the coarse net alone. ValueError when ``passes`` would read an untrained stage."""
-    robots = params.parse_list(P.refine_robots, str) if P.refine_robots.strip() else []
+    robots = list(P.refine_robots)
     unknown = set(robots) - {"panda", "excavator"}
     if unknown:
         raise ValueError(f"refine_robots: unknown robots {sorted(unknown)}")
@@ -192,7 +176,7 @@ def jobs(P, conds: dict[str, list[str]], data: dict[str, Path]) -> list[kt.Job]:
     what it trains on), its checkpoint (:func:`checkpoint_path`), seed ``seed + k``, the
     verdict conditions' shortened steps, no context stages outside ``refine_robots``."""
     tcfg, cfg_kw = train_config(P), net_kwargs(P)
-    verdict = params.parse_list(P.verdict_conditions, str)
+    verdict = list(P.verdict_conditions)
     refine = refine_robots(P)
     model_dir, inpainted = resolve(P.model_dir), resolve(P.inpainted_root)
     out = []
