@@ -45,6 +45,8 @@ person_y_min_m = -1.2
 person_y_max_m = 1.2
 p_second = 0.4
 train_clips = "walk, run, jump, punch, dance_a, spin, cartwheel"
+train_p_mix = 0.5
+train_jitter_deg = 10.0
 val_clips = "kick"
 test_clips = "dance_b, spinkick"
 calib_views = 20
@@ -60,13 +62,14 @@ n_val_frames = 30
 n_test_frames = 60
 crop_px = 64
 net_width = 16
+antialias = True
 train_steps = 1000
 batch_size = 32
 lr = 0.003
 sigma_cells = 1.0
 train_threads = 2
 train_time_limit_s = 1500.0
-min_score = 0.2
+score_ladder = "0, 0.1, 0.2, 0.3, 0.5"
 reproj_ladder_px = "3, 6, 12, 1000"
 noise_ladder_px = "0, 0.5, 1, 2, 4"
 iso_v_h_mps = 1.6
@@ -96,7 +99,6 @@ import pandas as pd
 
 from kpwork import operator_cell as oc
 from kpwork import params, report
-from kpwork import posenet as pn
 from kpwork import safety as sf
 from kpwork.stages import operator_localisation as ol
 
@@ -130,8 +132,7 @@ calib
 
 # %%
 data = ol.render_sets(P, S)
-net, log = pn.train(data.patches, S.cfg, S.tc)
-det = pn.PoseDetector(net, S.cfg)
+det, log = ol.train_detector(P, S, data)
 fig, ax = plt.subplots(figsize=(5, 3))
 ax.semilogy(log["step"], log["loss"])
 ax.set_xlabel("step")
@@ -139,7 +140,8 @@ ax.set_ylabel("heatmap loss (smoothed)")
 stage.figure(fig, "loss")
 print(
     f"{len(data.patches.images)} training people, rendered in {data.train_render_s:.0f} s; "
-    f"{log['steps_done']} of {log['steps_planned']} steps in {log['train_s']:.0f} s"
+    f"{log['steps_done']} of {log['steps_planned']} steps in {log['train_s']:.0f} s "
+    f"({log['ms_per_step']:.0f} ms a step)"
 )
 
 # %% [markdown]
@@ -174,14 +176,14 @@ stage.figure(ol.fig_detections(data.test.views, rec, pred, frame), "detections")
 # %%
 val_rec = ol.records(data.val.views)
 val_people = ol.people_3d(val_rec, ol.detect(det, val_rec), len(cams))
-reproj_px, reproj_tab = ol.choose_reproj(P, cams, val_people)
-print(f"robust threshold chosen on validation: {reproj_px:g} px")
-reproj_tab
+reproj_px, min_score, robust_tab = ol.choose_robust(P, cams, val_people)
+print(f"chosen on validation: reprojection {reproj_px:g} px, score {min_score:g}")
+robust_tab.pivot(index="min_score", columns="max_reproj_px", values="mpjpe_mm")
 
 # %%
 people = ol.people_3d(rec, pred, len(cams))
 tabs = [
-    ol.mpjpe_table(cams, people, m, reproj_px, P.min_score).assign(method=m)
+    ol.mpjpe_table(cams, people, m, reproj_px, min_score).assign(method=m)
     for m in ("linear", "robust")
 ]
 mp = pd.concat(tabs)
@@ -189,14 +191,14 @@ mp.groupby(["method", "cams"]).mpjpe_mm.mean().unstack()
 
 # %%
 noise = ol.noise_table(P, cams, people, np.random.default_rng(P.seed + 3))
-occ = ol.occluded_mpjpe(cams, people, reproj_px, P.min_score)
+occ = ol.occluded_mpjpe(cams, people, reproj_px, min_score)
 stage.figure(ol.fig_mpjpe(mp, noise), "mpjpe")
 print(occ)
 noise
 
 # %%
 best = people[0]
-X0 = ol.triangulate(cams, best, range(len(cams)), "robust", reproj_px, P.min_score)
+X0 = ol.triangulate(cams, best, range(len(cams)), "robust", reproj_px, min_score)
 stage.figure(ol.fig_skeleton_3d(X0, best.P), "skeleton")
 stage.figure(ol.fig_cell(S, cams, [p.P for p in people if p.frame == frame]), "cell")
 
@@ -213,14 +215,14 @@ stage.figure(ol.fig_cell(S, cams, [p.P for p in people if p.frame == frame]), "c
 
 # %%
 cell = oc.Cell()
-zd, zd_tab = ol.z_d_validation(P, S, cell, det, cams, data.val, reproj_px)
+zd, zd_tab = ol.z_d_validation(P, S, cell, det, cams, data.val, reproj_px, min_score)
 iso = pd.Series({**S.iso, "Z_d": zd["z_d_m"], "S_p with Z_d": S.iso["S_p"] + zd["z_d_m"]}, name="m")
 print(zd)
 iso.to_frame()
 
 # %%
 apps = ol.plan_approaches(P, S, cell, np.random.default_rng(P.seed + 4))
-ol.run_approaches(P, S, cell, det, cams, apps, reproj_px)
+ol.run_approaches(P, S, cell, det, cams, apps, reproj_px, min_score)
 safety = pd.DataFrame(
     {
         "detector": sf.score_approaches(
@@ -244,7 +246,7 @@ safety
 # robust triangulation and the capsule distances, timed on `timing_frames` test frames.
 
 # %%
-fps = ol.pipeline_fps(det, cams, cell, P, data.test.views, data.test.states, reproj_px)
+fps = ol.pipeline_fps(det, cams, cell, P, data.test.views, data.test.states, reproj_px, min_score)
 print(f"pipeline: {fps:.1f} frames/s")
 
 # %% [markdown]
@@ -272,6 +274,7 @@ metrics = {
     **{f"mpjpe_mm_{n}cams_linear": float(g["linear", n]) for n in range(2, len(cams) + 1)},
     **occ,
     "robust_reproj_px": reproj_px,
+    "robust_min_score": min_score,
     **{
         f"mpjpe_mm_noise{s:g}px".replace(".", "p"): float(m)
         for s, m in zip(noise.noise_px, noise.mpjpe_mm, strict=True)
@@ -289,6 +292,8 @@ metrics = {
     "safety_z_d_truth_kp_m": zd["z_d_truth_kp_m"],
     "pipeline_fps": fps,
     "train_s": log["train_s"],
+    "train_ms_per_step": log["ms_per_step"],
+    "train_render_s": data.train_render_s,
     "steps_planned": float(log["steps_planned"]),
     "steps_done": float(log["steps_done"]),
     "train_people": float(len(data.patches.images)),

@@ -88,3 +88,68 @@ def test_visibility_from_depth_and_segmentation(scene):
     assert (v == 0).all()
     p.hide()
     assert pb.getBasePositionAndOrientation(p.body, physicsClientId=scene.client)[0][2] < -5
+
+
+def test_mix_pose_takes_only_the_donors_limbs(scene):
+    a, b = hu.MotionClip.load("walk").pose(0.3), hu.MotionClip.load("punch").pose(0.8)
+    m = hu.mix_pose(a, {"left_arm": b})
+    p = hu.Person(scene.client)
+    T = hu.placement(0.0, 0.0, 0.0)
+    kp = {}
+    for name, pose in (("a", a), ("b", b), ("m", m)):
+        p.set_pose(pose, T)
+        kp[name] = p.keypoints()
+    left_arm, rest = [5, 7, 9], [k for k in range(hu.K) if k not in (7, 9)]
+
+    # the shoulder stays on the trunk; the elbow bends as in the donor
+    def bend(P):
+        u, w = P[5] - P[7], P[9] - P[7]
+        return np.arccos(np.dot(u, w) / np.linalg.norm(u) / np.linalg.norm(w))
+
+    np.testing.assert_allclose(kp["m"][rest], kp["a"][rest], atol=1e-9)
+    assert bend(kp["m"]) == pytest.approx(bend(kp["b"]), abs=1e-6)
+    assert abs(bend(kp["a"]) - bend(kp["b"])) > 0.05
+    assert np.linalg.norm(kp["m"][left_arm] - kp["a"][left_arm]) > 0.05
+    np.testing.assert_array_equal(hu.mix_pose(a, {}), a)
+    with pytest.raises(ValueError, match="unknown limb 'tail'"):
+        hu.mix_pose(a, {"tail": b})
+
+
+def test_jitter_pose_turns_ball_joints_only(rng):
+    pose = hu.MotionClip.load("walk").pose(0.5)
+    assert np.allclose(hu.jitter_pose(pose, rng, 0.0), pose)
+    j = hu.jitter_pose(pose, rng, 10.0)
+    np.testing.assert_array_equal(j[:7], pose[:7])  # the root
+    off = hu._joint_offsets()
+    angles = []
+    for name, (o, n) in off.items():
+        if n == 1:
+            assert j[o] == pose[o], name  # knees and elbows kept
+            continue
+        assert np.linalg.norm(j[o : o + 4]) == pytest.approx(1.0)
+        q0, q1 = pose[o : o + 4], j[o : o + 4]
+        angles.append(2 * np.degrees(np.arccos(min(1.0, abs(np.dot(q0, q1) / np.linalg.norm(q0))))))
+    # a rotation vector N(0, 10 deg) per axis: its angle is Maxwell, mean 10 * sqrt(8 / pi)
+    big = np.concatenate(
+        [angles]
+        + [
+            [
+                2
+                * np.degrees(
+                    np.arccos(
+                        min(
+                            1.0,
+                            abs(
+                                np.dot(pose[o : o + 4], q[o : o + 4])
+                                / np.linalg.norm(pose[o : o + 4])
+                            ),
+                        )
+                    )
+                )
+                for _, (o, n) in off.items()
+                if n == 4
+            ]
+            for q in (hu.jitter_pose(pose, rng, 10.0) for _ in range(40))
+        ]
+    )
+    assert np.mean(big) == pytest.approx(10 * np.sqrt(8 / np.pi), rel=0.1)

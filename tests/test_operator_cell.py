@@ -88,3 +88,33 @@ def test_render_states_in_order(cell):
     T = geo.inverse(cams[0].T_cam_world)
     assert np.linalg.norm(T[:3, 3][:2] - [1.0, 0]) == pytest.approx(3.0)
     assert hu.K == 17
+
+
+def test_random_states_mix_and_jitter_only_when_asked():
+    area = (0.6, 1.9, -1.2, 1.2)
+    a = oc.random_states(np.random.default_rng(3), 20, ["walk", "kick"], area, 0.5)
+    b = oc.random_states(np.random.default_rng(3), 20, ["walk", "kick"], area, 0.5, p_mix=0.0)
+    assert all(len(p) == 5 for s in a for p in s["people"])
+    assert [s["people"] for s in a] == [s["people"] for s in b]
+    assert all(np.array_equal(x["q"], y["q"]) for x, y in zip(a, b, strict=True))
+    m = oc.random_states(
+        np.random.default_rng(3), 20, ["walk", "kick"], area, 0.5, p_mix=1.0, jitter_deg=5.0
+    )
+    for s in m:
+        for name, t, *_, pose in s["people"]:
+            base = hu.MotionClip.load(name).pose(t)
+            assert pose.shape == (43,) and np.array_equal(pose[:7], base[:7])
+            assert not np.allclose(pose, base)
+
+
+def test_a_state_with_its_own_pose_is_drawn_in_it(cell):
+    pose = hu.mix_pose(
+        hu.MotionClip.load("walk").pose(0.2), {"right_arm": hu.MotionClip.load("kick").pose(0.7)}
+    )
+    cell.set_state({"q": oc.PANDA_MID, "people": [("walk", 0.2, 1.2, 0.3, 1.0, pose)]})
+    got = cell.keypoints(1)[0]
+    p = cell.people[0]
+    p.set_pose(pose, hu.placement(1.2, 0.3, 1.0))
+    np.testing.assert_allclose(got, p.keypoints())
+    cell.set_state({"q": oc.PANDA_MID, "people": [("walk", 0.2, 1.2, 0.3, 1.0)]})
+    assert np.linalg.norm(cell.keypoints(1)[0][[8, 10]] - got[[8, 10]]) > 0.05

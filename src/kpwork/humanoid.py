@@ -188,6 +188,57 @@ class MotionClip:
         return out
 
 
+def _joint_offsets() -> dict[str, tuple[int, int]]:
+    """Each clip joint's (start, length) in a (43,) pose: after the root's 3 + 4 values."""
+    out, o = {}, 7
+    for name, n in _CLIP_JOINTS:
+        out[name] = (o, n)
+        o += n
+    return out
+
+
+#: the clip joints of each limb a mixed pose may take from another frame
+LIMBS = {
+    "left_arm": ("left_shoulder", "left_elbow"),
+    "right_arm": ("right_shoulder", "right_elbow"),
+    "left_leg": ("left_hip", "left_knee", "left_ankle"),
+    "right_leg": ("right_hip", "right_knee", "right_ankle"),
+    "head": ("neck",),
+}
+
+
+def mix_pose(pose: np.ndarray, donors: dict[str, np.ndarray]) -> np.ndarray:
+    """(43,) ``pose`` with the joints of each limb in ``donors`` (limb name -> (43,) pose)
+    taken from its donor: new combinations of the clips' limb poses (training renders only).
+    The root and every other joint stay ``pose``'s."""
+    out = np.array(pose, float, copy=True)
+    off = _joint_offsets()
+    for limb, donor in donors.items():
+        if limb not in LIMBS:
+            raise ValueError(f"unknown limb {limb!r}; known: {sorted(LIMBS)}")
+        for j in LIMBS[limb]:
+            o, n = off[j]
+            out[o : o + n] = donor[o : o + n]
+    return out
+
+
+def jitter_pose(pose: np.ndarray, rng: np.random.Generator, sigma_deg: float) -> np.ndarray:
+    """(43,) ``pose`` with every spherical joint turned by a random rotation (a rotation
+    vector of N(0, ``sigma_deg``) per axis) after its clip rotation; the root, knees and
+    elbows are kept (their single angles have hard limits a random turn would cross)."""
+    out = np.array(pose, float, copy=True)
+    for _, (o, n) in _joint_offsets().items():
+        if n != 4:
+            continue
+        w, x, y, z = out[o : o + 4]
+        R = Rotation.from_quat([x, y, z, w]) * Rotation.from_rotvec(
+            np.radians(sigma_deg) * rng.normal(0, 1, 3)
+        )
+        q = R.as_quat()
+        out[o : o + 4] = [q[3], q[0], q[1], q[2]]
+    return out
+
+
 def placement(x_m: float, y_m: float, heading_rad: float) -> np.ndarray:
     """``T_world_place``: a person's floor frame at (x, y) facing ``heading_rad`` (about z)."""
     return geo.make_transform(geo.exp_so3(np.array([0.0, 0.0, heading_rad])), [x_m, y_m, 0.0])

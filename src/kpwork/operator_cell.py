@@ -20,8 +20,9 @@ import pybullet as pb
 from . import geometry as geo
 from . import humanoid as hu
 from . import parallel, robots
+from . import posenet_hr as hr
 from .camera import Camera
-from .posenet import NetConfig, apply_affine, crop, crop_transform, make_patch, mask_box
+from .posenet import NetConfig, apply_affine, crop_transform, mask_box
 from .render import Light, Scene
 
 PANDA_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
@@ -136,8 +137,9 @@ class Cell:
             pb.resetJointState(self.robot.body, j, float(v), physicsClientId=self.client)
         for i, person in enumerate(self.people):
             if i < len(state["people"]):
-                name, t, x, y, h = state["people"][i]
-                person.set_pose(self.clip(name).pose(t), hu.placement(x, y, h))
+                name, t, x, y, h, *pose = state["people"][i]
+                pose = pose[0] if pose else self.clip(name).pose(t)
+                person.set_pose(pose, hu.placement(x, y, h))
             else:
                 person.hide()
 
@@ -155,8 +157,8 @@ class Cell:
         keep_rgb: bool = False,
     ) -> View:
         """Render ``camera`` and cut each person seen by at least ``min_pixels`` pixels:
-        ``mode`` ``"train"`` keeps a training patch (``posenet.make_patch``), ``"test"`` the
-        net's crop of the person's box."""
+        ``mode`` ``"train"`` keeps a training patch (``posenet_hr.make_patch``), ``"test"`` the
+        net's crop of the person's box (both low-passed when ``cfg.antialias`` is set)."""
         f = self.scene.render(camera, light=self.light)
         out = View(camera.name, rgb=f.rgb if keep_rgb else None)
         for i, person in enumerate(self.people[:n_people]):
@@ -167,12 +169,15 @@ class Cell:
             P = person.keypoints()
             uv, v, hidden = hu.visibility(P, camera, f.depth, f.seg, person.bodies)
             head = camera.project(np.stack([person.neck(), person.head_top()]))
+            aa = getattr(cfg, "antialias", False)  # posenet_hr.NetConfig: low-passed crops
             if mode == "train":
-                img, uv_img = make_patch(f.rgb, box, uv, cfg)
+                img, uv_img = hr.make_patch(
+                    f.rgb, box, uv, hr.NetConfig(size=cfg.size, pad=cfg.pad, antialias=aa)
+                )
                 A = np.zeros((2, 3))
             else:
                 A = crop_transform(box, cfg.size, cfg.pad)
-                img, uv_img = crop(f.rgb, A, cfg.size), apply_affine(A, uv)
+                img, uv_img = hr.crop(f.rgb, A, cfg.size, aa), apply_affine(A, uv)
             out.people.append(
                 PersonView(i, box, float(mask.sum()), P, uv, v, hidden, img, A, uv_img, head)
             )
@@ -224,24 +229,46 @@ def random_states(
     area,
     p_second: float,
     min_gap_m: float = 0.45,
+    p_mix: float = 0.0,
+    jitter_deg: float = 0.0,
 ) -> list[dict]:
     """``n`` random frames: the arm anywhere in its range, one person, a second one with
     probability ``p_second`` at least ``min_gap_m`` from the first (they may overlap in a
-    view, not in space)."""
+    view, not in space).
+
+    With ``p_mix`` or ``jitter_deg`` above 0 (training renders), each limb of a person takes,
+    with probability ``p_mix``, the pose of a random frame of a random clip among ``clips``
+    (``humanoid.mix_pose``), and every spherical joint turns by ``jitter_deg``
+    (``humanoid.jitter_pose``); the person's entry then carries its (43,) pose after the clip
+    name and time. Both at 0 draw nothing extra: the same frames as before."""
     out = []
-    cache: dict[str, float] = {}
+    cache: dict[str, hu.MotionClip] = {}
+
+    def clip(name):
+        if name not in cache:
+            cache[name] = hu.MotionClip.load(name)
+        return cache[name]
 
     def person():
         name = str(rng.choice(clips))
-        if name not in cache:
-            cache[name] = hu.MotionClip.load(name).duration_s
-        return (
+        base = (
             name,
-            float(rng.uniform(0, cache[name])),
+            float(rng.uniform(0, clip(name).duration_s)),
             float(rng.uniform(area[0], area[1])),
             float(rng.uniform(area[2], area[3])),
             float(rng.uniform(-np.pi, np.pi)),
         )
+        if p_mix <= 0 and jitter_deg <= 0:
+            return base
+        donors = {}
+        for limb in hu.LIMBS:
+            if rng.uniform() < p_mix:
+                d = clip(str(rng.choice(clips)))
+                donors[limb] = d.pose(rng.uniform(0, d.duration_s))
+        pose = hu.mix_pose(clip(name).pose(base[1]), donors)
+        if jitter_deg > 0:
+            pose = hu.jitter_pose(pose, rng, jitter_deg)
+        return (*base, pose)
 
     for _ in range(n):
         people = [person()]

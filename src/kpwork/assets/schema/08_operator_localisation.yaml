@@ -20,6 +20,8 @@ person_y_min_m: {type: float, min: -3.0, max: 3.0, le: person_y_max_m, doc: "peo
 person_y_max_m: {type: float, min: -3.0, max: 3.0, doc: "people area, y to"}
 p_second: {type: float, min: 0.0, max: 1.0, doc: "share of frames with a second person"}
 train_clips: {type: str, doc: "motion clips of the training renders (comma-separated)"}
+train_p_mix: {type: float, min: 0.0, max: 1.0, doc: "training renders: chance that each limb of a person takes the pose of a random frame of a random training clip"}
+train_jitter_deg: {type: float, min: 0.0, max: 45.0, doc: "training renders: standard deviation (deg, per axis) of a random turn of every ball joint"}
 val_clips: {type: str, doc: "motion clips of the validation frames"}
 test_clips: {type: str, doc: "held-out motion clips of the test frames"}
 calib_views: {type: int, min: 3, max: 200, doc: "ChArUco views per camera for its intrinsics"}
@@ -35,13 +37,14 @@ n_val_frames: {type: int, min: 1, max: 10000, doc: "validation frames (all rig c
 n_test_frames: {type: int, min: 1, max: 10000, doc: "test frames (all rig cameras, test clips)"}
 crop_px: {type: int, min: 16, max: 256, multiple_of: 16, doc: "side of the net's person crop"}
 net_width: {type: int, min: 4, max: 128, doc: "channels of the net's first stage"}
+antialias: {type: bool, doc: "low-pass the image before cutting a shrunk crop (posenet_hr.crop)"}
 train_steps: {type: int, min: 1, max: 1000000, doc: "training steps (fixed: the training ends there)"}
 batch_size: {type: int, min: 1, max: 1024, doc: "crops per step"}
 lr: {type: float, min: 1.0e-6, max: 1.0, doc: "peak learning rate of the one-cycle schedule"}
 sigma_cells: {type: float, min: 0.3, max: 5.0, doc: "heatmap Gaussian sigma (heatmap cells, stride 2)"}
 train_threads: {type: int, min: 1, max: 64, doc: "torch threads of the training (a parameter of the result)"}
 train_time_limit_s: {type: float, min: 1.0, doc: "guard: a training still running after this stops the stage"}
-min_score: {type: float, min: 0.0, max: 1.0, doc: "detections below this heatmap peak are not triangulated"}
+score_ladder: {type: float_list, min: 0.0, max: 1.0, doc: "score thresholds of the robust triangulation (detections below are not triangulated), chosen on validation with the reprojection threshold"}
 reproj_ladder_px: {type: float_list, min: 0.1, max: 100000.0, doc: "reprojection thresholds of the robust triangulation, chosen on validation"}
 noise_ladder_px: {type: float_list, min: 0.0, max: 50.0, doc: "pixel noise levels of the triangulation study"}
 iso_v_h_mps: {type: float, min: 0.0, max: 5.0, doc: "ISO/TS 15066 v_h: operator speed (ISO 13855: 1.6 m/s)"}

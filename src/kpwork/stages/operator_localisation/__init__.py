@@ -14,7 +14,7 @@ from .rig import (  # noqa: F401
     _coco,
     calibrate_rig,
     camera_at,
-    choose_reproj,
+    choose_robust,
     detect,
     mpjpe_table,
     noise_table,
@@ -27,6 +27,7 @@ from .rig import (  # noqa: F401
     scores_2d,
     setup,
     train_cameras,
+    train_detector,
     triangulate,
 )
 from .safety import (  # noqa: F401

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -21,6 +22,7 @@ from ... import humanoid as hu
 from ... import metrics as km
 from ... import operator_cell as oc
 from ... import posenet as pn
+from ... import posenet_hr as hr
 from ... import safety as sf
 from ... import triangulation as tri
 from ...params import parse_list
@@ -43,7 +45,7 @@ def setup(P) -> SimpleNamespace:
         camera_at(P, np.radians(a), P.cam_radius_m, P.cam_height_m, rng, f"cam{i}")
         for i, a in enumerate(az)
     ]
-    cfg = pn.NetConfig(size=P.crop_px, width=P.net_width)
+    cfg = hr.NetConfig(size=P.crop_px, width=P.net_width, antialias=P.antialias)
     tc = pn.TrainConfig(
         steps=P.train_steps,
         batch=P.batch_size,
@@ -206,10 +208,22 @@ def calibrate_rig(P, S) -> tuple[list, pd.DataFrame]:
 
 # ------------------------------------------------------------------ data
 def render_sets(P, S) -> SimpleNamespace:
-    """Training patches (random held-in cameras, training clips), validation and test frames
-    (the rig; validation and test clips)."""
+    """Training patches (random held-in cameras, training clips, limbs mixed across the
+    training clips' frames with ``train_p_mix`` and joints turned by ``train_jitter_deg``),
+    validation and test frames (the rig; validation and test clips, drawn from their own
+    random stream: the same frames whatever the training renders). ``scale_frac`` is the
+    median over training people of the square root of the segment area over the crop side
+    (the OKS scale the detector's expected OKS assumes)."""
     rng = np.random.default_rng(P.seed + 2)
-    states = oc.random_states(rng, P.n_train_frames, S.split["train"], S.area, P.p_second)
+    states = oc.random_states(
+        rng,
+        P.n_train_frames,
+        S.split["train"],
+        S.area,
+        P.p_second,
+        p_mix=P.train_p_mix,
+        jitter_deg=P.train_jitter_deg,
+    )
     cams = [[c] for c in train_cameras(P, S, P.n_train_frames, rng)]
     t0 = time.perf_counter()
     tr = oc.render_states(states, cams, "train", S.cfg, workers=P.workers)
@@ -220,7 +234,10 @@ def render_sets(P, S) -> SimpleNamespace:
         np.stack([p.uv_img for p in people]),
         np.stack([p.v for p in people]),
     )
-    out = SimpleNamespace(patches=patches, train_render_s=t_train)
+    side = np.array([S.cfg.pad * (p.box[2:] - p.box[:2]).max() for p in people])
+    frac = float(np.median(np.sqrt([p.area for p in people]) / np.maximum(side, 1.0)))
+    out = SimpleNamespace(patches=patches, train_render_s=t_train, scale_frac=frac)
+    rng = np.random.default_rng(P.seed + 5)
     for split, n in (("val", P.n_val_frames), ("test", P.n_test_frames)):
         st = oc.random_states(rng, n, S.split[split], S.area, P.p_second)
         views = oc.render_states(
@@ -240,8 +257,16 @@ def records(views) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def detect(det: pn.PoseDetector, rec: pd.DataFrame) -> np.ndarray:
-    """(N, 17, 3) image-pixel predictions for every record's crop."""
+def train_detector(P, S, data) -> tuple[hr.PoseDetector, dict]:
+    """The crop net trained for ``train_steps`` on the training patches, as a detector whose
+    expected OKS uses the training renders' person scale (``data.scale_frac``)."""
+    net, log = hr.train(data.patches, S.cfg, S.tc)
+    return hr.PoseDetector(net, replace(S.cfg, scale_frac=data.scale_frac)), log
+
+
+def detect(det: hr.PoseDetector, rec: pd.DataFrame) -> np.ndarray:
+    """(N, 17, 4) image-pixel predictions (x, y, confidence, expected OKS) for every
+    record's crop."""
     pred = det.predict_crops(np.stack([p.image for p in rec.pv]))
     for i, p in enumerate(rec.pv):
         pred[i, :, :2] = pn.apply_affine(pn.invert_affine(p.A), pred[i, :, :2])
@@ -300,7 +325,11 @@ _SEGMENT = {
 
 def scores_2d(rec: pd.DataFrame, pred: np.ndarray) -> dict[str, float]:
     """OKS AP / AP50 / AP75 (pycocotools, COCO sigmas), PDJ@0.05, PCK@0.5 of the segment and
-    PCKh@0.5 over the records (keypoints with a COCO flag > 0)."""
+    PCKh@0.5 over the records (keypoints with a COCO flag > 0).
+
+    ``pred`` (N, 17, 3 or 4): x, y, confidence and, when given, the detector's expected OKS;
+    COCO AP ranks the people by the mean of the last column (pycocotools sorts detections
+    by score)."""
     true = np.stack([p.uv for p in rec.pv])
     v = np.stack([p.v for p in rec.pv])
     err = km.pixel_errors(pred, true, v > 0)
@@ -316,7 +345,8 @@ def scores_2d(rec: pd.DataFrame, pred: np.ndarray) -> dict[str, float]:
         ]
     )
     ok = np.isfinite(err)
-    ap = km.oks_ap(_coco(rec), pred, list(range(len(rec))), hu.COCO_SIGMAS)
+    rank = pred[..., [0, 1, pred.shape[-1] - 1]]
+    ap = km.oks_ap(_coco(rec), rank, list(range(len(rec))), hu.COCO_SIGMAS)
     return {
         **ap,
         "pdj_005": km.pdj(err, wh, 0.05),
@@ -405,27 +435,29 @@ def mpjpe_table(cams, people, method: str, max_reproj_px: float, min_score: floa
     return pd.DataFrame(rows)
 
 
-def choose_reproj(P, cams, people) -> tuple[float, pd.DataFrame]:
-    """The robust variant's reprojection threshold with the lowest all-camera MPJPE on the
-    validation frames."""
-    ladder = parse_list(P.reproj_ladder_px)
+def choose_robust(P, cams, people) -> tuple[float, float, pd.DataFrame]:
+    """The robust variant's reprojection threshold (``reproj_ladder_px``) and score threshold
+    (``score_ladder``) with the lowest all-camera MPJPE on the validation frames."""
+    grid = [(r, m) for m in parse_list(P.score_ladder) for r in parse_list(P.reproj_ladder_px)]
     t = pd.DataFrame(
         [
             dict(
                 max_reproj_px=r,
-                mpjpe_mm=mpjpe_table(cams, people, "robust", r, P.min_score)
+                min_score=m,
+                mpjpe_mm=mpjpe_table(cams, people, "robust", r, m)
                 .query(f"cams == {len(cams)}")
                 .mpjpe_mm.mean(),
             )
-            for r in ladder
+            for r, m in grid
         ]
     )
     if not t.mpjpe_mm.notna().any():
         raise ValueError(
-            "no validation keypoint was triangulated: every detection scored below "
-            f"min_score = {P.min_score}"
+            "no validation keypoint was triangulated: every detection scored below every "
+            f"score_ladder value ({P.score_ladder})"
         )
-    return float(t.loc[t.mpjpe_mm.idxmin(), "max_reproj_px"]), t
+    best = t.loc[t.mpjpe_mm.idxmin()]
+    return float(best.max_reproj_px), float(best.min_score), t
 
 
 def occluded_mpjpe(cams, people, max_reproj_px, min_score) -> dict[str, float]:

@@ -45,11 +45,13 @@ def estimate_people(det, cams, views, max_reproj_px, min_score, n_people=None):
     return X, {(p.frame, p.pid): p.P for p in ppl}
 
 
-def z_d_validation(P, S, cell, det, cams, val, max_reproj_px) -> tuple[dict, pd.DataFrame]:
+def z_d_validation(
+    P, S, cell, det, cams, val, max_reproj_px, min_score
+) -> tuple[dict, pd.DataFrame]:
     """The monitor's sensing uncertainty Z_d: the ``z_d_quantile`` quantile of how much its
     distance exceeds the true body-to-robot distance, over validation people nearer than
     ``z_d_near_m``; for the detector-fed monitor and the one fed by true keypoints."""
-    X, T = estimate_people(det, cams, val.views, max_reproj_px, P.min_score)
+    X, T = estimate_people(det, cams, val.views, max_reproj_px, min_score)
     mon = sf.CapsuleMonitor(cell.client, cell.robot.body, monitor_radii(P))
     rows = []
     for (f, pid), x in X.items():
@@ -119,12 +121,12 @@ def plan_approaches(P, S, cell, rng) -> list[SimpleNamespace]:
     return out
 
 
-def run_approaches(P, S, cell, det, cams, approaches, max_reproj_px) -> None:
+def run_approaches(P, S, cell, det, cams, approaches, max_reproj_px, min_score) -> None:
     """Render every approach frame on the rig and add ``d_est`` (detector-fed monitor) and
     ``d_truth_kp`` (the same monitor fed by the true keypoints) to each approach."""
     states = [s for a in approaches for s in a.states]
     views = oc.render_states(states, S.rig, "test", S.cfg, workers=P.workers)
-    X, T = estimate_people(det, cams, views, max_reproj_px, P.min_score, n_people=1)
+    X, T = estimate_people(det, cams, views, max_reproj_px, min_score, n_people=1)
     mon = sf.CapsuleMonitor(cell.client, cell.robot.body, monitor_radii(P))
     f = 0
     for a in approaches:
@@ -137,7 +139,7 @@ def run_approaches(P, S, cell, det, cams, approaches, max_reproj_px) -> None:
         a.d_est, a.d_truth_kp = np.array(a.d_est), np.array(a.d_truth_kp)
 
 
-def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px) -> float:
+def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px, min_score) -> float:
     """Frames per second of the monitor after the render: every camera's crops through the
     net in one batch, robust triangulation, capsule distances of every person."""
     mon = sf.CapsuleMonitor(cell.client, cell.robot.body, monitor_radii(P))
@@ -149,8 +151,8 @@ def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px) -> float:
         people, crops, As = [], [], []
         for c, v in enumerate(views[f]):
             for p in v.people:
-                A = pn.crop_transform(p.box, det.cfg.size, det.cfg.pad)
-                crops.append(pn.crop(v.rgb, A, det.cfg.size))
+                crop, A = det.crop(v.rgb, p.box)
+                crops.append(crop)
                 As.append(A)
                 people.append((c, p.pid))
         pred = det.predict_crops(np.stack(crops))
@@ -161,7 +163,7 @@ def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px) -> float:
                 if q == pid:
                     uv[c] = pn.apply_affine(pn.invert_affine(As[j]), pred[j, :, :2])
                     sc[c] = pred[j, :, 2]
-            X, _ = tri.triangulate_robust(cams, uv, sc, P.min_score, max_reproj_px)
+            X, _ = tri.triangulate_robust(cams, uv, sc, min_score, max_reproj_px)
             mon.distance(X)
         t_total += time.perf_counter() - t0
     return n / t_total
