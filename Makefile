@@ -25,7 +25,7 @@ METRICS = $(REPORTS)/metrics/$(1).json
 STAGE_DEPS = notebooks/$(1).ipynb params/$(PROFILE)/$(1).yaml \
 	$(shell $(PYTHON3) src/kpwork/deps.py notebooks/$(1).py) $(STAMP)
 
-.PHONY: all reproduce test unit smoke lab notebooks index check-reports clean venv calibration pairs inpaint keypoints pose solvepnp control operator discovery verify
+.PHONY: all reproduce test unit smoke lab notebooks params-cells index check-reports clean venv calibration pairs inpaint keypoints pose solvepnp control operator discovery verify
 
 all: reproduce
 
@@ -46,6 +46,11 @@ notebooks/%.ipynb: notebooks/%.py | $(STAMP)
 	@touch $@
 
 notebooks: $(NOTEBOOKS)
+
+# every notebook's parameters cell written from params/default/<stem>.yaml, then its .ipynb
+params-cells: | $(STAMP)
+	$(VENV)/bin/python -m kpwork.params
+	$(MAKE) notebooks
 
 # ---- stages (one target each; an unchanged stage is skipped) ----
 $(call METRICS,01_camera_calibration): $(call STAGE_DEPS,01_camera_calibration)

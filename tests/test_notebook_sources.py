@@ -12,7 +12,7 @@ import nbformat
 import pytest
 import yaml
 
-from kpwork import deps
+from kpwork import deps, params
 
 ROOT = Path(__file__).resolve().parents[1]
 NB = ROOT / "notebooks"
@@ -79,6 +79,20 @@ def test_parameters_cell_holds_the_default_profile(stem):
     defaults = yaml.safe_load((ROOT / "params" / "default" / f"{stem}.yaml").read_text())
     assert list(values) == list(defaults)
     assert values == defaults
+    # and word for word what `make params-cells` writes from the default profile
+    assert cells[0].source == params.parameters_cell(stem), (
+        f"{stem}: run `make params-cells` (the cell is written from params/default/{stem}.yaml)"
+    )
+
+
+def test_a_parameters_cell_is_rewritten_from_the_default_profile(tmp_path):
+    stem = STEMS[0]
+    nb = tmp_path / f"{stem}.py"
+    text = (NB / f"{stem}.py").read_text()
+    nb.write_text(text.replace("\nseed = 0\n", "\nseed = 7\n", 1))
+    assert nb.read_text() != text
+    assert params.write_parameters_cell(stem, nb) and nb.read_text() == text
+    assert not params.write_parameters_cell(stem, nb)  # unchanged the second time
 
 
 @pytest.mark.parametrize("stem", STEMS)

@@ -326,6 +326,41 @@ def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict, sou
             )
 
 
+def parameters_cell(stem: str) -> str:
+    """The source of notebook ``stem``'s tagged parameters cell: the default profile's values,
+    in schema order, as Python literals (what ``make params-cells`` writes into
+    ``notebooks/<stem>.py`` and ``tests/test_notebook_sources.py`` compares it with)."""
+    values = read_yaml(params_path(stem, "default"))
+    lines = [f"# Parameters (papermill overrides these from params/<profile>/{stem}.yaml)"]
+    lines += [f"{k} = {_literal(values[k])}" for k in keys(stem)]
+    return "\n".join(lines)
+
+
+def _literal(v: Any) -> str:
+    """``v`` as the Python literal ruff's formatter keeps (double-quoted strings)."""
+    if isinstance(v, list):
+        return "[" + ", ".join(_literal(x) for x in v) + "]"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ParamsError(f"a default of {v!r} has no literal; write the notebook's cell by hand")
+    return repr(v)
+
+
+def write_parameters_cell(stem: str, notebook: Path) -> bool:
+    """Rewrite the tagged parameters cell of jupytext source ``notebook`` from the default
+    profile; True when it changed."""
+    text = notebook.read_text()
+    tag = '# %% tags=["parameters"]\n'
+    start = text.index(tag) + len(tag)
+    end = text.find("\n# %%", start)
+    end = len(text) if end < 0 else end
+    new = text[:start] + parameters_cell(stem) + "\n" + text[end:]
+    if new != text:
+        notebook.write_text(new)
+    return new != text
+
+
 def bindings(stem: str) -> dict[str, tuple[str, str]]:
     """``{key: (class path, field)}`` of the keys of ``stem`` that a config object takes."""
     return {k: tuple(s["config"].rsplit(".", 1)) for k, s in _schema(stem).items() if "config" in s}
@@ -362,3 +397,12 @@ def parse_list(text, kind: type = float) -> list:
             continue
         out.append(part if kind is str else int(part) if kind is int else float(part))
     return out
+
+
+if __name__ == "__main__":  # make params-cells: every notebook's parameters cell from its default
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    for stem in sys.argv[1:] or list(schemas()):
+        if write_parameters_cell(stem, root / "notebooks" / f"{stem}.py"):
+            print(f"notebooks/{stem}.py: parameters cell rewritten from params/default")
