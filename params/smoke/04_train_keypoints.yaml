@@ -6,7 +6,7 @@ conditions: [markers, telea, learned, paired_exemplar, clean]  # paired_exemplar
 excavator_conditions: [learned]
 headline_conditions: [learned, clean, paired_exemplar]  # trained alike, headline_seeds times each
 headline_seeds: 2  # exercises the seeds and their spread in seconds
-missing_data: skip  # until notebooks 02 and 03 make paired_exemplar and test_plain in every smoke run
+missing_data: fail  # as the default: the smoke runs of 02 and 03 make every condition and test_plain
 max_train_images: 6
 max_val_images: 2
 coarse_scale: 0.25
