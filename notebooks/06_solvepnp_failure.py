@@ -92,6 +92,7 @@ S = study.setup(P)
 stage = report.Stage(STEM, P)
 rng = np.random.default_rng(P.seed)
 pd.set_option("display.precision", 2)
+pd.set_option("display.max_rows", 100)  # section 7 tabulates 80 sets of causes
 print(stage.describe())
 
 # %% [markdown]
@@ -349,13 +350,22 @@ at_range
 # corners with `detector_noise_px` of noise, `tvec` read as the position):
 #
 # * the detector's `fig2_input_px`² input (§3: images resized to 512×512), its boxes in whole
-#   pixels of that input and mapped back to 960×720 in one of three ways, exclusive:
-#   `resize_per_axis` (960/512 and 720/512: rounding only), `resize_one_factor` (960/512 for both
-#   axes), `resize_unmapped` (the 512×512 coordinates used as they are);
+#   pixels of that input and mapped back to 960×720 in one of four ways, exclusive:
+#   `resize_per_axis` (960/512 and 720/512: rounding only), `resize_width_factor` (960/512 for
+#   both axes: v stretched by 4/3), `resize_height_factor` (720/512 for both axes: u shrunk by 3/4
+#   towards the image's left edge), `resize_unmapped` (the 512×512 coordinates used as they are);
 # * `base_truth`: the truth noted at the robot's base, `fig2_base_offset_m` behind the camera
 #   (§3 relates the camera to the base link; Fig. 2's coordinate systems "give the pose of the
 #   robot"); it changes the truth, not the estimates;
-# * `heading`: each location's heading off the board centre by up to ±`fig2_heading_max_deg`.
+# * `heading`: each location's heading off the board centre by up to ±`fig2_heading_max_deg`;
+# * `mirrored_model`: the object points measured in a left-handed frame, x right and y down from
+#   the upper-left corner as Fig. 1 draws them and the raised logo's offset towards the camera
+#   counted positive, so the model is the target's mirror image (§4 stresses that solvePnP works
+#   in "the right-hand coordinate system K_logo"); for the raised target the only exact fit of
+#   the mirror image is the point-reflected pose, which ITERATIVE's DLT start can reach;
+# * `confidence_order`: the boxes handed over in the detector's order of confidence (§4: "sorting
+#   by confidence and extracting the top three boxes") against the fixed order of the object
+#   points, one order per location (its images of a static scene rank the logos alike).
 #
 # No coordinate of the six locations is given. Read from §1, §4 and Fig. 2's description, the
 # sweep draws each within (lateral x, left negative; range; m): `dock` |x| ≤ 0.05, 0.3–0.6 (the
@@ -363,7 +373,7 @@ at_range
 # vision takes over); `left_close` −0.4 to −0.1, 0.5–1.0; `left_far` −0.7 to −0.2, 1.0–2.0; the
 # right ones mirrored, drawn independently; a far location farther from the board centre than its
 # side's close one, and every box inside the image. The first draw is the notebook's own
-# (`loc_lateral_m`, `loc_range_m`). All 16 sets of causes see the same poses and detector noise
+# (`loc_lateral_m`, `loc_range_m`). All 80 sets of causes see the same poses and detector noise
 # within a draw; an item counts as reproduced by a set when it holds in at least `fig2_min_rate`
 # of the `fig2_sweep_draws` draws.
 
@@ -391,7 +401,7 @@ fig2_rates
 
 # %%
 sweep[sweep.draw == 0].set_index("causes")[
-    list(study.FIG2_ITEMS) + ["range_err_mean_m", "left_far_nearest_is_amcl"]
+    list(study.FIG2_ITEMS) + ["range_err_mean_m", "y_abs_median_m", "left_far_nearest_is_amcl"]
 ]
 
 # %%
@@ -401,43 +411,43 @@ print(study.fig2_sentence(fig2_rates, fig2_best, P.fig2_min_rate))
 # ### Conclusions on the whole pattern
 #
 # In the default profile (60 draws of the locations, 3 images per location and draw; rates are
-# shares of the draws):
+# shares of the draws; the full table is in `docs/findings/solvepnp.md`):
 #
 # * **`x_negative` and `left_not_mirror` follow from reading `tvec` alone.** With the camera facing
 #   the board, `tvec`'s x is the board's upper-left corner seen from the camera, about −w/2 at every
-#   location, so every cluster sits at x < 0 and the left ones cannot mirror the right ones
-#   (`left_not_mirror` in 98–100 % of draws of every set, `x_negative` in every draw of every set
-#   without heading offsets). Heading offsets of ±10° move x by about the range times the offset
-#   and break `x_negative` (it holds in 10 % of draws).
-# * **`range_under` needs the truth noted at the base** (77 % of draws alone, 80–85 % with the
-#   boxes' rounding at 512×512) **or boxes mapped back with one factor** (75 %: y stretched by 4/3,
-#   the board looks taller, so nearer; 100 % with both). Without either, `tvec`'s z, the depth of
-#   the board's corner, is longer than the perpendicular range at oblique views and the distance is
-#   overestimated (mean error +3 cm, median over the draws).
-# * **`left_far_near_amcl` stays unexplained.** Since `tvec`'s x hardly changes between locations,
-#   the clusters differ mainly in range, and `left_far` lands next to `amcl` when their ranges happen
-#   to be close: in 30–42 % of draws whatever the causes, so it depends on where the locations were,
-#   and none of the candidate causes makes it hold in most of the allowed placements.
+#   location, so every cluster sits at x < 0 and the left ones cannot mirror the right ones. Heading
+#   offsets of ±10° move x by about the range times the offset and break `x_negative`; so do boxes
+#   handed over in confidence order (a wrong logo for a correspondence throws the pose far off).
+# * **`range_under` needs the truth noted at the base or boxes mapped back with the width's factor**
+#   (y stretched by 4/3: the board looks taller, so nearer). Without either, `tvec`'s z, the depth
+#   of the board's corner, is longer than the perpendicular range at oblique views and the distance
+#   is overestimated by a few cm; the height's factor and unmapped boxes overestimate it more.
 # * **`abs_x_grows` stays unexplained.** Facing the board, `tvec`'s |x| = (w/2)·cos of the viewing
-#   angle shrinks as |x_true| grows (ρ median −0.45 with no cause). Only boxes left in the 512×512
-#   input's coordinates reverse the trend (ρ median +0.4, the item in 28–37 % of draws), because
-#   their points crowd towards the image's upper-left corner by an angle that moves x in proportion
-#   to range; but the same boxes look half as large and overestimate the distance by about 0.5–0.65 m,
-#   against `range_under`, so no set holds both.
-# * **`iterative_flips_most` stays unexplained.** ITERATIVE flips about half of the estimates (median
-#   shares 0.50–0.56, 0.17–0.89 per draw) under every set of causes, 0.8 or more in at most 5 % of
-#   draws: section 3c's raised-logo DLT start explains that it flips, not that it flips almost all.
+#   angle shrinks as |x_true| grows. Boxes mapped back with the height's factor (u shrunk by 3/4
+#   towards the image's left edge) or left in 512×512 pixels reverse the trend: they move every
+#   point towards the left edge by an angle, so x ≈ −(angle × range) and |x| grows with the *range*.
+#   That follows |x_true| only where the far locations are also the lateral ones, in at most about
+#   45 % of the placements (`amcl`, far and nearly central, breaks it), and both overestimate the
+#   distance, so no set holds it together with `range_under` in most placements.
+# * **`left_far_near_amcl` stays unexplained.** The clusters differ mainly in range, and `left_far`
+#   lands next to `amcl` when their ranges happen to be close, in about a quarter to a third of the
+#   draws whatever the causes: it depends on where the locations were.
+# * **`iterative_flips_most` stays unexplained.** The mirrored model (the target measured in a
+#   left-handed frame) is the one cause that makes ITERATIVE flip by construction: with exact
+#   corner projections its only exact fit is the point-reflected pose, and ITERATIVE lands on it at
+#   every location (a unit test). But the raised logo's signature in the image is under a pixel at
+#   a metre, frontally, and 2 px of detector noise and the boxes' own corner errors drown it: in the
+#   sweep ITERATIVE flips about half of its estimates under every set, mirrored or not, and 80 % or
+#   more in at most a few per cent of the draws.
 #
-# The smallest sets of causes that reproduce the most items are single causes, and two tie:
-# **`base_truth`** and **`resize_one_factor`** each reproduce 3 of the 6 items, the same three
-# (`left_not_mirror`, `x_negative`, `range_under`). The metrics name `base_truth` by its higher mean
-# rate (0.54 against 0.52, a tie within the sweep's noise); no set of two or three causes adds an
+# The smallest set of causes that reproduces the most items is a single cause,
+# **`resize_width_factor`**, with 3 of the 6 items (`left_not_mirror`, `x_negative`,
+# `range_under`); `base_truth` reproduces the same three. No set of two to five causes adds an
 # item. That is two short of the issue's bar of 5: `abs_x_grows`, `left_far_near_amcl` and
-# `iterative_flips_most` are reproduced by none of the candidate causes, alone or combined, in most
-# of the sweep's placements, and the seed text supports no further cause. With 12 draws instead of
-# 60, `left_far_near_amcl` reached 50–67 % for most sets and the count read 4: the item's verdict
-# hinges on the placement, which is why the sweep is this long. The
-# verdict printed above is recomputed on every run; `docs/findings/solvepnp.md` keeps the table.
+# `iterative_flips_most` are reproduced by none of the candidate causes the seed text supports
+# (the 512×512 input mapped back in four ways, the truth at the base, heading offsets, a mirrored
+# model, the confidence order), alone or combined, in most of the sweep's placements. The verdict
+# printed above is recomputed on every run; `docs/findings/solvepnp.md` keeps the table.
 
 # %% [markdown]
 # ## Metrics

@@ -154,9 +154,12 @@ def test_detector_boxes():
     assert np.array_equal(st.detector_boxes(uv, None, 960, 720), uv)
     per_axis = st.detector_boxes(uv, "resize_per_axis", 960, 720)
     assert np.all(np.abs(per_axis - uv) <= [960 / 1024, 720 / 1024])
-    one = st.detector_boxes(uv, "resize_one_factor", 960, 720)
+    one = st.detector_boxes(uv, "resize_width_factor", 960, 720)
     assert np.allclose(one[:, 0], per_axis[:, 0])
     assert np.allclose(one[:, 1], per_axis[:, 1] * 960 / 720)
+    tall = st.detector_boxes(uv, "resize_height_factor", 960, 720)
+    assert np.allclose(tall[:, 1], per_axis[:, 1])
+    assert np.allclose(tall[:, 0], per_axis[:, 0] * 720 / 960)
     raw = st.detector_boxes(uv, "resize_unmapped", 960, 720)
     assert np.allclose(raw, np.round(uv / [960 / 512, 720 / 512]))
     with pytest.raises(ValueError):
@@ -182,7 +185,8 @@ def test_base_truth_moves_the_truth_behind_the_camera():
 def test_cause_sets():
     sets = st.fig2_cause_sets()
     assert sets[0] == ()
-    assert len(sets) == 16 == len(set(sets))
+    # none or one of four resize levels, times the four on/off causes
+    assert len(sets) == 5 * 2**4 == len(set(sets))
     assert all(sum(c.startswith("resize") for c in s) <= 1 for s in sets)
     assert st.cause_set_name(()) == "none"
 
@@ -229,11 +233,57 @@ def test_sweep_runs_and_keeps_the_first_draws_coordinates():
     S = st.setup(params.load("06_solvepnp_failure", profile="smoke"))
     first = ([0.0, 0.05, -0.2, -0.45, 0.2, 0.45], [0.5, 1.5, 0.7, 1.3, 0.7, 1.3])
     sw = st.fig2_sweep(S, 1, 1, 1.0, 0.0, 0.0, 0.18, 5.0, np.random.default_rng(0), first=first)
-    assert len(sw) == 16 and set(sw.causes) == {st.cause_set_name(c) for c in st.fig2_cause_sets()}
+    assert len(sw) == 80 and set(sw.causes) == {st.cause_set_name(c) for c in st.fig2_cause_sets()}
     # the base's truth moves only the truth: the same estimates, ranges shorter than truth
     a = sw.set_index("causes")
     assert a.loc["base_truth", "x_negative"] == a.loc["none", "x_negative"]
     assert a.loc["base_truth", "range_err_mean_m"] < a.loc["none", "range_err_mean_m"]
+
+
+def test_mirrored_model_makes_iterative_land_on_the_point_reflected_pose():
+    """With exact corner projections the mirrored model's only exact fit is the
+    point-reflected pose (R diag(-1, -1, 1), -t): ITERATIVE's DLT start finds it at every
+    location, P3P and EPnP (depths kept positive) never flip; the correct model never flips."""
+    from kpwork import params
+
+    S = st.setup(params.load("06_solvepnp_failure", profile="smoke"))
+    poses = [
+        (loc.name, dk.T_world_base(loc.lateral_m, loc.range_m, loc.yaw_rad)) for loc in S.locations
+    ]
+    views = dk.projected_views(S.raised, S.camera, S.T_base_cam, poses, "true_box_corners")
+    mv = st.mirrored_views(views)
+    assert np.allclose(mv[0].P_obj[:, :2], views[0].P_obj[:, :2])
+    assert np.allclose(mv[0].P_obj[:, 2], -views[0].P_obj[:, 2]) and mv[0].P_obj[:, 2].max() > 0
+    rng = np.random.default_rng(0)
+    flip = st.fig2_estimates(S, views, None, 0.0, rng, mirrored=True)
+    it = flip[flip.method == "iterative"]
+    assert it.flipped.all()
+    T = views[0].T_cam_board
+    assert np.allclose(it[["x_m", "y_m", "range_m"]].iloc[0], -T[:3, 3], atol=1e-6)
+    assert not flip[flip.method != "iterative"].flipped.any()
+    plain = st.fig2_estimates(S, views, None, 0.0, rng)
+    assert not plain.flipped.any()
+    assert np.allclose(plain[["x_m", "y_m", "range_m"]].iloc[0], T[:3, 3], atol=1e-6)
+
+
+def test_confidence_order_hands_the_boxes_over_permuted():
+    from kpwork import params
+
+    S = st.setup(params.load("06_solvepnp_failure", profile="smoke"))
+    poses = [
+        (loc.name, dk.T_world_base(loc.lateral_m, loc.range_m, loc.yaw_rad)) for loc in S.locations
+    ]
+    views = dk.projected_views(S.raised, S.camera, S.T_base_cam, poses, "true_box_corners")
+    ident = {loc: np.arange(3) for loc in dk.LOCATIONS}
+    a = st.fig2_estimates(S, views, None, 0.0, np.random.default_rng(0))
+    b = st.fig2_estimates(S, views, None, 0.0, np.random.default_rng(0), order=ident)
+    assert np.allclose(a.x_m, b.x_m)
+    swap = dict(ident, dock=np.array([1, 0, 2]))
+    c = st.fig2_estimates(S, views, None, 0.0, np.random.default_rng(0), order=swap)
+    moved = (c.x_m - a.x_m).abs().to_numpy() + (c.range_m - a.range_m).abs().to_numpy()
+    assert np.all(moved[c.location == "dock"] > 1e-3) and np.allclose(
+        moved[c.location != "dock"], 0
+    )
 
 
 # ---------------------------------------------------------------- the notebook's sections

@@ -30,6 +30,7 @@ from .pattern import (
     fig2_sweep,
     fig2_verdict,
     fig2_views,
+    mirrored_views,
     sample_locations,
 )
 from .sections import (
@@ -120,6 +121,7 @@ __all__ = [
     "intrinsics_verdict",
     "ippe_branch_study",
     "ippe_verdict",
+    "mirrored_views",
     "monte_carlo",
     "order_table",
     "plot_fig2",

@@ -3,6 +3,9 @@ estimates under every set of candidate causes over a sweep of the location coord
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
+
 import numpy as np
 import pandas as pd
 
@@ -29,10 +32,23 @@ FIG2_ITEM_TEXT = {
     "iterative_flips_most": "ITERATIVE flips almost all estimates",
 }
 #: candidate causes: the 512x512 detector input with its boxes mapped back per axis (rounding
-#: only), with one factor for both axes, or not at all (three levels of one cause, exclusive);
-#: ground truth noted at the robot's base; heading offsets at the six locations
-FIG2_CAUSES = ("resize_per_axis", "resize_one_factor", "resize_unmapped", "base_truth", "heading")
-_RESIZE = ("resize_per_axis", "resize_one_factor", "resize_unmapped")
+#: only), with the width's factor for both axes, with the height's factor for both axes, or not
+#: at all (four levels of one cause, exclusive); ground truth noted at the robot's base; heading
+#: offsets at the six locations; the object points measured in a left-handed frame (the raised
+#: logo's offset towards the camera entered as +z, a mirror image of the target); the boxes
+#: handed over in the detector's order of confidence (one order per location: its fifteen
+#: images of a static scene rank the logos alike)
+FIG2_CAUSES = (
+    "resize_per_axis",
+    "resize_width_factor",
+    "resize_height_factor",
+    "resize_unmapped",
+    "base_truth",
+    "heading",
+    "mirrored_model",
+    "confidence_order",
+)
+_RESIZE = ("resize_per_axis", "resize_width_factor", "resize_height_factor", "resize_unmapped")
 # the thresholds an item's statistic is judged by (see fig2_item_stats)
 FIG2_GROWTH_MIN_RHO = 0.6
 FIG2_MIRROR_MIN_ASYM = 0.5
@@ -43,8 +59,6 @@ FIG2_FLIP_MIN_SHARE = 0.8
 
 def fig2_cause_sets() -> list[tuple[str, ...]]:
     """Every set of causes (at most one resize level), the empty set first, by size."""
-    import itertools
-
     out = []
     for k in range(len(FIG2_CAUSES) + 1):
         for c in itertools.combinations(FIG2_CAUSES, k):
@@ -114,6 +128,9 @@ def fig2_item_stats(df: pd.DataFrame) -> dict[str, float]:
     err = c.range_m - c.range_true_m
     out["range_under"] = float((err < 0).mean())
     out["range_err_mean_m"] = float((ok.range_m - ok.range_true_m).mean())
+    # not an item: whether y stays the small offset seed 004 saw ("accurate for estimating the
+    # small offset in y"), the median over locations of the cluster's |y|
+    out["y_abs_median_m"] = float(np.median(np.abs(c.y_m)))
     xyz = c[["x_m", "y_m", "range_m"]].to_numpy()
     d = np.linalg.norm(xyz[:, None] - xyz[None], axis=-1)
     iu = np.triu_indices(len(xyz), 1)
@@ -146,8 +163,10 @@ def detector_boxes(
     """Box corners (N, 2) in 960x720 pixels as a detector run on a ``input_px`` square input
     would hand them over. ``resize``: None, the full-resolution corners unchanged;
     ``"resize_per_axis"`` rounded to the input's whole pixels and mapped back with each axis's
-    factor (width / input, height / input); ``"resize_one_factor"`` mapped back with the
-    width's factor for both axes; ``"resize_unmapped"`` left in the input's pixels."""
+    factor (width / input, height / input); ``"resize_width_factor"`` mapped back with the
+    width's factor for both axes (v stretched by width / height); ``"resize_height_factor"``
+    with the height's factor for both axes (u shrunk by height / width towards u = 0);
+    ``"resize_unmapped"`` left in the input's pixels."""
     uv = np.asarray(uv, dtype=float)
     if resize is None:
         return uv.copy()
@@ -155,8 +174,10 @@ def detector_boxes(
     q = np.round(uv / [sx, sy])  # the detector's box, in the input's pixels
     if resize == "resize_per_axis":
         return q * [sx, sy]
-    if resize == "resize_one_factor":
+    if resize == "resize_width_factor":
         return q * sx
+    if resize == "resize_height_factor":
+        return q * sy
     if resize == "resize_unmapped":
         return q
     raise ValueError(f"unknown resize {resize!r}; choose one of {_RESIZE} or None")
@@ -213,6 +234,15 @@ def boxes_in_view(S: Setup, views: list[dk.View], margin_px: float = 2.0) -> boo
     return bool(np.all((uv >= margin_px) & (uv <= [w - margin_px, h - margin_px])))
 
 
+def mirrored_views(views: list[dk.View]) -> list[dk.View]:
+    """``views`` with the object points the solver is given mirrored in z (board frame): the
+    target measured in a left-handed frame (x right, y down as in Fig. 1, the raise towards
+    the camera counted positive), so the raised logo stands behind the board in the model. The
+    image points and the truth are unchanged; coplanar points are their own mirror image."""
+    M = np.diag([1.0, 1.0, -1.0])
+    return [dataclasses.replace(v, P_obj=v.P_obj @ M) for v in views]
+
+
 def fig2_estimates(
     S: Setup,
     views: list[dk.View],
@@ -221,15 +251,24 @@ def fig2_estimates(
     rng: np.random.Generator,
     input_px: int = 512,
     workers: int = 1,
+    mirrored: bool = False,
+    order: dict[str, np.ndarray] | None = None,
 ) -> pd.DataFrame:
     """Seed 004's pipeline on ``views``: detector noise on the box corners, the boxes handed
-    over as ``resize`` says (:func:`detector_boxes`), ITERATIVE, P3P and EPnP, ``tvec`` read.
-    One row per view and method, with ``view`` the view's index."""
+    over as ``resize`` says (:func:`detector_boxes`), ITERATIVE, P3P and EPnP on the object
+    points (mirrored in z when ``mirrored``: :func:`mirrored_views`), ``tvec`` read; ``order``
+    (location -> a permutation of the three logos) hands each location's boxes over in that
+    order against the fixed order of the object points. One row per view and method, with
+    ``view`` the view's index; a solve is flipped when it puts the centroid of the object
+    points it was given behind the camera."""
     w, h = S.camera.width, S.camera.height
-    drawn = [
-        (v, i, detector_boxes(dk.noisy_uv(v, noise_px, rng), resize, w, h, input_px))
-        for i, v in enumerate(views)
-    ]
+    solve_views = mirrored_views(views) if mirrored else views
+    drawn = []
+    for i, (v, sv) in enumerate(zip(views, solve_views, strict=True)):
+        uv = detector_boxes(dk.noisy_uv(v, noise_px, rng), resize, w, h, input_px)
+        if order is not None:
+            uv = uv.reshape(3, -1, 2)[order[v.location]].reshape(-1, 2)
+        drawn.append((sv, i, uv))
     rows = dk.solve_drawn(
         drawn, FIG2_METHODS, S.camera, S.raised, S.T_base_cam, "tvec", workers=workers
     )
@@ -306,24 +345,30 @@ def fig2_sweep(
                 break
         else:
             raise RuntimeError("no draw of the locations keeps the board in view")
+        # one confidence order of the three logos per location, the same for every set
+        perm = {loc: rng.permutation(3) for loc in dk.LOCATIONS}
         est = {}
         for resize in (None, *_RESIZE):
             sub = np.random.default_rng(rng.integers(2**32))
             for hd in (False, True):
-                # the same noise for every set of a draw: only the causes differ
-                est[resize, hd] = fig2_estimates(
-                    S,
-                    vs[hd],
-                    resize,
-                    noise_px,
-                    np.random.default_rng(sub.integers(2**32)),
-                    input_px,
-                    workers,
-                )
+                seed = sub.integers(2**32)
+                for mirrored, ordered in itertools.product((False, True), repeat=2):
+                    # the same noise for every set of a draw: only the causes differ
+                    est[resize, hd, mirrored, ordered] = fig2_estimates(
+                        S,
+                        vs[hd],
+                        resize,
+                        noise_px,
+                        np.random.default_rng(seed),
+                        input_px,
+                        workers,
+                        mirrored,
+                        perm if ordered else None,
+                    )
         for causes in fig2_cause_sets():
             resize = next((c for c in causes if c in _RESIZE), None)
             hd = "heading" in causes
-            df = est[resize, hd]
+            df = est[resize, hd, "mirrored_model" in causes, "confidence_order" in causes]
             if "base_truth" in causes:
                 df = base_truth(df, vs[hd], base_offset_m)
             st = fig2_item_stats(df)
