@@ -20,13 +20,13 @@ cp_scale_min: 0.35
 cp_scale_max: 0.8
 cp_min_area_px: 20
 seg_widths: "12, 24, 48, 96"
-seg_steps: 500
+seg_steps: 1300
 seg_batch: 6
-seg_lr: 0.003
-seg_heat_weight: 10.0
+seg_lr: 0.01
+seg_heat_weight: 0.0
 seg_sigma_px: 3.0
 seg_vote_threshs: "3, 10, 20, 40"
-seg_scores: "votes, class, heat"
+seg_scores: "votes, class"
 seg_nms_px: 7
 kp_classes: "duck, teddy, bunny"
 kp_train_pairs: 150

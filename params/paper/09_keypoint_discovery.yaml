@@ -21,11 +21,11 @@ cp_min_area_px: 20
 seg_widths: "16, 32, 64, 96"
 seg_steps: 20000
 seg_batch: 8
-seg_lr: 0.003
-seg_heat_weight: 10.0
+seg_lr: 0.01
+seg_heat_weight: 0.0
 seg_sigma_px: 3.0
 seg_vote_threshs: "3, 10, 20, 40, 80"
-seg_scores: "votes, class, heat"
+seg_scores: "votes, class"
 seg_nms_px: 7
 kp_classes: "duck, teddy, bunny"
 kp_train_pairs: 1000

@@ -21,11 +21,11 @@ cp_min_area_px: 20
 seg_widths: "8, 16, 32"
 seg_steps: 4
 seg_batch: 4
-seg_lr: 0.003
-seg_heat_weight: 10.0
+seg_lr: 0.01
+seg_heat_weight: 0.0
 seg_sigma_px: 3.0
 seg_vote_threshs: "3, 10"
-seg_scores: "votes, class, heat"
+seg_scores: "votes, class"
 seg_nms_px: 7
 kp_classes: "duck"
 kp_train_pairs: 8

@@ -4,9 +4,9 @@ Seed 003 trains Detectron's Mask R-CNN; torchvision (whose Mask R-CNN a torch wo
 take) does not import here, and a two-stage detector with RoIAlign is far more code than this
 job needs. This one is bottom-up, as Panoptic-DeepLab is: a small U-Net predicts, per pixel,
 the class (background or one of the objects), a heat map peaking at each instance's mask
-centroid and the offset from the pixel to its instance's centroid. Instances are the heat
-map's peaks; each foreground pixel joins the peak nearest to where its offset points. Boxes
-are the masks' boxes, as COCOeval's ``bbox`` scores them.
+centroid and the offset from the pixel to its instance's centroid. Instances are the peaks of
+the foreground pixels' votes (pixel + offset); each foreground pixel joins the centre nearest
+to its vote. Boxes are the masks' boxes, as COCOeval's ``bbox`` scores them.
 """
 
 from __future__ import annotations
@@ -163,8 +163,9 @@ def group(
     instance's centre at pixel + offset; centres are the maxima of the smoothed
     :func:`vote_map` over a ``nms_px`` window holding more than ``vote_thresh`` votes (at
     most ``max_instances``), and each foreground pixel joins the centre nearest to its vote.
-    (The heat-map head's own peaks were the decoding before; at the stage's training budget
-    its maxima stayed near 0.17 while the offsets already pointed within a few pixels.)
+    Centres come from the offsets' votes rather than the heat map's peaks because a short
+    training leaves the heat map low and flat while the offsets already point within a few
+    pixels (docs/findings/keypoint-discovery.md).
     An instance's class is the most probable over its pixels; its score, by ``score``:
     ``votes`` the share of its pixels voting within ``near_px`` of its centre times that
     class's mean probability, ``class`` the probability alone, ``heat`` the heat map at the

@@ -22,7 +22,7 @@ seg_widths: {type: int_list, min: 4, max: 512, doc: "channels of the segmenter's
 seg_steps: {type: int, min: 1, max: 1000000, doc: "segmenter training steps"}
 seg_batch: {type: int, min: 1, max: 256, doc: "segmenter batch size"}
 seg_lr: {type: float, min: 1.0e-6, max: 1.0, doc: "segmenter peak learning rate (one-cycle)"}
-seg_heat_weight: {type: float, min: 0.0, max: 10000.0, doc: "weight of the centre heat-map loss"}
+seg_heat_weight: {type: float, min: 0.0, max: 10000.0, doc: "weight of the centre heat-map loss (0: the head is left untrained; the decoding reads the offsets' votes)"}
 seg_sigma_px: {type: float, min: 0.5, max: 50.0, doc: "width of each centre's Gaussian"}
 seg_vote_threshs: {type: float_list, min: 0.0, max: 10000.0, doc: "candidate vote counts a centre must exceed (smoothed votes); the one with the best validation segm AP is used"}
 seg_scores: {type: str_list, doc: "candidate instance scores for COCO's ranking (votes, class, heat: kpwork.segmenter.group); chosen on validation with the threshold"}
