@@ -442,8 +442,9 @@ print(study.fig2_sentence(fig2_rates, fig2_best, P.fig2_min_rate))
 #
 # The smallest set of causes that reproduces the most items is a single cause,
 # **`resize_width_factor`**, with 3 of the 6 items (`left_not_mirror`, `x_negative`,
-# `range_under`); `base_truth` reproduces the same three. No set of two to five causes adds an
-# item. That is two short of the bar of 5: `abs_x_grows`, `left_far_near_amcl` and
+# `range_under`); `base_truth` reproduces the same three and, unlike the width's factor (median
+# cluster |y| 9.5 cm), keeps y at the 2 cm seed 004 found accurate. No set of two to five causes
+# adds an item. That is two short of the bar of 5: `abs_x_grows`, `left_far_near_amcl` and
 # `iterative_flips_most` are reproduced by none of the candidate causes the seed text supports
 # (the 512×512 input mapped back in four ways, the truth at the base, heading offsets, a mirrored
 # model, the confidence order), alone or combined, in most of the sweep's placements. The verdict
