@@ -45,8 +45,8 @@ person_y_min_m = -1.2
 person_y_max_m = 1.2
 p_second = 0.4
 train_clips = "walk, run, jump, punch, dance_a, spin, cartwheel"
-train_p_mix = 0.5
-train_jitter_deg = 10.0
+train_p_mix = 0.8
+train_jitter_deg = 15.0
 val_clips = "kick"
 test_clips = "dance_b, spinkick"
 calib_views = 20
@@ -57,19 +57,19 @@ calib_base_views = 5
 base_near_m = 1.5
 base_far_m = 3.0
 base_square_m = 0.2
-n_train_frames = 800
+n_train_frames = 2400
 n_val_frames = 30
 n_test_frames = 60
-crop_px = 64
+crop_px = 96
 net_width = 16
 antialias = True
-train_steps = 1000
+train_steps = 700
 batch_size = 32
 lr = 0.003
 sigma_cells = 1.0
 train_threads = 2
 train_time_limit_s = 1500.0
-score_ladder = "0, 0.1, 0.2, 0.3, 0.5"
+score_ladder = "0, 0.2, 0.4, 0.6"
 reproj_ladder_px = "3, 6, 12, 1000"
 noise_ladder_px = "0, 0.5, 1, 2, 4"
 iso_v_h_mps = 1.6
@@ -161,6 +161,9 @@ cam_tab
 ol.per_keypoint(rec, pred)
 
 # %%
+ol.by_crowding(rec, pred)
+
+# %%
 frame = int(rec.groupby("frame").size().idxmax())
 stage.figure(ol.fig_detections(data.test.views, rec, pred, frame), "detections")
 
@@ -168,10 +171,12 @@ stage.figure(ol.fig_detections(data.test.views, rec, pred, frame), "detections")
 # ## 4. Triangulation into the robot base frame
 #
 # Linear: every camera's detection, equal weights (N-view DLT on undistorted coordinates).
-# Robust: weighted by the heatmap peak, detections below `min_score` left out, and per
-# keypoint the camera with the largest reprojection error dropped while it exceeds a
-# threshold chosen on the validation frames. MPJPE is averaged over every subset of 2, 3 and
-# 4 cameras.
+# Robust: weighted by the heatmap's confidence, detections below a score threshold left out
+# while two views remain (a point keeps its two best views, so every threshold is scored on
+# the same points), and per keypoint the camera with the largest reprojection error dropped
+# while it exceeds a threshold; both thresholds are chosen on the validation frames.
+# Refined: the robust variant's observations, then Gauss-Newton on their score-weighted
+# reprojection error. MPJPE is averaged over every subset of 2, 3 and 4 cameras.
 
 # %%
 val_rec = ol.records(data.val.views)
@@ -182,10 +187,7 @@ robust_tab.pivot(index="min_score", columns="max_reproj_px", values="mpjpe_mm")
 
 # %%
 people = ol.people_3d(rec, pred, len(cams))
-tabs = [
-    ol.mpjpe_table(cams, people, m, reproj_px, min_score).assign(method=m)
-    for m in ("linear", "robust")
-]
+tabs = [ol.mpjpe_table(cams, people, m, reproj_px, min_score).assign(method=m) for m in ol.METHODS]
 mp = pd.concat(tabs)
 mp.groupby(["method", "cams"]).mpjpe_mm.mean().unstack()
 
@@ -272,6 +274,10 @@ metrics = {
     **{f"oks_ap_{c}": float(v) for c, v in cam_tab.oks_ap.items()},
     **{f"mpjpe_mm_{n}cams": float(g["robust", n]) for n in range(2, len(cams) + 1)},
     **{f"mpjpe_mm_{n}cams_linear": float(g["linear", n]) for n in range(2, len(cams) + 1)},
+    **{f"mpjpe_mm_{n}cams_refined": float(g["refined", n]) for n in range(2, len(cams) + 1)},
+    "triangulated_frac_4cams": float(
+        mp.query(f"method == 'robust' and cams == {len(cams)}").valid.mean()
+    ),
     **occ,
     "robust_reproj_px": reproj_px,
     "robust_min_score": min_score,

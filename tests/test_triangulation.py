@@ -80,6 +80,25 @@ def test_robust_keeps_two_views_and_ignores_low_scores(rng):
     s[0, 2] = 0.05
     rob, used = tri.triangulate_robust(cams, uv, s, min_score=0.1)
     assert np.isnan(rob[2]).all() and not used[0, 2]
+    # keep_two: the point keeps its two views, the others are unchanged
+    rob2, used2 = tri.triangulate_robust(cams, uv, s, min_score=0.1, keep_two=True)
+    np.testing.assert_allclose(rob2[2], X[2], atol=1e-9)
+    assert used2.all()
+    np.testing.assert_allclose(rob2[:2], rob[:2], atol=1e-12)
+
+
+def test_keep_two_keeps_the_best_scored_views(rng):
+    cams, X = _rig(4), _points(rng, 4)
+    uv = np.stack([c.project(X) for c in cams])
+    uv[0, 0] += 30.0  # the worst-scored view of point 0 is off
+    s = np.array([[0.1] * 4, [0.3] * 4, [0.4] * 4, [0.9] * 4])
+    uv[1, 1] = np.nan  # point 1: seen by three cameras
+    _, used = tri.triangulate_robust(cams, uv, s, min_score=0.95, keep_two=True)
+    np.testing.assert_array_equal(used[:, 0], [False, False, True, True])
+    np.testing.assert_array_equal(used[:, 1], [False, False, True, True])
+    X2, used = tri.triangulate_robust(cams, uv, s, min_score=0.35, keep_two=True)
+    np.testing.assert_array_equal(used[:, 0], [False, False, True, True])  # 0.4 and 0.9 pass
+    np.testing.assert_allclose(X2, X, atol=1e-9)
 
 
 def test_mpjpe_mm():
@@ -88,3 +107,51 @@ def test_mpjpe_mm():
     assert tri.mpjpe_mm(X, T) == pytest.approx(3.0)
     assert tri.mpjpe_mm(X, T, [True, False]) == pytest.approx(5.0)
     assert np.isnan(tri.mpjpe_mm(np.full((2, 3), np.nan), T))
+
+
+def test_refine_points_agrees_with_scipy_least_squares(rng):
+    """From a perturbed start, the batched Gauss-Newton lands where scipy does on the same
+    residuals (least_squares weighted; BFGS on the Cauchy objective), and exactly on the
+    truth without noise."""
+    from scipy.optimize import least_squares, minimize
+
+    cams, X = _rig(), _points(rng, 6)
+    uv0 = np.stack([c.project(X) for c in cams])
+    w = rng.uniform(0.3, 1.0, (4, 6))
+    start = X + rng.normal(0, 0.05, X.shape)
+    np.testing.assert_allclose(tri.refine_points(cams, start, uv0, w), X, atol=1e-8)
+    uv = uv0 + rng.normal(0, 1.0, uv0.shape)
+    uv[2, 3] += 25.0  # one gross outlier
+    xn = np.stack([c.normalize(uv[i]) for i, c in enumerate(cams)])
+    for cauchy in (None, 3.0):
+        ours = tri.refine_points(cams, start, uv, w, cauchy_px=cauchy, iters=50)
+        for n in range(len(X)):
+
+            def res(p, n=n):
+                out = []
+                for i, c in enumerate(cams):
+                    Pc = geo.transform_points(c.T_cam_world, p[None])[0]
+                    out.append(np.sqrt(w[i, n]) * c.fx * (Pc[:2] / Pc[2] - xn[i, n]))
+                return np.concatenate(out)
+
+            if cauchy is None:
+                ref = least_squares(res, start[n], xtol=1e-12, ftol=1e-12).x
+            else:  # sum_i w_i c^2 / 2 log(1 + |r_i|^2 / c^2): the IRLS weights' objective
+
+                def cost(p, n=n, c=cauchy):
+                    r = res(p).reshape(-1, 2) / np.sqrt(w[:, n])[:, None]
+                    return (w[:, n] * c**2 / 2 * np.log1p((r**2).sum(1) / c**2)).sum()
+
+                ref = minimize(cost, start[n], method="BFGS", options={"gtol": 1e-10}).x
+            np.testing.assert_allclose(ours[n], ref, atol=2e-5)
+    # the Cauchy loss keeps the outlier's point nearer the truth than the plain one
+    plain = tri.refine_points(cams, start, uv, w)
+    robust = tri.refine_points(cams, start, uv, w, cauchy_px=3.0, iters=50)
+    assert np.linalg.norm(robust[3] - X[3]) < 0.5 * np.linalg.norm(plain[3] - X[3])
+    # NaN starts and points seen once stay NaN
+    s2 = start.copy()
+    s2[0] = np.nan
+    uv1 = uv.copy()
+    uv1[1:, 1] = np.nan
+    out = tri.refine_points(cams, s2, uv1, w)
+    assert np.isnan(out[:2]).all() and np.isfinite(out[2:]).all()

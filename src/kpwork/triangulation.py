@@ -90,6 +90,7 @@ def triangulate_robust(
     scores: np.ndarray,
     min_score: float = 0.1,
     max_reproj_px: float = 8.0,
+    keep_two: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Score-weighted DLT that drops, point by point, the camera whose reprojection error is
     largest while it exceeds ``max_reproj_px`` and more than two cameras remain.
@@ -98,6 +99,9 @@ def triangulate_robust(
     ----------
     uv : (C, N, 2) pixels; scores : (C, N) detector scores (observations below
     ``min_score`` are not used).
+    keep_two : a point left with fewer than two observations at or above ``min_score``
+    keeps its two best-scored ones (when it has two): the threshold then never removes a
+    point, so an error averaged over points compares thresholds on the same points.
 
     Returns
     -------
@@ -106,7 +110,14 @@ def triangulate_robust(
     """
     uv = np.asarray(uv, float)
     s = np.nan_to_num(np.asarray(scores, float))
-    used = (s >= min_score) & np.isfinite(uv).all(-1)
+    seen = np.isfinite(uv).all(-1)
+    used = (s >= min_score) & seen
+    if keep_two:
+        few = (used.sum(0) < 2) & (seen.sum(0) >= 2)
+        if few.any():
+            top2 = np.argsort(-np.where(seen, s, -np.inf), axis=0)[:2]  # (2, N)
+            for r in top2:
+                used[r[few], np.flatnonzero(few)] = True
     for _ in range(len(cameras) - 2):
         X = triangulate_dlt(cameras, uv, np.where(used, s, 0.0))
         e = np.where(used, reprojection_errors(cameras, X, uv), -np.inf)
@@ -124,3 +135,71 @@ def mpjpe_mm(X: np.ndarray, X_true: np.ndarray, mask: np.ndarray | None = None) 
     e = np.linalg.norm(np.asarray(X, float) - np.asarray(X_true, float), axis=-1)
     ok = np.isfinite(e) if mask is None else np.isfinite(e) & np.asarray(mask, bool)
     return float(1000.0 * e[ok].mean()) if ok.any() else float("nan")
+
+
+def refine_points(
+    cameras: list[Camera],
+    X0: np.ndarray,
+    uv: np.ndarray,
+    weights: np.ndarray,
+    cauchy_px: float | None = None,
+    iters: int = 10,
+) -> np.ndarray:
+    """Gauss-Newton on the weighted reprojection error of every point from ``X0``: the DLT
+    minimises an algebraic error that weighs near and far cameras alike, this the error each
+    image has (Hartley and Zisserman's gold standard), optionally under a Cauchy loss of scale
+    ``cauchy_px`` (iteratively reweighted: an observation ``r`` px off weighs
+    ``1 / (1 + (r / cauchy_px)^2)``).
+
+    Residuals are measured in undistorted normalised coordinates times each camera's focal
+    length (pixels up to the lens distortion's local stretch), which gives a closed-form
+    Jacobian; the points are independent, so all are solved at once (a 3 x 3 system each)
+    instead of one ``scipy.optimize.least_squares`` call per point, which the tests use as
+    the reference.
+
+    Parameters
+    ----------
+    X0 : (N, 3) starting points (world frame), NaN rows are returned as NaN.
+    uv : (C, N, 2) distorted pixels (NaN: no observation); weights : (C, N) >= 0.
+
+    Returns
+    -------
+    (N, 3) refined points; NaN where ``X0`` is NaN or fewer than two observations weigh > 0.
+    """
+    uv = np.asarray(uv, float)
+    w0 = np.nan_to_num(np.asarray(weights, float))
+    xn = _normalised(cameras, uv)
+    w0 = np.where(np.isfinite(xn).all(-1), w0, 0.0)
+    xn = np.nan_to_num(xn)
+    f = np.array([cam.fx for cam in cameras])[:, None, None]  # (C, 1, 1) px per unit
+    R = np.stack([cam.T_cam_world[:3, :3] for cam in cameras])  # (C, 3, 3)
+    t = np.stack([cam.T_cam_world[:3, 3] for cam in cameras])  # (C, 3)
+    X = np.array(X0, float, copy=True)
+    ok = np.isfinite(X).all(1) & ((w0 > 0).sum(0) >= 2)
+    X[~ok] = 0.0
+    for _ in range(iters):
+        Pc = np.einsum("cij,nj->cni", R, X) + t[:, None]  # (C, N, 3)
+        z = np.where(Pc[..., 2] > 1e-6, Pc[..., 2], np.nan)
+        proj = Pc[..., :2] / z[..., None]
+        r = f * (proj - xn)  # (C, N, 2)
+        w = w0.copy()
+        if cauchy_px is not None:
+            w = w / (1.0 + (np.linalg.norm(r, axis=-1) / cauchy_px) ** 2)
+        w = np.where(np.isfinite(z), np.nan_to_num(w), 0.0)
+        r = np.nan_to_num(r)
+        # d proj / d Pc = [[1/z, 0, -x/z^2], [0, 1/z, -y/z^2]], d Pc / d X = R
+        zz = np.nan_to_num(z, nan=1.0)
+        dproj = np.zeros(Pc.shape[:2] + (2, 3))
+        dproj[..., 0, 0] = dproj[..., 1, 1] = 1.0 / zz
+        dproj[..., 0, 2] = -np.nan_to_num(proj[..., 0]) / zz
+        dproj[..., 1, 2] = -np.nan_to_num(proj[..., 1]) / zz
+        dproj = np.nan_to_num(dproj)
+        J = f[..., None] * np.einsum("cnij,cjk->cnik", dproj, R)  # (C, N, 2, 3)
+        H = np.einsum("cn,cnij,cnik->njk", w, J, J) + 1e-9 * np.eye(3)
+        g = np.einsum("cn,cnij,cni->nj", w, J, r)
+        step = np.linalg.solve(H, -g[..., None])[..., 0]
+        X = X + np.where(ok[:, None], step, 0.0)
+        if np.abs(step).max(initial=0.0) < 1e-9:
+            break
+    X[~ok] = np.nan
+    return X

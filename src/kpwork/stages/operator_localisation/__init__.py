@@ -11,7 +11,9 @@ A package split along its sections to keep each file under 600 lines: :mod:`.rig
 
 from .rig import (  # noqa: F401
     _SEGMENT,
+    METHODS,
     _coco,
+    by_crowding,
     calibrate_rig,
     camera_at,
     choose_robust,

@@ -376,6 +376,32 @@ def per_keypoint(rec: pd.DataFrame, pred: np.ndarray) -> pd.DataFrame:
     return km.keypoint_table(km.pixel_errors(pred, true, v > 0), list(hu.COCO_NAMES))
 
 
+def by_crowding(rec: pd.DataFrame, pred: np.ndarray) -> pd.DataFrame:
+    """The 2D scores of the people alone in their view, beside another person's box, and
+    overlapping it (part of their box inside the other's): how much the top-down crop
+    suffers from a second body in it."""
+    ov = np.zeros(len(rec))
+    n = rec.groupby(["frame", "cam"]).pid.transform("size").to_numpy()
+    for _, g in rec.groupby(["frame", "cam"]):
+        if len(g) < 2:
+            continue
+        for i in g.index:
+            a = g.pv[i].box
+            for j in g.index:
+                if j != i:
+                    b = g.pv[j].box
+                    iw = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+                    ih = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+                    ov[rec.index.get_loc(i)] = iw * ih / max((a[2] - a[0]) * (a[3] - a[1]), 1.0)
+    groups = {"alone": n == 1, "two, apart": (n > 1) & (ov == 0), "two, overlapping": ov > 0}
+    rows = []
+    for name, m in groups.items():
+        if m.any():
+            s = scores_2d(rec[m], pred[m])
+            rows.append(dict(people=name, n=int(m.sum()), **s))
+    return pd.DataFrame(rows).set_index("people")
+
+
 # ------------------------------------------------------------------ 3D
 def people_3d(rec: pd.DataFrame, pred: np.ndarray, n_cams: int) -> list[SimpleNamespace]:
     """Per (frame, person): uv (C, 17, 2) and scores (C, 17) with NaN / 0 where a camera does
@@ -405,13 +431,26 @@ def people_3d(rec: pd.DataFrame, pred: np.ndarray, n_cams: int) -> list[SimpleNa
     return out
 
 
+#: the triangulation methods: every detection, equal weights (``linear``); score-weighted,
+#: scores below a threshold left out while two views remain and the worst camera dropped
+#: past a reprojection threshold (``robust``); the same observations, then Gauss-Newton on
+#: their score-weighted reprojection error (``refined``)
+METHODS = ("linear", "robust", "refined")
+
+
 def triangulate(cams, person, subset, method: str, max_reproj_px: float, min_score: float):
+    """(17, 3) one person's keypoints from the cameras in ``subset`` by ``method``."""
     idx = list(subset)
     cs = [cams[i] for i in idx]
     uv, sc = person.uv[idx], person.score[idx]
     if method == "linear":
         return tri.triangulate_dlt(cs, uv, np.isfinite(uv).all(-1).astype(float))
-    return tri.triangulate_robust(cs, uv, sc, min_score, max_reproj_px)[0]
+    if method not in METHODS:
+        raise ValueError(f"unknown triangulation method {method!r}; known: {METHODS}")
+    X, used = tri.triangulate_robust(cs, uv, sc, min_score, max_reproj_px, keep_two=True)
+    if method == "refined":
+        X = tri.refine_points(cs, X, uv, np.where(used, sc, 0.0))
+    return X
 
 
 def mpjpe_table(cams, people, method: str, max_reproj_px: float, min_score: float) -> pd.DataFrame:

@@ -163,7 +163,7 @@ def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px, min_score) ->
                 if q == pid:
                     uv[c] = pn.apply_affine(pn.invert_affine(As[j]), pred[j, :, :2])
                     sc[c] = pred[j, :, 2]
-            X, _ = tri.triangulate_robust(cams, uv, sc, min_score, max_reproj_px)
+            X, _ = tri.triangulate_robust(cams, uv, sc, min_score, max_reproj_px, keep_two=True)
             mon.distance(X)
         t_total += time.perf_counter() - t0
     return n / t_total
