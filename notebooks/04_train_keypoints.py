@@ -349,5 +349,8 @@ report.comparison_table(doc)
 # `clean` (1.002 with paired fills) is 28.0 here; with one seed its spread is not measured,
 # but it is far outside the 2-7 % measured between trainings before. The excavator, whose
 # markers are small against its links, fares better: 3.14 px, OKS AP 0.924. Seed 000's 2.19
-# px on real photos came with LaMa; a fill whose trace a detector cannot find is what the
-# claim needs (docs/findings/fair-protocol.md).
+# px on real photos came with LaMa. Fills at decoy sites along the links do not help
+# (`experiments/decoy_fills.py`, docs/findings/fair-protocol.md): the error is the end
+# effector's, lost in nine clean validation renders of ten, whose marker hides the hand that
+# the detector never sees clean at a labelled pose. A fill that paints the hand, or markers
+# that leave each keypoint's feature in view, is what the claim needs.
