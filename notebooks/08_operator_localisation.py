@@ -317,27 +317,32 @@ report.comparison_table(doc)
 # %% [markdown]
 # ## Conclusions
 #
-# Default profile (one training, one seed; `reference/default/08_operator_localisation.json`):
+# Default profile at 744df17 (one training, one seed;
+# `reference/default/08_operator_localisation.json`; the validation studies behind the choices:
+# `docs/findings/operator-localisation.md`):
 #
 # - **Calibration from boards works at 320 × 240, and is not what limits 3D.** Focal lengths
 #   within 0.5 %, camera positions within 15–30 mm; the true projections triangulated through
-#   the calibrated cameras land 1.4 mm from the truth, and 1 px of pixel noise costs 13 mm
+#   the calibrated cameras land 1.5 mm from the truth, and 1 px of pixel noise costs 13 mm
 #   with four cameras.
-# - **The 2D net is the bottleneck.** On held-out clips and camera poses the compact crop net
-#   (1000 steps, about 6.5 min of training) reaches OKS AP 0.54 (AP50 0.89, AP75 0.59), PDJ@0.05
-#   0.84, PCKh@0.5 0.89, median error 2.3 px; the issue's AP ≥ 0.90 is not met. OKS at
-#   these person sizes (s ≈ 50 px) allows 1–2 px on the face and wrists: the median is close,
-#   the tail (wrists, mean 8–10 px, p95 30–60 px) is not.
-# - **Robust triangulation pays.** Score weighting and dropping the worst camera beyond 12 px
-#   (chosen on validation) cut MPJPE from 74 to 57 mm with four cameras, 81 to 67 mm with three,
-#   99 to 93 mm with two; the issue's 30 / 50 mm are not met. Keypoints another body hides in
-#   some camera come out at 91 mm, 1.6 times the average: seed 001's claim that a pose is
-#   restored under partial visibility holds in that sense, at a cost it does not quantify.
+# - **The 2D net is still the bottleneck.** On held-out clips and camera poses the crop net
+#   (96-px crops, 2400 training renders with limbs mixed across the training clips, 700 steps,
+#   7 min of training) reaches OKS AP 0.75 (AP50 0.98, AP75 0.85), PDJ@0.05 0.90, PCKh@0.5
+#   0.93, median error 1.4 px; the issue's AP ≥ 0.90 is not met. Every keypoint's median is
+#   1.0–1.8 px; the tail is the wrists' and the right elbow's (p95 27–49 px), and people whose
+#   box overlaps another's score 0.55 against 0.81 alone.
+# - **Robust triangulation pays with four cameras, not with two.** Score weighting and dropping
+#   the worst camera beyond 3 px (chosen on validation; a score threshold did not help once a
+#   point always keeps two views) cut MPJPE from 59 to 36 mm with four cameras, 65 to 48 mm
+#   with three, 79 to 76 mm with two; the issue's 30 / 50 mm are not met. Keypoints another
+#   body hides in some camera come out at 62 mm, 1.7 times the average: seed 001's claim that
+#   a pose is restored under partial visibility holds in that sense, at a cost it does not
+#   quantify.
 # - **The safety monitor meets its bars despite the 2D error**, because ISO/TS 15066's Z_d
-#   takes it in: Z_d, measured on validation, is 0.105 m for the detector-fed monitor (0.050 m
+#   takes it in: Z_d, measured on validation, is 0.108 m for the detector-fed monitor (0.072 m
 #   fed by true keypoints), and over 56 approaches (28 hazardous) it missed no alarm and raised
 #   no false one, alarming a frame before the true crossing on average. Those verdicts hold
 #   outside the ±0.15 m band around S_p that the approaches avoid.
 # - **Speed.** After the render, a frame (four cameras' crops, triangulation, distances) takes
-#   45 ms: 22 frames/s. The whole stage took 777 s (406 CPU-s) on a machine that other runs
+#   53 ms: 18.7 frames/s. The whole stage took 818 s (544 CPU-s) on a machine that other runs
 #   shared.
