@@ -306,7 +306,7 @@ stage.figure(fig, "rotation_error")
 # ## Conclusions
 #
 # The results block at the top holds this run's figures; `docs/findings/keypoint-discovery.md`
-# keeps the default profile's at a recorded commit (c2f6fe6: segm AP 0.675, bbox AP 0.643 on
+# keeps the default profile's at a recorded commit (c13f547, 473 s: segm AP 0.675, bbox AP 0.643 on
 # the test composites, 0.989 / 0.973 on the test pairs' single-object views; test rotation
 # error median 31.6° against the ORB baseline's 23.7° on the same pairs; 8 distinct
 # keypoints, 9.5 without the separation loss; training depth loss 2.7 early and 0 at the end,
@@ -315,7 +315,8 @@ stage.figure(fig, "rotation_error")
 # - The segmenter, decoded from its offsets' votes with the threshold and score chosen on
 #   validation composites, reaches about four fifths of seed 003's segm AP on instances most
 #   of which are COCO-small (segm AP on small instances 0.67 here, 0.145 in the seed's Table
-#   3); its figure is still rising with the step count, which the 15-minute budget caps.
+#   3); its figure is still rising with the step count (0.638 at 1300 steps, 0.675 at 1600,
+#   which take 439 s of the stage's 473 s on two free cores).
 # - The keypoints recover the relative rotation worse than ORB matches lifted with the depth
 #   images (but on the teddy, where ORB finds little: 39.5° against 46.6°): their 3D disagreement between the two views (about 1.5 cm) is close to their own
 #   spread on the object (about 2 cm), and more steps narrow it slowly (28° on validation at
