@@ -207,6 +207,13 @@ REQUIRED = {
         "distinct_keypoints",
         "depth_loss_final_without",
         "depth_loss_final_with",
+        "depth_loss_early_without",
+        "depth_loss_early_with",
+        "seg_vote_thresh_chosen",
+        "seg_score_chosen",
+        "val_segm_ap_chosen",
+        "val_rot_err_deg_median_seed_sd",
+        "ablations_beyond_seed_spread",
         "elapsed_s",
     ],
 }

@@ -128,10 +128,6 @@ def test_params_are_read_only_and_lists_load_typed():
     )
     with pytest.raises(params.ParamsError, match="'conditions' has value \\[\\]"):
         params.validate("04_train_keypoints", {**values, "conditions": []})
-    assert params.parse_list("0, 0.5,1") == [0.0, 0.5, 1.0]
-    assert params.parse_list("6, 10", int) == [6, 10]
-    with pytest.raises(ValueError):
-        params.parse_list("1.5", int)
 
 
 def test_cross_key_checks():

@@ -78,7 +78,7 @@ def test_occluded_pairs_lose_a_quarter_of_each_object(S):
 
 def test_unknown_segmenter_score_is_refused():
     P = params.load(STEM, profile="smoke")
-    values = {**P.as_dict(), "seg_scores": "votes, area"}
+    values = {**P.as_dict(), "seg_scores": ["votes", "area"]}
     with pytest.raises(ValueError, match="area"):
         kd.setup(params.validate(STEM, values))
 

@@ -26,11 +26,11 @@ def test_setup_checks_clip_splits_and_azimuths(P):
     S = ol.setup(P)
     assert len(S.rig) == P.n_cams and S.iso["S_p"] > 0
     with pytest.raises(ValueError, match="must not share"):
-        ol.setup(_with(P, val_clips="walk"))
+        ol.setup(_with(P, val_clips=("walk",)))
     with pytest.raises(Exception, match="no motion clip 'moonwalk'"):
-        ol.setup(_with(P, test_clips="moonwalk"))
+        ol.setup(_with(P, test_clips=("moonwalk",)))
     with pytest.raises(ValueError, match="azimuths"):
-        ol.setup(_with(P, cam_azimuths_deg="0, 90"))
+        ol.setup(_with(P, cam_azimuths_deg=(0.0, 90.0)))
 
 
 def test_rig_faces_the_cell_and_training_views_are_held_out(P, rng):
@@ -94,7 +94,7 @@ def test_triangulation_study_recovers_exact_points(P, rng):
         t = ol.mpjpe_table(S.rig, people, m, 5.0, 0.1)
         assert (t.mpjpe_mm < 1e-6).all() and set(t.cams) == set(range(2, len(S.rig) + 1))
     noise = ol.noise_table(
-        _with(P, noise_ladder_px="0, 2"), S.rig, people, np.random.default_rng(0)
+        _with(P, noise_ladder_px=(0.0, 2.0)), S.rig, people, np.random.default_rng(0)
     )
     assert noise.mpjpe_mm.iloc[0] < 1e-6 < noise.mpjpe_mm.iloc[1]
     assert np.isnan(ol.occluded_mpjpe(S.rig, people, 5.0, 0.1)["mpjpe_mm_occluded"])

@@ -7,7 +7,7 @@ camera_radius_m: 0.6
 elevation_min_deg: 10.0
 elevation_max_deg: 60.0
 max_dazimuth_deg: 60.0
-seg_classes: "duck, teddy, lego, soccerball, bunny, random_000"
+seg_classes: [duck, teddy, lego, soccerball, bunny, random_000]
 views_per_class: 500
 test_views_per_class: 100
 val_views_per_class: 100
@@ -18,16 +18,16 @@ cp_max_instances: 7
 cp_scale_min: 0.35
 cp_scale_max: 0.8
 cp_min_area_px: 20
-seg_widths: "16, 32, 64, 96"
+seg_widths: [16, 32, 64, 96]
 seg_steps: 20000
 seg_batch: 8
 seg_lr: 0.01
 seg_heat_weight: 0.0
 seg_sigma_px: 3.0
-seg_vote_threshs: "3, 10, 20, 40, 80"
-seg_scores: "votes, class"
+seg_vote_threshs: [3, 10, 20, 40, 80]
+seg_scores: [votes, class]
 seg_nms_px: 7
-kp_classes: "duck, teddy, bunny"
+kp_classes: [duck, teddy, bunny]
 kp_train_pairs: 1000
 kp_val_pairs: 333
 kp_test_pairs: 333

@@ -8,7 +8,7 @@ k1: -0.12
 k2: 0.02
 intrinsics_spread: 0.03
 n_cams: 4
-cam_azimuths_deg: '25, 115, 205, 295'
+cam_azimuths_deg: [25, 115, 205, 295]
 cam_radius_m: 3.0
 cam_height_m: 2.2
 cell_cx_m: 0.9
@@ -19,11 +19,11 @@ person_x_max_m: 1.9
 person_y_min_m: -1.2
 person_y_max_m: 1.2
 p_second: 0.4
-train_clips: 'walk, run, jump, punch, dance_a, spin, cartwheel'
+train_clips: [walk, run, jump, punch, dance_a, spin, cartwheel]
 train_p_mix: 0.8
 train_jitter_deg: 15.0
-val_clips: 'kick'
-test_clips: 'dance_b, spinkick'
+val_clips: [kick]
+test_clips: [dance_b, spinkick]
 calib_views: 6
 calib_square_m: 0.06
 calib_near_m: 0.45
@@ -44,9 +44,9 @@ lr: 0.003
 sigma_cells: 1.0
 train_threads: 2
 train_time_limit_s: 1500.0
-score_ladder: '0, 0.4'
-reproj_ladder_px: '3, 6, 12, 1000'
-noise_ladder_px: '0, 0.5, 1, 2, 4'
+score_ladder: [0, 0.4]
+reproj_ladder_px: [3, 6, 12, 1000]
+noise_ladder_px: [0, 0.5, 1, 2, 4]
 iso_v_h_mps: 1.6
 iso_v_r_mps: 0.5
 iso_t_r_s: 0.1

@@ -7,7 +7,7 @@ camera_radius_m: 0.6
 elevation_min_deg: 10.0
 elevation_max_deg: 60.0
 max_dazimuth_deg: 60.0
-seg_classes: "duck, lego"
+seg_classes: [duck, lego]
 views_per_class: 6
 test_views_per_class: 4
 val_views_per_class: 4
@@ -18,16 +18,16 @@ cp_max_instances: 3
 cp_scale_min: 0.35
 cp_scale_max: 0.8
 cp_min_area_px: 20
-seg_widths: "8, 16, 32"
+seg_widths: [8, 16, 32]
 seg_steps: 4
 seg_batch: 4
 seg_lr: 0.01
 seg_heat_weight: 0.0
 seg_sigma_px: 3.0
-seg_vote_threshs: "3, 10"
-seg_scores: "votes, class"
+seg_vote_threshs: [3, 10]
+seg_scores: [votes, class]
 seg_nms_px: 7
-kp_classes: "duck"
+kp_classes: [duck]
 kp_train_pairs: 8
 kp_val_pairs: 4
 kp_test_pairs: 4

@@ -174,7 +174,7 @@ def validate(stem: str, values: dict[str, Any], source: str = "parameters cell")
     if missing:
         raise ParamsError(f"{source}: missing key(s) {missing} for stage {stem}")
     for k, spec in schema.items():
-        _check(k, values[k], spec, source, stem in _STRING_LIST_STEMS)
+        _check(k, values[k], spec, source)
     typed = {k: _typed(values[k], schema[k]["type"]) for k in schema}
     for k, spec in schema.items():
         _check_rules(k, typed, spec, schema, source)
@@ -192,17 +192,11 @@ def _typed(value: Any, t: str) -> Any:
 
 
 def _items(value: Any, kind: type) -> list:
-    """The items of a checked list parameter (a comma-separated string only where
-    :data:`_STRING_LIST_STEMS` allows one)."""
-    return parse_list(value, kind) if isinstance(value, str) else list(value)
+    """The items of a checked list parameter."""
+    return list(value)
 
 
-# Comma-separated strings were the list form before lists became YAML lists; the stages named
-# here still read that form.
-_STRING_LIST_STEMS = frozenset({"08_operator_localisation", "09_keypoint_discovery"})
-
-
-def _check(key: str, value: Any, spec: dict, source: str, strings_ok: bool = False) -> None:
+def _check(key: str, value: Any, spec: dict, source: str) -> None:
     t = spec["type"]
 
     def fail(why: str) -> None:
@@ -231,7 +225,7 @@ def _check(key: str, value: Any, spec: dict, source: str, strings_ok: bool = Fal
             fail(f"expected one of {spec['choices']}")
         return
     elif t == "str_list":
-        items = _list_items(value, t, fail, spec.get("empty", False), strings_ok)
+        items = _list_items(value, t, fail, spec.get("empty", False))
         if not all(isinstance(x, str) for x in items):
             fail("expected a list of strings such as [a, b]")
         bad = [x for x in items if "choices" in spec and x not in spec["choices"]]
@@ -241,7 +235,7 @@ def _check(key: str, value: Any, spec: dict, source: str, strings_ok: bool = Fal
             fail("a value is repeated")
         return
     elif t in ("int_list", "float_list"):
-        nums = _list_items(value, t, fail, spec.get("empty", False), strings_ok)
+        nums = _list_items(value, t, fail, spec.get("empty", False))
         kinds = (int,) if t == "int_list" else (int, float)
         if not all(isinstance(x, kinds) and not isinstance(x, bool) for x in nums):
             fail(f"expected a list of {'integers' if t == 'int_list' else 'numbers'}")
@@ -261,22 +255,15 @@ def _check(key: str, value: Any, spec: dict, source: str, strings_ok: bool = Fal
             )
 
 
-def _list_items(value: Any, t: str, fail, empty: bool = False, strings_ok: bool = False) -> list:
+def _list_items(value: Any, t: str, fail, empty: bool = False) -> list:
     """The items of list parameter ``value`` (type ``t``), or ``fail`` with what a list looks
     like; an empty list fails unless the schema says ``empty: true``."""
     example = {"int_list": "[1, 2, 3]", "float_list": "[0.5, 1.0]", "str_list": "[a, b]"}[t]
-    if isinstance(value, str) and strings_ok:
-        try:
-            items = parse_list(value, _ITEM[t])
-        except ValueError:
-            fail(f"expected a list such as {example}")
-    elif isinstance(value, list | tuple):
-        items = list(value)
-    else:
+    if not isinstance(value, list | tuple):
         fail(f"expected a YAML list such as {example}")
-    if not items and not empty:
+    if not value and not empty:
         fail("expected at least one value")
-    return items
+    return list(value)
 
 
 _COMPARE = {
@@ -383,20 +370,6 @@ def build(cls: type, P: Params, **extra: Any):
     if both:
         raise ValueError(f"{target}: {both} come from the params and from the caller")
     return cls(**kw, **extra)
-
-
-def parse_list(text, kind: type = float) -> list:
-    """``"1, 2.5, 4"`` -> ``[1.0, 2.5, 4.0]``; ``kind`` int rejects non-integers, str keeps
-    words. A list or tuple (a loaded list parameter) comes back as a list of ``kind``."""
-    if isinstance(text, list | tuple):
-        return [kind(x) for x in text]
-    out = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        out.append(part if kind is str else int(part) if kind is int else float(part))
-    return out
 
 
 if __name__ == "__main__":  # make params-cells: every notebook's parameters cell from its default

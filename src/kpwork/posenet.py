@@ -32,7 +32,7 @@ class NetConfig:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    steps: int = 600
+    steps: int = 700
     batch: int = 32
     lr: float = 3e-3
     sigma_cells: float = 1.0
@@ -41,7 +41,7 @@ class TrainConfig:
     jitter_rot_deg: float = 15.0
     threads: int = 2
     seed: int = 0
-    time_limit_s: float = 1800.0
+    time_limit_s: float = 1500.0
 
 
 def _block(i: int, o: int, stride: int = 1) -> nn.Sequential:

@@ -47,6 +47,7 @@ class NetConfig(pn.NetConfig):
     """:class:`kpwork.posenet.NetConfig` plus ``antialias`` (blur before resampling) and
     ``scale_frac`` (the OKS scale ``s`` over the crop side, for :func:`expected_oks`)."""
 
+    size: int = 96  # notebook 08's crops: at 64 px a heat-map cell is 4.7 image px
     antialias: bool = True
     scale_frac: float = 0.27
 

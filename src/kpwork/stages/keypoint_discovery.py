@@ -19,9 +19,9 @@ import torch
 from .. import copypaste as cp
 from .. import keypointnet as kn
 from .. import parallel as par
+from .. import params
 from .. import segmenter as sg
 from ..kp_baseline import BaselineConfig, lift, relative_pose
-from ..params import parse_list
 
 # the keypoint trainings: name -> changes to Table 8's run (seed 003 Tables 4-6, section 4.5)
 ABLATIONS = {
@@ -47,12 +47,12 @@ class Setup:
 def setup(P) -> Setup:
     """Object lists from params and one renderer for every object (keypoint classes must be
     among the segmentation classes)."""
-    seg = parse_list(P.seg_classes, str)
-    kp = parse_list(P.kp_classes, str)
+    seg = list(P.seg_classes)
+    kp = list(P.kp_classes)
     missing = [k for k in kp if k not in seg]
     if missing:
         raise ValueError(f"kp_classes {missing} are not in seg_classes {seg}")
-    bad = [k for k in parse_list(P.seg_scores, str) if k not in sg.SCORES]
+    bad = [k for k in list(P.seg_scores) if k not in sg.SCORES]
     if bad:
         raise ValueError(f"seg_scores {bad}: each must be one of {sg.SCORES}")
     r = cp.ObjectRenderer(seg, P.diameter_m, P.image_px, P.fov_deg)
@@ -115,7 +115,7 @@ def segmenter_job(S: Setup, comps: list[cp.Composite]) -> dict:
         threads=P.train_threads,
         w_heat=P.seg_heat_weight,
         w_offset=1.0,
-        widths=tuple(parse_list(P.seg_widths, int)),
+        widths=P.seg_widths,
     )
 
 
@@ -159,8 +159,8 @@ def decoding_table(
     P = S.P
     out = sg.outputs(net, np.stack([c.rgb for c in comps]))
     rows = []
-    for score in parse_list(P.seg_scores, str):
-        for th in parse_list(P.seg_vote_threshs, float):
+    for score in list(P.seg_scores):
+        for th in list(P.seg_vote_threshs):
             pred = [
                 sg.group(o, net.n_classes, th, P.seg_nms_px, P.cp_min_area_px, score) for o in out
             ]
@@ -234,16 +234,7 @@ def pair_set(S: Setup, pairs, masks=None) -> kn.PairSet:
 
 
 def loss_config(P, changes: dict) -> kn.LossConfig:
-    cfg = kn.LossConfig(
-        pose=P.loss_pose,
-        con=P.loss_con,
-        sep=P.loss_sep,
-        sill=P.loss_sill,
-        variance=P.loss_variance,
-        depth=P.loss_depth,
-        sep_delta=P.sep_delta,
-        noise=P.pose_noise,
-    )
+    cfg = params.build(kn.LossConfig, P)
     ch = {k: v for k, v in changes.items() if k != "occlusion"}
     if ch.get("noise") == "noise_small":
         ch["noise"] = P.pose_noise_small
@@ -254,13 +245,10 @@ def kp_job(S: Setup, ps: kn.PairSet, changes: dict, seed: int) -> tuple:
     """The arguments of :func:`kpwork.keypointnet.train`: Table 8's run with ``changes`` (an
     entry of :data:`ABLATIONS`) from ``seed``."""
     P = S.P
-    cfg = kn.TrainConfig(
-        steps=P.kp_steps,
-        batch=P.kp_batch,
-        lr=P.kp_lr,
+    cfg = params.build(
+        kn.TrainConfig,
+        P,
         seed=seed,
-        threads=P.train_threads,
-        width=P.kp_width,
         occlusion_rate=P.occlusion_rate if changes.get("occlusion") else 0.0,
         loss=loss_config(P, changes),
     )
@@ -337,9 +325,7 @@ def baseline(S: Setup, pairs) -> np.ndarray:
     """Rotation error (deg) of the ORB + depth + RANSAC baseline per pair; NaN where it finds
     no transform."""
     P = S.P
-    cfg = BaselineConfig(
-        patch_px=P.orb_patch_px, ransac_max_error_m=P.ransac_max_error_m, seed=P.seed
-    )
+    cfg = params.build(BaselineConfig, P, seed=P.seed)
     out = []
     for vl, vr in pairs:
         R, _ = relative_pose(

@@ -1,5 +1,5 @@
 # Parameters of notebook 08_operator_localisation (types and rules: README.md beside this file).
-seed: {type: int, min: 0, doc: "seed of every random draw in the stage"}
+seed: {type: int, min: 0, config: posenet.TrainConfig.seed, doc: "seed of every random draw in the stage"}
 workers: {type: int, min: 1, max: 64, doc: "render worker processes"}
 image_width_px: {type: int, min: 64, max: 4096, doc: "camera image width"}
 image_height_px: {type: int, min: 48, max: 4096, doc: "camera image height"}
@@ -19,11 +19,11 @@ person_x_max_m: {type: float, min: -3.0, max: 3.0, doc: "people area, x to"}
 person_y_min_m: {type: float, min: -3.0, max: 3.0, le: person_y_max_m, doc: "people area, y from"}
 person_y_max_m: {type: float, min: -3.0, max: 3.0, doc: "people area, y to"}
 p_second: {type: float, min: 0.0, max: 1.0, doc: "share of frames with a second person"}
-train_clips: {type: str, doc: "motion clips of the training renders (comma-separated)"}
+train_clips: {type: str_list, doc: "motion clips of the training renders"}
 train_p_mix: {type: float, min: 0.0, max: 1.0, doc: "training renders: chance that each limb of a person takes the pose of a random frame of a random training clip"}
 train_jitter_deg: {type: float, min: 0.0, max: 45.0, doc: "training renders: standard deviation (deg, per axis) of a random turn of every ball joint"}
-val_clips: {type: str, doc: "motion clips of the validation frames"}
-test_clips: {type: str, doc: "held-out motion clips of the test frames"}
+val_clips: {type: str_list, doc: "motion clips of the validation frames"}
+test_clips: {type: str_list, doc: "held-out motion clips of the test frames"}
 calib_views: {type: int, min: 3, max: 200, doc: "ChArUco views per camera for its intrinsics"}
 calib_square_m: {type: float, min: 0.01, max: 0.5, doc: "square side of the intrinsics board (7 x 5 squares)"}
 calib_near_m: {type: float, min: 0.1, max: 5.0, le: calib_far_m, doc: "nearest intrinsics board view"}
@@ -35,15 +35,15 @@ base_square_m: {type: float, min: 0.02, max: 1.0, doc: "square side of the extri
 n_train_frames: {type: int, min: 1, max: 100000, doc: "training renders (one random held-in camera each)"}
 n_val_frames: {type: int, min: 1, max: 10000, doc: "validation frames (all rig cameras, validation clips)"}
 n_test_frames: {type: int, min: 1, max: 10000, doc: "test frames (all rig cameras, test clips)"}
-crop_px: {type: int, min: 16, max: 256, multiple_of: 16, doc: "side of the net's person crop"}
-net_width: {type: int, min: 4, max: 128, doc: "channels of the net's first stage"}
-antialias: {type: bool, doc: "low-pass the image before cutting a shrunk crop (posenet_hr.crop)"}
-train_steps: {type: int, min: 1, max: 1000000, doc: "training steps (fixed: the training ends there)"}
-batch_size: {type: int, min: 1, max: 1024, doc: "crops per step"}
-lr: {type: float, min: 1.0e-6, max: 1.0, doc: "peak learning rate of the one-cycle schedule"}
-sigma_cells: {type: float, min: 0.3, max: 5.0, doc: "heatmap Gaussian sigma (heatmap cells, stride 2)"}
-train_threads: {type: int, min: 1, max: 64, doc: "torch threads of the training (a parameter of the result)"}
-train_time_limit_s: {type: float, min: 1.0, doc: "guard: a training still running after this stops the stage"}
+crop_px: {type: int, min: 16, max: 256, multiple_of: 16, config: posenet_hr.NetConfig.size, doc: "side of the net's person crop"}
+net_width: {type: int, min: 4, max: 128, config: posenet_hr.NetConfig.width, doc: "channels of the net's first stage"}
+antialias: {type: bool, config: posenet_hr.NetConfig.antialias, doc: "low-pass the image before cutting a shrunk crop (posenet_hr.crop)"}
+train_steps: {type: int, min: 1, max: 1000000, config: posenet.TrainConfig.steps, doc: "training steps (fixed: the training ends there)"}
+batch_size: {type: int, min: 1, max: 1024, config: posenet.TrainConfig.batch, doc: "crops per step"}
+lr: {type: float, min: 1.0e-6, max: 1.0, config: posenet.TrainConfig.lr, doc: "peak learning rate of the one-cycle schedule"}
+sigma_cells: {type: float, min: 0.3, max: 5.0, config: posenet.TrainConfig.sigma_cells, doc: "heatmap Gaussian sigma (heatmap cells, stride 2)"}
+train_threads: {type: int, min: 1, max: 64, config: posenet.TrainConfig.threads, doc: "torch threads of the training (a parameter of the result)"}
+train_time_limit_s: {type: float, min: 1.0, config: posenet.TrainConfig.time_limit_s, doc: "guard: a training still running after this stops the stage"}
 score_ladder: {type: float_list, min: 0.0, max: 1.0, doc: "score thresholds of the robust triangulation (detections below are not triangulated), chosen on validation with the reprojection threshold"}
 reproj_ladder_px: {type: float_list, min: 0.1, max: 100000.0, doc: "reprojection thresholds of the robust triangulation, chosen on validation"}
 noise_ladder_px: {type: float_list, min: 0.0, max: 50.0, doc: "pixel noise levels of the triangulation study"}

@@ -34,23 +34,23 @@ kp_test_pairs: {type: int, min: 1, max: 100000, doc: "held-out test pairs per cl
 kp_input_px: {type: int, min: 16, max: 512, multiple_of: 4, doc: "side of the keypoint net's masked input"}
 kp_crop_margin: {type: float, min: 0.0, max: 2.0, doc: "the net reads a square crop about the object's mask, grown by this share of its side on each side"}
 n_kp: {type: int, min: 3, max: 64, doc: "keypoints per class (seed 003: 10)"}
-kp_width: {type: int, min: 4, max: 512, doc: "channels of the keypoint net"}
-kp_steps: {type: int, min: 1, max: 1000000, doc: "steps of every keypoint training (seed 003: 200K; Table 4 at 5K)"}
+kp_width: {type: int, min: 4, max: 512, config: keypointnet.TrainConfig.width, doc: "channels of the keypoint net"}
+kp_steps: {type: int, min: 1, max: 1000000, config: keypointnet.TrainConfig.steps, doc: "steps of every keypoint training (seed 003: 200K; Table 4 at 5K)"}
 kp_seeds: {type: int, min: 1, max: 20, doc: "seeds of Table 8's run: the spread each ablation is set beside"}
-kp_batch: {type: int, min: 1, max: 256, doc: "pairs per keypoint training batch"}
-kp_lr: {type: float, min: 1.0e-6, max: 1.0, doc: "keypoint net peak learning rate (one-cycle; seed 003 Table 8: 1e-2, Table 6's best row: 1e-3)"}
-loss_pose: {type: float, min: 0.0, doc: "pose loss weight (Table 8: 1.0)"}
-loss_con: {type: float, min: 0.0, doc: "multi-view consistency weight (Table 8: 10.0)"}
-loss_sep: {type: float, min: 0.0, doc: "separation weight (Table 8: 100.0)"}
-loss_sill: {type: float, min: 0.0, doc: "silhouette weight (Table 8: 2.0)"}
-loss_variance: {type: float, min: 0.0, doc: "variance weight (Table 8: 0.5)"}
-loss_depth: {type: float, min: 0.0, doc: "SparKey depth loss weight (Table 8: 1.0)"}
-sep_delta: {type: float, min: 0.0, doc: "separation threshold, m^2 (Table 8: 0.001)"}
-pose_noise: {type: float, min: 0.0, doc: "noise on the points before Procrustes, m (Table 8: 0.01)"}
+kp_batch: {type: int, min: 1, max: 256, config: keypointnet.TrainConfig.batch, doc: "pairs per keypoint training batch"}
+kp_lr: {type: float, min: 1.0e-6, max: 1.0, config: keypointnet.TrainConfig.lr, doc: "keypoint net peak learning rate (one-cycle; seed 003 Table 8: 1e-2, Table 6's best row: 1e-3)"}
+loss_pose: {type: float, min: 0.0, config: keypointnet.LossConfig.pose, doc: "pose loss weight (Table 8: 1.0)"}
+loss_con: {type: float, min: 0.0, config: keypointnet.LossConfig.con, doc: "multi-view consistency weight (Table 8: 10.0)"}
+loss_sep: {type: float, min: 0.0, config: keypointnet.LossConfig.sep, doc: "separation weight (Table 8: 100.0)"}
+loss_sill: {type: float, min: 0.0, config: keypointnet.LossConfig.sill, doc: "silhouette weight (Table 8: 2.0)"}
+loss_variance: {type: float, min: 0.0, config: keypointnet.LossConfig.variance, doc: "variance weight (Table 8: 0.5)"}
+loss_depth: {type: float, min: 0.0, config: keypointnet.LossConfig.depth, doc: "SparKey depth loss weight (Table 8: 1.0)"}
+sep_delta: {type: float, min: 0.0, config: keypointnet.LossConfig.sep_delta, doc: "separation threshold, m^2 (Table 8: 0.001)"}
+pose_noise: {type: float, min: 0.0, config: keypointnet.LossConfig.noise, doc: "noise on the points before Procrustes, m (Table 8: 0.01)"}
 pose_noise_small: {type: float, min: 0.0, doc: "the Table 6 ablation's smaller noise, m (seed 003: 0.001)"}
 occlusion_rate: {type: float, min: 0.0, max: 1.0, doc: "share of views occluded by a quarter in the augmentation run (seed 003: 0.25)"}
 distinct_tol_m: {type: float, min: 0.0, max: 1.0, doc: "keypoints closer than this in 3D count as one"}
-orb_patch_px: {type: int, min: 5, max: 63, doc: "ORB patch size and edge margin of the baseline"}
-ransac_max_error_m: {type: float, min: 1.0e-5, max: 1.0, doc: "baseline's RANSAC inlier distance"}
-train_threads: {type: int, min: 1, max: 64, doc: "torch threads of every training (part of the result)"}
+orb_patch_px: {type: int, min: 5, max: 63, config: kp_baseline.BaselineConfig.patch_px, doc: "ORB patch size and edge margin of the baseline"}
+ransac_max_error_m: {type: float, min: 1.0e-5, max: 1.0, config: kp_baseline.BaselineConfig.ransac_max_error_m, doc: "baseline's RANSAC inlier distance"}
+train_threads: {type: int, min: 1, max: 64, config: keypointnet.TrainConfig.threads, doc: "torch threads of every training (part of the result)"}
 train_workers: {type: int, min: 1, max: 64, doc: "trainings run at once, one process each (not part of the result)"}

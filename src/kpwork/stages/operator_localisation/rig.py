@@ -21,40 +21,32 @@ from ... import calibration as cal
 from ... import humanoid as hu
 from ... import metrics as km
 from ... import operator_cell as oc
+from ... import params
 from ... import posenet as pn
 from ... import posenet_hr as hr
 from ... import safety as sf
 from ... import triangulation as tri
-from ...params import parse_list
 
 
 # ------------------------------------------------------------------ setup
 def setup(P) -> SimpleNamespace:
     """The true rig, the clip splits, the person area and the net's settings from params."""
     rng = np.random.default_rng(P.seed)
-    split = {k: parse_list(getattr(P, f"{k}_clips"), str) for k in ("train", "val", "test")}
+    split = {k: list(getattr(P, f"{k}_clips")) for k in ("train", "val", "test")}
     seen = [c for v in split.values() for c in v]
     if len(set(seen)) != len(seen):
         raise ValueError(f"train_clips, val_clips and test_clips must not share a clip: {split}")
     for c in seen:
         hu.MotionClip.load(c)  # names a missing clip
-    az = parse_list(P.cam_azimuths_deg)[: P.n_cams]
+    az = list(P.cam_azimuths_deg)[: P.n_cams]
     if len(az) < P.n_cams:
         raise ValueError(f"cam_azimuths_deg lists {len(az)} azimuths for n_cams = {P.n_cams}")
     rig = [
         camera_at(P, np.radians(a), P.cam_radius_m, P.cam_height_m, rng, f"cam{i}")
         for i, a in enumerate(az)
     ]
-    cfg = hr.NetConfig(size=P.crop_px, width=P.net_width, antialias=P.antialias)
-    tc = pn.TrainConfig(
-        steps=P.train_steps,
-        batch=P.batch_size,
-        lr=P.lr,
-        sigma_cells=P.sigma_cells,
-        threads=P.train_threads,
-        seed=P.seed,
-        time_limit_s=P.train_time_limit_s,
-    )
+    cfg = params.build(hr.NetConfig, P)
+    tc = params.build(pn.TrainConfig, P)
     area = (P.person_x_min_m, P.person_x_max_m, P.person_y_min_m, P.person_y_max_m)
     iso = sf.iso_separation_distance(
         P.iso_v_h_mps,
@@ -477,7 +469,7 @@ def mpjpe_table(cams, people, method: str, max_reproj_px: float, min_score: floa
 def choose_robust(P, cams, people) -> tuple[float, float, pd.DataFrame]:
     """The robust variant's reprojection threshold (``reproj_ladder_px``) and score threshold
     (``score_ladder``) with the lowest all-camera MPJPE on the validation frames."""
-    grid = [(r, m) for m in parse_list(P.score_ladder) for r in parse_list(P.reproj_ladder_px)]
+    grid = [(r, m) for m in P.score_ladder for r in P.reproj_ladder_px]
     t = pd.DataFrame(
         [
             dict(
@@ -519,7 +511,7 @@ def noise_table(P, cams, people, rng) -> pd.DataFrame:
     """MPJPE (mm, all cameras, linear) from the true projections plus Gaussian pixel noise."""
     rows = []
     T = np.stack([p.P for p in people])
-    for s in parse_list(P.noise_ladder_px):
+    for s in P.noise_ladder_px:
         X = np.stack(
             [
                 tri.triangulate_dlt(cams, p.true_uv + rng.normal(0, s, p.true_uv.shape))
