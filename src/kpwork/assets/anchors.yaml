@@ -1077,3 +1077,33 @@
     kind: context
     reason: "the seed's units are its own world units"
     paper: "1.89E+08 at 5K iterations"
+  segm_ap_small:
+    seed: "003"
+    source: "Table 3"
+    kind: context
+    reason: "COCOeval's AP on small instances, the size class of most of our 96-px composites; the seed's are real photos and a Mask R-CNN fine-tuned from ImageNet weights"
+    paper: "0.145"
+  bbox_ap_small:
+    seed: "003"
+    source: "Table 2"
+    kind: context
+    reason: "as segm_ap_small"
+    paper: "0.256"
+  val_pose_loss_table8:
+    seed: "003"
+    source: "Table 6"
+    kind: context
+    reason: "the same angular pose loss with 0.01 noise on validation pairs, but after the workbook's fixed 1000 steps against the seed's 200K iterations, on rendered objects"
+    paper: "0.2084"
+  depth_loss_early_with:
+    seed: "003"
+    source: "Table 4"
+    kind: context
+    reason: "early in training (the seed's column: 250 iterations); the seed's depth units are its own"
+    paper: "206.8 at 250 iterations"
+  depth_loss_early_without:
+    seed: "003"
+    source: "Table 4"
+    kind: context
+    reason: "as depth_loss_early_with"
+    paper: "4.99E+05 at 250 iterations"
