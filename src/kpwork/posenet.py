@@ -251,11 +251,14 @@ def _sample_batch(
 
 
 def train(
-    pt: Patches, cfg: NetConfig, tc: TrainConfig, log_every: int = 50
+    pt: Patches, cfg: NetConfig, tc: TrainConfig, log_every: int = 50, sample_batch=None
 ) -> tuple[PoseNet, dict]:
     """Train a :class:`PoseNet` for exactly ``tc.steps`` steps (AdamW, one-cycle rate) on
     the spatial-softmax cross-entropy against Gaussian targets; returns the net (eval mode)
-    and a log (loss curve, steps, seconds)."""
+    and a log (loss curve, steps, seconds, ms per step). ``sample_batch(pt, idx, cfg, tc,
+    rng) -> (crops, uv, w)`` cuts the training crops (default: this module's, bilinear;
+    :mod:`kpwork.posenet_hr` passes its anti-aliased one)."""
+    sample_batch = sample_batch or _sample_batch
     if len(pt.images) == 0:
         raise ValueError("no training people")
     rng = np.random.default_rng(tc.seed)
@@ -269,7 +272,7 @@ def train(
         run = 0.0
         for step in range(tc.steps):
             idx = rng.integers(0, len(pt.images), tc.batch)
-            crops, uv, w = _sample_batch(pt, idx, cfg, tc, rng)
+            crops, uv, w = sample_batch(pt, idx, cfg, tc, rng)
             tgt = torch.from_numpy(heatmap_targets(crop_to_cells(uv), w, n, tc.sigma_cells))
             out = net(_to_tensor(crops))  # (B, K, n, n) logits
             # cross-entropy of each keypoint's spatial softmax against its normalised Gaussian:
@@ -294,6 +297,7 @@ def train(
     net.eval()
     log["steps_done"] = tc.steps
     log["train_s"] = time.perf_counter() - t0
+    log["ms_per_step"] = 1000 * log["train_s"] / max(tc.steps, 1)
     return net, log
 
 

@@ -20,13 +20,10 @@ Shapes as in :mod:`kpwork.posenet`: crops (B, S, S, 3) uint8, heatmaps (B, K, S/
 
 from __future__ import annotations
 
-import time
 from dataclasses import asdict, dataclass
 
 import cv2
 import numpy as np
-import torch
-from torch.nn import functional as F
 
 from . import posenet as pn
 from . import torchkit
@@ -135,48 +132,10 @@ def sample_batch(
 def train(
     pt: pn.Patches, cfg: NetConfig, tc: pn.TrainConfig, log_every: int = 50
 ) -> tuple[pn.PoseNet, dict]:
-    """Train a :class:`kpwork.posenet.PoseNet` for exactly ``tc.steps`` steps (AdamW,
-    one-cycle rate) on each keypoint's spatial-softmax cross-entropy against its normalised
-    Gaussian target, on anti-aliased crops; returns the net (eval mode) and a log (loss
-    curve, steps, seconds, ms per step)."""
-    if len(pt.images) == 0:
-        raise ValueError("no training people")
-    rng = np.random.default_rng(tc.seed)
-    n = cfg.size // 2
-    log = {"step": [], "loss": [], "steps_planned": tc.steps}
-    t0 = time.perf_counter()
-    with torchkit.reproducible(tc.seed, tc.threads):
-        net = pn.PoseNet(cfg)
-        opt, sched = torchkit.optimiser(net.parameters(), tc.lr, tc.steps)
-        net.train()
-        run = 0.0
-        for step in range(tc.steps):
-            idx = rng.integers(0, len(pt.images), tc.batch)
-            crops, uv, w = sample_batch(pt, idx, cfg, tc, rng)
-            tgt = torch.from_numpy(pn.heatmap_targets(pn.crop_to_cells(uv), w, n, tc.sigma_cells))
-            out = net(pn._to_tensor(crops))  # (B, K, n, n) logits
-            tgt = tgt.flatten(2)
-            tgt = tgt / tgt.sum(-1, keepdim=True).clamp_min(1e-12)
-            ce = -(tgt * F.log_softmax(out.flatten(2), -1)).sum(-1)  # (B, K)
-            wt = torch.from_numpy(w)
-            loss = (ce * wt).sum() / wt.sum().clamp_min(1.0)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            sched.step()
-            lv = float(loss.detach())
-            run = 0.9 * run + 0.1 * lv if step else lv
-            if (step + 1) % log_every == 0 or step + 1 == tc.steps:
-                log["step"].append(step + 1)
-                log["loss"].append(run)
-                torchkit.check_time_limit(
-                    "pose net", t0, tc.time_limit_s, step + 1, tc.steps, "train_time_limit_s"
-                )
-    net.eval()
-    log["steps_done"] = tc.steps
-    log["train_s"] = time.perf_counter() - t0
-    log["ms_per_step"] = 1000 * log["train_s"] / max(tc.steps, 1)
-    return net, log
+    """:func:`kpwork.posenet.train` (exactly ``tc.steps`` steps of each keypoint's
+    spatial-softmax cross-entropy against its normalised Gaussian target) on anti-aliased
+    crops (:func:`sample_batch`)."""
+    return pn.train(pt, cfg, tc, log_every, sample_batch=sample_batch)
 
 
 class PoseDetector:
