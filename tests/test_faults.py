@@ -171,7 +171,12 @@ def _params_file(tmp_path, stem, text_edits=(), **changes):
             r"'mc_noise_min_px' has value 5.0: "
             r"must be at most mc_noise_max_px",
         ),
-        ("06_solvepnp_failure", [], {"loc_range_m": [0.5, 1.5]}, r"expected 6 values, got 2"),
+        (
+            "06_solvepnp_failure",
+            [],
+            {"loc_range_m": [0.5, 1.5]},
+            r"'loc_range_m' has value \[0.5, 1.5\]: expected 6 values, got 2",
+        ),
         ("05_pose_recovery", [], {"noise_ladder_px": [0, 3]}, r"must contain 1.0"),
         (
             "07_control_simulation",

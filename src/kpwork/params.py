@@ -187,13 +187,8 @@ _ITEM = {"int_list": int, "float_list": float, "str_list": str}
 def _typed(value: Any, t: str) -> Any:
     """A checked value in its loaded form: lists become tuples of their item type."""
     if t in _ITEM:
-        return tuple(_ITEM[t](x) for x in _items(value, _ITEM[t]))
+        return tuple(_ITEM[t](x) for x in value)
     return value
-
-
-def _items(value: Any, kind: type) -> list:
-    """The items of a checked list parameter."""
-    return list(value)
 
 
 def _check(key: str, value: Any, spec: dict, source: str) -> None:
@@ -278,8 +273,9 @@ def _check_rules(key: str, values: dict[str, Any], spec: dict, schema: dict, sou
     """The rules of ``spec`` that its doc states (see the module doc); types are checked."""
     value, t = values[key], spec["type"]
 
-    def fail(why: str) -> None:
-        raise ParamsError(f"{source}: key {key!r} has value {value!r}: {why}")
+    def fail(why: str) -> None:  # a list shown as written, not as its loaded tuple
+        shown = list(value) if t in _ITEM else value
+        raise ParamsError(f"{source}: key {key!r} has value {shown!r}: {why}")
 
     items = list(value) if t in _ITEM else [value]
     if "length" in spec and len(items) != spec["length"]:
