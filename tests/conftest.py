@@ -51,3 +51,23 @@ def pytest_collection_modifyitems(session, config, items):
     a file's tests stay on one worker, so the notebooks' session fixture runs once), the
     longest file starts at once and the unit tests fill the other worker beside it."""
     items.sort(key=lambda it: it.path.name != "test_notebooks.py")  # stable: order kept
+
+
+def small_hole_config(**changes):
+    """A small hole-mode detector config for 128x96 images with two keypoints (the tests'
+    tiny trainings); ``changes`` replace or add fields, e.g. the wide context stage."""
+    from kpwork import detector as dt
+
+    base = dict(
+        n_keypoints=2,
+        image_hw=(96, 128),
+        coarse_width=8,
+        refine_width=8,
+        crop_px=64,
+        hole=True,
+        hole_radius_px=(6.0, 7.0),
+        hole_rho_px=(4.0,),
+        refine_scale=0.5,
+        refine_head="regress",
+    )
+    return dt.DetectorConfig(**{**base, **changes})

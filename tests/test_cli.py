@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from conftest import small_hole_config
 from kpwork import calibration as cal
 from kpwork import camera_formats as cf
 from kpwork import cli
@@ -164,18 +165,7 @@ def tiny_detector(tmp_path_factory):
     rng = np.random.default_rng(0)
     imgs = rng.integers(0, 255, (4, 96, 128, 3)).astype(np.uint8)
     uv = rng.uniform(20, 80, (4, 2, 2))
-    cfg = dt.DetectorConfig(
-        n_keypoints=2,
-        image_hw=(96, 128),
-        coarse_width=8,
-        refine_width=8,
-        crop_px=64,
-        hole=True,
-        hole_radius_px=(6.0, 7.0),
-        hole_rho_px=(4.0,),
-        refine_scale=0.5,
-        refine_head="regress",
-    )
+    cfg = small_hole_config()
     tcfg = dt.TrainConfig(
         coarse_steps=2, refine_steps=1, batch_coarse=2, batch_refine=2, val_every=1
     )

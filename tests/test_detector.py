@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import small_hole_config
 from kpwork import detector as dt
 from kpwork.stages import train_keypoints as tk
 
@@ -237,38 +238,13 @@ def test_hole_crop_cell_coordinates():
 
 def _wide_hole_config() -> dt.DetectorConfig:
     """A small hole-mode detector with both context stages (wide, then refine)."""
-    return dt.DetectorConfig(
-        n_keypoints=2,
-        image_hw=(96, 128),
-        coarse_width=8,
-        refine_width=8,
-        crop_px=64,
-        hole=True,
-        hole_radius_px=(6.0, 7.0),
-        hole_rho_px=(4.0,),
-        refine_scale=0.5,
-        refine_head="regress",
-        wide_crop_px=128,
-        wide_scale=0.25,
-        wide_rho_px=(16.0, 8.0),
-    )
+    return small_hole_config(wide_crop_px=128, wide_scale=0.25, wide_rho_px=(16.0, 8.0))
 
 
 def test_hole_mode_detectors_predict_and_round_trip(tmp_path, rng):
     img = rng.integers(0, 255, (96, 128, 3)).astype(np.uint8)
     for head in ("regress", "heatmap"):
-        cfg = dt.DetectorConfig(
-            n_keypoints=2,
-            image_hw=(96, 128),
-            coarse_width=8,
-            refine_width=8,
-            crop_px=64,
-            hole=True,
-            hole_radius_px=(6.0, 7.0),
-            hole_rho_px=(8.0, 2.0),
-            refine_scale=0.5,
-            refine_head=head,
-        )
+        cfg = small_hole_config(hole_rho_px=(8.0, 2.0), refine_head=head)
         det = dt.Detector.new(cfg)
         p = det.predict(img)
         assert p.shape == (2, 3) and np.isfinite(p).all()
@@ -370,18 +346,7 @@ def _tiny_hole_training_set(rng, n):
     """n random 128x96 images with two keypoints each, and a small hole-mode config."""
     imgs = rng.integers(0, 255, (n, 96, 128, 3)).astype(np.uint8)
     uv = rng.uniform(20, 80, (n, 2, 2))
-    cfg = dt.DetectorConfig(
-        n_keypoints=2,
-        image_hw=(96, 128),
-        coarse_width=8,
-        refine_width=8,
-        crop_px=64,
-        hole=True,
-        hole_radius_px=(6.0, 7.0),
-        hole_rho_px=(4.0,),
-        refine_scale=0.5,
-        refine_head="regress",
-    )
+    cfg = small_hole_config()
     return imgs, uv, np.ones((n, 2), bool), cfg
 
 
