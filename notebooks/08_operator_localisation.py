@@ -44,6 +44,7 @@ person_x_max_m = 1.9
 person_y_min_m = -1.2
 person_y_max_m = 1.2
 p_second = 0.4
+train_p_second = 0.8
 train_clips = ["walk", "run", "jump", "punch", "dance_a", "spin", "cartwheel"]
 train_p_mix = 0.8
 train_jitter_deg = 15.0
@@ -69,8 +70,9 @@ lr = 0.003
 sigma_cells = 1.0
 train_threads = 2
 train_time_limit_s = 1500.0
-score_ladder = [0, 0.2, 0.4, 0.6]
-reproj_ladder_px = [3, 6, 12, 1000]
+score_ladder = [0, 0.1, 0.2, 0.4]
+reproj_ladder_px = [2, 3, 4, 6]
+heatmap_peaks = 3
 noise_ladder_px = [0, 0.5, 1, 2, 4]
 iso_v_h_mps = 1.6
 iso_v_r_mps = 0.5
@@ -153,7 +155,7 @@ print(
 
 # %%
 rec = ol.records(data.test.views)
-pred = ol.detect(det, rec)
+pred, peaks = ol.detect(det, rec, P.heatmap_peaks)
 cam_tab = ol.per_camera(rec, pred, [c.name for c in cams])
 cam_tab
 
@@ -171,22 +173,29 @@ stage.figure(ol.fig_detections(data.test.views, rec, pred, frame), "detections")
 # ## 4. Triangulation into the robot base frame
 #
 # Linear: every camera's detection, equal weights (N-view DLT on undistorted coordinates).
-# Robust: weighted by the heatmap's confidence, detections below a score threshold left out
+# Top1: weighted by the heatmap's confidence, detections below a score threshold left out
 # while two views remain (a point keeps its two best views, so every threshold is scored on
 # the same points), and per keypoint the camera with the largest reprojection error dropped
-# while it exceeds a threshold; both thresholds are chosen on the validation frames.
-# Refined: the robust variant's observations, then Gauss-Newton on their score-weighted
-# reprojection error. MPJPE is averaged over every subset of 2, 3 and 4 cameras.
+# while it exceeds a threshold. Robust: each heat map's `heatmap_peaks` strongest local
+# maxima, every pair of views and peaks triangulated and backed by the peaks of the other
+# views within the reprojection threshold; the best-backed peaks are solved together (a wrong
+# strongest peak, the other person's limb or the mirrored one, loses to a weaker peak the
+# other views agree with; with two cameras, to the pair that meets the epipolar constraint);
+# top1 where no pair agrees. Both thresholds are chosen on the validation frames, by the
+# MPJPE averaged over 2, 3 and 4 cameras. Refined: the robust variant's observations, then
+# Gauss-Newton on their score-weighted reprojection error. MPJPE is averaged over every
+# subset of 2, 3 and 4 cameras.
 
 # %%
 val_rec = ol.records(data.val.views)
-val_people = ol.people_3d(val_rec, ol.detect(det, val_rec), len(cams))
+val_pred, val_peaks = ol.detect(det, val_rec, P.heatmap_peaks)
+val_people = ol.people_3d(val_rec, val_pred, len(cams), val_peaks)
 reproj_px, min_score, robust_tab = ol.choose_robust(P, cams, val_people)
 print(f"chosen on validation: reprojection {reproj_px:g} px, score {min_score:g}")
 robust_tab.pivot(index="min_score", columns="max_reproj_px", values="mpjpe_mm")
 
 # %%
-people = ol.people_3d(rec, pred, len(cams))
+people = ol.people_3d(rec, pred, len(cams), peaks)
 tabs = [ol.mpjpe_table(cams, people, m, reproj_px, min_score).assign(method=m) for m in ol.METHODS]
 mp = pd.concat(tabs)
 mp.groupby(["method", "cams"]).mpjpe_mm.mean().unstack()
@@ -274,6 +283,7 @@ metrics = {
     **{f"oks_ap_{c}": float(v) for c, v in cam_tab.oks_ap.items()},
     **{f"mpjpe_mm_{n}cams": float(g["robust", n]) for n in range(2, len(cams) + 1)},
     **{f"mpjpe_mm_{n}cams_linear": float(g["linear", n]) for n in range(2, len(cams) + 1)},
+    **{f"mpjpe_mm_{n}cams_top1": float(g["top1", n]) for n in range(2, len(cams) + 1)},
     **{f"mpjpe_mm_{n}cams_refined": float(g["refined", n]) for n in range(2, len(cams) + 1)},
     "triangulated_frac_4cams": float(
         mp.query(f"method == 'robust' and cams == {len(cams)}").valid.mean()

@@ -42,6 +42,30 @@ def test_heatmap_decode_recovers_sub_cell_peaks(rng):
     np.testing.assert_allclose(pn.cells_to_crop(pn.crop_to_cells(uvc)), uvc)
 
 
+def test_local_peaks_rank_two_blobs_and_the_first_is_the_decoded_keypoint(rng):
+    n = 32
+    strong = rng.uniform(4, 12, (3, 17, 2))
+    weak = strong + rng.uniform(12, 16, (3, 17, 2))  # far enough apart for exact fits
+    hm = pn.heatmap_targets(strong, np.ones((3, 17)), n, 1.0)
+    hm += 0.4 * pn.heatmap_targets(weak, np.ones((3, 17)), n, 1.0)
+    logits = np.log(hm + 1e-9)
+    pk = pn.local_peaks(logits, 3)
+    assert pk.shape == (3, 17, 3, 3)
+    np.testing.assert_allclose(pk[..., 0, :2], strong, atol=0.02)
+    np.testing.assert_allclose(pk[..., 1, :2], weak, atol=0.02)
+    # the scores follow the blobs' mass, the first is decode_logits' keypoint
+    # (within the spread the sub-cell position gives a 3 x 3 window of a sampled Gaussian)
+    np.testing.assert_allclose(pk[..., 1, 2] / pk[..., 0, 2], 0.4, rtol=0.15)
+    dl = pn.decode_logits(logits)
+    np.testing.assert_allclose(pk[..., 0, :], dl, atol=1e-6)  # float32 maps
+    assert (pk[..., 2, 2] < 0.01).all()  # nothing else there
+    # a map with a single maximum fills the missing peaks with score 0
+    one = pn.local_peaks(
+        -((np.arange(n)[None, :] - 9.0) ** 2 + (np.arange(n)[:, None] - 7.0) ** 2)[None, None], 2
+    )
+    assert one[0, 0, 1, 2] == 0 and np.allclose(one[0, 0, 0, :2], [9, 7])
+
+
 def test_mask_box():
     m = np.zeros((10, 10), bool)
     assert pn.mask_box(m) is None

@@ -99,6 +99,10 @@ def test_detector_returns_positions_confidence_and_expected_oks(rng):
     oc = det.predict_crops(np.stack([c for c, _ in crops]))
     for i, (_, A) in enumerate(crops):
         np.testing.assert_allclose(pn.apply_affine(A, out[i, :, :2]), oc[i, :, :2], atol=1e-9)
+    same, pk = det.predict_crops(np.stack([c for c, _ in crops]), 3)
+    np.testing.assert_array_equal(same, oc)
+    assert pk.shape == (2, 17, 3, 3) and ((pk[..., 2] >= 0) & (pk[..., 2] <= 1)).all()
+    np.testing.assert_allclose(pk[..., 0, :2], oc[..., :2], atol=1e-9)
     assert det.predict(img, []).shape == (0, 17, 4)
     with pytest.raises(ValueError, match="no training"):
         hr.train(pn.Patches(pt.images[:0], pt.uv[:0], pt.v[:0]), cfg, tc)

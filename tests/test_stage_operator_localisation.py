@@ -90,9 +90,24 @@ def test_triangulation_study_recovers_exact_points(P, rng):
     true = np.stack([np.column_stack([p.uv, np.ones(hu.K)]) for p in rec.pv])
     people = ol.people_3d(rec, true, len(S.rig))
     assert len(people) == 6 and people[0].uv.shape == (len(S.rig), hu.K, 2)
-    for m in ("linear", "robust"):
+    for m in ol.METHODS:
         t = ol.mpjpe_table(S.rig, people, m, 5.0, 0.1)
         assert (t.mpjpe_mm < 1e-6).all() and set(t.cams) == set(range(2, len(S.rig) + 1))
+    # with peaks: a stronger wrong peak in one camera is outvoted by the others' agreement
+    wrong = true.copy()
+    wrong[rec.cam.to_numpy() == 0, :, :2] += 40.0
+    peaks = np.stack([wrong[..., :3], true[..., :3]], 2)  # (N, 17, 2, 3)
+    peaks[..., 0, 2], peaks[..., 1, 2] = 0.9, 0.6
+    pp = ol.people_3d(rec, wrong, len(S.rig), peaks)
+    assert pp[0].peak_uv.shape == (len(S.rig), hu.K, 2, 2)
+    # two cameras: top1 cannot tell which view is wrong, the peaks' epipolar agreement can
+    t1 = ol.mpjpe_table(S.rig, pp, "top1", 1.0, 0.1, sizes=[2])
+    rb = ol.mpjpe_table(S.rig, pp, "robust", 1.0, 0.1, sizes=[2])
+    with0 = t1.subset.str.contains("0")
+    assert rb.mpjpe_mm.max() < 1e-6 < t1.mpjpe_mm[with0].min()
+    X = ol.triangulate_all(S.rig, pp, range(len(S.rig)), "robust", 5.0, 0.1)
+    Xs = np.stack([ol.triangulate(S.rig, p, range(len(S.rig)), "robust", 5.0, 0.1) for p in pp])
+    np.testing.assert_allclose(X, Xs, atol=1e-9)
     noise = ol.noise_table(
         _with(P, noise_ladder_px=(0.0, 2.0)), S.rig, people, np.random.default_rng(0)
     )

@@ -155,3 +155,36 @@ def test_refine_points_agrees_with_scipy_least_squares(rng):
     uv1[1:, 1] = np.nan
     out = tri.refine_points(cams, s2, uv1, w)
     assert np.isnan(out[:2]).all() and np.isfinite(out[2:]).all()
+
+
+def test_peaks_that_agree_in_3d_beat_a_stronger_wrong_peak(rng):
+    cams, X = _rig(), _points(rng, 6)
+    uv = np.stack([c.project(X) for c in cams])  # (C, N, 2)
+    # three peaks per view: the truth, a decoy and an empty slot
+    peaks = np.full((4, 6, 3, 2), np.nan)
+    score = np.zeros((4, 6, 3))
+    peaks[:, :, 1], score[:, :, 1] = uv, 0.6
+    peaks[:, :, 0] = uv + rng.uniform(15, 30, (4, 6, 2)) * rng.choice([-1, 1], (4, 6, 2))
+    score[:, :, 0] = 0.9  # the decoy is each view's strongest peak
+    Xp, used, w = tri.triangulate_peaks(cams, peaks, score, max_reproj_px=1.0)
+    np.testing.assert_allclose(Xp, X, atol=1e-9)
+    np.testing.assert_allclose(used, uv, atol=1e-12)
+    assert np.allclose(w, 0.6)
+    # two views: the epipolar constraint alone rejects a stronger peak off the epipolar
+    # line (in view 0, 20 px across the line that view 1's ray through the truth draws)
+    C1 = geo.inverse(cams[1].T_cam_world)[:3, 3]
+    along = cams[0].project(X + 0.3 * (X - C1)) - uv[0]
+    across = np.stack([-along[:, 1], along[:, 0]], 1) / np.linalg.norm(along, axis=1)[:, None]
+    p2, s2 = peaks[:2].copy(), score[:2].copy()
+    p2[0, :, 0], p2[1, :, 0], s2[1, :, 0] = uv[0] + 20 * across, np.nan, 0.0
+    X2, used2, _ = tri.triangulate_peaks(cams[:2], p2, s2, max_reproj_px=1.0)
+    np.testing.assert_allclose(X2, X, atol=1e-9)
+    # where the strongest peaks agree they are kept: the score-weighted DLT of them
+    good = np.stack([uv, uv + 5.0], 2)
+    Xg, used_g, wg = tri.triangulate_peaks(cams, good, np.full((4, 6, 2), 0.5), 1.0)
+    np.testing.assert_allclose(Xg, X, atol=1e-9)
+    # peaks below min_score are unused; no agreeing pair gives NaN
+    Xn, _, wn = tri.triangulate_peaks(cams, peaks, score, 1.0, min_score=0.95)
+    assert np.isnan(Xn).all() and (wn == 0).all()
+    with pytest.raises(ValueError, match="cameras"):
+        tri.triangulate_peaks(cams[:3], peaks, score)

@@ -19,6 +19,7 @@ person_x_max_m: 1.9
 person_y_min_m: -1.2
 person_y_max_m: 1.2
 p_second: 0.4
+train_p_second: 0.8
 train_clips: [walk, run, jump, punch, dance_a, spin, cartwheel]
 train_p_mix: 0.8
 train_jitter_deg: 15.0
@@ -44,8 +45,9 @@ lr: 0.003
 sigma_cells: 1.0
 train_threads: 2
 train_time_limit_s: 1500.0
-score_ladder: [0, 0.2, 0.4, 0.6]
-reproj_ladder_px: [3, 6, 12, 1000]
+score_ladder: [0, 0.1, 0.2, 0.4]
+reproj_ladder_px: [2, 3, 4, 6]
+heatmap_peaks: 3
 noise_ladder_px: [0, 0.5, 1, 2, 4]
 iso_v_h_mps: 1.6
 iso_v_r_mps: 0.5

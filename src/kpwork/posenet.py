@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass
 import cv2
 import numpy as np
 import torch
+from scipy.ndimage import maximum_filter
 from torch import nn
 from torch.nn import functional as F
 
@@ -165,16 +166,11 @@ def decode_logits(logits: np.ndarray) -> np.ndarray:
     return out
 
 
-def decode(hm: np.ndarray) -> np.ndarray:
-    """(B, K, 3) peak x, y in heatmap cells (sub-cell: a parabola through the log-heatmap at
-    the peak and its neighbours, exact for a sampled Gaussian) and the peak value."""
-    B, Kp, n, _ = hm.shape
-    flat = hm.reshape(B, Kp, -1)
-    idx = flat.argmax(-1)
-    y, x = np.divmod(idx, n)
-    score = np.take_along_axis(flat, idx[..., None], -1)[..., 0]
-    L = np.log(np.clip(hm, 1e-4, None))
-    bi, ki = np.meshgrid(np.arange(B), np.arange(Kp), indexing="ij")
+def _subcell(L: np.ndarray, bi, ki, x, y) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-cell offsets (each in [-0.5, 0.5]) of the integer peaks ``x, y`` of the
+    log-heatmaps ``L`` (B, K, n, n): a parabola through each peak and its two neighbours
+    along each axis (exact for a sampled Gaussian), 0 at the border."""
+    n = L.shape[-1]
 
     def offset(lm, l0, lp):
         den = lm - 2 * l0 + lp
@@ -188,7 +184,54 @@ def decode(hm: np.ndarray) -> np.ndarray:
     oy = offset(L[bi, ki, ym, x], L[bi, ki, y, x], L[bi, ki, yp, x])
     ox = np.where((x > 0) & (x < n - 1), ox, 0.0)
     oy = np.where((y > 0) & (y < n - 1), oy, 0.0)
+    return ox, oy
+
+
+def decode(hm: np.ndarray) -> np.ndarray:
+    """(B, K, 3) peak x, y in heatmap cells (sub-cell: a parabola through the log-heatmap at
+    the peak and its neighbours, exact for a sampled Gaussian) and the peak value."""
+    B, Kp, n, _ = hm.shape
+    flat = hm.reshape(B, Kp, -1)
+    idx = flat.argmax(-1)
+    y, x = np.divmod(idx, n)
+    score = np.take_along_axis(flat, idx[..., None], -1)[..., 0]
+    L = np.log(np.clip(hm, 1e-4, None))
+    bi, ki = np.meshgrid(np.arange(B), np.arange(Kp), indexing="ij")
+    ox, oy = _subcell(L, bi, ki, x, y)
     return np.stack([x + ox, y + oy, np.clip(score, 0, 1)], -1)
+
+
+def softmax_maps(logits: np.ndarray) -> np.ndarray:
+    """(B, K, n, n) each keypoint's spatial softmax of the net's logits."""
+    z = logits - logits.max(axis=(-2, -1), keepdims=True)
+    p = np.exp(z)
+    return p / p.sum(axis=(-2, -1), keepdims=True)
+
+
+def local_peaks(logits: np.ndarray, m: int) -> np.ndarray:
+    """(B, K, m, 3) the ``m`` largest local maxima (3 x 3) of each keypoint's spatial
+    softmax, largest first: x, y in heatmap cells (sub-cell, as :func:`decode`) and the
+    score :func:`decode_logits` gives a peak (the probability within its 3 x 3 cells over a
+    sampled Gaussian's, clipped to 1); a map with fewer than ``m`` maxima fills the rest with
+    score 0. The first peak is :func:`decode_logits`' keypoint. Other people's limbs and the
+    mirrored limb show up as the later peaks, which views that agree in 3D can pick
+    (:func:`kpwork.triangulation.triangulate_peaks`)."""
+    p = softmax_maps(np.asarray(logits))  # in the logits' precision, as decode_logits
+    B, Kp, n, _ = p.shape
+    ismax = p == maximum_filter(p, size=(1, 1, 3, 3), mode="constant", cval=-1.0)
+    flat = np.where(ismax, p, -1.0).reshape(B, Kp, -1)
+    m_eff = min(m, n * n)
+    idx = np.argsort(-flat, axis=-1, kind="stable")[..., :m_eff]  # (B, K, m)
+    y, x = np.divmod(idx, n)
+    bi, ki, _ = np.meshgrid(np.arange(B), np.arange(Kp), np.arange(m_eff), indexing="ij")
+    ox, oy = _subcell(np.log(np.clip(p, 1e-4, None)), bi, ki, x, y)
+    pad = np.pad(p, ((0, 0), (0, 0), (1, 1), (1, 1)))
+    mass = sum(pad[bi, ki, y + 1 + dy, x + 1 + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1))
+    real = np.take_along_axis(flat, idx, -1) >= 0
+    out = np.zeros((B, Kp, m, 3))
+    out[..., :m_eff, 0], out[..., :m_eff, 1] = x + ox, y + oy
+    out[..., :m_eff, 2] = np.where(real, np.clip(mass / _MASS3, 0, 1), 0.0)
+    return out
 
 
 def cells_to_crop(uv_cells: np.ndarray) -> np.ndarray:

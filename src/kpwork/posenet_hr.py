@@ -156,23 +156,27 @@ class PoseDetector:
         A = self.transform(box)
         return crop(image, A, self.cfg.size, self.cfg.antialias), A
 
-    def predict_crops(self, crops: np.ndarray) -> np.ndarray:
+    def predict_crops(self, crops: np.ndarray, peaks: int = 0):
         """(B, K, 4) crop-pixel x, y, confidence and expected OKS of (B, S, S, 3) uint8
-        crops."""
+        crops; with ``peaks`` > 0 also (B, K, peaks, 3) the largest local maxima of each
+        heat map (crop-pixel x, y and score, :func:`kpwork.posenet.local_peaks`)."""
         K = self.cfg.keypoints
         if len(crops) == 0:
-            return np.zeros((0, K, 4))
+            out = np.zeros((0, K, 4))
+            return (out, np.zeros((0, K, peaks, 3))) if peaks else out
         logits = self._cache(self.net, pn._to_tensor(crops)).numpy()
         out = np.empty(logits.shape[:2] + (4,))
         out[..., :3] = pn.decode_logits(logits)
-        z = logits - logits.max(axis=(-2, -1), keepdims=True)
-        p = np.exp(z)
-        p /= p.sum(axis=(-2, -1), keepdims=True)
+        p = pn.softmax_maps(logits)
         s_cells = self.cfg.scale_frac * logits.shape[-1]
         sig = COCO_SIGMAS if K == len(COCO_SIGMAS) else np.full(K, COCO_SIGMAS.mean())
         out[..., 3] = expected_oks(p, out[..., :2], s_cells, sig)
         out[..., :2] = pn.cells_to_crop(out[..., :2])
-        return out
+        if not peaks:
+            return out
+        pk = pn.local_peaks(logits, peaks)
+        pk[..., :2] = pn.cells_to_crop(pk[..., :2])
+        return out, pk
 
     def predict(self, image: np.ndarray, boxes) -> np.ndarray:
         """(P, K, 4) image-pixel x, y, confidence and expected OKS of each person box."""

@@ -130,6 +130,91 @@ def triangulate_robust(
     return triangulate_dlt(cameras, uv, np.where(used, s, 0.0)), used
 
 
+def triangulate_peaks(
+    cameras: list[Camera],
+    uv: np.ndarray,
+    scores: np.ndarray,
+    max_reproj_px: float = 3.0,
+    min_score: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per point, the peaks of the views that agree in 3D: a heat map's strongest peak can
+    sit on the wrong limb or the other person, and a weaker one on the right place.
+
+    Every pair of cameras and every pair of their peaks gives a two-view DLT point; each
+    camera backs it with its best-scored peak within ``max_reproj_px`` of its projection.
+    The hypothesis whose own two peaks back it and whose backing scores sum highest (ties: the
+    smaller summed reprojection error) wins; its backing peaks are solved together by
+    score-weighted DLT. With one peak per view this is a consensus (RANSAC-like) choice of
+    views; with two cameras it keeps the best-scored pair of peaks that meets the epipolar
+    constraint.
+
+    Parameters
+    ----------
+    uv : (C, N, M, 2) pixels of the M peaks of each camera and point (NaN: none).
+    scores : (C, N, M) their scores (peaks below ``min_score`` or with score 0 are unused).
+
+    Returns
+    -------
+    X : (N, 3) world points, NaN where no pair of peaks agrees.
+    uv_used : (C, N, 2) the peaks the final solve used (NaN: none), w : (C, N) their weights.
+    """
+    uv = np.asarray(uv, float)
+    C, N, M = uv.shape[:3]
+    if len(cameras) != C:
+        raise ValueError(f"{len(cameras)} cameras but peaks for {C}")
+    s = np.nan_to_num(np.asarray(scores, float))
+    s = np.where(np.isfinite(uv).all(-1) & (s >= min_score) & (s > 0), s, 0.0)
+    Xh, ok, own = [], [], []
+    for i in range(C):
+        for j in range(i + 1, C):
+            ua = np.broadcast_to(uv[i][:, :, None], (N, M, M, 2)).reshape(-1, 2)
+            ub = np.broadcast_to(uv[j][:, None, :], (N, M, M, 2)).reshape(-1, 2)
+            good = ((s[i][:, :, None] > 0) & (s[j][:, None, :] > 0)).reshape(-1)
+            X = np.full((N * M * M, 3), np.nan)
+            if good.any():
+                X[good] = triangulate_dlt([cameras[i], cameras[j]], np.stack([ua, ub])[:, good])
+            Xh.append(X.reshape(N, M * M, 3))
+            ok.append(good.reshape(N, M * M))
+            a, b = np.divmod(np.arange(M * M), M)
+            own += [(i, j, aa, bb) for aa, bb in zip(a, b, strict=True)]
+    Xh, ok = (
+        np.concatenate(Xh, 1),
+        np.concatenate(ok, 1) & np.isfinite(np.concatenate(Xh, 1)).all(-1),
+    )
+    H = Xh.shape[1]
+    pick = np.full((C, N, H), -1)
+    sup, err = np.zeros((N, H)), np.zeros((N, H))
+    flat = np.nan_to_num(Xh).reshape(-1, 3)
+    for c, cam in enumerate(cameras):
+        z = geo.transform_points(cam.T_cam_world, flat)[:, 2].reshape(N, H)
+        front = ok & (z > 1e-6)
+        proj = np.full((N * H, 2), np.nan)
+        if front.any():
+            proj[front.reshape(-1)] = cam.project(flat[front.reshape(-1)])
+        d = np.linalg.norm(proj.reshape(N, H, 1, 2) - uv[c][:, None], axis=-1)  # (N, H, M)
+        inl = np.nan_to_num(d, nan=np.inf) <= max_reproj_px
+        inl &= (s[c] > 0)[:, None, :]
+        k = np.argmax(np.where(inl, s[c][:, None, :], -1.0), -1)  # (N, H)
+        has = np.take_along_axis(inl, k[..., None], -1)[..., 0]
+        pick[c] = np.where(has, k, -1)
+        sup += np.where(has, np.take_along_axis(s[c][:, None, :], k[..., None], -1)[..., 0], 0.0)
+        err += np.where(has, np.take_along_axis(np.nan_to_num(d), k[..., None], -1)[..., 0], 0.0)
+    own = np.array(own)  # (H, 4): i, j, a, b
+    hs = np.arange(H)
+    valid = ok & (pick[own[:, 0], :, hs].T == own[:, 2]) & (pick[own[:, 1], :, hs].T == own[:, 3])
+    rank = np.where(valid, sup - 1e-6 * err / max(max_reproj_px, 1e-9) / C, -np.inf)
+    best = np.argmax(rank, 1)  # (N,)
+    found = np.isfinite(rank[np.arange(N), best])
+    uv_used, w = np.full((C, N, 2), np.nan), np.zeros((C, N))
+    for c in range(C):
+        k = pick[c, np.arange(N), best]
+        use = found & (k >= 0)
+        kk = np.clip(k, 0, M - 1)
+        uv_used[c, use] = uv[c, np.arange(N), kk][use]
+        w[c, use] = s[c, np.arange(N), kk][use]
+    return triangulate_dlt(cameras, uv_used, w), uv_used, w
+
+
 def mpjpe_mm(X: np.ndarray, X_true: np.ndarray, mask: np.ndarray | None = None) -> float:
     """Mean per-joint position error in mm over finite estimates (and ``mask``)."""
     e = np.linalg.norm(np.asarray(X, float) - np.asarray(X_true, float), axis=-1)

@@ -19,6 +19,7 @@ person_x_max_m: {type: float, min: -3.0, max: 3.0, doc: "people area, x to"}
 person_y_min_m: {type: float, min: -3.0, max: 3.0, le: person_y_max_m, doc: "people area, y from"}
 person_y_max_m: {type: float, min: -3.0, max: 3.0, doc: "people area, y to"}
 p_second: {type: float, min: 0.0, max: 1.0, doc: "share of frames with a second person"}
+train_p_second: {type: float, min: 0.0, max: 1.0, doc: "training renders: share of frames with a second person (more crops where another body overlaps)"}
 train_clips: {type: str_list, doc: "motion clips of the training renders"}
 train_p_mix: {type: float, min: 0.0, max: 1.0, doc: "training renders: chance that each limb of a person takes the pose of a random frame of a random training clip"}
 train_jitter_deg: {type: float, min: 0.0, max: 45.0, doc: "training renders: standard deviation (deg, per axis) of a random turn of every ball joint"}
@@ -46,6 +47,7 @@ train_threads: {type: int, min: 1, max: 64, config: posenet.TrainConfig.threads,
 train_time_limit_s: {type: float, min: 1.0, config: posenet.TrainConfig.time_limit_s, doc: "guard: a training still running after this stops the stage"}
 score_ladder: {type: float_list, min: 0.0, max: 1.0, doc: "score thresholds of the robust triangulation (detections below are not triangulated), chosen on validation with the reprojection threshold"}
 reproj_ladder_px: {type: float_list, min: 0.1, max: 100000.0, doc: "reprojection thresholds of the robust triangulation, chosen on validation"}
+heatmap_peaks: {type: int, min: 1, max: 8, doc: "local maxima of each heat map the robust triangulation chooses among by their agreement in 3D (1: the strongest only)"}
 noise_ladder_px: {type: float_list, min: 0.0, max: 50.0, doc: "pixel noise levels of the triangulation study"}
 iso_v_h_mps: {type: float, min: 0.0, max: 5.0, doc: "ISO/TS 15066 v_h: operator speed (ISO 13855: 1.6 m/s)"}
 iso_v_r_mps: {type: float, min: 0.0, max: 5.0, doc: "v_r: robot speed towards the operator"}

@@ -28,9 +28,11 @@ from .rig import (  # noqa: F401
     render_sets,
     scores_2d,
     setup,
+    stack_people,
     train_cameras,
     train_detector,
     triangulate,
+    triangulate_all,
 )
 from .safety import (  # noqa: F401
     _skeleton,

@@ -200,8 +200,9 @@ def calibrate_rig(P, S) -> tuple[list, pd.DataFrame]:
 
 # ------------------------------------------------------------------ data
 def render_sets(P, S) -> SimpleNamespace:
-    """Training patches (random held-in cameras, training clips, limbs mixed across the
-    training clips' frames with ``train_p_mix`` and joints turned by ``train_jitter_deg``),
+    """Training patches (random held-in cameras, training clips, a second person in a share
+    ``train_p_second`` of the frames, limbs mixed across the training clips' frames with
+    ``train_p_mix`` and joints turned by ``train_jitter_deg``),
     validation and test frames (the rig; validation and test clips, drawn from their own
     random stream: the same frames whatever the training renders). ``scale_frac`` is the
     median over training people of the square root of the segment area over the crop side
@@ -212,7 +213,7 @@ def render_sets(P, S) -> SimpleNamespace:
         P.n_train_frames,
         S.split["train"],
         S.area,
-        P.p_second,
+        P.train_p_second,
         p_mix=P.train_p_mix,
         jitter_deg=P.train_jitter_deg,
     )
@@ -256,13 +257,20 @@ def train_detector(P, S, data) -> tuple[hr.PoseDetector, dict]:
     return hr.PoseDetector(net, replace(S.cfg, scale_frac=data.scale_frac)), log
 
 
-def detect(det: hr.PoseDetector, rec: pd.DataFrame) -> np.ndarray:
+def detect(det: hr.PoseDetector, rec: pd.DataFrame, peaks: int = 0):
     """(N, 17, 4) image-pixel predictions (x, y, confidence, expected OKS) for every
-    record's crop."""
-    pred = det.predict_crops(np.stack([p.image for p in rec.pv]))
+    record's crop; with ``peaks`` > 0 also (N, 17, peaks, 3) each heat map's largest local
+    maxima (image-pixel x, y and score, strongest first)."""
+    crops = np.stack([p.image for p in rec.pv])
+    pred, pk = det.predict_crops(crops, peaks) if peaks else (det.predict_crops(crops), None)
     for i, p in enumerate(rec.pv):
-        pred[i, :, :2] = pn.apply_affine(pn.invert_affine(p.A), pred[i, :, :2])
-    return pred
+        Ai = pn.invert_affine(p.A)
+        pred[i, :, :2] = pn.apply_affine(Ai, pred[i, :, :2])
+        if pk is not None:
+            pk[i, ..., :2] = pn.apply_affine(Ai, pk[i, ..., :2].reshape(-1, 2)).reshape(
+                pk.shape[1:3] + (2,)
+            )
+    return pred if pk is None else (pred, pk)
 
 
 # ------------------------------------------------------------------ 2D scores
@@ -395,19 +403,26 @@ def by_crowding(rec: pd.DataFrame, pred: np.ndarray) -> pd.DataFrame:
 
 
 # ------------------------------------------------------------------ 3D
-def people_3d(rec: pd.DataFrame, pred: np.ndarray, n_cams: int) -> list[SimpleNamespace]:
+def people_3d(
+    rec: pd.DataFrame, pred: np.ndarray, n_cams: int, peaks: np.ndarray | None = None
+) -> list[SimpleNamespace]:
     """Per (frame, person): uv (C, 17, 2) and scores (C, 17) with NaN / 0 where a camera does
-    not see the person, the truth (17, 3), v (C, 17) and hidden (C, 17)."""
+    not see the person, the truth (17, 3), v (C, 17) and hidden (C, 17); with ``peaks``
+    (N, 17, M, 3, :func:`detect`) also peak_uv (C, 17, M, 2) and peak_score (C, 17, M)."""
     out = []
     for (f, pid), g in rec.groupby(["frame", "pid"]):
         uv = np.full((n_cams, hu.K, 2), np.nan)
         sc, v = np.zeros((n_cams, hu.K)), np.zeros((n_cams, hu.K), int)
         hid = np.zeros((n_cams, hu.K), bool)
         true_uv = np.full((n_cams, hu.K, 2), np.nan)
+        M = 0 if peaks is None else peaks.shape[2]
+        puv, psc = np.full((n_cams, hu.K, M, 2), np.nan), np.zeros((n_cams, hu.K, M))
         for i, row in zip(g.index, g.itertuples(), strict=True):
             j = rec.index.get_loc(i)
             uv[row.cam], sc[row.cam] = pred[j, :, :2], pred[j, :, 2]
             v[row.cam], hid[row.cam], true_uv[row.cam] = row.pv.v, row.pv.hidden, row.pv.uv
+            if M:
+                puv[row.cam], psc[row.cam] = peaks[j, ..., :2], peaks[j, ..., 2]
         out.append(
             SimpleNamespace(
                 frame=f,
@@ -418,6 +433,8 @@ def people_3d(rec: pd.DataFrame, pred: np.ndarray, n_cams: int) -> list[SimpleNa
                 hidden=hid,
                 true_uv=true_uv,
                 P=g.pv.iloc[0].P,
+                peak_uv=puv if M else None,
+                peak_score=psc if M else None,
             )
         )
     return out
@@ -425,13 +442,18 @@ def people_3d(rec: pd.DataFrame, pred: np.ndarray, n_cams: int) -> list[SimpleNa
 
 #: the triangulation methods: every detection, equal weights (``linear``); score-weighted,
 #: scores below a threshold left out while two views remain and the worst camera dropped
-#: past a reprojection threshold (``robust``); the same observations, then Gauss-Newton on
-#: their score-weighted reprojection error (``refined``)
-METHODS = ("linear", "robust", "refined")
+#: past a reprojection threshold (``top1``, each heat map's strongest peak); each view's
+#: peaks chosen by their agreement in 3D (``robust``: ``triangulation.triangulate_peaks``
+#: over the heat maps' strongest local maxima, ``top1`` where no pair of peaks agrees); the
+#: robust observations, then Gauss-Newton on their score-weighted reprojection error
+#: (``refined``)
+METHODS = ("linear", "top1", "robust", "refined")
 
 
 def triangulate(cams, person, subset, method: str, max_reproj_px: float, min_score: float):
-    """(17, 3) one person's keypoints from the cameras in ``subset`` by ``method``."""
+    """(N, 3) a person's keypoints (or :func:`stack_people`'s) from the cameras in
+    ``subset`` by ``method`` (``robust`` and ``refined`` are ``top1`` for a person without
+    peaks)."""
     idx = list(subset)
     cs = [cams[i] for i in idx]
     uv, sc = person.uv[idx], person.score[idx]
@@ -440,21 +462,54 @@ def triangulate(cams, person, subset, method: str, max_reproj_px: float, min_sco
     if method not in METHODS:
         raise ValueError(f"unknown triangulation method {method!r}; known: {METHODS}")
     X, used = tri.triangulate_robust(cs, uv, sc, min_score, max_reproj_px, keep_two=True)
+    obs, w = uv, np.where(used, sc, 0.0)
+    if method != "top1" and getattr(person, "peak_uv", None) is not None:
+        Xp, uvp, wp = tri.triangulate_peaks(
+            cs, person.peak_uv[idx], person.peak_score[idx], max_reproj_px, min_score
+        )
+        agree = np.isfinite(Xp).all(-1)
+        X = np.where(agree[:, None], Xp, X)
+        obs = np.where(agree[None, :, None], uvp, uv)
+        w = np.where(agree[None], wp, w)
     if method == "refined":
-        X = tri.refine_points(cs, X, uv, np.where(used, sc, 0.0))
+        X = tri.refine_points(cs, X, obs, w)
     return X
 
 
-def mpjpe_table(cams, people, method: str, max_reproj_px: float, min_score: float) -> pd.DataFrame:
-    """MPJPE (mm) for every subset of 2..C cameras, averaged per camera count."""
+def stack_people(people) -> SimpleNamespace:
+    """The people of :func:`people_3d` as one person of P * 17 points (person-major): the
+    triangulators treat points independently, so one call solves every person at once."""
+
+    def cat(name, axis=1):
+        vals = [getattr(p, name) for p in people]
+        return None if vals[0] is None else np.concatenate(vals, axis)
+
+    return SimpleNamespace(
+        uv=cat("uv"),
+        score=cat("score"),
+        peak_uv=cat("peak_uv"),
+        peak_score=cat("peak_score"),
+        P=np.concatenate([p.P for p in people]),
+    )
+
+
+def triangulate_all(cams, people, subset, method, max_reproj_px, min_score) -> np.ndarray:
+    """(P, 17, 3) every person's keypoints (:func:`triangulate` on :func:`stack_people`)."""
+    X = triangulate(cams, stack_people(people), subset, method, max_reproj_px, min_score)
+    return X.reshape(len(people), hu.K, 3)
+
+
+def mpjpe_table(
+    cams, people, method: str, max_reproj_px: float, min_score: float, sizes=None
+) -> pd.DataFrame:
+    """MPJPE (mm) for every subset of 2..C cameras (or of the counts in ``sizes``), one row
+    per subset."""
     rows = []
     C = len(cams)
-    for n in range(2, C + 1):
+    T = np.stack([p.P for p in people])
+    for n in sizes or range(2, C + 1):
         for sub in itertools.combinations(range(C), n):
-            X = np.stack(
-                [triangulate(cams, p, sub, method, max_reproj_px, min_score) for p in people]
-            )
-            T = np.stack([p.P for p in people])
+            X = triangulate_all(cams, people, sub, method, max_reproj_px, min_score)
             rows.append(
                 dict(
                     cams=n,
@@ -468,20 +523,22 @@ def mpjpe_table(cams, people, method: str, max_reproj_px: float, min_score: floa
 
 def choose_robust(P, cams, people) -> tuple[float, float, pd.DataFrame]:
     """The robust variant's reprojection threshold (``reproj_ladder_px``) and score threshold
-    (``score_ladder``) with the lowest all-camera MPJPE on the validation frames."""
+    (``score_ladder``) with the lowest MPJPE on the validation frames, averaged over the
+    camera counts 2..C (each the mean over its subsets): a threshold that suits four
+    cameras can fail two (a weak peak that agrees with one other view by chance)."""
     grid = [(r, m) for m in P.score_ladder for r in P.reproj_ladder_px]
-    t = pd.DataFrame(
-        [
+    rows = []
+    for r, m in grid:
+        by_n = mpjpe_table(cams, people, "robust", r, m).groupby("cams").mpjpe_mm.mean()
+        rows.append(
             dict(
                 max_reproj_px=r,
                 min_score=m,
-                mpjpe_mm=mpjpe_table(cams, people, "robust", r, m)
-                .query(f"cams == {len(cams)}")
-                .mpjpe_mm.mean(),
+                mpjpe_mm=float(by_n.mean()),
+                **{f"mpjpe_mm_{n}cams": float(v) for n, v in by_n.items()},
             )
-            for r, m in grid
-        ]
-    )
+        )
+    t = pd.DataFrame(rows)
     if not t.mpjpe_mm.notna().any():
         raise ValueError(
             "no validation keypoint was triangulated: every detection scored below every "
@@ -494,9 +551,7 @@ def choose_robust(P, cams, people) -> tuple[float, float, pd.DataFrame]:
 def occluded_mpjpe(cams, people, max_reproj_px, min_score) -> dict[str, float]:
     """MPJPE over keypoints another body hides in at least one camera, and over those seen
     (COCO flag 2) by fewer than two cameras: seed 001's claim of partial visibility."""
-    X = np.stack(
-        [triangulate(cams, p, range(len(cams)), "robust", max_reproj_px, min_score) for p in people]
-    )
+    X = triangulate_all(cams, people, range(len(cams)), "robust", max_reproj_px, min_score)
     T = np.stack([p.P for p in people])
     hid = np.stack([p.hidden.any(0) for p in people])
     few = np.stack([(p.v == 2).sum(0) < 2 for p in people])

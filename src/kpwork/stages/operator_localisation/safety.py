@@ -19,6 +19,7 @@ from .rig import (  # noqa: F401
     people_3d,
     records,
     triangulate,
+    triangulate_all,
 )
 
 
@@ -31,17 +32,16 @@ def monitor_radii(P) -> dict:
     }
 
 
-def estimate_people(det, cams, views, max_reproj_px, min_score, n_people=None):
-    """(F, people) lists of robust 3D keypoints from the rig's views of each frame."""
+def estimate_people(det, cams, views, max_reproj_px, min_score, n_people=None, peaks=1):
+    """(F, people) lists of robust 3D keypoints from the rig's views of each frame, each
+    heat map's ``peaks`` strongest local maxima to choose from."""
     rec = records(views)
     if n_people is not None:
         rec = rec[rec.pid < n_people].reset_index(drop=True)
-    pred = detect(det, rec)
-    ppl = people_3d(rec, pred, len(cams))
-    X = {
-        (p.frame, p.pid): triangulate(cams, p, range(len(cams)), "robust", max_reproj_px, min_score)
-        for p in ppl
-    }
+    pred, pk = detect(det, rec, peaks)
+    ppl = people_3d(rec, pred, len(cams), pk)
+    Xs = triangulate_all(cams, ppl, range(len(cams)), "robust", max_reproj_px, min_score)
+    X = {(p.frame, p.pid): x for p, x in zip(ppl, Xs, strict=True)}
     return X, {(p.frame, p.pid): p.P for p in ppl}
 
 
@@ -51,7 +51,7 @@ def z_d_validation(
     """The monitor's sensing uncertainty Z_d: the ``z_d_quantile`` quantile of how much its
     distance exceeds the true body-to-robot distance, over validation people nearer than
     ``z_d_near_m``; for the detector-fed monitor and the one fed by true keypoints."""
-    X, T = estimate_people(det, cams, val.views, max_reproj_px, min_score)
+    X, T = estimate_people(det, cams, val.views, max_reproj_px, min_score, peaks=P.heatmap_peaks)
     mon = sf.CapsuleMonitor(cell.client, cell.robot.body, monitor_radii(P))
     rows = []
     for (f, pid), x in X.items():
@@ -126,7 +126,9 @@ def run_approaches(P, S, cell, det, cams, approaches, max_reproj_px, min_score) 
     ``d_truth_kp`` (the same monitor fed by the true keypoints) to each approach."""
     states = [s for a in approaches for s in a.states]
     views = oc.render_states(states, S.rig, "test", S.cfg, workers=P.workers)
-    X, T = estimate_people(det, cams, views, max_reproj_px, min_score, n_people=1)
+    X, T = estimate_people(
+        det, cams, views, max_reproj_px, min_score, n_people=1, peaks=P.heatmap_peaks
+    )
     mon = sf.CapsuleMonitor(cell.client, cell.robot.body, monitor_radii(P))
     f = 0
     for a in approaches:
@@ -155,15 +157,18 @@ def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px, min_score) ->
                 crops.append(crop)
                 As.append(A)
                 people.append((c, p.pid))
-        pred = det.predict_crops(np.stack(crops))
+        _, pk = det.predict_crops(np.stack(crops), P.heatmap_peaks)
         for pid in sorted({q for _, q in people}):
-            uv = np.full((len(cams), hu.K, 2), np.nan)
-            sc = np.zeros((len(cams), hu.K))
+            uv = np.full((len(cams), hu.K, P.heatmap_peaks, 2), np.nan)
+            sc = np.zeros((len(cams), hu.K, P.heatmap_peaks))
             for j, (c, q) in enumerate(people):
                 if q == pid:
-                    uv[c] = pn.apply_affine(pn.invert_affine(As[j]), pred[j, :, :2])
-                    sc[c] = pred[j, :, 2]
-            X, _ = tri.triangulate_robust(cams, uv, sc, min_score, max_reproj_px, keep_two=True)
+                    Ai = pn.invert_affine(As[j])
+                    uv[c] = pn.apply_affine(Ai, pk[j, ..., :2].reshape(-1, 2)).reshape(uv[c].shape)
+                    sc[c] = pk[j, ..., 2]
+            # the strongest peak is the decoded keypoint (top1's observation)
+            person = SimpleNamespace(uv=uv[:, :, 0], score=sc[:, :, 0], peak_uv=uv, peak_score=sc)
+            X = triangulate(cams, person, range(len(cams)), "robust", max_reproj_px, min_score)
             mon.distance(X)
         t_total += time.perf_counter() - t0
     return n / t_total
