@@ -68,7 +68,7 @@ train_steps = 700
 batch_size = 32
 lr = 0.003
 sigma_cells = 1.0
-train_threads = 2
+train_threads = 1
 train_time_limit_s = 1500.0
 score_ladder = [0, 0.1, 0.2, 0.4]
 reproj_ladder_px = [2, 3, 4, 6]
@@ -131,10 +131,16 @@ calib
 # rig's views of other clips. The net is a compact top-down heatmap U-net on person crops
 # (`kpwork.posenet`): several people of free poses need one crop per person, which the
 # whole-frame detector of notebook 04 (fixed keypoints of one rigid robot) does not do.
+# The validation, test and safety-approach frames need no net: they render in the background
+# while it trains (on `train_threads` threads, the renders on the other cores).
 
 # %%
 data = ol.render_sets(P, S)
+cell = oc.Cell()
+apps = ol.plan_approaches(P, S, cell, np.random.default_rng(P.seed + 4))  # section 5's walks
+later = ol.start_renders(P, S, apps)  # validation, test and approach frames, while the net trains
 det, log = ol.train_detector(P, S, data)
+data.val, data.test, app_views = later.result()
 fig, ax = plt.subplots(figsize=(5, 3))
 ax.semilogy(log["step"], log["loss"])
 ax.set_xlabel("step")
@@ -207,6 +213,16 @@ stage.figure(ol.fig_mpjpe(mp, noise), "mpjpe")
 print(occ)
 noise
 
+# %% [markdown]
+# The same triangulation brought back into each view: every camera's keypoints replaced by
+# the projections of the robust all-camera 3D points (the other cameras' evidence, which a
+# multi-camera monitor has), scored like the detector's above.
+
+# %%
+pred_mv = ol.reprojected_2d(cams, rec, pred, people, reproj_px, min_score)
+cam_tab_mv = ol.per_camera(rec, pred_mv, [c.name for c in cams])
+ol.by_crowding(rec, pred_mv)
+
 # %%
 best = people[0]
 X0 = ol.triangulate(cams, best, range(len(cams)), "robust", reproj_px, min_score)
@@ -225,15 +241,13 @@ stage.figure(ol.fig_cell(S, cams, [p.P for p in people if p.frame == frame]), "c
 # hazardous when it falls below S_p without Z_d, and the monitor alarms below S_p.
 
 # %%
-cell = oc.Cell()
 zd, zd_tab = ol.z_d_validation(P, S, cell, det, cams, data.val, reproj_px, min_score)
 iso = pd.Series({**S.iso, "Z_d": zd["z_d_m"], "S_p with Z_d": S.iso["S_p"] + zd["z_d_m"]}, name="m")
 print(zd)
 iso.to_frame()
 
 # %%
-apps = ol.plan_approaches(P, S, cell, np.random.default_rng(P.seed + 4))
-ol.run_approaches(P, S, cell, det, cams, apps, reproj_px, min_score)
+ol.run_approaches(P, S, cell, det, cams, apps, app_views, reproj_px, min_score)
 safety = pd.DataFrame(
     {
         "detector": sf.score_approaches(
@@ -275,6 +289,10 @@ metrics = {
     "oks_ap75_2d": float(cam_tab.oks_ap75.mean()),
     "oks_ap_2d_min_cam": float(cam_tab.oks_ap.min()),
     "oks_ap_2d_pooled": allc["oks_ap"],
+    "oks_ap_2d_multiview": float(cam_tab_mv.oks_ap.mean()),
+    "oks_ap50_2d_multiview": float(cam_tab_mv.oks_ap50.mean()),
+    "oks_ap75_2d_multiview": float(cam_tab_mv.oks_ap75.mean()),
+    "pdj_005_multiview": ol.scores_2d(rec, pred_mv)["pdj_005"],
     "pdj_005": allc["pdj_005"],
     "pck_seg_05": allc["pck_seg_05"],
     "pckh_05": allc["pckh_05"],

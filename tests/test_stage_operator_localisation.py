@@ -105,6 +105,10 @@ def test_triangulation_study_recovers_exact_points(P, rng):
     rb = ol.mpjpe_table(S.rig, pp, "robust", 1.0, 0.1, sizes=[2])
     with0 = t1.subset.str.contains("0")
     assert rb.mpjpe_mm.max() < 1e-6 < t1.mpjpe_mm[with0].min()
+    # the robust 3D points brought back into each view undo the wrong camera's error
+    mv = ol.reprojected_2d(S.rig, rec, wrong, pp, 1.0, 0.1)
+    np.testing.assert_allclose(mv[..., :2], true[..., :2], atol=1e-6)
+    np.testing.assert_array_equal(mv[..., 2:], wrong[..., 2:])
     X = ol.triangulate_all(S.rig, pp, range(len(S.rig)), "robust", 5.0, 0.1)
     Xs = np.stack([ol.triangulate(S.rig, p, range(len(S.rig)), "robust", 5.0, 0.1) for p in pp])
     np.testing.assert_allclose(X, Xs, atol=1e-9)
@@ -127,3 +131,15 @@ def test_approaches_are_balanced_and_outside_the_band(P):
         assert abs(a.d_true.min() - S.iso["S_p"]) >= P.approach_band_m
         assert (a.d_true.min() < S.iso["S_p"]) == a.hazardous
         assert len(a.states) == len(a.d_true) >= P.approach_hold_frames + 1
+
+
+def test_background_renders_are_the_frames_a_direct_render_gives(P):
+    S = ol.setup(P)
+    Q = _with(P, n_val_frames=1, n_test_frames=2)
+    val, test, app = ol.start_renders(Q, S).result()
+    assert len(val.views) == 1 and len(test.views) == 2 and app == []
+    direct = oc.render_states(test.states, S.rig, "test", S.cfg, workers=1, keep_rgb=True)
+    for a, b in zip(test.views, direct, strict=True):
+        for va, vb in zip(a, b, strict=True):
+            np.testing.assert_array_equal(va.rgb, vb.rgb)
+            assert [p.pid for p in va.people] == [p.pid for p in vb.people]

@@ -46,6 +46,8 @@ from .safety import (  # noqa: F401
     monitor_radii,
     pipeline_fps,
     plan_approaches,
+    reprojected_2d,
     run_approaches,
+    start_renders,
     z_d_validation,
 )

@@ -202,9 +202,8 @@ def calibrate_rig(P, S) -> tuple[list, pd.DataFrame]:
 def render_sets(P, S) -> SimpleNamespace:
     """Training patches (random held-in cameras, training clips, a second person in a share
     ``train_p_second`` of the frames, limbs mixed across the training clips' frames with
-    ``train_p_mix`` and joints turned by ``train_jitter_deg``),
-    validation and test frames (the rig; validation and test clips, drawn from their own
-    random stream: the same frames whatever the training renders). ``scale_frac`` is the
+    ``train_p_mix`` and joints turned by ``train_jitter_deg``); the validation and test
+    frames come from :func:`.safety.start_renders`. ``scale_frac`` is the
     median over training people of the square root of the segment area over the crop side
     (the OKS scale the detector's expected OKS assumes)."""
     rng = np.random.default_rng(P.seed + 2)
@@ -229,15 +228,7 @@ def render_sets(P, S) -> SimpleNamespace:
     )
     side = np.array([S.cfg.pad * (p.box[2:] - p.box[:2]).max() for p in people])
     frac = float(np.median(np.sqrt([p.area for p in people]) / np.maximum(side, 1.0)))
-    out = SimpleNamespace(patches=patches, train_render_s=t_train, scale_frac=frac)
-    rng = np.random.default_rng(P.seed + 5)
-    for split, n in (("val", P.n_val_frames), ("test", P.n_test_frames)):
-        st = oc.random_states(rng, n, S.split[split], S.area, P.p_second)
-        views = oc.render_states(
-            st, S.rig, "test", S.cfg, workers=P.workers, keep_rgb=(split == "test")
-        )
-        setattr(out, split, SimpleNamespace(states=st, views=views))
-    return out
+    return SimpleNamespace(patches=patches, train_render_s=t_train, scale_frac=frac)
 
 
 def records(views) -> pd.DataFrame:

@@ -1,8 +1,10 @@
 """Notebook 08's safety monitor (its z_d chosen on validation, the approaches and the
-pipeline's frame rate) and the notebook's figures."""
+pipeline's frame rate), the 2D keypoints the rig's triangulation gives back to each camera,
+and the notebook's figures."""
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import time
 from types import SimpleNamespace
 
@@ -21,6 +23,23 @@ from .rig import (  # noqa: F401
     triangulate,
     triangulate_all,
 )
+
+
+# ------------------------------------------------------------------ 2D from 3D
+def reprojected_2d(cams, rec, pred, people, max_reproj_px, min_score) -> np.ndarray:
+    """(N, 17, 4) ``pred`` with each keypoint moved to the projection of its robust
+    all-camera triangulation (the other cameras' evidence brought back into each view, what
+    a multi-camera monitor can report as 2D); a keypoint without a 3D point keeps the
+    detector's. Confidence and expected OKS (the ranking score) stay the detector's."""
+    X = triangulate_all(cams, people, range(len(cams)), "robust", max_reproj_px, min_score)
+    row = {(p.frame, p.pid): i for i, p in enumerate(people)}
+    out = pred.copy()
+    for j, r in enumerate(rec.itertuples()):
+        x = X[row[(r.frame, r.pid)]]
+        ok = np.isfinite(x).all(1)
+        if ok.any():
+            out[j, ok, :2] = cams[r.cam].project(x[ok])
+    return out
 
 
 # ------------------------------------------------------------------ safety
@@ -121,11 +140,41 @@ def plan_approaches(P, S, cell, rng) -> list[SimpleNamespace]:
     return out
 
 
-def run_approaches(P, S, cell, det, cams, approaches, max_reproj_px, min_score) -> None:
-    """Render every approach frame on the rig and add ``d_est`` (detector-fed monitor) and
-    ``d_truth_kp`` (the same monitor fed by the true keypoints) to each approach."""
-    states = [s for a in approaches for s in a.states]
-    views = oc.render_states(states, S.rig, "test", S.cfg, workers=P.workers)
+def start_renders(P, S, approaches=()) -> cf.Future:
+    """Render the validation and test frames (the rig; validation and test clips, drawn
+    from their own random stream: the same frames whatever the training renders) and the
+    frames of ``approaches`` in a background thread, on ``max(1, workers - train_threads)``
+    processes: they need no net, so they render while it trains. The future's result is
+    ``(val, test, approach_views)``."""
+    rng = np.random.default_rng(P.seed + 5)
+    sets = {
+        split: oc.random_states(rng, n, S.split[split], S.area, P.p_second)
+        for split, n in (("val", P.n_val_frames), ("test", P.n_test_frames))
+    }
+    app_states = [st for a in approaches for st in a.states]
+    w = max(1, P.workers - P.train_threads)
+
+    def work():
+        out = [
+            SimpleNamespace(
+                states=st,
+                views=oc.render_states(st, S.rig, "test", S.cfg, workers=w, keep_rgb=k == "test"),
+            )
+            for k, st in sets.items()
+        ]
+        views = oc.render_states(app_states, S.rig, "test", S.cfg, workers=w)
+        return out[0], out[1], views
+
+    pool = cf.ThreadPoolExecutor(1, thread_name_prefix="kpwork-08-renders")
+    fut = pool.submit(work)
+    pool.shutdown(wait=False)
+    return fut
+
+
+def run_approaches(P, S, cell, det, cams, approaches, views, max_reproj_px, min_score) -> None:
+    """Add to each approach ``d_est`` (the detector-fed monitor on its frames' rig ``views``,
+    :func:`start_renders`) and ``d_truth_kp`` (the same monitor fed by the true
+    keypoints)."""
     X, T = estimate_people(
         det, cams, views, max_reproj_px, min_score, n_people=1, peaks=P.heatmap_peaks
     )
