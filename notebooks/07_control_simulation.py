@@ -105,6 +105,7 @@ la_deadband_pwm = 45.0
 la_resume_rad = 0.02
 la_resume_z = 2.0
 la_abandon_past = True
+la_dead_reckon = True
 la_resume_window_s = 4.0
 la_filter_cutoff_hz = 0.3
 la_gain_unit = "rad"
@@ -389,7 +390,12 @@ print(
 # the camera and the filter, averaged over `la_resume_window_s`; a mean beyond `la_resume_rad`
 # and `la_resume_z` standard deviations of the estimate moves it by that mean on the motor
 # model, open loop, abandoned once fresh estimates put it past the reference
-# (`la_abandon_past`).
+# (`la_abandon_past`). A frame whose visible keypoints leave joints without redundancy (the
+# stick's keypoint missed: stick and bucket are then an exact two-link solve of the bucket's
+# keypoint, with a mirror branch of the same residual) gives those joints no estimate; their
+# last one moves as the motor model says (`la_dead_reckon`, `control_sim.ambiguous_joints`).
+# It was added after an independent draw of 20 moves (not the held-out one) showed a bucket
+# estimate slipping into the mirror branch and rising while the bucket fell.
 #
 # **Success** (the thesis: "all the joints reach a final angle in close proximity to reach the
 # required end effector position and remain stationary thereafter"; it gives no threshold):

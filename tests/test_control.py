@@ -470,3 +470,86 @@ def test_servo_targets_stay_inside_the_sample_range():
     # the offsets still reach the range's ends, not only its middle
     assert np.all(q0.min(axis=0) < lo + 0.1 * (hi - lo))
     assert np.all(q0.max(axis=0) > hi - 0.1 * (hi - lo))
+
+
+def test_ambiguous_joints_marks_the_suffix_a_hidden_keypoint_leaves_without_redundancy():
+    from kpwork import control_sim as cs
+
+    _, model = _excavator_setup()
+    chain = model.chain
+    K = chain.n_keypoints
+    every = np.ones(K, bool)
+    assert not cs.ambiguous_joints(chain, every).any()
+    stick_hidden = every.copy()
+    stick_hidden[2] = False  # the stick's keypoint: stick and bucket from the bucket's alone
+    np.testing.assert_array_equal(cs.ambiguous_joints(chain, stick_hidden), [0, 0, 1, 1])
+    bucket_hidden = every.copy()
+    bucket_hidden[3] = False  # nothing at all on the bucket joint
+    np.testing.assert_array_equal(cs.ambiguous_joints(chain, bucket_hidden), [0, 0, 0, 1])
+
+
+def test_a_hidden_stick_keypoint_leaves_two_exact_branches():
+    # the premise of ambiguous_joints: with the stick's keypoint hidden, the stick and bucket
+    # angles are an exact two-link solve of the bucket's keypoint, and a second, mirror
+    # solution fits the same pixels as well (found from warm starts away from the truth)
+    from kpwork import pose
+
+    _, model = _excavator_setup()
+    q = np.array([0.1, 0.3, 0.5, 0.9])
+    uv = model(q)[0]
+    vis = np.array([True, True, False, True])
+    sols = []
+    for d3 in np.linspace(-1.5, 1.5, 7):
+        for d4 in np.linspace(-2.0, 2.0, 9):
+            try:
+                s = pose.track_joint_angles(uv, vis, model, q + [0, 0, d3, d4])
+            except pose.PoseError:
+                continue
+            if s is not None and np.nanmax(np.abs(s.residuals_px)) < 1e-4:
+                sols.append(s.theta)
+    sols = np.array(sols)
+    assert np.abs(sols - q).max(axis=1).min() < 1e-5  # the truth is among them
+    far = np.abs(sols[:, 2:] - q[2:]).max(axis=1) > 0.05
+    assert far.any()  # and another exact fit of the same pixels
+    np.testing.assert_allclose(sols[far][:, :2], np.tile(q[:2], (far.sum(), 1)), atol=1e-5)
+
+
+def test_dead_reckoning_takes_no_correction_from_an_ambiguous_joint():
+    # the stick's keypoint hidden in every frame and a motor model 40 % too fast: the swing
+    # and boom stop short and are corrected on their (unambiguous) estimates; the stick and
+    # bucket follow the motor model only, so they keep the model's error, where without the
+    # rule the frame's exact solve corrects them too
+    from dataclasses import replace
+
+    from kpwork import control_sim as cs
+
+    _, model = _excavator_setup()
+
+    class StickHidden:
+        needs_image = False
+
+        def __call__(self, rgb, uv_true):
+            vis = np.ones(len(uv_true), bool)
+            vis[2] = False
+            return np.array(uv_true, float), vis
+
+    q0 = np.zeros(4)
+    q_ref = np.array([0.25, -0.2, 0.3, -0.25])
+    cfg = cs.PIDConfig(
+        motor_rate_per_pwm=2e-4,
+        la_tol_rad=0.01,
+        la_resume_rad=0.02,
+        la_resume_window_s=2.0,
+        la_filter_cutoff_hz=0.3,
+        horizon_s=45.0,
+        model_rate_rel_err=0.4,
+        backlash_rad=0.0,
+    )
+    dr = cs.pid_run(
+        model, model, q0, q_ref, replace(cfg, la_dead_reckon=True), "smith", StickHidden()
+    )
+    off = cs.pid_run(model, model, q0, q_ref, cfg, "smith", StickHidden())
+    err_dr, err_off = np.abs(dr.theta[-1] - q_ref), np.abs(off.theta[-1] - q_ref)
+    assert err_off.max() <= cfg.la_resume_rad  # the exact solve corrects all four
+    assert err_dr[:2].max() <= cfg.la_resume_rad  # swing and boom still corrected
+    assert err_dr[2:].min() > 0.03  # stick and bucket: the model's error, uncorrected

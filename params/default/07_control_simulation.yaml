@@ -59,6 +59,7 @@ la_deadband_pwm: 45.0
 la_resume_rad: 0.02  # the floor; la_resume_z gates by the estimate's own sd
 la_resume_z: 2.0  # and beyond 2 sd of the estimate (notebook 07, section 2: 24-36 % of still poses err beyond 1 sd)
 la_abandon_past: true  # a correction that fresh estimates say went past the reference stops
+la_dead_reckon: true  # a joint left on two mirror IK branches follows the motor model
 la_resume_window_s: 4.0
 la_filter_cutoff_hz: 0.3
 la_gain_unit: rad

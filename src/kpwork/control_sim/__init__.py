@@ -34,7 +34,7 @@ from .perception import (
     add_sensor_noise,
     spawn_rng,
 )
-from .pid import PIDConfig, PIDRun, end_effector, pid_run
+from .pid import PIDConfig, PIDRun, ambiguous_joints, end_effector, pid_run
 from .servo import VSConfig, VSRun, tune_gain, vs_run, vs_targets
 
 __all__ = [
@@ -42,6 +42,7 @@ __all__ = [
     "DockRun",
     "Frame",
     "PIDConfig",
+    "ambiguous_joints",
     "PIDRun",
     "Perception",
     "T_cam_base",

@@ -33,6 +33,7 @@ class PIDConfig:
         "la_resume_z": 0.0,
         "la_abandon_past": False,
         "la_filter_cutoff_hz": 0.0,
+        "la_dead_reckon": False,
     }
 
     kp: tuple = (180.0, 180.0, 180.0, 180.0)  # PWM per gain_unit of error
@@ -79,6 +80,11 @@ class PIDConfig:
     # taken after it began, puts the joint past the reference by more than the correction's
     # gate: the window may have been biased by a link moving beside it (notebook 07, section 2)
     la_abandon_past: bool = False
+    # a joint whose visible keypoints leave it no redundancy (fewer than one equation more
+    # than the joints it shares them with: two-link IK has two branches of equal residual) gets
+    # no estimate from the frame; the latency-aware variant advances its last estimate by the
+    # motor model's motion since the previous frame instead (``ambiguous_joints``)
+    la_dead_reckon: bool = False
     # outcome
     # the end-effector point in the frame of the last keypoint (the bucket's marker): seed
     # 002's "end effector" is the bucket; (0, 0, 0) scores the marker's centre itself
@@ -117,6 +123,31 @@ def _filter_delay_ticks(b, a) -> int:
     """Controller ticks until a filter's step response first reaches 90 %."""
     step = signal.lfilter(b, a, np.ones(2000))
     return int(np.argmax(step >= 0.9))
+
+
+def ambiguous_joints(chain: kin.PoeChain, visible: np.ndarray) -> np.ndarray:
+    """(n,) joints a frame's visible keypoints do not pin down to one branch.
+
+    The visible keypoints moved by joint j (``last_joint`` at least j) give two equations
+    each for the joints j..m they depend on (m their largest ``last_joint``); with none, the
+    joints from j on are unobserved. With no more equations than unknowns the suffix
+    is solved exactly or not at all, and an exact two-link solve has two mirror branches of
+    the same residual (elbow up and down); a tracking solve then keeps whichever branch its
+    warm start was near, and follows the mirror of the true motion once it has slipped into
+    it (notebook 07's excavator, the stick's keypoint missed: the bucket estimate rose while
+    the bucket fell). Every joint of such a suffix is ambiguous."""
+    vis = np.asarray(visible, bool)
+    n = chain.dof
+    out = np.zeros(n, dtype=bool)
+    for j in range(n):
+        seen = vis & (chain.last_joint >= j)
+        if not seen.any():  # nothing moves with joints j.. at all
+            out[j:] = True
+            break
+        last = int(chain.last_joint[seen].max())  # the joints j..last those keypoints fix
+        if 2 * int(seen.sum()) <= last - j + 1:
+            out[j : last + 1] = True
+    return out
 
 
 def _time_to_steady(t: np.ndarray, x: np.ndarray, band: float) -> float:
@@ -190,6 +221,7 @@ def pid_run(
             cfg.motor_rate_per_pwm * (1 + cfg.model_rate_rel_err), cfg.la_deadband_pwm, 255.0
         )
         smith = ctl.SmithPredictor(believed, q0, int(round(cfg.latency_s * cfg.fs_hz)), b, a)
+        m_frame = smith.m.copy()  # the model's angles at the previous frame
     timer = _Timer()
     motor_q, q = q0.astype(float).copy(), q0.astype(float).copy()
     prev_est = q0.astype(float).copy()  # the estimator starts from a known home
@@ -228,9 +260,16 @@ def pid_run(
             except pose.PoseError:
                 sol = None
             if sol is not None:  # otherwise keep the last estimate
-                prev_est = sol.theta
-                if W is not None:
-                    prev_sd = np.sqrt(np.diag(sol.cov))
+                theta, sd = sol.theta, np.sqrt(np.diag(sol.cov)) if W is not None else np.zeros(n)
+                if smith is not None and cfg.la_dead_reckon:
+                    amb = ambiguous_joints(model_cal.chain, vis)
+                    # the last estimate moved as the model says the joint moved; its sd
+                    # infinite: a correction is never judged on it
+                    theta = np.where(amb, prev_est + smith.m - m_frame, theta)
+                    sd = np.where(amb, np.inf, sd)
+                prev_est, prev_sd = theta, sd
+            if smith is not None:
+                m_frame = smith.m.copy()
             pending.append((k + lat_steps, prev_est.copy(), prev_sd.copy(), sol is not None))
             if timed:
                 timer.s += time.perf_counter() - t0
@@ -270,9 +309,9 @@ def pid_run(
                     with np.errstate(invalid="ignore", divide="ignore"):
                         e_mean = (w * np.array(errs[-win:])).sum(axis=0) / w.sum(axis=0)
                         sd_win = np.sqrt(len(w) / w.sum(axis=0))
-                    go = seen & (
-                        np.abs(e_mean) > np.maximum(cfg.la_resume_rad, cfg.la_resume_z * sd_win)
-                    )
+                        go = seen & (
+                            np.abs(e_mean) > np.maximum(cfg.la_resume_rad, cfg.la_resume_z * sd_win)
+                        )
                     goal[go], held = smith.m[go] + e_mean[go], held & ~go
                     corr_at[go] = c
                 if cfg.la_abandon_past:  # fresh estimates since it began say it went past
