@@ -202,14 +202,10 @@ def dock_segmentation(scene: dk.DockScene, camera: Camera, T_world_cam: np.ndarr
     remap table as :meth:`kpwork.render.Scene.render` (``near`` 0.02, ``far`` 6 m as
     :meth:`kpwork.docking.DockScene.render`).
     """
-    from ..render import Light, _camera_key, _distortion_maps
+    from ..render import Light, nearest_remap
 
     near, far = 0.02, 6.0
-    cam = camera.copy(T_cam_world=geo.inverse(T_world_cam))
-    maps = None
-    if cam.has_distortion:
-        pin, _, maps = _distortion_maps(_camera_key(cam), 1)
-        cam = pin.copy(T_cam_world=cam.T_cam_world)
+    cam, maps = nearest_remap(camera.copy(T_cam_world=geo.inverse(T_world_cam)))
     light = Light()
     W, H = cam.width, cam.height
     seg = pb.getCameraImage(

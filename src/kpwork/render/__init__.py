@@ -26,8 +26,7 @@ from .frame import (
 )
 from .maps import (
     Canvas,
-    _camera_key,
-    _distortion_maps,
+    nearest_remap,
 )
 from .pairs import (
     PairRenderer,
@@ -44,11 +43,10 @@ __all__ = [
     "defocus",
     "procedural_texture",
     "robot_extent",
-    "_camera_key",
-    "_distortion_maps",
     "Canvas",
     "Frame",
     "Light",
+    "nearest_remap",
     "PairRenderer",
     "Scene",
     "urdf_visual_boxes",

@@ -165,6 +165,16 @@ def _canvas_offset(pin1: Camera, pin: Camera, s: int) -> tuple[int, int]:
     return int(r[0]), int(r[1])
 
 
+def nearest_remap(camera: Camera) -> tuple[Camera, tuple[np.ndarray, np.ndarray] | None]:
+    """The pinhole canvas a distorted ``camera``'s frames are rasterised on (with the
+    camera's pose) and the output-size nearest-sample remap tables (map_x, map_y) from it, as
+    :meth:`Scene.render` uses for segmentation; ``(camera, None)`` without distortion."""
+    if not camera.has_distortion:
+        return camera, None
+    pin, _, maps = _distortion_maps(_camera_key(camera), 1)
+    return pin.copy(T_cam_world=camera.T_cam_world), maps
+
+
 def _camera_key(camera: Camera) -> tuple:
     return (tuple(camera.K.ravel()), tuple(camera.dist), camera.width, camera.height)
 
