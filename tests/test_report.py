@@ -25,9 +25,11 @@ def test_metrics_contract_and_index(tmp_path, monkeypatch):
         "machine",
         "params",
         "elapsed_s",
+        "peak_rss_mib",
         "metrics",
     }
     assert doc["machine"] == verify.machine()
+    assert set(doc["peak_rss_mib"]) == {"process", "largest_child"}
     assert doc["profile"] == "smoke" and doc["params"]["seed"] == P.seed
     assert doc["metrics"]["nan_metric"] is None
     page = report.build_index().read_text()
@@ -39,6 +41,24 @@ def test_metrics_contract_and_index(tmp_path, monkeypatch):
     assert table.loc["nan_metric", "meets"] is None  # no anchor, no value: nothing judged
     assert table.loc["fx_rel_err", "kind"] == "workbook"
     assert table.loc["fx_rel_err", "source"] == "seed 002 eq. 4.7"
+
+
+def test_peak_memory_is_read_in_mib():
+    # a fresh interpreter that touches 300 MiB peaks above that, and not by a factor of 1024
+    import subprocess
+    import sys
+
+    code = (
+        "import json, numpy as np; from kpwork import report; "
+        "a = np.ones(300 * 2**20, np.uint8); print(json.dumps(report.peak_rss_mib()))"
+    )
+    out = json.loads(
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout
+    )
+    assert 300 <= out["process"] < 1000
+    assert out["largest_child"] < 300
 
 
 @pytest.mark.parametrize(

@@ -109,6 +109,7 @@ class Stage:
             "machine": machine(),
             "params": self.params.as_dict(),
             "elapsed_s": round(time.perf_counter() - self.t0, 3),
+            "peak_rss_mib": peak_rss_mib(),
             "metrics": clean,
         }
         doc["metrics"]["elapsed_s"] = doc["elapsed_s"]
@@ -120,6 +121,18 @@ class Stage:
             json.dumps(doc, indent=2),
         )
         return doc
+
+
+def peak_rss_mib() -> dict[str, int]:
+    """The peak resident memory so far of this process (the notebook's kernel) and of the
+    largest of its finished child processes (the stage's workers), in MiB: what a machine
+    must hold for the stage. Linux reports ``ru_maxrss`` in KiB."""
+    import resource
+
+    def mib(who: int) -> int:
+        return round(resource.getrusage(who).ru_maxrss / 1024)
+
+    return {"process": mib(resource.RUSAGE_SELF), "largest_child": mib(resource.RUSAGE_CHILDREN)}
 
 
 #: what an anchor is (``kind`` in anchors.yaml, whose header documents the schema)
