@@ -352,5 +352,8 @@ report.comparison_table(doc)
 # px on real photos came with LaMa. Fills at decoy sites along the links do not help
 # (`experiments/decoy_fills.py`, docs/findings/fair-protocol.md): the error is the end
 # effector's, lost in nine clean validation renders of ten, whose marker hides the hand that
-# the detector never sees clean at a labelled pose. A fill that paints the hand, or markers
-# that leave each keypoint's feature in view, is what the claim needs.
+# the detector never sees clean at a labelled pose. Filling the clean image itself at the
+# predicted keypoints before reading it (`experiments/test_time_fill.py`) halves the mean
+# error on the clean validation renders (22.5 → 11.3 px) and stalls there: the detector finds
+# its keypoint at the hole. A fill that paints the hand, or markers that leave each
+# keypoint's feature in view, is what the claim needs.
