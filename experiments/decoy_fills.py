@@ -68,6 +68,21 @@ def decoy_mask(mask: np.ndarray, uv: np.ndarray, vis: np.ndarray, rng, n: int) -
     return out & ~mask
 
 
+def coarse_config(P, steps: int):
+    """Notebook 04's training settings for ``steps`` coarse steps alone, on one thread."""
+    tcfg = tk.train_config(P)
+    return type(tcfg)(
+        **{
+            **tcfg.__dict__,
+            "coarse_steps": steps,
+            "refine_steps": 0,
+            "wide_steps": 0,
+            "threads": 1,
+            "val_every": max(1, steps // 10),
+        }
+    )
+
+
 def _train(args):
     imgs, uv, vis, masks, val, cfg_kw, tcfg, dataset, ckpt = args
     cfg = kt.detector_config(cfg_kw, dataset, uv.shape, imgs.shape[1:3])
@@ -103,17 +118,7 @@ def main() -> None:
             decoyed[i] = ip.inpaint(imgs[i], m, "learned", model)
             decoy_masks[i] |= m  # fill jitter treats the decoys as fills too
     fill_s = time.perf_counter() - t0
-    tcfg = tk.train_config(P)
-    tcfg = type(tcfg)(
-        **{
-            **tcfg.__dict__,
-            "coarse_steps": a.steps,
-            "refine_steps": 0,
-            "wide_steps": 0,
-            "threads": 1,
-            "val_every": max(1, a.steps // 10),
-        }
-    )
+    tcfg = coarse_config(P, a.steps)
     cfg_kw = tk.net_kwargs(P)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

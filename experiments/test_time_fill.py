@@ -145,7 +145,7 @@ def main() -> None:
         rows["detector"] = ckpt
         rows["eval"] = evaluate(det, val, shapes, model, rng, a.passes, a.dilate, a.jitter)
     else:
-        from decoy_fills import _train  # the same training job, one thread each
+        from decoy_fills import _train, coarse_config  # the same training job
 
         n = a.images
         holes = [
@@ -157,17 +157,7 @@ def main() -> None:
         )
         cv2.imwrite(str(out / "jitter_example.png"), cv2.cvtColor(jit[0], cv2.COLOR_RGB2BGR))
         rows["fill_s"] = time.perf_counter() - t0
-        tcfg = tk.train_config(P)
-        tcfg = type(tcfg)(
-            **{
-                **tcfg.__dict__,
-                "coarse_steps": a.train_steps,
-                "refine_steps": 0,
-                "wide_steps": 0,
-                "threads": 1,
-                "val_every": max(1, a.train_steps // 10),
-            }
-        )
+        tcfg = coarse_config(P, a.train_steps)
         cfg_kw = tk.net_kwargs(P)
         vval = (val[0][:20], val[1][:20], val[2][:20])
         jobs = [

@@ -296,16 +296,7 @@ def test_latency_aware_pid_corrects_a_stop_its_model_misjudged():
     _, model = _excavator_setup()
     q0 = np.zeros(4)
     q_ref = np.array([0.25, -0.2, 0.3, -0.25])
-    cfg = cs.PIDConfig(
-        motor_rate_per_pwm=2e-4,
-        la_tol_rad=0.01,
-        la_resume_rad=0.02,
-        la_resume_window_s=2.0,
-        la_filter_cutoff_hz=0.3,
-        horizon_s=45.0,
-        model_rate_rel_err=0.4,
-        backlash_rad=0.0,
-    )
+    cfg = _misjudging_model_config()
     truth = cs.Perception(None, 0.0, 0.0, np.random.default_rng(0))
     fixed = cs.pid_run(model, model, q0, q_ref, cfg, "smith", truth)
     once = cs.pid_run(model, model, q0, q_ref, replace(cfg, la_resume_rad=0.5), "smith", truth)
@@ -390,6 +381,23 @@ def test_latency_aware_pid_abandons_a_correction_that_went_past():
     assert far[0] < 0.6 * far[1]
     assert np.abs(stops.theta[:, :3] - q_ref[:3]).max() < 1e-9  # the others never moved
     assert np.abs(stops.theta[-1, 3] - q_ref[3]) < np.abs(runs.theta[-1, 3] - q_ref[3])
+
+
+def _misjudging_model_config():
+    """A slow motor and a latency-aware variant whose model is 40 % too fast (so it stops the
+    joints short), with a short judging window and no backlash."""
+    from kpwork import control_sim as cs
+
+    return cs.PIDConfig(
+        motor_rate_per_pwm=2e-4,
+        la_tol_rad=0.01,
+        la_resume_rad=0.02,
+        la_resume_window_s=2.0,
+        la_filter_cutoff_hz=0.3,
+        horizon_s=45.0,
+        model_rate_rel_err=0.4,
+        backlash_rad=0.0,
+    )
 
 
 def _excavator_setup():
@@ -535,16 +543,7 @@ def test_dead_reckoning_takes_no_correction_from_an_ambiguous_joint():
 
     q0 = np.zeros(4)
     q_ref = np.array([0.25, -0.2, 0.3, -0.25])
-    cfg = cs.PIDConfig(
-        motor_rate_per_pwm=2e-4,
-        la_tol_rad=0.01,
-        la_resume_rad=0.02,
-        la_resume_window_s=2.0,
-        la_filter_cutoff_hz=0.3,
-        horizon_s=45.0,
-        model_rate_rel_err=0.4,
-        backlash_rad=0.0,
-    )
+    cfg = _misjudging_model_config()
     dr = cs.pid_run(
         model, model, q0, q_ref, replace(cfg, la_dead_reckon=True), "smith", StickHidden()
     )
