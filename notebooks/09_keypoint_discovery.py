@@ -44,7 +44,7 @@ cp_scale_min = 0.35
 cp_scale_max = 0.8
 cp_min_area_px = 20
 seg_widths = [12, 24, 48, 96]
-seg_steps = 1600
+seg_steps = 1800
 seg_batch = 6
 seg_lr = 0.01
 seg_heat_weight = 0.0
@@ -60,7 +60,7 @@ kp_input_px = 64
 kp_crop_margin = 0.1
 n_kp = 10
 kp_width = 32
-kp_steps = 1000
+kp_steps = 1600
 kp_seeds = 3
 kp_batch = 4
 kp_lr = 0.003
@@ -162,13 +162,17 @@ pd.DataFrame(
 #
 # Instances are decoded from the offsets: each foreground pixel votes for its instance's
 # centre, centres are the vote map's peaks above a threshold, and each pixel joins the centre
-# nearest to its vote. The threshold (`seg_vote_threshs`) and the score COCO ranks instances by
-# (`seg_scores`) are chosen here, by segm AP on the validation composites; the test composites
-# are read once, in section 5.
+# nearest to its vote. The threshold (`seg_vote_threshs`), the score COCO ranks instances by
+# (`seg_scores`) and whether the output is averaged with the mirrored pass of the mirrored image
+# (`flip`, the flips the net trained with) are chosen here, by segm AP on the validation
+# composites; the test composites are read once, in section 5.
 
 # %%
-decoding, vote_thresh, seg_score = kd.decoding_table(S, seg.net, val_comps)
-print(f"chosen on validation: vote threshold {vote_thresh}, score {seg_score!r}")
+decoding, vote_thresh, seg_score, seg_flip = kd.decoding_table(S, seg.net, val_comps)
+print(
+    f"chosen on validation: vote threshold {vote_thresh}, score {seg_score!r}, "
+    f"mirrored pass {seg_flip}"
+)
 decoding
 
 # %% [markdown]
@@ -176,10 +180,15 @@ decoding
 #
 # Every run on the validation pairs; each ablation's difference from the mean of Table 8's
 # seeds, `within` or `beyond` two standard deviations of those seeds. The augmentation's effect
-# is read on validation pairs with a quarter of every object blanked.
+# is read on validation pairs with a quarter of every object blanked. Table 8's net is also
+# scored on a fifth of its own training pairs: an error there as high as on validation says
+# the training is short of steps rather than of data.
 
 # %%
 evals = kd.evaluate_runs(S, runs, ps_val)
+ev_train = kd.kn.evaluate(
+    runs["table8"].net, kd.every(ps_train, 5), S.renderer.K, P.image_px, kd.loss_config(P, {})
+)
 ablation = pd.DataFrame(
     [kd.summarise(n, runs[n], evals[n], P.distinct_tol_m) for n in runs]
 ).set_index("run")
@@ -200,6 +209,15 @@ occ = pd.Series(
 fig = kd.loss_curves({n: r.history for n, r in runs.items()}, ["con", "pose", "sep", "depth"])
 stage.figure(fig, "loss_curves")
 ablation
+
+# %%
+pd.Series(
+    {
+        "training pairs": np.median(ev_train["rot_err_deg"]),
+        "validation pairs": ablation.loc["table8", "rot_err_deg_median"],
+    },
+    name="table8 rot_err_deg_median",
+)
 
 # %%
 spread
@@ -241,10 +259,11 @@ pd.DataFrame(
 # with pycolmap's LO-RANSAC (a pair where it finds none counts as 180°).
 
 # %%
-pred = kd.segment(S, seg.net, np.stack([c.rgb for c in test_comps]), vote_thresh, seg_score)
+dec = (vote_thresh, seg_score, seg_flip)
+pred = kd.segment(S, seg.net, np.stack([c.rgb for c in test_comps]), *dec)
 scores = kd.coco_scores(S, [c.masks for c in test_comps], [c.classes for c in test_comps], pred)
-pred_l = kd.segment(S, seg.net, np.stack([p[0].rgb for p in test_pairs]), vote_thresh, seg_score)
-pred_r = kd.segment(S, seg.net, np.stack([p[1].rgb for p in test_pairs]), vote_thresh, seg_score)
+pred_l = kd.segment(S, seg.net, np.stack([p[0].rgb for p in test_pairs]), *dec)
+pred_r = kd.segment(S, seg.net, np.stack([p[1].rgb for p in test_pairs]), *dec)
 pair_scores = kd.coco_scores(
     S, [p[0].mask[None] for p in test_pairs], [np.array([p[0].cls]) for p in test_pairs], pred_l
 )
@@ -264,14 +283,14 @@ pd.DataFrame(pair_scores).loc[["ap", "ap50", "ap75"]]
 
 # %%
 net = runs["table8"].net
-ev_test = kd.kn.evaluate(
-    net, kd.pair_set(S, test_pairs), S.renderer.K, P.image_px, kd.loss_config(P, {})
-)
+ps_test = kd.pair_set(S, test_pairs)
+ev_test = kd.kn.evaluate(net, ps_test, S.renderer.K, P.image_px, kd.loss_config(P, {}))
 seg_masks = kd.pair_masks_from_segmenter(pred_l, pred_r, (P.image_px, P.image_px))
 ev_seg = kd.kn.evaluate(
     net, kd.pair_set(S, test_pairs, seg_masks), S.renderer.K, P.image_px, kd.loss_config(P, {})
 )
 lifted = kd.sensor_depth_study(S, test_pairs, ev_test)
+oracle = kd.oracle_study(S, test_pairs, ps_test, P.seed)
 base = kd.baseline(S, test_pairs)
 base_filled = np.where(np.isnan(base), 180.0, base)
 cls = np.array([p[0].cls for p in test_pairs])
@@ -281,6 +300,8 @@ test_table = pd.DataFrame(
         "keypoints, segmenter masks": ev_seg["rot_err_deg"],
         "keypoints, depth image": lifted["rot_err_deg"],
         "ORB + depth + RANSAC": base_filled,
+        "R = I": kd.identity_error_deg(ps_test),
+        "oracle: true points": oracle,
         "class": [S.seg_names[c] for c in cls],
     }
 )
@@ -343,6 +364,7 @@ metrics = {
     "bbox_ap_pairs": pair_scores["bbox"]["ap"],
     "seg_vote_thresh_chosen": vote_thresh,
     "seg_score_chosen": float(kd.sg.SCORES.index(seg_score)),
+    "seg_flip_chosen": float(seg_flip),
     "val_segm_ap_chosen": float(decoding["segm_ap"].max()),
     "rel_rot_err_deg_median": float(np.median(ev_test["rot_err_deg"])),
     "rel_rot_err_deg_mean": float(np.mean(ev_test["rot_err_deg"])),
@@ -350,6 +372,9 @@ metrics = {
     "rel_rot_err_deg_median_depth_image": float(np.median(lifted["rot_err_deg"])),
     "keypoint_depth_err_m_median": float(np.nanmedian(lifted["z_err_m"])),
     "rel_rot_err_deg_median_baseline": float(np.median(base_filled)),
+    "rel_rot_err_deg_median_identity": float(test_table["R = I"].median()),
+    "rel_rot_err_deg_median_oracle": float(np.median(oracle)),
+    "train_rot_err_deg_median_table8": float(np.median(ev_train["rot_err_deg"])),
     "baseline_fail_rate": float(np.isnan(base).mean()),
     "consistency_px_median": float(np.median(ev_test["consistency_px"])),
     "distinct_keypoints": float(

@@ -190,3 +190,35 @@ def test_crop_maps_input_pixels_back_to_the_capture():
     whole, wbox = kn.masked_input(rgb, mask, 64)
     np.testing.assert_allclose(wbox, kn.full_box(96, 64))
     assert whole.shape == (64, 64, 3)
+
+
+def test_keypoints_of_true_points_through_the_crops_recover_the_rotation():
+    # the oracle of the read-out: 3D points seen by two cameras, written as maps in each
+    # view's crop (maps_at) and read back by keypoints(), give Procrustes the true rotation
+    rng = np.random.default_rng(5)
+    K = intrinsics(96, 30.0)
+    X_l = np.concatenate(
+        [rng.uniform(-0.05, 0.05, (3, 10, 2)), rng.uniform(0.55, 0.65, (3, 10, 1))], -1
+    )
+    T = np.stack(
+        [
+            geo.make_transform(
+                Rotation.from_rotvec(rng.normal(0, 0.4, 3)).as_matrix(), rng.normal(0, 0.02, 3)
+            )
+            for _ in range(3)
+        ]
+    )
+    X_r = np.einsum("nij,nkj->nki", T[:, :3, :3], X_l) + T[:, None, :3, 3]
+    kps = []
+    for X in (X_l, X_r):
+        uv = X[..., :2] / X[..., 2:] * K[0, 0] + K[0, 2]
+        lo, hi = uv.min(1), uv.max(1)
+        side = 1.4 * (hi - lo).max(1)
+        box = np.c_[(lo + hi) / 2 - side[:, None] / 2, side / 64].astype(np.float32)
+        logits, depth = kn.maps_at(uv, X[..., 2], box, 16)
+        kp = kn.keypoints(logits, depth, torch.from_numpy(K).float(), 96, torch.from_numpy(box))
+        np.testing.assert_allclose(kp.uv.numpy(), uv, atol=0.01)
+        kps.append(kp.X.double())
+    R, _ = kn.procrustes(*kps)
+    err = np.degrees(kn.angular_distance(R, torch.from_numpy(T[:, :3, :3])).numpy())
+    assert err.max() < 0.05

@@ -96,6 +96,27 @@ def test_net_shapes_and_flip_equivariance_of_targets():
     np.testing.assert_allclose(off_f[0], off[0][:, ::-1], atol=1e-6)
 
 
+def test_mirrored_pass_is_flip_equivariant_and_keeps_a_perfect_decoding():
+    torch.manual_seed(0)
+    net = sg.SegNet(2, (8, 16)).eval()
+    img = np.random.default_rng(1).integers(0, 255, (2, 16, 24, 3), dtype=np.uint8)
+    both = sg.outputs(net, img, flip=True)
+    mirrored = sg.outputs(net, img[:, :, ::-1], flip=True)
+    # the averaged output of the mirrored image is the mirrored output, its x offset negated
+    want = both[..., ::-1].copy()
+    want[:, -1] *= -1
+    np.testing.assert_allclose(mirrored, want, atol=1e-5)
+    plain = sg.outputs(net, img)
+    assert not np.allclose(plain, both, atol=1e-4)
+    # a net whose every output is a function of the mirror-symmetric truth: the mirrored pass
+    # gives the same output, so the same instances
+    masks, classes = _scene(None)
+    out = _perfect_output(masks, classes, 3)
+    flipped = _perfect_output(masks[:, :, ::-1], classes, 3)[..., ::-1].copy()
+    flipped[-1] *= -1
+    np.testing.assert_allclose((out + flipped) / 2, out, atol=1e-6)
+
+
 def test_training_lowers_the_loss_and_is_reproducible():
     rng = np.random.default_rng(0)
     imgs, sems, heats, offs = [], [], [], []

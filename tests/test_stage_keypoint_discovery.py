@@ -42,6 +42,22 @@ def test_pairs_know_their_relative_pose_and_class(S):
     assert (ps.images[0, 0][ps.masks[0, 0].repeat(4, 0).repeat(4, 1) == 0] == 0).all()
 
 
+def test_the_oracle_recovers_the_rotation_of_rendered_pairs_and_identity_does_not(S):
+    pairs = kd.render_pairs(S, 3, np.random.default_rng(2))
+    ps = kd.pair_set(S, pairs)
+    # true surface points through the crops and the net's read-out: the geometry is exact
+    assert kd.oracle_study(S, pairs, ps, 0).max() < 0.1
+    # answering no rotation scores each pair's true rotation angle, a large one here
+    ident = kd.identity_error_deg(ps)
+    angles = [
+        np.degrees(np.arccos(np.clip((np.trace(T[:3, :3]) - 1) / 2, -1, 1))) for T in ps.T_R_L
+    ]
+    np.testing.assert_allclose(ident, angles, atol=1e-6)
+    assert np.median(ident) > 5.0
+    sub = kd.every(ps, 2)
+    assert len(sub) == 2 and np.array_equal(sub.T_R_L, ps.T_R_L[::2])
+
+
 def test_segmenter_masks_replace_the_renders(S):
     pairs = kd.render_pairs(S, 1, np.random.default_rng(1))
     empty = [(np.zeros_like(p[0].mask), np.zeros_like(p[1].mask)) for p in pairs]

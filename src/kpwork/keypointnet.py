@@ -133,6 +133,23 @@ def keypoints(
     return Keypoints(torch.stack([u, v], -1), z, torch.stack([x, y, z], -1), prob, spread)
 
 
+def maps_at(
+    uv: np.ndarray, z: np.ndarray, box: np.ndarray, cells: int, sigma_cells: float = 0.7
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The inverse of :func:`keypoints`, for oracles: logits (N, K, cells, cells) of Gaussian
+    maps of ``sigma_cells`` about the captured pixels ``uv`` (N, K, 2) through each input's
+    crop ``box`` (N, 3), and depth maps (N, K, cells, cells) equal to ``z`` (N, K) m. Read
+    back, they give ``uv`` and ``z`` to about 1e-3 px (a map near the crop's edge is cut off
+    and pulled inwards)."""
+    ui = (np.asarray(uv, float) + 0.5 - box[:, None, :2]) / box[:, None, 2:]  # input, edges
+    g = (np.arange(cells) + 0.5) * STRIDE
+    du = (g[None, None, None, :] - ui[..., 0, None, None]) / STRIDE  # (N, K, 1, cells)
+    dv = (g[None, None, :, None] - ui[..., 1, None, None]) / STRIDE  # (N, K, cells, 1)
+    logits = -(du**2 + dv**2) / (2 * sigma_cells**2)
+    depth = np.broadcast_to(np.asarray(z, float)[..., None, None], logits.shape)
+    return torch.tensor(logits, dtype=torch.float32), torch.tensor(depth, dtype=torch.float32)
+
+
 def project(X: torch.Tensor, K: torch.Tensor, min_z: float = 1e-3) -> torch.Tensor:
     """(..., 3) camera-frame points -> (..., 2) pixels; depths clamped to ``min_z``."""
     z = X[..., 2].clamp_min(min_z)

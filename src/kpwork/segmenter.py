@@ -285,19 +285,30 @@ def predict(
     min_area_px: int,
     score: str = "votes",
     batch: int = 16,
+    flip: bool = False,
 ) -> list[Instances]:
-    """:func:`group` of the net's output on each of ``images`` (N, H, W, 3) uint8."""
+    """:func:`group` of the net's output (:func:`outputs`, ``flip`` as there) on each of
+    ``images`` (N, H, W, 3) uint8."""
     return [
         group(o, net.n_classes, vote_thresh, nms_px, min_area_px, score)
-        for o in outputs(net, images, batch)
+        for o in outputs(net, images, batch, flip)
     ]
 
 
 @torch.no_grad()
-def outputs(net: SegNet, images: np.ndarray, batch: int = 16) -> np.ndarray:
+def outputs(net: SegNet, images: np.ndarray, batch: int = 16, flip: bool = False) -> np.ndarray:
     """(N, C + 4, H, W) the net's raw output on ``images`` (N, H, W, 3) uint8, so that several
-    decodings (a threshold ladder) read one forward pass."""
+    decodings (a threshold ladder) read one forward pass. ``flip``: the mean of the output and
+    the mirrored output of the mirrored image (its x offset negated), the flips the net was
+    trained with."""
     net.eval()
-    return np.concatenate(
-        [net(to_tensor(images[i : i + batch])).numpy() for i in range(0, len(images), batch)]
-    )
+    out = []
+    for i in range(0, len(images), batch):
+        x = to_tensor(images[i : i + batch])
+        y = net(x)
+        if flip:
+            yf = net(x.flip(-1)).flip(-1)
+            yf[:, -1] = -yf[:, -1]  # the x offset of a mirrored image points the other way
+            y = (y + yf) / 2
+        out.append(y.numpy())
+    return np.concatenate(out)

@@ -152,38 +152,48 @@ def train_all(
 
 def decoding_table(
     S: Setup, net: sg.SegNet, comps: list[cp.Composite]
-) -> tuple[pd.DataFrame, float, str]:
-    """COCO segm and bbox AP of every (score, vote threshold) of ``seg_scores`` and
-    ``seg_vote_threshs`` on the validation composites ``comps``; the chosen pair is the
-    highest segm AP (the first such in the ladder's order)."""
+) -> tuple[pd.DataFrame, float, str, bool]:
+    """COCO segm and bbox AP of every (flip, score, vote threshold), the net's output with and
+    without its mirrored pass (:func:`kpwork.segmenter.outputs`) and ``seg_scores`` by
+    ``seg_vote_threshs``, on the validation composites ``comps``; the chosen triple is the
+    highest segm AP (the first such in the ladder's order, the plain pass first)."""
     P = S.P
-    out = sg.outputs(net, np.stack([c.rgb for c in comps]))
+    images = np.stack([c.rgb for c in comps])
     rows = []
-    for score in list(P.seg_scores):
-        for th in list(P.seg_vote_threshs):
-            pred = [
-                sg.group(o, net.n_classes, th, P.seg_nms_px, P.cp_min_area_px, score) for o in out
-            ]
-            sc = coco_scores(S, [c.masks for c in comps], [c.classes for c in comps], pred)
-            rows.append(
-                {
-                    "score": score,
-                    "vote_thresh": th,
-                    "segm_ap": sc["segm"]["ap"],
-                    "bbox_ap": sc["bbox"]["ap"],
-                    "instances": sum(len(p.masks) for p in pred),
-                }
-            )
+    for flip in (False, True):
+        out = sg.outputs(net, images, flip=flip)
+        for score in list(P.seg_scores):
+            for th in list(P.seg_vote_threshs):
+                pred = [
+                    sg.group(o, net.n_classes, th, P.seg_nms_px, P.cp_min_area_px, score)
+                    for o in out
+                ]
+                sc = coco_scores(S, [c.masks for c in comps], [c.classes for c in comps], pred)
+                rows.append(
+                    {
+                        "flip": flip,
+                        "score": score,
+                        "vote_thresh": th,
+                        "segm_ap": sc["segm"]["ap"],
+                        "bbox_ap": sc["bbox"]["ap"],
+                        "instances": sum(len(p.masks) for p in pred),
+                    }
+                )
     tab = pd.DataFrame(rows)
     best = tab.iloc[int(np.argmax(tab["segm_ap"].to_numpy()))]
-    return tab.set_index(["score", "vote_thresh"]), float(best["vote_thresh"]), best["score"]
+    return (
+        tab.set_index(["flip", "score", "vote_thresh"]),
+        float(best["vote_thresh"]),
+        best["score"],
+        bool(best["flip"]),
+    )
 
 
 def segment(
-    S: Setup, net: sg.SegNet, images: np.ndarray, vote_thresh: float, score: str
+    S: Setup, net: sg.SegNet, images: np.ndarray, vote_thresh: float, score: str, flip: bool
 ) -> list[sg.Instances]:
     P = S.P
-    return sg.predict(net, images, vote_thresh, P.seg_nms_px, P.cp_min_area_px, score)
+    return sg.predict(net, images, vote_thresh, P.seg_nms_px, P.cp_min_area_px, score, flip=flip)
 
 
 def coco_scores(
@@ -231,6 +241,11 @@ def pair_set(S: Setup, pairs, masks=None) -> kn.PairSet:
     ps = kn.pair_set(pairs, S.P.kp_input_px, S.P.diameter_m / 2, S.P.kp_crop_margin)
     ps.cls = np.array([S.kp_cls.index(int(c)) for c in ps.cls], np.int64)
     return ps
+
+
+def every(ps: kn.PairSet, k: int) -> kn.PairSet:
+    """Every ``k``-th pair of ``ps`` (a sample of the training pairs to score a net on)."""
+    return kn.PairSet(**{f: getattr(ps, f)[::k] for f in kn.PairSet.__dataclass_fields__})
 
 
 def loss_config(P, changes: dict) -> kn.LossConfig:
@@ -361,6 +376,40 @@ def sensor_depth_study(S: Setup, pairs, ev: dict) -> dict[str, np.ndarray]:
         T_r_l = np.linalg.inv(vr.T_world_cam) @ vl.T_world_cam
         rot.append(rotation_error_deg(R[0].numpy(), T_r_l))
     return {"rot_err_deg": np.array(rot), "z_err_m": np.array(dz)}
+
+
+def identity_error_deg(ps: kn.PairSet) -> np.ndarray:
+    """Per pair, the rotation error (deg) of answering "no rotation" (R = I): the true
+    relative rotation's angle, the level a net that has learnt no pose stays at."""
+    return np.array([rotation_error_deg(np.eye(3), T) for T in ps.T_R_L])
+
+
+def oracle_study(S: Setup, pairs, ps: kn.PairSet, seed: int) -> np.ndarray:
+    """The read-out's oracle (it reads the true pose and depth, which no method has): per pair,
+    ``n_kp`` object pixels of L seen in R (drawn with ``seed``), lifted with L's depth image and
+    moved by the true ``T_R_L``, written as keypoint maps in each view's crop
+    (:func:`kpwork.keypointnet.maps_at`) and read back by the same code that reads the net's
+    maps, then Procrustes: rotation error (deg). Near 0 when the geometry of crops, intrinsics
+    and frames is right."""
+    K, n, cells = S.renderer.K, S.P.n_kp, S.P.kp_input_px // kn.STRIDE
+    rng = np.random.default_rng(seed)
+    Kt = torch.as_tensor(K, dtype=torch.float32)
+    out = []
+    for (vl, vr), T, box in zip(pairs, ps.T_R_L, ps.boxes, strict=True):
+        ys, xs = np.nonzero(vl.mask)
+        P_l = lift(np.stack([xs, ys], 1).astype(float), vl.depth, K)
+        P_r = P_l @ T[:3, :3].T + T[:3, 3]
+        uv_r = P_r[:, :2] / P_r[:, 2:] * K[0, 0] + K[0, 2]
+        seen = np.abs(lift(uv_r, vr.depth, K)[:, 2] - P_r[:, 2]) < 0.005
+        idx = rng.choice(np.flatnonzero(seen), n, replace=False)
+        X = []
+        for P_, b in ((P_l[idx], box[0]), (P_r[idx], box[1])):
+            uv = P_[:, :2] / P_[:, 2:] * K[0, 0] + K[0, 2]
+            logits, depth = kn.maps_at(uv[None], P_[None, :, 2], b[None], cells)
+            X.append(kn.keypoints(logits, depth, Kt, S.P.image_px, torch.from_numpy(b[None])).X)
+        R, _ = kn.procrustes(X[0].double(), X[1].double())
+        out.append(rotation_error_deg(R[0].numpy(), T))
+    return np.array(out)
 
 
 def pair_masks_from_segmenter(
