@@ -68,7 +68,7 @@ train_steps = 700
 batch_size = 32
 lr = 0.003
 sigma_cells = 1.0
-train_threads = 1
+train_threads = 2
 train_time_limit_s = 1500.0
 score_ladder = [0, 0.1, 0.2, 0.4]
 reproj_ladder_px = [2, 3, 4, 6]
@@ -92,7 +92,7 @@ approach_start_m = 2.2
 approach_speed_mps = 1.2
 approach_hold_frames = 3
 approach_band_m = 0.15
-timing_frames = 20
+timing_frames = 40
 
 # %%
 import matplotlib.pyplot as plt
@@ -268,11 +268,14 @@ safety
 # ## 6. Speed
 #
 # One frame after the render: every camera's person crops through the net in one batch,
-# robust triangulation and the capsule distances, timed on `timing_frames` test frames.
+# robust triangulation and the capsule distances, timed on `timing_frames` test frames
+# (frames/s at the median frame time: other jobs on the two cores stall single frames).
 
 # %%
 fps = ol.pipeline_fps(det, cams, cell, P, data.test.views, data.test.states, reproj_px, min_score)
-print(f"pipeline: {fps:.1f} frames/s")
+print(
+    f"pipeline: {fps['fps']:.1f} frames/s at the median frame time, {fps['fps_mean']:.1f} at the mean"
+)
 
 # %% [markdown]
 # ## Metrics
@@ -324,7 +327,8 @@ metrics = {
     "safety_s_p_m": S.iso["S_p"],
     "safety_z_d_m": zd["z_d_m"],
     "safety_z_d_truth_kp_m": zd["z_d_truth_kp_m"],
-    "pipeline_fps": fps,
+    "pipeline_fps": fps["fps"],
+    "pipeline_fps_mean": fps["fps_mean"],
     "train_s": log["train_s"],
     "train_ms_per_step": log["ms_per_step"],
     "train_render_s": data.train_render_s,
@@ -333,6 +337,7 @@ metrics = {
     "train_people": float(len(data.patches.images)),
     "calib_fx_rel_err_max": float(calib.fx_rel_err.max()),
     "calib_trans_err_mm_max": float(calib.trans_err_mm.max()),
+    "calib_centre_err_mm_max": float(calib.centre_err_mm.max()),
     "calib_rot_err_deg_max": float(calib.rot_err_deg.max()),
 }
 metrics["cpu_s"] = (
@@ -345,32 +350,37 @@ report.comparison_table(doc)
 # %% [markdown]
 # ## Conclusions
 #
-# Default profile at 744df17 (one training, one seed;
-# `reference/default/08_operator_localisation.json`; the validation studies behind the choices:
-# `docs/findings/operator-localisation.md`):
+# Default profile (one training, one seed; `reference/default/08_operator_localisation.json`;
+# the validation studies behind the choices: `docs/findings/operator-localisation.md`):
 #
 # - **Calibration from boards works at 320 × 240, and is not what limits 3D.** Focal lengths
-#   within 0.5 %, camera positions within 15–30 mm; the true projections triangulated through
-#   the calibrated cameras land 1.5 mm from the truth, and 1 px of pixel noise costs 13 mm
-#   with four cameras.
+#   within 0.5 %, camera centres within 7–11 mm (along each camera's axis, following its focal
+#   error); the true projections triangulated through the calibrated cameras land 1.5 mm from
+#   the truth with four cameras and 1.7 mm with two, and 1 px of pixel noise costs 13 mm with
+#   four cameras, 21 mm with two.
 # - **The 2D net is still the bottleneck.** On held-out clips and camera poses the crop net
-#   (96-px crops, 2400 training renders with limbs mixed across the training clips, 700 steps,
-#   7 min of training) reaches OKS AP 0.75 (AP50 0.98, AP75 0.85), PDJ@0.05 0.90, PCKh@0.5
-#   0.93, median error 1.4 px; the issue's AP ≥ 0.90 is not met. Every keypoint's median is
-#   1.0–1.8 px; the tail is the wrists' and the right elbow's (p95 27–49 px), and people whose
-#   box overlaps another's score 0.55 against 0.81 alone.
-# - **Robust triangulation pays with four cameras, not with two.** Score weighting and dropping
-#   the worst camera beyond 3 px (chosen on validation; a score threshold did not help once a
-#   point always keeps two views) cut MPJPE from 59 to 36 mm with four cameras, 65 to 48 mm
-#   with three, 79 to 76 mm with two; the issue's 30 / 50 mm are not met. Keypoints another
-#   body hides in some camera come out at 62 mm, 1.7 times the average: seed 001's claim that
-#   a pose is restored under partial visibility holds in that sense, at a cost it does not
-#   quantify.
-# - **The safety monitor meets its bars despite the 2D error**, because ISO/TS 15066's Z_d
-#   takes it in: Z_d, measured on validation, is 0.108 m for the detector-fed monitor (0.072 m
-#   fed by true keypoints), and over 56 approaches (28 hazardous) it missed no alarm and raised
-#   no false one, alarming a frame before the true crossing on average. Those verdicts hold
+#   (96-px crops, 2400 training renders with limbs mixed across the training clips and a
+#   second person in 80 % of them, 700 steps) reaches OKS AP 0.74 (AP50 0.97, AP75 0.85),
+#   PDJ@0.05 0.90, PCKh@0.5 0.93, median error 1.4 px; the issue's AP ≥ 0.90 is not met.
+#   Every keypoint's median is 1.0–1.8 px; the tail is the wrists', elbows' and right knee's
+#   (p95 25–39 px), and people whose box overlaps another's score 0.56 against 0.79 alone.
+# - **Choosing among each heat map's peaks by their agreement in 3D pays with every camera
+#   count.** A wrong strongest peak usually leaves a weaker one at the right place: robust
+#   MPJPE 31.7 mm with four cameras (38.1 with the strongest peaks alone, 59.9 linear), 43.1
+#   with three, 70.0 with two (75.7, 79.1); thresholds chosen on validation. The issue's 30
+#   and 50 mm are not met: with two cameras a consistently wrong pair cannot be told from a
+#   right one. Keypoints another body hides in some camera come out at 60 mm, 1.9 times the
+#   average: seed 001's claim that a pose is restored under partial visibility holds in that
+#   sense, at a cost it does not quantify.
+# - **The rig gives 2D back.** The robust four-camera points projected into each view score
+#   OKS AP 0.88 (AP75 0.97; overlapping people 0.78): the other cameras' evidence, which a
+#   multi-camera monitor has; the detector's own 0.74 is the figure the issue's bar reads.
+# - **The safety monitor meets its bars**, because ISO/TS 15066's Z_d takes the 3D error in:
+#   Z_d, measured on validation, is 0.047 m for the detector-fed monitor (0.072 m fed by true
+#   keypoints), and over 56 approaches (28 hazardous) it missed no alarm and raised no false
+#   one, alarming about half a frame before the true crossing on average. Those verdicts hold
 #   outside the ±0.15 m band around S_p that the approaches avoid.
-# - **Speed.** After the render, a frame (four cameras' crops, triangulation, distances) takes
-#   53 ms: 18.7 frames/s. The whole stage took 818 s (544 CPU-s) on a machine that other runs
-#   shared.
+# - **Speed.** After the render, a frame (four cameras' crops, their peaks, triangulation,
+#   distances) runs at 12.2 frames/s at the median frame time (11.0 at the mean). The validation, test and
+#   approach frames render while the net trains; the whole stage took 856 s (571 CPU-s) on
+#   two cores that other runs shared.

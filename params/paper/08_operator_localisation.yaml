@@ -43,7 +43,7 @@ train_steps: 2500
 batch_size: 32
 lr: 0.003
 sigma_cells: 1.0
-train_threads: 1
+train_threads: 2
 train_time_limit_s: 1500.0
 score_ladder: [0, 0.1, 0.2, 0.4]
 reproj_ladder_px: [2, 3, 4, 6]
@@ -67,4 +67,4 @@ approach_start_m: 2.2
 approach_speed_mps: 1.2
 approach_hold_frames: 3
 approach_band_m: 0.15
-timing_frames: 20
+timing_frames: 40

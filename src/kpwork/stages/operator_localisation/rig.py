@@ -182,6 +182,9 @@ def calibrate_rig(P, S) -> tuple[list, pd.DataFrame]:
         e = mono.camera.copy(T_cam_world=T_cam_base)
         est.append(e)
         t_err, r_err = cal.pose_errors(T_cam_base, cam.T_cam_world)
+        # T_cam_base's translation carries the rotation error times the distance; the camera
+        # centre's error is where the camera is believed to be
+        centre = oc.geo.inverse(T_cam_base)[:3, 3] - cam.T_world_cam[:3, 3]
         rows.append(
             dict(
                 camera=cam.name,
@@ -192,6 +195,8 @@ def calibrate_rig(P, S) -> tuple[list, pd.DataFrame]:
                 base_views=len(det),
                 base_rms_px=rms,
                 trans_err_mm=1000 * t_err,
+                centre_err_mm=1000 * float(np.linalg.norm(centre)),
+                centre_err_along_axis_mm=1000 * float(centre @ cam.T_cam_world[2, :3]),
                 rot_err_deg=r_err,
             )
         )

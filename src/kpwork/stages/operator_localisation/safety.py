@@ -190,12 +190,14 @@ def run_approaches(P, S, cell, det, cams, approaches, views, max_reproj_px, min_
         a.d_est, a.d_truth_kp = np.array(a.d_est), np.array(a.d_truth_kp)
 
 
-def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px, min_score) -> float:
-    """Frames per second of the monitor after the render: every camera's crops through the
-    net in one batch, robust triangulation, capsule distances of every person."""
+def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px, min_score) -> dict:
+    """Frames per second of the monitor after the render (every camera's crops through the
+    net in one batch, robust triangulation, capsule distances of every person) over
+    ``timing_frames`` test frames: ``fps`` at the median frame time (other jobs on the cores
+    stall single frames), ``fps_mean`` at the mean."""
     mon = sf.CapsuleMonitor(cell.client, cell.robot.body, monitor_radii(P))
     n = min(P.timing_frames, len(views))
-    t_total = 0.0
+    times = []
     for f in range(n):
         cell.set_state(states[f])
         t0 = time.perf_counter()
@@ -219,8 +221,8 @@ def pipeline_fps(det, cams, cell, P, views, states, max_reproj_px, min_score) ->
             person = SimpleNamespace(uv=uv[:, :, 0], score=sc[:, :, 0], peak_uv=uv, peak_score=sc)
             X = triangulate(cams, person, range(len(cams)), "robust", max_reproj_px, min_score)
             mon.distance(X)
-        t_total += time.perf_counter() - t0
-    return n / t_total
+        times.append(time.perf_counter() - t0)
+    return {"fps": 1.0 / float(np.median(times)), "fps_mean": n / float(np.sum(times))}
 
 
 def cpu_seconds() -> float:
