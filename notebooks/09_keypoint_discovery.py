@@ -327,27 +327,27 @@ stage.figure(fig, "rotation_error")
 # ## Conclusions
 #
 # The results block at the top holds this run's figures; `docs/findings/keypoint-discovery.md`
-# keeps the default profile's at a recorded commit (c13f547, 473 s: segm AP 0.675, bbox AP 0.643 on
-# the test composites, 0.989 / 0.973 on the test pairs' single-object views; test rotation
-# error median 31.6° against the ORB baseline's 23.7° on the same pairs; 8 distinct
-# keypoints, 9.5 without the separation loss; training depth loss 2.7 early and 0 at the end,
-# with and without its term).
+# keeps the default profile's at a recorded commit (46aa6a6: segm AP 0.709, bbox AP 0.662 on
+# the test composites, 0.993 / 0.992 on the test pairs' single-object views; test rotation
+# error median 25.8° against the ORB baseline's 23.7° and the 36.7° of answering no rotation;
+# 9 distinct keypoints, 8 without the separation loss; training depth loss 2.2 early and 0 at
+# the end, with and without its term).
 #
-# - The segmenter, decoded from its offsets' votes with the threshold and score chosen on
-#   validation composites, reaches about four fifths of seed 003's segm AP on instances most
-#   of which are COCO-small (segm AP on small instances 0.67 here, 0.145 in the seed's Table
-#   3); its figure is still rising with the step count (0.638 at 1300 steps, 0.675 at 1600,
-#   which take 439 s of the stage's 473 s on two free cores).
-# - The keypoints recover the relative rotation worse than ORB matches lifted with the depth
-#   images (but on the teddy, where ORB finds little: 39.5° against 46.6°): their 3D disagreement between the two views (about 1.5 cm) is close to their own
-#   spread on the object (about 2 cm), and more steps narrow it slowly (28° on validation at
-#   3000 steps against 33.6° at 1000 in a scratch training).
-# - In validation rotation error no ablation differs from Table 8's run by more than two
-#   standard deviations of its three seeds (1.2°): at this training length the contrasts of
-#   Tables 4-6 do not show in the rotation, in either direction. Beyond the spread: the smaller
-#   Procrustes noise gives a lower pose loss (by construction: it is scored with its own
-#   noise) and a lower consistency loss, the doubled pose weight a higher consistency loss.
-# - Table 4's contrast did not appear: the depth loss is measured (2.7 early in both runs) and
+# - The segmenter, decoded from its offsets' votes with the threshold, score and mirrored pass
+#   chosen on validation composites, reaches about five sixths of seed 003's segm AP on
+#   instances most of which are COCO-small (segm AP on small instances 0.70 here, 0.145 in the
+#   seed's Table 3); its figure still rises with the step count (0.675 at 1600 steps, 0.709 at
+#   1800 with the mirrored pass).
+# - The read-out is exact (true surface points through the same crops and code: 0.004°), so
+#   the keypoints' error is the net's. Table 8's net errs as much on its own training pairs as
+#   on unseen ones: the training is short of steps (1600 here, 200K in the seed); even the same
+#   net trained with the true keypoints needs thousands of steps (findings). It recovers the
+#   rotation better than no answer but worse than ORB matches lifted with the depth images.
+# - In validation rotation error the doubled pose weight (better) and the occlusion
+#   augmentation (worse) lie beyond two standard deviations of Table 8's three seeds, whose
+#   spread is small in this run (0.6°; 1.2-2.7° in earlier runs), so neither is shown to be
+#   more than a draw; the smaller Procrustes noise gives a lower pose loss by construction.
+# - Table 4's contrast did not appear: the depth loss is measured (2.2 early in both runs) and
 #   falls to 0 without its term too, consistency through `T_R_L` fixing the depths' scale.
 
 # %% [markdown]
