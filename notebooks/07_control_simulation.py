@@ -602,3 +602,10 @@ report.comparison_table(doc)
 #   here carry no calibration or model error: the seed's argument against the prior method
 #   (its labels inherit calibration errors) is not exercised by this comparison, only the
 #   claim that inpainted training data serve the loop as well as clean data.
+# - **The excavator's PID on the fair detector** (default, 521b289): the latency-aware variant
+#   reached 37 of the 40 held-out moves (0.925, against the ≥ 0.95 aim; 1.08 cm mean
+#   end-effector error); the paper's loop reached none under either reading of the gains.
+#   `la_dead_reckon` (chosen on draws of their own, `experiments/pid_draw.py`) removed the
+#   mirror-branch failures there (0.90 → 0.95 on one draw) but none of the held-out failures
+#   was of that kind: they are the bucket's estimate jumping while every keypoint is visible,
+#   the detector's bias (docs/findings/control.md).
