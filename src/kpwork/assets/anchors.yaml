@@ -955,6 +955,12 @@
     paper: "not reported"
     target: ">= 0.90"
     target_from: "issue 37"
+  oks_ap_2d_multiview:
+    seed: "001"
+    source: "§3.3, §4"
+    kind: workbook
+    reason: "the 2D keypoints reprojected from the four cameras' triangulated points, which a multi-camera rig has; the seed claims poses restored from several views and gives no figure. The issue's bar is read on the detector's oks_ap_2d"
+    paper: "not reported"
   pdj_005:
     seed: "001"
     source: "§2"
@@ -1093,7 +1099,7 @@
     seed: "003"
     source: "Table 6"
     kind: context
-    reason: "the same angular pose loss with 0.01 noise on validation pairs, but after the workbook's fixed 1000 steps against the seed's 200K iterations, on rendered objects"
+    reason: "the same angular pose loss with 0.01 noise on validation pairs, but after the workbook's fixed kp_steps (1600 in the default profile) against the seed's 200K iterations, on rendered objects"
     paper: "0.2084"
   depth_loss_early_with:
     seed: "003"
