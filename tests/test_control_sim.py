@@ -60,6 +60,7 @@ _PUBLIC = [
     "vs_targets",
     "tune_gain",
     "PIDConfig",
+    "ambiguous_joints",
     "PIDRun",
     "pid_run",
     "quad_corners",

@@ -80,6 +80,5 @@ def test_the_package_keeps_the_names_the_rest_of_the_workbook_imports():
     from kpwork.render import maps, pairs, scene
 
     assert render.Scene is scene.Scene and render.PairRenderer is pairs.PairRenderer
-    assert render._distortion_maps is maps._distortion_maps
-    assert render._camera_key is maps._camera_key
+    assert render.nearest_remap is maps.nearest_remap
     assert {"Frame", "Light", "Scene", "PairRenderer", "urdf_visual_boxes"} <= set(render.__all__)

@@ -1,13 +1,13 @@
 import numpy as np
 
-from kpwork import render
+from kpwork.render import maps
 
 
 def test_supersampled_distortion_maps_match_the_exact_undistortion(camera, rng):
     """The 3x remap tables come from a spline of the field solved on the pixel grid; they must
     agree with solving each sub-pixel sample exactly (up to the maps' float32 precision)."""
     s = 3
-    pin, hi, _ = render._distortion_maps(render._camera_key(camera), s)
+    pin, hi, _ = maps._distortion_maps(maps._camera_key(camera), s)
     i = rng.integers(0, camera.height * s, 3000)
     j = rng.integers(0, camera.width * s, 3000)
     uv = np.stack([(j + 0.5) / s - 0.5, (i + 0.5) / s - 0.5], -1)

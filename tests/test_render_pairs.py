@@ -225,7 +225,9 @@ def test_urdf_visual_boxes(tmp_path):
 
 
 def test_the_1x_tables_are_the_exact_undistortion_of_every_pixel(cam):
-    pin, hi, lo = render._distortion_maps(render._camera_key(cam), 1)
+    from kpwork.render import maps
+
+    pin, hi, lo = maps._distortion_maps(maps._camera_key(cam), 1)
     v, u = np.mgrid[0 : cam.height, 0 : cam.width]
     ex = cam.undistort(np.stack([u, v], -1).astype(float))
     d = np.stack(hi, -1) - ex

@@ -5,6 +5,7 @@ import json
 import os
 import time
 
+import numpy as np
 import pytest
 
 from kpwork import params, report, verify
@@ -43,22 +44,22 @@ def test_metrics_contract_and_index(tmp_path, monkeypatch):
     assert table.loc["fx_rel_err", "source"] == "seed 002 eq. 4.7"
 
 
-def test_peak_memory_is_read_in_mib():
-    # a fresh interpreter that touches 300 MiB peaks above that, and not by a factor of 1024
+def test_peak_memory_is_the_processs_own_not_its_parents():
+    # a fresh interpreter that touches 300 MiB, started from a parent holding 900 MiB, peaks
+    # above 300 and well below 900 (ru_maxrss alone would carry the parent's size over exec)
     import subprocess
     import sys
 
+    held = np.ones(900 * 2**20, np.uint8)
     code = (
         "import json, numpy as np; from kpwork import report; "
         "a = np.ones(300 * 2**20, np.uint8); print(json.dumps(report.peak_rss_mib()))"
     )
-    out = json.loads(
-        subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True, check=True
-        ).stdout
-    )
-    assert 300 <= out["process"] < 1000
-    assert out["largest_child"] < 300
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    peak = json.loads(out.stdout)
+    assert 300 <= peak["process"] < 700
+    assert peak["largest_child"] < 300
+    del held
 
 
 @pytest.mark.parametrize(

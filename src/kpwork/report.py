@@ -126,13 +126,27 @@ class Stage:
 def peak_rss_mib() -> dict[str, int]:
     """The peak resident memory so far of this process (the notebook's kernel) and of the
     largest of its finished child processes (the stage's workers), in MiB: what a machine
-    must hold for the stage. Linux reports ``ru_maxrss`` in KiB."""
+    must hold for the stage.
+
+    The process's own peak is the kernel's ``VmHWM`` where ``/proc`` has it: ``ru_maxrss``
+    carries over the resident size of the process that forked it (Linux keeps the larger of
+    the pre-``exec`` image and the new one), so a kernel started from a big parent would read
+    the parent's size. ``ru_maxrss`` (KiB on Linux) is the fallback, and the only source for
+    children."""
     import resource
 
     def mib(who: int) -> int:
         return round(resource.getrusage(who).ru_maxrss / 1024)
 
-    return {"process": mib(resource.RUSAGE_SELF), "largest_child": mib(resource.RUSAGE_CHILDREN)}
+    process = mib(resource.RUSAGE_SELF)
+    try:
+        with open("/proc/self/status") as f:
+            hwm = [int(line.split()[1]) for line in f if line.startswith("VmHWM:")]
+        if hwm:
+            process = round(hwm[0] / 1024)
+    except OSError:
+        pass
+    return {"process": process, "largest_child": mib(resource.RUSAGE_CHILDREN)}
 
 
 #: what an anchor is (``kind`` in anchors.yaml, whose header documents the schema)
