@@ -146,10 +146,12 @@ test: $(STAMP)
 unit: $(STAMP)
 	$(PY) -m pytest -q -m "not notebook"
 
-# OMP_WAIT_POLICY before torch loads (notebooks may import torch before kpwork sets it);
-# JupyterLab opens the .ipynb and, through jupytext, saves its .py with it
+# OMP_WAIT_POLICY and the AVX2 cap (kpwork.isa) before numpy and torch load: notebooks
+# may import them before kpwork sets both; JupyterLab opens the .ipynb and, through
+# jupytext, saves its .py with it
 lab: $(STAMP) notebooks
-	OMP_WAIT_POLICY=PASSIVE $(VENV)/bin/jupyter lab notebooks/
+	OMP_WAIT_POLICY=PASSIVE $(PY) -c 'import sys, kpwork.isa as i; i.main(sys.argv[1:])' \
+		$(VENV)/bin/jupyter lab notebooks/
 
 clean:
 	rm -rf reports/*.ipynb reports/*.html reports/figures reports/metrics reports/smoke reports/paper reports/.partial reports/interactive reports/run.json

@@ -1,7 +1,8 @@
+# first: kpwork sets OMP_WAIT_POLICY and the AVX2 cap (kpwork.isa) before numpy and torch load
+import kpwork  # noqa: F401, I001
+
 import numpy as np
 import pytest
-
-import kpwork  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads)
 
 
 @pytest.fixture

@@ -8,4 +8,10 @@ import os
 # for every notebook kernel, and importing kpwork first sets it for a session.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+# every float kernel at AVX2 on an AVX-512 CPU, so that the figures are an AVX2 CPU's to the
+# last bit (kpwork.isa); for the libraries loaded after this and every child process
+from . import isa as _isa  # noqa: E402
+
+_isa.pin()
+
 __version__ = "0.1.0"

@@ -32,7 +32,9 @@ to ``tol_abs_xm`` + ``tol_rel_xm`` x |ref| (per entry; ``DEFAULT_TOL_ABS_XM`` an
 last-digit change upstream sends elsewhere, such as a detector retrained on inpainted images
 that moved by 1e-4) is shown, not compared. The defaults come from a measurement: the smoke
 and default references, made on an AVX-512 CPU, against the same commit on an AVX2 CPU
-(docs/findings/reproducibility.md). A metric of the reference absent from the run,
+(docs/findings/reproducibility.md). On an AVX-512 CPU the libraries are capped at AVX2
+(:mod:`kpwork.isa`), its figures are an AVX2 CPU's to the last bit, and it reads as one. A
+metric of the reference absent from the run,
 a metric of the run absent from the reference, and a stage present on one side only fail.
 """
 
@@ -43,11 +45,11 @@ import datetime as dt
 import json
 import math
 import os
-import platform
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import isa
 from .fileio import atomic_write_text, repo_root, resolve
 
 DEFAULT_TOL_ABS = 1e-9
@@ -56,19 +58,6 @@ DEFAULT_TOL_REL = 1e-6
 # AVX2 CPU was 3.2e-4 (03's learned fills), for every figure not downstream of a retraining
 DEFAULT_TOL_ABS_XM = 1e-9
 DEFAULT_TOL_REL_XM = 1e-3
-# the vector instruction sets that decide which float kernels numpy, OpenCV and torch run
-_ISA_FLAGS = (
-    "avx512f",
-    "avx512_bf16",
-    "avx512_vnni",
-    "amx_tile",
-    "avx2",
-    "fma",
-    "avx",
-    "sse4_2",
-    "asimd",
-    "sve",
-)
 TIMING_NOTE = "timing: reported, not compared"
 # a metric that the reference lists and the run does not (or the other way round)
 _ABSENT = object()
@@ -122,19 +111,10 @@ def is_timing(name: str) -> bool:
 
 def machine() -> str:
     """The machine as the figures see it: ``"x86_64 avx2 fma avx sse4_2"``, the architecture
-    and which of the vector instruction sets that numpy, OpenCV and torch dispatch on it has
-    (from ``/proc/cpuinfo``; ``platform.processor()`` where there is none)."""
-    arch = platform.machine() or "unknown"
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return f"{arch} {platform.processor()}".strip()
-    flags: set[str] = set()
-    for line in text.splitlines():
-        key, _, val = line.partition(":")
-        if key.strip() in ("flags", "Features"):
-            flags |= set(val.split())
-    return " ".join([arch, *(f for f in _ISA_FLAGS if f in flags)])
+    and the vector instruction sets that numpy, OpenCV and torch dispatch on in this process
+    (:func:`kpwork.isa.machine`: an AVX-512 CPU whose libraries are capped at AVX2 reads as an
+    AVX2 one, and its figures are compared with an AVX2 reference at the strict tolerances)."""
+    return isa.machine()
 
 
 def _num(v) -> float | None:
