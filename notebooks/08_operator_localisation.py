@@ -64,7 +64,7 @@ n_test_frames = 60
 crop_px = 96
 net_width = 16
 antialias = True
-train_steps = 700
+train_steps = 2000
 batch_size = 32
 lr = 0.003
 sigma_cells = 1.0
@@ -360,27 +360,28 @@ report.comparison_table(doc)
 #   four cameras, 21 mm with two.
 # - **The 2D net is still the bottleneck.** On held-out clips and camera poses the crop net
 #   (96-px crops, 2400 training renders with limbs mixed across the training clips and a
-#   second person in 80 % of them, 700 steps) reaches OKS AP 0.74 (AP50 0.97, AP75 0.85),
-#   PDJ@0.05 0.90, PCKh@0.5 0.93, median error 1.4 px; the issue's AP ≥ 0.90 is not met.
-#   Every keypoint's median is 1.0–1.8 px; the tail is the wrists', elbows' and right knee's
-#   (p95 25–39 px), and people whose box overlaps another's score 0.56 against 0.79 alone.
+#   second person in 80 % of them, 2000 steps) reaches OKS AP 0.82 (AP50 0.98, AP75 0.91),
+#   PDJ@0.05 0.93, PCKh@0.5 0.95, median error 1.1 px; the issue's AP ≥ 0.90 is not met.
+#   Every keypoint's median is 0.8–1.6 px; the tail is the right limbs' (p95 of the right
+#   wrist 44 px, knee 25, elbow 20), and people whose box overlaps another's score 0.66
+#   against 0.86 alone. 700 steps gave 0.74: the training was short of steps.
 # - **Choosing among each heat map's peaks by their agreement in 3D pays with every camera
 #   count.** A wrong strongest peak usually leaves a weaker one at the right place: robust
-#   MPJPE 31.7 mm with four cameras (38.1 with the strongest peaks alone, 59.9 linear), 43.1
-#   with three, 70.0 with two (75.7, 79.1); thresholds chosen on validation. The issue's 30
-#   and 50 mm are not met: with two cameras a consistently wrong pair cannot be told from a
-#   right one. Keypoints another body hides in some camera come out at 60 mm, 1.9 times the
-#   average: seed 001's claim that a pose is restored under partial visibility holds in that
-#   sense, at a cost it does not quantify.
+#   MPJPE 25.6 mm with four cameras (31.0 with the strongest peaks alone, 48.7 linear), 33.8
+#   with three, 56.2 with two (62.1, 64.3); thresholds chosen on validation. The issue's
+#   30 mm is met, its 50 mm for two cameras is not: with two cameras a consistently wrong
+#   pair cannot be told from a right one. Keypoints another body hides in some camera come
+#   out at 56 mm, 2.2 times the average: seed 001's claim that a pose is restored under
+#   partial visibility holds in that sense, at a cost it does not quantify.
 # - **The rig gives 2D back.** The robust four-camera points projected into each view score
-#   OKS AP 0.88 (AP75 0.97; overlapping people 0.78): the other cameras' evidence, which a
-#   multi-camera monitor has; the detector's own 0.74 is the figure the issue's bar reads.
+#   OKS AP 0.94 (AP75 0.98; overlapping people 0.86): the other cameras' evidence, which a
+#   multi-camera monitor has; the detector's own 0.82 is the figure the issue's bar reads.
 # - **The safety monitor meets its bars**, because ISO/TS 15066's Z_d takes the 3D error in:
-#   Z_d, measured on validation, is 0.047 m for the detector-fed monitor (0.072 m fed by true
+#   Z_d, measured on validation, is 0.065 m for the detector-fed monitor (0.072 m fed by true
 #   keypoints), and over 56 approaches (28 hazardous) it missed no alarm and raised no false
-#   one, alarming about half a frame before the true crossing on average. Those verdicts hold
+#   one, alarming about two thirds of a frame before the true crossing on average. Those verdicts hold
 #   outside the ±0.15 m band around S_p that the approaches avoid.
 # - **Speed.** After the render, a frame (four cameras' crops, their peaks, triangulation,
-#   distances) runs at 12.2 frames/s at the median frame time (11.0 at the mean). The validation, test and
-#   approach frames render while the net trains; the whole stage took 856 s (571 CPU-s) on
-#   two cores that other runs shared.
+#   distances) runs at 43 frames/s at the median frame time (36 at the mean). The validation,
+#   test and approach frames render while the net trains; the whole stage took 338 s
+#   (542 CPU-s) on two quiet cores, the training 274 s of it (137 ms a step).

@@ -39,7 +39,7 @@ n_test_frames: 60
 crop_px: 96
 net_width: 16
 antialias: true
-train_steps: 700
+train_steps: 2000
 batch_size: 32
 lr: 0.003
 sigma_cells: 1.0
