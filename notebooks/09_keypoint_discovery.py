@@ -44,7 +44,7 @@ cp_scale_min = 0.35
 cp_scale_max = 0.8
 cp_min_area_px = 20
 seg_widths = [12, 24, 48, 96]
-seg_steps = 1800
+seg_steps = 2600
 seg_batch = 6
 seg_lr = 0.01
 seg_heat_weight = 0.0
@@ -60,7 +60,7 @@ kp_input_px = 64
 kp_crop_margin = 0.1
 n_kp = 10
 kp_width = 32
-kp_steps = 1600
+kp_steps = 2400
 kp_seeds = 3
 kp_batch = 4
 kp_lr = 0.003
@@ -327,27 +327,28 @@ stage.figure(fig, "rotation_error")
 # ## Conclusions
 #
 # The results block at the top holds this run's figures; `docs/findings/keypoint-discovery.md`
-# keeps the default profile's at a recorded commit (46aa6a6: segm AP 0.709, bbox AP 0.662 on
-# the test composites, 0.993 / 0.992 on the test pairs' single-object views; test rotation
-# error median 25.8° against the ORB baseline's 23.7° and the 36.7° of answering no rotation;
-# 9 distinct keypoints, 8 without the separation loss; training depth loss 2.2 early and 0 at
-# the end, with and without its term).
+# keeps the default profile's at a recorded commit (a38d5e3, 2600 segmenter and 2400
+# keypoint steps: segm AP 0.740, bbox AP 0.692 on the test composites, 0.993 / 0.989 on the
+# test pairs' single-object views; test rotation error median 25.2° against the ORB
+# baseline's 23.7° and the 36.7° of answering no rotation; 9 distinct keypoints, 8 without the
+# separation loss; training depth loss 1.6 early and 0 at the end, with and without its term).
 #
 # - The segmenter, decoded from its offsets' votes with the threshold, score and mirrored pass
-#   chosen on validation composites, reaches about five sixths of seed 003's segm AP on
-#   instances most of which are COCO-small (segm AP on small instances 0.70 here, 0.145 in the
+#   chosen on validation composites, reaches about seven eighths of seed 003's segm AP on
+#   instances most of which are COCO-small (segm AP on small instances 0.74 here, 0.145 in the
 #   seed's Table 3); its figure still rises with the step count (0.675 at 1600 steps, 0.709 at
-#   1800 with the mirrored pass).
+#   1800 with the mirrored pass, 0.740 at 2600).
 # - The read-out is exact (true surface points through the same crops and code: 0.004°), so
-#   the keypoints' error is the net's. Table 8's net errs as much on its own training pairs as
-#   on unseen ones: the training is short of steps (1600 here, 200K in the seed); even the same
+#   the keypoints' error is the net's. Table 8's net errs nearly as much on its own training
+#   pairs as on unseen ones (24.7 against 28.0°): the training is short of steps (2400 here,
+#   200K in the seed; 1600 steps gave 30.8°, beyond the seeds' spread of 0.7°); even the same
 #   net trained with the true keypoints needs thousands of steps (findings). It recovers the
 #   rotation better than no answer but worse than ORB matches lifted with the depth images.
-# - In validation rotation error the doubled pose weight (better) and the occlusion
-#   augmentation (worse) lie beyond two standard deviations of Table 8's three seeds, whose
-#   spread is small in this run (0.6°; 1.2-2.7° in earlier runs), so neither is shown to be
-#   more than a draw; the smaller Procrustes noise gives a lower pose loss by construction.
-# - Table 4's contrast did not appear: the depth loss is measured (2.2 early in both runs) and
+# - In validation rotation error only the occlusion augmentation (worse, by 5°) lies beyond two
+#   standard deviations of Table 8's three seeds; the doubled pose weight, beyond them at
+#   1600 steps, is within them at 2400, and the smaller Procrustes noise gives a lower pose
+#   loss by construction.
+# - Table 4's contrast did not appear: the depth loss is measured (1.6 early in both runs) and
 #   falls to 0 without its term too, consistency through `T_R_L` fixing the depths' scale.
 
 # %% [markdown]

@@ -20,7 +20,7 @@ cp_scale_min: 0.35
 cp_scale_max: 0.8
 cp_min_area_px: 20
 seg_widths: [12, 24, 48, 96]
-seg_steps: 1800
+seg_steps: 2600
 seg_batch: 6
 seg_lr: 0.01
 seg_heat_weight: 0.0
@@ -36,7 +36,7 @@ kp_input_px: 64
 kp_crop_margin: 0.1
 n_kp: 10
 kp_width: 32
-kp_steps: 1600
+kp_steps: 2400
 kp_seeds: 3
 kp_batch: 4
 kp_lr: 0.003
