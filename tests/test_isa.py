@@ -30,10 +30,14 @@ def test_the_pin_keeps_what_the_user_set_and_can_be_switched_off():
     assert isa.pin({isa.NATIVE_VAR: "1"}, AVX512) == {}
 
 
-def test_a_pinned_avx512_cpu_reads_as_an_avx2_one_and_an_unpinned_one_does_not():
+def test_a_pinned_avx512_cpu_runs_avx2_kernels_and_says_it_is_capped():
     pinned = isa.pin_values(AVX512)
     assert isa.dispatch_flags(pinned, AVX512) == isa.dispatch_flags({}, AVX2)
     assert "avx512f" in isa.dispatch_flags({}, AVX512)
+    # named as itself plus the cap: verify compares it with an AVX2 CPU as another machine
+    words = isa.machine(pinned, AVX512).split()
+    assert "avx512f" in words and words[-1] == isa.CAPPED
+    assert isa.CAPPED not in isa.machine({}, AVX512) and isa.CAPPED not in isa.machine({}, AVX2)
     # one variable changed by the user: that library runs natively, so the string says so
     assert "avx512f" in isa.dispatch_flags({**pinned, "ATEN_CPU_CAPABILITY": "avx512"}, AVX512)
     assert "avx512f" in isa.dispatch_flags({**pinned, isa.NATIVE_VAR: "1"}, AVX512)
@@ -70,7 +74,7 @@ def test_every_library_runs_avx2_kernels_when_kpwork_is_imported_first():
     got = _probe("import kpwork")
     # each library's own report, not the module's reading of the environment
     assert got["torch"] == "AVX2" and not got["numpy_v4"] and not got["cv2_avx512"]
-    assert got["native"] == [] and "avx512f" not in got["machine"].split()
+    assert got["native"] == [] and got["machine"].split()[-1] == isa.CAPPED
     assert "OPENCV:" not in got["stderr"]  # no warning about a group this CPU lacks
 
 
@@ -78,7 +82,7 @@ def test_every_library_runs_avx2_kernels_when_kpwork_is_imported_first():
 def test_numpy_loaded_before_kpwork_runs_natively_and_the_machine_string_says_so():
     got = _probe("import numpy")
     assert got["numpy_v4"] and "numpy" in got["native"]
-    assert "avx512f" in got["machine"].split()
+    assert isa.CAPPED not in got["machine"].split()
 
 
 def test_this_test_process_is_pinned_where_the_cpu_asks_for_it():

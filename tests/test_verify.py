@@ -152,7 +152,7 @@ def test_machine_names_the_architecture_and_vector_instructions():
 
     m = verify.machine()
     assert m.split()[0] == (platform.machine() or "unknown")
-    assert all(f in isa.ISA_FLAGS for f in m.split()[1:])
+    assert all(f in (*isa.ISA_FLAGS, isa.CAPPED) for f in m.split()[1:])
 
 
 def test_a_string_metric_passes_only_when_equal():

@@ -5,16 +5,16 @@ the vector instructions the CPU has. An AVX-512 CPU and an AVX2 CPU then sum in 
 and round differently, and a training run ends elsewhere: the smoke detectors of notebook 04,
 08 and 09 moved by up to 100 % between the two (docs/findings/reproducibility.md). Each
 library has an environment variable that caps its dispatch; on a CPU with AVX-512,
-:func:`pin` caps all of them at AVX2, which every x86 CPU this workbook targets has, and the
-figures are those of an AVX2 CPU to the last bit (measured: the smoke run of every notebook on
-an AVX-512 CPU against the reference made on an AVX2 one).
+:func:`pin` caps all of them at AVX2, which every x86 CPU this workbook targets has. The
+smoke figures of every notebook are then an AVX2 CPU's to the last bit (measured against the
+references made on an AVX2 CPU); the default profile's longer trainings not all
+(:func:`machine`).
 
 The variables are read when each library loads (numpy, OpenBLAS, OpenCV) or first runs a
 kernel (torch, oneDNN), so :func:`pin` acts for libraries loaded after it and for every child
 process: ``import kpwork`` calls it, ``kpwork.run`` starts notebook kernels with it in their
 environment, ``make lab`` starts JupyterLab through :func:`main`. A session that
-loaded numpy before kpwork runs numpy natively; :func:`dispatch_flags` then reports the
-native set, and ``kpwork.verify`` holds its figures to the cross-machine tolerances.
+loaded numpy before kpwork runs numpy natively, and :func:`machine` then reads as uncapped.
 
 ``KPWORK_NATIVE_ISA=1`` switches the pin off (the fastest kernels, figures of this CPU only).
 Written here because no library offers one switch for all of them; stdlib only, so that it can
@@ -56,6 +56,8 @@ ISA_FLAGS = (
 )
 _ABOVE_AVX2 = {"avx512f", "avx512_bf16", "avx512_vnni", "amx_tile"}
 NATIVE_VAR = "KPWORK_NATIVE_ISA"
+# the machine string's last word on a CPU whose libraries are capped at AVX2
+CAPPED = "capped-at-avx2"
 # OpenCV's AVX-512 dispatch groups and the /proc/cpuinfo flags each needs (core/src/system.cpp);
 # OpenCV prints a warning to stderr for a group the CPU lacks, so only those it has are named
 _SKX = {"avx512f", "avx512cd", "avx512bw", "avx512dq", "avx512vl"}
@@ -140,25 +142,43 @@ def _loaded_natively(environ, flags: set[str]) -> list[str]:
     return native
 
 
+def capped(environ=None, flags: set[str] | None = None) -> bool:
+    """Whether this process's libraries run AVX2 kernels on a CPU that has more: the pin is
+    set and every library loaded so far took it."""
+    env = os.environ if environ is None else environ
+    flags = cpu_flags() if flags is None else flags
+    return (
+        wants_pin(flags) and env.get(NATIVE_VAR, "") != "1" and not _loaded_natively(env, flags)
+    )
+
+
 def dispatch_flags(environ=None, flags: set[str] | None = None) -> list[str]:
     """The instruction sets of :data:`ISA_FLAGS` this process's figures are computed with:
     the CPU's, less those above AVX2 where the pin holds for every library loaded."""
-    env = os.environ if environ is None else environ
     flags = cpu_flags() if flags is None else flags
     have = [f for f in ISA_FLAGS if f in flags]
-    if wants_pin(flags) and env.get(NATIVE_VAR, "") != "1" and not _loaded_natively(env, flags):
+    if capped(environ, flags):
         have = [f for f in have if f not in _ABOVE_AVX2]
     return have
 
 
 def machine(environ=None, flags: set[str] | None = None) -> str:
-    """``"x86_64 avx2 fma avx sse4_2"``: the architecture and :func:`dispatch_flags`
-    (``platform.processor()`` where there is no ``/proc/cpuinfo``)."""
+    """``"x86_64 avx2 fma avx sse4_2"``: the architecture and the CPU's :data:`ISA_FLAGS`,
+    then :data:`CAPPED` where :func:`capped` (``platform.processor()`` where there is no
+    ``/proc/cpuinfo``).
+
+    A capped CPU is named as itself, not as an AVX2 one: the same kernels need not mean the
+    same figures, since a library may choose by more than the instruction set (oneDNN
+    blocks by cache size, for one). Measured (docs/findings/reproducibility.md): the smoke
+    figures of a capped AVX-512 CPU equal an AVX2 CPU's bit for bit, notebook 03's default
+    trained fills differ (mask PSNR by up to 6e-4 relative); so ``kpwork.verify`` compares the two at
+    the cross-machine tolerances."""
     arch = platform.machine() or "unknown"
     flags = cpu_flags() if flags is None else flags
     if not flags:
         return f"{arch} {platform.processor()}".strip()
-    return " ".join([arch, *dispatch_flags(environ, flags)])
+    have = [f for f in ISA_FLAGS if f in flags]
+    return " ".join([arch, *have, *([CAPPED] if capped(environ, flags) else [])])
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -33,8 +33,9 @@ last-digit change upstream sends elsewhere, such as a detector retrained on inpa
 that moved by 1e-4) is shown, not compared. The defaults come from a measurement: the smoke
 and default references, made on an AVX-512 CPU, against the same commit on an AVX2 CPU
 (docs/findings/reproducibility.md). On an AVX-512 CPU the libraries are capped at AVX2
-(:mod:`kpwork.isa`), its figures are an AVX2 CPU's to the last bit, and it reads as one. A
-metric of the reference absent from the run,
+(:mod:`kpwork.isa`): its smoke figures are an AVX2 CPU's to the last bit, but it still reads
+as another machine (its string ends in ``capped-at-avx2``), since longer trainings there moved.
+A metric of the reference absent from the run,
 a metric of the run absent from the reference, and a stage present on one side only fail.
 """
 
@@ -111,9 +112,8 @@ def is_timing(name: str) -> bool:
 
 def machine() -> str:
     """The machine as the figures see it: ``"x86_64 avx2 fma avx sse4_2"``, the architecture
-    and the vector instruction sets that numpy, OpenCV and torch dispatch on in this process
-    (:func:`kpwork.isa.machine`: an AVX-512 CPU whose libraries are capped at AVX2 reads as an
-    AVX2 one, and its figures are compared with an AVX2 reference at the strict tolerances)."""
+    and the vector instruction sets that numpy, OpenCV and torch dispatch on, followed by
+    ``capped-at-avx2`` where :mod:`kpwork.isa` holds them to AVX2 (:func:`kpwork.isa.machine`)."""
     return isa.machine()
 
 
