@@ -147,9 +147,7 @@ def capped(environ=None, flags: set[str] | None = None) -> bool:
     set and every library loaded so far took it."""
     env = os.environ if environ is None else environ
     flags = cpu_flags() if flags is None else flags
-    return (
-        wants_pin(flags) and env.get(NATIVE_VAR, "") != "1" and not _loaded_natively(env, flags)
-    )
+    return wants_pin(flags) and env.get(NATIVE_VAR, "") != "1" and not _loaded_natively(env, flags)
 
 
 def dispatch_flags(environ=None, flags: set[str] | None = None) -> list[str]:
@@ -171,8 +169,8 @@ def machine(environ=None, flags: set[str] | None = None) -> str:
     same figures, since a library may choose by more than the instruction set (oneDNN
     blocks by cache size, for one). Measured (docs/findings/reproducibility.md): the smoke
     figures of a capped AVX-512 CPU equal an AVX2 CPU's bit for bit, notebook 03's default
-    trained fills differ (mask PSNR by up to 6e-4 relative); so ``kpwork.verify`` compares the two at
-    the cross-machine tolerances."""
+    trained fills differ (mask PSNR by up to 6e-4 relative); so ``kpwork.verify`` compares
+    the two at the cross-machine tolerances."""
     arch = platform.machine() or "unknown"
     flags = cpu_flags() if flags is None else flags
     if not flags:
