@@ -96,3 +96,19 @@ def test_opencv_is_asked_to_disable_only_the_groups_the_cpu_has():
     assert isa.pin_values(skx)["OPENCV_CPU_DISABLE"] == "AVX512F,AVX512-COMMON,AVX512-SKX"
     clx = skx | {"avx512_vnni"}
     assert isa.pin_values(clx)["OPENCV_CPU_DISABLE"].endswith("AVX512-SKX,AVX512-CLX")
+
+
+def test_main_runs_a_command_with_the_cap_in_its_environment():
+    # make lab's way in: the command (JupyterLab there) and its kernels inherit the cap
+    env = {k: v for k, v in os.environ.items() if k not in isa.PIN_ENV}
+    child = "import os; print(os.environ.get('ATEN_CPU_CAPABILITY'))"
+    out = subprocess.run(
+        [sys.executable, "-c", "import sys, kpwork.isa as i; i.main(sys.argv[1:])"]
+        + [sys.executable, "-c", child],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    want = "avx2" if isa.wants_pin(isa.cpu_flags()) else "None"
+    assert out.stdout.split()[-1] == want

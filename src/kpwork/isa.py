@@ -185,12 +185,11 @@ def main(argv: list[str] | None = None) -> None:
     would import the module twice). Without a command, print the machine string and the
     variables."""
     argv = sys.argv[1:] if argv is None else argv
-    set_now = pin()
+    pin()
     if not argv:
         print(machine())
         for k in PIN_ENV:
             if k in os.environ:
                 print(f"{k}={os.environ[k]}")
         return
-    del set_now
     os.execvp(argv[0], argv)
