@@ -32,15 +32,15 @@ def test_the_pin_keeps_what_the_user_set_and_can_be_switched_off():
 
 def test_a_pinned_avx512_cpu_runs_avx2_kernels_and_says_it_is_capped():
     pinned = isa.pin_values(AVX512)
-    assert isa.dispatch_flags(pinned, AVX512) == isa.dispatch_flags({}, AVX2)
-    assert "avx512f" in isa.dispatch_flags({}, AVX512)
+    assert isa.capped(pinned, AVX512) and not isa.capped({}, AVX512)
+    assert not isa.capped(isa.pin_values(AVX2), AVX2)  # an AVX2 CPU has nothing to cap
     # named as itself plus the cap: verify compares it with an AVX2 CPU as another machine
     words = isa.machine(pinned, AVX512).split()
     assert "avx512f" in words and words[-1] == isa.CAPPED
     assert isa.CAPPED not in isa.machine({}, AVX512) and isa.CAPPED not in isa.machine({}, AVX2)
     # one variable changed by the user: that library runs natively, so the string says so
-    assert "avx512f" in isa.dispatch_flags({**pinned, "ATEN_CPU_CAPABILITY": "avx512"}, AVX512)
-    assert "avx512f" in isa.dispatch_flags({**pinned, isa.NATIVE_VAR: "1"}, AVX512)
+    assert not isa.capped({**pinned, "ATEN_CPU_CAPABILITY": "avx512"}, AVX512)
+    assert not isa.capped({**pinned, isa.NATIVE_VAR: "1"}, AVX512)
 
 
 _PROBE = """

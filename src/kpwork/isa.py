@@ -150,16 +150,6 @@ def capped(environ=None, flags: set[str] | None = None) -> bool:
     return wants_pin(flags) and env.get(NATIVE_VAR, "") != "1" and not _loaded_natively(env, flags)
 
 
-def dispatch_flags(environ=None, flags: set[str] | None = None) -> list[str]:
-    """The instruction sets of :data:`ISA_FLAGS` this process's figures are computed with:
-    the CPU's, less those above AVX2 where the pin holds for every library loaded."""
-    flags = cpu_flags() if flags is None else flags
-    have = [f for f in ISA_FLAGS if f in flags]
-    if capped(environ, flags):
-        have = [f for f in have if f not in _ABOVE_AVX2]
-    return have
-
-
 def machine(environ=None, flags: set[str] | None = None) -> str:
     """``"x86_64 avx2 fma avx sse4_2"``: the architecture and the CPU's :data:`ISA_FLAGS`,
     then :data:`CAPPED` where :func:`capped` (``platform.processor()`` where there is no

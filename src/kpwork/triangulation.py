@@ -177,10 +177,8 @@ def triangulate_peaks(
             ok.append(good.reshape(N, M * M))
             a, b = np.divmod(np.arange(M * M), M)
             own += [(i, j, aa, bb) for aa, bb in zip(a, b, strict=True)]
-    Xh, ok = (
-        np.concatenate(Xh, 1),
-        np.concatenate(ok, 1) & np.isfinite(np.concatenate(Xh, 1)).all(-1),
-    )
+    Xh = np.concatenate(Xh, 1)
+    ok = np.concatenate(ok, 1) & np.isfinite(Xh).all(-1)
     H = Xh.shape[1]
     pick = np.full((C, N, H), -1)
     sup, err = np.zeros((N, H)), np.zeros((N, H))
