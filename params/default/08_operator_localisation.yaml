@@ -37,9 +37,9 @@ n_train_frames: 2400
 n_val_frames: 30
 n_test_frames: 60
 crop_px: 96
-net_width: 16
+net_width: 24
 antialias: true
-train_steps: 2000
+train_steps: 3000
 batch_size: 32
 lr: 0.003
 sigma_cells: 1.0

@@ -33,7 +33,7 @@ class NetConfig:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    steps: int = 2000
+    steps: int = 3000
     batch: int = 32
     lr: float = 3e-3
     sigma_cells: float = 1.0

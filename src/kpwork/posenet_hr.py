@@ -45,6 +45,7 @@ class NetConfig(pn.NetConfig):
     ``scale_frac`` (the OKS scale ``s`` over the crop side, for :func:`expected_oks`)."""
 
     size: int = 96  # notebook 08's crops: at 64 px a heat-map cell is 4.7 image px
+    width: int = 24  # notebook 08's net: 24 channels scored above 16 on validation
     antialias: bool = True
     scale_frac: float = 0.27
 
