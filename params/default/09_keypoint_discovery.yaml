@@ -20,7 +20,7 @@ cp_scale_min: 0.35
 cp_scale_max: 0.8
 cp_min_area_px: 20
 seg_widths: [12, 24, 48, 96]
-seg_steps: 2600
+seg_steps: 5000
 seg_batch: 6
 seg_lr: 0.01
 seg_heat_weight: 0.0
