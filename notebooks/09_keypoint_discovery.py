@@ -327,17 +327,17 @@ stage.figure(fig, "rotation_error")
 # ## Conclusions
 #
 # The results block at the top holds this run's figures; `docs/findings/keypoint-discovery.md`
-# keeps the default profile's at a recorded commit (a38d5e3, 2600 segmenter and 2400
-# keypoint steps: segm AP 0.740, bbox AP 0.692 on the test composites, 0.993 / 0.989 on the
+# keeps the default profile's at a recorded commit (3392545, 5000 segmenter and 2400
+# keypoint steps: segm AP 0.791, bbox AP 0.735 on the test composites, 0.994 / 0.996 on the
 # test pairs' single-object views; test rotation error median 25.2° against the ORB
 # baseline's 23.7° and the 36.7° of answering no rotation; 9 distinct keypoints, 8 without the
 # separation loss; training depth loss 1.6 early and 0 at the end, with and without its term).
 #
 # - The segmenter, decoded from its offsets' votes with the threshold, score and mirrored pass
-#   chosen on validation composites, reaches about seven eighths of seed 003's segm AP on
-#   instances most of which are COCO-small (segm AP on small instances 0.74 here, 0.145 in the
-#   seed's Table 3); its figure still rises with the step count (0.675 at 1600 steps, 0.709 at
-#   1800 with the mirrored pass, 0.740 at 2600).
+#   chosen on validation composites, reaches about 0.93 of seed 003's segm AP on instances
+#   most of which are COCO-small (segm AP on small instances 0.78 here, 0.145 in the seed's
+#   Table 3); its figure still rises with the step count (0.675 at 1600 steps, 0.709 at 1800
+#   with the mirrored pass, 0.740 at 2600, 0.791 at 5000).
 # - The read-out is exact (true surface points through the same crops and code: 0.004°), so
 #   the keypoints' error is the net's. Table 8's net errs nearly as much on its own training
 #   pairs as on unseen ones (24.7 against 28.0°): the training is short of steps (2400 here,
