@@ -37,14 +37,14 @@ n_train_frames: 4000
 n_val_frames: 60
 n_test_frames: 150
 crop_px: 128
-net_width: 16
+net_width: 24
 antialias: true
-train_steps: 2500
+train_steps: 6000
 batch_size: 32
 lr: 0.003
 sigma_cells: 1.0
 train_threads: 2
-train_time_limit_s: 1500.0
+train_time_limit_s: 4000.0
 score_ladder: [0, 0.1, 0.2, 0.4]
 reproj_ladder_px: [2, 3, 4, 6]
 heatmap_peaks: 3
