@@ -66,6 +66,19 @@ def test_local_peaks_rank_two_blobs_and_the_first_is_the_decoded_keypoint(rng):
     assert one[0, 0, 1, 2] == 0 and np.allclose(one[0, 0, 0, :2], [9, 7])
 
 
+def test_local_peaks_break_ties_as_argmax(rng):
+    # equal maxima (two blobs on whole cells): the first peak is decode_logits' keypoint
+    n = 24
+    for _ in range(5):
+        a, b = rng.choice(np.arange(3, n - 3), (2, 2), replace=False)
+        uv = np.array([a, b], float)[None]  # (1, 2, 2): two whole-cell centres
+        hm = pn.heatmap_targets(uv[:, :1], np.ones((1, 1)), n, 1.0)
+        hm = hm + pn.heatmap_targets(uv[:, 1:], np.ones((1, 1)), n, 1.0)
+        logits = np.log(hm + 1e-9)
+        pk = pn.local_peaks(logits, 3)
+        np.testing.assert_allclose(pk[:, :, 0], pn.decode_logits(logits), atol=1e-9)
+
+
 def test_mask_box():
     m = np.zeros((10, 10), bool)
     assert pn.mask_box(m) is None

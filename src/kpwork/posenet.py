@@ -222,8 +222,9 @@ def local_peaks(logits: np.ndarray, m: int) -> np.ndarray:
     flat = np.where(ismax, p, -1.0).reshape(B, Kp, -1)
     m_eff = min(m, n * n)
     top = np.argpartition(-flat, m_eff - 1, axis=-1)[..., :m_eff]  # the m largest, unordered
-    order = np.argsort(-np.take_along_axis(flat, top, -1), axis=-1, kind="stable")
-    idx = np.take_along_axis(top, order, -1)  # (B, K, m), largest first
+    # largest first, equal values by flat index: the first is then np.argmax's cell (decode)
+    order = np.lexsort((top, -np.take_along_axis(flat, top, -1)), axis=-1)
+    idx = np.take_along_axis(top, order, -1)  # (B, K, m)
     y, x = np.divmod(idx, n)
     bi, ki, _ = np.meshgrid(np.arange(B), np.arange(Kp), np.arange(m_eff), indexing="ij")
     ox, oy = _subcell(np.log(np.clip(p, 1e-4, None)), bi, ki, x, y)
