@@ -37,6 +37,7 @@ n_train_frames: 2400
 n_val_frames: 30
 n_test_frames: 60
 crop_px: 96
+crop_pad: 1.1
 net_width: 24
 antialias: true
 train_steps: 3000

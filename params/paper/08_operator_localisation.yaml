@@ -37,6 +37,7 @@ n_train_frames: 4000
 n_val_frames: 60
 n_test_frames: 150
 crop_px: 128
+crop_pad: 1.1
 net_width: 24
 antialias: true
 train_steps: 6000

@@ -37,6 +37,7 @@ n_train_frames: 40
 n_val_frames: 6
 n_test_frames: 8
 crop_px: 32
+crop_pad: 1.1
 net_width: 8
 antialias: true
 train_steps: 20

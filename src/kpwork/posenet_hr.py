@@ -46,6 +46,7 @@ class NetConfig(pn.NetConfig):
 
     size: int = 96  # notebook 08's crops: at 64 px a heat-map cell is 4.7 image px
     width: int = 24  # notebook 08's net: 24 channels scored above 16 on validation
+    pad: float = 1.1  # notebook 08's crops: 1.0-1.1 scored above 1.25 on validation
     antialias: bool = True
     scale_frac: float = 0.27
 

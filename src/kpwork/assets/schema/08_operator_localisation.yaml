@@ -37,6 +37,7 @@ n_train_frames: {type: int, min: 1, max: 100000, doc: "training renders (one ran
 n_val_frames: {type: int, min: 1, max: 10000, doc: "validation frames (all rig cameras, validation clips)"}
 n_test_frames: {type: int, min: 1, max: 10000, doc: "test frames (all rig cameras, test clips)"}
 crop_px: {type: int, min: 16, max: 256, multiple_of: 16, config: posenet_hr.NetConfig.size, doc: "side of the net's person crop"}
+crop_pad: {type: float, min: 1.0, max: 3.0, config: posenet_hr.NetConfig.pad, doc: "crop side over the person box's longer side (1.1: a tenth of margin, less of a second body in the crop)"}
 net_width: {type: int, min: 4, max: 128, config: posenet_hr.NetConfig.width, doc: "channels of the net's first stage"}
 antialias: {type: bool, config: posenet_hr.NetConfig.antialias, doc: "low-pass the image before cutting a shrunk crop (posenet_hr.crop)"}
 train_steps: {type: int, min: 1, max: 1000000, config: posenet.TrainConfig.steps, doc: "training steps (fixed: the training ends there)"}
