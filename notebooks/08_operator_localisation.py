@@ -360,32 +360,33 @@ report.comparison_table(doc)
 #   the truth with four cameras and 1.7 mm with two, and 1 px of pixel noise costs 13 mm with
 #   four cameras, 21 mm with two.
 # - **The 2D net is still the bottleneck.** On held-out clips and camera poses the crop net
-#   (96-px crops, width 24, 2400 training renders with limbs mixed across the training clips
-#   and a second person in 80 % of them, 3000 steps) reaches OKS AP 0.87 (AP50 0.99, AP75
-#   0.93), PDJ@0.05 0.95, PCKh@0.5 0.96, median error 0.9 px; the issue's AP ≥ 0.90 is not
-#   met. People alone in the view score 0.92, beside another box 0.93, and those whose box
-#   overlaps another's 0.71: the crop holds two bodies, and that is the loss left. Every
-#   keypoint's median is 0.7–1.2 px; the tail is the right limbs' (p95 of the right wrist
-#   30 px, ankle 18, knee 16). Width 16 at 2000 steps gave 0.82: on validation only more
-#   arithmetic at the fine levels (more channels, more steps) helped; more renders, a higher
-#   rate, smaller batches or capacity at the coarse levels did not.
+#   (96-px crops of 1.1 times the person's box, width 24, 2400 training renders with limbs
+#   mixed across the training clips and a second person in 80 % of them, 3000 steps) reaches
+#   OKS AP 0.89 (AP50 0.99, AP75 0.96), PDJ@0.05 0.96, PCKh@0.5 0.97, median error 0.8 px;
+#   the issue's AP ≥ 0.90 is not met. People alone in the view or beside another box score
+#   0.93, and those whose box overlaps another's 0.75: the crop holds two bodies, and that is
+#   the loss left. Every keypoint's median is 0.6–1.0 px; the tail is the right limbs' (p95
+#   of the right wrist 38 px, knee 23). On validation only more arithmetic at the fine levels
+#   (more channels, more steps, more pixels per person) helped: the tighter crop 0.78 → 0.81,
+#   width 16 → 24 and more steps before it; more renders, a higher rate, smaller batches,
+#   capacity at the coarse levels, averaged weights or less crop jitter did not.
 # - **Choosing among each heat map's peaks by their agreement in 3D pays with every camera
 #   count.** A wrong strongest peak usually leaves a weaker one at the right place: robust
-#   MPJPE 19.7 mm with four cameras (24.7 with the strongest peaks alone, 40.5 linear), 26.6
-#   with three, 46.0 with two (52.0, 54.2); thresholds chosen on validation. Both of the
+#   MPJPE 16.0 mm with four cameras (20.0 with the strongest peaks alone, 38.3 linear), 22.3
+#   with three, 43.6 with two (49.5, 51.4); thresholds chosen on validation. Both of the
 #   issue's bars are met (30 mm with four cameras, 50 mm with two). Keypoints another body
-#   hides in some camera come out at 40 mm, twice the average: seed 001's claim that a pose
+#   hides in some camera come out at 18 mm, above the average: seed 001's claim that a pose
 #   is restored under partial visibility holds in that sense, at a cost it does not quantify.
 # - **The rig gives 2D back.** The robust four-camera points projected into each view score
-#   OKS AP 0.96 (AP75 1.00; overlapping people 0.92): the other cameras' evidence, which a
-#   multi-camera monitor has; the detector's own 0.87 is the figure the issue's bar reads.
+#   OKS AP 0.97 (AP75 1.00; overlapping people 0.96): the other cameras' evidence, which a
+#   multi-camera monitor has; the detector's own 0.89 is the figure the issue's bar reads.
 # - **The safety monitor meets its bars**, because ISO/TS 15066's Z_d takes the 3D error in:
-#   Z_d, measured on validation, is 0.051 m for the detector-fed monitor (0.072 m fed by true
+#   Z_d, measured on validation, is 0.077 m for the detector-fed monitor (0.072 m fed by true
 #   keypoints), and over 56 approaches (28 hazardous) it missed no alarm and raised no false
-#   one, alarming about half a frame before the true crossing on average. Those verdicts hold
-#   outside the ±0.15 m band around S_p that the approaches avoid.
+#   one, alarming about two thirds of a frame before the true crossing on average. Those
+#   verdicts hold outside the ±0.15 m band around S_p that the approaches avoid.
 # - **Speed.** After the render, a frame (four cameras' crops, their peaks, triangulation,
-#   distances) runs at 32 frames/s at the median frame time (27 at the mean). The validation,
-#   test and approach frames render while the net trains; the whole stage took 805 s
-#   (1397 CPU-s) on two quiet cores, the training 727 s of it (242 ms a step): inside the
+#   distances) runs at 33 frames/s at the median frame time (27 at the mean). The validation,
+#   test and approach frames render while the net trains; the whole stage took 841 s
+#   (1443 CPU-s) on two quiet cores, the training 755 s of it (252 ms a step): inside the
 #   15-minute bar on this CPU, not on one a third slower.
