@@ -72,8 +72,7 @@ def test_local_peaks_break_ties_as_argmax(rng):
     for _ in range(5):
         a, b = rng.choice(np.arange(3, n - 3), (2, 2), replace=False)
         uv = np.array([a, b], float)[None]  # (1, 2, 2): two whole-cell centres
-        hm = pn.heatmap_targets(uv[:, :1], np.ones((1, 1)), n, 1.0)
-        hm = hm + pn.heatmap_targets(uv[:, 1:], np.ones((1, 1)), n, 1.0)
+        hm = pn.heatmap_targets(uv, np.ones((1, 2)), n, 1.0).sum(1, keepdims=True)  # one map
         logits = np.log(hm + 1e-9)
         pk = pn.local_peaks(logits, 3)
         np.testing.assert_allclose(pk[:, :, 0], pn.decode_logits(logits), atol=1e-9)

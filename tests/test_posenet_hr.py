@@ -45,7 +45,7 @@ def test_antialiased_crop_keeps_a_blob_where_the_affine_puts_it(rng):
 def test_make_patch_without_antialias_is_posenets(rng):
     img = rng.integers(0, 255, (120, 160, 3), dtype=np.uint8)
     box, uv = np.array([30.0, 10.0, 90.0, 110.0]), rng.uniform(20, 100, (17, 2))
-    a = hr.make_patch(img, box, uv, hr.NetConfig(size=32, antialias=False, pad=1.25))
+    a = hr.make_patch(img, box, uv, hr.NetConfig(size=32, antialias=False, pad=pn.NetConfig.pad))
     b = pn.make_patch(img, box, uv, pn.NetConfig(size=32))
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_allclose(a[1], b[1])
